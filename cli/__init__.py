@@ -1,0 +1,1 @@
+"""The srp command line: typer app, natural-language front end, shell."""

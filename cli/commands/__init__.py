@@ -1,0 +1,1 @@
+"""One module per command noun; each exposes ``register(app)``."""

@@ -1,0 +1,1 @@
+"""Pyro inference programs of srp: digest, ctmap, gop, slim and shared kernels."""

@@ -1,0 +1,60 @@
+"""Benchmark figures into docs/benchmarks.md: one section per benchmark, replaced on rerun."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import platform
+import re
+from pathlib import Path
+from typing import Any
+
+from srp_kb.bench.base import BenchResult
+
+
+def machine_line() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def markdown_table(rows: list[dict[str, Any]]) -> str:
+    if not rows:
+        return "(no rows)\n"
+    keys: list[str] = []
+    for row in rows:
+        keys.extend(k for k in row if k not in keys)
+    out = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    out += ["| " + " | ".join(_fmt(row.get(k, "")) for k in keys) + " |" for row in rows]
+    return "\n".join(out) + "\n"
+
+
+def write_section(path: Path, command: str, result: BenchResult) -> None:
+    """Replace (or append) the section headed ``## <result.title>`` in ``path``."""
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    body = [f"## {result.title}", "", f"`{command}` on {machine_line()}, {stamp}.", ""]
+    body.append(markdown_table(result.rows))
+    for note in result.notes:
+        body.append(f"- {note}")
+    if result.notes:
+        body.append("")
+    for plot in result.plots:
+        body.append(f"![{Path(plot).stem}](../{Path(plot).as_posix()})")
+    section = "\n".join(body).rstrip() + "\n\n"
+    text = path.read_text() if path.exists() else "# Benchmarks\n\nFigures measured by `srp bench`.\n\n"
+    pattern = re.compile(rf"^## {re.escape(result.title)}\n.*?(?=^## |\Z)", re.S | re.M)
+    text = pattern.sub(lambda _m: section, text) if pattern.search(text) else text.rstrip() + "\n\n" + section
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
