@@ -10,10 +10,10 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
-import click
 import typer
 
 from cli.argv import normalize_global_options
+from cli.click_compat import ClickException, NoArgsIsHelp
 from cli.output import error
 from cli.state import AppState
 from srp_kb.errors import SrpError
@@ -75,12 +75,14 @@ def run(argv: list[str]) -> int:
     except SrpError as exc:
         error(exc.lines)
         return exc.exit_code
-    except click.exceptions.Exit as exc:
+    except typer.Exit as exc:
         return int(exc.exit_code or 0)
-    except click.exceptions.Abort:
+    except typer.Abort:
         error("interrupted")
         return 130
-    except click.exceptions.ClickException as exc:
+    except NoArgsIsHelp:
+        return 0
+    except ClickException as exc:
         error(exc.format_message())
         return 2
     except KeyboardInterrupt:
