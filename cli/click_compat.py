@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 try:  # pragma: no cover - depends on the installed typer
-    from typer._click.exceptions import ClickException, NoArgsIsHelpError as NoArgsIsHelp
+    from typer._click.exceptions import ClickException
+    from typer._click.exceptions import NoArgsIsHelpError as NoArgsIsHelp
 except ImportError:  # pragma: no cover
     from click.exceptions import ClickException
 
