@@ -1,0 +1,180 @@
+"""The SPARQL the knowledge base runs, query results, and the read-only guard.
+
+The memories of GOP (seed 5.4.2) are two aggregates over the relation observations of
+one ordered pair (subject and object both bound, so Oxigraph starts from an index
+lookup on ``srp:subjectObject``/``srp:objectObject`` and stays fast at 10^6):
+
+- LT (long-term): ``COUNT`` of observations grouped by ``srp:relation``;
+- ST (short-term): ``MAX(sosa:phenomenonTime)`` grouped by ``srp:relation``, the time
+  from which eq. 5.4's Delta t is taken.
+
+:func:`pair_memory_query` answers both for many pairs at once with a ``VALUES`` block.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal as TypingLiteral
+
+from rdflib import BNode, Literal, URIRef
+
+from srp_kb.errors import KBError
+from srp_kb.kb import terms as T
+
+Term = URIRef | Literal | BNode
+
+
+def term_text(term: Term) -> str:
+    """A term as JSON text: an IRI, a literal's lexical form, ``_:id`` for a blank node."""
+    if isinstance(term, BNode):
+        return f"_:{term}"
+    return str(term)
+
+
+@dataclass
+class QueryResult:
+    """The answer of :meth:`KnowledgeBase.query` (CONTRACT section 3 JSON via :meth:`to_json`)."""
+
+    kind: TypingLiteral["select", "ask", "construct"]
+    vars: list[str] = field(default_factory=list)
+    rows: list[dict[str, Term]] = field(default_factory=list)
+    boolean: bool | None = None
+    triples: list[tuple[Term, Term, Term]] = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        if self.kind == "select":
+            return {"vars": self.vars, "rows": [{k: term_text(v) for k, v in r.items()} for r in self.rows]}
+        if self.kind == "ask":
+            return {"boolean": bool(self.boolean)}
+        return {"triples": [[term_text(s), term_text(p), term_text(o)] for s, p, o in self.triples]}
+
+
+# -- the read-only guard -----------------------------------------------------------------
+
+def check_read_only(sparql: str) -> None:
+    """Refuse anything but a query: raise :class:`KBError` for an update or an empty text.
+
+    Detection is by parsing: if rdflib's SPARQL *update* grammar accepts the text (with at
+    least one operation) it is an update (INSERT, DELETE, LOAD, CLEAR, DROP, CREATE, ADD,
+    MOVE, COPY, WITH ...). Whatever is left is handed to the query parser of the back end,
+    which reports syntax errors; no back end is ever given the text as an update.
+    """
+    if not sparql.strip():
+        raise KBError("empty SPARQL query; give a SELECT, ASK, CONSTRUCT or DESCRIBE query")
+    from rdflib.plugins.sparql.parser import parseUpdate
+
+    try:
+        parsed = parseUpdate(sparql)
+    except Exception:  # noqa: BLE001 - not an update: the query parser decides
+        return
+    ops = list(parsed["request"]) if "request" in parsed else []
+    if ops:
+        names = sorted({str(getattr(op, "name", "update")) for op in ops})
+        raise KBError(
+            f"refused: this is a SPARQL update ({', '.join(names)}); `srp kb query` is read-only "
+            "(use SELECT, ASK, CONSTRUCT or DESCRIBE)"
+        )
+    raise KBError("no query form found; give a SELECT, ASK, CONSTRUCT or DESCRIBE query")
+
+
+def syntax_error(exc: BaseException) -> KBError:
+    msg = getattr(exc, "msg", None) or str(exc)
+    return KBError(f"SPARQL syntax error: {msg}")
+
+
+# -- memories ----------------------------------------------------------------------------
+
+_OBS_PATTERN = (
+    "?x srp:subjectObject {s} ; srp:objectObject {o} ; srp:relation ?rel ; sosa:phenomenonTime ?t ."
+)
+
+
+def pair_query(subj: str, obj: str) -> str:
+    """LT and ST of one pair: rows (relation IRI, count, latest time)."""
+    pattern = _OBS_PATTERN.format(s=T.nt(T.object_iri(subj)), o=T.nt(T.object_iri(obj)))
+    return f"SELECT ?rel (COUNT(?x) AS ?n) (MAX(?t) AS ?last) WHERE {{ {pattern} }} GROUP BY ?rel"
+
+
+def counts_query(subj: str, obj: str) -> str:
+    """LT only: rows (relation IRI, count)."""
+    pattern = f"?x srp:subjectObject {T.nt(T.object_iri(subj))} ; srp:objectObject {T.nt(T.object_iri(obj))} ; srp:relation ?rel ."
+    return f"SELECT ?rel (COUNT(?x) AS ?n) WHERE {{ {pattern} }} GROUP BY ?rel"
+
+
+def last_seen_query(subj: str, obj: str) -> str:
+    """ST only: rows (relation IRI, latest time)."""
+    pattern = _OBS_PATTERN.format(s=T.nt(T.object_iri(subj)), o=T.nt(T.object_iri(obj)))
+    return f"SELECT ?rel (MAX(?t) AS ?last) WHERE {{ {pattern} }} GROUP BY ?rel"
+
+
+def pair_memory_query(pairs: Sequence[tuple[str, str]]) -> str:
+    """LT and ST of many pairs in one query: rows (subject, object, relation, count, latest)."""
+    values = " ".join(f"({T.nt(T.object_iri(s))} {T.nt(T.object_iri(o))})" for s, o in pairs)
+    pattern = _OBS_PATTERN.format(s="?s", o="?o")
+    return (
+        "SELECT ?s ?o ?rel (COUNT(?x) AS ?n) (MAX(?t) AS ?last) WHERE { "
+        f"VALUES (?s ?o) {{ {values} }} {pattern} }} GROUP BY ?s ?o ?rel"
+    )
+
+
+# -- objects, tasks, counts --------------------------------------------------------------
+
+OBJECTS_QUERY = """
+SELECT ?x ?id ?type ?pose ?size ?room ?source ?lik WHERE {{
+  ?x a srp:ObjectInstance ; srp:objectId ?id ; a ?type ; srp:pose ?pose ; srp:size ?size .
+  FILTER(?type != srp:ObjectInstance)
+  FILTER(STRSTARTS(STR(?x), "{prefix}"))
+  OPTIONAL {{ ?x srp:inRoom ?room }}
+  OPTIONAL {{ ?x srp:source ?source }}
+  OPTIONAL {{ ?x srp:likelihood ?lik }}
+}} ORDER BY ?id
+"""
+
+BELIEFS_QUERY = """
+SELECT ?x ?cls ?p WHERE {{
+  ?x a srp:ObjectInstance ; srp:classBelief ?b . ?b srp:class ?cls ; srp:p ?p .
+  FILTER(STRSTARTS(STR(?x), "{prefix}"))
+}}
+"""
+
+
+def delete_object(iri: str) -> list[str]:
+    """Update operations removing an object instance and its belief nodes."""
+    s = T.nt(iri)
+    return [
+        f"DELETE WHERE {{ {s} srp:classBelief ?b . ?b ?bp ?bo }}",
+        f"DELETE WHERE {{ {s} ?p ?o }}",
+    ]
+
+
+def delete_task(name: str) -> list[str]:
+    """Update operations removing a task, its goal nodes and its goal-scene objects."""
+    t = T.nt(T.task_iri(name))
+    return [
+        f"DELETE WHERE {{ {t} dcterms:hasPart ?x . ?x srp:classBelief ?b . ?b ?bp ?bo }}",
+        f"DELETE WHERE {{ {t} dcterms:hasPart ?x . ?x ?xp ?xo }}",
+        f"DELETE WHERE {{ {t} srp:goalRelation ?g . ?g ?gp ?go }}",
+        f"DELETE WHERE {{ {t} ?p ?o }}",
+    ]
+
+
+TASKS_QUERY = "SELECT ?name WHERE { ?t a srp:Task ; skos:prefLabel ?name } ORDER BY ?name"
+
+COUNTS_QUERY = """
+SELECT
+  (SUM(IF(?k = 1, 1, 0)) AS ?objects) (SUM(IF(?k = 2, 1, 0)) AS ?observations)
+  (SUM(IF(?k = 3, 1, 0)) AS ?tasks) (SUM(IF(?k = 4, 1, 0)) AS ?visits)
+WHERE {
+  { ?x a srp:ObjectInstance . FILTER(STRSTARTS(STR(?x), "https://srp.dev/kb/object/")) BIND(1 AS ?k) }
+  UNION { ?x a srp:RelationObservation . BIND(2 AS ?k) }
+  UNION { ?x a srp:Task . BIND(3 AS ?k) }
+  UNION { ?x a srp:Visit . BIND(4 AS ?k) }
+}
+"""
+
+
+def check_id(value: str, what: str) -> str:
+    if not value:
+        raise KBError(f"empty {what}")
+    return value
