@@ -1,0 +1,134 @@
+"""A table of named planning cases with known-valid plans (as unified-planning's
+``test/examples/minimals.py`` keeps its problems), used by the tests and the benchmark.
+
+Each case is a start relation set, a goal relation set, the objects' classes and kinds,
+the expected status and, for a solvable case, one known-valid plan and the optimal
+plan length (number of actions).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from srp_kb.planning.problem import Kind, PlanningProblem, Relation, build_problem
+
+SURFACE: Kind = ("surface", False)
+TRAY: Kind = ("surface", True)
+OBJ: Kind = ("object", True)
+BOX: Kind = ("container", True)
+
+
+@dataclass(frozen=True)
+class PlanningCase:
+    name: str
+    kinds: dict[str, Kind]
+    classes: dict[str, str]
+    start: list[Relation]
+    goal: list[Relation]
+    status: str = "solved"
+    known_plan: list[tuple[str, tuple[str, ...]]] = field(default_factory=list)
+    optimal_length: int | None = None
+    goal_classes: dict[str, str] | None = None
+
+    def problem(self) -> PlanningProblem:
+        return build_problem(self.start, self.goal, self.classes, self.goal_classes or self.classes,
+                             kinds=self.kinds)
+
+
+def _case(name: str, objs: dict[str, tuple[str, Kind]], start: list[Relation], goal: list[Relation],
+          **kw: object) -> PlanningCase:
+    return PlanningCase(name, {k: v[1] for k, v in objs.items()}, {k: v[0] for k, v in objs.items()},
+                        start, goal, **kw)  # type: ignore[arg-type]
+
+
+_TABLE = {"table": ("Table", SURFACE), "tray": ("Tray", TRAY)}
+
+CASES: dict[str, PlanningCase] = {c.name: c for c in [
+    _case("already_there", {**_TABLE, "cup": ("Cup", OBJ)},
+          [("on", "tray", "table"), ("on", "cup", "tray")], [("on", "cup", "tray")],
+          known_plan=[], optimal_length=0),
+    _case("one_move", {**_TABLE, "cup": ("Cup", OBJ)},
+          [("on", "tray", "table"), ("on", "cup", "table")], [("on", "cup", "tray")],
+          known_plan=[("pick", ("cup", "table")), ("place_on", ("cup", "tray", "unbounded"))],
+          optimal_length=2),
+    _case("unstack_first", {**_TABLE, "plate": ("Plate", OBJ), "cup": ("Cup", OBJ)},
+          [("on", "tray", "table"), ("on", "plate", "table"), ("on", "cup", "plate")],
+          [("on", "plate", "tray")],
+          known_plan=[("pick", ("cup", "plate")), ("place_on", ("cup", "table", "unbounded")),
+                      ("pick", ("plate", "table")), ("place_on", ("plate", "tray", "unbounded"))],
+          optimal_length=4),
+    _case("into_box", {**_TABLE, "box": ("Box", BOX), "coke": ("Coke", OBJ)},
+          [("on", "tray", "table"), ("on", "box", "tray"), ("on", "coke", "table")],
+          [("in", "coke", "box")],
+          known_plan=[("pick", ("coke", "table")), ("place_in", ("coke", "box"))], optimal_length=2),
+    _case("near_on_tray", {**_TABLE, "plate": ("Plate", OBJ), "fork": ("Fork", OBJ)},
+          [("on", "tray", "table"), ("on", "plate", "table"), ("on", "fork", "table")],
+          [("on", "plate", "tray"), ("on", "fork", "tray"), ("near", "fork", "plate")],
+          known_plan=[("pick", ("plate", "table")), ("place_on", ("plate", "tray", "unbounded")),
+                      ("pick", ("fork", "table")), ("place_near", ("fork", "plate", "tray"))],
+          optimal_length=4),
+    _case("near_breaks_on_move", {**_TABLE, "plate": ("Plate", OBJ), "fork": ("Fork", OBJ)},
+          [("on", "tray", "table"), ("on", "plate", "table"), ("on", "fork", "table"),
+           ("near", "fork", "plate")],
+          [("on", "plate", "tray"), ("near", "fork", "plate")],
+          known_plan=[("pick", ("plate", "table")), ("place_on", ("plate", "tray", "unbounded")),
+                      ("pick", ("fork", "table")), ("place_near", ("fork", "plate", "tray"))],
+          optimal_length=4),
+    _case("tray_carries_nothing", {**_TABLE, "counter": ("Counter", SURFACE), "cup": ("Cup", OBJ)},
+          [("on", "tray", "table"), ("on", "cup", "tray")],
+          [("on", "tray", "counter"), ("on", "cup", "table")],
+          known_plan=[("pick", ("cup", "tray")), ("place_on", ("cup", "table", "unbounded")),
+                      ("pick", ("tray", "table")), ("place_on", ("tray", "counter", "unbounded"))],
+          optimal_length=4),
+    _case("two_cups_any_instance", {**_TABLE, "cup_1": ("Cup", OBJ), "cup_2": ("Cup", OBJ)},
+          [("on", "tray", "table"), ("on", "cup_1", "table"), ("on", "cup_2", "tray")],
+          [("on", "cup", "tray")], goal_classes={"cup": "Cup", "tray": "Tray"},
+          known_plan=[], optimal_length=0),
+    _case("capacity_one", {**_TABLE, "plate": ("Plate", OBJ), "cup": ("Cup", OBJ), "bowl": ("Bowl", OBJ)},
+          [("on", "tray", "table"), ("on", "plate", "table"), ("on", "cup", "table"), ("on", "bowl", "table")],
+          [("on", "cup", "plate"), ("on", "bowl", "plate")], status="unsolvable"),
+    _case("stack_cycle", {**_TABLE, "plate": ("Plate", OBJ), "cup": ("Cup", OBJ)},
+          [("on", "tray", "table"), ("on", "plate", "table"), ("on", "cup", "table")],
+          [("on", "cup", "plate"), ("on", "plate", "cup")], status="unsolvable"),
+    _case("table_never_moves", {**_TABLE, "counter": ("Counter", SURFACE)},
+          [("on", "tray", "table")], [("on", "table", "counter")], status="unsolvable"),
+]}
+
+
+def random_rearrangement(
+    n_objects: int, seed: int, n_surfaces: int = 3, near_p: float = 0.0
+) -> PlanningCase:
+    """A generated rearrangement of ``n_objects`` movable objects (benchmark, tests).
+
+    Start: each object on a random surface or stacked on a random clear object; goal: a
+    fresh random placement of every object, so most objects must move. With ``near_p``
+    each pair of objects sharing a surface is also near with that probability.
+    """
+    rng = np.random.default_rng(seed)
+    surfaces = ["table"] + [f"surface_{i}" for i in range(1, n_surfaces)]
+    kinds: dict[str, Kind] = {s: SURFACE for s in surfaces}
+    classes = {s: f"Surface{i}" for i, s in enumerate(surfaces)}
+    objs = [f"obj_{i:02d}" for i in range(n_objects)]
+    for i, o in enumerate(objs):
+        kinds[o], classes[o] = OBJ, f"Thing{i:02d}"
+
+    def placement() -> list[Relation]:
+        rel: list[Relation] = []
+        tops: list[str] = []
+        for o in rng.permutation(objs).tolist():
+            if tops and rng.random() < 0.3:
+                base = tops.pop(int(rng.integers(len(tops))))
+                rel.append(("on", o, base))
+            else:
+                rel.append(("on", o, surfaces[int(rng.integers(len(surfaces)))]))
+            tops.append(o)
+        by_sup = [(b, a) for _, a, b in rel if b in surfaces]
+        for i, (s1, a1) in enumerate(sorted(by_sup)):
+            for s2, a2 in sorted(by_sup)[i + 1:]:
+                if s1 == s2 and rng.random() < near_p:
+                    rel.append(("near", *sorted((a1, a2))))
+        return sorted(rel)
+
+    return PlanningCase(f"random_{n_objects}_{seed}", kinds, classes, placement(), placement())

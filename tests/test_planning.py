@@ -1,0 +1,104 @@
+"""Planning bridge: the named cases, random rearrangements (hypothesis), PDDL round trip."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from srp_kb.errors import PlanningError, UnknownNameError
+from srp_kb.planning import apply_plan, build_problem, solve, unmet, write_pddl
+from srp_kb.planning.cases import CASES, OBJ, SURFACE, TRAY, random_rearrangement
+from srp_kb.planning.solve import _rebuild
+
+
+def _steps(plan):
+    return [(a.name, a.args) for a in plan]
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_named_case(name: str) -> None:
+    case = CASES[name]
+    problem = case.problem()
+    result = solve(problem, timeout=20)
+    assert result.status == case.status, (name, result)
+    if case.status != "solved":
+        return
+    state = apply_plan(case.start, problem.kinds, _steps(result.plan))
+    assert unmet(state, problem.goal) == []
+    assert len(result.plan) >= (case.optimal_length or 0)
+    # the known plan is valid for the validator and for the symbolic model
+    import unified_planning.shortcuts as up
+
+    with up.PlanValidator(name="sequential_plan_validator") as validator:
+        check = validator.validate(problem.up, _rebuild(problem.up, [(n, list(a)) for n, a in case.known_plan]))
+    assert check.status.name == "VALID", check.reason
+    assert unmet(apply_plan(case.start, problem.kinds, case.known_plan), problem.goal) == []
+
+
+def test_optimal_planner_finds_the_optimal_length() -> None:
+    for name in ("unstack_first", "near_on_tray", "tray_carries_nothing"):
+        case = CASES[name]
+        result = solve(case.problem(), "pyperplan-opt", timeout=20)
+        assert result.status == "solved" and len(result.plan) == case.optimal_length, name
+
+
+def test_breadth_first_search_is_optimal_on_a_small_case() -> None:
+    case = CASES["near_breaks_on_move"]
+    result = solve(case.problem(), "bfs", timeout=20)
+    assert result.planner == "bfs" and len(result.plan) == case.optimal_length
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(2, 5), seed=st.integers(0, 10_000), near_p=st.sampled_from([0.0, 0.5]),
+       planner=st.sampled_from(["fast-downward", "pyperplan"]))
+def test_random_plans_validate_and_reach_the_goal(n: int, seed: int, near_p: float, planner: str) -> None:
+    case = random_rearrangement(n, seed, near_p=near_p)
+    problem = case.problem()
+    result = solve(problem, planner, timeout=20)       # solve() runs UP's validator itself
+    assert result.status == "solved"
+    state = apply_plan(case.start, problem.kinds, _steps(result.plan))
+    assert unmet(state, problem.goal) == []
+    assert state.held is None
+
+
+def test_goal_class_missing_from_start_names_it() -> None:
+    kinds = {"table": SURFACE, "tray": TRAY}
+    with pytest.raises(PlanningError, match="Spoon"):
+        build_problem([("on", "tray", "table")], [("on", "spoon", "tray")],
+                      {"table": "Table", "tray": "Tray"},
+                      {"table": "Table", "tray": "Tray", "spoon": "Spoon"}, kinds=kinds)
+
+
+def test_too_few_instances_is_an_error() -> None:
+    kinds = {"table": SURFACE, "cup": OBJ}
+    with pytest.raises(PlanningError, match="2 Cup"):
+        build_problem([("on", "cup", "table")], [("on", "a", "table"), ("on", "b", "table")],
+                      {"table": "Table", "cup": "Cup"}, {"table": "Table", "a": "Cup", "b": "Cup"}, kinds=kinds)
+
+
+def test_unknown_planner_lists_valid_names() -> None:
+    with pytest.raises(UnknownNameError, match="pyperplan"):
+        solve(CASES["one_move"].problem(), "pyperplam")
+
+
+def test_time_limit_is_kept() -> None:
+    problem = random_rearrangement(14, 3).problem()
+    result = solve(problem, "bfs", timeout=1.0)
+    assert result.status == "timeout" and result.time_s < 5
+    assert result.to_json()["status"] == "unsolvable" and result.to_json()["proven"] is False
+
+
+def test_written_pddl_is_solved_by_an_independent_reader(tmp_path) -> None:
+    import unified_planning.shortcuts as up
+    from unified_planning.io import PDDLReader
+
+    case = CASES["near_breaks_on_move"]
+    dom, prob = write_pddl(case.problem(), tmp_path)
+    assert "(:requirements :strips :typing)" in dom.read_text()
+    parsed = PDDLReader().parse_problem(str(dom), str(prob))
+    with up.OneshotPlanner(name="pyperplan") as planner:
+        res = planner.solve(parsed)
+    assert res.status.name.startswith("SOLVED")
+    with up.PlanValidator(name="sequential_plan_validator") as validator:
+        assert validator.validate(parsed, res.plan).status.name == "VALID"
