@@ -255,8 +255,8 @@ class Detector:
 
     @staticmethod
     def _clip_box(u0: float, v0: float, u1: float, v1: float, W: int, H: int) -> tuple[float, float, float, float]:
-        u0, u1 = sorted((float(np.clip(u0, 0, W)), float(np.clip(u1, 0, W))))
-        v0, v1 = sorted((float(np.clip(v0, 0, H)), float(np.clip(v1, 0, H))))
+        u0, u1 = sorted((min(max(float(u0), 0.0), W), min(max(float(u1), 0.0), W)))
+        v0, v1 = sorted((min(max(float(v0), 0.0), H), min(max(float(v1), 0.0), H)))
         return (u0, v0, max(u1, u0 + 1.0), max(v1, v0 + 1.0))
 
     def _make(self, label: str, s: float, box: tuple[float, float, float, float], truth: str | None) -> Detection:

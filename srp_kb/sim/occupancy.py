@@ -53,7 +53,7 @@ class GridConfig:
     wall_thickness: float = 0.10
     floor_tolerance: float = 0.05
     #: free space kept around the obstacles' extent
-    margin: float = 1.5
+    margin: float = 3.0
 
 
 class OccupancyGrid:
