@@ -1,0 +1,234 @@
+"""The metric map object search runs on: occupancy, walls, rooms, visibility, travel distances.
+
+The seed (5.6.1) assumes an occupancy-grid map of the environment and recognised room types.
+:class:`SearchMap` holds them as torch tensors: ``occupied`` (walls and furniture inflated by
+the robot radius: where the base may not stand), ``walls`` (what blocks the camera's view) and
+``room`` (the room index of each cell, -1 outside). :meth:`SearchMap.visible` is the effective
+observation region E of eq. 5.2 for many points at once (frustum, range, a ray march through
+the wall grid); :meth:`SearchMap.distance_field` gives d_nav to every cell from one start
+(8-connected Dijkstra on the free cells: the same distances A* finds goal by goal).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+
+@dataclass(frozen=True)
+class MapRoom:
+    id: str
+    cls: str
+    polygon: tuple[tuple[float, float], ...]
+
+
+@dataclass(frozen=True)
+class MapObstacle:
+    """A footprint the base cannot enter: centre xy, size xy, yaw."""
+
+    xy: tuple[float, float]
+    size: tuple[float, float]
+    yaw: float = 0.0
+
+
+def _points_in_polygon(px: np.ndarray, py: np.ndarray, poly: Sequence[tuple[float, float]]) -> np.ndarray:
+    """Even-odd rule, vectorised over points."""
+    inside = np.zeros(px.shape, dtype=bool)
+    n = len(poly)
+    for a in range(n):
+        x1, y1 = poly[a]
+        x2, y2 = poly[(a + 1) % n]
+        cond = (y1 > py) != (y2 > py)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xin = (x2 - x1) * (py - y1) / (y2 - y1 + 1e-12) + x1
+        inside ^= cond & (px < xin)
+    return inside
+
+
+def _segment_distance(px: np.ndarray, py: np.ndarray, a: tuple[float, float], b: tuple[float, float]) -> np.ndarray:
+    ax, ay = a
+    bx, by = b
+    dx, dy = bx - ax, by - ay
+    length2 = dx * dx + dy * dy
+    t = np.clip(((px - ax) * dx + (py - ay) * dy) / max(length2, 1e-12), 0.0, 1.0)
+    return np.hypot(px - (ax + t * dx), py - (ay + t * dy))
+
+
+@dataclass
+class SearchMap:
+    """Grids over the world's bounding box; cell (r, c) has centre origin + res * (c + .5, r + .5)."""
+
+    origin: tuple[float, float]
+    resolution: float
+    occupied: torch.Tensor  # bool [H, W]
+    walls: torch.Tensor  # bool [H, W]
+    room: torch.Tensor  # long [H, W]
+    rooms: tuple[MapRoom, ...]
+    _graph: object | None = field(default=None, repr=False)
+
+    @classmethod
+    def build(
+        cls,
+        rooms: Sequence[MapRoom],
+        walls: Sequence[tuple[tuple[float, float], tuple[float, float]]],
+        obstacles: Sequence[MapObstacle] = (),
+        resolution: float = 0.1,
+        robot_radius: float = 0.3,
+        wall_thickness: float = 0.1,
+    ) -> SearchMap:
+        pts = [p for r in rooms for p in r.polygon] + [p for w in walls for p in w]
+        if not pts:
+            raise ValueError("a search map needs rooms or walls")
+        arr = np.asarray(pts, dtype=float)
+        lo = arr.min(0) - 0.5
+        hi = arr.max(0) + 0.5
+        w = int(math.ceil((hi[0] - lo[0]) / resolution))
+        h = int(math.ceil((hi[1] - lo[1]) / resolution))
+        cx = lo[0] + resolution * (np.arange(w) + 0.5)
+        cy = lo[1] + resolution * (np.arange(h) + 0.5)
+        px, py = np.meshgrid(cx, cy)
+        room = np.full((h, w), -1, dtype=np.int64)
+        for k, r in enumerate(rooms):
+            room[_points_in_polygon(px, py, r.polygon) & (room < 0)] = k
+        wall_d = np.full((h, w), np.inf)
+        for a, b in walls:
+            wall_d = np.minimum(wall_d, _segment_distance(px, py, tuple(a), tuple(b)))
+        wall = wall_d <= max(wall_thickness / 2, resolution * 0.75)
+        occ = (wall_d <= wall_thickness / 2 + robot_radius) | (room < 0)
+        for ob in obstacles:
+            c, s = math.cos(ob.yaw), math.sin(ob.yaw)
+            lx = (px - ob.xy[0]) * c + (py - ob.xy[1]) * s
+            ly = -(px - ob.xy[0]) * s + (py - ob.xy[1]) * c
+            ex = np.maximum(np.abs(lx) - ob.size[0] / 2, 0.0)
+            ey = np.maximum(np.abs(ly) - ob.size[1] / 2, 0.0)
+            occ |= np.hypot(ex, ey) <= robot_radius
+        return cls(
+            (float(lo[0]), float(lo[1])), resolution, torch.from_numpy(occ), torch.from_numpy(wall),
+            torch.from_numpy(room), tuple(rooms),
+        )
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return tuple(self.occupied.shape)  # type: ignore[return-value]
+
+    def cells(self, xy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Row, column and an in-bounds mask of points ``xy`` ``[..., 2]``."""
+        h, w = self.shape
+        c = torch.floor((xy[..., 0] - self.origin[0]) / self.resolution).long()
+        r = torch.floor((xy[..., 1] - self.origin[1]) / self.resolution).long()
+        ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        return r.clamp(0, h - 1), c.clamp(0, w - 1), ok
+
+    def cell_centres(self, rows: torch.Tensor, cols: torch.Tensor) -> torch.Tensor:
+        x = self.origin[0] + self.resolution * (cols.to(torch.float32) + 0.5)
+        y = self.origin[1] + self.resolution * (rows.to(torch.float32) + 0.5)
+        return torch.stack([x, y], dim=-1)
+
+    def free(self, xy: torch.Tensor) -> torch.Tensor:
+        """Whether the base may stand at ``xy`` ``[..., 2]`` -> bool ``[...]``."""
+        r, c, ok = self.cells(xy)
+        return ok & ~self.occupied[r, c]
+
+    def room_of(self, xy: torch.Tensor) -> torch.Tensor:
+        """Room index of points ``[..., 2]`` (-1 outside every room)."""
+        r, c, ok = self.cells(xy)
+        return torch.where(ok, self.room[r, c], torch.full_like(r, -1))
+
+    def visible(
+        self, cam_xy: torch.Tensor, cam_yaw: float, hfov: float, points: torch.Tensor, max_range: torch.Tensor
+    ) -> torch.Tensor:
+        """The effective observation region E of eq. 5.2, for ``points`` ``[K, 2]`` -> bool ``[K]``.
+
+        A point is in E when it lies within ``max_range`` ``[K]`` (or a scalar) of the camera,
+        inside the horizontal field of view ``hfov`` (radians) around ``cam_yaw``, and no wall
+        cell lies on the ray between (a ray march at half a cell).
+        """
+        d = points - cam_xy.reshape(1, 2)
+        dist = d.norm(dim=-1)
+        bearing = torch.atan2(d[:, 1], d[:, 0])
+        off = torch.remainder(bearing - cam_yaw + math.pi, 2 * math.pi) - math.pi
+        inside = (dist <= max_range) & (off.abs() <= hfov / 2)
+        sel = torch.nonzero(inside, as_tuple=True)[0]
+        if sel.numel() == 0:
+            return inside
+        ds, dist_s = d[sel], dist[sel]
+        steps = int(math.ceil(float(dist_s.max()) / (self.resolution * 0.5))) + 1
+        t = torch.linspace(0.0, 1.0, steps).reshape(1, steps, 1)
+        # stop short of the point itself (an object stands against a wall)
+        t = t * (1.0 - (0.2 / dist_s.clamp_min(0.2))).reshape(-1, 1, 1)
+        ray = cam_xy.reshape(1, 1, 2) + t * ds.reshape(-1, 1, 2)
+        r, c, ok = self.cells(ray)
+        blocked = (self.walls[r, c] & ok).any(dim=1)
+        out = inside.clone()
+        out[sel] = ~blocked
+        return out
+
+    def _grid_graph(self) -> object:
+        if self._graph is None:
+            h, w = self.shape
+            free = ~self.occupied.numpy()
+            idx = np.arange(h * w).reshape(h, w)
+            rows, cols, vals = [], [], []
+            for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+                a = free[max(0, -dr) : h - max(0, dr), max(0, -dc) : w - max(0, dc)]
+                b = free[max(0, dr) : h + min(0, dr) or None, max(0, dc) : w + min(0, dc) or None]
+                both = a & b
+                ia = idx[max(0, -dr) : h - max(0, dr), max(0, -dc) : w - max(0, dc)][both]
+                ib = idx[max(0, dr) : h + min(0, dr) or None, max(0, dc) : w + min(0, dc) or None][both]
+                cost = self.resolution * math.hypot(dr, dc)
+                rows += [ia, ib]
+                cols += [ib, ia]
+                vals += [np.full(ia.shape, cost), np.full(ib.shape, cost)]
+            self._graph = coo_matrix(
+                (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
+            ).tocsr()
+        return self._graph
+
+    def nearest_free(self, xy: tuple[float, float]) -> tuple[float, float]:
+        """The free cell centre nearest ``xy`` (the robot may start inside the inflation)."""
+        p = torch.tensor(xy, dtype=torch.float32)
+        if bool(self.free(p.reshape(1, 2))[0]):
+            return float(p[0]), float(p[1])
+        rows, cols = torch.nonzero(~self.occupied, as_tuple=True)
+        centres = self.cell_centres(rows, cols)
+        k = int((centres - p).norm(dim=-1).argmin())
+        return float(centres[k, 0]), float(centres[k, 1])
+
+    def distance_field(self, start_xy: tuple[float, float]) -> torch.Tensor:
+        """Shortest 8-connected travel distance from ``start_xy`` to every cell ``[H, W]`` (inf: unreachable)."""
+        h, w = self.shape
+        sx, sy = self.nearest_free(start_xy)
+        r, c, _ = self.cells(torch.tensor([[sx, sy]]))
+        start = int(r[0]) * w + int(c[0])
+        dist = dijkstra(self._grid_graph(), indices=start, directed=True)
+        return torch.from_numpy(dist.reshape(h, w)).to(torch.float32)
+
+    def lookup(self, field_: torch.Tensor, xy: torch.Tensor) -> torch.Tensor:
+        """Values of a grid ``[H, W]`` at points ``[..., 2]`` (inf outside the map)."""
+        r, c, ok = self.cells(xy)
+        return torch.where(ok, field_[r, c], torch.full(r.shape, float("inf")))
+
+    def sample_in_rooms(self, n: int, room_weights: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        """``n`` points ``[n, 2]`` uniform within rooms, room k chosen with weight ``room_weights[k]``.
+
+        Points may fall on furniture (objects sit on it); wall cells are excluded.
+        """
+        flat_room = self.room.reshape(-1)
+        ok = (flat_room >= 0) & ~self.walls.reshape(-1)
+        area = torch.bincount(flat_room[ok], minlength=len(self.rooms)).to(torch.float32)
+        per_cell = torch.zeros(flat_room.shape[0])
+        wr = room_weights.to(torch.float32) / area.clamp_min(1.0)
+        per_cell[ok] = wr[flat_room[ok]]
+        if float(per_cell.sum()) <= 0:
+            per_cell[ok] = 1.0
+        idx = torch.multinomial(per_cell, n, replacement=True, generator=gen)
+        w = self.shape[1]
+        centres = self.cell_centres(idx // w, idx % w)
+        jitter = (torch.rand(n, 2, generator=gen) - 0.5) * self.resolution
+        return centres + jitter

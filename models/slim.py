@@ -1,0 +1,323 @@
+"""Semantic Linking Maps: a collaborative particle filter over object locations (seed 5.4, Algorithm 2).
+
+Every tracked object (the search target and the landmarks) keeps ``M`` weighted particles over
+its 2-D location (x, y); all objects are updated at once with tensors ``[N, M, ...]``:
+
+1. resample each object's particles by weight (systematic);
+2. predict with the prediction potential phi_p (Gaussian random walk; zero for landmarks a
+   known-static prior pins), then reinvigorate a fraction from the room areas and around related
+   objects o_j, the relation drawn from B(R_ij) (5.4.1);
+3. weight by the measurement potential phi_m of eq. 5.2 (P_TP / P_FP inside a detection,
+   P_FN / P_TN inside / outside the effective observation region E) times the context
+   potentials of eq. 5.3, ``sum_r B(R_ij = r) sum_l alpha_j(l) phi_r(o_i, o_j(l))``, over the
+   neighbours j with ``1 - B(R_ij = Disjoint) > 0.2``.
+
+phi_r: In / On hold when o_i's point lies in o_j's footprint, Contain / Support the other way
+round, Proximity is a Gaussian whose spread grows with both sizes, Disjoint = 1 - the others.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+
+from models.gop import R_CONTAIN, R_DISJOINT, R_IN, R_ON, R_PROX, R_SUPPORT
+from models.search_map import SearchMap
+
+
+@dataclass(frozen=True)
+class SlimConfig:
+    """Settings of the SLiM filter; potentials of eq. 5.2, edge threshold of 5.4.1."""
+
+    num_particles: int = 100
+    p_tp: float = 0.8
+    p_fp: float = 0.05
+    p_tn: float = 0.95
+    p_fn: float = 0.2
+    edge_threshold: float = 0.2
+    reinvigorate: float = 0.06  # fraction of each object's particles replaced per step
+    reinvigorate_related: float = 0.5  # of those, the share drawn around related objects
+    motion_sigma: float = 0.03  # m per step, targets and dynamic landmarks
+    bearing_margin: float = 0.04  # rad, around a detection's bearing interval
+    range_tolerance: float = 0.5  # m, around a detection's range
+    footprint_margin: float = 0.05  # m, phi_In / phi_On tolerance
+    proximity_sigma: float = 0.3  # m, plus half the two objects' mean extents
+    detection_proposals: float = 0.1  # share of particles proposed inside an unexplained detection
+    context: bool = True  # False: UDS, eq. 5.3 omitted
+
+
+@dataclass(frozen=True)
+class SlimObject:
+    """A tracked object: id, class, size (x, y, z), detection range (m), whether it is pinned."""
+
+    id: str
+    cls: str
+    size: tuple[float, float, float]
+    range_m: float
+    pinned: bool = False
+
+
+@dataclass(frozen=True)
+class SeenDetection:
+    """One detection in world terms: class, bearing interval (rad, world frame), range (m)."""
+
+    cls: str
+    bearing_lo: float
+    bearing_hi: float
+    range_m: float | None
+
+
+@dataclass(frozen=True)
+class SlimObservation:
+    """The camera's 2-D pose and field of view at time t, and what was detected (z_t)."""
+
+    cam_xy: tuple[float, float]
+    cam_yaw: float
+    hfov: float
+    detections: tuple[SeenDetection, ...] = ()
+
+
+def _wrap(a: torch.Tensor) -> torch.Tensor:
+    return torch.remainder(a + math.pi, 2 * math.pi) - math.pi
+
+
+class SlimFilter:
+    """Particles ``[N, M, 2]`` and weights ``[N, M]`` of N objects; ``relations`` ``[N, N, 6]`` = B(R_ij)."""
+
+    def __init__(
+        self,
+        objects: Sequence[SlimObject],
+        smap: SearchMap,
+        relations: torch.Tensor | None,
+        room_weights: torch.Tensor,
+        config: SlimConfig | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.objects = list(objects)
+        self.map = smap
+        self.config = config or SlimConfig()
+        n, m = len(self.objects), self.config.num_particles
+        self.gen = torch.Generator().manual_seed(seed)
+        self.half = torch.tensor([[o.size[0] / 2, o.size[1] / 2] for o in self.objects])  # [N, 2]
+        self.range = torch.tensor([o.range_m for o in self.objects])  # [N]
+        self.pinned = torch.tensor([o.pinned for o in self.objects])  # [N]
+        classes = sorted({o.cls for o in self.objects})
+        self.cls_index = torch.tensor([classes.index(o.cls) for o in self.objects])
+        self.classes = classes
+        if relations is None:
+            relations = torch.zeros(n, n, 6)
+            relations[..., R_DISJOINT] = 1.0
+        assert relations.shape == (n, n, 6), relations.shape
+        self.relations = relations.to(torch.float32)
+        co = 1.0 - self.relations[..., R_DISJOINT]
+        co.fill_diagonal_(0.0)
+        self.cooccur = co  # [N, N]
+        self.edges = (co > self.config.edge_threshold) & self.config.context  # [N, N]
+        self._edge_i, self._edge_j = torch.nonzero(self.edges, as_tuple=True)
+        # reinvigoration from rooms: a cumulative distribution over cells per object [N, C]
+        assert room_weights.shape == (n, len(smap.rooms)), room_weights.shape
+        flat_room = smap.room.reshape(-1)
+        ok = (flat_room >= 0) & ~smap.walls.reshape(-1)
+        area = torch.bincount(flat_room[ok], minlength=len(smap.rooms)).to(torch.float32).clamp_min(1.0)
+        per_room = room_weights.to(torch.float32) / area  # [N, R]
+        cell_p = torch.zeros(n, flat_room.shape[0])
+        cell_p[:, ok] = per_room[:, flat_room[ok]]
+        cell_p[cell_p.sum(1) <= 0] = ok.to(torch.float32)
+        self._cell_cdf = torch.cumsum(cell_p / cell_p.sum(1, keepdim=True), dim=1)
+        self.particles = self._sample_rooms(m)
+        self.weights = torch.full((n, m), 1.0 / m)
+
+    # ----------------------------------------------------------------- sampling helpers
+    def _sample_rooms(self, k: int) -> torch.Tensor:
+        """``k`` points per object ``[N, k, 2]`` from each object's room prior."""
+        n = len(self.objects)
+        u = torch.rand(n, k, generator=self.gen)
+        idx = torch.searchsorted(self._cell_cdf, u).clamp_max(self._cell_cdf.shape[1] - 1)
+        w = self.map.shape[1]
+        jitter = (torch.rand(n, k, 2, generator=self.gen) - 0.5) * self.map.resolution
+        return self.map.cell_centres(idx // w, idx % w) + jitter
+
+    def set_prior(self, index: int, xy: tuple[float, float], sigma: float) -> None:
+        """Put object ``index``'s particles around ``xy`` (a landmark prior, Table 5.1)."""
+        m = self.config.num_particles
+        noise = torch.randn(m, 2, generator=self.gen) * sigma
+        self.particles[index] = torch.tensor(xy, dtype=torch.float32) + noise
+        self.weights[index] = 1.0 / m
+
+    def _sample_related(self, k: int) -> torch.Tensor:
+        """``k`` points per object ``[N, k, 2]`` near related objects: j ~ co-occurrence, r ~ B(R_ij)."""
+        n = len(self.objects)
+        obj = torch.arange(n).repeat_interleave(k)
+        co = (self.cooccur * self.edges)[obj]  # [K, N]
+        has = co.sum(1) > 0
+        co = torch.where(has.unsqueeze(1), co, torch.ones_like(co))
+        j = torch.multinomial(co, 1, generator=self.gen).squeeze(1)
+        l_idx = torch.multinomial(self.weights[j], 1, generator=self.gen).squeeze(1)
+        base = self.particles[j, l_idx]  # [K, 2]
+        rel = self.relations[obj, j].clone()
+        rel[:, R_DISJOINT] = 0.0
+        rel = torch.where(rel.sum(1, keepdim=True) > 0, rel, torch.ones_like(rel))
+        r = torch.multinomial(rel, 1, generator=self.gen).squeeze(1)
+        u = torch.rand(obj.shape[0], 2, generator=self.gen) * 2 - 1
+        inside = (r == R_IN) | (r == R_ON)
+        around = (r == R_CONTAIN) | (r == R_SUPPORT)
+        offset = torch.where(inside.unsqueeze(1), u * self.half[j], torch.zeros_like(u))
+        offset = torch.where(around.unsqueeze(1), u * self.half[obj], offset)
+        sig = self.config.proximity_sigma + 0.5 * (self.half[obj].mean(1) + self.half[j].mean(1))
+        prox = (r == R_PROX).unsqueeze(1)
+        offset = torch.where(prox, torch.randn(obj.shape[0], 2, generator=self.gen) * sig.unsqueeze(1), offset)
+        out = (base + offset).reshape(n, k, 2)
+        return torch.where(has.reshape(n, k, 1), out, self._sample_rooms(k))
+
+    def _sample_detection(self, obs: SlimObservation, det: SeenDetection, i: int, k: int) -> torch.Tensor:
+        """``k`` points ``[k, 2]`` inside a detection's bearing interval and range band."""
+        lo, hi = det.bearing_lo, det.bearing_lo + float(_wrap(torch.tensor(det.bearing_hi - det.bearing_lo)))
+        bearing = lo + (hi - lo) * torch.rand(k, generator=self.gen)
+        if det.range_m is None:
+            rng = 0.3 + (float(self.range[i]) - 0.3) * torch.rand(k, generator=self.gen)
+        else:
+            tol = self.config.range_tolerance * 0.8
+            rng = det.range_m + tol * (2 * torch.rand(k, generator=self.gen) - 1)
+        cam = torch.tensor(obs.cam_xy, dtype=torch.float32)
+        return cam + rng.unsqueeze(1) * torch.stack([torch.cos(bearing), torch.sin(bearing)], dim=1)
+
+    # ----------------------------------------------------------------- potentials
+    def _match(self, obs: SlimObservation, pts: torch.Tensor) -> torch.Tensor:
+        """``pi(o) in z``: which points ``[K, 2]`` fall in which detection -> bool ``[D, K]``."""
+        cam = torch.tensor(obs.cam_xy, dtype=torch.float32)
+        d = pts - cam
+        bearing = torch.atan2(d[:, 1], d[:, 0])
+        dist = d.norm(dim=-1)
+        lo = torch.tensor([z.bearing_lo for z in obs.detections]).unsqueeze(1)
+        hi = torch.tensor([z.bearing_hi for z in obs.detections]).unsqueeze(1)
+        mid = _wrap((lo + hi) / 2)
+        half = _wrap(hi - lo).abs() / 2 + self.config.bearing_margin
+        ok = _wrap(bearing.unsqueeze(0) - mid).abs() <= half
+        rng = torch.tensor([z.range_m if z.range_m is not None else -1.0 for z in obs.detections]).unsqueeze(1)
+        ok &= (rng < 0) | ((dist.unsqueeze(0) - rng).abs() <= self.config.range_tolerance)
+        return ok
+
+    def associate(self, obs: SlimObservation, parts: torch.Tensor, weights: torch.Tensor) -> list[tuple[int, int]]:
+        """Greedy data association: (object, detection) pairs by the object mass inside each box."""
+        if not obs.detections:
+            return []
+        n, m, _ = parts.shape
+        known = [d for d, z in enumerate(obs.detections) if z.cls in self.classes]
+        if not known:
+            return []
+        match = self._match(obs, parts.reshape(-1, 2)).reshape(len(obs.detections), n, m)
+        cls = torch.tensor([self.classes.index(z.cls) if z.cls in self.classes else -1 for z in obs.detections])
+        same = cls.unsqueeze(1) == self.cls_index.unsqueeze(0)  # [D, N]
+        mass = (match.float() * weights.unsqueeze(0)).sum(-1) + 1e-3  # [D, N]
+        mass = mass * same
+        pairs: list[tuple[int, int]] = []
+        taken: set[int] = set()
+        for d in torch.argsort(mass.max(1).values, descending=True).tolist():
+            if not bool(same[d].any()):
+                continue
+            for i in torch.argsort(mass[d], descending=True).tolist():
+                if bool(same[d, i]) and i not in taken:
+                    taken.add(i)
+                    pairs.append((i, d))
+                    break
+        return pairs
+
+    def measurement(
+        self, obs: SlimObservation, parts: torch.Tensor, pairs: Sequence[tuple[int, int]]
+    ) -> torch.Tensor:
+        """phi_m of eq. 5.2 for every particle ``parts`` ``[N, M, 2]`` -> ``[N, M]``."""
+        cfg = self.config
+        n, m, _ = parts.shape
+        flat = parts.reshape(-1, 2)
+        cam = torch.tensor(obs.cam_xy, dtype=torch.float32)
+        vis = self.map.visible(cam, obs.cam_yaw, obs.hfov, flat, self.range.repeat_interleave(m)).reshape(n, m)
+        phi = torch.where(vis, torch.tensor(cfg.p_fn), torch.tensor(cfg.p_tn))
+        if pairs:
+            match = self._match(obs, flat).reshape(len(obs.detections), n, m)
+            for i, d in pairs:
+                phi[i] = torch.where(match[d, i], torch.tensor(cfg.p_tp), torch.tensor(cfg.p_fp))
+        return phi
+
+    def context(self, particles: torch.Tensor, prev: torch.Tensor, prev_w: torch.Tensor) -> torch.Tensor:
+        """log prod_j phi_c,B(R_ij) of eq. 5.3 (Algorithm 2, step 6) -> ``[N, M]``.
+
+        Evaluated only on the edges (i, j) with 1 - B(R_ij = Disjoint) > threshold, O(E M^2).
+
+        :param particles: shape ``[N, M, 2]``, o_t^i(k)
+        :param prev: shape ``[N, M, 2]``, o_{t-1}^j(l); ``prev_w`` ``[N, M]`` their weights
+        """
+        n, m, _ = particles.shape
+        out = torch.zeros(n, m)
+        if self._edge_i.numel() == 0:
+            return out
+        cfg = self.config
+        ei, ej = self._edge_i, self._edge_j
+        d = (particles[ei].unsqueeze(2) - prev[ej].unsqueeze(1)).abs()  # [E, M, M, 2]
+        hj = (self.half[ej] + cfg.footprint_margin).reshape(-1, 1, 1, 2)
+        hi = (self.half[ei] + cfg.footprint_margin).reshape(-1, 1, 1, 2)
+        in_j = (d <= hj).all(-1).float()
+        in_i = (d <= hi).all(-1).float()
+        sig = cfg.proximity_sigma + 0.5 * (self.half[ei].mean(1) + self.half[ej].mean(1))
+        prox = torch.exp(-(d * d).sum(-1) / (2 * sig.reshape(-1, 1, 1) ** 2))
+        dis = (1 - in_j) * (1 - in_i) * (1 - prox)
+        w = prev_w[ej].unsqueeze(1)  # [E, 1, M]
+        stacked = torch.stack([in_j, in_i, prox, dis], dim=-1)  # [E, M, M, 4]
+        a = (stacked * w.unsqueeze(-1)).sum(2)  # [E, M, 4]
+        b = self.relations[ei, ej]  # [E, 6]
+        coef = torch.stack(
+            [b[:, R_IN] + b[:, R_ON], b[:, R_CONTAIN] + b[:, R_SUPPORT], b[:, R_PROX], b[:, R_DISJOINT]], dim=-1
+        )
+        phi = (a * coef.unsqueeze(1)).sum(-1)  # [E, M]
+        return out.index_add_(0, ei, phi.clamp_min(1e-6).log())
+
+    # ----------------------------------------------------------------- Algorithm 2
+    def step(self, obs: SlimObservation) -> None:
+        """One belief update (Algorithm 2) given observation z_t at camera pose x_t."""
+        cfg = self.config
+        n, m = self.weights.shape
+        prev, prev_w = self.particles, self.weights
+        # 1. systematic resampling, all objects at once
+        cdf = torch.cumsum(prev_w, dim=1)
+        cdf = cdf / cdf[:, -1:]
+        u = (torch.arange(m).unsqueeze(0) + torch.rand(n, 1, generator=self.gen)) / m
+        idx = torch.searchsorted(cdf, u).clamp_max(m - 1)
+        parts = torch.gather(prev, 1, idx.unsqueeze(-1).expand(n, m, 2))
+        # 4. phi_p: random walk; pinned landmarks do not move
+        move = (~self.pinned).float().reshape(n, 1, 1) * cfg.motion_sigma
+        parts = parts + torch.randn(n, m, 2, generator=self.gen) * move
+        # reinvigoration (5.4.1): from rooms and around related objects
+        k = int(round(cfg.reinvigorate * m))
+        if k > 0:
+            n_rel = int(round(cfg.reinvigorate_related * k))
+            fresh = torch.cat([self._sample_related(n_rel), self._sample_rooms(k - n_rel)], dim=1)
+            slot = torch.argsort(torch.rand(n, m, generator=self.gen), dim=1)[:, :k]
+            index = slot.unsqueeze(-1).expand(n, k, 2)
+            keep = self.pinned.reshape(n, 1, 1)
+            parts = parts.scatter(1, index, torch.where(keep, torch.gather(parts, 1, index), fresh))
+        # a detection with no particle near it also proposes particles inside it
+        uniform = torch.full((n, m), 1.0 / m)
+        pairs = self.associate(obs, parts, uniform)
+        if pairs:
+            match = self._match(obs, parts.reshape(-1, 2)).reshape(len(obs.detections), n, m)
+            k_det = max(1, int(round(cfg.detection_proposals * m)))
+            for i, d in pairs:
+                if bool(self.pinned[i]) or float(match[d, i].float().mean()) >= cfg.detection_proposals:
+                    continue
+                slot = torch.randperm(m, generator=self.gen)[:k_det]
+                parts[i, slot] = self._sample_detection(obs, obs.detections[d], i, k_det)
+        # 5-6. weights: measurement times context
+        logw = self.measurement(obs, parts, pairs).log() + self.context(parts, prev, prev_w)
+        logw = logw - logw.max(dim=1, keepdim=True).values
+        w = logw.exp()
+        self.particles = parts
+        self.weights = w / w.sum(dim=1, keepdim=True)
+
+    def index(self, obj_id: str) -> int:
+        return [o.id for o in self.objects].index(obj_id)
+
+    def mean(self, i: int) -> torch.Tensor:
+        """Weighted mean location ``[2]`` of object i."""
+        return (self.particles[i] * self.weights[i].unsqueeze(1)).sum(0)
