@@ -1,0 +1,47 @@
+"""Rich rendering of scene graphs (shared by ``srp graph`` and ``srp demo``)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from rich.console import Console
+from rich.table import Table
+
+from srp_kb.scene.graph import ObjectState, SceneGraph
+
+
+def graph_table(title: str, objects: Sequence[ObjectState], graph: SceneGraph) -> Table:
+    """One row per object: class, position, yaw, supporter relation, near, room, clear."""
+    table = Table(title=title, title_justify="left", header_style="bold")
+    table.add_column("object")
+    table.add_column("class")
+    table.add_column("x y z (m)", justify="right")
+    table.add_column("yaw", justify="right")
+    table.add_column("rests")
+    table.add_column("near")
+    if graph.rooms:
+        table.add_column("room")
+    table.add_column("clear", justify="center")
+    near: dict[str, list[str]] = {}
+    rests: dict[str, str] = {}
+    for rel, a, b in graph.relations:
+        if rel == "near":
+            near.setdefault(a, []).append(b)
+            near.setdefault(b, []).append(a)
+        else:
+            rests[a] = f"{rel} {b}"
+    for o in objects:
+        row = [o.id, o.cls, " ".join(f"{v:.3f}" for v in o.pose[:3]), f"{o.pose[5]:.2f}",
+               rests.get(o.id, "-"), ", ".join(sorted(near.get(o.id, []))) or "-"]
+        if graph.rooms:
+            row.append(graph.rooms.get(o.id, "-"))
+        row.append("yes" if o.id in graph.clear else "")
+        table.add_row(*row)
+    return table
+
+
+def render_graph(console: Console, title: str, objects: Sequence[ObjectState], graph: SceneGraph) -> None:
+    """Print the scene-graph table and the relation list."""
+    console.print(graph_table(title, objects, graph))
+    rels = "  ".join(f"{r}({a}, {b})" for r, a, b in graph.relations)
+    console.print(f"[dim]relations:[/dim] {rels or '-'}")

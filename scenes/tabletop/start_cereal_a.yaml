@@ -1,0 +1,16 @@
+srp_scene: 1
+name: tray_start_cereal_a
+kind: tabletop
+# a start for goal_cereal: everything beside the tray
+# The Fetch stands at the origin facing +x; the table (long side across) is 0.85 m ahead
+# with its top at 0.74 m; the tray sits on its near half. Offsets ('at') are in the
+# supporter's frame: on the table and the tray +x runs along world +y (to the robot's
+# left) and +y towards the robot.
+robot: {pose: [0.0, 0.0, 0.0]}
+objects:
+  - {id: table, class: Table, pose: [0.85, 0.0, 0.0, 0.0, 0.0, 1.5707963]}
+  - {id: tray, class: Tray, on: table, at: [0.0, 0.22]}
+  - {id: bowl, class: Bowl, on: table, at: [-0.35, 0.3]}
+  - {id: spoon, class: Spoon, on: table, at: [-0.45, 0.37]}
+  - {id: milk, class: Milk, on: table, at: [0.28, 0.32]}
+  - {id: cereal, class: Cereal, on: table, at: [0.43, 0.27]}
