@@ -38,7 +38,8 @@ _EPS = 1e-9
 class Primitives:
     """One object's parts as tensors in the object frame (frame at the bottom-face centre).
 
-    :param Tensor box_c: shape [Kb, 3] box centres; ``box_h`` [Kb, 3] half extents.
+    :param Tensor box_c: shape [Kb, 3] box centres; ``box_h`` [Kb, 3] half extents;
+        ``box_cos``, ``box_sin`` [Kb] of each box's yaw about the object's z axis.
     :param Tensor cyl_c: shape [Kc, 3] cylinder centres; ``cyl_r`` [Kc] radii; ``cyl_hh`` [Kc]
         half heights (axis = the object's z axis).
     :param Tensor sph_c: shape [Ks, 3] sphere centres; ``sph_r`` [Ks] radii.
@@ -46,6 +47,8 @@ class Primitives:
 
     box_c: torch.Tensor
     box_h: torch.Tensor
+    box_cos: torch.Tensor
+    box_sin: torch.Tensor
     cyl_c: torch.Tensor
     cyl_r: torch.Tensor
     cyl_hh: torch.Tensor
@@ -60,7 +63,7 @@ class Primitives:
         return Primitives(*(getattr(self, f).to(device=device, dtype=dtype) for f in _FIELDS))
 
 
-_FIELDS = ("box_c", "box_h", "cyl_c", "cyl_r", "cyl_hh", "sph_c", "sph_r")
+_FIELDS = ("box_c", "box_h", "box_cos", "box_sin", "cyl_c", "cyl_r", "cyl_hh", "sph_c", "sph_r")
 
 
 def _vec(part: Any, *names: str) -> np.ndarray | None:
@@ -73,8 +76,9 @@ def _vec(part: Any, *names: str) -> np.ndarray | None:
 
 def primitives_from_parts(parts: Sequence[Any]) -> Primitives:
     """Tensors from catalog parts (``kind`` "box" | "cylinder" | "sphere", ``centre`` xyz in
-    the object frame, ``half_extents`` for boxes, ``radius`` and ``height`` for cylinders,
+    the object frame, ``half_extents`` (and ``yaw`` about the object's z) for boxes, ``radius`` and ``height`` for cylinders,
     ``radius`` for spheres)."""
+    boxes_yaw: list[float] = []
     boxes_c, boxes_h, cyl_c, cyl_r, cyl_hh, sph_c, sph_r = [], [], [], [], [], [], []
     for part in parts:
         kind = str(part.kind)
@@ -90,6 +94,7 @@ def primitives_from_parts(parts: Sequence[Any]) -> Primitives:
                 half = full / 2.0
             boxes_c.append(centre)
             boxes_h.append(half)
+            boxes_yaw.append(float(getattr(part, "yaw", 0.0) or 0.0))
         elif kind == "cylinder":
             radius = float(_vec(part, "radius")[0])
             height = _vec(part, "height", "length")
@@ -106,8 +111,9 @@ def primitives_from_parts(parts: Sequence[Any]) -> Primitives:
     def t(rows: list, width: int) -> torch.Tensor:
         return torch.tensor(np.asarray(rows, dtype=np.float64).reshape(-1, width), dtype=torch.float32)
 
+    yaw = t(boxes_yaw, 1).reshape(-1)
     return Primitives(
-        t(boxes_c, 3), t(boxes_h, 3), t(cyl_c, 3), t(cyl_r, 1).reshape(-1),
+        t(boxes_c, 3), t(boxes_h, 3), yaw.cos(), yaw.sin(), t(cyl_c, 3), t(cyl_r, 1).reshape(-1),
         t(cyl_hh, 1).reshape(-1), t(sph_c, 3), t(sph_r, 1).reshape(-1),
     )
 
@@ -151,15 +157,25 @@ class RaySet:
         return self.dirs.norm(dim=-1)
 
 
-def _hit_boxes(o_inv: torch.Tensor, inv: torch.Tensor, abs_inv: torch.Tensor, c: torch.Tensor,
-               h: torch.Tensor) -> torch.Tensor:
-    """Slab test.  o_inv = o / d, inv = 1 / d, abs_inv = |1 / d|: [3, P, 1, R] in the object
-    frame (axis first, so the per-axis max/min are elementwise); c, h: [K, 3] -> t [P, K, R]
-    (inf = miss).  t1,2 = (c -+ h - o) / d."""
+def _hit_boxes(o: torch.Tensor, d: torch.Tensor, c: torch.Tensor, h: torch.Tensor, cos: torch.Tensor,
+               sin: torch.Tensor) -> torch.Tensor:
+    """Slab test against boxes turned by ``yaw`` about the object's z axis.
+
+    o [P, 3] and d [P, R, 3] in the object frame; c, h [K, 3]; cos, sin [K] of the yaws
+    -> t [P, K, R] (inf = miss).  In the part frame t1,2 = (-+h - o') / d'."""
+    ox = o[:, None, None, 0] - c[None, :, None, 0]             # [P, K, 1]
+    oy = o[:, None, None, 1] - c[None, :, None, 1]
+    oz = o[:, None, None, 2] - c[None, :, None, 2]
+    dx, dy, dz = d[:, None, :, 0], d[:, None, :, 1], d[:, None, :, 2]   # [P, 1, R]
+    cs, sn = cos[None, :, None], sin[None, :, None]
+    o_part = (cs * ox + sn * oy, cs * oy - sn * ox, oz)
+    d_part = (cs * dx + sn * dy, cs * dy - sn * dx, dz.expand(-1, c.shape[0], -1))
     tnear = tfar = None
     for i in range(3):
-        t_mid = c[None, :, None, i] * inv[i] - o_inv[i]
-        t_half = h[None, :, None, i] * abs_inv[i]
+        di = d_part[i]
+        inv = 1.0 / torch.where(di.abs() < _EPS, torch.full_like(di, _EPS), di)
+        t_mid = -o_part[i] * inv
+        t_half = h[None, :, None, i] * inv.abs()
         lo, hi = t_mid - t_half, t_mid + t_half
         tnear = lo if tnear is None else torch.maximum(tnear, lo)
         tfar = hi if tfar is None else torch.minimum(tfar, hi)
@@ -209,7 +225,7 @@ _COMPILED: Any = None
 
 
 def _render_core(poses: torch.Tensor, origin: torch.Tensor, dirs: torch.Tensor, background: torch.Tensor,
-                 box_c: torch.Tensor, box_h: torch.Tensor, cyl_c: torch.Tensor, cyl_r: torch.Tensor,
+                 box_c: torch.Tensor, box_h: torch.Tensor, box_cos: torch.Tensor, box_sin: torch.Tensor, cyl_c: torch.Tensor, cyl_r: torch.Tensor,
                  cyl_hh: torch.Tensor, sph_c: torch.Tensor, sph_r: torch.Tensor) -> torch.Tensor:
     """poses [P, 6], origin [3], dirs [R, 3], background [R], parts -> depth [P, R].
 
@@ -223,10 +239,7 @@ def _render_core(poses: torch.Tensor, origin: torch.Tensor, dirs: torch.Tensor, 
     d4 = d_obj[:, None, :, :]                                  # [P, 1, R, 3]
     depth = background[None, :].expand(poses.shape[0], -1)
     if box_c.shape[0]:
-        d_ax = d4.permute(3, 0, 1, 2)                          # [3, P, 1, R]
-        inv = 1.0 / torch.where(d_ax.abs() < _EPS, torch.full_like(d_ax, _EPS), d_ax)
-        o_inv = o_obj.T[:, :, None, None] * inv
-        depth = torch.minimum(depth, _hit_boxes(o_inv, inv, inv.abs(), box_c, box_h).amin(1))
+        depth = torch.minimum(depth, _hit_boxes(o_obj, d_obj, box_c, box_h, box_cos, box_sin).amin(1))
     if cyl_c.shape[0]:
         depth = torch.minimum(depth, _hit_cylinders(o4, d4, cyl_c, cyl_r, cyl_hh).amin(1))
     if sph_c.shape[0]:
@@ -255,18 +268,21 @@ class DepthRenderer:
         self.t_wc = T[:3, 3]
 
     def rays(self, roi: tuple[float, float, float, float] | None = None, grid: tuple[int, int] = (32, 32)) -> RaySet:
-        """Rays through a regular grid of ``grid = (h, w)`` pixel centres inside ``roi =
-        (u0, v0, u1, v1)`` (pixels; default the whole image)."""
+        """Rays through a regular ``grid = (h, w)`` of pixels inside ``roi = (u0, v0, u1, v1)``
+        (pixel bounds, default the whole image); ``uv`` holds integer pixel indices, so the
+        observed depth is read exactly there (pixel centres at integer coordinates, as
+        ``srp_kb.sim.camera.Intrinsics`` and pybullet's getCameraImage have them)."""
         K = self.intrinsics
         if roi is None:
             roi = (0.0, 0.0, float(K.width), float(K.height))
         u0, v0, u1, v1 = (float(x) for x in roi)
         h, w = int(grid[0]), int(grid[1])
-        us = u0 + (torch.arange(w, dtype=self.dtype, device=self.device) + 0.5) * (u1 - u0) / w
-        vs = v0 + (torch.arange(h, dtype=self.dtype, device=self.device) + 0.5) * (v1 - v0) / h
+        us = (u0 + (torch.arange(w, dtype=torch.float64) + 0.5) * (u1 - u0) / w).floor().clamp(0, K.width - 1)
+        vs = (v0 + (torch.arange(h, dtype=torch.float64) + 0.5) * (v1 - v0) / h).floor().clamp(0, K.height - 1)
         vv, uu = torch.meshgrid(vs, us, indexing="ij")
-        uv = torch.stack([uu.reshape(-1), vv.reshape(-1)], -1)
-        d_cam = torch.stack([(uv[:, 0] - K.cx) / K.fx, (uv[:, 1] - K.cy) / K.fy, torch.ones_like(uv[:, 0])], -1)
+        uv = torch.stack([uu.reshape(-1), vv.reshape(-1)], -1).to(device=self.device, dtype=self.dtype)
+        d_cam = torch.stack([(uv[:, 0] - K.cx) / K.fx, (uv[:, 1] - K.cy) / K.fy,
+                             torch.ones_like(uv[:, 0])], -1)
         dirs = d_cam @ self.R_wc.T
         return RaySet(self.t_wc.clone(), dirs, uv, (h, w))
 
@@ -310,6 +326,6 @@ class DepthRenderer:
         """The observed depth image sampled at the rays' pixels (nearest pixel), shape [R]."""
         img = torch.as_tensor(np.asarray(depth_image, dtype=np.float32), device=self.device)
         H, W = img.shape
-        u = rays.uv[:, 0].floor().long().clamp(0, W - 1)
-        v = rays.uv[:, 1].floor().long().clamp(0, H - 1)
+        u = rays.uv[:, 0].long().clamp(0, W - 1)
+        v = rays.uv[:, 1].long().clamp(0, H - 1)
         return img[v, u].to(self.dtype)
