@@ -1,0 +1,539 @@
+"""CT-Map: contextual temporal semantic mapping from streaming RGB-D (seed chapter 4).
+
+A Pyro program over per-object particle sets ``o_t^{i(k)} = (class, 6-DoF pose)``:
+``cls`` is a long tensor [N, M], ``pose`` a tensor [N, M, 6] (x y z roll pitch yaw, frame at
+the bottom centre of the class's bounding box) and ``logw`` [N, M] the importance weights.
+Each filter iteration is Algorithm 1: resample, sample ``o_t ~ phi_p`` (the ``pyro.sample``
+sites of :meth:`CTMap._model`), weight by ``phi_m * prod_j phi_c`` (its ``pyro.factor``
+sites). The importance weights are read from the factor sites of a ``poutine.trace``.
+
+- prediction (4.3.1): Gaussian jitter with covariance ``Sigma`` while in view (eq. 4.2);
+  out of view stay or move with ``p_stay = r1 + r2 exp(-dt / mu)`` (eq. 4.3, 4.4), ``mu``
+  per class from the ontology (seconds). The probability is applied once over the whole
+  unobserved interval: at each step a particle moves with the conditional probability
+  ``1 - p_stay(dt) / p_stay(dt_prev)``, so that after an interval ``dt`` the particles have
+  moved with total probability ``1 - p_stay(dt)``, however many frames it spans. A move puts
+  the particle on the support region of another mapped surface or container, picked uniformly.
+- measurement (4.3.2): ``g = sum_k h(o, s_k) l(s_k^b, b(o)) f(o)``; ``h`` the class score,
+  ``l`` the intersection over minimum area of the boxes (times ``sqrt(min area / max area)``,
+  our addition: without it a tiny box inside a large detection scores as well as the right
+  one), ``f = exp(-lambda d)`` (eq. 4.6) from
+  ray-cast box depth against the observed depth; ``delta`` out of view; ``f`` alone when the
+  object is in view but no detection overlaps it (occluded or missed).
+- context (4.3.3): ``w1 phi_cat + w2 phi_ins`` (eq. 4.5) against each neighbour's best
+  particle (O(NM)); ``phi_cat`` from the ontology's categories plus no interpenetration and
+  no floating; ``phi_ins`` a Gaussian over each instance pair's offset, learnt by Bayesian
+  (Normal-Normal) updates at the end of each visit (:meth:`CTMap.end_visit`).
+- tracks (4.4): detections not explained by a mapped object are associated across
+  consecutive frames by IoU; after ``track_min_frames`` frames a track starts, its classes
+  drawn from the mean score vector and its poses around the 3-D points at the centre of the
+  box, orientation (yaw) uniform.
+
+Beyond the seed: a small share of particles redraws its class from the object's accumulated
+score vector at each step (``class_jitter``), so that a class the first frames underrated can
+come back when the context or the geometry favour it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyro
+import pyro.distributions as dist
+import torch
+from pyro import poutine
+from torch import Tensor
+
+from models.ctmap_potentials import (
+    CameraView,
+    box_area,
+    category_affinity,
+    context_log_potential,
+    depth_log_similarity,
+    io_min,
+    iou,
+    physical_log_potential,
+    project_boxes,
+    render_box_depth,
+)
+
+
+@dataclass(frozen=True)
+class CTMapConfig:
+    """Settings of CT-Map (seed 4.3-4.6; r1 = r2 = 0.5 and w1 = w2 = 0.5 as in 4.6)."""
+
+    num_particles: int = 100
+    iterations_per_frame: int = 2
+    r1: float = 0.5
+    r2: float = 0.5
+    w_cat: float = 0.5
+    w_ins: float = 0.5
+    use_context: bool = True          # False gives T-Map
+    sigma_pos: float = 0.015          # Sigma of eq. 4.2, metres
+    sigma_rot: float = 0.06           # radians (yaw); roll/pitch get a tenth
+    depth_lambda: float = 400.0       # lambda of eq. 4.6 (per m^2 of mean squared error)
+    depth_tau: float = 0.10           # truncation of the depth difference, metres
+    log_delta: float = -3.0           # log delta, out of view
+    occlusion_cost: float = 0.25      # share of tau^2 a ray costs behind an occluder, undetected
+    hl_floor: float = 1e-3            # keeps g > 0 for a particle off every detection
+    ray_grid: int = 6                 # rays per particle: ray_grid^2
+    max_range: float = 6.0
+    track_min_frames: int = 3
+    assoc_iou: float = 0.3            # association of boxes across frames
+    assoc_compat: float = 0.1         # min belief . scores for a detection to feed an object
+    explained_iou: float = 0.4        # a detection already explained by a mapped object
+    detected_io_min: float = 0.5      # an object counts as detected in a frame
+    class_jitter: float = 0.03
+    neighbour_gap: float = 0.5        # footprint gap under which two objects are neighbours
+    sigma_cat: float = 0.6            # spread of phi_cat, metres
+    floor_cat: float = 0.05
+    sigma_float: float = 0.02
+    cap_float: float = 0.035
+    kappa_penetration: float = 4.0
+    mature_hits: int = 6              # detections before an object serves as context
+    ins_obs_sigma: float = 0.10       # observation noise of the instance offsets (metres)
+
+
+@dataclass(frozen=True)
+class ClassTable:
+    """What CT-Map needs per class, in the detector's class order.
+
+    :param Tensor size: shape [C, 3]; ``mu`` [C] seconds; ``support``/``container`` [C] bool;
+        ``affinity`` [C, C]
+    """
+
+    names: tuple[str, ...]
+    size: Tensor
+    mu: Tensor
+    support: Tensor
+    container: Tensor
+    affinity: Tensor
+
+    @classmethod
+    def from_catalog(cls, catalog: object) -> ClassTable:
+        names = tuple(catalog.object_classes)  # type: ignore[attr-defined]
+        infos = [catalog.get(n) for n in names]  # type: ignore[attr-defined]
+        return cls(
+            names=names,
+            size=torch.tensor([i.size for i in infos], dtype=torch.float32),
+            mu=torch.tensor([float(i.mu) for i in infos], dtype=torch.float32),
+            support=torch.tensor([i.role in ("surface", "container") for i in infos]),
+            container=torch.tensor([i.role == "container" for i in infos]),
+            affinity=category_affinity([tuple(i.categories) or (i.name,) for i in infos]),
+        )
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+
+@dataclass(frozen=True)
+class MapObject:
+    """One object of the semantic map: its class belief and pose estimate."""
+
+    track: str
+    cls: str
+    class_belief: dict[str, float]
+    pose: tuple[float, float, float, float, float, float]
+    size: tuple[float, float, float]
+    existence: float                 # detected frames over in-view frames (smoothed)
+    last_seen: float
+
+
+@dataclass
+class _Tentative:
+    box: Tensor           # [4]
+    scores: Tensor        # [C] summed
+    frames: int
+    last: int
+    points: list[Tensor] = field(default_factory=list)
+
+
+class CTMap:
+    """The CT-Map particle filter. ``init`` once, ``step`` per frame, ``estimates`` any time."""
+
+    def __init__(self, classes: ClassTable, config: CTMapConfig | None = None, seed: int = 0) -> None:
+        self.classes = classes
+        self.config = config or CTMapConfig()
+        self.seed = seed
+        self.init()
+
+    def init(self) -> None:
+        """Empty map: no objects, no tentative tracks; seeds Pyro's generator (eq. none)."""
+        M = self.config.num_particles
+        C = len(self.classes.names)
+        pyro.set_rng_seed(self.seed)
+        self.cls = torch.zeros(0, M, dtype=torch.long)
+        self.pose = torch.zeros(0, M, 6)
+        self.logw = torch.zeros(0, M)
+        self.score_sum = torch.zeros(0, C)
+        self.last_seen = torch.zeros(0)
+        self.hits = torch.zeros(0)
+        self.in_view_frames = torch.zeros(0)
+        self.ins_mean = torch.zeros(0, 0, 3)
+        self.ins_prec = torch.zeros(0, 0)
+        self.tracks: list[str] = []
+        self._tentative: list[_Tentative] = []
+        self._frame = 0
+        self._t_prev: float | None = None
+
+    @property
+    def num_objects(self) -> int:
+        return int(self.cls.shape[0])
+
+    # ----------------------------------------------------------------- Algorithm 1
+    def step(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor) -> None:
+        """One frame: ``iterations_per_frame`` rounds of Algorithm 1, then track bookkeeping.
+
+        :param Tensor det_boxes: shape [D, 4] (u0, v0, u1, v1) pixels
+        :param Tensor det_scores: shape [D, C] class score vectors (detector class order)
+        """
+        det_boxes = det_boxes.reshape(-1, 4).float()
+        det_scores = det_scores.reshape(-1, len(self.classes.names)).float()
+        if self._t_prev is None:
+            self._t_prev = view.time
+        if self.num_objects:
+            for _ in range(self.config.iterations_per_frame):
+                self._resample()
+                trace = poutine.trace(self._model).get_trace(view, det_boxes, det_scores)
+                pose, cls = trace.nodes["_RETURN"]["value"]
+                logw = torch.zeros_like(self.logw)
+                for name in ("measurement", "context"):
+                    if name in trace.nodes:
+                        site = trace.nodes[name]
+                        logw = logw + site["fn"].log_prob(site["value"])
+                self.pose, self.cls, self.logw = pose, cls, logw
+        self._bookkeeping(view, det_boxes, det_scores)
+        self._t_prev = view.time
+        self._frame += 1
+
+    def _resample(self) -> None:
+        """Systematic resampling of every object's particles at once (Algorithm 1, line 1)."""
+        N, M = self.cls.shape
+        w = torch.softmax(self.logw, -1)
+        cdf = w.cumsum(-1)
+        cdf[:, -1] = 1.0
+        u = (torch.rand(N, 1) + torch.arange(M)[None]) / M
+        idx = torch.searchsorted(cdf, u).clamp(max=M - 1)
+        self.pose = torch.gather(self.pose, 1, idx[..., None].expand(N, M, 6))
+        self.cls = torch.gather(self.cls, 1, idx)
+        self.logw = torch.zeros(N, M)
+
+    def p_stay(self, dt: Tensor, mu: Tensor) -> Tensor:
+        """``p(u_stay, dt) = r1 + r2 exp(-dt / mu)`` (eq. 4.3). Shapes broadcast."""
+        return self.config.r1 + self.config.r2 * torch.exp(-dt / mu)
+
+    def _model(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor) -> tuple[Tensor, Tensor]:
+        """Prediction ``phi_p`` as sample sites, measurement and context as factor sites.
+
+        :returns: the new particles, pose [N, M, 6] and class [N, M]
+        """
+        cfg, ct = self.config, self.classes
+        N, M = self.cls.shape
+        C = len(ct.names)
+        prev_pose, prev_cls = self.pose, self.cls
+        size_prev = ct.size[prev_cls].reshape(N * M, 3)
+        _, was_in_view = project_boxes(prev_pose.reshape(N * M, 6), size_prev, view, cfg.max_range)
+        was_in_view = was_in_view.reshape(N, M)
+        best_pose, best_cls = self._best()
+        supporters = ct.support[best_cls][None, :] & ~torch.eye(N, dtype=torch.bool)  # [N, N]
+        has_support = supporters.any(-1)
+        dt_now = torch.as_tensor(view.time) - self.last_seen
+        dt_prev = torch.as_tensor(self._t_prev) - self.last_seen
+        mu = ct.mu[prev_cls]  # [N, M]
+        p_move = (1 - self.p_stay(dt_now[:, None], mu) / self.p_stay(dt_prev[:, None], mu)).clamp(0, 1)
+        p_move = torch.where(was_in_view | ~has_support[:, None], torch.zeros_like(p_move), p_move)
+        support_probs = torch.where(supporters, 1.0, 0.0) + (~has_support)[:, None] * 1.0
+        class_probs = self.score_sum / self.score_sum.sum(-1, keepdim=True).clamp(min=1e-9)
+        class_probs = 0.98 * class_probs + 0.02 / C
+        sigma = torch.tensor([cfg.sigma_pos] * 3 + [cfg.sigma_rot * 0.1] * 2 + [cfg.sigma_rot])
+        assigned, _, _ = self._associate(view, det_boxes, det_scores)
+
+        with pyro.plate("objects", N, dim=-2), pyro.plate("particles", M, dim=-1):
+            move = pyro.sample("move", dist.Bernoulli(p_move)).bool()
+            target = pyro.sample("support", dist.Categorical(support_probs[:, None, :].expand(N, M, N)))
+            spot = pyro.sample("spot", dist.Uniform(-0.45, 0.45).expand([N, M, 2]).to_event(1))
+            noise = pyro.sample("noise", dist.Normal(torch.zeros(6), sigma).expand([N, M, 6]).to_event(1))
+            redraw = pyro.sample("redraw", dist.Bernoulli(torch.full((N, M), cfg.class_jitter))).bool()
+            drawn = pyro.sample("class", dist.Categorical(class_probs[:, None, :].expand(N, M, C)))
+
+            cls = torch.where(redraw, drawn, prev_cls)
+            pose = prev_pose + noise
+            # u_move: onto the support region of object `target` (its top, or a container's inside)
+            t_pose, t_cls = best_pose[target], best_cls[target]  # [N, M, 6], [N, M]
+            t_size = ct.size[t_cls]
+            cy, sy = t_pose[..., 5].cos(), t_pose[..., 5].sin()
+            ox, oy = spot[..., 0] * t_size[..., 0], spot[..., 1] * t_size[..., 1]
+            moved = torch.stack(
+                [
+                    t_pose[..., 0] + cy * ox - sy * oy,
+                    t_pose[..., 1] + sy * ox + cy * oy,
+                    torch.where(ct.container[t_cls], t_pose[..., 2] + 0.01, t_pose[..., 2] + t_size[..., 2]),
+                    torch.zeros_like(ox),
+                    torch.zeros_like(ox),
+                    prev_pose[..., 5] + noise[..., 5] * 50,
+                ],
+                -1,
+            )
+            pose = torch.where(move[..., None], moved, pose)
+            pose = torch.cat([pose[..., :3], torch.remainder(pose[..., 3:] + math.pi, 2 * math.pi) - math.pi], -1)
+
+            log_m = self._measurement(view, pose, cls, det_boxes, det_scores, assigned)
+            pyro.factor("measurement", log_m)
+            if cfg.use_context and N > 1:
+                pyro.factor("context", self._context(pose, cls, best_pose, best_cls))
+        return pose, cls
+
+    def _associate(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """Detections to objects, each detection to at most one object: by the IoU of the boxes
+        (of the weighted mean particle box, or the weighted mean over the particles' boxes),
+        among the objects whose class belief is compatible with the detection's scores.
+
+        :returns: assigned [N, D] bool, explained [D] bool (a detection some object accounts
+            for, so that it starts no track), in_view [N] bool
+        """
+        cfg, ct = self.config, self.classes
+        N, M = self.cls.shape
+        D = det_boxes.shape[0]
+        boxes, vis = project_boxes(self.pose.reshape(N * M, 6), ct.size[self.cls].reshape(N * M, 3), view, cfg.max_range)
+        boxes, vis = boxes.reshape(N, M, 4), vis.reshape(N, M)
+        w = torch.softmax(self.logw, -1) * vis
+        in_view = w.sum(-1) > 0.5 * torch.softmax(self.logw, -1).sum(-1)
+        mean_box = (w[..., None] * boxes).sum(1) / w.sum(-1, keepdim=True).clamp(min=1e-9)
+        if D == 0 or N == 0:
+            return torch.zeros(N, D, dtype=torch.bool), torch.zeros(D, dtype=torch.bool), in_view
+        part_iou = iou(boxes.reshape(N * M, 4), det_boxes).reshape(N, M, D)
+        geo = torch.maximum(iou(mean_box, det_boxes), (w[..., None] * part_iou).sum(1) / w.sum(-1)[:, None].clamp(min=1e-9))
+        belief = torch.zeros(N, len(ct.names)).scatter_add_(1, self.cls, torch.softmax(self.logw, -1))
+        compat = belief @ (det_scores / det_scores.sum(-1, keepdim=True).clamp(min=1e-9)).T  # [N, D]
+        ov = geo * (compat > cfg.assoc_compat) * in_view[:, None]
+        best = (ov * compat).argmax(0)
+        assigned = torch.zeros(N, D, dtype=torch.bool)
+        ok = ov[best, torch.arange(D)] > cfg.assoc_iou
+        assigned[best[ok], torch.arange(D)[ok]] = True
+        part = part_iou.amax(1)
+        ratio = box_area(mean_box)[:, None] / box_area(det_boxes)[None, :].clamp(min=1e-6)
+        nested = (io_min(mean_box, det_boxes) > 0.7) & (ratio > 0.5) & (ratio < 2.0) & in_view[:, None]
+        explained = ok | (part > cfg.explained_iou).any(0) | nested.any(0)
+        return assigned, explained, in_view
+
+    def _measurement(self, view: CameraView, pose: Tensor, cls: Tensor, det_boxes: Tensor, det_scores: Tensor,
+                     assigned: Tensor) -> Tensor:
+        """``log phi_m``: ``log delta`` out of view, ``log(f * sum_k h l)`` over the detections
+        associated with the object, ``log f`` when none is (occluded or missed). Returns [N, M]."""
+        cfg, ct = self.config, self.classes
+        N, M = cls.shape
+        flat_pose, flat_size = pose.reshape(N * M, 6), ct.size[cls].reshape(N * M, 3)
+        boxes, in_view = project_boxes(flat_pose, flat_size, view, cfg.max_range)
+        rendered, observed, hit = render_box_depth(flat_pose, flat_size, boxes, view, cfg.ray_grid)
+        detected = assigned.any(-1)  # [N]
+        occ_cost = torch.where(detected, 1.0, cfg.occlusion_cost)[:, None].expand(N, M).reshape(-1)
+        log_f = depth_log_similarity(rendered, observed, hit, cfg.depth_lambda, cfg.depth_tau, occ_cost).reshape(N, M)
+        if det_boxes.shape[0]:
+            ratio = box_area(boxes)[:, None] / box_area(det_boxes)[None, :].clamp(min=1e-6)
+            agree = torch.minimum(ratio, 1 / ratio.clamp(min=1e-6)).sqrt()
+            l_ = (io_min(boxes, det_boxes) * agree).reshape(N, M, -1)
+            h = det_scores.T[cls]  # [N, M, D]
+            hl = (h * l_ * assigned[:, None, :]).sum(-1)
+        else:
+            hl = torch.zeros(N, M)
+        log_g = torch.where(detected[:, None], log_f + torch.log(hl + cfg.hl_floor), log_f)
+        return torch.where(in_view.reshape(N, M), log_g, torch.full_like(log_g, cfg.log_delta))
+
+    def _neighbours(self, best_pose: Tensor, best_cls: Tensor) -> Tensor:
+        """``Gamma(i)``: objects whose footprint lies within ``neighbour_gap`` of i's. [N, N] bool."""
+        size = self.classes.size[best_cls]
+        radius = 0.5 * size[:, :2].norm(dim=-1)
+        d = torch.cdist(best_pose[:, :2], best_pose[:, :2]) - radius[:, None] - radius[None, :]
+        N = best_pose.shape[0]
+        mature = self.hits >= self.config.mature_hits  # a fresh track is no reliable context yet
+        return (d < self.config.neighbour_gap) & ~torch.eye(N, dtype=torch.bool) & mature[None, :]
+
+    def _context(self, pose: Tensor, cls: Tensor, best_pose: Tensor, best_cls: Tensor) -> Tensor:
+        """``log prod_j phi_c(o_i^(k), o_j*)`` (eq. 4.5), physical terms included. [N, M]."""
+        cfg, ct = self.config, self.classes
+        mask = self._neighbours(best_pose, best_cls)
+        ins_known = self.ins_prec > 0
+        ins_var = cfg.ins_obs_sigma**2 + 1.0 / self.ins_prec.clamp(min=1e-6)
+        log_ctx = context_log_potential(
+            cls, pose, best_cls, best_pose, mask, ct.affinity, self.ins_mean, ins_var, ins_known,
+            cfg.w_cat, cfg.w_ins, cfg.sigma_cat, cfg.floor_cat,
+        )
+        log_phys = physical_log_potential(
+            pose, ct.size[cls], best_pose, ct.size[best_cls], mask, ct.container[best_cls],
+            cfg.sigma_float, cfg.cap_float, cfg.kappa_penetration,
+        )
+        return log_ctx + log_phys
+
+    def _best(self) -> tuple[Tensor, Tensor]:
+        """Each object's most likely particle: pose [N, 6], class [N]."""
+        k = self.logw.argmax(-1)
+        ar = torch.arange(self.num_objects)
+        return self.pose[ar, k], self.cls[ar, k]
+
+    # ----------------------------------------------------------------- tracks (4.4)
+    def _bookkeeping(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor) -> None:
+        """Per-object detection statistics; tentative tracks; new objects from old tracks."""
+        cfg = self.config
+        N = self.num_objects
+        D = det_boxes.shape[0]
+        explained = torch.zeros(D, dtype=torch.bool)
+        if N:
+            assigned, explained, in_view = self._associate(view, det_boxes, det_scores)
+            detected = assigned.any(-1)
+            if D:
+                owner = assigned.float().argmax(0)
+                take = assigned.any(0)
+                self.score_sum.index_add_(0, owner[take], det_scores[take])
+            self.in_view_frames += in_view.float()
+            self.hits += (detected & in_view).float()
+            self.last_seen = torch.where(in_view, torch.as_tensor(view.time), self.last_seen)
+        # tentative tracks from unexplained detections (association by IoU across frames)
+        fresh = [d for d in range(D) if not bool(explained[d])]
+        keep: list[_Tentative] = [t for t in self._tentative if self._frame - t.last <= 1]
+        if fresh:
+            boxes = det_boxes[fresh]
+            used: set[int] = set()
+            for tent in keep:
+                ov = iou(tent.box[None], boxes)[0]
+                if used:
+                    ov[list(used)] = 0
+                j = int(ov.argmax())
+                if float(ov[j]) > cfg.assoc_iou:
+                    used.add(j)
+                    d = fresh[j]
+                    tent.box, tent.frames, tent.last = det_boxes[d], tent.frames + 1, self._frame
+                    tent.scores = tent.scores + det_scores[d]
+                    tent.points.append(_centre_point(view, det_boxes[d]))
+            for j, d in enumerate(fresh):
+                if j not in used:
+                    keep.append(_Tentative(det_boxes[d], det_scores[d].clone(), 1, self._frame, [_centre_point(view, det_boxes[d])]))
+        self._tentative = []
+        for tent in keep:
+            if tent.frames >= cfg.track_min_frames and tent.last == self._frame:
+                self._start_track(view, tent)
+            else:
+                self._tentative.append(tent)
+
+    def _start_track(self, view: CameraView, tent: _Tentative) -> None:
+        """Initial particles (4.4): class from the score vector, pose around the box's 3-D points."""
+        ct, M = self.classes, self.config.num_particles
+        points = [p for p in tent.points if torch.isfinite(p).all()]
+        if not points:
+            return
+        C = len(ct.names)
+        probs = tent.scores / tent.scores.sum().clamp(min=1e-9)
+        probs = 0.98 * probs + 0.02 / C
+        cls = torch.multinomial(probs, M, replacement=True)
+        centre = points[-1]
+        cam = view.T_world_cam[:3, 3].float()
+        ray = centre - cam
+        ray_h = torch.stack([ray[0], ray[1]]) / ray[:2].norm().clamp(min=1e-6)
+        size = ct.size[cls]
+        depth = torch.rand(M) * 0.5 * size[:, :2].amax(-1)
+        x = centre[0] + ray_h[0] * depth + 0.02 * torch.randn(M)
+        y = centre[1] + ray_h[1] * depth + 0.02 * torch.randn(M)
+        z = (centre[2] - torch.rand(M) * size[:, 2]).clamp(min=0.0)
+        yaw = (torch.rand(M) * 2 - 1) * math.pi
+        pose = torch.stack([x, y, z, torch.zeros(M), torch.zeros(M), yaw], -1)
+        n = self.num_objects
+        self.cls = torch.cat([self.cls, cls[None]])
+        self.pose = torch.cat([self.pose, pose[None]])
+        self.logw = torch.cat([self.logw, torch.zeros(1, M)])
+        self.score_sum = torch.cat([self.score_sum, tent.scores[None]])
+        self.last_seen = torch.cat([self.last_seen, torch.tensor([view.time])])
+        self.hits = torch.cat([self.hits, torch.tensor([float(tent.frames)])])
+        self.in_view_frames = torch.cat([self.in_view_frames, torch.tensor([float(tent.frames)])])
+        mean = torch.zeros(n + 1, n + 1, 3)
+        prec = torch.zeros(n + 1, n + 1)
+        mean[:n, :n], prec[:n, :n] = self.ins_mean, self.ins_prec
+        self.ins_mean, self.ins_prec = mean, prec
+        self.tracks.append(f"track_{n}")
+
+    # ----------------------------------------------------------------- across visits
+    def end_visit(self) -> None:
+        """Bayesian (Normal-Normal) update of ``phi_ins`` with the offsets between neighbours."""
+        if self.num_objects < 2:
+            return
+        best_pose, best_cls = self._best()
+        mask = self._neighbours(best_pose, best_cls).float()
+        offset = best_pose[:, None, :3] - best_pose[None, :, :3]
+        obs_prec = 1.0 / self.config.ins_obs_sigma**2
+        new_prec = self.ins_prec + mask * obs_prec
+        upd = (self.ins_prec[..., None] * self.ins_mean + (mask * obs_prec)[..., None] * offset) / new_prec.clamp(min=1e-9)[..., None]
+        self.ins_mean = torch.where(mask[..., None] > 0, upd, self.ins_mean)
+        self.ins_prec = new_prec
+
+    # ----------------------------------------------------------------- output
+    def estimates(self) -> list[MapObject]:
+        """The semantic map: per object the class belief (weight per class), the MAP class and
+        the weighted mean pose of that class's particles (circular mean for angles)."""
+        out: list[MapObject] = []
+        names = self.classes.names
+        C = len(names)
+        for i in range(self.num_objects):
+            w = torch.softmax(self.logw[i], -1)
+            belief = torch.zeros(C).index_add_(0, self.cls[i], w)
+            c = int(belief.argmax())
+            wc = w * (self.cls[i] == c)
+            wc = wc / wc.sum().clamp(min=1e-12)
+            pos = (wc[:, None] * self.pose[i, :, :3]).sum(0)
+            ang = torch.atan2((wc[:, None] * self.pose[i, :, 3:].sin()).sum(0), (wc[:, None] * self.pose[i, :, 3:].cos()).sum(0))
+            pose = tuple(float(v) for v in torch.cat([pos, ang]))
+            top = torch.nonzero(belief > 0.01).flatten().tolist()
+            out.append(
+                MapObject(
+                    track=self.tracks[i], cls=names[c],
+                    class_belief={names[j]: round(float(belief[j]), 4) for j in sorted(top, key=lambda j: -float(belief[j]))},
+                    pose=pose,  # type: ignore[arg-type]
+                    size=tuple(float(v) for v in self.classes.size[c]),  # type: ignore[arg-type]
+                    existence=float((self.hits[i] + 1) / (self.in_view_frames[i] + 2)),
+                    last_seen=float(self.last_seen[i]),
+                )
+            )
+        return out
+
+
+def _centre_point(view: CameraView, box: Tensor) -> Tensor:
+    """Median 3-D point (world) of the middle third of a box in the depth image. [3]."""
+    u0, v0, u1, v1 = (float(b) for b in box)
+    du, dv = (u1 - u0) / 3, (v1 - v0) / 3
+    ua, ub = int(max(0, u0 + du)), int(min(view.width, max(u0 + du + 1, u1 - du)))
+    va, vb = int(max(0, v0 + dv)), int(min(view.height, max(v0 + dv + 1, v1 - dv)))
+    patch = view.depth[va:vb, ua:ub].float()
+    if patch.numel() == 0:
+        return torch.full((3,), float("nan"))
+    vv, uu = torch.meshgrid(torch.arange(va, vb), torch.arange(ua, ub), indexing="ij")
+    ok = torch.isfinite(patch) & (patch > 0)
+    if not ok.any():
+        return torch.full((3,), float("nan"))
+    z = patch[ok]
+    K = view.K.float()
+    x = (uu[ok].float() + 0.5 - K[0, 2]) / K[0, 0] * z
+    y = (vv[ok].float() + 0.5 - K[1, 2]) / K[1, 1] * z
+    cam = torch.stack([x, y, z], -1).median(0).values
+    T = view.T_world_cam.float()
+    return T[:3, :3] @ cam + T[:3, 3]
+
+
+def camera_view(frame: object) -> CameraView:
+    """A :class:`CameraView` from a sim-sense ``Frame`` (depth, intrinsics, T_world_cam, time)."""
+    intr = frame.intrinsics  # type: ignore[attr-defined]
+    K = torch.tensor(np.asarray(intr.K(), dtype=np.float32))
+    return CameraView(
+        depth=torch.as_tensor(np.asarray(frame.depth, dtype=np.float32)),  # type: ignore[attr-defined]
+        K=K,
+        T_world_cam=torch.as_tensor(np.asarray(frame.T_world_cam, dtype=np.float32)),  # type: ignore[attr-defined]
+        time=float(frame.time),  # type: ignore[attr-defined]
+    )
+
+
+def detections_tensors(detections: Sequence[object], num_classes: int) -> tuple[Tensor, Tensor]:
+    """Boxes [D, 4] and score vectors [D, C] from sim-sense ``Detection`` objects."""
+    if not detections:
+        return torch.zeros(0, 4), torch.zeros(0, num_classes)
+    boxes = torch.tensor([list(d.box) for d in detections], dtype=torch.float32)  # type: ignore[attr-defined]
+    scores = torch.tensor(np.stack([np.asarray(d.scores, dtype=np.float32) for d in detections]))  # type: ignore[attr-defined]
+    return boxes, scores

@@ -1,0 +1,316 @@
+"""The potentials of CT-Map (seed 4.3): geometry, measurement and context, all batched.
+
+Every function works on whole particle sets at once: ``N`` objects x ``M`` particles are
+flattened to ``P = N * M`` where that is convenient, never looped over in Python.
+
+Object frames follow the project convention: a pose ``(x, y, z, roll, pitch, yaw)`` puts
+the frame at the centre of the bottom face of the bounding box; the box spans
+``[-sx/2, sx/2] x [-sy/2, sy/2] x [0, sz]`` in that frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """One camera frame as tensors: what every potential needs from an RGB-D observation.
+
+    :param Tensor depth: shape [H, W], metres along the optical axis, ``inf`` where none
+    :param Tensor K: shape [3, 3] intrinsics
+    :param Tensor T_world_cam: shape [4, 4] (optical frame: z forward, x right, y down)
+    """
+
+    depth: Tensor
+    K: Tensor
+    T_world_cam: Tensor
+    time: float
+
+    @property
+    def height(self) -> int:
+        return int(self.depth.shape[0])
+
+    @property
+    def width(self) -> int:
+        return int(self.depth.shape[1])
+
+
+def rotation_matrices(rpy: Tensor) -> Tensor:
+    """Extrinsic XYZ Euler angles to rotation matrices, ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    :param Tensor rpy: shape [..., 3]
+    :returns: shape [..., 3, 3]
+    """
+    r, p, y = rpy.unbind(-1)
+    cr, sr, cp, sp, cy, sy = r.cos(), r.sin(), p.cos(), p.sin(), y.cos(), y.sin()
+    row0 = torch.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1)
+    row1 = torch.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1)
+    row2 = torch.stack([-sp, cp * sr, cp * cr], -1)
+    return torch.stack([row0, row1, row2], -2)
+
+
+_UNIT_CORNERS = torch.tensor(
+    [[sx, sy, sz] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5) for sz in (0.0, 1.0)]
+)
+
+
+def box_corners(pose: Tensor, size: Tensor) -> Tensor:
+    """The 8 corners of oriented boxes in the world.
+
+    :param Tensor pose: shape [P, 6]
+    :param Tensor size: shape [P, 3]
+    :returns: shape [P, 8, 3]
+    """
+    local = _UNIT_CORNERS.to(pose) * size[:, None, :]
+    R = rotation_matrices(pose[:, 3:])
+    return torch.einsum("pij,pkj->pki", R, local) + pose[:, None, :3]
+
+
+def project_boxes(pose: Tensor, size: Tensor, view: CameraView, max_range: float = 6.0) -> tuple[Tensor, Tensor]:
+    """Minimum enclosing image boxes ``b(o, x_t)`` of projected objects (seed 4.3.2).
+
+    :param Tensor pose: shape [P, 6]
+    :param Tensor size: shape [P, 3]
+    :returns: boxes shape [P, 4] (u0, v0, u1, v1) clipped to the image, and in_view shape [P]
+        (centre in front of the camera, within ``max_range`` and the box inside the image)
+    """
+    corners = box_corners(pose, size)
+    T = view.T_world_cam.to(pose)
+    R_cw = T[:3, :3].T
+    cam = torch.einsum("ij,pkj->pki", R_cw, corners - T[:3, 3])
+    z = cam[..., 2].clamp(min=0.05)
+    K = view.K.to(pose)
+    u = K[0, 0] * cam[..., 0] / z + K[0, 2]
+    v = K[1, 1] * cam[..., 1] / z + K[1, 2]
+    W, H = float(view.width), float(view.height)
+    boxes = torch.stack(
+        [u.amin(1).clamp(0, W), v.amin(1).clamp(0, H), u.amax(1).clamp(0, W), v.amax(1).clamp(0, H)], -1
+    )
+    centre = cam.mean(1)
+    in_view = (
+        (centre[:, 2] > 0.1)
+        & (centre[:, 2] < max_range)
+        & (boxes[:, 2] - boxes[:, 0] > 1.0)
+        & (boxes[:, 3] - boxes[:, 1] > 1.0)
+    )
+    return boxes, in_view
+
+
+def box_area(b: Tensor) -> Tensor:
+    """:param Tensor b: shape [..., 4] -> shape [...]"""
+    return (b[..., 2] - b[..., 0]).clamp(min=0) * (b[..., 3] - b[..., 1]).clamp(min=0)
+
+
+def box_intersection(a: Tensor, b: Tensor) -> Tensor:
+    """Pairwise intersection areas. :param a: [P, 4] :param b: [D, 4] :returns: [P, D]"""
+    lt = torch.maximum(a[:, None, :2], b[None, :, :2])
+    rb = torch.minimum(a[:, None, 2:], b[None, :, 2:])
+    wh = (rb - lt).clamp(min=0)
+    return wh[..., 0] * wh[..., 1]
+
+
+def io_min(a: Tensor, b: Tensor) -> Tensor:
+    """Intersection over minimum area, the function ``l`` of seed 4.3.2.
+
+    :param Tensor a: shape [P, 4]
+    :param Tensor b: shape [D, 4]
+    :returns: shape [P, D] in [0, 1]
+    """
+    inter = box_intersection(a, b)
+    smaller = torch.minimum(box_area(a)[:, None], box_area(b)[None, :]).clamp(min=1e-6)
+    return inter / smaller
+
+
+def iou(a: Tensor, b: Tensor) -> Tensor:
+    """Intersection over union. :param a: [P, 4] :param b: [D, 4] :returns: [P, D]"""
+    inter = box_intersection(a, b)
+    union = box_area(a)[:, None] + box_area(b)[None, :] - inter
+    return inter / union.clamp(min=1e-6)
+
+
+def render_box_depth(pose: Tensor, size: Tensor, boxes: Tensor, view: CameraView, grid: int) -> tuple[Tensor, Tensor, Tensor]:
+    """Ray-cast each particle's box on a ``grid x grid`` pixel lattice over its image box.
+
+    Slab intersection of camera rays with the oriented box; the ray direction has unit
+    optical-axis component, so the entry parameter is the rendered depth.
+
+    :param Tensor pose: shape [P, 6]
+    :param Tensor size: shape [P, 3]
+    :param Tensor boxes: shape [P, 4] image boxes of the particles
+    :returns: rendered depth [P, G*G] (``inf`` where the ray misses), observed depth
+        [P, G*G] at the same pixels, and hit mask [P, G*G]
+    """
+    P = pose.shape[0]
+    steps = (torch.arange(grid, dtype=pose.dtype) + 0.5) / grid
+    su, sv = torch.meshgrid(steps, steps, indexing="xy")
+    su, sv = su.reshape(-1), sv.reshape(-1)
+    u = boxes[:, 0:1] + su[None] * (boxes[:, 2:3] - boxes[:, 0:1])
+    v = boxes[:, 1:2] + sv[None] * (boxes[:, 3:4] - boxes[:, 1:2])
+    H, W = view.height, view.width
+    ui = u.long().clamp(0, W - 1)
+    vi = v.long().clamp(0, H - 1)
+    observed = view.depth.to(pose)[vi, ui]
+    K = view.K.to(pose)
+    d_cam = torch.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], torch.ones_like(u)], -1)
+    T = view.T_world_cam.to(pose)
+    d_world = d_cam @ T[:3, :3].T  # [P, R, 3]
+    R_b = rotation_matrices(pose[:, 3:])  # [P, 3, 3]
+    origin = torch.einsum("pji,pj->pi", R_b, T[:3, 3][None] - pose[:, :3])  # [P, 3]
+    d_local = torch.einsum("pji,prj->pri", R_b, d_world)
+    d_local = torch.where(d_local.abs() < 1e-9, torch.full_like(d_local, 1e-9), d_local)
+    lo = torch.stack([-size[:, 0] / 2, -size[:, 1] / 2, torch.zeros(P, dtype=pose.dtype)], -1)
+    hi = torch.stack([size[:, 0] / 2, size[:, 1] / 2, size[:, 2]], -1)
+    t1 = (lo[:, None] - origin[:, None]) / d_local
+    t2 = (hi[:, None] - origin[:, None]) / d_local
+    tmin = torch.minimum(t1, t2).amax(-1)
+    tmax = torch.maximum(t1, t2).amin(-1)
+    hit = (tmax >= tmin) & (tmax > 0.05)
+    rendered = torch.where(hit, tmin.clamp(min=0.05), torch.full_like(tmin, float("inf")))
+    return rendered, observed, hit
+
+
+def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: float, tau: float,
+                         occlusion_cost: Tensor | float = 0.25) -> Tensor:
+    """``log f = -lambda d`` (eq. 4.6), ``d`` the mean squared depth difference over the rays
+    that hit the hypothesised object, truncated at ``tau`` metres; a surface seen in front of
+    the hypothesis (an occluder) costs ``occlusion_cost * tau^2`` instead (per particle [P]
+    or one number): small for an object believed occluded, 1 for one the detector sees.
+
+    :param Tensor rendered: shape [P, R]
+    :param Tensor observed: shape [P, R]
+    :param Tensor hit: shape [P, R]
+    :returns: shape [P]
+    """
+    obs = torch.where(torch.isfinite(observed), observed, torch.full_like(observed, 1e3))
+    diff = obs - torch.where(hit, rendered, obs)
+    err = diff.clamp(min=-tau, max=tau) ** 2
+    occluded = diff < -tau
+    occ = torch.as_tensor(occlusion_cost, dtype=err.dtype).reshape(-1, 1) * (tau * tau)
+    err = torch.where(occluded, occ.expand_as(err), err)
+    n_hit = hit.sum(-1)
+    d = (err * hit).sum(-1) / n_hit.clamp(min=1)
+    d = torch.where(n_hit > 0, d, torch.full_like(d, tau * tau))
+    return -lam * d
+
+
+def footprint_overlap(pose_a: Tensor, size_a: Tensor, pose_b: Tensor, size_b: Tensor) -> Tensor:
+    """Axis-aligned overlap (x, y, z extents) of the world boxes of a against b.
+
+    Boxes are replaced by their world-axis-aligned hulls (rotation about z widens them).
+
+    :param Tensor pose_a: shape [A, 6]
+    :param Tensor pose_b: shape [B, 6]
+    :returns: overlap lengths shape [A, B, 3]
+    """
+    def extents(pose: Tensor, size: Tensor) -> tuple[Tensor, Tensor]:
+        c, s = pose[:, 5].cos().abs(), pose[:, 5].sin().abs()
+        hx = 0.5 * (c * size[:, 0] + s * size[:, 1])
+        hy = 0.5 * (s * size[:, 0] + c * size[:, 1])
+        lo = torch.stack([pose[:, 0] - hx, pose[:, 1] - hy, pose[:, 2]], -1)
+        hi = torch.stack([pose[:, 0] + hx, pose[:, 1] + hy, pose[:, 2] + size[:, 2]], -1)
+        return lo, hi
+
+    lo_a, hi_a = extents(pose_a, size_a)
+    lo_b, hi_b = extents(pose_b, size_b)
+    return (torch.minimum(hi_a[:, None], hi_b[None]) - torch.maximum(lo_a[:, None], lo_b[None])).clamp(min=0)
+
+
+def physical_log_potential(
+    pose: Tensor, size: Tensor, nb_pose: Tensor, nb_size: Tensor, nb_mask: Tensor,
+    nb_container: Tensor, sigma_float: float, cap_float: float, kappa: float,
+) -> Tensor:
+    """The physical part of ``phi_cat`` (seed 4.3.3): no interpenetration, no floating.
+
+    Floating: the gap between a particle's bottom and the nearest support under it (the floor
+    z = 0, a neighbour's top, or a container's inside bottom) is scored by a Gaussian,
+    truncated at ``cap_float`` so that an object whose supporter is not mapped yet is not
+    pulled down. Interpenetration: the overlap volume over the smaller volume, squared.
+
+    :param Tensor pose: shape [N, M, 6] particles
+    :param Tensor size: shape [N, M, 3]
+    :param Tensor nb_pose: shape [N, 6] each object's best particle
+    :param Tensor nb_size: shape [N, 3]
+    :param Tensor nb_mask: shape [N, N] bool, True where j is a neighbour of i (i != j)
+    :param Tensor nb_container: shape [N] bool, neighbour j is a container
+    :returns: log potential shape [N, M]
+    """
+    N, M, _ = pose.shape
+    flat_p, flat_s = pose.reshape(N * M, 6), size.reshape(N * M, 3)
+    ov = footprint_overlap(flat_p, flat_s, nb_pose, nb_size).reshape(N, M, N, 3)
+    vol = ov.prod(-1)
+    vmin = torch.minimum(flat_s.prod(-1).reshape(N, M, 1), nb_size.prod(-1)[None, None, :]).clamp(min=1e-6)
+    container = nb_container[None, None, :]
+    frac = torch.where(container, torch.zeros_like(vol), (vol / vmin).clamp(max=1.0))
+    penetration = (frac * nb_mask[:, None, :]).sum(-1)
+    # floating: supports whose footprint overlaps the particle's
+    under = (ov[..., 0] > 0) & (ov[..., 1] > 0) & nb_mask[:, None, :]
+    top = nb_pose[:, 2] + nb_size[:, 2]
+    support_z = torch.where(nb_container, nb_pose[:, 2] + 0.01, top)[None, None, :].expand(N, M, N)
+    gaps = torch.where(under, (pose[..., 2:3] - support_z).abs(), torch.full_like(support_z, 1e3))
+    gap = torch.minimum(gaps.amin(-1), pose[..., 2].abs()).clamp(max=cap_float)
+    return -0.5 * (gap / sigma_float) ** 2 - kappa * penetration**2
+
+
+def category_affinity(categories: list[tuple[str, ...]]) -> Tensor:
+    """Category co-occurrence between classes from the ontology (seed 4.3.3, ``phi_cat``).
+
+    Affinity of two classes is the Jaccard overlap of their ancestor-category sets (the class
+    itself not included; a class with no category is its own), so Shampoo and Soap (both
+    toiletries) score high and Shampoo and Milk low.
+
+    :returns: shape [C, C] in [0, 1]
+    """
+    C = len(categories)
+    counts: dict[str, int] = {}
+    for cats in categories:
+        for c in set(cats):
+            counts[c] = counts.get(c, 0) + 1
+    # a root every other class shares ("Thing") says nothing about co-occurrence
+    sets = [{c for c in cats if counts[c] <= max(2, C // 2)} for cats in categories]
+    A = torch.zeros(C, C)
+    for a in range(C):
+        for b in range(C):
+            union = sets[a] | sets[b]
+            A[a, b] = len(sets[a] & sets[b]) / len(union) if union else 0.0
+    return A
+
+
+def context_log_potential(
+    cls: Tensor, pose: Tensor, nb_cls: Tensor, nb_pose: Tensor, nb_mask: Tensor,
+    affinity: Tensor, ins_mean: Tensor, ins_var: Tensor, ins_known: Tensor,
+    w_cat: float, w_ins: float, sigma_cat: float, floor_cat: float,
+) -> Tensor:
+    """``sum_j log(w1 phi_cat + w2 phi_ins)`` against each neighbour's best particle (eq. 4.5).
+
+    ``phi_cat`` is a Gaussian in the horizontal distance whose height is the category
+    affinity of the two classes (plus a floor); ``phi_ins`` a Gaussian over the learnt offset
+    between the two instances (Bayesian updates across visits), 0.5 while not learnt yet.
+
+    :param Tensor cls: shape [N, M] long
+    :param Tensor pose: shape [N, M, 6]
+    :param Tensor nb_cls: shape [N] long
+    :param Tensor nb_pose: shape [N, 6]
+    :param Tensor nb_mask: shape [N, N] bool
+    :param Tensor affinity: shape [C, C]
+    :param Tensor ins_mean: shape [N, N, 3] learnt mean offset o_i - o_j
+    :param Tensor ins_var: shape [N, N] predictive variance (m^2) of that offset
+    :param Tensor ins_known: shape [N, N] bool
+    :returns: shape [N, M]
+    """
+    offset = pose[:, :, None, :3] - nb_pose[None, None, :, :3]  # [N, M, N, 3]
+    dxy2 = (offset[..., :2] ** 2).sum(-1)
+    A = affinity[cls[:, :, None], nb_cls[None, None, :]]  # [N, M, N]
+    phi_cat = floor_cat + (1 - floor_cat) * A * torch.exp(-0.5 * dxy2 / sigma_cat**2)
+    d2 = ((offset - ins_mean[:, None]) ** 2).sum(-1)
+    phi_ins = torch.where(
+        ins_known[:, None], torch.exp(-0.5 * d2 / ins_var[:, None].clamp(min=1e-4)), torch.full_like(d2, 0.5)
+    )
+    log_phi = torch.log(w_cat * phi_cat + w_ins * phi_ins)
+    # mean over the neighbours (a geometric mean of the potentials): clutter does not let the
+    # context outvote the detector by sheer number of neighbours
+    n = nb_mask.sum(-1).clamp(min=1)[:, None]
+    return (log_phi * nb_mask[:, None, :]).sum(-1) / n
