@@ -42,15 +42,18 @@ DEFAULT_CONFUSIONS: tuple[tuple[str, str, float], ...] = (
     ("Bowl", "Loofah", 0.15),
     ("Coke", "Sprite", 0.15),
     ("Cup", "Mug", 0.10),
-    ("Apple", "Orange", 0.10),
-    ("Book", "Laptop", 0.05),
-    ("TVRemote", "CellPhone", 0.10),
-    ("Ketchup", "Mustard", 0.10),
+    ("Cereal", "CrackerBox", 0.10),
+    ("Fork", "Spoon", 0.10),
+    ("Knife", "Fork", 0.05),
+    ("Pringles", "Coke", 0.05),
+    ("DVD", "TVRemote", 0.05),
+    ("Table", "Desk", 0.10),
+    ("CoffeeTable", "Table", 0.05),
 )
 
 #: how much of the convex hull of a shape's projection its pixels fill when unoccluded
 DEFAULT_FILL: tuple[tuple[str, float], ...] = (
-    ("table", 0.45), ("chair", 0.45), ("desk", 0.45), ("shelf", 0.6), ("cabinet", 0.9),
+    ("table", 0.45), ("sofa", 0.8), ("cabinet", 0.9), ("sink", 0.9),
 )
 
 
