@@ -105,3 +105,52 @@ def test_astar_is_shortest_on_an_open_floor(box_world) -> None:
     assert 4.0 < path_length(smooth) < 4.3
     assert path_length(path) >= path_length(smooth) - 1e-9
     assert path_length([(0, 0), (3, 4)]) == pytest.approx(5.0) and path_length(None) == 0.0
+
+
+FLAT = """\
+srp_scene: 1
+name: nav_flat
+kind: building
+objects:
+  - {id: table, class: Table, pose: [1.5, 2.6, 0.0, 0.0, 0.0, 0.0]}
+  - {id: cup, class: Cup, on: table}
+  - {id: sofa, class: Sofa, pose: [4.6, 3.3, 0.0, 0.0, 0.0, 0.0]}
+rooms:
+  - {id: kitchen, class: Kitchen, polygon: [[0, 0], [3, 0], [3, 4], [0, 4]]}
+  - {id: lounge, class: Lounge, polygon: [[3, 0], [6, 0], [6, 4], [3, 4]]}
+walls:
+  - {from: [0, 0], to: [6, 0]}
+  - {from: [6, 0], to: [6, 4]}
+  - {from: [6, 4], to: [0, 4]}
+  - {from: [0, 4], to: [0, 0]}
+  - {from: [3, 0], to: [3, 1.5]}
+  - {from: [3, 2.5], to: [3, 4]}
+robot: {pose: [0.8, 0.8, 0.0]}
+"""
+
+
+def test_real_world_route_and_a_held_object_rides_along(tmp_path) -> None:
+    from srp_kb.scene.loader import load_scene
+    from srp_kb.sim.world import World
+
+    path = tmp_path / "flat.yaml"
+    path.write_text(FLAT)
+    with World.from_scene(load_scene(path), seed=1) as world:
+        cid = world.client.id
+        solid = list(world.walls) + [world.bodies["table"], world.bodies["sofa"]]
+        grid = OccupancyGrid.from_world(world)
+        world.held = "cup"       # as if grasped: the cup must keep its place relative to the gripper
+        grip0 = np.array(world.robot.link_pose("gripper_link")[0])
+        cup0 = np.array(p.getBasePositionAndOrientation(world.bodies["cup"], physicsClientId=cid)[0])
+        res = navigate_to(world, (5.0, 1.0, 0.0), grid)
+        assert res.ok, res.reason
+        for px, py, pyaw in res.poses[::4]:
+            world.robot.set_base_pose(px, py, pyaw)
+            for u in solid:
+                assert not p.getClosestPoints(world.robot.body, u, 0.0, physicsClientId=cid), (px, py, u)
+        world.robot.set_base_pose(*res.poses[-1])
+        grip1 = np.array(world.robot.link_pose("gripper_link")[0])
+        cup1 = np.array(p.getBasePositionAndOrientation(world.bodies["cup"], physicsClientId=cid)[0])
+        assert np.linalg.norm(cup1 - grip1) == pytest.approx(np.linalg.norm(cup0 - grip0), abs=1e-6)
+        assert cup1[0] > 3.0                      # it came through the door with the robot
+        assert world.clock.spent["travel"] == pytest.approx(res.path_m / 1.0)

@@ -6,6 +6,7 @@ the limits of the seed's experiments (5.6: 1 m/s, 1.7 rad/s); the world's clock 
 by ``distance / v_max + |turn| / w_max``. The head pans and tilts within its joint limits
 at 1.57 rad/s (reference/fetch_kinematics.md), turning the base in place first when the
 target lies behind the pan range, and raising the torso when the tilt range runs out.
+An object the robot holds (``world.held``) rides along with the gripper.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pybullet as p
+from scipy.spatial.transform import Rotation
 
 from srp_kb.sim.camera import OPTICAL_FRAME, pose_matrix
 from srp_kb.sim.occupancy import OccupancyGrid, Point, path_length
@@ -81,10 +84,34 @@ def navigate_to(world: Any, goal: Sequence[float], grid: OccupancyGrid | None = 
     return _follow(world, waypoints, gyaw, config)
 
 
+class _Carry:
+    """Keeps a held object (``world.held``) fixed to the gripper while the kinematic base moves."""
+
+    def __init__(self, world: Any) -> None:
+        self.world = world
+        held = getattr(world, "held", None)
+        self.uid: int | None = world.bodies.get(held) if held else None
+        if self.uid is not None:
+            cid = world.client.id
+            T_grip = pose_matrix(*world.robot.link_pose("gripper_link"))
+            T_obj = pose_matrix(*p.getBasePositionAndOrientation(self.uid, physicsClientId=cid))
+            self.rel = np.linalg.inv(T_grip) @ T_obj
+
+    def set_base(self, x: float, y: float, yaw: float) -> None:
+        self.world.robot.set_base_pose(x, y, yaw)
+        if self.uid is None:
+            return
+        cid = self.world.client.id
+        T = pose_matrix(*self.world.robot.link_pose("gripper_link")) @ self.rel
+        quat = Rotation.from_matrix(T[:3, :3]).as_quat()
+        p.resetBasePositionAndOrientation(self.uid, T[:3, 3].tolist(), quat.tolist(), physicsClientId=cid)
+        p.resetBaseVelocity(self.uid, [0, 0, 0], [0, 0, 0], physicsClientId=cid)
+
+
 def _follow(world: Any, waypoints: list[Point], final_yaw: float, cfg: NavConfig) -> NavResult:
     """Turn-then-drive along the waypoints, setting the kinematic base pose in small steps."""
-    robot = world.robot
-    x, y, yaw = (float(v) for v in robot.base_pose())
+    robot = _Carry(world)
+    x, y, yaw = (float(v) for v in world.robot.base_pose())
     poses: list[tuple[float, float, float]] = [(x, y, yaw)]
     dist = turned = 0.0
 
@@ -93,7 +120,7 @@ def _follow(world: Any, waypoints: list[Point], final_yaw: float, cfg: NavConfig
         d = _wrap(target - yaw)
         n = max(1, int(math.ceil(abs(d) / cfg.step_rad)))
         for k in range(1, n + 1):
-            robot.set_base_pose(x, y, _wrap(yaw + d * k / n))
+            robot.set_base(x, y, _wrap(yaw + d * k / n))
             poses.append((x, y, _wrap(yaw + d * k / n)))
         yaw = _wrap(yaw + d)
         turned += abs(d)
@@ -107,7 +134,7 @@ def _follow(world: Any, waypoints: list[Point], final_yaw: float, cfg: NavConfig
         x0, y0 = x, y
         for k in range(1, n + 1):
             px, py = x0 + (wx - x0) * k / n, y0 + (wy - y0) * k / n
-            robot.set_base_pose(px, py, yaw)
+            robot.set_base(px, py, yaw)
             poses.append((px, py, yaw))
         x, y = wx, wy
         dist += seg
@@ -170,7 +197,7 @@ def look_at(world: Any, point: Sequence[float], config: NavConfig = NavConfig())
     x, y, yaw = (float(v) for v in robot.base_pose())
     bearing = _wrap(math.atan2(target[1] - y, target[0] - x) - yaw)
     if abs(bearing) > cfg.pan_limits[1] - 0.1:
-        robot.set_base_pose(x, y, _wrap(yaw + bearing))
+        _Carry(world).set_base(x, y, _wrap(yaw + bearing))
         t_turn = abs(bearing) / cfg.w_max
         world.clock.advance(t_turn, "turn")
         duration += t_turn
