@@ -21,10 +21,10 @@ from srp_kb.errors import InputError
 MAX_REQUEST_CHARS = 300
 
 _POLITE_PREFIX = re.compile(
-    r"^(?:(?:hey|hi|hello|ok|okay|so|now|and|then|robot|fetch|srp)\b[\s,]*)*"
+    r"^(?:(?:hey|hi|hello|ok|okay|so|now|and|then|robot|srp|fetch robot)\b[\s,]*)*"
     r"(?:(?:please|kindly|pls|plz)\s+)?"
     r"(?:(?:could|can|would|will|won't|wouldn't)\s+(?:you|u)\s+(?:please\s+|kindly\s+)?)?"
-    r"(?:(?:i\s+(?:want|need|would\s+like|'d\s+like|d\s+like)\s+(?:you\s+)?to)\s+)?"
+    r"(?:(?:i\s+(?:want|need|would\s+like)|i'd\s+like|id\s+like)\s+(?:you\s+)?to\s+)?"
     r"(?:(?:please|kindly|pls|plz)\s+)?"
     r"(?:go\s+and\s+|go\s+ahead\s+and\s+|try\s+and\s+)?"
 )
