@@ -31,10 +31,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
+from scipy.spatial import ConvexHull, QhullError
 from scipy.spatial.transform import Rotation
-from shapely.geometry import MultiPoint
 
-from srp_kb.sim.camera import Frame, Intrinsics, project, to_camera
+from srp_kb.sim.camera import Frame, Intrinsics, to_camera
 
 #: look-alike pairs and the rate at which the first is labelled as the second (and back)
 DEFAULT_CONFUSIONS: tuple[tuple[str, str, float], ...] = (
@@ -162,9 +163,11 @@ def silhouette_area(shape: str, pose: Sequence[float], size: Sequence[float], in
     if (pc[:, 2] <= 0.05).all():
         return 0.0
     pc[:, 2] = np.maximum(pc[:, 2], 0.05)
-    uv = project(pc @ np.eye(3), intr, np.eye(4))
-    hull = MultiPoint([tuple(q) for q in uv]).convex_hull
-    return float(hull.area)
+    uv = np.stack([intr.fx * pc[:, 0] / pc[:, 2] + intr.cx, intr.fy * pc[:, 1] / pc[:, 2] + intr.cy], axis=1)
+    try:
+        return float(ConvexHull(uv).volume)      # a 2-D hull's "volume" is its area
+    except QhullError:                           # degenerate (all points on a line)
+        return 0.0
 
 
 class Detector:
@@ -188,19 +191,21 @@ class Detector:
     # -- step 1: the mask --------------------------------------------------------------
     def visible(self, frame: Frame, world: Any) -> list[VisibleObject]:
         """Per scene object seen in ``frame.seg``: pixel box, pixel count, visible fraction, distance."""
-        seg = frame.seg
-        uids, counts = np.unique(seg[seg >= 0], return_counts=True)
+        labels = frame.seg.astype(np.int32) + 1          # 0 = background
+        counts = np.bincount(labels.ravel())
+        slices = ndimage.find_objects(labels)            # bounding slices of labels 1..max
         states = {s.id: s for s in world.object_states()}
         cam = frame.T_world_cam[:3, 3]
         out: list[VisibleObject] = []
-        for uid, n in zip(uids.tolist(), counts.tolist(), strict=True):
+        for uid in (np.nonzero(counts[1:])[0]).tolist():
             oid = world.id_of_body(int(uid))
             if oid is None or oid not in states:
                 continue
+            n = int(counts[uid + 1])
             st = states[oid]
             info = self.catalog.get(st.cls)
-            vs, us = np.nonzero(seg == uid)
-            box = (float(us.min()), float(vs.min()), float(us.max() + 1), float(vs.max() + 1))
+            rs, cs = slices[uid]
+            box = (float(cs.start), float(rs.start), float(cs.stop), float(rs.stop))
             area = silhouette_area(info.shape, st.pose, st.size, frame.intrinsics, frame.T_world_cam)
             expected = area * self._fill.get(info.shape, 1.0)
             vis = float(min(1.0, n / expected)) if expected > 0 else 1.0
