@@ -8,10 +8,12 @@ import time
 import numpy as np
 import pybullet as p
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, box
 
 from srp_kb.sim.navigation import navigate_to
-from srp_kb.sim.occupancy import OccupancyGrid, path_length
+from srp_kb.sim.occupancy import GridConfig, OccupancyGrid, path_length
 
 WALLS = [((0, 0), (6, 0)), ((6, 0), (6, 4)), ((6, 4), (0, 4)), ((0, 4), (0, 0)),
          # a dividing wall at x = 3 with a 1 m door between y = 1.5 and y = 2.5
@@ -154,3 +156,26 @@ def test_real_world_route_and_a_held_object_rides_along(tmp_path) -> None:
         assert np.linalg.norm(cup1 - grip1) == pytest.approx(np.linalg.norm(cup0 - grip0), abs=1e-6)
         assert cup1[0] > 3.0                      # it came through the door with the robot
         assert world.clock.spent["travel"] == pytest.approx(res.path_m / 1.0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.floats(0.5, 5.5), st.floats(0.5, 3.5), st.floats(0.1, 1.2), st.floats(0.1, 1.2)),
+                min_size=0, max_size=6))
+def test_astar_paths_stay_free_whatever_the_clutter(boxes) -> None:
+    obstacles = [box(x - w / 2, y - h / 2, x + w / 2, y + h / 2) for x, y, w, h in boxes]
+    grid = OccupancyGrid.from_obstacles(obstacles, GridConfig(margin=0.5), extra_points=[(0, 0), (6, 4)])
+    start, goal = (0.0, 0.0), (6.0, 4.0)
+    path = grid.astar(start, goal)
+    if not (grid.free(*start) and grid.free(*goal)):
+        assert path is None
+        return
+    assert (path is not None) == grid.reachable(start, goal)
+    if path is None:
+        return
+    smooth = grid.smooth(path)
+    for a, b in zip(smooth, smooth[1:], strict=False):
+        assert grid.line_free(a, b)
+        for t in np.linspace(0, 1, 20):
+            q = Point(a[0] * (1 - t) + b[0] * t, a[1] * (1 - t) + b[1] * t)
+            assert all(o.distance(q) >= 0.30 - 1e-6 for o in obstacles)
+    assert path_length(smooth) >= math.dist(start, goal) - 1e-9
