@@ -16,7 +16,7 @@ Shapes and their exact part geometry are documented in :mod:`srp_kb.scene.shapes
 :func:`shape_parts` gives the parts of a class at a size, the same for pybullet and for
 the DIGEST depth renderer.
 
-Graspable: every movable tabletop class is at most 0.09 m across along one horizontal
+Graspable: every movable tabletop class is at most 0.095 m across along one horizontal
 axis so that the Fetch gripper (0.10 m opening) closes on it; plates are therefore
 0.20 x 0.09 m sandwich plates, bowls 0.095 m dessert bowls and spoons 0.075 m coffee
 spoons (they fit in the bowl). ``ClassInfo.graspable`` says so.

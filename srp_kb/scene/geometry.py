@@ -7,6 +7,7 @@ frame at the centre of the bottom face of the bounding box; boxes span
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -19,7 +20,23 @@ _UNIT = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (
 
 
 def rotation(pose: Sequence[float]) -> np.ndarray:
-    """The 3x3 world rotation of ``pose`` (roll, pitch, yaw extrinsic XYZ)."""
+    """The 3x3 world rotation of ``pose``: Rz(yaw) Ry(pitch) Rx(roll).
+
+    Equal to ``Rotation.from_euler("xyz", [roll, pitch, yaw]).as_matrix()`` (extrinsic
+    XYZ), written out because it is called in tight loops.
+    """
+    cr, sr = math.cos(pose[3]), math.sin(pose[3])
+    cp, sp = math.cos(pose[4]), math.sin(pose[4])
+    cy, sy = math.cos(pose[5]), math.sin(pose[5])
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+def rotation_scipy(pose: Sequence[float]) -> np.ndarray:
+    """The same rotation through scipy (a reference for tests)."""
     return Rotation.from_euler("xyz", [pose[3], pose[4], pose[5]]).as_matrix()
 
 
@@ -73,14 +90,10 @@ def penetration_depth(a: tuple[np.ndarray, np.ndarray, np.ndarray],
     """
     ca, ra, ha = a
     cb, rb, hb = b
-    axes = [ra[:, i] for i in range(3)] + [rb[:, i] for i in range(3)]
-    for i in range(3):
-        for j in range(3):
-            cross = np.cross(ra[:, i], rb[:, j])
-            norm = np.linalg.norm(cross)
-            if norm > 1e-9:
-                axes.append(cross / norm)
-    ax = np.array(axes)  # [K, 3]
+    cross = np.cross(ra.T[:, None, :], rb.T[None, :, :]).reshape(9, 3)
+    norm = np.sqrt((cross * cross).sum(axis=1))
+    keep = norm > 1e-9
+    ax = np.concatenate([ra.T, rb.T, cross[keep] / norm[keep, None]])  # [K, 3]
     d = np.abs(ax @ (cb - ca))
     rad_a = np.abs(ax @ ra) @ ha
     rad_b = np.abs(ax @ rb) @ hb

@@ -17,6 +17,7 @@ import numpy as np
 from srp_kb.scene.catalog import Catalog
 from srp_kb.scene.geometry import obb_corners, part_boxes, penetration_depth, rotation
 from srp_kb.scene.model import Pose6, SceneObject
+from srp_kb.scene.shapes import SupportArea
 
 GRID = 0.01
 CLEARANCE = 0.01
@@ -57,6 +58,15 @@ def _to_frame(pose: Pose6, points: np.ndarray) -> np.ndarray:
     return (points - np.asarray(pose[:3])) @ rotation(pose)
 
 
+def _region(frame: Pose6, area: SupportArea, z1: float) -> tuple[np.ndarray, np.ndarray]:
+    """World axis-aligned bounds of the space above a support area (up to ``z1``)."""
+    (cu, cv), (hu, hv) = area.centre, area.half
+    local = np.array([[cu + a * hu, cv + b * hv, z] for a in (-1, 1) for b in (-1, 1)
+                      for z in (area.height, z1)])
+    world = local @ rotation(frame).T + np.asarray(frame[:3])
+    return world.min(axis=0) - 0.05, world.max(axis=0) + 0.05
+
+
 def _upright(pose: Pose6) -> bool:
     return abs(pose[3]) < 1e-6 and abs(pose[4]) < 1e-6
 
@@ -71,12 +81,16 @@ def _candidates(area_half: float, half: float, centre: float, clearance: float) 
 
 
 def _obstacle_bounds(placed: Iterable[SceneObject], skip: tuple[str, ...], frame: Pose6,
+                     region: tuple[np.ndarray, np.ndarray],
                      catalog: Catalog) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """Axis-aligned bounds, in ``frame``, of every part of the placed objects (hollow shapes)."""
     signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
     for other in placed:
         if other.id in skip:
             continue
+        corners = obb_corners(other.pose, other.size)
+        if (np.any(corners.min(axis=0) > region[1]) or np.any(corners.max(axis=0) < region[0])):
+            continue  # nowhere near the support area
         for centre, axes, half in part_boxes(other.pose, catalog.shape_parts(other.cls, other.size)):
             corners = centre + (signs * half) @ axes.T  # [8, 3]
             local = _to_frame(frame, corners)
@@ -108,10 +122,17 @@ def place_on(obj: SceneObject, size: Sequence[float], support: SceneObject, rela
         ok = np.ones(len(cand), dtype=bool)
         if area.radius is not None:
             cu, cv = area.centre
-            corner = np.hypot(np.abs(cand[:, 0] - cu) + hx, np.abs(cand[:, 1] - cv) + hy)
-            ok &= corner <= area.radius - WALL_CLEARANCE
+            if catalog.get(obj.cls).shape in ("cylinder", "bowl"):  # round in a round cavity
+                reach = np.hypot(cand[:, 0] - cu, cand[:, 1] - cv) + min(hx, hy)
+            else:
+                reach = np.hypot(np.abs(cand[:, 0] - cu) + hx, np.abs(cand[:, 1] - cv) + hy)
+            ok &= reach <= area.radius - WALL_CLEARANCE
+            if not ok.any():
+                raise PlacementError(obj.id, f"does not fit {relation} '{support.id}' "
+                                     f"(inner radius {area.radius:.3g} m)")
         z0, z1 = area.height, area.height + sz
-        for lo, hi in _obstacle_bounds(placed, (obj.id, support.id), sp, catalog):
+        region = _region(sp, area, z1)
+        for lo, hi in _obstacle_bounds(placed, (obj.id, support.id), sp, region, catalog):
             if hi[2] <= z0 + 1e-3 or lo[2] >= z1 - 1e-3:
                 continue
             sep_u = (cand[:, 0] + hx + CLEARANCE <= lo[0]) | (cand[:, 0] - hx - CLEARANCE >= hi[0])
