@@ -37,7 +37,7 @@ def test_grid_inflates_walls_and_furniture(box_world) -> None:
     assert grid.resolution == 0.05 and grid.robot_radius == 0.30
     assert not grid.free(1.5, 2.0)             # in the table
     assert not grid.free(1.5, 1.15)            # 0.25 m from the table's edge
-    assert grid.free(1.5, 1.0)                 # 0.40 m from it
+    assert grid.free(1.5, 0.95)                # 0.45 m from it
     assert not grid.free(3.0, 0.7) and grid.free(3.0, 2.0)   # wall / door
     # every free cell centre is at least the robot radius from the true geometry
     H, W = grid.shape

@@ -3,9 +3,9 @@
 Obstacles are the scene's walls (segments thickened to ``wall_thickness``) and the
 footprints of everything standing on the floor (the bottom within ``floor_tolerance`` of
 z = 0: furniture, boxes on the floor), from the world's ground-truth object states. The
-grid is 0.05 m by default; a cell is free for the robot when its centre is more than
-``robot_radius`` (0.30 m, the Fetch costmap's) from every obstacle cell (a Euclidean
-distance transform). A* is 8-connected with the octile heuristic and no corner cutting;
+grid is 0.05 m by default; a cell is free for the robot when every point in it is at least
+``robot_radius`` (0.30 m, the Fetch costmap's) from every obstacle (a Euclidean distance
+transform to the occupied cells, less a cell diagonal for the discretisation). A* is 8-connected with the octile heuristic and no corner cutting;
 a connectivity check first makes an unreachable goal a quick ``None``.
 """
 
@@ -69,7 +69,10 @@ class OccupancyGrid:
         self.obstacles = list(obstacles)
         clearance = ndimage.distance_transform_edt(~self.occupied) * self.resolution
         self.clearance: np.ndarray = clearance
-        self.free_mask: np.ndarray = clearance > self.robot_radius
+        # a point of a free cell is then at least robot_radius from every obstacle point: a
+        # point is within half a cell diagonal h of its cell centre, an obstacle point within h
+        # of an occupied cell centre, so the true gap is at least clearance - 2 h
+        self.free_mask: np.ndarray = clearance > self.robot_radius + _SQRT2 * self.resolution
         self._labels, _ = ndimage.label(self.free_mask, structure=np.ones((3, 3), dtype=int))
 
     # -- construction ------------------------------------------------------------------
