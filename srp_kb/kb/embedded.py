@@ -94,6 +94,7 @@ class EmbeddedBackend:
     def close(self) -> None:
         if not self._closed:
             self._closed = True
+            self.store = None  # type: ignore[assignment]  # drop our reference: frees the lock
             _release(self.path)
 
     def _check_writable(self) -> None:

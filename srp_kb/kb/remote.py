@@ -22,7 +22,7 @@ from rdflib import BNode, Graph, Literal, URIRef
 
 from srp_kb.errors import KBError
 from srp_kb.kb.queries import QueryResult, Term
-from srp_kb.kb.terms import sparql_prefixes
+from srp_kb.kb.terms import PREFIXES, sparql_prefixes
 
 TIMEOUT_S = 60.0
 
@@ -144,15 +144,21 @@ class RemoteBackend:
         self.update("DROP ALL")
 
     def export_turtle(self, path: Path) -> None:
-        g = self.graph()
-        g.serialize(destination=str(path), format="turtle")
+        """CONSTRUCT everything as N-Triples, write Turtle with pyoxigraph (exact lexical forms)."""
+        import pyoxigraph as ox
+
+        _, body = self._post(
+            self.query_url, "CONSTRUCT { ?s ?p ?o } WHERE { ?s ?p ?o }", "application/sparql-query",
+            "application/n-triples",
+        )
+        mem = ox.Store()
+        mem.load(body, format=ox.RdfFormat.N_TRIPLES, to_graph=ox.DefaultGraph())
+        mem.dump(str(path), format=ox.RdfFormat.TURTLE, from_graph=ox.DefaultGraph(), prefixes=PREFIXES)
 
     def graph(self) -> Graph:
         """A local rdflib Graph copy of the server's default graph."""
         res = self.query("CONSTRUCT { ?s ?p ?o } WHERE { ?s ?p ?o }")
         g = Graph()
-        from srp_kb.kb.terms import PREFIXES
-
         for p, iri in PREFIXES.items():
             g.bind(p, iri)
         for t in res.triples:
