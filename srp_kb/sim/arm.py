@@ -1,0 +1,274 @@
+"""Arm kinematics and motion of the Fetch: IK with joint limits (torso included), verified by
+forward kinematics on a shadow copy of the robot, and joint-space moves executed by stepping
+the physics under position control within the joint velocity limits."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pybullet as p
+from scipy.spatial.transform import Rotation
+
+from srp_kb.sim.client import SimClient
+from srp_kb.sim.fetch import ARM_JOINTS, Fetch
+
+if TYPE_CHECKING:
+    from srp_kb.sim.world import World
+
+#: the IK chain: torso then the seven arm joints
+CHAIN: tuple[str, ...] = ("torso_lift_joint", *ARM_JOINTS)
+#: a pose with the gripper pointing down over the front of the robot (null-space rest pose)
+READY: tuple[float, ...] = (0.30, 0.0, 0.45, 0.0, 1.70, 0.0, 1.0, 0.0)
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """IK and motion settings."""
+
+    pos_tol: float = 0.006      # m, FK check of an IK solution
+    ang_tol: float = 0.06       # rad
+    restarts: int = 6
+    speed_scale: float = 0.7    # fraction of each joint's velocity limit used
+    min_duration: float = 0.15  # s
+    track_tol: float = 0.03     # rad / m, final tracking error allowed
+    settle_time: float = 0.5    # s of extra steps to converge
+
+
+def top_down(yaw: float) -> np.ndarray:
+    """Quaternion (xyzw) of gripper_link with its x (approach) axis pointing down, rotated ``yaw``
+    about the world z axis (the fingers close along the rotated y axis)."""
+    return Rotation.from_euler("ZY", [yaw, math.pi / 2]).as_quat()
+
+
+def quat_angle(a: np.ndarray, b: np.ndarray) -> float:
+    """Rotation angle (rad) between two unit quaternions."""
+    d = abs(float(np.dot(a, b)))
+    return 2.0 * math.acos(min(1.0, d))
+
+
+class ArmIK:
+    """IK for gripper_link over :data:`CHAIN` on a shadow Fetch in its own DIRECT client.
+
+    ``solve`` returns joint values [8] inside the limits whose FK lands within
+    ``pos_tol`` / ``ang_tol`` of the target, or None.
+    """
+
+    def __init__(self, robot: Fetch, config: ArmConfig | None = None, seed: int = 0) -> None:
+        self.config = config or ArmConfig()
+        self.client = SimClient()
+        self.shadow = Fetch(self.client)
+        self.real = robot
+        self.rng = np.random.default_rng(seed)
+        dofs = self.shadow.movable
+        self._dof_names = [j.name for j in dofs]
+        self._chain_pos = [self._dof_names.index(n) for n in CHAIN]
+        self._infos = [self.shadow.joints[n] for n in CHAIN]
+        self._dof_index = [j.index for j in dofs]
+        self._bounded = np.array([i.bounded for i in self._infos])
+        self._lower = np.array([i.lower if i.bounded else -np.inf for i in self._infos])
+        self._upper = np.array([i.upper if i.bounded else np.inf for i in self._infos])
+
+    def close(self) -> None:
+        self.client.close()
+
+    def _clamp(self, q: np.ndarray) -> np.ndarray:
+        return np.where(self._bounded, np.clip(q, self._lower, self._upper), q)
+
+    def _set(self, q: np.ndarray) -> None:
+        for info, v in zip(self._infos, q, strict=True):
+            p.resetJointState(self.shadow.body, info.index, float(v), physicsClientId=self.client.id)
+
+    def fk(self, q: np.ndarray, base: tuple[float, float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """gripper_link pose (pos [3], quat [4]) at chain values ``q`` [8]."""
+        if base is not None:
+            self.shadow.set_base_pose(*base)
+        self._set(q)
+        return self.shadow.link_pose("gripper_link")
+
+    def _pybullet_seed(self, pos: np.ndarray, quat: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """pybullet's own (limit-free) IK from ``start``, clamped: a good first seed."""
+        self._set(start)
+        sol = p.calculateInverseKinematics(
+            self.shadow.body, self.shadow.gripper_link, pos.tolist(), list(map(float, quat)),
+            maxNumIterations=100, residualThreshold=1e-4, physicsClientId=self.client.id)
+        return self._clamp(np.array(sol, dtype=float)[self._chain_pos])
+
+    def seeds(self, current: np.ndarray) -> list[np.ndarray]:
+        out = [current.copy(), np.array(READY)]
+        for _ in range(self.config.restarts - 2):
+            q = np.array(READY) + self.rng.normal(0.0, 0.5, size=len(CHAIN))
+            q[0] = self.rng.uniform(0.0, 0.38)
+            out.append(self._clamp(q))
+        return out
+
+    def _jacobian(self, local: list[float]) -> np.ndarray:
+        """[6, 8] Jacobian of gripper_link (linear; angular) over the chain at the shadow's state."""
+        q_all = [s[0] for s in p.getJointStates(self.shadow.body, self._dof_index, physicsClientId=self.client.id)]
+        zero = [0.0] * len(q_all)
+        lin, ang = p.calculateJacobian(self.shadow.body, self.shadow.gripper_link, local, q_all, zero, zero,
+                                       physicsClientId=self.client.id)
+        return np.vstack([np.asarray(lin)[:, self._chain_pos], np.asarray(ang)[:, self._chain_pos]])
+
+    def solve(self, pos: np.ndarray, quat: np.ndarray, base: tuple[float, float, float] | None = None,
+              current: np.ndarray | None = None) -> np.ndarray | None:
+        """Joint values [8] reaching gripper pose (pos, quat) from ``base`` (x, y, yaw), or None.
+
+        Damped least squares, dq = J^T (J J^T + lambda^2 I)^-1 e, clamped to the joint limits
+        after every step, with a small null-space pull towards the seed; several seeds.
+        """
+        cfg = self.config
+        base = base if base is not None else self.real.base_pose()
+        self.shadow.set_base_pose(*base)
+        cur = current if current is not None else self.real.joint_positions(CHAIN)
+        pos = np.asarray(pos, dtype=float)
+        r_target = Rotation.from_quat(np.asarray(quat, dtype=float))
+        st = p.getLinkState(self.shadow.body, self.shadow.gripper_link, physicsClientId=self.client.id)
+        local = Rotation.from_quat(st[1]).inv().apply(np.asarray(st[4]) - np.asarray(st[0])).tolist()
+        best: tuple[float, np.ndarray] | None = None
+        lam2 = 0.02**2
+        q_t = r_target.as_quat()
+        n = len(CHAIN)
+        eye6 = np.eye(6)
+        seeds = [self._pybullet_seed(pos, q_t, cur), self._pybullet_seed(pos, q_t, np.array(READY)),
+                 *self.seeds(cur)]
+        tries_after_success = 1
+        for seed in seeds:
+            if best is not None:
+                if tries_after_success == 0:
+                    break
+                tries_after_success -= 1
+            q = seed.copy()
+            best_err, since = math.inf, 0
+            for _ in range(150):
+                fpos, fq = self.fk(q)
+                e = np.concatenate([pos - fpos, _rot_error(q_t, fq)])
+                if np.linalg.norm(e[:3]) < cfg.pos_tol / 3 and np.linalg.norm(e[3:]) < cfg.ang_tol / 3:
+                    break
+                err = float(np.linalg.norm(e[:3]) + 0.2 * np.linalg.norm(e[3:]))
+                best_err, since = (err, 0) if err < best_err - 1e-4 else (best_err, since + 1)
+                if since > 12:  # stuck (a limit or out of reach)
+                    break
+                jac = self._jacobian(local)
+                free = np.ones(n, dtype=bool)
+                pull = 0.02 * (seed - q)
+                for _pass in range(3):  # active set: joints pushed past a limit drop out
+                    jf = jac * free
+                    z = pull * free
+                    sol = np.linalg.solve(jf @ jf.T + lam2 * eye6, np.stack([e, jf @ z], axis=1))
+                    dq = jf.T @ sol[:, 0] + z - jf.T @ sol[:, 1]  # task step + null-space pull
+                    nxt = q + dq
+                    over = self._bounded & ((nxt < self._lower) | (nxt > self._upper))
+                    if not over.any():
+                        break
+                    free &= ~over
+                step = float(np.abs(dq).max())
+                if step > 0.4:
+                    dq *= 0.4 / step
+                q = self._clamp(q + dq)
+            fpos, fq = self.fk(q)
+            if np.linalg.norm(fpos - pos) < cfg.pos_tol and quat_angle(fq, q_t) < cfg.ang_tol:
+                cost = float(np.abs(q - cur).sum())
+                if best is None or cost < best[0]:
+                    best = (cost, q)
+                if cost < 1.5:
+                    break
+        return None if best is None else best[1]
+
+
+def _rot_error(q_target: np.ndarray, q_now: np.ndarray) -> np.ndarray:
+    """Rotation vector (world frame) taking orientation ``q_now`` to ``q_target`` (xyzw)."""
+    x1, y1, z1, w1 = q_target
+    x2, y2, z2, w2 = -q_now[0], -q_now[1], -q_now[2], q_now[3]  # conjugate
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    v = np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                  w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                  w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    if w < 0:
+        v, w = -v, -w
+    norm = float(np.linalg.norm(v))
+    return v * (2.0 * math.atan2(norm, w) / norm) if norm > 1e-12 else 2.0 * v
+
+
+def ik_of(world: World) -> ArmIK:
+    """The world's IK solver (created on first use, closed with the world)."""
+    ik = getattr(world, "_arm_ik", None)
+    if ik is None:
+        ik = ArmIK(world.robot, seed=world.seed)
+        world._arm_ik = ik
+        world.on_close(ik.close)
+    return ik
+
+
+def _unwrap(q_target: np.ndarray, q_now: np.ndarray, robot: Fetch) -> np.ndarray:
+    out = q_target.copy()
+    for k, name in enumerate(CHAIN):
+        if not robot.joints[name].bounded:
+            out[k] = q_now[k] + (q_target[k] - q_now[k] + math.pi) % (2 * math.pi) - math.pi
+    return out
+
+
+def move_chain(world: World, q_target: np.ndarray, config: ArmConfig | None = None,
+               what: str = "arm") -> tuple[bool, float]:
+    """Move torso + arm to ``q_target`` [8] by stepping the physics along a smooth joint-space
+    path whose speed keeps every joint within its velocity limit; the clock advances by the
+    motion time. Returns (reached, simulated seconds)."""
+    cfg = config or ArmConfig()
+    robot = world.robot
+    dt = world.client.time_step
+    q0 = robot.joint_positions(CHAIN)
+    q1 = _unwrap(np.asarray(q_target, dtype=float), q0, robot)
+    vmax = np.array([robot.joints[n].velocity for n in CHAIN]) * cfg.speed_scale
+    dq = q1 - q0
+    # a cubic time law peaks at 1.5x the mean speed
+    duration = max(cfg.min_duration, float(np.max(1.5 * np.abs(dq) / vmax)))
+    steps = max(1, math.ceil(duration / dt))
+    for k in range(1, steps + 1):
+        s = k / steps
+        blend = 3 * s * s - 2 * s * s * s
+        robot.command(dict(zip(CHAIN, (q0 + dq * blend).tolist(), strict=True)))
+        world.step(1)
+    extra = 0
+    for _ in range(int(cfg.settle_time / dt)):
+        err = np.abs(robot.joint_positions(CHAIN) - q1).max()
+        if err < cfg.track_tol / 3:
+            break
+        world.step(1)
+        extra += 1
+    t = (steps + extra) * dt
+    world.clock.advance(t, what)
+    err = float(np.abs(robot.joint_positions(CHAIN) - q1).max())
+    return err < cfg.track_tol, t
+
+
+def move_gripper(world: World, opening: float, force: float | None = None, max_time: float = 1.5,
+                 contact_body: int | None = None) -> tuple[bool, float]:
+    """Drive the fingers to ``opening`` (stepping, clock advanced). With ``contact_body`` stop as
+    soon as both finger links touch that body and returns whether they did."""
+    robot = world.robot
+    dt = world.client.time_step
+    robot.set_gripper(opening, force=force)
+    steps = 0
+    touched = False
+    still = 0
+    last = robot.gripper_opening()
+    while steps * dt < max_time:
+        world.step(1)
+        steps += 1
+        now = robot.gripper_opening()
+        if contact_body is not None and all(
+            p.getContactPoints(robot.body, contact_body, linkIndexA=f, physicsClientId=world.client.id)
+            for f in robot.finger_links
+        ):
+            touched = True
+            still = still + 1 if abs(now - last) < 1e-4 else 0
+            if still >= 5:
+                break
+        elif abs(now - opening) < 2e-3:
+            break
+        last = now
+    t = steps * dt
+    world.clock.advance(t, "gripper")
+    return touched if contact_body is not None else abs(robot.gripper_opening() - opening) < 5e-3, t
