@@ -83,6 +83,9 @@ def test_bad_input_is_exit_2(cli, scenes, tmp_path: Path) -> None:
     res = cli("sim", "show", scenes["tabletop"], "--out", tmp_path / "x.jpg")
     assert res.code == 2 and ".png" in res.err
     assert not (tmp_path / "x.png").exists()
+    (tmp_path / "plain").write_text("a file, not a folder")
+    res = cli("sim", "show", scenes["tabletop"], "--out", tmp_path / "plain" / "x.png")
+    assert res.code == 2 and "cannot write" in res.err
 
 
 def test_map_drawing_with_particles_and_a_path(tmp_path: Path) -> None:

@@ -189,5 +189,8 @@ def show_scene(scene_path: Path | str, out: Path | str, *, seed: int = 0, gui: b
         frame = Camera(world, width, height).capture()
         detections = Detector(seed=seed).detect(frame, world)
         reach = 2.0 if scene.kind == "tabletop" else 5.0
-        save_picture(out, frame, detections, scene, states=states, robot_pose=world.robot.base_pose(), reach=reach)
+        try:
+            save_picture(out, frame, detections, scene, states=states, robot_pose=world.robot.base_pose(), reach=reach)
+        except OSError as exc:
+            raise InputError(f"cannot write --out '{out}': {exc.strerror or exc}") from exc
     return ShowResult(scene.name, out, detections, what)
