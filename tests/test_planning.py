@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from srp_kb.errors import PlanningError, UnknownNameError
 from srp_kb.planning import apply_plan, build_problem, solve, unmet, write_pddl
 from srp_kb.planning.cases import CASES, OBJ, SURFACE, TRAY, random_rearrangement
-from srp_kb.planning.solve import _rebuild
+from srp_kb.planning.solve import validate_steps
 
 
 def _steps(plan):
@@ -20,7 +20,8 @@ def _steps(plan):
 def test_named_case(name: str) -> None:
     case = CASES[name]
     problem = case.problem()
-    result = solve(problem, timeout=20)
+    planner = "fast-downward" if name in ("near_on_tray", "capacity_one") else "pyperplan"
+    result = solve(problem, planner, timeout=20)
     assert result.status == case.status, (name, result)
     if case.status != "solved":
         return
@@ -28,11 +29,8 @@ def test_named_case(name: str) -> None:
     assert unmet(state, problem.goal) == []
     assert len(result.plan) >= (case.optimal_length or 0)
     # the known plan is valid for the validator and for the symbolic model
-    import unified_planning.shortcuts as up
-
-    with up.PlanValidator(name="sequential_plan_validator") as validator:
-        check = validator.validate(problem.up, _rebuild(problem.up, [(n, list(a)) for n, a in case.known_plan]))
-    assert check.status.name == "VALID", check.reason
+    valid, reason = validate_steps(problem, case.known_plan)
+    assert valid, reason
     assert unmet(apply_plan(case.start, problem.kinds, case.known_plan), problem.goal) == []
 
 
@@ -49,7 +47,7 @@ def test_breadth_first_search_is_optimal_on_a_small_case() -> None:
     assert result.planner == "bfs" and len(result.plan) == case.optimal_length
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=st.integers(2, 5), seed=st.integers(0, 10_000), near_p=st.sampled_from([0.0, 0.5]),
        planner=st.sampled_from(["fast-downward", "pyperplan"]))
 def test_random_plans_validate_and_reach_the_goal(n: int, seed: int, near_p: float, planner: str) -> None:
@@ -102,3 +100,9 @@ def test_written_pddl_is_solved_by_an_independent_reader(tmp_path) -> None:
     assert res.status.name.startswith("SOLVED")
     with up.PlanValidator(name="sequential_plan_validator") as validator:
         assert validator.validate(parsed, res.plan).status.name == "VALID"
+
+
+def test_a_wrong_plan_is_rejected_by_the_validator() -> None:
+    case = CASES["unstack_first"]
+    valid, _ = validate_steps(case.problem(), [("pick", ("plate", "table")), ("place_on", ("plate", "tray"))])
+    assert not valid

@@ -51,13 +51,13 @@ CASES: dict[str, PlanningCase] = {c.name: c for c in [
           known_plan=[], optimal_length=0),
     _case("one_move", {**_TABLE, "cup": ("Cup", OBJ)},
           [("on", "tray", "table"), ("on", "cup", "table")], [("on", "cup", "tray")],
-          known_plan=[("pick", ("cup", "table")), ("place_on", ("cup", "tray", "unbounded"))],
+          known_plan=[("pick", ("cup", "table")), ("place_on", ("cup", "tray"))],
           optimal_length=2),
     _case("unstack_first", {**_TABLE, "plate": ("Plate", OBJ), "cup": ("Cup", OBJ)},
           [("on", "tray", "table"), ("on", "plate", "table"), ("on", "cup", "plate")],
           [("on", "plate", "tray")],
-          known_plan=[("pick", ("cup", "plate")), ("place_on", ("cup", "table", "unbounded")),
-                      ("pick", ("plate", "table")), ("place_on", ("plate", "tray", "unbounded"))],
+          known_plan=[("pick", ("cup", "plate")), ("place_on", ("cup", "table")),
+                      ("pick", ("plate", "table")), ("place_on", ("plate", "tray"))],
           optimal_length=4),
     _case("into_box", {**_TABLE, "box": ("Box", BOX), "coke": ("Coke", OBJ)},
           [("on", "tray", "table"), ("on", "box", "tray"), ("on", "coke", "table")],
@@ -66,21 +66,21 @@ CASES: dict[str, PlanningCase] = {c.name: c for c in [
     _case("near_on_tray", {**_TABLE, "plate": ("Plate", OBJ), "fork": ("Fork", OBJ)},
           [("on", "tray", "table"), ("on", "plate", "table"), ("on", "fork", "table")],
           [("on", "plate", "tray"), ("on", "fork", "tray"), ("near", "fork", "plate")],
-          known_plan=[("pick", ("plate", "table")), ("place_on", ("plate", "tray", "unbounded")),
-                      ("pick", ("fork", "table")), ("place_near", ("fork", "plate", "tray"))],
+          known_plan=[("pick", ("plate", "table")), ("place_on", ("plate", "tray")),
+                      ("pick", ("fork", "table")), ("place_near", ("fork", "plate"))],
           optimal_length=4),
     _case("near_breaks_on_move", {**_TABLE, "plate": ("Plate", OBJ), "fork": ("Fork", OBJ)},
           [("on", "tray", "table"), ("on", "plate", "table"), ("on", "fork", "table"),
            ("near", "fork", "plate")],
           [("on", "plate", "tray"), ("near", "fork", "plate")],
-          known_plan=[("pick", ("plate", "table")), ("place_on", ("plate", "tray", "unbounded")),
-                      ("pick", ("fork", "table")), ("place_near", ("fork", "plate", "tray"))],
+          known_plan=[("pick", ("plate", "table")), ("place_on", ("plate", "tray")),
+                      ("pick", ("fork", "table")), ("place_near", ("fork", "plate"))],
           optimal_length=4),
     _case("tray_carries_nothing", {**_TABLE, "counter": ("Counter", SURFACE), "cup": ("Cup", OBJ)},
           [("on", "tray", "table"), ("on", "cup", "tray")],
           [("on", "tray", "counter"), ("on", "cup", "table")],
-          known_plan=[("pick", ("cup", "tray")), ("place_on", ("cup", "table", "unbounded")),
-                      ("pick", ("tray", "table")), ("place_on", ("tray", "counter", "unbounded"))],
+          known_plan=[("pick", ("cup", "tray")), ("place_on", ("cup", "table")),
+                      ("pick", ("tray", "table")), ("place_on", ("tray", "counter"))],
           optimal_length=4),
     _case("two_cups_any_instance", {**_TABLE, "cup_1": ("Cup", OBJ), "cup_2": ("Cup", OBJ)},
           [("on", "tray", "table"), ("on", "cup_1", "table"), ("on", "cup_2", "tray")],
@@ -104,7 +104,8 @@ def random_rearrangement(
 
     Start: each object on a random surface or stacked on a random clear object; goal: a
     fresh random placement of every object, so most objects must move. With ``near_p``
-    each pair of objects sharing a surface is also near with that probability.
+    objects on a surface are paired (near) with a mate on the same surface with that
+    probability, as a matching.
     """
     rng = np.random.default_rng(seed)
     surfaces = ["table"] + [f"surface_{i}" for i in range(1, n_surfaces)]
@@ -124,11 +125,18 @@ def random_rearrangement(
             else:
                 rel.append(("on", o, surfaces[int(rng.integers(len(surfaces)))]))
             tops.append(o)
-        by_sup = [(b, a) for _, a, b in rel if b in surfaces]
-        for i, (s1, a1) in enumerate(sorted(by_sup)):
-            for s2, a2 in sorted(by_sup)[i + 1:]:
-                if s1 == s2 and rng.random() < near_p:
-                    rel.append(("near", *sorted((a1, a2))))
+        free = [a for _, a, b in sorted(rel) if b in surfaces]
+        for a in free:                       # near pairs: a random matching on each surface
+            mates = [c for c in free if c != a and sup(rel, c) == sup(rel, a)]
+            if mates and rng.random() < near_p:
+                c = mates[int(rng.integers(len(mates)))]
+                free = [x for x in free if x not in (a, c)]
+                rel.append(("near", *sorted((a, c))))
         return sorted(rel)
 
     return PlanningCase(f"random_{n_objects}_{seed}", kinds, classes, placement(), placement())
+
+
+def sup(relations: list[Relation], obj: str) -> str | None:
+    """The supporter of ``obj`` in a relation list."""
+    return next((b for r, a, b in relations if r in ("on", "in") and a == obj), None)

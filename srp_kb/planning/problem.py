@@ -171,13 +171,18 @@ def build_problem(
     goal = [g for g in goal if not (g[0] == "near" and any(
         supporter_kind(kinds_all, goal, x) == "container" for x in g[1:]))]
 
+    goal, dropped = _near_forest(goal)
+    notes += [f"near({a}, {b}) closes a cycle of near goals: expected to follow from its neighbours, not planned"
+              for _, a, b in dropped]
+
     names = sorted(kinds_all)
     problem = Problem(name)
     objs = {n: Object(n, THING) for n in [*names, UNBOUNDED]}
     problem.add_objects(objs.values())
     movable = [n for n in names if kinds_all[n][1]]
-    relatable = [n for n in names if n != GROUND]
-    f = add_domain(problem, objs, movable, relatable)
+    holders = [n for n in movable if kinds_all[n][0] != "object"]
+    relatable = sorted({x for r, a, b in goal if r == "near" for x in (a, b)})
+    f = add_domain(problem, objs, holders, movable, relatable)
     set_init = problem.set_initial_value
     set_init(f["clear"](objs[UNBOUNDED]), True)
     rests_on = defaultdict(list)
@@ -195,6 +200,8 @@ def build_problem(
             set_init(f["gate"](o, objs[UNBOUNDED] if role == "surface" else o), True)
         if mov:
             set_init(f["movable"](o), True)
+            set_init(f["plain" if role == "object" else "holder"](o), True)
+        set_init(f["load"](o, o if n in holders else objs[UNBOUNDED]), True)
         if n != held:
             set_init(f["placed"](o), True)
         if not rests_on.get(n):
@@ -204,13 +211,17 @@ def build_problem(
         rel = "in" if kinds_all[b][0] == "container" else "on"
         set_init(f[rel](objs[a], objs[b]), True)
     for y in movable:
-        for x in names:
+        for x in holders:
             if supporter.get(y) != x:
                 set_init(f["unrests"](objs[y], objs[x]), True)
     for r, a, b in start_rel:
-        if r == "near":
+        if r == "near" and a in relatable and b in relatable:
             set_init(f["near"](objs[a], objs[b]), True)
             set_init(f["near"](objs[b], objs[a]), True)
+    for r, a, b in goal:
+        if r == "near":
+            set_init(f["wanted_near"](objs[a], objs[b]), True)
+            set_init(f["wanted_near"](objs[b], objs[a]), True)
     if held is None:
         set_init(f["handempty"](), True)
     else:
@@ -226,3 +237,31 @@ def supporter_kind(kinds: Mapping[str, Kind], goal: Sequence[Relation], obj: str
         if r in ("on", "in") and a == obj:
             return kinds.get(b, ("object", False))[0]
     return None
+
+
+def _near_forest(goal: Sequence[Relation]) -> tuple[list[Relation], list[Relation]]:
+    """Keep a spanning forest of the goal's near relations (each placement makes one).
+
+    A place_near makes its object near one anchor, so a cycle of near goals (three
+    objects all near each other) cannot be planned edge by edge; the edges closing a
+    cycle are dropped (returned second), in sorted order, by union-find.
+    """
+    parent: dict[str, str] = {}
+
+    def root(x: str) -> str:
+        while parent.setdefault(x, x) != x:
+            x = parent[x]
+        return x
+
+    kept, dropped = [], []
+    for rel in sorted(goal):
+        if rel[0] != "near":
+            kept.append(rel)
+            continue
+        ra, rb = root(rel[1]), root(rel[2])
+        if ra == rb:
+            dropped.append(rel)
+        else:
+            parent[ra] = rb
+            kept.append(rel)
+    return kept, dropped

@@ -8,6 +8,7 @@ unified-planning's sequential plan validator before it is returned.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import time
 from dataclasses import dataclass, field
@@ -18,7 +19,7 @@ from unified_planning.engines import PlanGenerationResultStatus as Status
 from unified_planning.plans import ActionInstance, SequentialPlan
 
 from srp_kb.errors import PlanningError, UnknownNameError
-from srp_kb.planning.domain import REPORTED_ARITY
+from srp_kb.planning.domain import REPORTED_ARITY, REPORTED_NAME
 from srp_kb.planning.problem import PlanningProblem
 
 up.get_environment().credits_stream = None
@@ -92,7 +93,7 @@ def _to_actions(plan: SequentialPlan) -> list[Action]:
     for ai in plan.actions:
         name = ai.action.name
         args = tuple(str(p.object().name) for p in ai.actual_parameters)
-        out.append(Action(name, args[: REPORTED_ARITY.get(name, len(args))], args))
+        out.append(Action(REPORTED_NAME.get(name, name), args[: REPORTED_ARITY.get(name, len(args))], args))
     return out
 
 
@@ -102,6 +103,49 @@ def _rebuild(problem: up.Problem, steps: list[tuple[str, list[str]]]) -> Sequent
         ActionInstance(problem.action(n), tuple(em.ObjectExp(problem.object(a)) for a in args))
         for n, args in steps
     ])
+
+
+def pddl_steps(problem: PlanningProblem, steps: list[tuple[str, tuple[str, ...]]]) -> list[tuple[str, list[str]]]:
+    """CONTRACT-form steps (``place_on(cup, tray)``) -> the PDDL actions with their
+    bookkeeping arguments (gate, support, load token) filled in from the problem."""
+    from srp_kb.planning.domain import GROUND, UNBOUNDED
+    from srp_kb.planning.symbolic import SymbolicState
+
+    kinds = problem.kinds
+    holders = {n for n, (role, mov) in kinds.items() if mov and role != "object"}
+    state = SymbolicState.from_relations(problem.start, kinds, problem.held)
+
+    def load(x: str) -> str:
+        return x if x in holders else UNBOUNDED
+
+    out: list[tuple[str, list[str]]] = []
+    for name, args in steps:
+        a, b = args[:2]
+        if name == "pick":
+            out.append(("pick" if kinds[a][0] == "object" else "pick_holder", [a, b, load(b)]))
+        elif name == "place_on":
+            out.append((name, [a, b, UNBOUNDED if kinds[b][0] == "surface" else b, load(b)]))
+        elif name == "place_in":
+            out.append((name, [a, b, load(b)]))
+        elif name == "place_near":
+            sup = state.support.get(b, ("on", GROUND))[1]
+            out.append((name, [a, b, sup, load(sup)]))
+        else:
+            raise PlanningError(f"unknown action {name}")
+        with contextlib.suppress(PlanningError):     # the validator says what is wrong
+            state.apply(name, (a, b))
+    return out
+
+
+def validate_steps(problem: PlanningProblem, steps: list[tuple[str, tuple[str, ...]]]) -> tuple[bool, str]:
+    """Check CONTRACT-form steps with unified-planning's sequential plan validator."""
+    try:
+        plan = _rebuild(problem.up, pddl_steps(problem, steps))
+    except PlanningError as exc:
+        return False, str(exc)
+    with up.PlanValidator(name="sequential_plan_validator") as validator:
+        check = validator.validate(problem.up, plan)
+    return check.status.name == "VALID", str(check.reason or "")
 
 
 def _child(problem: up.Problem, engine: str, params: dict[str, str], conn) -> None:  # noqa: ANN001
@@ -177,7 +221,9 @@ def solve(
                 raise PlanningError(f"planner {used} returned a plan the validator rejects: {check.reason}")
         return PlanResult("solved", used, _to_actions(plan), elapsed, timeout)
     if status in ("UNSOLVABLE_PROVEN", "UNSOLVABLE_INCOMPLETELY"):
-        proven = status == "UNSOLVABLE_PROVEN"
+        # up-pyperplan reports every failed search as incomplete (it compares the search
+        # function with names); our pyperplan searches (wastar, astar, bfs) are complete
+        proven = status == "UNSOLVABLE_PROVEN" or engine.startswith("pyperplan")
         return PlanResult("unsolvable" if proven else "timeout", used, [], elapsed, timeout,
                           "no plan exists" if proven else "the search gave up without proof")
     if status == "TIMEOUT" or elapsed >= timeout:

@@ -1,0 +1,72 @@
+"""``srp bench planning``: plan time for 5..40-object rearrangements (seed 3.5.3).
+
+Symbolic rearrangements generated from the seed (every object re-placed on a random
+surface or stacked on a random object); the default planner (Fast Downward) against
+breadth-first search (pyperplan's BFS, the kind of STRIPS planner the dissertation used),
+as a ratio. Goal: 40 objects in under 5 s by the default planner. A search that passes
+its limit is reported as a timeout with the limit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from srp_kb.bench.base import BenchOptions, BenchResult, Progress
+from srp_kb.planning import solve
+from srp_kb.planning.cases import random_rearrangement
+from srp_kb.planning.symbolic import apply_plan, unmet
+
+
+@dataclass(frozen=True)
+class PlanningBenchConfig:
+    sizes: tuple[int, ...] = (5, 10, 20, 40)
+    default_planner: str = "fast-downward"
+    baseline_planner: str = "bfs"
+    default_timeout_s: float = 60.0
+    baseline_timeout_s: float = 60.0
+    near_p: float = 0.2
+    goal_s: float = 5.0
+
+
+def run(options: BenchOptions, progress: Progress) -> BenchResult:
+    cfg = PlanningBenchConfig(baseline_timeout_s=10.0 if options.quick else 60.0)
+    rows = []
+    total = len(cfg.sizes) * 2
+    done = 0
+    for n in cfg.sizes:
+        case = random_rearrangement(n, options.seed + n, near_p=cfg.near_p)
+        problem = case.problem()
+        row: dict[str, object] = {"objects": n, "goal_relations": len(problem.goal)}
+        times = {}
+        for key, planner, limit in (("default", cfg.default_planner, cfg.default_timeout_s),
+                                    ("bfs", cfg.baseline_planner, cfg.baseline_timeout_s)):
+            progress(f"{n} objects: {planner}", done, total)
+            res = solve(problem, planner, timeout=limit)
+            done += 1
+            if res.status == "solved":
+                reached = not unmet(apply_plan(case.start, problem.kinds,
+                                               [(a.name, a.args) for a in res.plan]), problem.goal)
+                row[f"{key}_s"] = round(res.time_s, 3)
+                row[f"{key}_plan_len"] = len(res.plan)
+                row[f"{key}_reaches_goal"] = reached
+                times[key] = res.time_s
+            else:
+                row[f"{key}_s"] = f"{res.status} ({limit:g} s)"
+                row[f"{key}_plan_len"] = None
+            if key == "default":
+                row["planner"] = res.planner
+        if "default" in times and "bfs" in times:
+            row["bfs_over_default"] = round(times["bfs"] / max(times["default"], 1e-6), 2)
+        elif "default" in times:
+            row["bfs_over_default"] = f"> {cfg.baseline_timeout_s / max(times['default'], 1e-6):.1f}"
+        rows.append(row)
+    progress("done", total, total)
+    big = next((r for r in rows if r["objects"] == max(cfg.sizes)), None)
+    notes = [f"seeds: seed + n (seed {options.seed}); near relations between objects sharing "
+             f"a surface with p = {cfg.near_p}; time is wall-clock including grounding"]
+    if big is not None:
+        t = big.get("default_s")
+        ok = isinstance(t, float) and t < cfg.goal_s
+        notes.append(f"goal: {max(cfg.sizes)} objects under {cfg.goal_s:g} s by the default planner: "
+                     f"{'met' if ok else 'NOT met'} ({t})")
+    return BenchResult("Planning: default planner vs breadth-first search", rows, [], notes)
