@@ -92,6 +92,8 @@ class Candidate:
     score: float
     box: tuple[float, float, float, float]
     scores: dict[str, float]
+    #: index of the detection it came from
+    detection: int = -1
 
 
 @dataclass
@@ -106,6 +108,8 @@ class EstimatedObject:
     likelihood: float
     candidate: int
     box: tuple[float, float, float, float]
+    #: index of the detection it came from
+    detection: int = -1
     source: str = "digest"
 
 
@@ -144,7 +148,7 @@ def candidates_from(detections: Sequence[Any], classes: Sequence[str] | None = N
         else:
             label, score = str(det.label), float(det.score)
             scores = {label: score}
-        out.append(Candidate(i, label, score, tuple(float(b) for b in det.box), scores))
+        out.append(Candidate(i, label, score, tuple(float(b) for b in det.box), scores, i))
     return out
 
 
@@ -354,7 +358,8 @@ def _estimate_hypothesis(view: _View, candidates: Sequence[Candidate], chosen: t
         pose = centre_to_scene_pose(best.pose.cpu().numpy().astype(float), model.size)
         objects.append(EstimatedObject(
             id=f"{cand.label.lower()}_{len(objects) + 1}", cls=cand.label, pose=pose, size=model.size,
-            class_belief=dict(cand.scores), likelihood=best.log_w, candidate=ci, box=cand.box))
+            class_belief=dict(cand.scores), likelihood=best.log_w, candidate=ci, box=cand.box,
+            detection=cand.detection))
         placed.append((r.primitives(model.parts), pose))
     # score the whole hypothesis over every candidate's box (comparable across hypotheses)
     total = 0.0
@@ -396,7 +401,7 @@ def estimate_scene(frame: Any, detections: Sequence[Any], n_objects: int, config
     skip = {c for c in classes if cat.get(c).is_landmark}
     pyro.set_rng_seed(seed)
     cands = [c for c in candidates_from(detections, classes) if c.label not in skip]
-    cands = [Candidate(k, c.label, c.score, c.box, c.scores) for k, c in enumerate(cands)]
+    cands = [Candidate(k, c.label, c.score, c.box, c.scores, c.detection) for k, c in enumerate(cands)]
     fixed_parts = [(object_model(o.cls, tuple(o.size)).parts, tuple(o.pose), _top(o)) for o in fixed]
     view = _View(frame, cands, fixed_parts, config)
     results = [
