@@ -8,7 +8,8 @@ Two steps, kept apart so that statistics can reuse one rendered frame:
 
 1. :meth:`Detector.visible` reads the mask: per visible scene object its pixel box, its
    visible pixel count, its visible fraction (visible pixels over the area of its
-   unoccluded silhouette, the convex hull of its projected shape, times the shape's fill)
+   unoccluded silhouette inside the image, the convex hull of its projected shape, times
+   the shape's fill; the image border cutting an object off is not occlusion)
    and its distance from the camera.
 2. :meth:`Detector.sample` draws the noise (one ``numpy.random.Generator``):
 
@@ -34,6 +35,8 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 from scipy.spatial.transform import Rotation
+from shapely.geometry import Polygon
+from shapely.geometry import box as shapely_box
 
 from srp_kb.sim.camera import Frame, Intrinsics, to_camera
 
@@ -154,8 +157,10 @@ def _shape_points(shape: str, size: Sequence[float]) -> np.ndarray:
     return corners * np.array([sx, sy, sz])
 
 
-def silhouette_area(shape: str, pose: Sequence[float], size: Sequence[float], intr: Intrinsics, T: np.ndarray) -> float:
-    """Pixel area of the convex hull of the shape's projection (unoccluded, unclipped)."""
+def silhouette_area(shape: str, pose: Sequence[float], size: Sequence[float], intr: Intrinsics, T: np.ndarray,
+                    clip: bool = True) -> float:
+    """Pixel area of the convex hull of the shape's projection, unoccluded; ``clip`` keeps
+    only the part inside the image (being cut by the image border is not occlusion)."""
     pts = _shape_points(shape, size)
     R = Rotation.from_euler("xyz", pose[3:6]).as_matrix()
     world = pts @ R.T + np.asarray(pose[:3], dtype=float)
@@ -165,9 +170,13 @@ def silhouette_area(shape: str, pose: Sequence[float], size: Sequence[float], in
     pc[:, 2] = np.maximum(pc[:, 2], 0.05)
     uv = np.stack([intr.fx * pc[:, 0] / pc[:, 2] + intr.cx, intr.fy * pc[:, 1] / pc[:, 2] + intr.cy], axis=1)
     try:
-        return float(ConvexHull(uv).volume)      # a 2-D hull's "volume" is its area
+        hull = ConvexHull(uv)
     except QhullError:                           # degenerate (all points on a line)
         return 0.0
+    if clip:
+        image = shapely_box(-0.5, -0.5, intr.width - 0.5, intr.height - 0.5)
+        return float(Polygon(uv[hull.vertices]).intersection(image).area)
+    return float(hull.volume)                    # a 2-D hull's "volume" is its area
 
 
 class Detector:
