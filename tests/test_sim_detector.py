@@ -133,3 +133,13 @@ def _intr():
     from srp_kb.sim.camera import Intrinsics
 
     return Intrinsics.from_fov(160, 120)
+
+
+def test_an_object_cut_off_by_the_image_border_counts_as_visible(box_world, fake_catalog) -> None:
+    box_world.robot.set_base_pose(-10.0, 0.0, 0.0)
+    box_world.add_box("sofa", "Sofa", (1.2, 0.8, 0.0), (0.6, 2.0, 1.0))   # its left part is out of view
+    T = look_at_matrix([0.0, 0.0, 0.6], [1.0, 0.0, 0.6])
+    frame = Camera(box_world, 160, 120).capture(T)
+    (obj,) = Detector(DetectorConfig(), fake_catalog, seed=0).visible(frame, box_world)
+    assert obj.box[0] == 0.0                          # touches the left border
+    assert obj.visible == pytest.approx(1.0, abs=0.08)
