@@ -11,14 +11,13 @@ from srp_kb.scene.graph import ObjectState, SceneGraph
 
 
 def graph_table(title: str, objects: Sequence[ObjectState], graph: SceneGraph) -> Table:
-    """One row per object: class, position, yaw, supporter relation, near, room, clear."""
+    """One row per object: class, position, supporter relation, near, room, clear."""
     table = Table(title=title, title_justify="left", header_style="bold")
-    table.add_column("object")
-    table.add_column("class")
-    table.add_column("x y z (m)", justify="right")
-    table.add_column("yaw", justify="right")
-    table.add_column("rests")
-    table.add_column("near")
+    table.add_column("object", no_wrap=True)
+    table.add_column("class", no_wrap=True)
+    table.add_column("x y z (m)", justify="right", no_wrap=True)
+    table.add_column("rests", overflow="fold")
+    table.add_column("near", overflow="fold")
     if graph.rooms:
         table.add_column("room")
     table.add_column("clear", justify="center")
@@ -31,7 +30,7 @@ def graph_table(title: str, objects: Sequence[ObjectState], graph: SceneGraph) -
         else:
             rests[a] = f"{rel} {b}"
     for o in objects:
-        row = [o.id, o.cls, " ".join(f"{v:.3f}" for v in o.pose[:3]), f"{o.pose[5]:.2f}",
+        row = [o.id, o.cls, " ".join(f"{v:.2f}" for v in o.pose[:3]),
                rests.get(o.id, "-"), ", ".join(sorted(near.get(o.id, []))) or "-"]
         if graph.rooms:
             row.append(graph.rooms.get(o.id, "-"))

@@ -282,3 +282,8 @@ def get_catalog() -> Catalog:
     """The catalog of the installed ontology (``ontology_dir()``), read once."""
     root = ontology_dir()
     return read_catalog(root / "srp.ttl", root / "commonsense.ttl")
+
+
+def shape_parts(cls: str, size: tuple[float, float, float] | None = None) -> list[Part]:
+    """The primitive parts of class ``cls`` at ``size`` (its default size if None)."""
+    return get_catalog().shape_parts(cls, size)
