@@ -127,8 +127,12 @@ class SlimFilter:
         cell_p[:, ok] = per_room[:, flat_room[ok]]
         cell_p[cell_p.sum(1) <= 0] = ok.to(torch.float32)
         self._cell_cdf = torch.cumsum(cell_p / cell_p.sum(1, keepdim=True), dim=1)
+        self._area = float(((smap.room >= 0) & ~smap.walls).sum()) * smap.resolution**2
         self.particles = self._sample_rooms(m)
         self.weights = torch.full((n, m), 1.0 / m)
+        self._ctx_parts = self.particles.clone()  # the neighbours the current context was computed on
+        self._ctx_w = self.weights.clone()
+        self._prior_done = False
 
     # ----------------------------------------------------------------- sampling helpers
     def _sample_rooms(self, k: int) -> torch.Tensor:
@@ -245,6 +249,10 @@ class SlimFilter:
         """log prod_j phi_c,B(R_ij) of eq. 5.3 (Algorithm 2, step 6) -> ``[N, M]``.
 
         Evaluated only on the edges (i, j) with 1 - B(R_ij = Disjoint) > threshold, O(E M^2).
+        Each phi_r is a density over o_i given o_j: In / On uniform on o_j's footprint, Contain /
+        Support uniform on o_i's footprint around o_j, Proximity a 2-D Gaussian, Disjoint uniform
+        over the map (the seed's 0/1 indicators and Disjoint = 1 - the rest, normalised by the
+        area each covers, so that B(R_ij = r) puts that share of o_i's mass where r holds).
 
         :param particles: shape ``[N, M, 2]``, o_t^i(k)
         :param prev: shape ``[N, M, 2]``, o_{t-1}^j(l); ``prev_w`` ``[N, M]`` their weights
@@ -258,26 +266,26 @@ class SlimFilter:
         d = (particles[ei].unsqueeze(2) - prev[ej].unsqueeze(1)).abs()  # [E, M, M, 2]
         hj = (self.half[ej] + cfg.footprint_margin).reshape(-1, 1, 1, 2)
         hi = (self.half[ei] + cfg.footprint_margin).reshape(-1, 1, 1, 2)
-        in_j = (d <= hj).all(-1).float()
-        in_i = (d <= hi).all(-1).float()
+        in_j = (d <= hj).all(-1).float() / (4 * hj[..., 0] * hj[..., 1])  # uniform on j's footprint
+        in_i = (d <= hi).all(-1).float() / (4 * hi[..., 0] * hi[..., 1])
         sig = cfg.proximity_sigma + 0.5 * (self.half[ei].mean(1) + self.half[ej].mean(1))
-        prox = torch.exp(-(d * d).sum(-1) / (2 * sig.reshape(-1, 1, 1) ** 2))
-        dis = (1 - in_j) * (1 - in_i) * (1 - prox)
+        s2 = sig.reshape(-1, 1, 1) ** 2
+        prox = torch.exp(-(d * d).sum(-1) / (2 * s2)) / (2 * math.pi * s2)
         w = prev_w[ej].unsqueeze(1)  # [E, 1, M]
-        stacked = torch.stack([in_j, in_i, prox, dis], dim=-1)  # [E, M, M, 4]
-        a = (stacked * w.unsqueeze(-1)).sum(2)  # [E, M, 4]
+        stacked = torch.stack([in_j, in_i, prox], dim=-1)  # [E, M, M, 3]
+        a = (stacked * w.unsqueeze(-1)).sum(2)  # [E, M, 3]
         b = self.relations[ei, ej]  # [E, 6]
-        coef = torch.stack(
-            [b[:, R_IN] + b[:, R_ON], b[:, R_CONTAIN] + b[:, R_SUPPORT], b[:, R_PROX], b[:, R_DISJOINT]], dim=-1
-        )
-        phi = (a * coef.unsqueeze(1)).sum(-1)  # [E, M]
-        return out.index_add_(0, ei, phi.clamp_min(1e-6).log())
+        coef = torch.stack([b[:, R_IN] + b[:, R_ON], b[:, R_CONTAIN] + b[:, R_SUPPORT], b[:, R_PROX]], dim=-1)
+        phi = (a * coef.unsqueeze(1)).sum(-1) + (b[:, R_DISJOINT] / self._area).unsqueeze(1)  # [E, M]
+        return out.index_add_(0, ei, phi.clamp_min(1e-9).log())
 
     # ----------------------------------------------------------------- Algorithm 2
     def step(self, obs: SlimObservation) -> None:
         """One belief update (Algorithm 2) given observation z_t at camera pose x_t."""
         cfg = self.config
         n, m = self.weights.shape
+        if not self._prior_done:
+            self.apply_prior()
         prev, prev_w = self.particles, self.weights
         # 1. systematic resampling, all objects at once
         cdf = torch.cumsum(prev_w, dim=1)
@@ -308,12 +316,27 @@ class SlimFilter:
                     continue
                 slot = torch.randperm(m, generator=self.gen)[:k_det]
                 parts[i, slot] = self._sample_detection(obs, obs.detections[d], i, k_det)
-        # 5-6. weights: measurement times context
-        logw = self.measurement(obs, parts, pairs).log() + self.context(parts, prev, prev_w)
+        # 5-6. weights: measurement times context; the context enters as the change of the
+        # neighbours' belief since the last step, so a prior is not re-counted at every step
+        ctx = self.context(parts, prev, prev_w) - self.context(parts, self._ctx_parts, self._ctx_w)
+        self._ctx_parts, self._ctx_w = prev, prev_w
+        logw = self.measurement(obs, parts, pairs).log() + ctx
         logw = logw - logw.max(dim=1, keepdim=True).values
         w = logw.exp()
         self.particles = parts
         self.weights = w / w.sum(dim=1, keepdim=True)
+
+    def apply_prior(self) -> None:
+        """Weight the initial particles by the context of eq. 5.3 (the prior from B(R_ij)).
+
+        Call after the landmark priors are set; ``step`` calls it on first use.
+        """
+        logw = self.context(self.particles, self.particles, self.weights)
+        logw = logw - logw.max(dim=1, keepdim=True).values
+        w = logw.exp() * self.weights
+        self.weights = w / w.sum(dim=1, keepdim=True)
+        self._ctx_parts, self._ctx_w = self.particles.clone(), self.weights.clone()
+        self._prior_done = True
 
     def index(self, obj_id: str) -> int:
         return [o.id for o in self.objects].index(obj_id)

@@ -1,0 +1,249 @@
+"""Search strategy (seed 5.5): GMMs over particles, view-pose generation, U_DS and U_HS.
+
+- :func:`fit_gmms` fits eq. 5.5, a Gaussian mixture per object to its weighted particles by
+  EM, the number of components chosen by BIC (1..k_max), vectorised over objects and k in torch
+  (a weighted EM: sklearn's GaussianMixture takes no sample weights, and a batched fit keeps
+  view selection within its 50 ms budget).
+- :func:`view_candidates` samples camera positions on circles around each component mean and
+  projects them onto the constraints of 5.5.1: the base collision-free on the occupancy grid,
+  the camera turned to look at the mean (the objective 1 - v . (x - c)/|x - c| is then 0) and
+  the mean inside the effective observation region E (range, no wall in between), reachable.
+- :func:`utilities`: U_DS (eq. 5.6) and U_HS (5.5.2.2) with alpha = 0.1, beta = 0.4, sigma = 0.5.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+
+from models.search_map import SearchMap
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """Utility weights of 5.5.2 and the view generator's circle."""
+
+    alpha: float = 0.1
+    beta: float = 0.4
+    sigma: float = 0.5
+    #: d_nav floor (m): 1 / arctan(sigma d) is unbounded as d -> 0
+    d_min: float = 1.0
+    k_max: int = 12
+    em_iterations: int = 10
+    #: m, the widest component a view can cover (the GMM resolution constraint)
+    max_std: float = 1.2
+    radii: tuple[float, ...] = (0.9, 1.5, 2.2, 3.0)
+    angles: int = 12
+    #: "mass": omega_n is the target's belief mass inside the view's effective region;
+    #: "component": the GMM component's weight, as eq. 5.6 writes it
+    omega: str = "mass"
+    hfov: float = math.radians(60.0)
+
+
+@dataclass(frozen=True)
+class Mixture:
+    """GMMs of B objects: ``means`` ``[B, K, 2]``, ``covs`` ``[B, K, 2, 2]``, ``weights`` ``[B, K]``
+    (zero for unused components)."""
+
+    means: torch.Tensor
+    covs: torch.Tensor
+    weights: torch.Tensor
+
+
+def _log_gauss(x: torch.Tensor, mu: torch.Tensor, cov: torch.Tensor) -> torch.Tensor:
+    """log N(x | mu, cov) for x ``[R, M, 2]``, mu ``[R, K, 2]``, cov ``[R, K, 2, 2]`` -> ``[R, M, K]``."""
+    a, b, d = cov[..., 0, 0], cov[..., 0, 1], cov[..., 1, 1]
+    det = (a * d - b * b).clamp_min(1e-10)
+    dx = x.unsqueeze(2) - mu.unsqueeze(1)  # [R, M, K, 2]
+    u, v = dx[..., 0], dx[..., 1]
+    q = (d.unsqueeze(1) * u * u - 2 * b.unsqueeze(1) * u * v + a.unsqueeze(1) * v * v) / det.unsqueeze(1)
+    return -0.5 * q - 0.5 * det.log().unsqueeze(1) - math.log(2 * math.pi)
+
+
+def fit_gmms(
+    points: torch.Tensor, weights: torch.Tensor, k_max: int = 4, iterations: int = 12, max_std: float | None = None
+) -> Mixture:
+    """Eq. 5.5 for each of B particle sets: ``points`` ``[B, M, 2]``, ``weights`` ``[B, M]``.
+
+    Runs EM for every k in 1..k_max at once (farthest-point initialisation, deterministic),
+    then keeps per object the k with the lowest BIC = -2 M sum_m w_m log p(x_m) + (6k - 1) log M
+    among the k whose components all have a standard deviation <= ``max_std`` (a component
+    must fit in what one view covers; k_max when none does).
+    """
+    b, m, _ = points.shape
+    w = weights / weights.sum(1, keepdim=True)
+    # farthest-point initial centres [B, k_max, 2], starting from the heaviest particle
+    first = w.argmax(1)
+    centres = [points[torch.arange(b), first]]
+    mind = (points - centres[0].unsqueeze(1)).norm(dim=-1)
+    for _ in range(1, k_max):
+        nxt = (mind * (w > 0)).argmax(1)
+        c = points[torch.arange(b), nxt]
+        centres.append(c)
+        mind = torch.minimum(mind, (points - c.unsqueeze(1)).norm(dim=-1))
+    init = torch.stack(centres, 1)
+    runs = b * k_max
+    x = points.repeat_interleave(k_max, 0)  # [R, M, 2], run r = object r // k_max, k = r % k_max + 1
+    wr = w.repeat_interleave(k_max, 0)  # [R, M]
+    mu = init.repeat_interleave(k_max, 0).clone()  # [R, K, 2]
+    k_of = torch.arange(k_max).repeat(b) + 1  # [R]
+    active = torch.arange(k_max).unsqueeze(0) < k_of.unsqueeze(1)  # [R, K]
+    cov = torch.eye(2).expand(runs, k_max, 2, 2) * 0.5
+    pi = active.float() / k_of.unsqueeze(1)
+    reg = torch.eye(2) * 1e-3
+    for _ in range(iterations):
+        logp = _log_gauss(x, mu, cov) + pi.clamp_min(1e-12).log().unsqueeze(1)
+        logp = logp.masked_fill(~active.unsqueeze(1), -1e30)
+        resp = torch.softmax(logp, dim=2) * wr.unsqueeze(2)  # [R, M, K]
+        nk = resp.sum(1).clamp_min(1e-8)  # [R, K]
+        mu = torch.einsum("rmk,rmd->rkd", resp, x) / nk.unsqueeze(-1)
+        dx = x.unsqueeze(2) - mu.unsqueeze(1)
+        cov = torch.einsum("rmk,rmkd,rmke->rkde", resp, dx, dx) / nk.reshape(runs, k_max, 1, 1) + reg
+        pi = nk * active / (nk * active).sum(1, keepdim=True)
+    logp = _log_gauss(x, mu, cov) + pi.clamp_min(1e-12).log().unsqueeze(1)
+    logp = logp.masked_fill(~active.unsqueeze(1), -1e30)
+    ll = (torch.logsumexp(logp, 2) * wr).sum(1) * m  # [R]
+    bic = -2 * ll + (6 * k_of - 1) * math.log(m)
+    if max_std is not None:
+        # resolution constraint: a component a view cannot cover (std > max_std) disqualifies k
+        a_, b_, d_ = cov[..., 0, 0], cov[..., 0, 1], cov[..., 1, 1]
+        top = (a_ + d_) / 2 + torch.sqrt(((a_ - d_) / 2) ** 2 + b_ * b_)  # largest eigenvalue [R, K]
+        wide = ((top.sqrt() > max_std) & active & (pi > 0.02)).any(1)
+        wide = wide.reshape(b, k_max)
+        wide[:, -1] = False
+        bic = torch.where(wide.reshape(-1), torch.full_like(bic, float("inf")), bic)
+    best = bic.reshape(b, k_max).argmin(1)
+    sel = torch.arange(b) * k_max + best
+    weights_out = pi[sel] * active[sel]
+    return Mixture(mu[sel], cov[sel], weights_out)
+
+
+@dataclass(frozen=True)
+class Views:
+    """Candidate view poses: base/camera position ``xy`` ``[C, 2]``, ``yaw`` ``[C]`` (looking at the
+    component mean ``target`` ``[C, 2]``), the component ``component`` ``[C]``, its weight ``omega``
+    ``[C]`` and the travel distance ``d_nav`` ``[C]``."""
+
+    xy: torch.Tensor
+    yaw: torch.Tensor
+    target: torch.Tensor
+    component: torch.Tensor
+    omega: torch.Tensor
+    d_nav: torch.Tensor
+
+
+def view_candidates(
+    smap: SearchMap, mixture: Mixture, obj: int, range_m: float, dist_field: torch.Tensor, config: SearchConfig
+) -> Views:
+    """View poses of 5.5.1 for the components of object ``obj`` in ``mixture`` (feasible ones only)."""
+    means = mixture.means[obj]
+    omega = mixture.weights[obj]
+    comps = torch.nonzero(omega > 1e-4, as_tuple=True)[0]
+    radii = torch.tensor([r for r in config.radii if r <= range_m * 0.95] or [range_m * 0.8])
+    ang = torch.arange(config.angles) * (2 * math.pi / config.angles)
+    ring = torch.stack(
+        [radii.reshape(-1, 1) * torch.cos(ang), radii.reshape(-1, 1) * torch.sin(ang)], dim=-1
+    ).reshape(-1, 2)  # [S, 2]
+    centre = means[comps]  # [K, 2]
+    xy = (centre.unsqueeze(1) + ring.unsqueeze(0)).reshape(-1, 2)  # [K * S, 2]
+    comp = comps.repeat_interleave(ring.shape[0])
+    tgt = means[comp]
+    d = tgt - xy
+    yaw = torch.atan2(d[:, 1], d[:, 0])
+    ok = smap.free(xy)
+    d_nav = smap.lookup(dist_field, xy)
+    ok &= torch.isfinite(d_nav)
+    sel = torch.nonzero(ok, as_tuple=True)[0]
+    if sel.numel():
+        rng = torch.full((sel.numel(),), float(range_m))
+        seen = visible_pairs(smap, xy[sel], yaw[sel], config.hfov, tgt[sel], rng, diagonal=True)
+        sel = sel[seen]
+    return Views(xy[sel], yaw[sel], tgt[sel], comp[sel], omega[comp[sel]], d_nav[sel])
+
+
+def visible_pairs(
+    smap: SearchMap,
+    cams: torch.Tensor,
+    yaws: torch.Tensor,
+    hfov: float,
+    points: torch.Tensor,
+    ranges: torch.Tensor,
+    diagonal: bool = False,
+) -> torch.Tensor:
+    """E for many cameras: cams ``[C, 2]``, yaws ``[C]``, points ``[P, 2]``, ranges ``[P]`` -> ``[C, P]``
+    (``diagonal``: camera c with point c only -> ``[C]``)."""
+    if diagonal:
+        d = points - cams
+        rng = ranges
+    else:
+        d = points.unsqueeze(0) - cams.unsqueeze(1)  # [C, P, 2]
+        rng = ranges.unsqueeze(0)
+    dist = d.norm(dim=-1)
+    bearing = torch.atan2(d[..., 1], d[..., 0])
+    yw = yaws if diagonal else yaws.unsqueeze(1)
+    off = torch.remainder(bearing - yw + math.pi, 2 * math.pi) - math.pi
+    inside = (dist <= rng) & (off.abs() <= hfov / 2)
+    if not bool(inside.any()):
+        return inside
+    steps = int(math.ceil(float(dist[inside].max()) / (smap.resolution * 0.5))) + 1
+    t = torch.linspace(0.0, 1.0, steps)
+    shrink = 1.0 - 0.2 / dist.clamp_min(0.2)
+    base = cams if diagonal else cams.unsqueeze(1).expand_as(d)
+    idx = torch.nonzero(inside, as_tuple=True)
+    dd, bb, sh = d[idx], base[idx], shrink[idx]
+    ray = bb.unsqueeze(1) + (t.reshape(1, -1, 1) * sh.reshape(-1, 1, 1)) * dd.unsqueeze(1)
+    r, c, ok = smap.cells(ray)
+    blocked = (smap.walls[r, c] & ok).any(1)
+    out = inside.clone()
+    out[idx] = ~blocked
+    return out
+
+
+def view_mass(
+    smap: SearchMap, views: Views, particles: torch.Tensor, weights: torch.Tensor, range_m: float, hfov: float
+) -> torch.Tensor:
+    """The belief mass of one object inside each view's effective region: particles ``[M, 2]``,
+    weights ``[M]`` -> ``[C]`` (the probability that the view sees the object, up to P_TP)."""
+    if views.xy.shape[0] == 0:
+        return torch.zeros(0)
+    rng = torch.full((particles.shape[0],), float(range_m))
+    seen = visible_pairs(smap, views.xy, views.yaw, hfov, particles, rng)  # [C, M]
+    return (seen.float() * weights.reshape(1, -1)).sum(1)
+
+
+def with_omega(views: Views, omega: torch.Tensor) -> Views:
+    """``views`` with ``omega`` replaced."""
+    return Views(views.xy, views.yaw, views.target, views.component, omega, views.d_nav)
+
+
+def utilities(
+    views: Views,
+    config: SearchConfig,
+    hybrid: bool = False,
+    smap: SearchMap | None = None,
+    landmark_means: torch.Tensor | None = None,
+    landmark_weights: torch.Tensor | None = None,
+    landmark_ranges: torch.Tensor | None = None,
+    cooccur: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """U_DS (eq. 5.6) or U_HS (5.5.2.2) of every candidate -> ``[C]``.
+
+    U_DS = omega_n + alpha / arctan(sigma d_nav);
+    U_HS = U_DS + beta max_{j,n} CoOccur(o, o_j) omega_n^j I_n^j, with I_n^j = 1 when landmark j's
+    n-th component mean (``landmark_means`` ``[L, K, 2]``, ``landmark_weights`` ``[L, K]``) lies in
+    the effective region of the view (range ``landmark_ranges`` ``[L]``), CoOccur ``[L]`` =
+    1 - B(R_target,j = Disjoint).
+    """
+    d = views.d_nav.clamp_min(config.d_min)
+    u = views.omega + config.alpha / torch.atan(config.sigma * d)
+    if not hybrid or landmark_means is None or views.xy.shape[0] == 0 or landmark_means.numel() == 0:
+        return u
+    assert smap is not None and landmark_weights is not None and landmark_ranges is not None and cooccur is not None
+    n_l, k, _ = landmark_means.shape
+    pts = landmark_means.reshape(-1, 2)
+    rng = landmark_ranges.repeat_interleave(k)
+    seen = visible_pairs(smap, views.xy, views.yaw, config.hfov, pts, rng)  # [C, L * K]
+    score = (cooccur.reshape(-1, 1) * landmark_weights).reshape(1, -1) * seen.float()
+    return u + config.beta * score.max(1).values

@@ -1,0 +1,208 @@
+"""What a search knows before it starts: the map, the tracked objects, B(R_ij), the priors.
+
+- the metric map (rooms, walls, furniture footprints: "an occupancy-grid map is given", 5.6.1);
+- the tracked objects: the target plus the landmarks (the world's landmark classes and every
+  object a hidden placement puts things in or on), each with its detection range by size class;
+- GOP marginals over them (:func:`models.gop.gop_marginals`) from the ontology's common sense
+  and the KB's memories (LT counts and ST last-seen times of every ordered pair);
+- landmark priors (Table 5.1): ``known-static`` (a noisy prior, pinned), ``known-dynamic`` (the
+  same noisy prior, tracked and free to move), ``unknown`` (uniform over the rooms).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from datetime import datetime
+
+import numpy as np
+import torch
+
+from models.gop import GopBeliefs, GopConfig, GopObject, PairMemory, gop_marginals
+from models.search_map import MapObstacle, MapRoom, SearchMap
+from models.slim import SlimConfig, SlimFilter, SlimObject
+from srp_kb.errors import UnknownNameError
+from srp_kb.scene.catalog import Catalog
+from srp_kb.scene.model import Scene
+
+STRATEGIES = ("ihs", "ids", "uds", "direct")
+PRIORS = ("known-static", "known-dynamic", "unknown")
+PRIOR_NOISE = 0.6  # m, standard deviation of the noisy landmark prior (per axis)
+PRIOR_SIGMA = 0.4
+#: the effective observation region's depth as a share of the detector's range: beyond it the
+#: detector's true-positive rate has fallen below ~0.6 (srp_kb.sim.detector)
+EFFECTIVE_SHARE = 0.8  # m, spread of known-dynamic landmark particles around the prior
+
+
+def check_choice(kind: str, value: str, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise UnknownNameError(kind, value, choices)
+    return value
+
+
+def build_map(scene: Scene, catalog: Catalog, resolution: float = 0.1) -> SearchMap:
+    """The occupancy map of a building scene: walls and the footprints of furniture on the floor."""
+    rooms = [MapRoom(r.id, r.cls, tuple((float(x), float(y)) for x, y in r.polygon)) for r in scene.rooms]
+    walls = [((float(w.start[0]), float(w.start[1])), (float(w.end[0]), float(w.end[1]))) for w in scene.walls]
+    obstacles = []
+    for o in scene.objects:
+        info = catalog.get(o.cls)
+        if o.on is None and o.in_ is None and o.pose[2] < 0.05 and (info.is_landmark or o.size[2] > 0.3):
+            obstacles.append(MapObstacle((o.pose[0], o.pose[1]), (o.size[0], o.size[1]), o.pose[5]))
+    return SearchMap.build(rooms, walls, obstacles, resolution=resolution)
+
+
+@dataclass
+class SearchSetup:
+    """Everything the loop needs: ``objects[0]`` is the target; ``truth`` maps ids to world xy."""
+
+    scene: Scene
+    map: SearchMap
+    objects: list[SlimObject]
+    target_cls: str
+    target_ids: list[str]
+    beliefs: GopBeliefs | None
+    room_weights: torch.Tensor  # [N, R]
+    truth: dict[str, tuple[float, float]]
+
+
+def tracked_ids(scene: Scene, catalog: Catalog, target_cls: str) -> tuple[list[str], list[str]]:
+    """(target instance ids, landmark ids) of a world."""
+    targets = [o.id for o in scene.objects if o.cls == target_cls]
+    anchors = {p.on or p.in_ for ps in scene.placements.values() for p in ps} - {None}
+    moving = set(scene.placements)
+    landmarks = []
+    for o in scene.objects:
+        if o.cls == target_cls or o.id in moving and o.id not in anchors:
+            continue
+        if catalog.get(o.cls).is_landmark or o.id in anchors:
+            landmarks.append(o.id)
+    return targets, landmarks
+
+
+def memory_of(kb: object | None, ids: list[str]) -> Mapping[tuple[str, str], PairMemory]:
+    """LT / ST memories of every ordered pair of ``ids`` from the KB (one batched query)."""
+    if kb is None:
+        return {}
+    pairs = [(a, b) for a in ids for b in ids if a != b]
+    raw = kb.pair_memory(pairs)  # type: ignore[attr-defined]
+    return {k: PairMemory(dict(v.counts), dict(v.last_seen)) for k, v in raw.items() if v.counts or v.last_seen}
+
+
+def room_prior(catalog: Catalog, cls: str, smap: SearchMap, informed: bool) -> torch.Tensor:
+    """Per-room mass for reinvigoration ``[R]``: area-proportional, times F_CS(In(cls, room)) if informed."""
+    area = torch.bincount(smap.room[smap.room >= 0].reshape(-1), minlength=len(smap.rooms)).float()
+    if not informed:
+        return area
+    cs = torch.tensor([catalog.commonsense(cls, "In", r.cls) if r.cls in catalog else 0.0 for r in smap.rooms])
+    if float(cs.sum()) <= 0 or float(cs.max() - cs.min()) < 1e-9:
+        return area
+    return area * (cs / cs.max()).clamp_min(0.05) ** 2
+
+
+def prepare(
+    scene: Scene,
+    catalog: Catalog,
+    target_cls: str,
+    strategy: str,
+    kb: object | None = None,
+    now: datetime | None = None,
+    gop: GopConfig | None = None,
+) -> SearchSetup:
+    """Tracked objects, map, GOP beliefs and room priors of one search (``scene`` already resolved)."""
+    smap = build_map(scene, catalog)
+    targets, landmarks = tracked_ids(scene, catalog, target_cls)
+    if strategy == "uds":
+        landmarks = []
+    target_id = targets[0] if targets else target_cls.lower()
+    ids = [target_id] + landmarks
+    classes = [target_cls] + [scene.object(i).cls for i in landmarks]
+    objects = []
+    for oid, cls in zip(ids, classes, strict=True):
+        info = catalog.get(cls)
+        size = scene.object(oid).size if oid in scene.ids() else info.size
+        rng = float(info.detection_range) * EFFECTIVE_SHARE
+        objects.append(SlimObject(oid, cls, tuple(float(s) for s in size), rng))
+    beliefs = None
+    if strategy != "uds" and len(objects) > 1:
+        memory = memory_of(kb, ids)
+        beliefs = gop_marginals([GopObject(i, c) for i, c in zip(ids, classes, strict=True)],
+                                catalog.commonsense, memory, now or datetime.now().astimezone(), gop or GopConfig())
+    informed = strategy != "uds"
+    weights = torch.stack([room_prior(catalog, c, smap, informed) for c in classes])
+    truth = {o.id: (float(o.pose[0]), float(o.pose[1])) for o in scene.objects}
+    return SearchSetup(scene, smap, objects, target_cls, targets, beliefs, weights, truth)
+
+
+def make_filter(
+    setup: SearchSetup,
+    strategy: str,
+    prior: str,
+    seed: int,
+    kb_poses: Mapping[str, tuple[float, float]] | None = None,
+    config: SlimConfig | None = None,
+) -> SlimFilter:
+    """The SLiM filter of a strategy and landmark prior (Table 5.1)."""
+    rng = np.random.default_rng(seed + 104729)
+    cfg = config or SlimConfig()
+    objs = list(setup.objects)
+    if prior == "known-static":
+        objs = [objs[0]] + [SlimObject(o.id, o.cls, o.size, o.range_m, pinned=True) for o in objs[1:]]
+    if strategy in ("uds", "direct"):
+        cfg = SlimConfig(**{**cfg.__dict__, "context": False})
+    relations = setup.beliefs.matrix() if setup.beliefs is not None else None
+    filt = SlimFilter(objs, setup.map, relations, setup.room_weights, cfg, seed)
+    if prior in ("known-static", "known-dynamic") or strategy == "direct":
+        for k, o in enumerate(objs[1:], start=1):
+            if kb_poses and o.id in kb_poses:
+                xy = kb_poses[o.id]
+            else:
+                tx, ty = setup.truth[o.id]
+                xy = (tx + float(rng.normal(0, PRIOR_NOISE)), ty + float(rng.normal(0, PRIOR_NOISE)))
+            filt.set_prior(k, xy, 0.02 if prior == "known-static" else PRIOR_SIGMA)
+    if strategy == "direct":
+        # the target's metric prior from the remembered scene structure, sampled once
+        m = cfg.num_particles
+        parts = _related_samples(filt, setup, m)
+        filt.particles[0] = parts
+        filt.weights[0] = 1.0 / m
+    return filt
+
+
+def _related_samples(filt: SlimFilter, setup: SearchSetup, m: int) -> torch.Tensor:
+    """Target particles ``[M, 2]`` drawn around the landmarks by B(R_target,j) (the direct prior)."""
+    if setup.beliefs is None:
+        return filt.particles[0]
+    edges = filt.edges.clone()
+    filt.edges = (filt.cooccur > filt.config.edge_threshold)
+    try:
+        return filt._sample_related(m)[0]
+    finally:
+        filt.edges = edges
+
+
+def oracle_path(setup: SearchSetup, start: tuple[float, float], target_id: str, hfov: float = math.radians(60)) -> float:
+    """The shortest travel (m) from ``start`` to any pose that sees ``target_id`` (for SPL)."""
+    from models.search_views import visible_pairs
+
+    smap = setup.map
+    if target_id not in setup.truth:
+        return float("inf")
+    tx, ty = setup.truth[target_id]
+    rng = next((o.range_m for o in setup.objects if o.id == target_id), 2.5)
+    field = smap.distance_field(start)
+    r = torch.linspace(0.3, rng * 0.95, 12)
+    a = torch.arange(36) * (2 * math.pi / 36)
+    ring = torch.stack([r.reshape(-1, 1) * torch.cos(a), r.reshape(-1, 1) * torch.sin(a)], -1).reshape(-1, 2)
+    xy = torch.tensor([tx, ty]) + ring
+    ok = smap.free(xy)
+    if not bool(ok.any()):
+        return float("inf")
+    xy = xy[ok]
+    d = torch.tensor([tx, ty]) - xy
+    seen = visible_pairs(smap, xy, torch.atan2(d[:, 1], d[:, 0]), hfov, torch.tensor([[tx, ty]]).expand_as(xy),
+                         torch.full((xy.shape[0],), rng), diagonal=True)
+    if not bool(seen.any()):
+        return float("inf")
+    return float(smap.lookup(field, xy[seen]).min())
