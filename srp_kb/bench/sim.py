@@ -19,10 +19,10 @@ TABLETOP: dict[str, Any] = {
     "srp_scene": 1, "name": "bench_tabletop", "kind": "tabletop",
     "objects": [
         {"id": "table", "class": "Table", "pose": [0.95, 0.0, 0.0, 0.0, 0.0, 0.0]},
-        {"id": "tray", "class": "Tray", "on": "table", "at": [0.0, 0.15]},
-        {"id": "cup", "class": "Cup", "on": "table", "at": [-0.12, -0.25]},
-        {"id": "coke", "class": "Coke", "on": "table", "at": [0.1, -0.3]},
-        {"id": "bowl", "class": "Bowl", "on": "table", "at": [0.15, -0.1]},
+        {"id": "tray", "class": "Tray", "on": "table", "at": [-0.1, 0.2]},
+        {"id": "cup", "class": "Cup", "on": "table", "at": [-0.15, -0.2]},
+        {"id": "coke", "class": "Coke", "on": "table", "at": [0.15, -0.35]},
+        {"id": "bowl", "class": "Bowl", "on": "table", "at": [0.2, 0.0]},
     ],
 }
 
@@ -99,7 +99,7 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         rows.append({"step": "occupancy grid", "resolution": f"{grid.shape[1]}x{grid.shape[0]}",
                      "ms": ms_grid, "runs": 1 if options.quick else 3})
         t = time.perf_counter()
-        res = navigate_to(world, (8.0, 9.0, 0.0), grid)
+        res = navigate_to(world, (8.0, 8.2, 0.0), grid)
         rows.append({"step": "navigate_to", "resolution": "",
                      "ms": 1000.0 * (time.perf_counter() - t), "runs": 1, "ok": res.ok,
                      "path_m": round(res.path_m, 2), "sim_s": round(res.duration, 2)})
@@ -108,7 +108,7 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         "camera frame: RGB + depth + segmentation from the head camera, ER_TINY_RENDERER, DIRECT; "
         "detection pass: mask boxes, visible fractions and the noise model (srp_kb.sim.detector)",
         "occupancy grid: walls + furniture of a 10 x 11 m four-room flat at 0.05 m, inflated by 0.30 m; "
-        "navigate_to: A*, smoothing and the turn-then-drive base from (2.5, 2.5) to (8, 9); "
+        "navigate_to: A*, smoothing and the turn-then-drive base from (2.5, 2.5) to (8, 8.2); "
         "sim_s is simulated robot time at 1 m/s and 1.7 rad/s",
         "pick + place: srp_kb.sim.manipulation picks the cup from the table and places it on the tray; "
         "ok means on(cup, tray) holds in the ground-truth scene graph afterwards",
