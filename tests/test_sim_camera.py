@@ -98,3 +98,20 @@ def test_head_camera_looks_at_a_point(box_world) -> None:
     assert res.ok, res.reason
     assert abs(box_world.robot.base_pose()[2]) > 2.0
     assert box_world.clock.spent["turn"] > 0
+
+
+def test_look_at_limits_raise_the_torso_then_fail_with_a_reason(box_world) -> None:
+    robot = box_world.robot
+    torso0 = float(robot.joint_positions(["torso_lift_joint"])[0])
+    # high up ahead: beyond the tilt range from the tucked torso, reachable with the torso raised
+    res = look_at(box_world, (1.2, 0.0, 2.3))
+    torso1 = float(robot.joint_positions(["torso_lift_joint"])[0])
+    assert torso1 > torso0 + 0.3
+    assert res.ok, res.reason
+    assert box_world.clock.spent["head"] >= (torso1 - torso0) / 0.1
+    # straight above the head: no joint setting can look there
+    cam = Camera(box_world, 64, 48).pose()[:3, 3]
+    res = look_at(box_world, (cam[0] + 0.05, cam[1], cam[2] + 3.0))
+    assert not res.ok and "joint limits" in res.reason
+    res = look_at(box_world, (float("inf"), 0.0, 0.0))
+    assert not res.ok and "finite" in res.reason
