@@ -22,6 +22,11 @@ if TYPE_CHECKING:
 CHAIN: tuple[str, ...] = ("torso_lift_joint", *ARM_JOINTS)
 #: a pose with the gripper pointing down over the front of the robot (null-space rest pose)
 READY: tuple[float, ...] = (0.30, 0.0, 0.45, 0.0, 1.70, 0.0, 1.0, 0.0)
+#: torso up, arm raised beside the robot (left), out of the camera's way: reached from the tuck
+#: pose without sweeping the space in front of the robot
+SIDE: tuple[float, ...] = (0.386, 1.32, -0.4, 0.0, 1.9, 0.0, 1.2, 0.0)
+#: torso up, gripper pointing down 0.55 m ahead at z 1.0: the transit pose between table tasks
+CARRY: tuple[float, ...] = (0.386, 0.0, -1.15, 0.0, 1.8, 0.0, 0.93, 0.0)
 
 
 @dataclass(frozen=True)
@@ -132,9 +137,9 @@ class ArmIK:
         q_t = r_target.as_quat()
         n = len(CHAIN)
         eye6 = np.eye(6)
-        seeds = [self._pybullet_seed(pos, q_t, cur), self._pybullet_seed(pos, q_t, np.array(READY)),
-                 *self.seeds(cur)]
-        tries_after_success = 1
+        seeds = [cur.copy(), np.array(CARRY), np.array(READY), self._pybullet_seed(pos, q_t, cur),
+                 self._pybullet_seed(pos, q_t, np.array(READY)), *self.seeds(cur)[2:]]
+        tries_after_success = 2
         for seed in seeds:
             if best is not None:
                 if tries_after_success == 0:
@@ -170,12 +175,19 @@ class ArmIK:
                 q = self._clamp(q + dq)
             fpos, fq = self.fk(q)
             if np.linalg.norm(fpos - pos) < cfg.pos_tol and quat_angle(fq, q_t) < cfg.ang_tol:
+                q = _unwrap_to(q, cur, self._bounded)
                 cost = float(np.abs(q - cur).sum())
                 if best is None or cost < best[0]:
                     best = (cost, q)
-                if cost < 1.5:
+                if cost < 1.0:
                     break
         return None if best is None else best[1]
+
+
+def _unwrap_to(q: np.ndarray, ref: np.ndarray, bounded: np.ndarray) -> np.ndarray:
+    """Continuous joints of ``q`` moved by whole turns to lie within pi of ``ref``."""
+    wrapped = ref + np.remainder(q - ref + math.pi, 2 * math.pi) - math.pi
+    return np.where(bounded, q, wrapped)
 
 
 def _rot_error(q_target: np.ndarray, q_now: np.ndarray) -> np.ndarray:
@@ -241,6 +253,19 @@ def move_chain(world: World, q_target: np.ndarray, config: ArmConfig | None = No
     world.clock.advance(t, what)
     err = float(np.abs(robot.joint_positions(CHAIN) - q1).max())
     return err < cfg.track_tol, t
+
+
+def to_carry(world: World) -> bool:
+    """Bring the arm to :data:`CARRY`, through :data:`SIDE` when it is tucked or beside the robot."""
+    q = world.robot.joint_positions(CHAIN)
+    if abs(q[1]) > 0.6 and not move_chain(world, np.array(SIDE))[0]:
+        return False
+    return move_chain(world, np.array(CARRY))[0]
+
+
+def stow(world: World) -> bool:
+    """Clear the camera's view: arm to :data:`CARRY`, then to :data:`SIDE`."""
+    return move_chain(world, np.array(CARRY))[0] and move_chain(world, np.array(SIDE))[0]
 
 
 def move_gripper(world: World, opening: float, force: float | None = None, max_time: float = 1.5,

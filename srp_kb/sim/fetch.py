@@ -103,6 +103,11 @@ class Fetch:
             )
             self.joints[ji.name] = ji
             self._links[ji.child_link] = j
+        # the URDF's joint damping (5 N m s/rad on the roll joints, 100 N s/m on the fingers) is
+        # applied explicitly by pybullet and is unstable on those light links at 240 Hz; the
+        # position motors damp the joints instead
+        for j in range(p.getNumJoints(self.body, physicsClientId=cid)):
+            p.changeDynamics(self.body, j, jointDamping=0.0, physicsClientId=cid)
         self.movable: list[JointInfo] = [j for j in self.joints.values() if j.movable]
         self.arm: list[JointInfo] = [self.joints[n] for n in ARM_JOINTS]
         self.torso: JointInfo = self.joints["torso_lift_joint"]

@@ -130,6 +130,9 @@ class World:
         self._uid_to_id = {uid: oid for oid, uid in self.bodies.items()}
         robot = self.scene.robot if self.scene.robot is not None else (0.0, 0.0, 0.0)
         self.robot = Fetch(self.client, tuple(float(v) for v in robot))
+        # the base is kinematic: its wheels and casters need no contact with the floor
+        for link in range(-1, p.getNumJoints(self.robot.body, physicsClientId=cid)):
+            p.setCollisionFilterPair(self.robot.body, self.floor, link, -1, 0, physicsClientId=cid)
 
     # -- ground truth ------------------------------------------------------------------------
     def pose_of(self, obj_id: str) -> tuple[float, float, float, float, float, float]:

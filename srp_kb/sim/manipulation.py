@@ -1,0 +1,291 @@
+"""Pick and place with the simulated Fetch (issue 3 section 6).
+
+``pick``: a top-down grasp solved by IK with joint limits (torso included) and verified by
+FK, an approach from above, fingers closing until both touch the object, a fixed constraint
+created at contact, a lift. The object moves only through physics contact until then.
+``place``: place poses sampled so that on / in / near will hold, a descent, release, settle,
+and a check against the ground-truth scene graph; a few samples are retried.
+Expected failures return ``PrimitiveResult(ok=False, reason)``; they never raise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+
+from srp_kb.errors import InputError, UnknownNameError
+from srp_kb.scene.geometry import z_range
+from srp_kb.sim.arm import (
+    CHAIN,
+    ArmConfig,
+    ik_of,
+    move_chain,
+    move_gripper,
+    stow,
+    to_carry,
+    top_down,
+)
+from srp_kb.sim.faults import after_primitive, should_slip
+from srp_kb.sim.fetch import MAX_OPENING
+from srp_kb.sim.place_poses import PlaceConfig, sample_place_poses, yaw_options
+from srp_kb.sim.primitive import PrimitiveResult
+from srp_kb.sim.reach import reposition_base
+from srp_kb.sim.world import World
+
+RELATIONS = ("on", "in", "near")
+
+
+@dataclass(frozen=True)
+class GraspConfig:
+    """Grasp and place geometry (m, N) of the top-down grasp."""
+
+    pregrasp: float = 0.12        # approach from this far above the grasp point
+    lift: float = 0.15
+    clearance: float = 0.035      # opening beyond the object's width
+    force: float = 40.0           # finger effort while grasping
+    below_top: float = 0.028      # grasp point below the object's top (pads span +-0.03)
+    above_bottom: float = 0.034   # ... and at least this far above its bottom
+    line_step: float = 0.04       # Cartesian waypoint spacing of approach and lift
+    release_drop: float = 0.012   # object bottom above the surface at release
+    place_tries: int = 3
+    settle_time: float = 1.0
+
+
+def _fail(world: World, t0: float, reason: str) -> PrimitiveResult:
+    return PrimitiveResult(False, reason, world.clock.t - t0)
+
+
+def _check_object(world: World, obj_id: str) -> None:
+    if obj_id not in world.bodies:
+        raise UnknownNameError("object", obj_id, world.bodies)
+
+
+def _grasp_frame(world: World, obj_id: str) -> tuple[np.ndarray, float, list[float]]:
+    """Grasp centre (world xyz at the object's middle), width across the fingers, gripper yaws."""
+    pose, size = world.pose_of(obj_id), world.sizes[obj_id]
+    theta = pose[5]
+    cx = 0.0
+    if world.catalog.get(world.classes[obj_id]).shape == "mug":  # grasp the body, not the handle
+        cx = -size[0] / 2 + size[1] / 2
+    rot = p.getMatrixFromQuaternion(p.getQuaternionFromEuler(pose[3:6]))
+    r = np.array(rot).reshape(3, 3)
+    centre = np.asarray(pose[:3]) + r @ np.array([cx, 0.0, size[2] / 2])
+    body = size[1] if cx else min(size[0], size[1])
+    # fingers close along the gripper's y axis = (-sin yaw, cos yaw): across the narrow side
+    yaw = theta if cx or size[1] <= size[0] else theta - math.pi / 2  # close across the narrow side
+    yaws = [yaw, yaw + math.pi]
+    if abs(size[0] - size[1]) < 0.01:  # square or round: any quarter turn will do
+        yaws += [yaw + math.pi / 2, yaw - math.pi / 2]
+    return centre, float(body), [math.remainder(y, 2 * math.pi) for y in yaws]
+
+
+def _line(world: World, start: np.ndarray, end: np.ndarray, quat: np.ndarray, q0: np.ndarray,
+          step: float) -> list[np.ndarray] | None:
+    """IK along a straight gripper path (each waypoint seeded by the last); None if one fails."""
+    ik = ik_of(world)
+    n = max(1, math.ceil(float(np.linalg.norm(end - start)) / step))
+    out, q = [], q0
+    for k in range(1, n + 1):
+        q = ik.solve(start + (end - start) * k / n, quat, current=q)
+        if q is None:
+            return None
+        out.append(q)
+    return out
+
+
+def _run(world: World, path: list[np.ndarray]) -> bool:
+    cfg = ArmConfig()
+    return all(move_chain(world, q, cfg)[0] for q in path)
+
+
+def _attach(world: World, obj_id: str) -> None:
+    robot, cid, uid = world.robot, world.client.id, world.bodies[obj_id]
+    st = p.getLinkState(robot.body, robot.gripper_link, physicsClientId=cid)
+    obj_pos, obj_orn = p.getBasePositionAndOrientation(uid, physicsClientId=cid)
+    inv_pos, inv_orn = p.invertTransform(st[0], st[1])
+    rel_pos, rel_orn = p.multiplyTransforms(inv_pos, inv_orn, obj_pos, obj_orn)
+    c = p.createConstraint(robot.body, robot.gripper_link, uid, -1, p.JOINT_FIXED, (0, 0, 0),
+                           rel_pos, (0, 0, 0), rel_orn, (0, 0, 0, 1), physicsClientId=cid)
+    p.changeConstraint(c, maxForce=400, physicsClientId=cid)
+    world.grasp_constraint = c
+    world.held = obj_id
+
+
+def _detach(world: World) -> None:
+    if world.grasp_constraint is not None:
+        p.removeConstraint(world.grasp_constraint, physicsClientId=world.client.id)
+    world.grasp_constraint = None
+    world.held = None
+
+
+def _settle(world: World, seconds: float) -> None:
+    steps = world.settle(max_steps=int(seconds / world.client.time_step))
+    world.clock.advance(steps * world.client.time_step, "settle")
+
+
+def _plan_grasp(world: World, centre: np.ndarray, z: float, yaws: list[float],
+                cfg: GraspConfig) -> tuple[list[np.ndarray], np.ndarray] | None:
+    ik = ik_of(world)
+    cur = world.robot.joint_positions(CHAIN)
+    target = np.array([centre[0], centre[1], z])
+    above = target + np.array([0.0, 0.0, cfg.pregrasp])
+    for yaw in yaws:
+        quat = top_down(yaw)
+        q_pre = ik.solve(above, quat, current=cur)
+        if q_pre is None:
+            continue
+        down = _line(world, above, target, quat, q_pre, cfg.line_step)
+        if down is not None:
+            return [q_pre, *down], quat
+    return None
+
+
+def pick(world: World, obj_id: str, config: GraspConfig | None = None) -> PrimitiveResult:
+    """Grasp ``obj_id`` from above and lift it (see the module docstring)."""
+    _check_object(world, obj_id)
+    res = _pick(world, obj_id, config or GraspConfig())
+    if res.ok:
+        after_primitive(world)
+    return res
+
+
+def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
+    t0 = world.clock.t
+    if world.held is not None:
+        return _fail(world, t0, f"already holding '{world.held}'")
+    if obj_id in world.static_ids:
+        return _fail(world, t0, f"'{obj_id}' is furniture and cannot be picked")
+    centre, width, yaws = _grasp_frame(world, obj_id)
+    if width > MAX_OPENING - 0.008:
+        return _fail(world, t0, f"'{obj_id}' is {width:.3f} m across, wider than the gripper opens")
+    bottom, top = z_range(world.pose_of(obj_id), world.sizes[obj_id])
+    z = min(top, max(top - cfg.below_top, bottom + cfg.above_bottom))
+    to_carry(world)
+    plan = _plan_grasp(world, centre, z, yaws, cfg)
+    if plan is None:
+        moved = reposition_base(world, centre[:2], lambda: _plan_grasp(world, centre, z, yaws, cfg) is not None)
+        plan = _plan_grasp(world, centre, z, yaws, cfg) if moved else None
+        if plan is None:
+            return _fail(world, t0, f"'{obj_id}' is out of reach (no IK solution for a grasp from above)")
+    path, quat = plan
+    uid = world.bodies[obj_id]
+    move_gripper(world, min(MAX_OPENING, width + cfg.clearance))
+    if not _run(world, path[:1]) or not _run(world, path[1:]):
+        _retreat(world, quat, cfg.pregrasp)
+        to_carry(world)
+        return _fail(world, t0, f"arm blocked on the way to '{obj_id}'")
+    touched, _ = move_gripper(world, 0.0, force=cfg.force, contact_body=uid)
+    if not touched:
+        move_gripper(world, min(MAX_OPENING, width + cfg.clearance))
+        _retreat(world, quat, cfg.pregrasp)
+        to_carry(world)
+        return _fail(world, t0, f"no contact: the fingers closed without touching '{obj_id}'")
+    _attach(world, obj_id)
+    world.grasps += 1
+    z0 = world.pose_of(obj_id)[2]
+    lifted = _retreat(world, quat, cfg.lift, slip=should_slip(world))
+    rise = world.pose_of(obj_id)[2] - z0
+    if world.held != obj_id or not lifted or rise < 0.5 * cfg.lift:
+        _detach(world)
+        move_gripper(world, min(MAX_OPENING, width + cfg.clearance))
+        _settle(world, cfg.settle_time)
+        return _fail(world, t0, f"slipped: '{obj_id}' fell out of the gripper during the lift")
+    to_carry(world)
+    return PrimitiveResult(True, f"holding '{obj_id}'", world.clock.t - t0)
+
+
+def _retreat(world: World, quat: np.ndarray, height: float, slip: bool = False) -> bool:
+    """Move the gripper straight up by ``height``; with ``slip`` the grasp is lost halfway."""
+    start, _ = world.robot.link_pose("gripper_link")
+    end = start + np.array([0.0, 0.0, height])
+    path = _line(world, start, end, quat, world.robot.joint_positions(CHAIN), GraspConfig().line_step)
+    if path is None:
+        return False
+    for k, q in enumerate(path):
+        if slip and k == len(path) // 2 and world.held is not None:
+            _detach(world)  # the injected fault: the grasp gives way
+            move_gripper(world, MAX_OPENING, max_time=0.3)
+        if not move_chain(world, q)[0]:
+            return False
+    return True
+
+
+def place(world: World, obj_id: str, relation: str, target_id: str,
+          config: GraspConfig | None = None, place_config: PlaceConfig | None = None) -> PrimitiveResult:
+    """Put the held ``obj_id`` ``relation`` ("on" | "in" | "near") ``target_id``."""
+    _check_object(world, obj_id)
+    _check_object(world, target_id)
+    if relation not in RELATIONS:
+        raise InputError(f"unknown relation '{relation}'; use one of {', '.join(RELATIONS)}")
+    cfg = config or GraspConfig()
+    t0 = world.clock.t
+    if world.held != obj_id:
+        return _fail(world, t0, f"not holding '{obj_id}'" + (f" (holding '{world.held}')" if world.held else ""))
+    if target_id == obj_id:
+        return _fail(world, t0, f"cannot place '{obj_id}' {relation} itself")
+    container = world.catalog.is_container(world.classes[target_id])
+    if relation == "in" and not container:
+        return _fail(world, t0, f"'{target_id}' is not a container; place on it instead")
+    if relation == "on" and container:
+        return _fail(world, t0, f"'{target_id}' is a container; place in it instead")
+    for attempt in range(cfg.place_tries):
+        if attempt and world.held != obj_id:
+            regrasp = _pick(world, obj_id, cfg)
+            if not regrasp.ok:
+                return _fail(world, t0, f"'{obj_id}' did not end {relation} '{target_id}' and the regrasp failed:"
+                             f" {regrasp.reason}")
+        to_carry(world)
+        plan = _plan_place(world, obj_id, relation, target_id, cfg, place_config)
+        if plan is None:
+            moved = reposition_base(world, np.array(world.pose_of(target_id)[:2]),
+                                    lambda: _plan_place(world, obj_id, relation, target_id, cfg, place_config)
+                                    is not None)
+            plan = _plan_place(world, obj_id, relation, target_id, cfg, place_config) if moved else None
+        if plan is None:
+            return _fail(world, t0, f"no reachable free place {relation} '{target_id}' for '{obj_id}'")
+        path, quat = plan
+        if not _run(world, path[:1]) or not _run(world, path[1:]):
+            _retreat(world, quat, cfg.pregrasp)
+            continue
+        move_gripper(world, MAX_OPENING, max_time=0.6)
+        _detach(world)
+        _retreat(world, quat, cfg.pregrasp)
+        stow(world)
+        _settle(world, cfg.settle_time)
+        if world.scene_graph().holds(relation, obj_id, target_id):
+            after_primitive(world)
+            return PrimitiveResult(True, f"'{obj_id}' {relation} '{target_id}'", world.clock.t - t0)
+    return _fail(world, t0, f"'{obj_id}' did not end {relation} '{target_id}' after {cfg.place_tries} tries")
+
+
+def _plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspConfig,
+                place_config: PlaceConfig | None) -> tuple[list[np.ndarray], np.ndarray] | None:
+    """IK path (pre-place above, then straight down) to the first reachable sampled pose."""
+    robot, cid, uid = world.robot, world.client.id, world.bodies[obj_id]
+    g_pos, g_orn = robot.link_pose("gripper_link")
+    o_pos, o_orn = p.getBasePositionAndOrientation(uid, physicsClientId=cid)
+    inv = p.invertTransform(g_pos.tolist(), g_orn.tolist())
+    rel = p.multiplyTransforms(inv[0], inv[1], o_pos, o_orn)  # object in the gripper frame
+    rel_inv = p.invertTransform(*rel)
+    size = world.sizes[obj_id]
+    yaw_now = world.pose_of(obj_id)[5]
+    poses = sample_place_poses(world, obj_id, relation, target_id, yaw_options(yaw_now), place_config)
+    ik = ik_of(world)
+    cur = robot.joint_positions(CHAIN)
+    for pose in poses:
+        body_z = pose[2] + cfg.release_drop + size[2] / 2
+        orn = p.getQuaternionFromEuler((0.0, 0.0, pose[5]))
+        grip_pos, grip_orn = p.multiplyTransforms((pose[0], pose[1], body_z), orn, *rel_inv)
+        target = np.asarray(grip_pos)
+        quat = np.asarray(grip_orn)
+        above = target + np.array([0.0, 0.0, cfg.pregrasp])
+        q_pre = ik.solve(above, quat, current=cur)
+        if q_pre is None:
+            continue
+        down = _line(world, above, target, quat, q_pre, cfg.line_step)
+        if down is not None:
+            return [q_pre, *down], quat
+    return None

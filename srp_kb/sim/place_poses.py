@@ -1,0 +1,132 @@
+"""Place poses that make a relation hold: sampled (seeded by the world's rng) inside the
+target's support area for ``on`` / ``in``, or on the target's supporter within the near gap
+for ``near``; free of other objects' footprints (CONTRACT section 2 relations)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from shapely.affinity import rotate, translate
+from shapely.geometry import Point, Polygon, box
+
+from srp_kb.scene.geometry import footprint, z_range
+
+if TYPE_CHECKING:
+    from srp_kb.sim.world import World
+
+Pose6 = tuple[float, float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class PlaceConfig:
+    """Sampling settings: ``near_gap`` is the wanted footprint gap (m, < the 0.10 of near)."""
+
+    samples: int = 16
+    raw_draws: int = 600
+    margin: float = 0.008
+    near_gap: tuple[float, float] = (0.02, 0.07)
+    clearance: float = 0.004
+
+
+def _area_polygon(world: World, support_id: str, relation: str) -> tuple[Polygon, float]:
+    """Support area of ``support_id`` as a world polygon, and its surface height (world z)."""
+    pose = world.pose_of(support_id)
+    size = world.sizes[support_id]
+    area = world.catalog.support_area(world.classes[support_id], size, relation)
+    if area.radius is not None:
+        local: Polygon = Point(area.centre).buffer(area.radius, resolution=16)
+    else:
+        (cx, cy), (hx, hy) = area.centre, area.half
+        local = box(cx - hx, cy - hy, cx + hx, cy + hy)
+    world_poly = translate(rotate(local, pose[5], origin=(0, 0), use_radians=True), pose[0], pose[1])
+    return world_poly, float(pose[2] + area.height)
+
+
+def _floor_polygon(world: World) -> Polygon:
+    rooms = [Polygon(r.polygon) for r in world.scene.rooms or []]
+    if rooms:
+        out = rooms[0]
+        for r in rooms[1:]:
+            out = out.union(r)
+        return out
+    return box(-50, -50, 50, 50)
+
+
+def _obstacles(world: World, obj_id: str, z0: float, z1: float, skip: set[str]) -> list[Polygon]:
+    """Footprints of objects that reach into the height band [z0, z1] (the held one excluded)."""
+    out = []
+    for s in world.object_states():
+        if s.id == obj_id or s.id in skip:
+            continue
+        b, t = z_range(s.pose, s.size)
+        if t > z0 + 0.005 and b < z1:
+            out.append(footprint(s.pose, s.size))
+    return out
+
+
+def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str, yaws: list[float],
+                       config: PlaceConfig | None = None) -> list[Pose6]:
+    """Up to ``config.samples`` poses (bottom-face centre, upright, one of ``yaws``) for ``obj_id``
+    at which ``relation(obj_id, target_id)`` holds and no other object is in the way."""
+    cfg = config or PlaceConfig()
+    rng = world.rng
+    size = world.sizes[obj_id]
+    hx, hy = size[0] / 2, size[1] / 2
+    graph = world.scene_graph()
+    if relation in ("on", "in"):
+        region, z = _area_polygon(world, target_id, relation)
+        anchor = None
+        skip = {target_id}
+    else:
+        support = graph.supporter.get(target_id)
+        if support is None:
+            return []
+        if support == "floor":
+            region, z = _floor_polygon(world), 0.0
+        else:
+            rel = "in" if world.catalog.is_container(world.classes[support]) else "on"
+            region, z = _area_polygon(world, support, rel)
+        anchor = footprint(world.pose_of(target_id), world.sizes[target_id])
+        skip = {support} if support != "floor" else set()
+    obstacles = _obstacles(world, obj_id, z, z + size[2], skip)
+    if relation == "near":
+        obstacles = [o for o in obstacles if not o.equals(anchor)] + [anchor]
+    inner = region.buffer(-cfg.margin)
+    if inner.is_empty:
+        return []
+    if anchor is not None:
+        minx, miny, maxx, maxy = anchor.buffer(cfg.near_gap[1] + max(hx, hy) * 1.5).bounds
+        minx, miny = max(minx, inner.bounds[0]), max(miny, inner.bounds[1])
+        maxx, maxy = min(maxx, inner.bounds[2]), min(maxy, inner.bounds[3])
+    else:
+        minx, miny, maxx, maxy = inner.bounds
+    if maxx <= minx or maxy <= miny:
+        return []
+    xs = rng.uniform(minx, maxx, cfg.raw_draws)
+    ys = rng.uniform(miny, maxy, cfg.raw_draws)
+    ks = rng.integers(len(yaws), size=cfg.raw_draws)
+    out: list[Pose6] = []
+    for x, y, k in zip(xs, ys, ks, strict=True):
+        pose: Pose6 = (float(x), float(y), z, 0.0, 0.0, float(yaws[k]))
+        fp = footprint(pose, size)
+        if not inner.contains(fp):
+            continue
+        if anchor is not None:
+            gap = fp.distance(anchor)
+            if not cfg.near_gap[0] <= gap <= cfg.near_gap[1]:
+                continue
+        if any(fp.buffer(cfg.clearance).intersects(o) for o in obstacles if o is not anchor) or (
+            anchor is not None and fp.intersects(anchor)
+        ):
+            continue
+        out.append(pose)
+        if len(out) >= cfg.samples:
+            break
+    return out
+
+
+def yaw_options(current_yaw: float) -> list[float]:
+    """Object yaws a top-down regrasp-free place can reach: the current one and quarter turns."""
+    return [math.remainder(current_yaw + k * math.pi / 2, 2 * math.pi) for k in range(4)]

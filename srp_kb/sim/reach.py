@@ -1,0 +1,97 @@
+"""Moving the kinematic base to a nearby pose from which the arm reaches a point.
+
+Candidates lie on rings around the point, facing it; the cheapest free one (travel at
+1 m/s plus turning at 1.7 rad/s, the limits of seed 5.6) for which ``feasible()`` holds is
+taken and the clock advances by its travel time. A held object rides along with the gripper.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pybullet as p
+
+from srp_kb.sim.fetch import BASE_SPEED, BASE_TURN_RATE
+
+if TYPE_CHECKING:
+    from srp_kb.sim.world import World
+
+RINGS = (0.62, 0.55, 0.70, 0.78)
+ANGLES = 16
+#: links of the base that must stay clear of furniture and walls
+BASE_LINKS = ("base_link", "r_wheel_link", "l_wheel_link", "torso_fixed_link", "torso_lift_link")
+MAX_CANDIDATES = 10
+
+
+def _held_rel(world: World) -> tuple | None:
+    if world.held is None:
+        return None
+    cid = world.client.id
+    g = world.robot.link_pose("gripper_link")
+    o = p.getBasePositionAndOrientation(world.bodies[world.held], physicsClientId=cid)
+    inv = p.invertTransform(g[0].tolist(), g[1].tolist())
+    return p.multiplyTransforms(inv[0], inv[1], o[0], o[1])
+
+
+def _set_base(world: World, pose: tuple[float, float, float], rel: tuple | None) -> None:
+    world.robot.set_base_pose(*pose)
+    if rel is None or world.held is None:
+        return
+    cid = world.client.id
+    g = world.robot.link_pose("gripper_link")
+    pos, orn = p.multiplyTransforms(g[0].tolist(), g[1].tolist(), *rel)
+    uid = world.bodies[world.held]
+    p.resetBasePositionAndOrientation(uid, pos, orn, physicsClientId=cid)
+    p.resetBaseVelocity(uid, (0, 0, 0), (0, 0, 0), physicsClientId=cid)
+
+
+def base_is_free(world: World, margin: float = 0.03) -> bool:
+    """Whether the base links keep ``margin`` from every static body, wall and object."""
+    cid, robot = world.client.id, world.robot
+    links = [robot.link_index(n) for n in BASE_LINKS]
+    others = list(world.walls) + [uid for oid, uid in world.bodies.items() if oid != world.held]
+    for uid in others:
+        for link in links:
+            if p.getClosestPoints(robot.body, uid, margin, linkIndexA=link, physicsClientId=cid):
+                return False
+    return True
+
+
+def travel_time(a: tuple[float, float, float], b: tuple[float, float, float]) -> float:
+    """Turn towards b, drive, turn to b's heading: seconds at the base limits."""
+    d = math.hypot(b[0] - a[0], b[1] - a[1])
+    if d < 1e-6:
+        return abs(math.remainder(b[2] - a[2], 2 * math.pi)) / BASE_TURN_RATE
+    heading = math.atan2(b[1] - a[1], b[0] - a[0])
+    turn = abs(math.remainder(heading - a[2], 2 * math.pi)) + abs(math.remainder(b[2] - heading, 2 * math.pi))
+    return d / BASE_SPEED + turn / BASE_TURN_RATE
+
+
+def reposition_base(world: World, xy: np.ndarray, feasible: Callable[[], bool]) -> bool:
+    """Move the base near ``xy`` so that ``feasible()`` holds; False (base restored) if none."""
+    start = world.robot.base_pose()
+    rel = _held_rel(world)
+    cands = []
+    for r in RINGS:
+        for k in range(ANGLES):
+            a = 2 * math.pi * k / ANGLES
+            x, y = float(xy[0] - r * math.cos(a)), float(xy[1] - r * math.sin(a))
+            pose = (x, y, a)
+            cands.append((travel_time(start, pose), pose))
+    cands.sort(key=lambda c: c[0])
+    tried = 0
+    for cost, pose in cands:
+        _set_base(world, pose, rel)
+        if not base_is_free(world):
+            continue
+        tried += 1
+        if feasible():
+            world.clock.advance(cost, "travel")
+            return True
+        if tried >= MAX_CANDIDATES:
+            break
+    _set_base(world, start, rel)
+    return False
