@@ -157,13 +157,13 @@ class KnowledgeBase:
         """LT and ST of many ordered pairs in one query; every pair asked is in the result."""
         pairs = list(dict.fromkeys((str(s), str(o)) for s, o in pairs))
         out = {p: R.PairMemory() for p in pairs}
-        prefix = T.object_iri("")
-        for start in range(0, len(pairs), 500):
-            chunk = pairs[start:start + 500]
-            for s, o, rel, n, last in self.backend.select_raw(Q.pair_memory_query(chunk)):
-                if rel is None or s is None or o is None:
+        by_iri = {T.pair_iri(s, o): (s, o) for s, o in pairs}
+        for start in range(0, len(pairs), 200):
+            chunk = pairs[start:start + 200]
+            for pair, rel, n, last in self.backend.select_raw(Q.pair_memory_query(chunk)):
+                if rel is None or pair is None:
                     continue
-                mem = out[(T.from_iri(s, prefix), T.from_iri(o, prefix))]
+                mem = out[by_iri[pair]]
                 name = _rel_name(rel)
                 mem.counts[name] = int(n or 0)
                 if last:

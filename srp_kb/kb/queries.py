@@ -1,14 +1,16 @@
 """The SPARQL the knowledge base runs, query results, and the read-only guard.
 
 The memories of GOP (seed 5.4.2) are two aggregates over the relation observations of
-one ordered pair (subject and object both bound, so Oxigraph starts from an index
-lookup on ``srp:subjectObject``/``srp:objectObject`` and stays fast at 10^6):
+one ordered pair. Each observation carries ``srp:pair kb:pair/<s>/<o>`` besides
+``srp:subjectObject``/``srp:objectObject``, so both queries start from one index lookup
+that returns only that pair's observations and stay fast at 10^6 stored:
 
 - LT (long-term): ``COUNT`` of observations grouped by ``srp:relation``;
 - ST (short-term): ``MAX(sosa:phenomenonTime)`` grouped by ``srp:relation``, the time
   from which eq. 5.4's Delta t is taken.
 
-:func:`pair_memory_query` answers both for many pairs at once with a ``VALUES`` block.
+:func:`pair_memory_query` answers both for many pairs at once (a ``UNION`` of bound
+blocks: Oxigraph joins a ``VALUES`` block after scanning, which is ~10x slower here).
 """
 
 from __future__ import annotations
@@ -85,36 +87,37 @@ def syntax_error(exc: BaseException) -> KBError:
 
 # -- memories ----------------------------------------------------------------------------
 
-_OBS_PATTERN = (
-    "?x srp:subjectObject {s} ; srp:objectObject {o} ; srp:relation ?rel ; sosa:phenomenonTime ?t ."
-)
+_PAIR_PATTERN = "?x srp:pair {p} ; srp:relation ?rel ; sosa:phenomenonTime ?t ."
+
+
+def _pair(subj: str, obj: str) -> str:
+    return T.nt(T.pair_iri(subj, obj))
 
 
 def pair_query(subj: str, obj: str) -> str:
     """LT and ST of one pair: rows (relation IRI, count, latest time)."""
-    pattern = _OBS_PATTERN.format(s=T.nt(T.object_iri(subj)), o=T.nt(T.object_iri(obj)))
+    pattern = _PAIR_PATTERN.format(p=_pair(subj, obj))
     return f"SELECT ?rel (COUNT(?x) AS ?n) (MAX(?t) AS ?last) WHERE {{ {pattern} }} GROUP BY ?rel"
 
 
 def counts_query(subj: str, obj: str) -> str:
     """LT only: rows (relation IRI, count)."""
-    pattern = f"?x srp:subjectObject {T.nt(T.object_iri(subj))} ; srp:objectObject {T.nt(T.object_iri(obj))} ; srp:relation ?rel ."
-    return f"SELECT ?rel (COUNT(?x) AS ?n) WHERE {{ {pattern} }} GROUP BY ?rel"
+    return f"SELECT ?rel (COUNT(?x) AS ?n) WHERE {{ ?x srp:pair {_pair(subj, obj)} ; srp:relation ?rel }} GROUP BY ?rel"
 
 
 def last_seen_query(subj: str, obj: str) -> str:
     """ST only: rows (relation IRI, latest time)."""
-    pattern = _OBS_PATTERN.format(s=T.nt(T.object_iri(subj)), o=T.nt(T.object_iri(obj)))
+    pattern = _PAIR_PATTERN.format(p=_pair(subj, obj))
     return f"SELECT ?rel (MAX(?t) AS ?last) WHERE {{ {pattern} }} GROUP BY ?rel"
 
 
 def pair_memory_query(pairs: Sequence[tuple[str, str]]) -> str:
-    """LT and ST of many pairs in one query: rows (subject, object, relation, count, latest)."""
-    values = " ".join(f"({T.nt(T.object_iri(s))} {T.nt(T.object_iri(o))})" for s, o in pairs)
-    pattern = _OBS_PATTERN.format(s="?s", o="?o")
+    """LT and ST of many pairs in one query: rows (pair IRI, relation, count, latest)."""
+    blocks = " UNION ".join(
+        f"{{ BIND({_pair(s, o)} AS ?pair) {_PAIR_PATTERN.format(p=_pair(s, o))} }}" for s, o in pairs
+    )
     return (
-        "SELECT ?s ?o ?rel (COUNT(?x) AS ?n) (MAX(?t) AS ?last) WHERE { "
-        f"VALUES (?s ?o) {{ {values} }} {pattern} }} GROUP BY ?s ?o ?rel"
+        f"SELECT ?pair ?rel (COUNT(?x) AS ?n) (MAX(?t) AS ?last) WHERE {{ {blocks} }} GROUP BY ?pair ?rel"
     )
 
 

@@ -13,7 +13,7 @@ A relation observation (the memories of GOP, seed 5.4.2)::
 
     kb:obs/<uuid> a sosa:Observation, srp:RelationObservation ;
         srp:subjectObject kb:object/coke ; srp:objectObject kb:object/box_1 ;
-        srp:relation srp:In ; sosa:phenomenonTime "2026-01-01T10:00:00Z"^^xsd:dateTime ;
+        srp:relation srp:In ; srp:pair kb:pair/coke/box_1 ; sosa:phenomenonTime "2026-01-01T10:00:00Z"^^xsd:dateTime ;
         prov:wasGeneratedBy kb:visit/visit_3 ; srp:source "ctmap" .
     kb:visit/visit_3 a srp:Visit ; skos:prefLabel "visit_3" .
 
@@ -156,6 +156,7 @@ class _ObsTerms:
         self.subj = T.nt(T.srp_term("subjectObject"))
         self.obj = T.nt(T.srp_term("objectObject"))
         self.rel = T.nt(T.srp_term("relation"))
+        self.pair = T.nt(T.srp_term("pair"))
         self.time = T.nt(str(T.SOSA.phenomenonTime))
         self.gen = T.nt(str(T.PROV.wasGeneratedBy))
         self.source = T.nt(T.srp_term("source"))
@@ -167,7 +168,7 @@ _OBS: _ObsTerms | None = None
 
 
 def observation_lines(obs: list[RelationObservation]) -> list[str]:
-    """N-Triples lines of relation observations (8 per observation, 2 per new visit)."""
+    """N-Triples lines of relation observations (9 per observation, 2 per new visit)."""
     global _OBS
     if _OBS is None:
         _OBS = _ObsTerms()
@@ -187,6 +188,7 @@ def observation_lines(obs: list[RelationObservation]) -> list[str]:
             f"{s} {c.subj} {T.nt(T.object_iri(o.subject))} .",
             f"{s} {c.obj} {T.nt(T.object_iri(o.object))} .",
             f"{s} {c.rel} {T.nt(T.relation_iri(o.relation))} .",
+            f"{s} {c.pair} {T.nt(T.pair_iri(o.subject, o.object))} .",
             f"{s} {c.time} {T.lit_time(o.time)} .",
             f"{s} {c.gen} {v} .",
             f"{s} {c.source} {T.lit(o.source)} .",

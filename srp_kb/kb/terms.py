@@ -10,6 +10,8 @@ plain :class:`rdflib.Namespace` with the same IRI. Instances live under
 ``kb:object/<id>/belief/<C>``  one entry of its class belief (``srp:class``, ``srp:p``)
 ``kb:room/<id>``               a room named by ``srp:inRoom``
 ``kb:obs/<uuid>``              one relation observation (``sosa:Observation``)
+``kb:pair/<s>/<o>``            the ordered pair of an observation (``srp:pair``): the
+                               index key that keeps the GOP memories fast at 10^6
 ``kb:visit/<name>``            a visit (``srp:Visit``) that generated observations
 ``kb:task/<name>``             a taught task (``srp:Task``)
 ``kb:task/<name>/goal/<i>``    its i-th goal relation (``srp:goalRelation`` node)
@@ -24,7 +26,9 @@ building rdflib terms for 10^6 observations.
 
 from __future__ import annotations
 
+import re
 from datetime import UTC, datetime
+from functools import lru_cache
 from urllib.parse import quote, unquote
 
 from rdflib import Namespace, URIRef
@@ -45,14 +49,18 @@ KB = Namespace(KB_IRI)
 __all__ = [
     "DCTERMS", "KB", "KB_IRI", "PREFIXES", "PROV", "RDF", "SKOS", "SOSA", "SRP", "SRP_IRI", "XSD",
     "belief_iri", "class_iri", "curie", "from_iri", "lit", "lit_double", "lit_time", "nt", "object_iri",
-    "obs_iri", "parse_time", "relation_iri", "room_iri", "srp_term", "task_iri", "to_utc",
+    "obs_iri", "pair_iri", "parse_time", "relation_iri", "room_iri", "srp_term", "task_iri", "to_utc",
     "visit_iri",
 ]
 
 
+#: KB terms the ontology may not declare yet (srp:pair); used unchecked
+KB_EXTRA_TERMS = ("pair",)
+
+
 def srp_term(name: str) -> str:
     """The IRI string of ontology term ``srp:name`` (checked against srp_kb.vocab if present)."""
-    if _SRP_DEFINED is not None:
+    if _SRP_DEFINED is not None and name not in KB_EXTRA_TERMS:
         return str(getattr(_SRP_DEFINED, name))
     return SRP_IRI + name
 
@@ -76,8 +84,13 @@ def sparql_prefixes() -> str:
     return "".join(f"PREFIX {p}: <{iri}>\n" for p, iri in PREFIXES.items())
 
 
+_SAFE = re.compile(r"[A-Za-z0-9_.~-]+")
+
+
+@lru_cache(maxsize=65536)
 def _seg(name: str) -> str:
-    return quote(name, safe="")
+    """One IRI path segment: ids as they are when safe, else percent-encoded (cached: hot)."""
+    return name if _SAFE.fullmatch(name) else quote(name, safe="")
 
 
 def object_iri(obj_id: str) -> str:
@@ -94,6 +107,10 @@ def room_iri(room_id: str) -> str:
 
 def obs_iri(key: str) -> str:
     return f"{KB_IRI}obs/{_seg(key)}"
+
+
+def pair_iri(subj: str, obj: str) -> str:
+    return f"{KB_IRI}pair/{_seg(subj)}/{_seg(obj)}"
 
 
 def visit_iri(name: str) -> str:
