@@ -8,6 +8,7 @@ of 10 x 11 m like Table 5.1's), so the benchmark needs no shipped file.
 from __future__ import annotations
 
 import importlib
+import os
 import statistics
 import time
 from collections.abc import Callable
@@ -51,14 +52,16 @@ FLAT: dict[str, Any] = {
 }
 
 
-def _timed(fn: Callable[[], Any], n: int) -> tuple[float, Any]:
-    """Median wall time (ms) of ``n`` calls and the last result."""
-    times, out = [], None
+def _timed(fn: Callable[[], Any], n: int) -> tuple[float, Any, float]:
+    """Median wall time (ms) of ``n`` calls, the last result, and the median CPU time (ms)
+    of this process (less sensitive to other processes sharing the cores)."""
+    times, cpu, out = [], [], None
     for _ in range(n):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = fn()
         times.append(1000.0 * (time.perf_counter() - t))
-    return statistics.median(times), out
+        cpu.append(1000.0 * (time.process_time() - c))
+    return statistics.median(times), out, statistics.median(cpu)
 
 
 def _scene(doc: dict[str, Any]) -> Any:
@@ -85,26 +88,29 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         for k, (w, h) in enumerate(((640, 480), (160, 120))):
             progress(f"camera {w}x{h}", 1 + 2 * k, stages)
             cam = Camera(world, w, h)
-            ms, frame = _timed(cam.capture, reps)
-            rows.append({"step": "camera frame", "resolution": f"{w}x{h}", "ms": ms, "runs": reps})
+            ms, frame, cpu = _timed(cam.capture, reps)
+            rows.append({"step": "camera frame", "resolution": f"{w}x{h}", "ms": ms, "cpu_ms": cpu, "runs": reps})
             progress(f"detection {w}x{h}", 2 + 2 * k, stages)
-            ms, dets = _timed(lambda frame=frame: detector.detect(frame, world), reps)
-            rows.append({"step": "detection pass", "resolution": f"{w}x{h}", "ms": ms, "runs": reps,
+            ms, dets, cpu = _timed(lambda frame=frame: detector.detect(frame, world), reps)
+            rows.append({"step": "detection pass", "resolution": f"{w}x{h}", "ms": ms, "cpu_ms": cpu, "runs": reps,
                          "detections": len(dets)})
         progress("pick and place", 5, stages)
         rows.append(_pick_and_place(world, notes))
     progress("navigation", 6, stages)
     with World.from_scene(_scene(FLAT), seed=options.seed) as world:
-        ms_grid, grid = _timed(lambda: OccupancyGrid.from_world(world), 1 if options.quick else 3)
+        ms_grid, grid, cpu = _timed(lambda: OccupancyGrid.from_world(world), 1 if options.quick else 3)
         rows.append({"step": "occupancy grid", "resolution": f"{grid.shape[1]}x{grid.shape[0]}",
-                     "ms": ms_grid, "runs": 1 if options.quick else 3})
-        t = time.perf_counter()
-        res = navigate_to(world, (8.0, 8.2, 0.0), grid)
-        rows.append({"step": "navigate_to", "resolution": "",
-                     "ms": 1000.0 * (time.perf_counter() - t), "runs": 1, "ok": res.ok,
+                     "ms": ms_grid, "cpu_ms": cpu, "runs": 1 if options.quick else 3})
+        ms, res, cpu = _timed(lambda: navigate_to(world, (8.0, 8.2, 0.0), grid), 1)
+        if not res.ok:
+            notes.append(f"navigate_to failed: {res.reason}")
+        rows.append({"step": "navigate_to", "resolution": "", "ms": ms, "cpu_ms": cpu, "runs": 1, "ok": res.ok,
                      "path_m": round(res.path_m, 2), "sim_s": round(res.duration, 2)})
     progress("done", stages, stages)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     notes += [
+        f"ms is wall time, cpu_ms this process's CPU time; load average {load:.1f} while it ran "
+        f"on {os.cpu_count()} cores (the cores were shared)",
         "camera frame: RGB + depth + segmentation from the head camera, ER_TINY_RENDERER, DIRECT; "
         "detection pass: mask boxes, visible fractions and the noise model (srp_kb.sim.detector)",
         "occupancy grid: walls + furniture of a 10 x 11 m four-room flat at 0.05 m, inflated by 0.30 m; "
@@ -123,7 +129,7 @@ def _pick_and_place(world: Any, notes: list[str]) -> dict[str, Any]:
     except ImportError:
         notes.append("pick-and-place not timed: srp_kb.sim.manipulation is not in this tree yet")
         return {"step": "pick + place", "resolution": "", "ms": float("nan"), "runs": 0}
-    t0, s0 = time.perf_counter(), world.clock.t
+    t0, c0, s0 = time.perf_counter(), time.process_time(), world.clock.t
     picked = manipulation.pick(world, "cup")
     placed = manipulation.place(world, "cup", "on", "tray") if picked.ok else picked
     ok = bool(picked.ok and placed.ok)
@@ -132,4 +138,4 @@ def _pick_and_place(world: Any, notes: list[str]) -> dict[str, Any]:
     else:
         ok = ("on", "cup", "tray") in world.scene_graph().relations
     return {"step": "pick + place", "resolution": "", "ms": 1000.0 * (time.perf_counter() - t0),
-            "runs": 1, "ok": ok, "sim_s": round(world.clock.t - s0, 2)}
+            "cpu_ms": 1000.0 * (time.process_time() - c0), "runs": 1, "ok": ok, "sim_s": round(world.clock.t - s0, 2)}
