@@ -6,9 +6,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from srp_kb.errors import SceneError
 from srp_kb.scene import load_scene, resolve_placements, scene_graph
+from srp_kb.scene.loader import scene_from_dict
 
 HEAD = "srp_scene: 1\nname: bad\nkind: tabletop\n"
 TABLE = "  - {id: table, class: Table, pose: [0.9, 0, 0, 0, 0, 0]}\n"
@@ -174,3 +177,52 @@ def test_resolve_placements_is_seeded_and_follows_p() -> None:
     assert 38 <= counts.get("box_table", 0) <= 82
     assert 16 <= counts.get("box_counter", 0) <= 56
     assert 4 <= counts.get("table", 0) + counts.get("counter", 0) <= 44
+
+
+VALID = {
+    "srp_scene": 1, "name": "fuzz", "kind": "building",
+    "rooms": [{"id": "k", "class": "Kitchen", "polygon": [[0, 0], [5, 0], [5, 5], [0, 5]]}],
+    "walls": [{"from": [0, 0], "to": [5, 0]}],
+    "robot": {"pose": [1, 1, 0]},
+    "objects": [{"id": "table", "class": "Table", "pose": [2, 2, 0, 0, 0, 0]},
+                {"id": "box", "class": "Box", "on": "table", "at": [0.2, 0.1]},
+                {"id": "coke", "class": "Coke"}],
+    "placements": {"coke": [{"p": 0.5, "in": "box"}, {"p": 0.5, "on": "table"}]},
+}
+JUNK = st.one_of(st.none(), st.booleans(), st.integers(-3, 3), st.floats(allow_nan=True),
+                 st.text(max_size=6), st.lists(st.floats(-2, 2), max_size=7),
+                 st.dictionaries(st.text(max_size=4), st.integers(), max_size=2))
+
+
+def _paths(node, prefix=()):
+    yield prefix
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _paths(v, (*prefix, k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from _paths(v, (*prefix, i))
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.data())
+def test_mutated_scenes_fail_cleanly(data) -> None:
+    import copy
+
+    doc = copy.deepcopy(VALID)
+    paths = [p for p in _paths(doc) if p]
+    for _ in range(data.draw(st.integers(1, 3))):
+        path = data.draw(st.sampled_from(paths))
+        node = doc
+        try:
+            for key in path[:-1]:
+                node = node[key]
+            node[path[-1]] = data.draw(JUNK)
+        except (KeyError, IndexError, TypeError):
+            continue
+    try:
+        scene = scene_from_dict(doc, "fuzz.yaml")
+    except SceneError as exc:
+        assert exc.lines and all(line.startswith("fuzz.yaml") for line in exc.lines)
+    else:
+        scene_graph(scene)

@@ -130,6 +130,8 @@ def compute_scene_graph(objects: Sequence[ObjectState], kind: str,
         polys = [(r.id, Polygon(r.polygon)) for r in rooms]
         for a in ids:
             centre = prints[a].centroid
+            if centre.is_empty:
+                continue
             for rid, poly in polys:
                 if poly.covers(Point(centre.x, centre.y)):
                     room_of[a] = rid

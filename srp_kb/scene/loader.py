@@ -28,6 +28,8 @@ ID_RE = re.compile(r"[a-z][a-z0-9_]*\Z")
 TOP_KEYS = ("srp_scene", "name", "kind", "objects", "rooms", "walls", "robot", "placements")
 OBJECT_KEYS = ("id", "class", "pose", "on", "in", "at", "size")
 KINDS = ("tabletop", "building")
+MAX_COORD = 1.0e4  # metres / radians: anything larger is a typo
+MAX_SIZE = 100.0
 
 
 def _near(word: str, choices: Any) -> str:
@@ -58,6 +60,8 @@ def _vector(value: Any, n: int) -> tuple[float, ...] | str:
             return f"must hold numbers only, got {v!r}"
         if not math.isfinite(float(v)):
             return "holds a NaN or infinite number"
+        if abs(float(v)) > MAX_COORD:
+            return f"holds {v!r}, out of range (|value| <= {MAX_COORD:g})"
         out.append(float(v))
     return tuple(out)
 
@@ -121,8 +125,8 @@ class _Checker:
                         ok = False
                     else:
                         rec[key] = vec
-            if "size" in rec and min(rec["size"]) <= 0:
-                self.err(where, "'size' must be positive")
+            if "size" in rec and not all(0 < v <= MAX_SIZE for v in rec["size"]):
+                self.err(where, f"'size' must be positive and at most {MAX_SIZE:g} m")
                 ok = False
             for key in ("on", "in"):
                 if key in item:
