@@ -112,6 +112,7 @@ class SRP(DefinedNamespace):
     objectId: URIRef
     objectObject: URIRef
     p: URIRef
+    pair: URIRef  # the ordered (subject, object) pair node of an observation (KB index key)
     perception: URIRef
     persistence: URIRef
     pose: URIRef
