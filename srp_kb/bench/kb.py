@@ -1,0 +1,199 @@
+"""``srp bench kb``: insert rate and GOP memory query times at 10^4..10^6 observations.
+
+For each back end (the embedded Oxigraph store, and a local ``oxigraph serve`` reached
+over HTTP) the store is grown to each level N of stored relation observations. The
+last ``batch`` observations of every level are written through the public API
+(``KnowledgeBase.add_observations``, one all-or-nothing transaction) and give the
+*insert rate*; the rest of the growth goes through the bulk path (embedded:
+``pyoxigraph.Store.bulk_load`` of N-Triples; server: the graph store endpoint
+``POST /store?default&no_transaction``), reported as the *bulk rate*. Generating the
+records and their N-Triples text is excluded from both rates.
+
+At each level the long-term (``relation_counts``, LT) and last-seen
+(``last_seen``, ST) queries of seed 5.4.2 are timed for ``n_queries`` pairs that have
+observations (median and 95th percentile), and one batched ``pair_memory`` call for 100
+pairs. Goal (issue 2): both medians under 50 ms at 10^6 on the embedded store.
+
+Data: ``n_objects`` objects of which ``n_landmarks`` are landmarks; each observation's
+object is a landmark with probability ``landmark_share`` (else any object), the subject
+any other object, the relation uniform over the six GOP relations, the time uniform
+over ``days`` days, the visit one of ``n_visits``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+
+import numpy as np
+
+from srp_kb.bench.base import BenchOptions, BenchResult, Progress
+from srp_kb.kb import GOP_RELATIONS, KnowledgeBase, RelationObservation
+from srp_kb.kb.records import observation_lines
+from srp_kb.kb.server import OxigraphServer, bulk_post_ntriples
+
+
+@dataclass(frozen=True)
+class KBBenchConfig:
+    levels: tuple[int, ...] = (10**4, 10**5, 10**6)
+    quick_levels: tuple[int, ...] = (10**4, 10**5)
+    n_objects: int = 1000
+    n_landmarks: int = 50
+    landmark_share: float = 0.5
+    n_visits: int = 100
+    days: int = 30
+    batch: int = 10_000        # observations in the measured transaction of each level
+    bulk_chunk: int = 50_000   # observations per bulk-load request
+    n_queries: int = 50
+    target_ms: float = 50.0
+
+
+def synthetic_observations(rng: np.random.Generator, n: int, cfg: KBBenchConfig) -> list[RelationObservation]:
+    """``n`` random relation observations (the data of the module docstring)."""
+    subj = rng.integers(0, cfg.n_objects, n)
+    obj = np.where(rng.random(n) < cfg.landmark_share, rng.integers(0, cfg.n_landmarks, n),
+                   rng.integers(0, cfg.n_objects, n))
+    obj = np.where(obj == subj, (obj + 1) % cfg.n_objects, obj)
+    rel = rng.integers(0, len(GOP_RELATIONS), n)
+    secs = rng.integers(0, cfg.days * 86400, n)
+    visit = rng.integers(0, cfg.n_visits, n)
+    t0 = datetime(2026, 1, 1, tzinfo=UTC)
+    names = [f"obj_{i}" for i in range(cfg.n_objects)]
+    return [
+        RelationObservation(names[a], names[b], GOP_RELATIONS[r], t0 + timedelta(seconds=int(s)), f"visit_{v}", "bench")
+        for a, b, r, s, v in zip(subj, obj, rel, secs, visit, strict=True)
+    ]
+
+
+def _timed(fn: Callable[[], object]) -> float:
+    t = time.perf_counter()
+    fn()
+    return time.perf_counter() - t
+
+
+def _percentile(xs: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(xs), q))
+
+
+def _bench_backend(
+    name: str, kb: KnowledgeBase, bulk: Callable[[str], None], levels: tuple[int, ...], cfg: KBBenchConfig,
+    rng: np.random.Generator, progress: Progress,
+) -> list[dict]:
+    rows = []
+    stored = 0
+    sample: list[tuple[str, str]] = []
+    for level in levels:
+        to_bulk = max(level - stored - cfg.batch, 0)
+        bulk_s = 0.0
+        done = 0
+        while done < to_bulk:
+            n = min(cfg.bulk_chunk, to_bulk - done)
+            obs = synthetic_observations(rng, n, cfg)
+            sample.extend((o.subject, o.object) for o in obs[:: max(n // 20, 1)])
+            text = "\n".join(observation_lines(obs))
+            bulk_s += _timed(lambda text=text: bulk(text))
+            done += n
+            progress(f"kb {name}: bulk load to {level:.0e}", stored + done, level)
+        stored += to_bulk
+        n = level - stored
+        obs = synthetic_observations(rng, n, cfg)
+        sample.extend((o.subject, o.object) for o in obs[:: max(n // 20, 1)])
+        insert_s = _timed(lambda obs=obs: kb.add_observations(obs))
+        stored += n
+        progress(f"kb {name}: queries at {level:.0e}", level, level)
+        pairs = [sample[i] for i in rng.choice(len(sample), size=min(cfg.n_queries, len(sample)), replace=False)]
+        kb.relation_counts(*pairs[0])  # warm up
+        lt = [_timed(lambda p=p: kb.relation_counts(*p)) * 1e3 for p in pairs]
+        st = [_timed(lambda p=p: kb.last_seen(*p)) * 1e3 for p in pairs]
+        hundred = [sample[i] for i in rng.choice(len(sample), size=min(100, len(sample)), replace=False)]
+        mem_ms = _timed(lambda: kb.pair_memory(hundred)) * 1e3
+        assert kb.relation_counts(*pairs[0]), "a sampled pair has no observations"
+        rows.append({
+            "backend": name, "stored": level,
+            "insert_obs_per_s": n / insert_s,
+            "bulk_obs_per_s": (to_bulk / bulk_s) if bulk_s else None,
+            "lt_median_ms": statistics.median(lt), "lt_p95_ms": _percentile(lt, 95),
+            "st_median_ms": statistics.median(st), "st_p95_ms": _percentile(st, 95),
+            "pair_memory_100_ms": mem_ms,
+        })
+    return rows
+
+
+def _plot(rows: list[dict], out: Path) -> Path | None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:  # pragma: no cover
+        return None
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for backend in sorted({r["backend"] for r in rows}):
+        rs = [r for r in rows if r["backend"] == backend]
+        xs = [r["stored"] for r in rs]
+        ax.plot(xs, [r["lt_median_ms"] for r in rs], "o-", label=f"{backend} LT")
+        ax.plot(xs, [r["st_median_ms"] for r in rs], "s--", label=f"{backend} last seen")
+    ax.axhline(50, color="grey", lw=0.8, ls=":", label="50 ms goal")
+    ax.set_xscale("log")
+    ax.set_xlabel("stored relation observations")
+    ax.set_ylabel("median query time (ms)")
+    ax.set_title("GOP memory queries")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def run(options: BenchOptions, progress: Progress, config: KBBenchConfig | None = None) -> BenchResult:
+    """Run the benchmark of the module docstring on both back ends."""
+    cfg = config or KBBenchConfig()
+    levels = cfg.quick_levels if options.quick else cfg.levels
+    rng = np.random.default_rng(options.seed)
+    rows: list[dict] = []
+    work = Path(tempfile.mkdtemp(prefix="srp-bench-kb-"))
+    try:
+        kb = KnowledgeBase.embedded(work / "embedded")
+        backend = kb.backend
+        try:
+            rows += _bench_backend("embedded", kb, backend.bulk_load_ntriples, levels, cfg, rng, progress)
+        finally:
+            kb.close()
+        server = OxigraphServer(work / "server")
+        url = server.start()
+        try:
+            kb = KnowledgeBase.remote(url)
+            rows += _bench_backend(
+                "server", kb, lambda text: bulk_post_ntriples(server.store_url, text), levels, cfg, rng, progress
+            )
+        finally:
+            server.stop()
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    top = max(levels)
+    emb = next(r for r in rows if r["backend"] == "embedded" and r["stored"] == top)
+    met = emb["lt_median_ms"] < cfg.target_ms and emb["st_median_ms"] < cfg.target_ms
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    notes = [
+        f"insert: one add_observations transaction of {cfg.batch} observations per level; bulk: "
+        "pyoxigraph bulk_load (embedded) / POST /store?default&no_transaction (server), N-Triples",
+        f"data: {cfg.n_objects} objects ({cfg.n_landmarks} landmarks, object a landmark with p="
+        f"{cfg.landmark_share}), 6 relations, {cfg.days} days, {cfg.n_visits} visits, seed {options.seed}",
+        f"queries: {cfg.n_queries} observed pairs per level; pair_memory: one batched call for 100 pairs",
+        f"goal at {top:.0e} embedded: LT {emb['lt_median_ms']:.2f} ms, last seen {emb['st_median_ms']:.2f} ms "
+        f"(< {cfg.target_ms:.0f} ms: {'met' if met else 'NOT met'})",
+        f"machine: {os.cpu_count()} CPU cores, 1-min load average {load:.1f} at the end (shared)",
+    ]
+    plot = _plot(rows, options.out_dir / "bench_kb.png")
+    return BenchResult(
+        title="Knowledge base: insert rate and GOP memory queries", rows=rows,
+        plots=[plot] if plot else [], notes=notes,
+    )
