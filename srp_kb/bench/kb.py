@@ -113,7 +113,7 @@ def _bench_backend(
         lt = [_timed(lambda p=p: kb.relation_counts(*p)) * 1e3 for p in pairs]
         st = [_timed(lambda p=p: kb.last_seen(*p)) * 1e3 for p in pairs]
         hundred = [sample[i] for i in rng.choice(len(sample), size=min(100, len(sample)), replace=False)]
-        mem_ms = _timed(lambda: kb.pair_memory(hundred)) * 1e3
+        mem_ms = _timed(lambda hundred=hundred: kb.pair_memory(hundred)) * 1e3
         assert kb.relation_counts(*pairs[0]), "a sampled pair has no observations"
         rows.append({
             "backend": name, "stored": level,
