@@ -11,8 +11,9 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import shapely
 from scipy.spatial.transform import Rotation
-from shapely.geometry import MultiPoint, Polygon
+from shapely.geometry import Polygon
 
 from srp_kb.scene.shapes import Part
 
@@ -48,7 +49,12 @@ def obb_corners(pose: Sequence[float], size: Sequence[float]) -> np.ndarray:
 
 def footprint(pose: Sequence[float], size: Sequence[float]) -> Polygon:
     """The box's projection on the ground plane (a convex polygon; lying objects work)."""
-    hull = MultiPoint([tuple(p) for p in obb_corners(pose, size)[:, :2]]).convex_hull
+    return footprint_of_corners(obb_corners(pose, size))
+
+
+def footprint_of_corners(corners: np.ndarray) -> Polygon:
+    """The ground-plane convex hull of box corners [8, 3]."""
+    hull = shapely.convex_hull(shapely.multipoints(corners[:, :2]))
     if not isinstance(hull, Polygon):  # degenerate (zero-size) box: a tiny square
         return hull.buffer(1e-6, cap_style="square")
     return hull

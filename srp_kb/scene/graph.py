@@ -26,7 +26,7 @@ import networkx as nx
 from shapely.geometry import Point, Polygon
 
 from srp_kb.scene.catalog import CONTAINER_CLASSES
-from srp_kb.scene.geometry import footprint, z_range
+from srp_kb.scene.geometry import footprint_of_corners, obb_corners
 from srp_kb.scene.model import Pose6, Room, Scene, Vec3
 
 SUPPORT_TOL = 0.02
@@ -96,12 +96,14 @@ def compute_scene_graph(objects: Sequence[ObjectState], kind: str,
     ids = [o.id for o in objects]
     if len(set(ids)) != len(ids):
         raise ValueError("duplicate object ids")
-    prints = {o.id: footprint(o.pose, o.size) for o in objects}
-    heights = {o.id: z_range(o.pose, o.size) for o in objects}
+    corners = {o.id: obb_corners(o.pose, o.size) for o in objects}
+    prints = {k: footprint_of_corners(c) for k, c in corners.items()}
+    heights = {k: (float(c[:, 2].min()), float(c[:, 2].max())) for k, c in corners.items()}
     cls = {o.id: o.cls for o in objects}
+    boxes = {k: p.bounds for k, p in prints.items()}
     supporter: dict[str, str | None] = {}
     for a in ids:
-        supporter[a] = _supporter(a, ids, cls, prints, heights, kind)
+        supporter[a] = _supporter(a, ids, cls, prints, boxes, heights, kind)
 
     g = nx.DiGraph()
     for o in objects:
@@ -120,6 +122,9 @@ def compute_scene_graph(objects: Sequence[ObjectState], kind: str,
             sa = supporter[a]
             if sa is None or sa != supporter[b]:
                 continue
+            (ax0, ay0, ax1, ay1), (bx0, by0, bx1, by1) = boxes[a], boxes[b]
+            if max(bx0 - ax1, ax0 - bx1, by0 - ay1, ay0 - by1) > NEAR_GAP + _EPS:
+                continue  # bounding rectangles already farther apart than the near gap
             if prints[a].distance(prints[b]) <= NEAR_GAP + _EPS:
                 g.add_edge(a, b, relation="near")
                 relations.append(("near", a, b))
@@ -141,9 +146,11 @@ def compute_scene_graph(objects: Sequence[ObjectState], kind: str,
 
 
 def _supporter(a: str, ids: Sequence[str], cls: dict[str, str], prints: dict[str, Polygon],
+               boxes: dict[str, tuple[float, float, float, float]],
                heights: dict[str, tuple[float, float]], kind: str) -> str | None:
     bottom_a = heights[a][0]
     fa = prints[a]
+    ax0, ay0, ax1, ay1 = boxes[a]
     # rule 1: innermost enclosing container
     enclosing = []
     for c in ids:
@@ -152,6 +159,9 @@ def _supporter(a: str, ids: Sequence[str], cls: dict[str, str], prints: dict[str
         bottom_c, top_c = heights[c]
         if not (bottom_c < bottom_a - _EPS and bottom_a < top_c - 1e-3):
             continue
+        cx0, cy0, cx1, cy1 = boxes[c]
+        if ax0 < cx0 - 1e-3 or ay0 < cy0 - 1e-3 or ax1 > cx1 + 1e-3 or ay1 > cy1 + 1e-3:
+            continue  # a's bounding rectangle sticks out of c's: a's footprint cannot lie within
         fc = prints[c]
         if fa.difference(fc).area <= 1e-6 + 1e-4 * fa.area:
             enclosing.append((fc.area, -bottom_c, c))
@@ -164,6 +174,9 @@ def _supporter(a: str, ids: Sequence[str], cls: dict[str, str], prints: dict[str
             continue
         bottom_b, top_b = heights[b]
         if abs(top_b - bottom_a) > SUPPORT_TOL + _EPS or not bottom_b < bottom_a - _EPS:
+            continue
+        bx0, by0, bx1, by1 = boxes[b]
+        if bx0 >= ax1 or ax0 >= bx1 or by0 >= ay1 or ay0 >= by1:
             continue
         overlap = fa.intersection(prints[b]).area
         if overlap <= 1e-8:
