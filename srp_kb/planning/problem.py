@@ -48,6 +48,8 @@ class PlanningProblem:
     start: list[Relation]                    # start relations (on/in/near)
     held: str | None = None
     notes: list[str] = field(default_factory=list)
+    #: near goals closing a cycle of near goals, left to follow from their neighbours
+    dropped: list[Relation] = field(default_factory=list)
 
 
 def _index(relations: Iterable[Sequence[str]]) -> list[Relation]:
@@ -130,14 +132,15 @@ def build_problem(
     start: object, goal_relations: Iterable[Sequence[str]], start_classes: Mapping[str, str],
     goal_classes: Mapping[str, str], *, held: str | None = None,
     kinds: Mapping[str, Kind] | None = None, kind_of: Callable[[str], Kind] = catalog_kind,
-    name: str = "srp_rearrange",
+    name: str = "srp_rearrange", prefer_near: Iterable[Sequence[str]] = (),
 ) -> PlanningProblem:
     """The planning problem from a start scene graph to the goal relations.
 
     ``start`` is a SceneGraph (its ``relations`` are read) or a plain list of relation
     triples; ``start_classes``/``goal_classes`` map object id -> class; ``held`` is an
     object in the robot's hand (it rests nowhere); ``kinds`` overrides role and
-    movability per start object id (default: ``kind_of`` of its class).
+    movability per start object id (default: ``kind_of`` of its class); near goals in
+    ``prefer_near`` (start ids) are kept first when near goals form a cycle.
     """
     start_rel = _index(getattr(start, "relations", start))
     goal_rel = _index(goal_relations)
@@ -171,7 +174,7 @@ def build_problem(
     goal = [g for g in goal if not (g[0] == "near" and any(
         supporter_kind(kinds_all, goal, x) == "container" for x in g[1:]))]
 
-    goal, dropped = _near_forest(goal)
+    goal, dropped = _near_forest(goal, _index(prefer_near))
     notes += [f"near({a}, {b}) closes a cycle of near goals: expected to follow from its neighbours, not planned"
               for _, a, b in dropped]
 
@@ -228,7 +231,7 @@ def build_problem(
         set_init(f["holding"](objs[held]), True)
     for r, a, b in goal:
         problem.add_goal(f[r](objs[a], objs[b]))
-    return PlanningProblem(problem, names, goal, matching, kinds_all, start_rel, held, notes)
+    return PlanningProblem(problem, names, goal, matching, kinds_all, start_rel, held, notes, dropped)
 
 
 def supporter_kind(kinds: Mapping[str, Kind], goal: Sequence[Relation], obj: str) -> str | None:
@@ -239,12 +242,13 @@ def supporter_kind(kinds: Mapping[str, Kind], goal: Sequence[Relation], obj: str
     return None
 
 
-def _near_forest(goal: Sequence[Relation]) -> tuple[list[Relation], list[Relation]]:
+def _near_forest(goal: Sequence[Relation], prefer: Sequence[Relation] = ()) -> tuple[list[Relation], list[Relation]]:
     """Keep a spanning forest of the goal's near relations (each placement makes one).
 
     A place_near makes its object near one anchor, so a cycle of near goals (three
     objects all near each other) cannot be planned edge by edge; the edges closing a
-    cycle are dropped (returned second), in sorted order, by union-find.
+    cycle are dropped (returned second), by union-find over the edges in sorted order,
+    those in ``prefer`` first.
     """
     parent: dict[str, str] = {}
 
@@ -254,7 +258,8 @@ def _near_forest(goal: Sequence[Relation]) -> tuple[list[Relation], list[Relatio
         return x
 
     kept, dropped = [], []
-    for rel in sorted(goal):
+    first = set(prefer)
+    for rel in sorted(goal, key=lambda g: (g not in first, g)):
         if rel[0] != "near":
             kept.append(rel)
             continue
@@ -264,4 +269,4 @@ def _near_forest(goal: Sequence[Relation]) -> tuple[list[Relation], list[Relatio
         else:
             parent[ra] = rb
             kept.append(rel)
-    return kept, dropped
+    return sorted(kept), dropped

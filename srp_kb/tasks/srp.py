@@ -1,0 +1,220 @@
+"""Semantic Robot Programming at the table: teach a goal by demonstration, do it from any
+start (seed 3.3, 3.4.2, 3.5.3, 3.6.2), closed loop.
+
+``teach``: perceive the goal scene, derive its scene graph (3.4.2), store the goal
+relations as a task in the KB. ``do``: perceive the start, plan with PDDL (3.5.3),
+execute each action with the Fetch primitives, re-observe after every action and replan
+when the remaining plan no longer reaches the goal from what is seen (a slipped grasp, a
+knocked-off object), then verify the goal against the simulator's ground truth. Every
+observation step goes into the KB in one transaction (objects and relation observations,
+the memories of GOP).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from srp_kb.errors import InputError
+from srp_kb.kb import KnowledgeBase, ObjectRecord, RelationObservation, TaskRecord
+from srp_kb.planning import DEFAULT_PLANNER, Action, PlanResult, build_problem, check_planner, solve
+from srp_kb.planning.problem import PlanningProblem
+from srp_kb.planning.symbolic import SymbolicState, unmet
+from srp_kb.scene import load_scene
+from srp_kb.scene.graph import SceneGraph, compute_scene_graph
+from srp_kb.sim import manipulation
+from srp_kb.sim.faults import FaultInjection
+from srp_kb.sim.world import World
+from srp_kb.tasks.perception import Perception, perceive
+
+#: one progress line per event (the CLI prints them)
+Log = Callable[[str], None]
+GOP_PAIRS = {"on": ("On", "Support"), "in": ("In", "Contain"), "near": ("Proximity", "Proximity")}
+PLACE_RELATION = {"place_on": "on", "place_in": "in", "place_near": "near"}
+
+
+@dataclass(frozen=True)
+class DoConfig:
+    """Closed-loop settings: replans allowed, planner and its limit, action budget."""
+
+    max_replans: int = 5
+    planner: str = DEFAULT_PLANNER
+    plan_timeout_s: float = 30.0
+    max_actions: int = 60
+
+
+@dataclass
+class Observation:
+    """One observation step: what was perceived and its scene graph."""
+
+    perception: Perception
+    graph: SceneGraph
+    classes: dict[str, str] = field(default_factory=dict)
+
+
+def _no_log(line: str) -> None:
+    return None
+
+
+def _now() -> datetime:
+    return datetime.now(UTC)
+
+
+def _records(p: Perception, room: dict[str, str] | None = None) -> list[ObjectRecord]:
+    return [ObjectRecord(o.id, o.cls, tuple(o.pose), tuple(o.size), {o.cls: 1.0},
+                         (room or {}).get(o.id), p.source, p.likelihood) for o in p.objects]
+
+
+def relation_observations(graph: SceneGraph, when: datetime, visit: str, source: str) -> list[RelationObservation]:
+    """Both directions of each on/in/near relation, in GOP names (On/Support, In/Contain, Proximity)."""
+    out = []
+    for rel, a, b in graph.relations:
+        if rel in GOP_PAIRS:
+            fwd, inv = GOP_PAIRS[rel]
+            out.append(RelationObservation(a, b, fwd, when, visit, source))
+            out.append(RelationObservation(b, a, inv, when, visit, source))
+    return out
+
+
+def observe(kb: KnowledgeBase | None, world: World, oracle: bool, seed: int, visit: str) -> Observation:
+    """Perceive, derive the scene graph, and record both in the KB in one transaction."""
+    p = perceive(world, oracle, seed)
+    graph = compute_scene_graph(p.objects, world.scene.kind, world.scene.rooms)
+    if kb is not None:
+        with kb.transaction() as txn:
+            kb.put_objects(_records(p, graph.rooms), txn=txn)
+            kb.add_observations(relation_observations(graph, _now(), visit, p.source), txn=txn)
+    return Observation(p, graph, {o.id: o.cls for o in p.objects})
+
+
+def _visit(kind: str, task: str) -> str:
+    return f"{kind}_{task}_{_now().strftime('%Y%m%dT%H%M%S%f')}"
+
+
+def _check_task_name(task: str) -> str:
+    import re
+
+    if not re.fullmatch(r"[a-z][a-z0-9_]*", task or ""):
+        raise InputError(f"task name '{task}' must be lower-case letters, digits and _ (starting with a letter)")
+    return task
+
+
+def teach(kb: KnowledgeBase, scene_path: str | Path, task: str, oracle: bool = True, seed: int = 0,
+          log: Log = _no_log) -> dict[str, Any]:
+    """Observe the goal scene and store its scene graph as task ``task``; CONTRACT ``teach`` JSON."""
+    _check_task_name(task)
+    scene = load_scene(scene_path)
+    with World.from_scene(scene, seed=seed) as world:
+        obs = observe(kb, world, oracle, seed, _visit("teach", task))
+    goal = [tuple(r) for r in obs.graph.relations if r[0] in GOP_PAIRS]
+    objects = _records(obs.perception, obs.graph.rooms)
+    record = TaskRecord(task, goal, objects, _now(), obs.perception.source, scene.name)
+    kb.save_task(record)
+    log(f"taught '{task}' from {scene.name}: {len(goal)} relations, {len(objects)} objects "
+        f"({obs.perception.source} perception)")
+    return {"task": task, "goal": [list(g) for g in goal],
+            "objects": [{"id": o.id, "class": o.cls, "pose": list(o.pose)} for o in objects],
+            "perception": obs.perception.source}
+
+
+def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
+          prefer: list[tuple[str, str, str]] = ()) -> tuple[PlanningProblem, PlanResult]:
+    goal_classes = {o.id: o.cls for o in record.objects}
+    classes = dict(obs.classes)
+    problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer)
+    return problem, solve(problem, cfg.planner, timeout=cfg.plan_timeout_s)
+
+
+def _still_works(obs: Observation, problem: PlanningProblem, held: str | None,
+                 queue: list[Action], goal: list[tuple[str, str, str]]) -> bool:
+    """Does the rest of the plan, applied to what is seen now, still reach the goal?"""
+    kinds = dict(problem.kinds)
+    state = SymbolicState.from_relations(obs.graph.relations, kinds, held)
+    try:
+        for step in queue:
+            state.apply(step.name, step.args)
+    except Exception:  # noqa: BLE001 - any failed precondition means "replan"
+        return False
+    return not unmet(state, goal)
+
+
+def _execute(world: World, step: Action, to_world: Callable[[str], str]) -> tuple[bool, str]:
+    obj = to_world(step.args[0])
+    if step.name == "pick":
+        res = manipulation.pick(world, obj)
+    else:
+        res = manipulation.place(world, obj, PLACE_RELATION[step.name], to_world(step.args[1]))
+    return res.ok, res.reason
+
+
+def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True, seed: int = 0,
+       faults: FaultInjection | None = None, log: Log = _no_log, config: DoConfig | None = None) -> dict[str, Any]:
+    """Do task ``task`` from the start scene; CONTRACT ``do`` JSON (success verified on ground truth)."""
+    cfg = config or DoConfig()
+    check_planner(cfg.planner)
+    record = kb.task(task)
+    scene = load_scene(scene_path)
+    executed = replans = 0
+    first_plan: list[Action] = []
+    history: list[dict[str, Any]] = []
+    with World.from_scene(scene, seed=seed, faults=faults) as world:
+        obs = observe(kb, world, oracle, seed, _visit("do", task))
+        problem, result = _plan(obs, record, None, cfg)
+        full_goal = _full_goal(problem, record)
+        first_plan = list(result.plan)
+        log(f"plan ({result.planner}, {result.time_s:.2f} s): {len(result.plan)} actions" if result.status == "solved"
+            else f"no plan: {result.reason}")
+        queue = list(result.plan) if result.status == "solved" else []
+        solved = result.status == "solved"
+        while solved and executed < cfg.max_actions:
+            if not queue:
+                truth_unmet = [g for g in full_goal if not world.scene_graph().holds(*g)]
+                if not truth_unmet or replans >= cfg.max_replans:
+                    break
+                queue = None  # the goal is not reached: replan below
+                ok, reason = True, f"goal not yet reached: {_fmt(truth_unmet)}"
+            else:
+                step = queue.pop(0)
+                ok, reason = _execute(world, step, obs.perception.world_id)
+                executed += 1
+                history.append({"action": step.name, "args": list(step.args), "ok": ok, "reason": reason})
+                log(f"{'ok  ' if ok else 'FAIL'} {step.name}({', '.join(step.args)})" + ("" if ok else f": {reason}"))
+            obs = observe(kb, world, oracle, seed + executed, _visit("do", task))
+            held = world.held
+            if queue is not None and ok and _still_works(obs, problem, held, queue, problem.goal):
+                continue
+            if replans >= cfg.max_replans:
+                log(f"replan limit ({cfg.max_replans}) reached")
+                break
+            replans += 1
+            violated_now = [g for g in full_goal if not obs.graph.holds(*g)]
+            problem, result = _plan(obs, record, held, cfg, prefer=violated_now)
+            full_goal = _full_goal(problem, record)
+            solved = result.status == "solved"
+            queue = list(result.plan) if solved else []
+            log(f"replan {replans}" + (f" ({reason})" if reason else "") + ": " +
+                (f"{len(queue)} actions" if solved else result.reason))
+        truth = world.scene_graph()
+        satisfied = [list(g) for g in full_goal if truth.holds(*g)]
+        violated = [list(g) for g in full_goal if not truth.holds(*g)]
+        sim_time = world.clock.t
+        hand_empty = world.held is None
+    success = not violated and hand_empty
+    return {"task": task, "success": success, "goal": [list(g) for g in full_goal], "satisfied": satisfied,
+            "violated": violated, "plan": [a.to_json() for a in first_plan], "executed": executed,
+            "replans": replans, "perception": obs.perception.source, "sim_time_s": round(sim_time, 3),
+            "actions": history, "matching": problem.matching}
+
+
+def _full_goal(problem: PlanningProblem, record: TaskRecord) -> list[tuple[str, str, str]]:
+    """The taught goal over start ids: the planned goal plus the near relations that
+    closed a cycle (verified, though planned only through their neighbours)."""
+    del record
+    return sorted(set(problem.goal) | set(problem.dropped))
+
+
+def _fmt(rels: list[tuple[str, str, str]]) -> str:
+    return ", ".join(f"{r}({a}, {b})" for r, a, b in rels)
