@@ -85,13 +85,16 @@ FAST = settings(max_examples=60, deadline=None, suppress_health_check=[HealthChe
 
 
 @FAST
-@given(stacks(), st.floats(-20, 20), st.floats(-20, 20), st.floats(0, 1), st.floats(-math.pi, math.pi))
-def test_graph_unchanged_by_translation_and_turn_about_z(objects, dx, dy, dz, theta) -> None:
+@given(stacks(), st.floats(-20, 20), st.floats(-20, 20), st.floats(0, 1), st.floats(-math.pi, math.pi),
+       st.sampled_from(["tabletop", "building"]))
+def test_graph_unchanged_by_translation_and_turn_about_z(objects, dx, dy, dz, theta, kind) -> None:
+    if kind == "building":
+        dz = 0.0  # the floor is at z = 0: building scenes move in the plane only
     assume(clear_of_thresholds(objects))
     moved = transform(objects, dx, dy, dz, theta)
     assume(clear_of_thresholds(moved))
-    a = compute_scene_graph(objects, "tabletop")
-    b = compute_scene_graph(moved, "tabletop")
+    a = compute_scene_graph(objects, kind)
+    b = compute_scene_graph(moved, kind)
     assert a.relations == b.relations
     assert a.clear == b.clear
     assert a.supporter == b.supporter

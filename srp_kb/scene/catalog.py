@@ -11,10 +11,23 @@ Surfaces (things are put ``on`` them): Table, CoffeeTable, Desk, Counter, Shelf,
 Plate, Sofa, Bed and Floor. Every other class is an ``object``; objects may still carry
 others (a cup on a laptop is ``on``).
 
-Shapes and their exact part geometry are documented in :mod:`srp_kb.scene.shapes`
-(box, cylinder, tray, open_box, bowl, mug, cabinet, sink, table, sofa);
-:func:`shape_parts` gives the parts of a class at a size, the same for pybullet and for
-the DIGEST depth renderer.
+Shapes (exact numbers in :mod:`srp_kb.scene.shapes`, which builds them). Every part is a
+box or a z-axis cylinder in the object frame (bottom-face centre, z up); there is no
+sphere: round things such as the loofah are cylinders.
+
+- ``box``: one box; ``cylinder``: one cylinder of radius min(sx, sy)/2.
+- ``tray``: base 0.008 thick + four rims 0.01 thick up to sz (inner floor 0.008).
+- ``open_box`` (Box, Basket, Drawer): base and four walls 0.01 thick, open top.
+- ``bowl``: base disk 0.004 thick + 12 box staves 0.004 thick on the rim circle.
+- ``mug``: a bowl-like body of diameter sy at the -x end + a handle box to +x.
+- ``cabinet`` (Cabinet, Fridge): open at +x; bottom, top, back, sides and one mid shelf,
+  0.02 thick.
+- ``sink``: a base block up to sz - 0.2 and a basin of four 0.02 walls above it.
+- ``table`` (Table, CoffeeTable, Desk): top slab 0.04 + four 0.05 legs inset 0.03.
+- ``sofa``: seat box up to 0.45 + back box 0.2 deep on the -y edge (faces +y).
+
+:func:`shape_parts` / :meth:`Catalog.shape_parts` give the parts of a class at a size, the
+same for pybullet bodies and for the DIGEST depth renderer.
 
 Graspable: every movable tabletop class is at most 0.095 m across along one horizontal
 axis so that the Fetch gripper (0.10 m opening) closes on it; plates are therefore
