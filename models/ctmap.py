@@ -18,7 +18,8 @@ sites). The importance weights are read from the factor sites of a ``poutine.tra
   ``l`` the intersection over minimum area of the boxes (times ``sqrt(min area / max area)``,
   our addition: without it a tiny box inside a large detection scores as well as the right
   one), ``f = exp(-lambda d)`` (eq. 4.6) from
-  ray-cast box depth against the observed depth; ``delta`` out of view; ``f`` alone when the
+  depth ray-cast from the class's primitive parts (the catalog shapes, with the kernels of
+  ``models.render``, batched over particles of mixed classes) against the observed depth; ``delta`` out of view; ``f`` alone when the
   object is in view but no detection overlaps it (occluded or missed).
 - context (4.3.3): ``w1 phi_cat + w2 phi_ins`` (eq. 4.5) against each neighbour's best
   particle (O(NM)); ``phi_cat`` from the ontology's categories plus no interpenetration and
@@ -49,6 +50,7 @@ from torch import Tensor
 
 from models.ctmap_potentials import (
     CameraView,
+    ClassParts,
     box_area,
     category_affinity,
     context_log_potential,
@@ -58,7 +60,9 @@ from models.ctmap_potentials import (
     physical_log_potential,
     project_boxes,
     render_box_depth,
+    render_parts_depth,
 )
+from models.render import primitives_from_parts
 
 
 @dataclass(frozen=True)
@@ -74,10 +78,12 @@ class CTMapConfig:
     use_context: bool = True          # False gives T-Map
     sigma_pos: float = 0.015          # Sigma of eq. 4.2, metres
     sigma_rot: float = 0.06           # radians (yaw); roll/pitch get a tenth
-    depth_lambda: float = 400.0       # lambda of eq. 4.6 (per m^2 of mean squared error)
+    sigma_ref_size: float = 0.15      # objects larger than this (m) get a proportionally larger Sigma
+    sigma_max_growth: float = 6.0
+    depth_lambda: float = 800.0       # lambda of eq. 4.6 (per m^2 of squared error per ray)
     depth_tau: float = 0.10           # truncation of the depth difference, metres
     log_delta: float = -3.0           # log delta, out of view
-    occlusion_cost: float = 0.25      # share of tau^2 a ray costs behind an occluder, undetected
+    occlusion_cost: float = 0.5       # share of tau^2 a ray costs behind an occluder, undetected
     hl_floor: float = 1e-3            # keeps g > 0 for a particle off every detection
     ray_grid: int = 6                 # rays per particle: ray_grid^2
     max_range: float = 6.0
@@ -111,6 +117,8 @@ class ClassTable:
     support: Tensor
     container: Tensor
     affinity: Tensor
+    #: the catalog's primitive shapes; None renders every class as its bounding box
+    parts: ClassParts | None = None
 
     @classmethod
     def from_catalog(cls, catalog: object) -> ClassTable:
@@ -123,6 +131,7 @@ class ClassTable:
             support=torch.tensor([i.role in ("surface", "container") for i in infos]),
             container=torch.tensor([i.role == "container" for i in infos]),
             affinity=category_affinity([tuple(i.categories) or (i.name,) for i in infos]),
+            parts=ClassParts.from_primitives([primitives_from_parts(catalog.shape_parts(n)) for n in names]),  # type: ignore[attr-defined]
         )
 
     def index(self, name: str) -> int:
@@ -249,13 +258,17 @@ class CTMap:
         class_probs = self.score_sum / self.score_sum.sum(-1, keepdim=True).clamp(min=1e-9)
         class_probs = 0.98 * class_probs + 0.02 / C
         sigma = torch.tensor([cfg.sigma_pos] * 3 + [cfg.sigma_rot * 0.1] * 2 + [cfg.sigma_rot])
+        # Sigma of eq. 4.2 grows with the object: a table drifts in decimetres, a cup in cm
+        grow = (ct.size[prev_cls][..., :2].amax(-1) / cfg.sigma_ref_size).clamp(1.0, cfg.sigma_max_growth)
+        scale = sigma.expand(N, M, 6).clone()
+        scale[..., :2] *= grow[..., None]
         assigned, _, _ = self._associate(view, det_boxes, det_scores)
 
         with pyro.plate("objects", N, dim=-2), pyro.plate("particles", M, dim=-1):
             move = pyro.sample("move", dist.Bernoulli(p_move)).bool()
             target = pyro.sample("support", dist.Categorical(support_probs[:, None, :].expand(N, M, N)))
             spot = pyro.sample("spot", dist.Uniform(-0.45, 0.45).expand([N, M, 2]).to_event(1))
-            noise = pyro.sample("noise", dist.Normal(torch.zeros(6), sigma).expand([N, M, 6]).to_event(1))
+            noise = pyro.sample("noise", dist.Normal(torch.zeros(6), scale).to_event(1))
             redraw = pyro.sample("redraw", dist.Bernoulli(torch.full((N, M), cfg.class_jitter))).bool()
             drawn = pyro.sample("class", dist.Categorical(class_probs[:, None, :].expand(N, M, C)))
 
@@ -278,7 +291,9 @@ class CTMap:
                 -1,
             )
             pose = torch.where(move[..., None], moved, pose)
-            pose = torch.cat([pose[..., :3], torch.remainder(pose[..., 3:] + math.pi, 2 * math.pi) - math.pi], -1)
+            # nothing sinks through the floor (z = 0); angles wrapped to [-pi, pi)
+            pose = torch.cat([pose[..., :2], pose[..., 2:3].clamp(min=0.0),
+                              torch.remainder(pose[..., 3:] + math.pi, 2 * math.pi) - math.pi], -1)
 
             log_m = self._measurement(view, pose, cls, det_boxes, det_scores, assigned)
             pyro.factor("measurement", log_m)
@@ -328,6 +343,14 @@ class CTMap:
         flat_pose, flat_size = pose.reshape(N * M, 6), ct.size[cls].reshape(N * M, 3)
         boxes, in_view = project_boxes(flat_pose, flat_size, view, cfg.max_range)
         rendered, observed, hit = render_box_depth(flat_pose, flat_size, boxes, view, cfg.ray_grid)
+        if ct.parts is not None:
+            # classes whose shape is more than its bounding box (tables, bowls, ...): their parts
+            flat_cls = cls.reshape(-1)
+            sub = torch.nonzero(ct.parts.complex[flat_cls]).flatten()
+            if sub.numel():
+                r_sub, _, h_sub = render_parts_depth(flat_pose[sub], flat_cls[sub], boxes[sub], view, cfg.ray_grid, ct.parts)
+                rendered, hit = rendered.clone(), hit.clone()
+                rendered[sub], hit[sub] = r_sub, h_sub
         detected = assigned.any(-1)  # [N]
         occ_cost = torch.where(detected, 1.0, cfg.occlusion_cost)[:, None].expand(N, M).reshape(-1)
         log_f = depth_log_similarity(rendered, observed, hit, cfg.depth_lambda, cfg.depth_tau, occ_cost).reshape(N, M)
@@ -438,14 +461,29 @@ class CTMap:
         z = (centre[2] - torch.rand(M) * size[:, 2]).clamp(min=0.0)
         yaw = (torch.rand(M) * 2 - 1) * math.pi
         pose = torch.stack([x, y, z, torch.zeros(M), torch.zeros(M), yaw], -1)
-        n = self.num_objects
+        self._append(cls, pose, tent.scores, view.time, float(tent.frames))
+
+    def add_object(self, cls: int, pose: Tensor, time: float, spread: float = 0.01) -> str:
+        """Start a track at a known pose and class (a prior map entry): every particle at
+        ``pose`` [6] plus ``N(0, spread)`` in position. Returns the track name."""
+        M = self.config.num_particles
+        C = len(self.classes.names)
+        scores = torch.zeros(C)
+        scores[cls] = 1.0
+        particles = pose.reshape(1, 6).repeat(M, 1)
+        particles[:, :3] += spread * torch.randn(M, 3)
+        self._append(torch.full((M,), cls, dtype=torch.long), particles, scores, time, 1.0)
+        return self.tracks[-1]
+
+    def _append(self, cls: Tensor, pose: Tensor, scores: Tensor, time: float, frames: float) -> None:
+        n, M = self.num_objects, self.config.num_particles
         self.cls = torch.cat([self.cls, cls[None]])
         self.pose = torch.cat([self.pose, pose[None]])
         self.logw = torch.cat([self.logw, torch.zeros(1, M)])
-        self.score_sum = torch.cat([self.score_sum, tent.scores[None]])
-        self.last_seen = torch.cat([self.last_seen, torch.tensor([view.time])])
-        self.hits = torch.cat([self.hits, torch.tensor([float(tent.frames)])])
-        self.in_view_frames = torch.cat([self.in_view_frames, torch.tensor([float(tent.frames)])])
+        self.score_sum = torch.cat([self.score_sum, scores[None]])
+        self.last_seen = torch.cat([self.last_seen, torch.tensor([time])])
+        self.hits = torch.cat([self.hits, torch.tensor([frames])])
+        self.in_view_frames = torch.cat([self.in_view_frames, torch.tensor([frames])])
         mean = torch.zeros(n + 1, n + 1, 3)
         prec = torch.zeros(n + 1, n + 1)
         mean[:n, :n], prec[:n, :n] = self.ins_mean, self.ins_prec

@@ -174,11 +174,14 @@ def render_box_depth(pose: Tensor, size: Tensor, boxes: Tensor, view: CameraView
 
 
 def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: float, tau: float,
-                         occlusion_cost: Tensor | float = 0.25) -> Tensor:
-    """``log f = -lambda d`` (eq. 4.6), ``d`` the mean squared depth difference over the rays
-    that hit the hypothesised object, truncated at ``tau`` metres; a surface seen in front of
-    the hypothesis (an occluder) costs ``occlusion_cost * tau^2`` instead (per particle [P]
-    or one number): small for an object believed occluded, 1 for one the detector sees.
+                         occlusion_cost: Tensor | float = 0.5, background: float = 0.5) -> Tensor:
+    """``log f = -lambda d`` (eq. 4.6) with ``d`` the sum of squared depth differences over the
+    rays that hit the hypothesised object (truncated at ``tau``), each taken relative to a
+    background explanation of the same ray (``background * tau^2``) and divided by the ray
+    count: a hypothesis gains for every pixel it explains at the right depth and loses for every
+    pixel it claims at the wrong one. A surface seen in front of the hypothesis (an occluder)
+    costs ``occlusion_cost * tau^2`` (per particle [P] or one number): neutral for an object
+    believed occluded, a full miss for one the detector sees.
 
     :param Tensor rendered: shape [P, R]
     :param Tensor observed: shape [P, R]
@@ -191,9 +194,7 @@ def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: f
     occluded = diff < -tau
     occ = torch.as_tensor(occlusion_cost, dtype=err.dtype).reshape(-1, 1) * (tau * tau)
     err = torch.where(occluded, occ.expand_as(err), err)
-    n_hit = hit.sum(-1)
-    d = (err * hit).sum(-1) / n_hit.clamp(min=1)
-    d = torch.where(n_hit > 0, d, torch.full_like(d, tau * tau))
+    d = ((err - background * tau * tau) * hit).sum(-1) / hit.shape[-1]
     return -lam * d
 
 
@@ -221,7 +222,7 @@ def footprint_overlap(pose_a: Tensor, size_a: Tensor, pose_b: Tensor, size_b: Te
 
 def physical_log_potential(
     pose: Tensor, size: Tensor, nb_pose: Tensor, nb_size: Tensor, nb_mask: Tensor,
-    nb_container: Tensor, sigma_float: float, cap_float: float, kappa: float,
+    nb_container: Tensor, sigma_float: float, cap_float: float, kappa: float, tolerance: float = 0.02,
 ) -> Tensor:
     """The physical part of ``phi_cat`` (seed 4.3.3): no interpenetration, no floating.
 
@@ -241,7 +242,7 @@ def physical_log_potential(
     N, M, _ = pose.shape
     flat_p, flat_s = pose.reshape(N * M, 6), size.reshape(N * M, 3)
     ov = footprint_overlap(flat_p, flat_s, nb_pose, nb_size).reshape(N, M, N, 3)
-    vol = ov.prod(-1)
+    vol = (ov - tolerance).clamp(min=0).prod(-1)  # touching (within ``tolerance``) is not penetrating
     vmin = torch.minimum(flat_s.prod(-1).reshape(N, M, 1), nb_size.prod(-1)[None, None, :]).clamp(min=1e-6)
     container = nb_container[None, None, :]
     frac = torch.where(container, torch.zeros_like(vol), (vol / vmin).clamp(max=1.0))
@@ -314,3 +315,130 @@ def context_log_potential(
     # context outvote the detector by sheer number of neighbours
     n = nb_mask.sum(-1).clamp(min=1)[:, None]
     return (log_phi * nb_mask[:, None, :]).sum(-1) / n
+
+
+@dataclass(frozen=True)
+class ClassParts:
+    """Every class's primitive parts (``models.render.Primitives``), padded to a common count
+    so that particles of different classes are rendered in one tensor expression.
+
+    :param Tensor box_c: shape [C, Kb, 3] centres; ``box_h`` [C, Kb, 3] half extents;
+        ``box_cos``/``box_sin`` [C, Kb] part yaw; ``box_ok`` [C, Kb] bool (padding False)
+    :param Tensor cyl_c: shape [C, Kc, 3]; ``cyl_r``, ``cyl_hh``, ``cyl_ok`` [C, Kc]
+    """
+
+    box_c: Tensor
+    box_h: Tensor
+    box_cos: Tensor
+    box_sin: Tensor
+    box_ok: Tensor
+    cyl_c: Tensor
+    cyl_r: Tensor
+    cyl_hh: Tensor
+    cyl_ok: Tensor
+
+    @property
+    def complex(self) -> Tensor:
+        """[C] bool: classes with more than one part (a box caster would misrender them)."""
+        return (self.box_ok.sum(-1) + self.cyl_ok.sum(-1)) > 1
+
+    @classmethod
+    def from_primitives(cls, prims: list) -> ClassParts:
+        """From one ``models.render.Primitives`` per class (spheres become cylinders)."""
+        C = len(prims)
+        kb = max(1, max(int(p.box_c.shape[0]) for p in prims))
+        kc = max(1, max(int(p.cyl_c.shape[0]) + int(p.sph_c.shape[0]) for p in prims))
+        box_c, box_h = torch.zeros(C, kb, 3), torch.zeros(C, kb, 3)
+        box_cos, box_sin, box_ok = torch.ones(C, kb), torch.zeros(C, kb), torch.zeros(C, kb, dtype=torch.bool)
+        cyl_c, cyl_r, cyl_hh = torch.zeros(C, kc, 3), torch.zeros(C, kc), torch.zeros(C, kc)
+        cyl_ok = torch.zeros(C, kc, dtype=torch.bool)
+        for i, p in enumerate(prims):
+            nb = int(p.box_c.shape[0])
+            box_c[i, :nb], box_h[i, :nb] = p.box_c, p.box_h
+            box_cos[i, :nb], box_sin[i, :nb], box_ok[i, :nb] = p.box_cos, p.box_sin, True
+            nc, ns = int(p.cyl_c.shape[0]), int(p.sph_c.shape[0])
+            cyl_c[i, :nc], cyl_r[i, :nc], cyl_hh[i, :nc], cyl_ok[i, :nc] = p.cyl_c, p.cyl_r, p.cyl_hh, True
+            cyl_c[i, nc:nc + ns], cyl_r[i, nc:nc + ns], cyl_hh[i, nc:nc + ns] = p.sph_c, p.sph_r, p.sph_r
+            cyl_ok[i, nc:nc + ns] = True
+        return cls(box_c, box_h, box_cos, box_sin, box_ok, cyl_c, cyl_r, cyl_hh, cyl_ok)
+
+
+def _rays(pose: Tensor, boxes: Tensor, view: CameraView, grid: int) -> tuple[Tensor, Tensor, Tensor]:
+    """Rays on a ``grid x grid`` lattice over each particle's image box, in its object frame.
+
+    :returns: origin [P, 3] and directions [P, R, 3] in the object frame, observed depth [P, R]
+    """
+    steps = (torch.arange(grid, dtype=pose.dtype) + 0.5) / grid
+    su, sv = torch.meshgrid(steps, steps, indexing="xy")
+    su, sv = su.reshape(-1), sv.reshape(-1)
+    u = boxes[:, 0:1] + su[None] * (boxes[:, 2:3] - boxes[:, 0:1])
+    v = boxes[:, 1:2] + sv[None] * (boxes[:, 3:4] - boxes[:, 1:2])
+    ui = u.long().clamp(0, view.width - 1)
+    vi = v.long().clamp(0, view.height - 1)
+    observed = view.depth.to(pose)[vi, ui]
+    K = view.K.to(pose)
+    d_cam = torch.stack([(ui - K[0, 2]) / K[0, 0], (vi - K[1, 2]) / K[1, 1], torch.ones_like(u)], -1)
+    T = view.T_world_cam.to(pose)
+    d_world = d_cam @ T[:3, :3].T
+    R_b = rotation_matrices(pose[:, 3:])
+    origin = torch.einsum("pji,pj->pi", R_b, T[:3, 3][None] - pose[:, :3])
+    d_local = torch.einsum("pji,prj->pri", R_b, d_world)
+    return origin, d_local, observed
+
+
+def render_parts_depth(pose: Tensor, cls: Tensor, boxes: Tensor, view: CameraView, grid: int,
+                       parts: ClassParts) -> tuple[Tensor, Tensor, Tensor]:
+    """Ray-cast each particle's own class shape (the catalog's primitive parts: boxes turned
+    about z and z-axis cylinders, the kernels of ``models.render``) on its image box.
+
+    :param Tensor pose: shape [P, 6]
+    :param Tensor cls: shape [P] long
+    :param Tensor boxes: shape [P, 4]
+    :returns: rendered [P, R] (inf = miss), observed [P, R], hit [P, R]
+    """
+    o, d, observed = _rays(pose, boxes, view, grid)
+    inf = torch.tensor(float("inf"), dtype=pose.dtype)
+    kb = max(1, int(parts.box_ok[cls].sum(-1).max()))
+    kc = max(1, int(parts.cyl_ok[cls].sum(-1).max()))
+    parts = ClassParts(parts.box_c[:, :kb], parts.box_h[:, :kb], parts.box_cos[:, :kb], parts.box_sin[:, :kb],
+                       parts.box_ok[:, :kb], parts.cyl_c[:, :kc], parts.cyl_r[:, :kc], parts.cyl_hh[:, :kc],
+                       parts.cyl_ok[:, :kc])
+    # boxes: part frame = object frame shifted by c and turned by the part yaw
+    c, h = parts.box_c[cls], parts.box_h[cls]  # [P, Kb, 3]
+    cs, sn = parts.box_cos[cls][..., None], parts.box_sin[cls][..., None]  # [P, Kb, 1]
+    ox = (o[:, None, 0] - c[..., 0])[..., None]
+    oy = (o[:, None, 1] - c[..., 1])[..., None]
+    oz = (o[:, None, 2] - c[..., 2])[..., None]  # [P, Kb, 1]
+    dx, dy, dz = d[:, None, :, 0], d[:, None, :, 1], d[:, None, :, 2]  # [P, 1, R]
+    o_p = (cs * ox + sn * oy, cs * oy - sn * ox, oz)
+    d_p = (cs * dx + sn * dy, cs * dy - sn * dx, dz.expand(-1, c.shape[1], -1))
+    tnear = tfar = None
+    for i in range(3):
+        di = torch.where(d_p[i].abs() < 1e-9, torch.full_like(d_p[i], 1e-9), d_p[i])
+        inv = 1.0 / di
+        mid, half = -o_p[i] * inv, h[..., i:i + 1] * inv.abs()
+        tnear = mid - half if tnear is None else torch.maximum(tnear, mid - half)
+        tfar = mid + half if tfar is None else torch.minimum(tfar, mid + half)
+    ok = (tnear <= tfar) & (tnear > 0.05) & parts.box_ok[cls][..., None]
+    depth = torch.where(ok, tnear, inf).amin(1)
+    # cylinders about the object's z axis
+    cc = parts.cyl_c[cls]  # [P, Kc, 3]
+    r, hh = parts.cyl_r[cls][..., None], parts.cyl_hh[cls][..., None]
+    ox = (o[:, None, 0] - cc[..., 0])[..., None]
+    oy = (o[:, None, 1] - cc[..., 1])[..., None]
+    oz = (o[:, None, 2] - cc[..., 2])[..., None]
+    a = (dx * dx + dy * dy).clamp(min=1e-9)
+    b = 2.0 * (ox * dx + oy * dy)
+    q = ox * ox + oy * oy - r * r
+    disc = b * b - 4.0 * a * q
+    t_side = (-b - disc.clamp(min=0).sqrt()) / (2.0 * a)
+    side_ok = (disc >= 0) & (t_side > 0.05) & ((oz + t_side * dz).abs() <= hh)
+    best = torch.where(side_ok, t_side, inf)
+    dz_safe = torch.where(dz.abs() < 1e-9, torch.full_like(dz, 1e-9), dz)
+    for sign in (1.0, -1.0):
+        t_cap = (sign * hh - oz) / dz_safe
+        x, y = ox + t_cap * dx, oy + t_cap * dy
+        best = torch.minimum(best, torch.where((t_cap > 0.05) & (x * x + y * y <= r * r), t_cap, inf))
+    best = torch.where(parts.cyl_ok[cls][..., None], best, inf)
+    depth = torch.minimum(depth, best.amin(1))
+    return depth, observed, torch.isfinite(depth)
