@@ -8,6 +8,8 @@ import networkx as nx
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from rdflib import Graph
+from rdflib.compare import isomorphic
 
 from srp_kb.scene.catalog import CONTAINER_CLASSES, get_catalog
 from srp_kb.scene.geometry import footprint, z_range
@@ -130,7 +132,10 @@ def test_clear_iff_nothing_on_or_in(objects) -> None:
 @given(stacks(), st.sampled_from(["tabletop", "building"]))
 def test_scene_to_rdf_to_scene_graph_is_the_same_graph(objects, kind) -> None:
     g = compute_scene_graph(objects, kind)
-    name, back_objects, back = scene_graph_from_rdf(scene_graph_to_rdf(g, objects, "hyp"))
+    rdf = scene_graph_to_rdf(g, objects, "hyp")
+    again = Graph().parse(data=rdf.serialize(format="turtle"), format="turtle")
+    assert isomorphic(rdf, again)  # Turtle export then import: the same graph
+    name, back_objects, back = scene_graph_from_rdf(again)
     assert name == "hyp"
     assert back == g
     assert sorted(back_objects, key=lambda o: o.id) == sorted(objects, key=lambda o: o.id)

@@ -12,6 +12,7 @@ from shapely.ops import unary_union
 
 from srp_kb.paths import scenes_dir
 from srp_kb.scene import get_catalog, load_scene, scene_graph
+from srp_kb.scene.geometry import footprint
 
 TABLETOP = sorted((scenes_dir() / "tabletop").glob("*.yaml"))
 GOALS = sorted(p.stem[len("goal_"):] for p in TABLETOP if p.stem.startswith("goal_"))
@@ -92,10 +93,12 @@ def test_goal_relations(goal: str) -> None:
 
 
 def _free_space(scene) -> Polygon:
+    """Where the centre of a 0.6 m wide robot fits: rooms minus walls and furniture, inflated."""
     rooms = unary_union([Polygon(r.polygon) for r in scene.rooms])
-    walls = unary_union([LineString([w.start, w.end]).buffer(0.05 + 0.30, cap_style="flat")
-                         for w in scene.walls])
-    return rooms.buffer(-0.30).difference(walls)
+    walls = [LineString([w.start, w.end]).buffer(0.05 + 0.30, cap_style="flat") for w in scene.walls]
+    furniture = [footprint(o.pose, o.size).buffer(0.30) for o in scene.objects
+                 if get_catalog().get(o.cls).is_landmark]
+    return rooms.buffer(-0.30).difference(unary_union(walls + furniture))
 
 
 def _component(free, point):
