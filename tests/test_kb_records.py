@@ -155,3 +155,12 @@ def test_unreachable_endpoint() -> None:
         kb.objects()
     with pytest.raises(KBError, match="bad SPARQL endpoint URL"):
         KnowledgeBase.remote("localhost:7878")
+
+
+def test_rdflib_graph_view(kb: KnowledgeBase) -> None:
+    from rdflib import URIRef
+
+    kb.put_objects([_cup()])
+    g = kb.graph()
+    assert len(g) == kb.show()["triples"]
+    assert (URIRef("https://srp.dev/kb/object/cup"), None, None) in g

@@ -14,6 +14,7 @@ from datetime import datetime
 from pathlib import Path
 
 import pyoxigraph as ox
+from rdflib import Graph
 
 from srp_kb.errors import InputError, UnknownNameError
 from srp_kb.kb import queries as Q
@@ -157,8 +158,17 @@ class KnowledgeBase:
         """LT and ST of many ordered pairs in one query; every pair asked is in the result."""
         pairs = list(dict.fromkeys((str(s), str(o)) for s, o in pairs))
         out = {p: R.PairMemory() for p in pairs}
+        if self.kind == "embedded":  # in-process: one indexed query per pair beats one UNION
+            for s, o in pairs:
+                mem = out[(s, o)]
+                for rel, n, last in self.backend.select_raw(Q.pair_query(s, o)):
+                    if rel is not None:
+                        mem.counts[_rel_name(rel)] = int(n or 0)
+                        if last:
+                            mem.last_seen[_rel_name(rel)] = T.parse_time(last)
+            return out
         by_iri = {T.pair_iri(s, o): (s, o) for s, o in pairs}
-        for start in range(0, len(pairs), 200):
+        for start in range(0, len(pairs), 200):  # server: one request per 200 pairs
             chunk = pairs[start:start + 200]
             for pair, rel, n, last in self.backend.select_raw(Q.pair_memory_query(chunk)):
                 if rel is None or pair is None:
@@ -282,6 +292,10 @@ class KnowledgeBase:
     def clear(self) -> None:
         """Remove everything (tests and benchmarks)."""
         self.backend.clear()
+
+    def graph(self) -> Graph:
+        """The KB as an rdflib Graph: the live store (embedded, oxrdflib) or a copy (server)."""
+        return self.backend.graph()
 
 
 def _ox_nt(term: object) -> str:
