@@ -166,6 +166,11 @@ def test_graph_json_matches_the_contract(cli) -> None:
     assert all(set(o) == {"id", "class", "pose"} and len(o["pose"]) == 6 for o in data["objects"])
     assert ["in", "pringles", "cabinet"] in data["relations"]
     assert data["rooms"]["pringles"] == "lr"
+    runs = [cli("graph", scenes_dir() / "building" / "lounge.yaml", "--sample", "--seed", str(k),
+                "--json").json() for k in range(6)]
+    assert len({str(r["objects"]) for r in runs}) > 1  # the hidden placements are drawn
+    assert runs[0] == cli("graph", scenes_dir() / "building" / "lounge.yaml", "--sample",
+                          "--seed", "0", "--json").json()
     res = cli("graph", scenes_dir() / "tabletop" / "goal_breakfast.yaml")
     assert res.code == 0 and "spoon" in res.out and "in(spoon, bowl)" in res.out
 
