@@ -44,7 +44,15 @@ from pyro.infer import SMCFilter
 from scipy.spatial.transform import Rotation
 
 from models.pose_metrics import ObjectModel, object_model
-from models.render import DepthRenderer, Primitives, RaySet, euler_to_matrix, primitives_from_parts
+from models.render import (
+    _FIELDS,
+    DepthRenderer,
+    Primitives,
+    RaySet,
+    _render_core,
+    euler_to_matrix,
+    primitives_from_parts,
+)
 
 Pose6 = tuple[float, float, float, float, float, float]
 
@@ -119,6 +127,8 @@ class HypothesisResult:
     objects: list[EstimatedObject]
     log_likelihood: float
     seconds: float
+    #: CPU seconds of this process (the wall time on a machine with a free core)
+    cpu_seconds: float = 0.0
 
 
 @dataclass
@@ -196,6 +206,30 @@ def support_log_penalty(poses: torch.Tensor, size: Sequence[float], support_z: f
     return -config.support_penalty * below
 
 
+_CORNERS = torch.tensor(list(itertools.product((-1.0, 1.0), repeat=3)))
+_COMPILED_WEIGHT: Any = None
+
+
+def _log_weight_core(poses: torch.Tensor, origin: torch.Tensor, dirs: torch.Tensor, background: torch.Tensor,
+                     box_c: torch.Tensor, box_h: torch.Tensor, box_cos: torch.Tensor, box_sin: torch.Tensor,
+                     cyl_c: torch.Tensor, cyl_r: torch.Tensor, cyl_hh: torch.Tensor, sph_c: torch.Tensor,
+                     sph_r: torch.Tensor, observed: torch.Tensor, scale: torch.Tensor, half_size: torch.Tensor,
+                     params: torch.Tensor) -> torch.Tensor:
+    """Render, eq. 3.5 and the support penalty as one graph (fused by torch.compile).
+
+    ``params`` = [lambda_r, truncation, far, support_penalty, support_z] -> log w [P]."""
+    lam, trunc, far, pen, support_z = params.unbind(0)
+    depth = _render_core(poses, origin, dirs, background, box_c, box_h, box_cos, box_sin, cyl_c, cyl_r,
+                         cyl_hh, sph_c, sph_r)
+    r = torch.where(torch.isfinite(depth), depth, far).clamp(max=far)
+    z = torch.where(torch.isfinite(observed), observed, far).clamp(max=far)
+    d = torch.minimum((r - z[None, :]).abs() * scale[None, :], trunc)
+    R = euler_to_matrix(poses[:, 3:])
+    corner_z = poses[:, None, 2] + torch.einsum("kj,pj->pk", _CORNERS.to(poses) * half_size, R[:, 2, :])
+    below = (support_z - 0.003 - corner_z.amin(-1)).clamp_min(0.0)
+    return -lam * d.mean(-1) - pen * below
+
+
 def _centred(model: ObjectModel) -> Primitives:
     """The model's parts relative to the bounding-box centre (the particles' position)."""
     prim = primitives_from_parts(model.parts)
@@ -246,12 +280,12 @@ class PoseFilterModel:
         pyro.factor("depth_likelihood", log_w)
 
     def init(self, state: Any) -> None:
-        pose = pyro.sample("pose_init", dist.Normal(self.init_loc, 1e-3).to_event(1))
+        pose = pyro.sample("pose_init", dist.Normal(self.init_loc, 1e-3, validate_args=False).to_event(1))
         state["pose"] = pose
         self._weigh(pose)
 
     def step(self, state: Any, k: int) -> None:
-        pose = pyro.sample("pose", dist.Normal(state["pose"], self.sigmas[k]).to_event(1))
+        pose = pyro.sample("pose", dist.Normal(state["pose"], self.sigmas[k], validate_args=False).to_event(1))
         state["pose"] = pose
         self._weigh(pose)
 
@@ -263,10 +297,10 @@ class PoseFilterGuide:
         self.model = model
 
     def init(self, state: Any) -> None:
-        pyro.sample("pose_init", dist.Normal(self.model.init_loc, 1e-3).to_event(1))
+        pyro.sample("pose_init", dist.Normal(self.model.init_loc, 1e-3, validate_args=False).to_event(1))
 
     def step(self, state: Any, k: int) -> None:
-        pyro.sample("pose", dist.Normal(state["pose"], self.model.sigmas[k]).to_event(1))
+        pyro.sample("pose", dist.Normal(state["pose"], self.model.sigmas[k], validate_args=False).to_event(1))
 
 
 def initial_particles(model: ObjectModel, rays: RaySet, observed: torch.Tensor, background: torch.Tensor,
@@ -326,7 +360,7 @@ class _View:
 
 def _estimate_hypothesis(view: _View, candidates: Sequence[Candidate], chosen: tuple[int, ...],
                          config: DigestConfig, seed: int) -> HypothesisResult:
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = view.renderer
     order = sorted(chosen, key=lambda i: (-candidates[i].score, i))
     per_object = max(1, config.iterations // max(len(order), 1))
@@ -341,11 +375,23 @@ def _estimate_hypothesis(view: _View, candidates: Sequence[Candidate], chosen: t
         background = r.render_scene(view.fixed + placed, rays)
         init = initial_particles(model, rays, obs, background, config.num_particles, config, gen)
 
-        def log_lik(pose: torch.Tensor, prim: Primitives = prim, rays: RaySet = rays,
-                    bg: torch.Tensor = background, obs: torch.Tensor = obs, scale: torch.Tensor = scale,
-                    size: tuple = model.size) -> torch.Tensor:
-            return (depth_log_likelihood(r.render(pose, prim, rays, bg), obs, scale, config)
-                    + support_log_penalty(pose, size, view.support_z, config))
+        support_z = view.support_z if config.support_penalty > 0 and math.isfinite(view.support_z) else -1e6
+        params = torch.tensor([config.lambda_r, config.truncation, config.far, config.support_penalty, support_z],
+                              dtype=r.dtype, device=r.device)
+        const = (rays.origin, rays.dirs, background, *(getattr(prim, f) for f in _FIELDS), obs, scale,
+                 torch.tensor(model.size, dtype=r.dtype, device=r.device) / 2.0, params)
+
+        def log_lik(pose: torch.Tensor, const: tuple = const) -> torch.Tensor:
+            """log w [P] of particles [P, 6]: eq. 3.5 plus the support penalty."""
+            global _COMPILED_WEIGHT
+            if config.compiled:
+                if _COMPILED_WEIGHT is None:
+                    _COMPILED_WEIGHT = torch.compile(_log_weight_core, dynamic=True)
+                try:
+                    return _COMPILED_WEIGHT(pose, *const)
+                except Exception:  # no compiler toolchain: eager from here on
+                    _COMPILED_WEIGHT = _log_weight_core
+            return _log_weight_core(pose, *const)
 
         best = _Best()
         fmodel = PoseFilterModel(log_lik, init, _schedule(per_object, config).to(init), best)
@@ -367,7 +413,21 @@ def _estimate_hypothesis(view: _View, candidates: Sequence[Candidate], chosen: t
         depth = r.render_scene(view.fixed + placed, rays)
         total += float(depth_log_likelihood(depth[None, :], obs, scale, config)[0])
     total /= max(len(view.rays), 1)
-    return HypothesisResult(tuple(chosen), objects, total, time.perf_counter() - t0)
+    return HypothesisResult(tuple(chosen), objects, total, time.perf_counter() - t0, time.process_time() - c0)
+
+
+@dataclass(frozen=True)
+class FixedObject:
+    """A known object rendered into every particle's image (cls, scene pose, size)."""
+
+    cls: str
+    pose: Pose6
+    size: tuple[float, float, float]
+
+
+def floor_object(z: float = 0.0, half: float = 15.0) -> FixedObject:
+    """The floor as a fixed object: a slab 5 cm thick whose top is at ``z``."""
+    return FixedObject("Floor", (0.0, 0.0, z - 0.05, 0.0, 0.0, 0.0), (2 * half, 2 * half, 0.05))
 
 
 def _top(obj: Any) -> float:

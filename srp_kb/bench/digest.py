@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from models import baselines
-from models.digest import DigestConfig, estimate_scene
+from models.digest import DigestConfig, estimate_scene, floor_object
 from models.pose_metrics import accuracy, object_model, pose_errors
 from srp_kb.bench.base import BenchOptions, BenchResult, Progress
 from srp_kb.bench.clutter import LOOK_AT, clutter_scene, on_table
@@ -70,7 +70,8 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         total += len(truth)
         # DIGEST on the whole frame
         t0 = time.perf_counter()
-        res = estimate_scene(frame, dets, len(truth), config, seed=seed, classes=cat.object_classes, fixed=[table])
+        res = estimate_scene(frame, dets, len(truth), config, seed=seed, classes=cat.object_classes,
+                           fixed=[table, floor_object()])
         seconds["digest"].append(time.perf_counter() - t0)
         hyp_seconds.extend(h.seconds for h in res.hypotheses)
         best: dict[str, tuple[float, float]] = {}
@@ -82,7 +83,9 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
                     best[gid] = e
         errors["digest"].extend(best.values())
         # the baselines on every true-positive box
-        fixed = [(object_model("Table", tuple(table.size)).parts, tuple(table.pose))]
+        floor = floor_object()
+        fixed = [(object_model("Table", tuple(table.size)).parts, tuple(table.pose)),
+                 (object_model("Floor", floor.size).parts, floor.pose)]
         for method in ("icp", "fpfh"):
             best = {}
             for det in dets:
