@@ -76,7 +76,9 @@ class PlanResult:
 
 def check_planner(name: str) -> str:
     if name not in PLANNERS:
-        raise UnknownNameError("planner", name, PLANNERS)
+        err = UnknownNameError("planner", name, PLANNERS)
+        err.lines.append(f"planners: {', '.join(PLANNERS)}")
+        raise err
     return name
 
 
