@@ -177,5 +177,6 @@ class EmbeddedBackend:
     def graph(self) -> Graph:
         """An rdflib Graph (oxrdflib) on this very store."""
         from oxrdflib import OxigraphStore
+        from rdflib.graph import DATASET_DEFAULT_GRAPH_ID
 
-        return Graph(store=OxigraphStore(store=self.store))
+        return Graph(store=OxigraphStore(store=self.store), identifier=DATASET_DEFAULT_GRAPH_ID)
