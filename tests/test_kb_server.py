@@ -76,3 +76,16 @@ def test_store_held_by_another_process(tmp_path: Path) -> None:
         holder.stdin.write("\n")
         holder.stdin.flush()
         holder.wait(timeout=30)
+
+
+def test_same_folder_twice_in_one_process(tmp_path: Path) -> None:
+    a = KnowledgeBase.embedded(tmp_path / "kb")
+    b = KnowledgeBase.embedded(tmp_path / "kb")  # shares the open store, no lock error
+    a.add_observations([RelationObservation("x", "y", "In", datetime(2026, 1, 1))])
+    assert b.relation_counts("x", "y") == {"In": 1}
+    a.close()
+    assert b.relation_counts("x", "y") == {"In": 1}
+    del b  # dropped without close(): released, so another process could open it
+    out = subprocess.run([sys.executable, "-c", HOLDER, str(tmp_path / "kb")], input="\n", text=True,
+                         capture_output=True, timeout=60)
+    assert out.returncode == 0 and out.stdout.strip() == "ready", out.stderr

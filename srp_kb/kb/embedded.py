@@ -3,7 +3,7 @@
 One process holds a store folder's write lock (RocksDB). Inside a process every handle
 on a folder shares one :class:`pyoxigraph.Store` (a cache keyed by the resolved path),
 so two commands run in one process, or a KnowledgeBase opened twice, do not fight over
-the lock. When another process holds the folder, the store is opened read-only: queries
+the lock; the folder is released when its last handle is closed or garbage-collected. When another process holds the folder, the store is opened read-only: queries
 work, writes raise :class:`KBError` naming the folder.
 
 Writes are one pyoxigraph transaction each: ``Store.load`` of N-Triples text when a
@@ -13,6 +13,7 @@ removes; either applies fully or not at all.
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from pathlib import Path
 
@@ -83,6 +84,7 @@ class EmbeddedBackend:
     kind = "embedded"
 
     def __init__(self, path: str | Path) -> None:
+        self._closed = True
         self.path = Path(path).expanduser().resolve()
         self.store, self.read_only = _open_store(self.path)
         self._closed = False
@@ -96,6 +98,10 @@ class EmbeddedBackend:
             self._closed = True
             self.store = None  # type: ignore[assignment]  # drop our reference: frees the lock
             _release(self.path)
+
+    def __del__(self) -> None:  # a handle dropped without close() still releases the folder
+        with contextlib.suppress(Exception):  # interpreter shutdown
+            self.close()
 
     def _check_writable(self) -> None:
         if self.read_only:
