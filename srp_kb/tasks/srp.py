@@ -12,16 +12,17 @@ the memories of GOP).
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from srp_kb.errors import InputError
+from srp_kb.errors import InputError, PlanningError
 from srp_kb.kb import KnowledgeBase, ObjectRecord, RelationObservation, TaskRecord
 from srp_kb.planning import DEFAULT_PLANNER, Action, PlanResult, build_problem, check_planner, solve
-from srp_kb.planning.problem import PlanningProblem
+from srp_kb.planning.problem import Kind, PlanningProblem, catalog_kind
 from srp_kb.planning.symbolic import SymbolicState, unmet
 from srp_kb.scene import load_scene
 from srp_kb.scene.graph import SceneGraph, compute_scene_graph
@@ -128,17 +129,36 @@ def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
     return problem, solve(problem, cfg.planner, timeout=cfg.plan_timeout_s)
 
 
+def _kinds(obs: Observation, problem: PlanningProblem) -> dict[str, Kind]:
+    kinds = dict(problem.kinds)
+    for oid, cls in obs.classes.items():
+        if oid not in kinds:
+            kinds[oid] = catalog_kind(cls)
+    return kinds
+
+
 def _still_works(obs: Observation, problem: PlanningProblem, held: str | None,
                  queue: list[Action], goal: list[tuple[str, str, str]]) -> bool:
     """Does the rest of the plan, applied to what is seen now, still reach the goal?"""
-    kinds = dict(problem.kinds)
-    state = SymbolicState.from_relations(obs.graph.relations, kinds, held)
+    state = SymbolicState.from_relations(obs.graph.relations, _kinds(obs, problem), held)
     try:
         for step in queue:
             state.apply(step.name, step.args)
-    except Exception:  # noqa: BLE001 - any failed precondition means "replan"
+    except PlanningError:
         return False
     return not unmet(state, goal)
+
+
+def _surprises(expected: SymbolicState, obs: Observation, held: str | None) -> str:
+    """What is seen that the plan did not expect (supporters and near relations)."""
+    seen = SymbolicState.from_relations(obs.graph.relations, expected.kinds, held)
+    out = []
+    for obj, (rel, sup) in sorted(expected.support.items()):
+        now = seen.support.get(obj)
+        if obj != held and now != (rel, sup):
+            out.append(f"{obj} is {'held' if now is None else f'{now[0]} {now[1]}'}, expected {rel} {sup}")
+    out += [f"{'/'.join(sorted(p))} no longer near" for p in sorted(expected.near, key=sorted) if p not in seen.near]
+    return "; ".join(out[:3])
 
 
 def _execute(world: World, step: Action, to_world: Callable[[str], str]) -> tuple[bool, str]:
@@ -169,9 +189,10 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             else f"no plan: {result.reason}")
         queue = list(result.plan) if result.status == "solved" else []
         solved = result.status == "solved"
+        expected = SymbolicState.from_relations(obs.graph.relations, _kinds(obs, problem), None)
         while solved and executed < cfg.max_actions:
             if not queue:
-                truth_unmet = [g for g in full_goal if not world.scene_graph().holds(*g)]
+                truth_unmet = [g for g in full_goal if not obs.graph.holds(*g)]
                 if not truth_unmet or replans >= cfg.max_replans:
                     break
                 queue = None  # the goal is not reached: replan below
@@ -180,12 +201,17 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 step = queue.pop(0)
                 ok, reason = _execute(world, step, obs.perception.world_id)
                 executed += 1
+                if ok:
+                    with contextlib.suppress(PlanningError):
+                        expected.apply(step.name, step.args)
                 history.append({"action": step.name, "args": list(step.args), "ok": ok, "reason": reason})
                 log(f"{'ok  ' if ok else 'FAIL'} {step.name}({', '.join(step.args)})" + ("" if ok else f": {reason}"))
             obs = observe(kb, world, oracle, seed + executed, _visit("do", task))
             held = world.held
             if queue is not None and ok and _still_works(obs, problem, held, queue, problem.goal):
                 continue
+            if queue is not None and ok:
+                reason = _surprises(expected, obs, held) or "the rest of the plan no longer reaches the goal"
             if replans >= cfg.max_replans:
                 log(f"replan limit ({cfg.max_replans}) reached")
                 break
@@ -195,6 +221,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             full_goal = _full_goal(problem, record)
             solved = result.status == "solved"
             queue = list(result.plan) if solved else []
+            expected = SymbolicState.from_relations(obs.graph.relations, _kinds(obs, problem), held)
             log(f"replan {replans}" + (f" ({reason})" if reason else "") + ": " +
                 (f"{len(queue)} actions" if solved else result.reason))
         truth = world.scene_graph()
