@@ -47,7 +47,7 @@ class ObjectState:
 
 def states_of(scene: Scene) -> list[ObjectState]:
     """The :class:`ObjectState` of every object of a loaded scene."""
-    return [ObjectState(o.id, o.cls, tuple(o.pose), tuple(o.size)) for o in scene.objects]
+    return [ObjectState(o.id, o.cls, o.pose, o.size) for o in scene.objects]
 
 
 @dataclass

@@ -28,11 +28,11 @@ class SceneObject(_Model):
     """One object: ``id``, ``cls`` (yaml ``class``), resolved ``pose`` and ``size``."""
 
     id: str
-    cls: str = Field(alias="class")
+    cls: str = Field(validation_alias="class", serialization_alias="class")
     pose: Pose6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     size: Vec3 = (0.0, 0.0, 0.0)
     on: str | None = None
-    in_: str | None = Field(default=None, alias="in")
+    in_: str | None = Field(default=None, validation_alias="in", serialization_alias="in")
     at: Vec2 | None = None
 
     @property
@@ -49,15 +49,15 @@ class Room(_Model):
     """A room of a building scene: a 2-D polygon, counter-clockwise."""
 
     id: str
-    cls: str = Field(alias="class")
+    cls: str = Field(validation_alias="class", serialization_alias="class")
     polygon: list[Vec2]
 
 
 class Wall(_Model):
     """A wall segment (yaml ``from`` / ``to``); doors are the gaps between walls."""
 
-    start: Vec2 = Field(alias="from")
-    end: Vec2 = Field(alias="to")
+    start: Vec2 = Field(validation_alias="from", serialization_alias="from")
+    end: Vec2 = Field(validation_alias="to", serialization_alias="to")
 
 
 class Placement(_Model):
@@ -65,7 +65,7 @@ class Placement(_Model):
 
     p: float
     on: str | None = None
-    in_: str | None = Field(default=None, alias="in")
+    in_: str | None = Field(default=None, validation_alias="in", serialization_alias="in")
     at: Vec2 | None = None
 
     @property

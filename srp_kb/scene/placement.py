@@ -104,8 +104,8 @@ def place_on(obj: SceneObject, size: Sequence[float], support: SceneObject, rela
 
     :raises PlacementError: when no free spot of the support's area fits the object.
     """
-    area = catalog.support_area(support.cls, tuple(support.size), relation)
-    sp = tuple(support.pose)
+    area = catalog.support_area(support.cls, support.size, relation)
+    sp = support.pose
     hx, hy, sz = size[0] / 2, size[1] / 2, size[2]
     if at is not None:
         u, v = float(at[0]), float(at[1])
@@ -189,7 +189,7 @@ def interpenetrations(objects: Sequence[SceneObject], catalog: Catalog,
     Parts come from each class's shape, so containers are hollow (an object in a bowl's
     cavity only meets its walls) and resting on a top has zero depth.
     """
-    boxes = {o.id: part_boxes(o.pose, catalog.shape_parts(o.cls, tuple(o.size))) for o in objects}
+    boxes = {o.id: part_boxes(o.pose, catalog.shape_parts(o.cls, o.size)) for o in objects}
     bounds = {}
     for o in objects:
         corners = obb_corners(o.pose, o.size)

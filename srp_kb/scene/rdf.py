@@ -16,6 +16,7 @@ Numbers are written with ``repr`` so that a round trip is exact.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any, cast
 
 import networkx as nx
 from rdflib import RDF, BNode, Graph, Literal, Namespace, URIRef
@@ -78,8 +79,8 @@ def scene_graph_from_rdf(g: Graph) -> tuple[str, list[ObjectState], SceneGraph]:
     names = [str(v) for v in g.objects(None, SRP.sceneName)]
     scene_name = names[0] if names else ""
 
-    def oid(node: object) -> str:
-        value = g.value(node, SRP.objectId)  # type: ignore[arg-type]
+    def oid(node: Any) -> str:
+        value = g.value(node, SRP.objectId)
         if value is None:
             raise InputError(f"RDF node {node} has no srp:objectId")
         return str(value)
@@ -99,7 +100,7 @@ def scene_graph_from_rdf(g: Graph) -> tuple[str, list[ObjectState], SceneGraph]:
     objects.sort(key=lambda o: o.id)
     relations: list[tuple[str, str, str]] = []
     for r in g.subjects(RDF.type, SRP.SceneRelation):
-        rel = FROM_GOP.get(g.value(r, SRP.relation))  # type: ignore[arg-type]
+        rel = FROM_GOP.get(cast(URIRef, g.value(r, SRP.relation)))
         if rel is None:
             raise InputError(f"RDF scene relation {r} has no known srp:relation")
         relations.append((rel, oid(g.value(r, SRP.subjectObject)), oid(g.value(r, SRP.objectObject))))
