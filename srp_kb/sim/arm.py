@@ -36,7 +36,7 @@ class ArmConfig:
     pos_tol: float = 0.006      # m, FK check of an IK solution
     ang_tol: float = 0.06       # rad
     restarts: int = 6
-    speed_scale: float = 0.7    # fraction of each joint's velocity limit used
+    speed_scale: float = 0.9    # fraction of each joint's velocity limit used
     min_duration: float = 0.15  # s
     track_tol: float = 0.03     # rad / m, final tracking error allowed
     settle_time: float = 0.5    # s of extra steps to converge
@@ -224,28 +224,44 @@ def _unwrap(q_target: np.ndarray, q_now: np.ndarray, robot: Fetch) -> np.ndarray
 
 def move_chain(world: World, q_target: np.ndarray, config: ArmConfig | None = None,
                what: str = "arm") -> tuple[bool, float]:
-    """Move torso + arm to ``q_target`` [8] by stepping the physics along a smooth joint-space
-    path whose speed keeps every joint within its velocity limit; the clock advances by the
-    motion time. Returns (reached, simulated seconds)."""
+    """Move torso + arm to ``q_target`` [8] (see :func:`move_path`)."""
+    return move_path(world, [np.asarray(q_target, dtype=float)], config, what)
+
+
+def move_path(world: World, waypoints: list[np.ndarray], config: ArmConfig | None = None,
+              what: str = "arm") -> tuple[bool, float]:
+    """Move torso + arm through joint-space ``waypoints`` (each [8]) in one smooth motion by
+    stepping the physics under position control: the path is piecewise linear in joint space,
+    timed by a cubic law whose peak speed keeps every joint within its velocity limit; the
+    clock advances by the motion time. Returns (reached the last waypoint, seconds)."""
     cfg = config or ArmConfig()
     robot = world.robot
     dt = world.client.time_step
-    q0 = robot.joint_positions(CHAIN)
-    q1 = _unwrap(np.asarray(q_target, dtype=float), q0, robot)
+    q = robot.joint_positions(CHAIN)
+    pts = [q]
+    for w in waypoints:
+        pts.append(_unwrap(np.asarray(w, dtype=float), pts[-1], robot))
+    pts_a = np.stack(pts)  # [K + 1, 8]
     vmax = np.array([robot.joints[n].velocity for n in CHAIN]) * cfg.speed_scale
-    dq = q1 - q0
+    seg = np.max(np.abs(np.diff(pts_a, axis=0)) / vmax, axis=1)  # [K] seconds at full speed
+    total = float(seg.sum())
     # a cubic time law peaks at 1.5x the mean speed
-    duration = max(cfg.min_duration, float(np.max(1.5 * np.abs(dq) / vmax)))
+    duration = max(cfg.min_duration, 1.5 * total)
+    cum = np.concatenate([[0.0], np.cumsum(seg)]) / max(total, 1e-9)  # [K + 1] path fraction
     steps = max(1, math.ceil(duration / dt))
     for k in range(1, steps + 1):
         s = k / steps
-        blend = 3 * s * s - 2 * s * s * s
-        robot.command(dict(zip(CHAIN, (q0 + dq * blend).tolist(), strict=True)))
+        u = 3 * s * s - 2 * s * s * s
+        i = min(int(np.searchsorted(cum, u, side="right")) - 1, len(seg) - 1)
+        frac = 0.0 if seg[i] <= 0 else (u - cum[i]) / (cum[i + 1] - cum[i])
+        target = pts_a[i] + (pts_a[i + 1] - pts_a[i]) * min(max(frac, 0.0), 1.0)
+        robot.command(dict(zip(CHAIN, target.tolist(), strict=True)))
         world.step(1)
+    q1 = pts_a[-1]
+    robot.command(dict(zip(CHAIN, q1.tolist(), strict=True)))
     extra = 0
     for _ in range(int(cfg.settle_time / dt)):
-        err = np.abs(robot.joint_positions(CHAIN) - q1).max()
-        if err < cfg.track_tol / 3:
+        if np.abs(robot.joint_positions(CHAIN) - q1).max() < cfg.track_tol / 3:
             break
         world.step(1)
         extra += 1
@@ -258,14 +274,14 @@ def move_chain(world: World, q_target: np.ndarray, config: ArmConfig | None = No
 def to_carry(world: World) -> bool:
     """Bring the arm to :data:`CARRY`, through :data:`SIDE` when it is tucked or beside the robot."""
     q = world.robot.joint_positions(CHAIN)
-    if abs(q[1]) > 0.6 and not move_chain(world, np.array(SIDE))[0]:
-        return False
+    if q[1] > 1.0:  # tucked or beside the robot: swing out through SIDE
+        return move_path(world, [np.array(SIDE), np.array(CARRY)])[0]
     return move_chain(world, np.array(CARRY))[0]
 
 
 def stow(world: World) -> bool:
     """Clear the camera's view: arm to :data:`CARRY`, then to :data:`SIDE`."""
-    return move_chain(world, np.array(CARRY))[0] and move_chain(world, np.array(SIDE))[0]
+    return move_path(world, [np.array(CARRY), np.array(SIDE)])[0]
 
 
 def move_gripper(world: World, opening: float, force: float | None = None, max_time: float = 1.5,

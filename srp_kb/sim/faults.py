@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pybullet as p
 
+from srp_kb.scene.geometry import footprint
+
 if TYPE_CHECKING:
     from srp_kb.sim.world import World
 
@@ -29,8 +31,9 @@ class FaultInjection:
 
 
 #: push speed (m/s) and its upward part, enough to clear a tray rim and land beside the tray
-PUSH_SPEED = 1.4
+PUSH_SPEED = 0.8
 PUSH_UP = 1.0
+PUSH_STEPS = 240
 
 
 def should_slip(world: World) -> bool:
@@ -53,16 +56,34 @@ def knock_off(world: World) -> str | None:
     victims = on_tray(world)
     if not victims:
         return None
-    victim = victims[int(world.rng.integers(len(victims)))]
-    tray = next(b for rel, a, b in world.scene_graph().relations if a == victim and rel in ("on", "in"))
-    vx, vy = np.array(world.pose_of(victim)[:2]) - np.array(world.pose_of(tray)[:2])
-    if math.hypot(vx, vy) < 1e-3:
-        vx, vy = 0.0, 1.0
-    d = np.array([vx, vy]) / math.hypot(vx, vy)
+    graph = world.scene_graph()
+    clear = [v for v in victims if v in graph.clear]  # rather an object nothing rests on
+    pool = clear or victims
+    victim = pool[int(world.rng.integers(len(pool)))]
+    tray = graph.supporter[victim]
+    # push towards the nearest edge of the tray (in the tray's frame)
+    tx, ty, _, _, _, tyaw = world.pose_of(tray)
+    ox, oy = world.pose_of(victim)[:2]
+    c, s_ = math.cos(tyaw), math.sin(tyaw)
+    lx, ly = c * (ox - tx) + s_ * (oy - ty), -s_ * (ox - tx) + c * (oy - ty)
+    hx, hy = world.sizes[tray][0] / 2, world.sizes[tray][1] / 2
+    if hx - abs(lx) < hy - abs(ly):
+        local = (math.copysign(1.0, lx or 1.0), 0.0)
+    else:
+        local = (0.0, math.copysign(1.0, ly or 1.0))
+    d = np.array([c * local[0] - s_ * local[1], s_ * local[0] + c * local[1]])
     cid = world.client.id
-    p.resetBaseVelocity(world.bodies[victim], [PUSH_SPEED * d[0], PUSH_SPEED * d[1], PUSH_UP], [0, 0, 0],
-                        physicsClientId=cid)
-    world.step(120)
+    uid = world.bodies[victim]
+    tray_fp = footprint(world.pose_of(tray), world.sizes[tray])
+    # a hop over the rim, then a sustained sideways shove until it is clear of the tray
+    v = p.getBaseVelocity(uid, physicsClientId=cid)[0]
+    p.resetBaseVelocity(uid, [PUSH_SPEED * d[0], PUSH_SPEED * d[1], PUSH_UP], [0, 0, 0], physicsClientId=cid)
+    for _ in range(PUSH_STEPS):
+        world.step(1)
+        if not footprint(world.pose_of(victim), world.sizes[victim]).intersects(tray_fp):
+            break
+        v = p.getBaseVelocity(uid, physicsClientId=cid)[0]
+        p.resetBaseVelocity(uid, [PUSH_SPEED * d[0], PUSH_SPEED * d[1], v[2]], [0, 0, 0], physicsClientId=cid)
     world.settle()
     return victim
 

@@ -22,8 +22,8 @@ from srp_kb.sim.arm import (
     CHAIN,
     ArmConfig,
     ik_of,
-    move_chain,
     move_gripper,
+    move_path,
     stow,
     to_carry,
     top_down,
@@ -97,8 +97,7 @@ def _line(world: World, start: np.ndarray, end: np.ndarray, quat: np.ndarray, q0
 
 
 def _run(world: World, path: list[np.ndarray]) -> bool:
-    cfg = ArmConfig()
-    return all(move_chain(world, q, cfg)[0] for q in path)
+    return move_path(world, path, ArmConfig())[0]
 
 
 def _attach(world: World, obj_id: str) -> None:
@@ -162,7 +161,7 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
     if width > MAX_OPENING - 0.008:
         return _fail(world, t0, f"'{obj_id}' is {width:.3f} m across, wider than the gripper opens")
     bottom, top = z_range(world.pose_of(obj_id), world.sizes[obj_id])
-    z = min(top, max(top - cfg.below_top, bottom + cfg.above_bottom))
+    z = max(top - cfg.below_top, bottom + cfg.above_bottom)
     to_carry(world)
     plan = _plan_grasp(world, centre, z, yaws, cfg)
     if plan is None:
@@ -204,13 +203,14 @@ def _retreat(world: World, quat: np.ndarray, height: float, slip: bool = False) 
     path = _line(world, start, end, quat, world.robot.joint_positions(CHAIN), GraspConfig().line_step)
     if path is None:
         return False
-    for k, q in enumerate(path):
-        if slip and k == len(path) // 2 and world.held is not None:
-            _detach(world)  # the injected fault: the grasp gives way
-            move_gripper(world, MAX_OPENING, max_time=0.3)
-        if not move_chain(world, q)[0]:
+    if slip and world.held is not None:  # the injected fault: the grasp gives way halfway up
+        half = len(path) // 2
+        if not move_path(world, path[: max(half, 1)])[0]:
             return False
-    return True
+        _detach(world)
+        move_gripper(world, MAX_OPENING, max_time=0.3)
+        path = path[max(half, 1):] or path[-1:]
+    return move_path(world, path)[0]
 
 
 def place(world: World, obj_id: str, relation: str, target_id: str,
@@ -250,7 +250,7 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
         if not _run(world, path[:1]) or not _run(world, path[1:]):
             _retreat(world, quat, cfg.pregrasp)
             continue
-        move_gripper(world, MAX_OPENING, max_time=0.6)
+        move_gripper(world, min(MAX_OPENING, _held_width(world) + cfg.clearance), max_time=0.6)
         _detach(world)
         _retreat(world, quat, cfg.pregrasp)
         stow(world)
@@ -259,6 +259,10 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
             after_primitive(world)
             return PrimitiveResult(True, f"'{obj_id}' {relation} '{target_id}'", world.clock.t - t0)
     return _fail(world, t0, f"'{obj_id}' did not end {relation} '{target_id}' after {cfg.place_tries} tries")
+
+
+def _held_width(world: World) -> float:
+    return world.robot.gripper_opening()
 
 
 def _plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspConfig,

@@ -26,8 +26,11 @@ class PlaceConfig:
     samples: int = 16
     raw_draws: int = 600
     margin: float = 0.008
-    near_gap: tuple[float, float] = (0.02, 0.07)
-    clearance: float = 0.004
+    #: inside a container the open fingers (about 0.03 beyond the object's sides) must clear the walls
+    container_margin: float = 0.035
+    near_gap: tuple[float, float] = (0.03, 0.08)
+    #: kept free around the object for the opening fingers
+    clearance: float = 0.02
 
 
 def _area_polygon(world: World, support_id: str, relation: str) -> tuple[Polygon, float]:
@@ -93,7 +96,7 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     obstacles = _obstacles(world, obj_id, z, z + size[2], skip)
     if relation == "near":
         obstacles = [o for o in obstacles if not o.equals(anchor)] + [anchor]
-    inner = region.buffer(-cfg.margin)
+    inner = region.buffer(-(cfg.container_margin if relation == "in" else cfg.margin))
     if inner.is_empty:
         return []
     if anchor is not None:

@@ -1,0 +1,139 @@
+"""Pick and place with the simulated Fetch, checked against the ground-truth scene graph."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from srp_kb.errors import InputError
+from srp_kb.paths import scenes_dir
+from srp_kb.scene.loader import load_scene
+from srp_kb.sim import arm, manipulation
+from srp_kb.sim.faults import FaultInjection, after_primitive
+from srp_kb.sim.world import World
+
+BREAKFAST = scenes_dir() / "tabletop" / "start_breakfast_a.yaml"
+BOX_SCENE = """\
+srp_scene: 1
+name: coke_and_box
+kind: tabletop
+robot: {pose: [0.0, 0.0, 0.0]}
+objects:
+  - {id: table, class: Table, pose: [0.85, 0.0, 0.0, 0.0, 0.0, 1.5707963]}
+  - {id: box, class: Box, on: table, at: [0.05, 0.2]}
+  - {id: coke, class: Coke, on: table, at: [-0.3, 0.3]}
+"""
+
+
+def _world(path: Path = BREAKFAST, **kw) -> World:
+    return World.from_scene(load_scene(path), seed=3, **kw)
+
+
+def _position(world: World, oid: str) -> np.ndarray:
+    return np.array(world.pose_of(oid)[:3])
+
+
+def test_cup_from_table_onto_tray() -> None:
+    with _world() as world:
+        assert world.scene_graph().holds("on", "cup", "table")
+        t0 = world.clock.t
+        picked = manipulation.pick(world, "cup")
+        assert picked.ok, picked.reason
+        assert world.held == "cup"
+        assert _position(world, "cup")[2] > 0.74 + 0.1  # lifted off the table
+        placed = manipulation.place(world, "cup", "on", "tray")
+        assert placed.ok, placed.reason
+        graph = world.scene_graph()
+        assert graph.holds("on", "cup", "tray")
+        assert graph.holds("on", "tray", "table")  # the tray was not disturbed
+        assert world.held is None
+        assert world.clock.t - t0 == pytest.approx(picked.duration + placed.duration, abs=1e-6)
+        assert world.clock.spent["arm"] > 2.0
+        assert world.primitives_done == 2
+
+
+def test_coke_into_box(tmp_path: Path) -> None:
+    path = tmp_path / "box.yaml"
+    path.write_text(BOX_SCENE)
+    with _world(path) as world:
+        assert manipulation.pick(world, "coke").ok
+        placed = manipulation.place(world, "coke", "in", "box")
+        assert placed.ok, placed.reason
+        assert world.scene_graph().holds("in", "coke", "box")
+
+
+def test_object_does_not_move_with_the_gripper_before_the_grasp() -> None:
+    """The gripper goes down around the cup and up again without closing: the cup stays."""
+    with _world() as world:
+        cup0 = _position(world, "cup")
+        centre, width, yaws = manipulation._grasp_frame(world, "cup")
+        arm.to_carry(world)
+        plan = manipulation._plan_grasp(world, centre, centre[2] + 0.01, yaws, manipulation.GraspConfig())
+        assert plan is not None
+        path, quat = plan
+        arm.move_gripper(world, 0.10)
+        assert manipulation._run(world, path)
+        grip, _ = world.robot.link_pose("gripper_link")
+        assert np.linalg.norm(grip[:2] - cup0[:2]) < 0.01  # the pads are around the cup
+        manipulation._retreat(world, quat, 0.15)
+        world.step(60)
+        assert np.linalg.norm(_position(world, "cup") - cup0) < 0.005
+        assert world.held is None and world.grasp_constraint is None
+
+
+def test_expected_failures_do_not_raise() -> None:
+    with _world() as world:
+        res = manipulation.pick(world, "table")
+        assert not res.ok and "furniture" in res.reason
+        res = manipulation.pick(world, "tray")
+        assert not res.ok and "wider" in res.reason
+        res = manipulation.place(world, "cup", "on", "tray")
+        assert not res.ok and "not holding" in res.reason
+        assert manipulation.pick(world, "spoon").ok
+        res = manipulation.pick(world, "cup")
+        assert not res.ok and "already holding" in res.reason
+        res = manipulation.place(world, "spoon", "in", "tray")
+        assert not res.ok and "not a container" in res.reason
+        with pytest.raises(InputError):
+            manipulation.place(world, "spoon", "under", "tray")
+        with pytest.raises(InputError, match="did you mean"):
+            manipulation.pick(world, "cupp")
+
+
+def test_slip_fault_drops_the_first_grasp() -> None:
+    with _world(faults=FaultInjection(slip_first_grasp=True)) as world:
+        first = manipulation.pick(world, "cup")
+        assert not first.ok and "slipped" in first.reason
+        assert world.held is None
+        assert world.scene_graph().supporter["cup"] == "table"  # fell back onto the table
+        second = manipulation.pick(world, "cup")
+        assert second.ok, second.reason
+
+
+def test_knock_off_is_a_physical_push_after_the_nth_primitive() -> None:
+    with _world(scenes_dir() / "tabletop" / "goal_breakfast.yaml",
+                faults=FaultInjection(knock_off_after_action=2)) as world:
+        before = {s.id: s.pose for s in world.object_states()}
+        on_tray = sorted(a for rel, a, b in world.scene_graph().relations if b == "tray")
+        assert on_tray
+        assert after_primitive(world) is None  # the first completed primitive: nothing yet
+        victim = after_primitive(world)         # the second: one object goes off the tray
+        assert victim in on_tray
+        graph = world.scene_graph()
+        assert graph.supporter[victim] != "tray"
+        assert after_primitive(world) is None  # once only
+        moved = np.linalg.norm(np.subtract(world.pose_of(victim)[:2], before[victim][:2]))
+        assert moved > 0.05
+
+
+@pytest.mark.slow
+def test_knock_off_fault_pushes_an_object_off_the_tray() -> None:
+    with _world(faults=FaultInjection(knock_off_after_action=2)) as world:
+        assert manipulation.pick(world, "cup").ok
+        placed = manipulation.place(world, "cup", "on", "tray")
+        assert placed.ok  # the place itself succeeded ...
+        graph = world.scene_graph()
+        assert not graph.holds("on", "cup", "tray")  # ... then the cup was pushed off
+        assert graph.holds("on", "tray", "table")
