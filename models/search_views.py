@@ -31,7 +31,8 @@ class SearchConfig:
     #: d_nav floor (m): 1 / arctan(sigma d) is unbounded as d -> 0
     d_min: float = 1.0
     k_max: int = 12
-    em_iterations: int = 10
+    k_max_landmarks: int = 4
+    em_iterations: int = 8
     #: m, the widest component a view can cover (the GMM resolution constraint)
     max_std: float = 1.2
     radii: tuple[float, ...] = (0.9, 1.5, 2.2, 3.0)

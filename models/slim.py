@@ -38,8 +38,8 @@ class SlimConfig:
     p_tn: float = 0.95
     p_fn: float = 0.2
     edge_threshold: float = 0.2
-    reinvigorate: float = 0.06  # fraction of each object's particles replaced per step
-    reinvigorate_related: float = 0.5  # of those, the share drawn around related objects
+    reinvigorate: float = 0.1  # fraction of each object's particles replaced per step
+    reinvigorate_related: float = 0.7  # of those, the share drawn around related objects
     motion_sigma: float = 0.03  # m per step, targets and dynamic landmarks
     bearing_margin: float = 0.04  # rad, around a detection's bearing interval
     range_tolerance: float = 0.5  # m, around a detection's range
@@ -47,6 +47,7 @@ class SlimConfig:
     proximity_sigma: float = 0.3  # m, plus half the two objects' mean extents
     detection_proposals: float = 0.1  # share of particles proposed inside an unexplained detection
     context: bool = True  # False: UDS, eq. 5.3 omitted
+    context_points: int = 32  # C representatives of each neighbour in the context potential
 
 
 @dataclass(frozen=True)
@@ -245,6 +246,19 @@ class SlimFilter:
                 phi[i] = torch.where(match[d, i], torch.tensor(cfg.p_tp), torch.tensor(cfg.p_fp))
         return phi
 
+    def _representatives(self, parts: torch.Tensor, weights: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """C equally weighted representatives ``[N, C, 2]`` of each neighbour (systematic, deterministic
+        offsets), so the context costs O(N K M C) instead of O(N K M^2) (5.4.1)."""
+        n, m, _ = parts.shape
+        c = self.config.context_points
+        if c >= m:
+            return parts, weights
+        cdf = torch.cumsum(weights, dim=1)
+        cdf = cdf / cdf[:, -1:]
+        u = ((torch.arange(c) + 0.5) / c).expand(n, c).contiguous()
+        idx = torch.searchsorted(cdf, u).clamp_max(m - 1)
+        return torch.gather(parts, 1, idx.unsqueeze(-1).expand(n, c, 2)), torch.full((n, c), 1.0 / c)
+
     def context(self, particles: torch.Tensor, prev: torch.Tensor, prev_w: torch.Tensor) -> torch.Tensor:
         """log prod_j phi_c,B(R_ij) of eq. 5.3 (Algorithm 2, step 6) -> ``[N, M]``.
 
@@ -263,7 +277,8 @@ class SlimFilter:
             return out
         cfg = self.config
         ei, ej = self._edge_i, self._edge_j
-        d = (particles[ei].unsqueeze(2) - prev[ej].unsqueeze(1)).abs()  # [E, M, M, 2]
+        prev, prev_w = self._representatives(prev, prev_w)
+        d = (particles[ei].unsqueeze(2) - prev[ej].unsqueeze(1)).abs()  # [E, M, C, 2]
         hj = (self.half[ej] + cfg.footprint_margin).reshape(-1, 1, 1, 2)
         hi = (self.half[ei] + cfg.footprint_margin).reshape(-1, 1, 1, 2)
         in_j = (d <= hj).all(-1).float() / (4 * hj[..., 0] * hj[..., 1])  # uniform on j's footprint
@@ -271,8 +286,8 @@ class SlimFilter:
         sig = cfg.proximity_sigma + 0.5 * (self.half[ei].mean(1) + self.half[ej].mean(1))
         s2 = sig.reshape(-1, 1, 1) ** 2
         prox = torch.exp(-(d * d).sum(-1) / (2 * s2)) / (2 * math.pi * s2)
-        w = prev_w[ej].unsqueeze(1)  # [E, 1, M]
-        stacked = torch.stack([in_j, in_i, prox], dim=-1)  # [E, M, M, 3]
+        w = prev_w[ej].unsqueeze(1)  # [E, 1, C]
+        stacked = torch.stack([in_j, in_i, prox], dim=-1)  # [E, M, C, 3]
         a = (stacked * w.unsqueeze(-1)).sum(2)  # [E, M, 3]
         b = self.relations[ei, ej]  # [E, 6]
         coef = torch.stack([b[:, R_IN] + b[:, R_ON], b[:, R_CONTAIN] + b[:, R_SUPPORT], b[:, R_PROX]], dim=-1)

@@ -93,8 +93,7 @@ def ground_target(catalog: Catalog, word: str) -> str:
 def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.Tensor, cfg: SearchConfig) -> tuple:
     """The best view (xy, yaw, aim point) by U_DS / U_HS; None when nothing is feasible."""
     hybrid = strategy == "ihs" and len(setup.objects) > 1
-    pts, w = (filt.particles, filt.weights) if hybrid else (filt.particles[:1], filt.weights[:1])
-    mix = fit_gmms(pts, w, cfg.k_max, cfg.em_iterations, cfg.max_std)
+    mix = fit_gmms(filt.particles[:1], filt.weights[:1], cfg.k_max, cfg.em_iterations, cfg.max_std)
     views = view_candidates(setup.map, mix, 0, setup.objects[0].range_m, dist_field, cfg)
     if views.xy.shape[0] == 0:
         return None
@@ -103,7 +102,8 @@ def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.
                                             setup.objects[0].range_m, cfg.hfov))
     if hybrid:
         co = filt.cooccur[0, 1:]
-        u = utilities(views, cfg, True, setup.map, mix.means[1:], mix.weights[1:], filt.range[1:], co)
+        lm = fit_gmms(filt.particles[1:], filt.weights[1:], cfg.k_max_landmarks, cfg.em_iterations, cfg.max_std)
+        u = utilities(views, cfg, True, setup.map, lm.means, lm.weights, filt.range[1:], co)
     else:
         u = utilities(views, cfg)
     k = int(u.argmax())
@@ -213,9 +213,12 @@ def find(
         from srp_kb.tasks.search_env import SimSearchEnv
 
         environment = SimSearchEnv(World.from_scene(world_scene, gui=gui, seed=seed), catalog, seed)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # the tensors are small: intra-op threads only add contention
     try:
         result = find_in(setup, environment, strategy, prior, seed, budget_s, kb_poses)
     finally:
+        torch.set_num_threads(threads)
         environment.close()
     result.env = env
     return result

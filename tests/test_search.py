@@ -1,0 +1,96 @@
+"""Search (seed 5.5): a seeded find on a small world, `srp find` JSON, bad input, where."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from srp_kb.errors import UnknownNameError
+
+SMALL = """srp_scene: 1
+name: two_rooms
+kind: building
+rooms:
+  - {id: kitchen, class: Kitchen, polygon: [[0, 0], [4, 0], [4, 4], [0, 4]]}
+  - {id: living_room, class: LivingRoom, polygon: [[4, 0], [8, 0], [8, 4], [4, 4]]}
+walls:
+  - {from: [0, 0], to: [8, 0]}
+  - {from: [8, 0], to: [8, 4]}
+  - {from: [8, 4], to: [0, 4]}
+  - {from: [0, 4], to: [0, 0]}
+  - {from: [4, 0], to: [4, 1.4]}
+  - {from: [4, 2.8], to: [4, 4]}
+robot: {pose: [6.0, 2.0, 3.1415927]}
+objects:
+  - {id: table, class: Table, pose: [2.0, 2.0, 0.0, 0.0, 0.0, 0.0]}
+  - {id: sofa, class: Sofa, pose: [6.5, 3.4, 0.0, 0.0, 0.0, 3.1415927]}
+  - {id: cup, class: Cup}
+placements:
+  cup:
+    - {p: 0.7, on: table}
+    - {p: 0.3, on: sofa}
+"""
+
+
+@pytest.fixture
+def small_world(tmp_path: Path) -> Path:
+    path = tmp_path / "two_rooms.yaml"
+    path.write_text(SMALL)
+    return path
+
+
+def test_seeded_find_succeeds_and_repeats(small_world: Path) -> None:
+    from srp_kb.scene import load_scene
+    from srp_kb.tasks.search import find
+
+    scene = load_scene(small_world)
+    a = find(None, scene, "cup", "ihs", "unknown", seed=3, env="geometric", budget_s=120)
+    b = find(None, scene, "cup", "ihs", "unknown", seed=3, env="geometric", budget_s=120)
+    assert a.found and a.object_id == "cup"
+    assert 0 < a.search_time_s <= 120 and a.views >= 1 and 0 < a.spl <= 1
+    assert (a.views, a.search_time_s, a.path_m) == (b.views, b.search_time_s, b.path_m)
+    assert max(a.select_ms) < 1000
+
+
+def test_find_in_pybullet_with_a_tiny_budget(small_world: Path) -> None:
+    from srp_kb.scene import load_scene
+    from srp_kb.tasks.search import find
+
+    res = find(None, load_scene(small_world), "Cup", "ids", "known-dynamic", seed=1, env="sim", budget_s=60)
+    assert res.found and res.object_id == "cup"
+    assert res.search_time_s <= 60 and res.path_m > 0
+
+
+def test_cli_find_json(cli, small_world: Path) -> None:
+    res = cli("find", "cup", "--world", str(small_world), "--env", "geometric", "--seed", "3", "--json")
+    assert res.code == 0, res.err
+    out = res.json()
+    for key in ("target", "found", "object_id", "views", "search_time_s", "path_m", "strategy", "prior", "seed", "spl"):
+        assert key in out
+    assert out["target"] == "Cup" and out["found"] is True and out["object_id"] == "cup"
+    assert out["strategy"] == "ihs" and out["prior"] == "unknown" and out["seed"] == 3
+
+
+def test_cli_find_unknown_object_and_strategy(cli, small_world: Path) -> None:
+    res = cli("find", "cupp", "--world", str(small_world), "--env", "geometric")
+    assert res.code == 2
+    assert "error:" in res.err and "did you mean" in res.err and "cup" in res.err
+    res = cli("find", "cup", "--world", str(small_world), "--strategy", "ihz")
+    assert res.code == 2 and "ihs" in res.err
+    res = cli("find", "cup", "--world", "no_such_world")
+    assert res.code == 2 and "error:" in res.err
+
+
+def test_where_ranks_the_likely_places(small_world: Path) -> None:
+    from srp_kb.scene import load_scene
+    from srp_kb.tasks.search import where, where_text
+
+    scene = load_scene(small_world)
+    answers = where(None, scene, "cup")
+    assert answers and all(0 <= p <= 1 for *_, p in answers)
+    assert answers == sorted(answers, key=lambda a: -a[2])
+    assert {a[1] for a in answers} <= {"table", "sofa"}
+    assert where_text(scene, "Cup", answers).startswith("The Cup is most likely")
+    with pytest.raises(UnknownNameError):
+        where(None, scene, "cupp")
