@@ -26,7 +26,8 @@ sites). The importance weights are read from the factor sites of a ``poutine.tra
   no floating; ``phi_ins`` a Gaussian over each instance pair's offset, learnt by Bayesian
   (Normal-Normal) updates at the end of each visit (:meth:`CTMap.end_visit`).
 - tracks (4.4): detections not explained by a mapped object are associated across
-  consecutive frames by IoU; after ``track_min_frames`` frames a track starts, its classes
+  consecutive frames (by the distance of their 3-D centre points, as the camera moves too
+  fast for small boxes to overlap, or by IoU where depth is missing); after ``track_min_frames`` frames a track starts, its classes
   drawn from the mean score vector and its poses around the 3-D points at the centre of the
   box, orientation (yaw) uniform.
 
@@ -88,7 +89,9 @@ class CTMapConfig:
     ray_grid: int = 6                 # rays per particle: ray_grid^2
     max_range: float = 6.0
     track_min_frames: int = 3
+    track_max_gap: int = 2            # frames a tentative track may go undetected
     assoc_iou: float = 0.3            # association of boxes across frames
+    assoc_dist: float = 0.15          # association of tentative tracks by their 3-D centres (m)
     assoc_compat: float = 0.1         # min belief . scores for a detection to feed an object
     explained_iou: float = 0.4        # a detection already explained by a mapped object
     detected_io_min: float = 0.5      # an object counts as detected in a frame
@@ -415,24 +418,33 @@ class CTMap:
             self.last_seen = torch.where(in_view, torch.as_tensor(view.time), self.last_seen)
         # tentative tracks from unexplained detections (association by IoU across frames)
         fresh = [d for d in range(D) if not bool(explained[d])]
-        keep: list[_Tentative] = [t for t in self._tentative if self._frame - t.last <= 1]
+        keep: list[_Tentative] = [t for t in self._tentative if self._frame - t.last <= cfg.track_max_gap + 1]
         if fresh:
             boxes = det_boxes[fresh]
             used: set[int] = set()
+            points = torch.stack([_centre_point(view, det_boxes[d]) for d in fresh])  # [F, 3]
+            unit = det_scores[fresh] / det_scores[fresh].sum(-1, keepdim=True).clamp(min=1e-9)
             for tent in keep:
-                ov = iou(tent.box[None], boxes)[0]
+                # the same thing seen again: its 3-D centre within assoc_dist (the camera moves,
+                # so image boxes of small objects rarely overlap between frames), or its box
+                # overlapping where depth is missing; and a compatible score vector
+                last = tent.points[-1]
+                dist3 = (points - last).norm(dim=-1)
+                close = torch.where(torch.isfinite(dist3), dist3 < cfg.assoc_dist, iou(tent.box[None], boxes)[0] > cfg.assoc_iou)
+                compat = unit @ (tent.scores / tent.scores.sum().clamp(min=1e-9))
+                score = torch.where(close & (compat > 0.05), compat, torch.zeros_like(compat))
                 if used:
-                    ov[list(used)] = 0
-                j = int(ov.argmax())
-                if float(ov[j]) > cfg.assoc_iou:
+                    score[list(used)] = 0
+                j = int(score.argmax())
+                if float(score[j]) > 0:
                     used.add(j)
                     d = fresh[j]
                     tent.box, tent.frames, tent.last = det_boxes[d], tent.frames + 1, self._frame
                     tent.scores = tent.scores + det_scores[d]
-                    tent.points.append(_centre_point(view, det_boxes[d]))
+                    tent.points.append(points[j])
             for j, d in enumerate(fresh):
                 if j not in used:
-                    keep.append(_Tentative(det_boxes[d], det_scores[d].clone(), 1, self._frame, [_centre_point(view, det_boxes[d])]))
+                    keep.append(_Tentative(det_boxes[d], det_scores[d].clone(), 1, self._frame, [points[j]]))
         self._tentative = []
         for tent in keep:
             if tent.frames >= cfg.track_min_frames and tent.last == self._frame:

@@ -4,7 +4,7 @@ One run is ``visits`` visits of the world. Before every visit after the first, t
 with hidden ``placements`` move (``resolve_placements`` with the seeded generator) and the
 world is rebuilt. In a visit the robot goes room by room; in each room to a viewpoint in
 front of every landmark (``navigate_to``), points the head along the landmark
-(``look_at``) and streams frames (160 x 120) into one CT-Map filter that lives across all
+(``look_at``) and streams frames (320 x 240: at 160 x 120 a bowl two metres away is a dozen pixels) into one CT-Map filter that lives across all
 visits (its time runs on, so ``p_stay`` of eq. 4.3 decays between visits).
 
 Times. Inside the filter a visit starts ``visit_interval_s`` (default 3600 s = 1 hour)
@@ -55,10 +55,11 @@ Progress = Callable[[str, int, int], None]
 class MappingConfig:
     """Route and stream settings of ``srp map``."""
 
-    width: int = 160
-    height: int = 120
-    frames_per_look: int = 5
-    standoff: float = 1.0              # metres in front of a landmark's footprint
+    width: int = 320
+    height: int = 240
+    frames_per_look: int = 7
+    view_sides: tuple[float, ...] = (-0.5, 0.5)   # viewpoints per landmark, radians off the room side
+    standoff: float = 0.75             # metres in front of a landmark's footprint
     visit_interval_s: float = 3600.0
     max_frames_per_visit: int = 120
     ctmap: CTMapConfig = field(default_factory=CTMapConfig)
@@ -125,27 +126,30 @@ def _observe_landmark(world: World, grid: OccupancyGrid, camera: Camera, detecto
     st = {s.id: s for s in world.object_states()}[landmark]
     cx, cy = st.pose[0], st.pose[1]
     half = 0.5 * math.hypot(st.size[0], st.size[1])
-    vp = _viewpoint(grid, (cx, cy), half + cfg.standoff, room_centre)
-    if vp is None or not navigate_to(world, vp, grid).ok:
-        return 0, 0.0
     yaw = st.pose[5]
     top = st.pose[2] + st.size[2]
-    n = min(cfg.frames_per_look, budget)
+    base = math.atan2(room_centre[1] - cy, room_centre[0] - cx)
     frames, spent = 0, 0.0
-    for k in range(n):
-        s = (k / max(n - 1, 1) - 0.5) * 0.6 * st.size[0]
-        target = (cx + s * math.cos(yaw), cy + s * math.sin(yaw), top + 0.05)
-        if not look_at(world, target).ok:
+    for side in cfg.view_sides:
+        toward = (cx + math.cos(base + side), cy + math.sin(base + side))
+        vp = _viewpoint(grid, (cx, cy), half + cfg.standoff, toward)
+        if vp is None or not navigate_to(world, vp, grid).ok:
             continue
-        frame = camera.capture()
-        dets = detector.detect(frame, world)
-        view = camera_view(frame)
-        view = type(view)(view.depth, view.K, view.T_world_cam, view.time + t_offset)
-        boxes, scores = detections_tensors(dets, len(classes.names))
-        t0 = time.perf_counter()
-        ctmap.step(view, boxes, scores)
-        spent += time.perf_counter() - t0
-        frames += 1
+        n = min(cfg.frames_per_look, budget - frames)
+        for k in range(n):
+            s = (k / max(n - 1, 1) - 0.5) * 0.6 * st.size[0]
+            target = (cx + s * math.cos(yaw), cy + s * math.sin(yaw), top + 0.05)
+            if not look_at(world, target).ok:
+                continue
+            frame = camera.capture()
+            dets = detector.detect(frame, world)
+            view = camera_view(frame)
+            view = type(view)(view.depth, view.K, view.T_world_cam, view.time + t_offset)
+            boxes, scores = detections_tensors(dets, len(classes.names))
+            t0 = time.perf_counter()
+            ctmap.step(view, boxes, scores)
+            spent += time.perf_counter() - t0
+            frames += 1
     return frames, spent
 
 
