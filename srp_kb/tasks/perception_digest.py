@@ -1,0 +1,154 @@
+"""The camera path of teach/do perception: head camera, detector, DIGEST (seed 3.4.1, 3.5).
+
+``perceive_digest(world, seed, config)`` points the Fetch head at the table (a few views
+along its long side, so that the whole top is seen), captures RGB-D, runs the simulated
+detector and DIGEST on each view, merges the views' estimates (the same class within
+``merge_distance``: the more likely one is kept), and names each estimate after the scene
+object of the same class nearest to it (a one-to-one assignment with a distance gate), as
+the plan and the KB need scene ids.  Furniture (landmark classes: the table) is known to the
+robot and taken from the world; the floor is known too.  Estimates that match no scene
+object are dropped (false positives); scene objects no estimate matches are listed in
+``missed`` and are absent from ``objects`` -- perception is not ground truth.
+
+The result is a ``srp_kb.tasks.perception.Perception`` (``source == "digest"``, the
+likelihood being the mean of the views' best-hypothesis log-likelihoods) with the
+ground-truth states, the perceived class beliefs and a comparison of the perceived scene
+graph with the ground-truth one attached.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from models.digest import DigestConfig, EstimatedObject, estimate_scene, floor_object
+from srp_kb.scene.graph import ObjectState, compute_scene_graph
+from srp_kb.tasks.perception import Perception
+
+#: the filter budget teach/do use per view (the paper's 625 x 400 is `srp bench digest`'s)
+PERCEPTION_CONFIG = DigestConfig(num_particles=300, iterations=240, max_hypotheses=1)
+
+
+@dataclass(frozen=True)
+class ViewPlan:
+    """Where to look: points on the table top spaced along its long axis."""
+
+    views: int = 3
+    #: keep the view points this far inside the table's ends (m)
+    margin: float = 0.3
+    merge_distance: float = 0.06
+    match_distance: float = 0.2
+    width: int = 640
+    height: int = 480
+
+
+@dataclass
+class DigestPerception(Perception):
+    """Perception plus what an evaluation needs: truth, beliefs, misses, graph comparison."""
+
+    ground_truth: list[ObjectState] = field(default_factory=list)
+    class_belief: dict[str, dict[str, float]] = field(default_factory=dict)
+    missed: list[str] = field(default_factory=list)
+    comparison: dict[str, Any] = field(default_factory=dict)
+    views: int = 0
+
+
+def _view_points(table: ObjectState, plan: ViewPlan) -> list[np.ndarray]:
+    from scipy.spatial.transform import Rotation
+
+    rot = Rotation.from_euler("xyz", table.pose[3:6]).as_matrix()
+    sx, sy, sz = table.size
+    long_axis = rot[:, 0] if sx >= sy else rot[:, 1]
+    half = max(sx, sy) / 2 - plan.margin
+    centre = np.asarray(table.pose[:3]) + rot[:, 2] * sz
+    if plan.views <= 1 or half <= 0:
+        return [centre]
+    return [centre + long_axis * s for s in np.linspace(-half, half, plan.views)]
+
+
+def _merge(estimates: list[EstimatedObject], distance: float) -> list[EstimatedObject]:
+    """One estimate per object seen in several views: the most likely within ``distance``."""
+    kept: list[EstimatedObject] = []
+    for est in sorted(estimates, key=lambda e: -e.likelihood):
+        c = np.asarray(est.pose[:3])
+        if any(k.cls == est.cls and np.linalg.norm(np.asarray(k.pose[:3]) - c) < distance for k in kept):
+            continue
+        kept.append(est)
+    return kept
+
+
+def _assign(estimates: list[EstimatedObject], truth: list[ObjectState], gate: float) -> dict[int, str]:
+    """Estimate index -> scene id: per class, the assignment of least total distance."""
+    out: dict[int, str] = {}
+    for cls in sorted({t.cls for t in truth}):
+        objs = [t for t in truth if t.cls == cls]
+        ests = [i for i, e in enumerate(estimates) if e.cls == cls]
+        if not ests:
+            continue
+        cost = np.array([[np.linalg.norm(np.asarray(estimates[i].pose[:3]) - np.asarray(o.pose[:3]))
+                          for o in objs] for i in ests])
+        rows, cols = linear_sum_assignment(cost)
+        for r, c in zip(rows, cols, strict=True):
+            if cost[r, c] <= gate:
+                out[ests[r]] = objs[c].id
+    return out
+
+
+def compare_graphs(perceived: Any, truth: Any) -> dict[str, Any]:
+    """Relations in both graphs, only in the perceived one, only in the true one."""
+    p, t = set(map(tuple, perceived.relations)), set(map(tuple, truth.relations))
+    return {"matched": sorted(p & t), "extra": sorted(p - t), "missing": sorted(t - p),
+            "equal": p == t}
+
+
+def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = None,
+                    plan: ViewPlan = ViewPlan()) -> DigestPerception:
+    """Look at the table, detect, estimate with DIGEST; see the module docstring."""
+    from srp_kb.sim.camera import Camera
+    from srp_kb.sim.detector import Detector, DetectorConfig
+    from srp_kb.sim.navigation import look_at
+
+    cfg = config or PERCEPTION_CONFIG
+    cat = world.catalog
+    states = world.object_states()
+    known = [s for s in states if cat.get(s.cls).is_landmark]
+    movable = [s for s in states if not cat.get(s.cls).is_landmark]
+    tables = [s for s in known if cat.is_surface(s.cls)]
+    fixed = [*known, floor_object()]
+    camera = Camera(world, plan.width, plan.height)
+    detector = Detector(DetectorConfig(), cat, seed=seed)
+    estimates: list[EstimatedObject] = []
+    log_liks: list[float] = []
+    points = _view_points(tables[0], plan) if tables else [np.array([1.0, 0.0, 0.75])]
+    for k, point in enumerate(points):
+        look_at(world, point)
+        frame = camera.capture()
+        dets = detector.detect(frame, world)
+        n = sum(1 for d in dets if not cat.get(d.label).is_landmark)
+        if n == 0:
+            continue
+        res = estimate_scene(frame, dets, n, cfg, seed=seed * 101 + k, classes=cat.object_classes, fixed=fixed)
+        estimates.extend(res.objects)
+        if math.isfinite(res.likelihood):
+            log_liks.append(res.likelihood)
+    merged = _merge(estimates, plan.merge_distance)
+    names = _assign(merged, movable, plan.match_distance)
+    perceived = list(known)
+    beliefs: dict[str, dict[str, float]] = {s.id: {s.cls: 1.0} for s in known}
+    for i, sid in sorted(names.items(), key=lambda kv: kv[1]):
+        est = merged[i]
+        perceived.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
+        beliefs[sid] = dict(est.class_belief)
+    order = {s.id: j for j, s in enumerate(states)}
+    perceived.sort(key=lambda s: order.get(s.id, len(order)))
+    missed = sorted(set(s.id for s in movable) - set(names.values()))
+    kind, rooms = world.scene.kind, list(world.scene.rooms or [])
+    comparison = compare_graphs(compute_scene_graph(perceived, kind, rooms), compute_scene_graph(states, kind, rooms))
+    comparison["missed"] = missed
+    likelihood = float(np.mean(log_liks)) if log_liks else None
+    return DigestPerception(perceived, "digest", likelihood, {}, ground_truth=states, class_belief=beliefs,
+                            missed=missed, comparison=comparison, views=len(points))
