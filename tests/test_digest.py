@@ -105,3 +105,24 @@ def test_baselines_run_on_the_same_crop():
         assert dt < 0.1, (method, dt)
     with pytest.raises(ValueError):
         baselines.estimate("sift", frame, det.box, "CrackerBox", fixed)
+
+
+def test_perceive_digest_names_estimates_after_scene_objects():
+    from srp_kb.scene.loader import load_scene
+    from srp_kb.sim.world import World
+    from srp_kb.tasks.perception_digest import ViewPlan, perceive_digest
+
+    scene = load_scene("scenes/tabletop/goal_breakfast.yaml")
+    cfg = DigestConfig(num_particles=48, iterations=60, roi_grid=(8, 8), max_hypotheses=1)
+    with World.from_scene(scene, seed=0) as world:
+        p = perceive_digest(world, seed=1, config=cfg, plan=ViewPlan(views=2, extra_rounds=0, width=320, height=240))
+    truth = {s.id: s for s in p.ground_truth}
+    movable = [s for s in p.ground_truth if s.cls != "Table"]
+    assert p.source == "digest" and p.likelihood is not None and math.isfinite(p.likelihood)
+    seen = [o for o in p.objects if o.cls != "Table"]
+    assert len(seen) + len(p.missed) == len(movable)
+    assert len(seen) >= len(movable) / 2
+    for o in seen:
+        assert o.cls == truth[o.id].cls
+        assert np.linalg.norm(np.subtract(o.pose[:3], truth[o.id].pose[:3])) < 0.1
+    assert set(p.comparison) >= {"matched", "extra", "missing", "equal", "missed"}

@@ -30,16 +30,18 @@ from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.perception import Perception
 
 #: the filter budget teach/do use per view (the paper's 625 x 400 is `srp bench digest`'s)
-PERCEPTION_CONFIG = DigestConfig(num_particles=300, iterations=240, max_hypotheses=1)
+PERCEPTION_CONFIG = DigestConfig(num_particles=200, iterations=200, roi_grid=(12, 12), max_hypotheses=1)
 
 
 @dataclass(frozen=True)
 class ViewPlan:
     """Where to look: points on the table top spaced along its long axis."""
 
-    views: int = 3
+    views: int = 2
     #: keep the view points this far inside the table's ends (m)
-    margin: float = 0.3
+    margin: float = 0.35
+    #: further rounds over the view points while fewer than N_c objects are estimated
+    extra_rounds: int = 1
     merge_distance: float = 0.06
     match_distance: float = 0.2
     width: int = 640
@@ -124,18 +126,25 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     estimates: list[EstimatedObject] = []
     log_liks: list[float] = []
     points = _view_points(tables[0], plan) if tables else [np.array([1.0, 0.0, 0.75])]
-    for k, point in enumerate(points):
-        look_at(world, point)
-        frame = camera.capture()
-        dets = detector.detect(frame, world)
-        n = sum(1 for d in dets if not cat.get(d.label).is_landmark)
-        if n == 0:
-            continue
-        res = estimate_scene(frame, dets, n, cfg, seed=seed * 101 + k, classes=cat.object_classes, fixed=fixed)
-        estimates.extend(res.objects)
-        if math.isfinite(res.likelihood):
-            log_liks.append(res.likelihood)
-    merged = _merge(estimates, plan.merge_distance)
+    merged: list[EstimatedObject] = []
+    looks = 0
+    for rnd in range(1 + plan.extra_rounds):
+        if rnd > 0 and len(merged) >= len(movable):   # N_c is known: stop once all are seen
+            break
+        for point in points:
+            look_at(world, point)
+            frame = camera.capture()
+            looks += 1
+            dets = detector.detect(frame, world)
+            n = sum(1 for d in dets if not cat.get(d.label).is_landmark)
+            if n == 0:
+                continue
+            res = estimate_scene(frame, dets, n, cfg, seed=seed * 101 + looks, classes=cat.object_classes,
+                                 fixed=fixed)
+            estimates.extend(res.objects)
+            if math.isfinite(res.likelihood):
+                log_liks.append(res.likelihood)
+        merged = _merge(estimates, plan.merge_distance)
     names = _assign(merged, movable, plan.match_distance)
     perceived = list(known)
     beliefs: dict[str, dict[str, float]] = {s.id: {s.cls: 1.0} for s in known}
@@ -151,4 +160,4 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     comparison["missed"] = missed
     likelihood = float(np.mean(log_liks)) if log_liks else None
     return DigestPerception(perceived, "digest", likelihood, {}, ground_truth=states, class_belief=beliefs,
-                            missed=missed, comparison=comparison, views=len(points))
+                            missed=missed, comparison=comparison, views=looks)
