@@ -2,7 +2,7 @@
 
 ``find`` iterates belief update (Algorithm 2) and view selection (5.5: GMMs over the target's
 particles, view poses around each component, U_DS or U_HS) until the target is detected (and
-the detection really came from it: ``Detection.truth``), the belief has converged (three views
+the detection really came from it: ``Detection.truth``), the belief has converged (four views
 in a row at the same spot without a detection), no view is feasible, or 300 s of simulated
 time have passed.
 
@@ -48,6 +48,7 @@ from srp_kb.tasks.search_setup import (
 
 BUDGET_S = 300.0
 LOOK_HEIGHT = 0.6  # m, where the head aims above a component mean
+CONVERGED_VIEWS = 4  # views in a row at one spot, with a compact belief and no detection: converged
 
 
 @dataclass
@@ -154,8 +155,8 @@ def find_in(
             found, object_id = True, hit[0].truth
             break
         filt.step(report.observation)
-        recent = (recent + [aim])[-3:]
-        if len(recent) == 3 and float(torch.stack(recent).std(0).norm()) < 0.3 and _spread(filt) < 0.5:
+        recent = (recent + [aim])[-CONVERGED_VIEWS:]
+        if len(recent) == CONVERGED_VIEWS and float(torch.stack(recent).std(0).norm()) < 0.3 and _spread(filt) < 0.5:
             break  # converged: a compact belief keeps pointing at a spot that shows nothing
     elapsed = min(env.t - t0, budget_s)
     spl = 0.0
