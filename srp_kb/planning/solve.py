@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -206,7 +207,10 @@ def solve(
     engine, params = PLANNERS[used]
     t0 = time.perf_counter()
     if engine.startswith("fast-downward"):
-        with up.OneshotPlanner(name=engine, params=params) as eng:
+        # Fast Downward's driver writes its translation (output.sas) into the working
+        # folder: run it in a private one, or concurrent runs read each other's tasks
+        with tempfile.TemporaryDirectory(prefix="srp-fd-") as work, contextlib.chdir(work), \
+                up.OneshotPlanner(name=engine, params=params) as eng:
             res = eng.solve(problem.up, timeout=timeout)
         status, plan, err = res.status.name, res.plan, ""
         if res.status == Status.INTERNAL_ERROR:
