@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from srp_kb.errors import SceneError
-from srp_kb.scene import load_scene, resolve_placements, scene_graph
+from srp_kb.scene import get_catalog, load_scene, resolve_placements, scene_graph
 from srp_kb.scene.loader import scene_from_dict
 
 HEAD = "srp_scene: 1\nname: bad\nkind: tabletop\n"
@@ -65,6 +66,8 @@ BAD = [
      ["object 'cup'", "supporter 'tabel'", "did you mean 'table'"]),
     ("in_not_container", HEAD + "objects:\n" + TABLE + "  - {id: cup, class: Cup, in: table}\n",
      ["object 'cup'", "needs a container", "use 'on: table'"]),
+    ("on_container", HEAD + "objects:\n" + TABLE + "  - {id: box, class: Box, on: table}\n"
+     "  - {id: cup, class: Cup, on: box}\n", ["object 'cup'", "names a container", "use 'in: box'"]),
     ("cycle", HEAD + "objects:\n" + TABLE + "  - {id: plate, class: Plate, on: cup}\n"
      "  - {id: cup, class: Cup, on: plate}\n", ["placement cycle", "cup -> plate -> cup"]),
     ("interpenetration", HEAD + "objects:\n" + TABLE
@@ -226,3 +229,46 @@ def test_mutated_scenes_fail_cleanly(data) -> None:
         assert exc.lines and all(line.startswith("fuzz.yaml") for line in exc.lines)
     else:
         scene_graph(scene)
+
+
+PLACEABLE = ["Tray", "Plate", "Cup", "Mug", "Bowl", "Box", "Coke", "Spoon", "Fork", "Laptop",
+             "DVD", "Cereal", "Basket", "TVRemote"]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_relational_placement_agrees_with_the_scene_graph(data) -> None:
+    """Whatever ``on:``/``in:`` a file asks for and the loader accepts, the graph says back."""
+    cat = get_catalog()
+    objects = [{"id": "table", "class": "Table",
+                "pose": [0.9, 0.0, 0.0, 0.0, 0.0, data.draw(st.floats(-3.2, 3.2))]}]
+    for i in range(data.draw(st.integers(1, 6))):
+        cls = data.draw(st.sampled_from(PLACEABLE))
+        parent = data.draw(st.sampled_from(objects))
+        rel = "in" if cat.is_container(parent["class"]) and data.draw(st.booleans()) else "on"
+        obj = {"id": f"o{i}", "class": cls, rel: parent["id"]}
+        if data.draw(st.booleans()):
+            half = [s / 2 for s in cat.get(parent["class"]).size[:2]]
+            obj["at"] = [data.draw(st.floats(-half[0], half[0])), data.draw(st.floats(-half[1], half[1]))]
+        objects.append(obj)
+    doc = {"srp_scene": 1, "name": "placed", "kind": "tabletop", "objects": objects}
+    try:
+        scene = scene_from_dict(doc, "placed.yaml")
+    except SceneError as exc:
+        assert all(line.startswith("placed.yaml") for line in exc.lines)
+        return
+    g = scene_graph(scene)
+    for obj in objects[1:]:
+        rel, target = ("in", obj["in"]) if "in" in obj else ("on", obj["on"])
+        assert g.supporter[obj["id"]] == target, (obj, g.relations)
+        assert g.holds(rel, obj["id"], target)
+        # geometry, independently of the graph: bottom on the top / inner floor, same yaw
+        placed, support = scene.object(obj["id"]), scene.object(target)
+        area = cat.support_area(support.cls, support.size, rel)
+        assert placed.pose[2] == pytest.approx(support.pose[2] + area.height, abs=1e-9)
+        assert placed.pose[5] == pytest.approx(support.pose[5])
+        if "at" in obj:
+            c, s_ = math.cos(support.pose[5]), math.sin(support.pose[5])
+            u, v = obj["at"]
+            assert placed.pose[0] == pytest.approx(support.pose[0] + c * u - s_ * v, abs=1e-9)
+            assert placed.pose[1] == pytest.approx(support.pose[1] + s_ * u + c * v, abs=1e-9)

@@ -181,6 +181,9 @@ class SceneChecker:
         if key == "in" and cls not in CONTAINER_CLASSES:
             self.err(where, f"'in: {target}' needs a container ({cls} is not one; use 'on: {target}')")
             return False
+        if key == "on" and cls in CONTAINER_CLASSES:  # CONTRACT 2: a container's load is `in`
+            self.err(where, f"'on: {target}' names a container ({cls}); use 'in: {target}'")
+            return False
         return True
 
     def rooms(self, raw: Any, ids: set[str]) -> list[Room]:

@@ -23,6 +23,7 @@ from srp_kb.scene.checks import (
     near_name,
     walk_numbers,
 )
+from srp_kb.scene.graph import scene_graph
 from srp_kb.scene.model import Scene, SceneObject
 from srp_kb.scene.placement import PlacementError, interpenetrations, resolve_poses
 
@@ -109,6 +110,11 @@ def scene_from_dict(doc: dict[str, Any], path: Path | str = "<scene>",
 
 def _resolve(scene: Scene, catalog: Catalog, rng: np.random.Generator | None,
              randomise: frozenset[str]) -> Scene:
+    """Place relational objects, refuse interpenetration, and check the graph agrees.
+
+    The last check guarantees that an object placed ``on: X`` / ``in: X`` has X as its
+    supporter in the scene graph (not, say, a taller neighbour under an overhang).
+    """
     where = scene.source or Path("<scene>")
     try:
         objects = resolve_poses(scene.objects, catalog, rng, randomise)
@@ -118,24 +124,42 @@ def _resolve(scene: Scene, catalog: Catalog, rng: np.random.Generator | None,
     if clashes:
         raise SceneError([f"{where}: objects '{a}' and '{b}' interpenetrate by {d * 100:.1f} cm "
                           "(more than 1 cm)" for a, b, d in clashes])
-    return scene.with_objects(objects)
+    placed = scene.with_objects(objects)
+    graph = scene_graph(placed)
+    wrong = []
+    for o in objects:
+        spec = o.supporter_spec
+        if spec is not None and graph.supporter.get(o.id) != spec[1]:
+            actual = graph.supporter.get(o.id)
+            wrong.append(f"{where}: object '{o.id}': placed {spec[0]} '{spec[1]}' but it would rest "
+                         f"{'on nothing' if actual is None else 'on ' + repr(actual)}; move it with 'at'")
+    if wrong:
+        raise SceneError(wrong)
+    return placed
 
 
 def resolve_placements(scene: Scene, rng: np.random.Generator,
-                       catalog: Catalog | None = None) -> Scene:
+                       catalog: Catalog | None = None, attempts: int = 20) -> Scene:
     """Sample every ``placements`` entry with ``rng`` and re-place the scene accordingly.
 
     Each object with a hidden distribution goes to one entry drawn by ``p``; without an
     ``at`` its spot on the supporter is drawn uniformly among the free ones. Objects
-    resting on a moved object move with it. Same generator state, same scene.
+    resting on a moved object move with it. A draw that cannot be placed (no room, a
+    clash) is drawn again, up to ``attempts`` times. Same generator state, same scene.
     """
     catalog = catalog or get_catalog()
-    objects = list(scene.objects)
-    index = {o.id: i for i, o in enumerate(objects)}
-    for oid, entries in scene.placements.items():
-        p = np.array([e.p for e in entries], dtype=float)
-        k = int(rng.choice(len(entries), p=p / p.sum()))
-        e = entries[k]
-        i = index[oid]
-        objects[i] = objects[i].model_copy(update={"on": e.on, "in_": e.in_, "at": e.at})
-    return _resolve(scene.with_objects(objects), catalog, rng, frozenset(scene.placements))
+    index = {o.id: i for i, o in enumerate(scene.objects)}
+    error: SceneError | None = None
+    for _ in range(max(1, attempts)):
+        objects = list(scene.objects)
+        for oid, entries in scene.placements.items():
+            p = np.array([e.p for e in entries], dtype=float)
+            e = entries[int(rng.choice(len(entries), p=p / p.sum()))]
+            i = index[oid]
+            objects[i] = objects[i].model_copy(update={"on": e.on, "in_": e.in_, "at": e.at})
+        try:
+            return _resolve(scene.with_objects(objects), catalog, rng, frozenset(scene.placements))
+        except SceneError as exc:
+            error = exc
+    assert error is not None
+    raise error

@@ -10,6 +10,7 @@ with a random generator (``resolve_placements``) a free spot is drawn uniformly 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Iterator, Sequence
 
 import numpy as np
@@ -67,6 +68,26 @@ def _region(frame: Pose6, area: SupportArea, z1: float) -> tuple[np.ndarray, np.
     return world.min(axis=0) - 0.05, world.max(axis=0) + 0.05
 
 
+def _check_at(obj: SceneObject, support: SceneObject, relation: str, area: SupportArea,
+              uv: tuple[float, float], half: tuple[float, float], round_: bool) -> None:
+    """An explicit ``at`` must keep the object's centre on a top, and all of it in a cavity."""
+    du, dv = uv[0] - area.centre[0], uv[1] - area.centre[1]
+    tol = 1e-6
+    if relation == "on":
+        if abs(du) > area.half[0] + tol or abs(dv) > area.half[1] + tol:
+            raise PlacementError(obj.id, f"'at' [{uv[0]:g}, {uv[1]:g}] is off '{support.id}' "
+                                 f"(its top spans +-{area.half[0]:.3g} x +-{area.half[1]:.3g} m)")
+        return
+    if area.radius is not None:
+        reach = (math.hypot(du, dv) + min(half) if round_
+                 else math.hypot(abs(du) + half[0], abs(dv) + half[1]))
+        inside = reach <= area.radius + tol
+    else:
+        inside = abs(du) + half[0] <= area.half[0] + tol and abs(dv) + half[1] <= area.half[1] + tol
+    if not inside:
+        raise PlacementError(obj.id, f"does not fit in '{support.id}' at [{uv[0]:g}, {uv[1]:g}]")
+
+
 def _upright(pose: Pose6) -> bool:
     return abs(pose[3]) < 1e-6 and abs(pose[4]) < 1e-6
 
@@ -109,6 +130,8 @@ def place_on(obj: SceneObject, size: Sequence[float], support: SceneObject, rela
     hx, hy, sz = size[0] / 2, size[1] / 2, size[2]
     if at is not None:
         u, v = float(at[0]), float(at[1])
+        _check_at(obj, support, relation, area, (u, v), (hx, hy),
+                  catalog.get(obj.cls).shape in ("cylinder", "bowl"))
     else:
         clear = WALL_CLEARANCE if relation == "in" else 0.0
         us = _candidates(area.half[0], hx, area.centre[0], clear)
