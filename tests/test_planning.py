@@ -47,11 +47,12 @@ def test_breadth_first_search_is_optimal_on_a_small_case() -> None:
     assert result.planner == "bfs" and len(result.plan) == case.optimal_length
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=st.integers(2, 5), seed=st.integers(0, 10_000), near_p=st.sampled_from([0.0, 0.5]),
-       planner=st.sampled_from(["fast-downward", "pyperplan"]))
-def test_random_plans_validate_and_reach_the_goal(n: int, seed: int, near_p: float, planner: str) -> None:
-    case = random_rearrangement(n, seed, near_p=near_p)
+       holders=st.integers(0, 2), planner=st.sampled_from(["fast-downward", "pyperplan"]))
+def test_random_plans_validate_and_reach_the_goal(n: int, seed: int, near_p: float, holders: int,
+                                                  planner: str) -> None:
+    case = random_rearrangement(n, seed, near_p=near_p, n_holders=holders)
     problem = case.problem()
     result = solve(problem, planner, timeout=20)       # solve() runs UP's validator itself
     assert result.status == "solved"

@@ -98,14 +98,16 @@ CASES: dict[str, PlanningCase] = {c.name: c for c in [
 
 
 def random_rearrangement(
-    n_objects: int, seed: int, n_surfaces: int = 3, near_p: float = 0.0
+    n_objects: int, seed: int, n_surfaces: int = 3, near_p: float = 0.0, n_holders: int = 0
 ) -> PlanningCase:
     """A generated rearrangement of ``n_objects`` movable objects (benchmark, tests).
 
-    Start: each object on a random surface or stacked on a random clear object; goal: a
-    fresh random placement of every object, so most objects must move. With ``near_p``
-    objects on a surface are paired (near) with a mate on the same surface with that
-    probability, as a matching.
+    The first ``n_holders`` objects are holders, alternately a movable surface (a tray)
+    and a container (a box). A placement puts the objects, in random order, each on a
+    fixed surface, on or in an already placed holder, or stacked on an already placed
+    clear plain object (so no cycles). Start and goal are two independent placements, so
+    most objects must move. With ``near_p`` objects on a surface are paired (near) with a
+    mate on the same surface with that probability, as a matching.
     """
     rng = np.random.default_rng(seed)
     surfaces = ["table"] + [f"surface_{i}" for i in range(1, n_surfaces)]
@@ -113,24 +115,26 @@ def random_rearrangement(
     classes = {s: f"Surface{i}" for i, s in enumerate(surfaces)}
     objs = [f"obj_{i:02d}" for i in range(n_objects)]
     for i, o in enumerate(objs):
-        kinds[o], classes[o] = OBJ, f"Thing{i:02d}"
+        kinds[o] = (TRAY if i % 2 == 0 else BOX) if i < n_holders else OBJ
+        classes[o] = f"Thing{i:02d}"
 
     def placement() -> list[Relation]:
         rel: list[Relation] = []
-        tops: list[str] = []
+        bases = list(surfaces)
         for o in rng.permutation(objs).tolist():
-            if tops and rng.random() < 0.3:
-                base = tops.pop(int(rng.integers(len(tops))))
-                rel.append(("on", o, base))
-            else:
-                rel.append(("on", o, surfaces[int(rng.integers(len(surfaces)))]))
-            tops.append(o)
-        free = [a for _, a, b in sorted(rel) if b in surfaces]
-        for a in free:                       # near pairs: a random matching on each surface
-            mates = [c for c in free if c != a and sup(rel, c) == sup(rel, a)]
+            base = bases[int(rng.integers(len(bases)))]
+            role = kinds[base][0]
+            rel.append(("in" if role == "container" else "on", o, base))
+            if role == "object":
+                bases.remove(base)                  # capacity one
+            bases.append(o)
+        free = [a for _, a, b in sorted(rel) if kinds[b][0] == "surface"]
+        while free:                          # near pairs: a random matching on each surface
+            a = free.pop(0)
+            mates = [c for c in free if sup(rel, c) == sup(rel, a)]
             if mates and rng.random() < near_p:
                 c = mates[int(rng.integers(len(mates)))]
-                free = [x for x in free if x not in (a, c)]
+                free.remove(c)
                 rel.append(("near", *sorted((a, c))))
         return sorted(rel)
 
