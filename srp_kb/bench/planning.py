@@ -47,6 +47,7 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
                 reached = not unmet(apply_plan(case.start, problem.kinds,
                                                [(a.name, a.args) for a in res.plan]), problem.goal)
                 row[f"{key}_s"] = round(res.time_s, 3)
+                row[f"{key}_cpu_s"] = round(res.cpu_s, 3)
                 row[f"{key}_plan_len"] = len(res.plan)
                 row[f"{key}_reaches_goal"] = reached
                 times[key] = res.time_s
@@ -62,11 +63,12 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         rows.append(row)
     progress("done", total, total)
     big = next((r for r in rows if r["objects"] == max(cfg.sizes)), None)
-    notes = [f"seeds: seed + n (seed {options.seed}); near relations between objects sharing "
-             f"a surface with p = {cfg.near_p}; time is wall-clock including grounding"]
+    notes = [f"seeds: seed + n (seed {options.seed}); near pairs between objects sharing a surface "
+             f"with p = {cfg.near_p}; *_s is wall-clock (translation/grounding included), *_cpu_s the CPU "
+             "time of the planner and its subprocesses (the machine may be shared)"]
     if big is not None:
-        t = big.get("default_s")
+        t, c = big.get("default_s"), big.get("default_cpu_s")
         ok = isinstance(t, float) and t < cfg.goal_s
         notes.append(f"goal: {max(cfg.sizes)} objects under {cfg.goal_s:g} s by the default planner: "
-                     f"{'met' if ok else 'NOT met'} ({t})")
+                     f"{'met' if ok else 'NOT met'} (wall {t} s, CPU {c} s)")
     return BenchResult("Planning: default planner vs breadth-first search", rows, [], notes)

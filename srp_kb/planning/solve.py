@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import resource
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -59,6 +60,8 @@ class PlanResult:
     plan: list[Action] = field(default_factory=list)
     time_s: float = 0.0
     timeout_s: float | None = None
+    #: CPU seconds of this process and the planner subprocesses (wall time is time_s)
+    cpu_s: float = 0.0
     reason: str = ""
 
     def to_json(self) -> dict[str, object]:
@@ -73,6 +76,12 @@ class PlanResult:
         if self.reason:
             out["reason"] = self.reason
         return out
+
+
+def _cpu() -> float:
+    """CPU seconds used so far by this process and its finished children."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def check_planner(name: str) -> str:
@@ -205,7 +214,7 @@ def solve(
     if planner.startswith("fast-downward") and not fast_downward_available():
         used = "pyperplan"
     engine, params = PLANNERS[used]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu()
     if engine.startswith("fast-downward"):
         # Fast Downward's driver writes its translation (output.sas) into the working
         # folder: run it in a private one, or concurrent runs read each other's tasks
@@ -217,7 +226,7 @@ def solve(
             err = " ".join(str(m.message) for m in res.log_messages or [])[-300:]
     else:
         status, plan, err = _solve_forked(problem.up, engine, params, timeout)
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = time.perf_counter() - t0, _cpu() - c0
     if status in ("SOLVED_SATISFICING", "SOLVED_OPTIMALLY"):
         assert plan is not None
         if validate:
@@ -225,15 +234,15 @@ def solve(
                 check = validator.validate(problem.up, plan)
             if not check.status.name == "VALID":
                 raise PlanningError(f"planner {used} returned a plan the validator rejects: {check.reason}")
-        return PlanResult("solved", used, _to_actions(plan), elapsed, timeout)
+        return PlanResult("solved", used, _to_actions(plan), elapsed, timeout, cpu_s=cpu)
     if status in ("UNSOLVABLE_PROVEN", "UNSOLVABLE_INCOMPLETELY"):
         # up-pyperplan reports every failed search as incomplete (it compares the search
         # function with names); our pyperplan searches (wastar, astar, bfs) are complete
         proven = status == "UNSOLVABLE_PROVEN" or engine.startswith("pyperplan")
         return PlanResult("unsolvable" if proven else "timeout", used, [], elapsed, timeout,
-                          "no plan exists" if proven else "the search gave up without proof")
+                          "no plan exists" if proven else "the search gave up without proof", cpu)
     if status == "TIMEOUT" or elapsed >= timeout:
-        return PlanResult("timeout", used, [], elapsed, timeout, f"time limit of {timeout:g} s reached")
+        return PlanResult("timeout", used, [], elapsed, timeout, f"time limit of {timeout:g} s reached", cpu)
     raise PlanningError(f"planner {used} failed ({status}): {err or 'no detail'}")
 
 

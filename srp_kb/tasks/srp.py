@@ -161,6 +161,14 @@ def _surprises(expected: SymbolicState, obs: Observation, held: str | None) -> s
     return "; ".join(out[:3])
 
 
+def _perceived_id(p: Perception, world_id: str | None) -> str | None:
+    """The perceived id of a world body (the robot knows what its hand holds)."""
+    if world_id is None:
+        return None
+    back = {w: q for q, w in p.to_world.items()}
+    return back.get(world_id, world_id)
+
+
 def _execute(world: World, step: Action, to_world: Callable[[str], str]) -> tuple[bool, str]:
     obj = to_world(step.args[0])
     if step.name == "pick":
@@ -207,7 +215,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 history.append({"action": step.name, "args": list(step.args), "ok": ok, "reason": reason})
                 log(f"{'ok  ' if ok else 'FAIL'} {step.name}({', '.join(step.args)})" + ("" if ok else f": {reason}"))
             obs = observe(kb, world, oracle, seed + executed, _visit("do", task))
-            held = world.held
+            held = _perceived_id(obs.perception, world.held)
             if queue is not None and ok and _still_works(obs, problem, held, queue, problem.goal):
                 continue
             if queue is not None and ok:
