@@ -40,6 +40,10 @@ class SearchConfig:
     #: "mass": omega_n is the target's belief mass inside the view's effective region;
     #: "component": the GMM component's weight, as eq. 5.6 writes it
     omega: str = "mass"
+    #: U_HS in "mass" mode: the landmark term max_j CoOccur(o, o_j) * (o_j's mass in view),
+    #: evaluated on the best candidates by U_DS, with this many points per landmark
+    hybrid_candidates: int = 32
+    hybrid_points: int = 12
     hfov: float = math.radians(60.0)
 
 

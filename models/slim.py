@@ -246,11 +246,17 @@ class SlimFilter:
                 phi[i] = torch.where(match[d, i], torch.tensor(cfg.p_tp), torch.tensor(cfg.p_fp))
         return phi
 
-    def _representatives(self, parts: torch.Tensor, weights: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def representatives(self, c: int) -> torch.Tensor:
+        """``c`` equally weighted points ``[N, c, 2]`` summarising each object's belief."""
+        return self._representatives(self.particles, self.weights, c)[0]
+
+    def _representatives(
+        self, parts: torch.Tensor, weights: torch.Tensor, c: int | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """C equally weighted representatives ``[N, C, 2]`` of each neighbour (systematic, deterministic
         offsets), so the context costs O(N K M C) instead of O(N K M^2) (5.4.1)."""
         n, m, _ = parts.shape
-        c = self.config.context_points
+        c = c or self.config.context_points
         if c >= m:
             return parts, weights
         cdf = torch.cumsum(weights, dim=1)

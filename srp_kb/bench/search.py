@@ -187,8 +187,8 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
 
 
 def _run(options: BenchOptions, progress: Progress) -> BenchResult:
-    trials_a = 3 if options.quick else 6
-    trials_b = 3 if options.quick else 10
+    trials_a = 2 if options.quick else 6
+    trials_b = 2 if options.quick else 10
     seed0 = options.seed
     rows: list[dict[str, Any]] = []
     apt = _scene_doc("apartment")

@@ -2,7 +2,7 @@
 
 ``find`` iterates belief update (Algorithm 2) and view selection (5.5: GMMs over the target's
 particles, view poses around each component, U_DS or U_HS) until the target is detected (and
-the detection really came from it: ``Detection.truth``), the belief has converged (four views
+the detection really came from it: ``Detection.truth``), the belief has converged (six views
 in a row at the same spot without a detection), no view is feasible, or 300 s of simulated
 time have passed.
 
@@ -31,6 +31,7 @@ from models.search_views import (
     utilities,
     view_candidates,
     view_mass,
+    visible_pairs,
     with_omega,
 )
 from models.slim import SlimConfig, SlimObservation
@@ -48,7 +49,7 @@ from srp_kb.tasks.search_setup import (
 
 BUDGET_S = 300.0
 LOOK_HEIGHT = 0.6  # m, where the head aims above a component mean
-CONVERGED_VIEWS = 4  # views in a row at one spot, with a compact belief and no detection: converged
+CONVERGED_VIEWS = 6  # views in a row at one spot, with a compact belief and no detection: converged
 
 
 @dataclass
@@ -101,7 +102,21 @@ def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.
     if cfg.omega == "mass":
         views = with_omega(views, view_mass(setup.map, views, filt.particles[0], filt.weights[0],
                                             setup.objects[0].range_m, cfg.hfov))
-    if hybrid:
+    if hybrid and cfg.omega == "mass":
+        u = utilities(views, cfg)
+        top = torch.topk(u, min(cfg.hybrid_candidates, u.shape[0])).indices
+        reps = filt.representatives(cfg.hybrid_points)[1:]  # [L, C, 2]
+        n_l, c, _ = reps.shape
+        ranges = filt.range[1:].repeat_interleave(c)
+        seen = visible_pairs(setup.map, views.xy[top], views.yaw[top], cfg.hfov, reps.reshape(-1, 2), ranges)
+        mass = seen.reshape(top.shape[0], n_l, c).float().mean(-1)  # [C', L]: landmark j's mass in view
+        # a landmark already localised has nothing left to explore: weight by its spread (<= 1 m)
+        mean = (filt.particles[1:] * filt.weights[1:].unsqueeze(-1)).sum(1, keepdim=True)
+        spread = (((filt.particles[1:] - mean) ** 2).sum(-1) * filt.weights[1:]).sum(1).sqrt()
+        co = filt.cooccur[0, 1:] * spread.clamp_max(1.0)
+        bonus = (co.unsqueeze(0) * mass).max(1).values
+        u = torch.full_like(u, -1e9).index_put_((top,), u[top] + cfg.beta * bonus)
+    elif hybrid:
         co = filt.cooccur[0, 1:]
         lm = fit_gmms(filt.particles[1:], filt.weights[1:], cfg.k_max_landmarks, cfg.em_iterations, cfg.max_std)
         u = utilities(views, cfg, True, setup.map, lm.means, lm.weights, filt.range[1:], co)
