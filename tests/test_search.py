@@ -94,3 +94,20 @@ def test_where_ranks_the_likely_places(small_world: Path) -> None:
     assert where_text(scene, "Cup", answers).startswith("The Cup is most likely")
     with pytest.raises(UnknownNameError):
         where(None, scene, "cupp")
+
+
+def test_memories_follow_the_support_chain() -> None:
+    from ruamel.yaml import YAML
+
+    from srp_kb.scene.loader import scene_from_dict
+    from srp_kb.tasks.memories import generate_visits, pair_relations
+
+    doc = YAML(typ="safe").load(SMALL)
+    doc["objects"].append({"id": "box", "class": "Box", "on": "table"})
+    doc["placements"]["cup"] = [{"p": 1.0, "in": "box"}]
+    scene = scene_from_dict(doc)
+    rel = pair_relations(scene, ["cup"], ["box", "table", "sofa"])
+    assert rel == {("cup", "box"): "In", ("cup", "table"): "On", ("cup", "sofa"): "Disjoint"}
+    obs = generate_visits(scene, ["cup"], ["box", "table", "sofa"], visits=5, seed=1)
+    assert obs and {o.relation for o in obs} <= {"In", "On", "Disjoint", "Proximity"}
+    assert len({o.visit for o in obs}) <= 5

@@ -49,6 +49,7 @@ from srp_kb.tasks.search_setup import (
 
 BUDGET_S = 300.0
 LOOK_HEIGHT = 0.6  # m, where the head aims above a component mean
+MAX_MOVE_FAILURES = 5  # navigation failures in a row that end a search
 CONVERGED_VIEWS = 6  # views in a row at one spot, with a compact belief and no detection: converged
 
 
@@ -150,6 +151,7 @@ def find_in(
     trace: list[tuple[float, float, float]] = []
     select_ms: list[float] = []
     recent: list[torch.Tensor] = []
+    failures = 0
     while env.t - t0 < budget_s and (max_views is None or len(trace) < max_views):
         x, y, _ = env.robot_pose()
         tic = time.perf_counter()
@@ -161,8 +163,12 @@ def find_in(
         xy, yaw, aim = choice
         d_nav = float(setup.map.lookup(field_, xy.reshape(1, 2))[0])
         if not env.move_to(float(xy[0]), float(xy[1]), yaw, d_nav):
+            failures += 1
+            if failures >= MAX_MOVE_FAILURES:
+                break  # the base cannot reach the views the belief asks for
             filt.step(blind)
             continue
+        failures = 0
         report = env.observe((float(aim[0]), float(aim[1]), LOOK_HEIGHT))
         trace.append((float(xy[0]), float(xy[1]), yaw))
         hit = [d for d in report.detections if d.label == setup.target_cls and d.truth in setup.target_ids]
