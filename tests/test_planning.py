@@ -107,3 +107,13 @@ def test_a_wrong_plan_is_rejected_by_the_validator() -> None:
     case = CASES["unstack_first"]
     valid, _ = validate_steps(case.problem(), [("pick", ("plate", "table")), ("place_on", ("plate", "tray"))])
     assert not valid
+
+
+def test_near_cycle_keeps_a_spanning_forest_and_prefers_what_is_asked() -> None:
+    from srp_kb.planning.problem import _near_forest
+
+    goal = [("near", "a", "b"), ("near", "a", "c"), ("near", "b", "c"), ("on", "a", "tray")]
+    kept, dropped = _near_forest(goal)
+    assert dropped == [("near", "b", "c")] and ("on", "a", "tray") in kept
+    kept, dropped = _near_forest(goal, prefer=[("near", "b", "c")])
+    assert ("near", "b", "c") in kept and len(dropped) == 1
