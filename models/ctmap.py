@@ -56,6 +56,7 @@ from models.ctmap_potentials import (
     category_affinity,
     context_log_potential,
     depth_log_similarity,
+    floor_at,
     io_min,
     iou,
     physical_log_potential,
@@ -81,10 +82,9 @@ class CTMapConfig:
     sigma_rot: float = 0.06           # radians (yaw); roll/pitch get a tenth
     sigma_ref_size: float = 0.15      # objects larger than this (m) get a proportionally larger Sigma
     sigma_max_growth: float = 6.0
-    depth_lambda: float = 800.0       # lambda of eq. 4.6 (per m^2 of squared error per ray)
-    depth_tau: float = 0.10           # truncation of the depth difference, metres
+    depth_lambda: float = 3.0         # lambda of eq. 4.6 (per unit of mean per-ray cost)
+    depth_sigma: float = 0.015        # depth noise scale of a ray, metres
     log_delta: float = -3.0           # log delta, out of view
-    occlusion_cost: float = 0.5       # share of tau^2 a ray costs behind an occluder, undetected
     hl_floor: float = 1e-3            # keeps g > 0 for a particle off every detection
     ray_grid: int = 6                 # rays per particle: ray_grid^2
     max_range: float = 6.0
@@ -266,6 +266,7 @@ class CTMap:
         scale = sigma.expand(N, M, 6).clone()
         scale[..., :2] *= grow[..., None]
         assigned, _, _ = self._associate(view, det_boxes, det_scores)
+        seen_now = assigned.any(-1)
 
         with pyro.plate("objects", N, dim=-2), pyro.plate("particles", M, dim=-1):
             move = pyro.sample("move", dist.Bernoulli(p_move)).bool()
@@ -275,7 +276,8 @@ class CTMap:
             redraw = pyro.sample("redraw", dist.Bernoulli(torch.full((N, M), cfg.class_jitter))).bool()
             drawn = pyro.sample("class", dist.Categorical(class_probs[:, None, :].expand(N, M, C)))
 
-            cls = torch.where(redraw, drawn, prev_cls)
+            # classes are redrawn only for objects the detector sees now (evidence to judge them)
+            cls = torch.where(redraw & seen_now[:, None], drawn, prev_cls)
             pose = prev_pose + noise
             # u_move: onto the support region of object `target` (its top, or a container's inside)
             t_pose, t_cls = best_pose[target], best_cls[target]  # [N, M, 6], [N, M]
@@ -355,8 +357,9 @@ class CTMap:
                 rendered, hit = rendered.clone(), hit.clone()
                 rendered[sub], hit[sub] = r_sub, h_sub
         detected = assigned.any(-1)  # [N]
-        occ_cost = torch.where(detected, 1.0, cfg.occlusion_cost)[:, None].expand(N, M).reshape(-1)
-        log_f = depth_log_similarity(rendered, observed, hit, cfg.depth_lambda, cfg.depth_tau, occ_cost).reshape(N, M)
+        occ_score = torch.where(detected, -3.0, 0.0)[:, None].expand(N, M).reshape(-1)
+        floor = floor_at(boxes, view, cfg.ray_grid)
+        log_f = depth_log_similarity(rendered, observed, hit, cfg.depth_lambda, cfg.depth_sigma, occ_score, floor).reshape(N, M)
         if det_boxes.shape[0]:
             ratio = box_area(boxes)[:, None] / box_area(det_boxes)[None, :].clamp(min=1e-6)
             agree = torch.minimum(ratio, 1 / ratio.clamp(min=1e-6)).sqrt()
@@ -430,7 +433,7 @@ class CTMap:
                 # overlapping where depth is missing; and a compatible score vector
                 last = tent.points[-1]
                 dist3 = (points - last).norm(dim=-1)
-                close = torch.where(torch.isfinite(dist3), dist3 < cfg.assoc_dist, iou(tent.box[None], boxes)[0] > cfg.assoc_iou)
+                close = (torch.isfinite(dist3) & (dist3 < cfg.assoc_dist)) | (iou(tent.box[None], boxes)[0] > cfg.assoc_iou)
                 compat = unit @ (tent.scores / tent.scores.sum().clamp(min=1e-9))
                 score = torch.where(close & (compat > 0.05), compat, torch.zeros_like(compat))
                 if used:
@@ -518,8 +521,8 @@ class CTMap:
 
     # ----------------------------------------------------------------- output
     def estimates(self) -> list[MapObject]:
-        """The semantic map: per object the class belief (weight per class), the MAP class and
-        the weighted mean pose of that class's particles (circular mean for angles)."""
+        """The semantic map: per object the class belief (weight per class), the MAP class,
+        the weighted mean position of that class's particles and its best particle's angles."""
         out: list[MapObject] = []
         names = self.classes.names
         C = len(names)
@@ -530,7 +533,8 @@ class CTMap:
             wc = w * (self.cls[i] == c)
             wc = wc / wc.sum().clamp(min=1e-12)
             pos = (wc[:, None] * self.pose[i, :, :3]).sum(0)
-            ang = torch.atan2((wc[:, None] * self.pose[i, :, 3:].sin()).sum(0), (wc[:, None] * self.pose[i, :, 3:].cos()).sum(0))
+            # orientation of the best particle: a mean over symmetric boxes' yaws is meaningless
+            ang = self.pose[i, int(wc.argmax()), 3:]
             pose = tuple(float(v) for v in torch.cat([pos, ang]))
             top = torch.nonzero(belief > 0.01).flatten().tolist()
             out.append(
@@ -577,7 +581,7 @@ def camera_view(frame: object) -> CameraView:
         K=K,
         T_world_cam=torch.as_tensor(np.asarray(frame.T_world_cam, dtype=np.float32)),  # type: ignore[attr-defined]
         time=float(frame.time),  # type: ignore[attr-defined]
-    )
+    ).with_floor()
 
 
 def detections_tensors(detections: Sequence[object], num_classes: int) -> tuple[Tensor, Tensor]:

@@ -29,6 +29,17 @@ class CameraView:
     K: Tensor
     T_world_cam: Tensor
     time: float
+    #: [H, W] bool, pixels whose observed point lies on the floor (z < 1.5 cm); None: unknown
+    floor: Tensor | None = None
+
+    def with_floor(self) -> CameraView:
+        """This view with :attr:`floor` computed from the depth (back-projection, z = 0 plane)."""
+        H, W = self.depth.shape
+        v, u = torch.meshgrid(torch.arange(H, dtype=torch.float32), torch.arange(W, dtype=torch.float32), indexing="ij")
+        K, T = self.K.float(), self.T_world_cam.float()
+        dz = T[2, 0] * (u - K[0, 2]) / K[0, 0] + T[2, 1] * (v - K[1, 2]) / K[1, 1] + T[2, 2]
+        z = T[2, 3] + self.depth.float() * dz
+        return CameraView(self.depth, self.K, self.T_world_cam, self.time, torch.isfinite(z) & (z < 0.015))
 
     @property
     def height(self) -> int:
@@ -173,15 +184,28 @@ def render_box_depth(pose: Tensor, size: Tensor, boxes: Tensor, view: CameraView
     return rendered, observed, hit
 
 
-def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: float, tau: float,
-                         occlusion_cost: Tensor | float = 0.5, background: float = 0.5) -> Tensor:
-    """``log f = -lambda d`` (eq. 4.6) with ``d`` the sum of squared depth differences over the
-    rays that hit the hypothesised object (truncated at ``tau``), each taken relative to a
-    background explanation of the same ray (``background * tau^2``) and divided by the ray
-    count: a hypothesis gains for every pixel it explains at the right depth and loses for every
-    pixel it claims at the wrong one. A surface seen in front of the hypothesis (an occluder)
-    costs ``occlusion_cost * tau^2`` (per particle [P] or one number): neutral for an object
-    believed occluded, a full miss for one the detector sees.
+def floor_at(boxes: Tensor, view: CameraView, grid: int) -> Tensor:
+    """The view's floor mask at the ray lattice of :func:`render_box_depth`. [P, G*G] bool."""
+    if view.floor is None:
+        return torch.zeros(boxes.shape[0], grid * grid, dtype=torch.bool)
+    steps = (torch.arange(grid, dtype=boxes.dtype) + 0.5) / grid
+    su, sv = torch.meshgrid(steps, steps, indexing="xy")
+    u = boxes[:, 0:1] + su.reshape(1, -1) * (boxes[:, 2:3] - boxes[:, 0:1])
+    v = boxes[:, 1:2] + sv.reshape(1, -1) * (boxes[:, 3:4] - boxes[:, 1:2])
+    return view.floor[v.long().clamp(0, view.height - 1), u.long().clamp(0, view.width - 1)]
+
+
+def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: float, sigma: float,
+                         occluded_score: Tensor | float = 0.0, floor: Tensor | None = None) -> Tensor:
+    """``log f = -lambda d`` (eq. 4.6), ``d`` a sum of squared depth differences over the rays
+    that hit the hypothesised object, per ray ``(diff / sigma)^2 / 2 - 2`` clipped to [-2, 3]
+    and divided by the ray count. The offset makes each ray a likelihood ratio against a
+    background explanation: a hypothesis gains for every pixel it explains within ~2 sigma and
+    loses for every pixel it claims at the wrong depth, so neither more nor fewer hits win by
+    themselves. A surface in front of the hypothesis (an occluder) scores ``occluded_score``
+    per ray ([P] or one number: 0 for an object believed occluded, -3 for one the detector
+    sees); pixels of the floor (``floor`` [P, R]) earn nothing, so that flat hypotheses do not
+    feed on the floor.
 
     :param Tensor rendered: shape [P, R]
     :param Tensor observed: shape [P, R]
@@ -190,11 +214,12 @@ def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: f
     """
     obs = torch.where(torch.isfinite(observed), observed, torch.full_like(observed, 1e3))
     diff = obs - torch.where(hit, rendered, obs)
-    err = diff.clamp(min=-tau, max=tau) ** 2
-    occluded = diff < -tau
-    occ = torch.as_tensor(occlusion_cost, dtype=err.dtype).reshape(-1, 1) * (tau * tau)
-    err = torch.where(occluded, occ.expand_as(err), err)
-    d = ((err - background * tau * tau) * hit).sum(-1) / hit.shape[-1]
+    cost = (0.5 * (diff / sigma) ** 2 - 2.0).clamp(min=-2.0, max=3.0)
+    occ = -torch.as_tensor(occluded_score, dtype=cost.dtype).reshape(-1, 1)
+    cost = torch.where(diff < -4.0 * sigma, occ.expand_as(cost), cost)
+    if floor is not None:
+        cost = torch.where(floor, cost.clamp(min=0.0), cost)
+    d = (cost * hit).sum(-1) / hit.shape[-1]
     return -lam * d
 
 

@@ -24,6 +24,7 @@ scene's poses. Estimates of a class with no free scene instance keep a ``<class>
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -144,7 +145,7 @@ def _observe_landmark(world: World, grid: OccupancyGrid, camera: Camera, detecto
             frame = camera.capture()
             dets = detector.detect(frame, world)
             view = camera_view(frame)
-            view = type(view)(view.depth, view.K, view.T_world_cam, view.time + t_offset)
+            view = dataclasses.replace(view, time=view.time + t_offset)
             boxes, scores = detections_tensors(dets, len(classes.names))
             t0 = time.perf_counter()
             ctmap.step(view, boxes, scores)

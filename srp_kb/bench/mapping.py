@@ -1,0 +1,311 @@
+"""``srp bench mapping``: CT-Map detection mAP (Table 4.1), pose accuracy (fig. 4.3), speed.
+
+Data: ``srp_kb.bench.sequences`` -- 20 seeded sequences (tables with 3-5 objects of a theme,
+a camera arc at Fetch head height, 320 x 240 frames rendered by pybullet, the simulated
+detector of ``srp_kb.sim.detector`` with its default noise), plus the three cases of figure
+4.4. Every method sees the same detections.
+
+- mAP (4.6.1): ground truth per frame is every object the segmentation shows with at least
+  25 % of its silhouette and 20 pixels. The detector's boxes are scored by their label's
+  score; T-Map (no context potential) and CT-Map project every object of their *final*
+  map into each frame (its shape ray-cast against the frame's depth, the box of the pixels
+  where it is not occluded), scored by class belief times the track's detection rate.
+  VOC average precision (all points) per class at IoU >= 0.5, mean over the classes.
+- Pose accuracy (4.6.2, fig. 4.3): the final CT-Map estimate of each object (same class,
+  nearest) against ICP and FPFH (+ RANSAC + ICP) on the point cloud of the frame where the
+  object is seen best, cropped by its ground-truth box with the table's points removed
+  (``models.baselines``); correct within (dt, dtheta), symmetry ignored.
+- Speed: frames per second of the CT-Map filter alone, 2 iterations per frame, 10 mapped
+  objects of 100 particles each, one torch thread.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import torch
+
+from models.ctmap import ClassTable, CTMap, CTMapConfig, MapObject
+from models.ctmap_potentials import project_boxes, render_parts_depth
+from srp_kb.bench.base import BenchOptions, BenchResult, Progress
+from srp_kb.bench.sequences import CASES, MappingSequence, benchmark_sequences, make_sequence
+
+DT = (0.02, 0.05, 0.10)
+DTHETA = (15.0, 30.0)
+PAPER = {"detector": 0.607, "T-Map": 0.715, "CT-Map": 0.871}
+
+
+@dataclass
+class Recorded:
+    """One rendered frame: the filter's inputs and the evaluation's ground truth."""
+
+    view: Any                 # CameraView
+    boxes: torch.Tensor       # [D, 4]
+    scores: torch.Tensor      # [D, C]
+    dets: list[Any]           # Detection (label, score, box, truth)
+    truth: list[Any]          # VisibleObject with enough of it in view
+    frame: Any                # sim Frame (for the baselines)
+
+
+def _perturb(seq: MappingSequence, k: int, dets: list[Any], index: dict[str, int], rng: np.random.Generator) -> list[Any]:
+    """The case's detector fault (figure 4.4) applied to one frame's detections."""
+    from srp_kb.sim.detector import Detection
+
+    if seq.case is None:
+        return dets
+    prm = seq.params
+    out = []
+    for d in dets:
+        if d.truth != prm["object"]:
+            out.append(d)
+            continue
+        if seq.case == "table":
+            if k < int(prm["miss_from"]):  # type: ignore[call-overload]
+                out.append(d)
+            continue
+        if rng.random() >= float(prm["rate"]):  # type: ignore[arg-type]
+            out.append(d)
+            continue
+        wrong = str(prm["as"])
+        true_cls = {o.id: o.cls for o in seq.scene.objects}[d.truth]
+        scores = np.full(len(index), 0.1 / len(index))
+        scores[index[wrong]] = float(prm["score"])  # type: ignore[arg-type]
+        scores[index[true_cls]] = float(prm.get("true_score", 0.25))  # type: ignore[arg-type]
+        out.append(Detection(d.box, scores, wrong, float(scores[index[wrong]]), d.truth))
+    return out
+
+
+def record(seq: MappingSequence, classes: ClassTable, seed: int, width: int = 320, height: int = 240) -> tuple[list[Recorded], list[Any]]:
+    """Render the sequence in pybullet and run the detector: (frames, final object states)."""
+    from models.ctmap import camera_view, detections_tensors
+    from srp_kb.sim.camera import Camera, look_at_matrix
+    from srp_kb.sim.detector import Detector
+    from srp_kb.sim.world import World
+
+    rng = np.random.default_rng(seed)
+    index = {c: i for i, c in enumerate(classes.names)}
+    out: list[Recorded] = []
+    with World.from_scene(seq.scene, seed=seed) as world:
+        cam = Camera(world, width, height)
+        det = Detector(seed=seed)
+        for k, cp in enumerate(seq.path):
+            frame = cam.capture(look_at_matrix(np.array(cp.eye), np.array(cp.target)))
+            vis = det.visible(frame, world)
+            dets = _perturb(seq, k, det.sample(vis, frame.intrinsics), index, rng)
+            boxes, scores = detections_tensors(dets, len(classes.names))
+            truth = [v for v in vis if v.visible >= 0.25 and v.pixels >= 20]
+            out.append(Recorded(camera_view(frame), boxes, scores, dets, truth, frame))
+        states = world.object_states()
+    return out, states
+
+
+def run_filter(frames: list[Recorded], classes: ClassTable, config: CTMapConfig, seed: int) -> tuple[CTMap, float]:
+    """CT-Map (or T-Map) over recorded frames: (filter, seconds spent in ``step``)."""
+    m = CTMap(classes, config, seed=seed)
+    spent = 0.0
+    for r in frames:
+        t0 = time.perf_counter()
+        m.step(r.view, r.boxes, r.scores)
+        spent += time.perf_counter() - t0
+    return m, spent
+
+
+def map_boxes(estimates: list[MapObject], classes: ClassTable, r: Recorded, grid: int = 24) -> list[tuple[str, float, tuple]]:
+    """(label, score, box) of every map object visible in a frame (fig. 4.4 b, c): its shape
+    ray-cast on its projected box; the box of the rays that hit it and are not occluded."""
+    if not estimates:
+        return []
+    pose = torch.tensor([e.pose for e in estimates])
+    cls = torch.tensor([classes.index(e.cls) for e in estimates])
+    boxes, in_view = project_boxes(pose, classes.size[cls], r.view)
+    assert classes.parts is not None
+    rendered, observed, hit = render_parts_depth(pose, cls, boxes, r.view, grid, classes.parts)
+    seen = hit & (observed > rendered - 0.05)
+    steps = (torch.arange(grid) + 0.5) / grid
+    su, sv = torch.meshgrid(steps, steps, indexing="xy")
+    out = []
+    for i, e in enumerate(estimates):
+        if not bool(in_view[i]) or int(seen[i].sum()) < 3 or float(seen[i].sum()) < 0.2 * float(hit[i].sum()):
+            continue
+        b = boxes[i]
+        cw, ch = float(b[2] - b[0]) / grid, float(b[3] - b[1]) / grid
+        u = b[0] + su.reshape(-1)[seen[i]] * (b[2] - b[0])
+        v = b[1] + sv.reshape(-1)[seen[i]] * (b[3] - b[1])
+        box = (float(u.min()) - cw / 2, float(v.min()) - ch / 2, float(u.max()) + cw / 2, float(v.max()) + ch / 2)
+        out.append((e.cls, float(e.class_belief.get(e.cls, 0.0)) * e.existence, box))
+    return out
+
+
+def _iou(a: tuple, b: tuple) -> float:
+    iw = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    ih = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = iw * ih
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
+    return inter / union if union > 0 else 0.0
+
+
+class APAccumulator:
+    """VOC average precision per class (all-point interpolation), IoU >= 0.5."""
+
+    def __init__(self) -> None:
+        self.scored: dict[str, list[tuple[float, bool]]] = {}
+        self.positives: dict[str, int] = {}
+
+    def add_frame(self, preds: list[tuple[str, float, tuple]], truth: list[tuple[str, tuple]]) -> None:
+        for cls, _ in truth:
+            self.positives[cls] = self.positives.get(cls, 0) + 1
+        used = [False] * len(truth)
+        for cls, score, box in sorted(preds, key=lambda p: -p[1]):
+            best, j = 0.0, -1
+            for k, (tc, tb) in enumerate(truth):
+                if tc == cls and not used[k]:
+                    o = _iou(box, tb)
+                    if o > best:
+                        best, j = o, k
+            hit = best >= 0.5
+            if hit:
+                used[j] = True
+            self.scored.setdefault(cls, []).append((score, hit))
+
+    def mean_ap(self) -> float:
+        aps = []
+        for cls, n in self.positives.items():
+            pts = sorted(self.scored.get(cls, []), key=lambda p: -p[0])
+            tp = np.cumsum([h for _, h in pts]) if pts else np.zeros(0)
+            fp = np.cumsum([not h for _, h in pts]) if pts else np.zeros(0)
+            rec = tp / n if len(pts) else np.zeros(0)
+            prec = tp / np.maximum(tp + fp, 1e-9) if len(pts) else np.zeros(0)
+            mrec = np.concatenate([[0.0], rec, [1.0]])
+            mpre = np.concatenate([[0.0], prec, [0.0]])
+            for i in range(len(mpre) - 2, -1, -1):
+                mpre[i] = max(mpre[i], mpre[i + 1])
+            idx = np.nonzero(mrec[1:] != mrec[:-1])[0]
+            aps.append(float(np.sum((mrec[idx + 1] - mrec[idx]) * mpre[idx + 1])))
+        return float(np.mean(aps)) if aps else 0.0
+
+
+def _nearest(estimates: list[MapObject], cls: str, pose: tuple, radius: float = 0.5) -> MapObject | None:
+    cands = [e for e in estimates if e.cls == cls and math.dist(e.pose[:2], pose[:2]) < radius]
+    return min(cands, key=lambda e: math.dist(e.pose[:3], pose[:3])) if cands else None
+
+
+def _baseline_errors(frames: list[Recorded], states: list[Any], quick: bool, seed: int) -> dict[str, list[tuple[float, float] | None]]:
+    """ICP and FPFH per object on its best-seen frame's point cloud, cropped by the true box."""
+    from models import baselines
+    from models.pose_metrics import object_model, pose_errors
+    from srp_kb.scene.catalog import get_catalog
+
+    cat = get_catalog()
+    cfg = baselines.BaselineConfig(ransac_iterations=20000 if quick else 100000)
+    by_id = {s.id: s for s in states}
+    out: dict[str, list[tuple[float, float] | None]] = {"ICP": [], "FPFH": []}
+    for s in states:
+        seen = [(v.visible * v.pixels, r, v) for r in frames for v in r.truth if v.id == s.id]
+        if not seen:
+            continue
+        _, r, v = max(seen, key=lambda t: t[0])
+        support = [o for o in states if o.id != s.id and cat.get(o.cls).is_landmark]
+        fixed = [(cat.shape_parts(o.cls, o.size), o.pose) for o in support] if not cat.get(s.cls).is_landmark else []
+        model = object_model(s.cls, tuple(s.size))
+        for name, method in (("ICP", "icp"), ("FPFH", "fpfh")):
+            try:
+                est = baselines.estimate(method, r.frame, v.box, s.cls, fixed, cfg, seed)
+                out[name].append(pose_errors(est.pose, by_id[s.id].pose, model))
+            except Exception:  # a crop too small to register: counted as a failure
+                out[name].append(None)
+    return out
+
+
+def _speed(classes: ClassTable, seed: int, frames: int) -> float:
+    """FPS of the filter with 10 mapped objects x 100 particles, 2 iterations per frame."""
+    seq = make_sequence(seed)
+    rec, states = record(replace(seq, path=seq.path[:frames]), classes, seed)
+    m = CTMap(classes, CTMapConfig(num_particles=100, iterations_per_frame=2), seed=seed)
+    for k in range(10):
+        s = states[k % len(states)]
+        pose = torch.tensor(s.pose, dtype=torch.float32)
+        pose[0] += 0.3 * (k // len(states))
+        m.add_object(classes.index(s.cls), pose, 0.0)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        m.step(rec[0].view, rec[0].boxes, rec[0].scores)  # warm-up
+        t0 = time.perf_counter()
+        for r in rec[1:]:
+            m.step(r.view, r.boxes, r.scores)
+        dt = time.perf_counter() - t0
+    finally:
+        torch.set_num_threads(threads)
+    return (len(rec) - 1) / dt
+
+
+def run(options: BenchOptions, progress: Progress) -> BenchResult:
+    from srp_kb.scene.catalog import get_catalog
+
+    classes = ClassTable.from_catalog(get_catalog())
+    quick = options.quick
+    frames = 16 if quick else 24
+    seqs = benchmark_sequences(20, options.seed, frames)
+    methods = {"T-Map": CTMapConfig(use_context=False), "CT-Map": CTMapConfig()}
+    acc = {"detector": APAccumulator(), "T-Map": APAccumulator(), "CT-Map": APAccumulator()}
+    pose_err: dict[str, list[tuple[float, float] | None]] = {"CT-Map": [], "ICP": [], "FPFH": []}
+    from models.pose_metrics import object_model, pose_errors
+
+    total = len(seqs) + len(CASES) + 1
+    for n, seq in enumerate(seqs):
+        progress(f"sequence {seq.name}", n, total)
+        rec, states = record(seq, classes, options.seed + n)
+        maps = {name: run_filter(rec, classes, cfg, options.seed + n)[0].estimates() for name, cfg in methods.items()}
+        for r in rec:
+            truth = [(v.cls, v.box) for v in r.truth]
+            acc["detector"].add_frame([(d.label, d.score, d.box) for d in r.dets], truth)
+            for name, est in maps.items():
+                acc[name].add_frame(map_boxes(est, classes, r), truth)
+        for s in states:
+            e = _nearest(maps["CT-Map"], s.cls, s.pose)
+            pose_err["CT-Map"].append(pose_errors(e.pose, s.pose, object_model(s.cls, tuple(s.size))) if e else None)
+        for name, errs in _baseline_errors(rec, states, quick, options.seed + n).items():
+            pose_err[name] += errs
+    rows: list[dict[str, Any]] = [{"method": m, "mAP": round(a.mean_ap(), 4), "paper": PAPER[m]} for m, a in acc.items()]
+    for name, errs in pose_err.items():
+        row: dict[str, Any] = {"method": name}
+        for dt in DT:
+            for dth in DTHETA:
+                ok = sum(1 for e in errs if e is not None and e[0] <= dt and e[1] <= dth)
+                row[f"pose acc {dt * 100:.0f}cm/{dth:.0f}deg"] = round(ok / max(len(errs), 1), 3)
+        rows.append(row)
+    rows += _cases(classes, frames, options.seed, progress, len(seqs), total)
+    progress("speed", total - 1, total)
+    rows.append({"method": "CT-Map", "fps": round(_speed(classes, options.seed, 12 if quick else 24), 2),
+                 "objects": 10, "particles": 100, "iterations_per_frame": 2})
+    progress("done", total, total)
+    notes = [f"{len(seqs)} sequences of {frames} frames (320 x 240), seed {options.seed}",
+             "paper Table 4.1: Faster R-CNN 0.607, T-Map 0.715, CT-Map 0.871; paper speed 1 FPS on a GTX 980M"]
+    return BenchResult("CT-Map semantic mapping (Table 4.1, fig. 4.3, fig. 4.4)", rows, [], notes)
+
+
+def _cases(classes: ClassTable, frames: int, seed: int, progress: Progress, done: int, total: int) -> list[dict[str, Any]]:
+    """Figure 4.4's confusions, one row per (case, method): the object's label or presence."""
+    rows: list[dict[str, Any]] = []
+    for k, (name, make) in enumerate(CASES.items()):
+        progress(f"case {name}", done + k, total)
+        seq = make(frames if name != "table" else 2 * frames)
+        rec, states = record(seq, classes, seed)
+        target = next(s for s in states if s.id == seq.params["object"])
+        labels = [d.label for r in rec for d in r.dets if d.truth == target.id]
+        late = [d for r in rec[len(rec) // 2:] for d in r.dets if d.truth == target.id]
+        det_label = max(set(labels), key=labels.count) if labels else None
+        rows.append({"case": name, "method": "detector", "truth": target.cls,
+                     "label": det_label if name != "table" else (target.cls if late else None),
+                     "correct": (det_label == target.cls) if name != "table" else bool(late)})
+        for mname, cfg in (("T-Map", CTMapConfig(use_context=False)), ("CT-Map", CTMapConfig())):
+            est = run_filter(rec, classes, cfg, seed)[0].estimates()
+            near = min(est, key=lambda e: math.dist(e.pose[:2], target.pose[:2]), default=None)
+            ok = near is not None and math.dist(near.pose[:2], target.pose[:2]) < 0.4
+            label = near.cls if ok and near is not None else None
+            rows.append({"case": name, "method": mname, "truth": target.cls, "label": label, "correct": label == target.cls})
+    return rows
