@@ -47,7 +47,7 @@ class SlimConfig:
     proximity_sigma: float = 0.3  # m, plus half the two objects' mean extents
     detection_proposals: float = 0.1  # share of particles proposed inside an unexplained detection
     context: bool = True  # False: UDS, eq. 5.3 omitted
-    context_points: int = 32  # C representatives of each neighbour in the context potential
+    context_points: int = 16  # C representatives of each neighbour in the context potential
 
 
 @dataclass(frozen=True)
@@ -205,14 +205,17 @@ class SlimFilter:
         ok &= (rng < 0) | ((dist.unsqueeze(0) - rng).abs() <= self.config.range_tolerance)
         return ok
 
-    def associate(self, obs: SlimObservation, parts: torch.Tensor, weights: torch.Tensor) -> list[tuple[int, int]]:
-        """Greedy data association: (object, detection) pairs by the object mass inside each box."""
+    def associate(
+        self, obs: SlimObservation, parts: torch.Tensor, weights: torch.Tensor
+    ) -> tuple[list[tuple[int, int]], torch.Tensor | None]:
+        """Greedy data association: (object, detection) pairs by the object mass inside each box,
+        and the match table ``[D, N, M]`` (None without detections of tracked classes)."""
         if not obs.detections:
-            return []
+            return [], None
         n, m, _ = parts.shape
         known = [d for d, z in enumerate(obs.detections) if z.cls in self.classes]
         if not known:
-            return []
+            return [], None
         match = self._match(obs, parts.reshape(-1, 2)).reshape(len(obs.detections), n, m)
         cls = torch.tensor([self.classes.index(z.cls) if z.cls in self.classes else -1 for z in obs.detections])
         same = cls.unsqueeze(1) == self.cls_index.unsqueeze(0)  # [D, N]
@@ -228,10 +231,14 @@ class SlimFilter:
                     taken.add(i)
                     pairs.append((i, d))
                     break
-        return pairs
+        return pairs, match
 
     def measurement(
-        self, obs: SlimObservation, parts: torch.Tensor, pairs: Sequence[tuple[int, int]]
+        self,
+        obs: SlimObservation,
+        parts: torch.Tensor,
+        pairs: Sequence[tuple[int, int]],
+        match: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """phi_m of eq. 5.2 for every particle ``parts`` ``[N, M, 2]`` -> ``[N, M]``."""
         cfg = self.config
@@ -241,7 +248,8 @@ class SlimFilter:
         vis = self.map.visible(cam, obs.cam_yaw, obs.hfov, flat, self.range.repeat_interleave(m)).reshape(n, m)
         phi = torch.where(vis, torch.tensor(cfg.p_fn), torch.tensor(cfg.p_tn))
         if pairs:
-            match = self._match(obs, flat).reshape(len(obs.detections), n, m)
+            if match is None:
+                match = self._match(obs, flat).reshape(len(obs.detections), n, m)
             for i, d in pairs:
                 phi[i] = torch.where(match[d, i], torch.tensor(cfg.p_tp), torch.tensor(cfg.p_fp))
         return phi
@@ -284,20 +292,25 @@ class SlimFilter:
         cfg = self.config
         ei, ej = self._edge_i, self._edge_j
         prev, prev_w = self._representatives(prev, prev_w)
-        d = (particles[ei].unsqueeze(2) - prev[ej].unsqueeze(1)).abs()  # [E, M, C, 2]
-        hj = (self.half[ej] + cfg.footprint_margin).reshape(-1, 1, 1, 2)
-        hi = (self.half[ei] + cfg.footprint_margin).reshape(-1, 1, 1, 2)
-        in_j = (d <= hj).all(-1).float() / (4 * hj[..., 0] * hj[..., 1])  # uniform on j's footprint
-        in_i = (d <= hi).all(-1).float() / (4 * hi[..., 0] * hi[..., 1])
+        xi, yj = particles[ei], prev[ej]  # [E, M, 2], [E, C, 2]
+        dx = (xi[..., 0].unsqueeze(2) - yj[..., 0].unsqueeze(1)).abs()  # [E, M, C]
+        dy = (xi[..., 1].unsqueeze(2) - yj[..., 1].unsqueeze(1)).abs()
+        hj = self.half[ej] + cfg.footprint_margin  # [E, 2]
+        hi = self.half[ei] + cfg.footprint_margin
+        in_j = (dx <= hj[:, 0, None, None]) & (dy <= hj[:, 1, None, None])  # o_i on / in o_j
+        in_i = (dx <= hi[:, 0, None, None]) & (dy <= hi[:, 1, None, None])  # o_j on / in o_i
         sig = cfg.proximity_sigma + 0.5 * (self.half[ei].mean(1) + self.half[ej].mean(1))
-        s2 = sig.reshape(-1, 1, 1) ** 2
-        prox = torch.exp(-(d * d).sum(-1) / (2 * s2)) / (2 * math.pi * s2)
-        w = prev_w[ej].unsqueeze(1)  # [E, 1, C]
-        stacked = torch.stack([in_j, in_i, prox], dim=-1)  # [E, M, C, 3]
-        a = (stacked * w.unsqueeze(-1)).sum(2)  # [E, M, 3]
+        s2 = (sig**2).reshape(-1, 1, 1)
+        prox = torch.exp(-(dx * dx + dy * dy) / (2 * s2))
         b = self.relations[ei, ej]  # [E, 6]
-        coef = torch.stack([b[:, R_IN] + b[:, R_ON], b[:, R_CONTAIN] + b[:, R_SUPPORT], b[:, R_PROX]], dim=-1)
-        phi = (a * coef.unsqueeze(1)).sum(-1) + (b[:, R_DISJOINT] / self._area).unsqueeze(1)  # [E, M]
+        # densities: uniform on a footprint (1 / area), a 2-D Gaussian, uniform over the map
+        c_in = (b[:, R_IN] + b[:, R_ON]) / (4 * hj[:, 0] * hj[:, 1])
+        c_con = (b[:, R_CONTAIN] + b[:, R_SUPPORT]) / (4 * hi[:, 0] * hi[:, 1])
+        c_prox = b[:, R_PROX] / (2 * math.pi * s2.reshape(-1))
+        kernel = (in_j.float() * c_in[:, None, None] + in_i.float() * c_con[:, None, None]
+                  + prox * c_prox[:, None, None])  # [E, M, C]
+        phi = torch.bmm(kernel, prev_w[ej].unsqueeze(-1)).squeeze(-1)  # [E, M]
+        phi = phi + (b[:, R_DISJOINT] / self._area).unsqueeze(1)
         return out.index_add_(0, ei, phi.clamp_min(1e-9).log())
 
     # ----------------------------------------------------------------- Algorithm 2
@@ -328,20 +341,20 @@ class SlimFilter:
             parts = parts.scatter(1, index, torch.where(keep, torch.gather(parts, 1, index), fresh))
         # a detection with no particle near it also proposes particles inside it
         uniform = torch.full((n, m), 1.0 / m)
-        pairs = self.associate(obs, parts, uniform)
-        if pairs:
-            match = self._match(obs, parts.reshape(-1, 2)).reshape(len(obs.detections), n, m)
+        pairs, match = self.associate(obs, parts, uniform)
+        if pairs and match is not None:
             k_det = max(1, int(round(cfg.detection_proposals * m)))
             for i, d in pairs:
                 if bool(self.pinned[i]) or float(match[d, i].float().mean()) >= cfg.detection_proposals:
                     continue
                 slot = torch.randperm(m, generator=self.gen)[:k_det]
                 parts[i, slot] = self._sample_detection(obs, obs.detections[d], i, k_det)
+                match = None  # particles moved: match again
         # 5-6. weights: measurement times context; the context enters as the change of the
         # neighbours' belief since the last step, so a prior is not re-counted at every step
         ctx = self.context(parts, prev, prev_w) - self.context(parts, self._ctx_parts, self._ctx_w)
         self._ctx_parts, self._ctx_w = prev, prev_w
-        logw = self.measurement(obs, parts, pairs).log() + ctx
+        logw = self.measurement(obs, parts, pairs, match).log() + ctx
         logw = logw - logw.max(dim=1, keepdim=True).values
         w = logw.exp()
         self.particles = parts
