@@ -164,3 +164,11 @@ def test_rdflib_graph_view(kb: KnowledgeBase) -> None:
     g = kb.graph()
     assert len(g) == kb.show()["triples"]
     assert (URIRef("https://srp.dev/kb/object/cup"), None, None) in g
+
+
+def test_default_update_url() -> None:
+    from srp_kb.kb.remote import default_update_url
+
+    assert default_update_url("http://127.0.0.1:7878/query") == "http://127.0.0.1:7878/update"
+    assert default_update_url("http://h:3030/ds/sparql") == "http://h:3030/ds/update"
+    assert default_update_url("http://h:3030/ds/query/") == "http://h:3030/ds/update"
