@@ -66,6 +66,10 @@ class DigestConfig:
     iterations: int = 400
     #: rays sampled in each detection box (h, w): the renderer's cost knob
     roi_grid: tuple[int, int] = (16, 16)
+    #: with a spacing (pixels), big boxes get more rays: one per ``ray_spacing`` pixels,
+    #: between ``roi_grid`` and ``max_roi_grid`` per side (None: always ``roi_grid``)
+    ray_spacing: float | None = None
+    max_roi_grid: tuple[int, int] = (32, 32)
     #: lambda_r of eq. 3.5, per metre of mean truncated point distance
     lambda_r: float = 300.0
     #: per-ray truncation of the point distance (m): occluders and misses cost at most this
@@ -306,11 +310,13 @@ class PoseFilterGuide:
 def initial_particles(model: ObjectModel, rays: RaySet, observed: torch.Tensor, background: torch.Tensor,
                       n: int, config: DigestConfig, generator: torch.Generator) -> torch.Tensor:
     """Initial particles [n, 6] from the box back-projected with the observed depth (3.5.2):
-    positions about the median of the box's points in front of the fixed scene, pushed back
-    along the view by half the object's smallest extent; orientations upright (yaw uniform)
-    or lying on a side (roll or pitch +-pi/2, yaw uniform)."""
+    positions about the box's central ray at its observed depth (or, where the fixed scene
+    explains that ray, the median of the box's points in front of the fixed scene), pushed
+    back along the view by half the object's smallest extent, spread by
+    max(init_pos_spread, 0.15 x the largest extent); orientations upright (yaw uniform) or
+    lying on a side (roll or pitch +-pi/2, yaw uniform)."""
     dev, dt = observed.device, observed.dtype
-    fg = torch.isfinite(observed) & (observed < torch.nan_to_num(background, posinf=1e9) - 0.01)
+    fg = torch.isfinite(observed) & (observed < torch.nan_to_num(background, posinf=1e9) - 0.004)
     if int(fg.sum()) < 3:
         fg = torch.isfinite(observed)
     if int(fg.sum()) == 0:
@@ -320,10 +326,15 @@ def initial_particles(model: ObjectModel, rays: RaySet, observed: torch.Tensor, 
         z = observed
     pts = rays.origin[None, :] + z[fg, None] * rays.dirs[fg]
     c0 = pts.median(0).values
+    h, w = rays.shape
+    centre = (h // 2) * w + w // 2
+    if bool(fg[centre]):
+        c0 = rays.origin + observed[centre] * rays.dirs[centre]
     view = c0 - rays.origin
     view = view / view.norm().clamp_min(1e-6)
     c0 = c0 + view * (min(model.size) / 2.0)
-    pos = c0[None, :] + config.init_pos_spread * torch.randn(n, 3, generator=generator).to(dev, dt)
+    spread = max(config.init_pos_spread, 0.15 * max(model.size))
+    pos = c0[None, :] + spread * torch.randn(n, 3, generator=generator).to(dev, dt)
     ang = torch.zeros(n, 3, dtype=dt)
     ang[:, 2] = (torch.rand(n, generator=generator) * 2 - 1) * math.pi
     u = torch.rand(n, generator=generator)
@@ -344,6 +355,16 @@ def _schedule(k: int, config: DigestConfig) -> torch.Tensor:
     return torch.cat([sp.expand(-1, 3), sr.expand(-1, 3)], -1)
 
 
+def _grid(box: Sequence[float], config: DigestConfig) -> tuple[int, int]:
+    """Rays (h, w) for one detection box (``roi_grid``, or by ``ray_spacing``)."""
+    if not config.ray_spacing:
+        return config.roi_grid
+    u0, v0, u1, v1 = box
+    h = int(np.clip(round((v1 - v0) / config.ray_spacing), config.roi_grid[0], config.max_roi_grid[0]))
+    w = int(np.clip(round((u1 - u0) / config.ray_spacing), config.roi_grid[1], config.max_roi_grid[1]))
+    return h, w
+
+
 class _View:
     """One frame's rays, observations and fixed-scene depth for every candidate box."""
 
@@ -351,7 +372,7 @@ class _View:
                  config: DigestConfig) -> None:
         self.renderer = DepthRenderer(frame.intrinsics, frame.T_world_cam, device=config.device,
                                       compiled=config.compiled)
-        self.rays = [self.renderer.rays(c.box, config.roi_grid) for c in candidates]
+        self.rays = [self.renderer.rays(c.box, _grid(c.box, config)) for c in candidates]
         self.observed = [self.renderer.observed(frame.depth, r) for r in self.rays]
         self.scale = [r.point_scale() for r in self.rays]
         self.fixed = [(self.renderer.primitives(p), pose) for p, pose, _ in fixed]

@@ -61,6 +61,8 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
     errors: dict[str, list[tuple[float, float]]] = {m: [] for m in METHODS}
     seconds: dict[str, list[float]] = {m: [] for m in METHODS}
     hyp_seconds: list[float] = []
+    hyp_cpu: list[float] = []
+    n_objs: list[int] = []
     total = 0
     for k in range(n_scenes):
         seed = options.seed * 1000 + k
@@ -74,6 +76,8 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
                            fixed=[table, floor_object()])
         seconds["digest"].append(time.perf_counter() - t0)
         hyp_seconds.extend(h.seconds for h in res.hypotheses)
+        hyp_cpu.extend(h.cpu_seconds for h in res.hypotheses)
+        n_objs.extend(len(h.objects) for h in res.hypotheses)
         best: dict[str, tuple[float, float]] = {}
         for obj in res.objects:
             gid = dets[obj.detection].truth  # evaluation only
@@ -107,10 +111,14 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
                 rows.append({"method": method, "dt_m": dt, "dtheta_deg": dtheta,
                              "accuracy": round(accuracy(errors[method], dt, dtheta, total), 4)})
     per_hyp = float(np.mean(hyp_seconds)) if hyp_seconds else math.nan
+    cpu_hyp = float(np.mean(hyp_cpu)) if hyp_cpu else math.nan
     rows.append({"method": "digest", "seconds_per_hypothesis": round(per_hyp, 3),
+                 "cpu_seconds_per_hypothesis": round(cpu_hyp, 3),
+                 "objects_per_hypothesis": round(float(np.mean(n_objs)) if n_objs else math.nan, 2),
                  "hypotheses": len(hyp_seconds), "num_particles": config.num_particles,
                  "iterations": config.iterations, "rays_per_box": config.roi_grid[0] * config.roi_grid[1],
-                 "paper_s_per_hypothesis": PAPER_SECONDS, "speedup_vs_paper": round(PAPER_SECONDS / per_hyp, 2)})
+                 "paper_s_per_hypothesis": PAPER_SECONDS, "speedup_vs_paper": round(PAPER_SECONDS / per_hyp, 2),
+                 "cpu_speedup_vs_paper": round(PAPER_SECONDS / cpu_hyp, 2)})
     for method in ("icp", "fpfh"):
         rows.append({"method": method, "seconds_per_object": round(float(np.mean(seconds[method] or [math.nan])), 4)})
     plot = _plot(errors, total, options.out_dir)

@@ -30,7 +30,8 @@ from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.perception import Perception
 
 #: the filter budget teach/do use per view (the paper's 625 x 400 is `srp bench digest`'s)
-PERCEPTION_CONFIG = DigestConfig(num_particles=200, iterations=200, roi_grid=(12, 12), max_hypotheses=1)
+PERCEPTION_CONFIG = DigestConfig(num_particles=200, iterations=200, roi_grid=(12, 12), ray_spacing=8.0,
+                                 max_roi_grid=(28, 28), max_hypotheses=1)
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,9 @@ class ViewPlan:
     match_distance: float = 0.2
     width: int = 640
     height: int = 480
+    #: raise the torso to its top to look down into containers (restored afterwards)
+    raise_torso: bool = True
+    torso_speed: float = 0.1
 
 
 @dataclass
@@ -126,6 +130,12 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     estimates: list[EstimatedObject] = []
     log_liks: list[float] = []
     points = _view_points(tables[0], plan) if tables else [np.array([1.0, 0.0, 0.75])]
+    robot = world.robot
+    torso0 = float(robot.joint_positions(["torso_lift_joint"])[0])
+    if plan.raise_torso:
+        top = robot.clamp("torso_lift_joint", 10.0)
+        robot.reset_joints({"torso_lift_joint": top})
+        world.clock.advance(abs(top - torso0) / plan.torso_speed, "torso")
     merged: list[EstimatedObject] = []
     looks = 0
     for rnd in range(1 + plan.extra_rounds):
@@ -145,6 +155,10 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
             if math.isfinite(res.likelihood):
                 log_liks.append(res.likelihood)
         merged = _merge(estimates, plan.merge_distance)
+    if plan.raise_torso:
+        top = float(robot.joint_positions(["torso_lift_joint"])[0])
+        robot.reset_joints({"torso_lift_joint": torso0})
+        world.clock.advance(abs(top - torso0) / plan.torso_speed, "torso")
     names = _assign(merged, movable, plan.match_distance)
     perceived = list(known)
     beliefs: dict[str, dict[str, float]] = {s.id: {s.cls: 1.0} for s in known}
