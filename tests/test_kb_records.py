@@ -67,6 +67,11 @@ def test_unknown_relation_refused(kb: KnowledgeBase) -> None:
         kb.add_observations([RelationObservation("a", "b", "Onn", T0)])
 
 
+def test_time_must_be_datetime(kb: KnowledgeBase) -> None:
+    with pytest.raises(InputError, match="time must be a datetime"):
+        kb.add_observations([RelationObservation("a", "b", "On", 12.5)])  # type: ignore[arg-type]
+
+
 def test_tasks(kb: KnowledgeBase) -> None:
     objs = [_cup(), ObjectRecord("tray", "Tray", (0.9, 0, 0.74, 0, 0, 0), (0.45, 0.35, 0.04))]
     task = TaskRecord("breakfast", [("on", "cup", "tray"), ("near", "cup", "tray")], objs,

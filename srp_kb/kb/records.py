@@ -180,6 +180,13 @@ def observation_lines(obs: list[RelationObservation]) -> list[str]:
             from srp_kb.errors import UnknownNameError
 
             raise UnknownNameError("relation", o.relation, GOP_RELATIONS)
+        if not isinstance(o.time, datetime):
+            from srp_kb.errors import InputError
+
+            raise InputError(
+                f"observation {o.relation}({o.subject}, {o.object}): time must be a datetime, "
+                f"got {type(o.time).__name__} {o.time!r} (offset sim seconds from an aware epoch)"
+            )
         s = f"<{T.KB_IRI}obs/{uuid.uuid4().hex}>"
         v = T.nt(T.visit_iri(o.visit))
         lines += [
