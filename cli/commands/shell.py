@@ -14,11 +14,12 @@ from typing import Annotated
 import typer
 from platformdirs import user_data_dir
 
-from cli.nl.ground import AmbiguousReference
+from cli.nl.ground import AmbiguousReference, GroundedRequest
 from cli.nl.session import Answer, Session
 from cli.output import console, error
 from cli.state import state
-from srp_kb.errors import SrpError
+from srp_kb.errors import InputError, SrpError
+from srp_kb.tasks.arrange import AmbiguousObject
 
 QUIT_WORDS = {"quit", "exit", "bye", "q", ":q"}
 
@@ -67,6 +68,22 @@ def _show(answer: Answer, as_json: bool) -> None:
         console.print(answer.reply, markup=False)
 
 
+def _answer(session: Session, prompt, line: str) -> Answer:  # noqa: ANN001
+    """Understand and act; an ambiguous reference is asked back, then the request retried."""
+    request = session.understand(line)
+    for _ in range(3):
+        try:
+            return session.act(request)
+        except (AmbiguousReference, AmbiguousObject) as amb:
+            said = getattr(amb, "cls", None) or amb.phrase
+            choice = (_read(prompt, f"Which one: {', '.join(amb.candidates)}? ") or "").strip()
+            if choice not in amb.candidates:
+                raise InputError(f"'{choice}' is none of {', '.join(amb.candidates)}; request dropped") from None
+            args = {k: (choice if v == said else v) for k, v in request.args.items()}
+            request = GroundedRequest(request.intent, args)
+    raise InputError("still ambiguous; request dropped")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("shell")
     def shell(
@@ -88,13 +105,7 @@ def register(app: typer.Typer) -> None:
                 if not line.strip():
                     continue
                 try:
-                    _show(session.handle(line), st.json)
-                except AmbiguousReference as amb:
-                    choice = _read(prompt, f"Which one: {', '.join(amb.candidates)}? ")
-                    if choice and choice.strip() in amb.candidates:
-                        _show(session.handle(line.replace(amb.phrase, choice.strip())), st.json)
-                    else:
-                        error("no choice made; request dropped")
+                    _show(_answer(session, prompt, line), st.json)
                 except SrpError as exc:
                     error(exc.lines)
                 except KeyboardInterrupt:

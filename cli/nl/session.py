@@ -79,6 +79,10 @@ class Session:
         request = self.understand(text)
         if dry_run:
             return Answer(request.intent, request.args, self._dry_reply(request))
+        return self.act(request)
+
+    def act(self, request: GroundedRequest) -> Answer:
+        """Carry out a grounded request (an arg may also be an instance id)."""
         handler = getattr(self, f"_do_{request.intent}")
         return handler(request)
 
@@ -156,7 +160,7 @@ class Session:
         ) + sorted(b for (r, a, b) in graph.relations if rel == "near" and r == "near" and a in targets)
 
     def _do_put(self, req: GroundedRequest) -> Answer:
-        from srp_kb.tasks.srp import put
+        from srp_kb.tasks.arrange import put
 
         scene = self._need_scene("put")
         a = req.args
