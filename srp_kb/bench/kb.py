@@ -30,12 +30,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from srp_kb.bench.base import BenchOptions, BenchResult, Progress
 from srp_kb.kb import GOP_RELATIONS, KnowledgeBase, RelationObservation
+from srp_kb.kb.embedded import EmbeddedBackend
 from srp_kb.kb.records import observation_lines
 from srp_kb.kb.server import OxigraphServer, bulk_post_ntriples
 
@@ -98,22 +100,22 @@ def _bench_backend(
             obs = synthetic_observations(rng, n, cfg)
             sample.extend((o.subject, o.object) for o in obs[:: max(n // 20, 1)])
             text = "\n".join(observation_lines(obs))
-            bulk_s += _timed(lambda text=text: bulk(text))
+            bulk_s += _timed(partial(bulk, text))
             done += n
             progress(f"kb {name}: bulk load to {level:.0e}", stored + done, level)
         stored += to_bulk
         n = level - stored
         obs = synthetic_observations(rng, n, cfg)
         sample.extend((o.subject, o.object) for o in obs[:: max(n // 20, 1)])
-        insert_s = _timed(lambda obs=obs: kb.add_observations(obs))
+        insert_s = _timed(partial(kb.add_observations, obs))
         stored += n
         progress(f"kb {name}: queries at {level:.0e}", level, level)
         pairs = [sample[i] for i in rng.choice(len(sample), size=min(cfg.n_queries, len(sample)), replace=False)]
         kb.relation_counts(*pairs[0])  # warm up
-        lt = [_timed(lambda p=p: kb.relation_counts(*p)) * 1e3 for p in pairs]
-        st = [_timed(lambda p=p: kb.last_seen(*p)) * 1e3 for p in pairs]
+        lt = [_timed(partial(kb.relation_counts, *p)) * 1e3 for p in pairs]
+        st = [_timed(partial(kb.last_seen, *p)) * 1e3 for p in pairs]
         hundred = [sample[i] for i in rng.choice(len(sample), size=min(100, len(sample)), replace=False)]
-        mem_ms = _timed(lambda hundred=hundred: kb.pair_memory(hundred)) * 1e3
+        mem_ms = _timed(partial(kb.pair_memory, hundred)) * 1e3
         assert kb.relation_counts(*pairs[0]), "a sampled pair has no observations"
         rows.append({
             "backend": name, "stored": level,
@@ -163,6 +165,7 @@ def run(options: BenchOptions, progress: Progress, config: KBBenchConfig | None 
     try:
         kb = KnowledgeBase.embedded(work / "embedded")
         backend = kb.backend
+        assert isinstance(backend, EmbeddedBackend)
         try:
             rows += _bench_backend("embedded", kb, backend.bulk_load_ntriples, levels, cfg, rng, progress)
         finally:

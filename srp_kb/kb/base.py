@@ -147,7 +147,7 @@ class KnowledgeBase:
     def relation_counts(self, subj: str, obj: str) -> dict[str, int]:
         """LT memory: observations of (subj, obj) per GOP relation (observed ones only)."""
         rows = self.backend.select_raw(Q.counts_query(subj, obj))
-        return {_rel_name(rel): int(n) for rel, n in rows if rel is not None}
+        return {_rel_name(rel): int(n or 0) for rel, n in rows if rel is not None}
 
     def last_seen(self, subj: str, obj: str) -> dict[str, datetime]:
         """ST memory: the latest observation time (aware UTC) of (subj, obj) per relation."""

@@ -114,6 +114,7 @@ class EmbeddedBackend:
     def select(self, sparql: str) -> list[dict[str, Term]]:
         """Rows of a SELECT query as {variable: rdflib term} (unbound variables absent)."""
         res = self.store.query(sparql, prefixes=PREFIXES)
+        assert isinstance(res, ox.QuerySolutions)
         names = [v.value for v in res.variables]
         out = []
         for sol in res:
@@ -127,6 +128,7 @@ class EmbeddedBackend:
     def select_raw(self, sparql: str) -> list[list[str | None]]:
         """Rows of a SELECT as lexical values only (the fast path of the memories)."""
         res = self.store.query(sparql, prefixes=PREFIXES)
+        assert isinstance(res, ox.QuerySolutions)
         return [[None if v is None else v.value for v in sol] for sol in res]
 
     def query(self, sparql: str) -> QueryResult:

@@ -119,7 +119,7 @@ class RemoteBackend:
             return QueryResult(kind="select", vars=list(data["head"]["vars"]), rows=rows)
         g = Graph()
         g.parse(data=body.decode("utf-8"), format="nt")
-        return QueryResult(kind="construct", triples=list(g))
+        return QueryResult(kind="construct", triples=[(s, p, o) for s, p, o in g])  # type: ignore[misc]
 
     def count_triples(self) -> int:
         rows = self.select_raw("SELECT (COUNT(*) AS ?n) WHERE { ?s ?p ?o }")

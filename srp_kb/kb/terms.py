@@ -29,17 +29,18 @@ from __future__ import annotations
 import re
 from datetime import UTC, datetime
 from functools import lru_cache
+from typing import Any
 from urllib.parse import quote, unquote
 
 from rdflib import Namespace, URIRef
 from rdflib.namespace import DCTERMS, PROV, RDF, SKOS, SOSA, XSD
 
+_SRP_DEFINED: Any = None
 try:  # the foundation's DefinedNamespace (a misspelt term raises)
     from srp_kb.vocab import SRP as _SRP_DEFINED
 
     SRP_IRI = str(_SRP_DEFINED)
 except (ImportError, SyntaxError):  # pragma: no cover - until srp_kb.vocab lands
-    _SRP_DEFINED = None
     SRP_IRI = "https://srp.dev/ontology#"
 
 KB_IRI = "https://srp.dev/kb/"
