@@ -230,6 +230,8 @@ class KnowledgeBase:
             return self.backend.query(sparql)
         except SyntaxError as exc:
             raise Q.syntax_error(exc) from exc
+        except (OSError, RuntimeError, ValueError) as exc:  # evaluation errors (I/O, SERVICE, ...)
+            raise KBError(f"the query failed on {self.location}: {exc}") from exc
 
     def counts(self) -> dict[str, int]:
         """Numbers of objects, observations, tasks, visits and triples."""

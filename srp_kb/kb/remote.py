@@ -98,27 +98,39 @@ class RemoteBackend:
             "application/sparql-results+json, application/n-triples;q=0.9",
         )
 
+    def _json(self, body: bytes) -> dict:
+        try:
+            data = json.loads(body)
+            if not isinstance(data, dict):
+                raise ValueError("not a JSON object")
+            return data
+        except ValueError as exc:
+            raise KBError(f"the SPARQL server at {self.query_url} sent an unreadable answer: {exc}") from exc
+
     def select(self, sparql: str) -> list[dict[str, Term]]:
         _, body = self._query(sparql)
-        data = json.loads(body)
+        data = self._json(body)
         return [{k: _from_json(v) for k, v in b.items()} for b in data["results"]["bindings"]]
 
     def select_raw(self, sparql: str) -> list[list[str | None]]:
         _, body = self._query(sparql)
-        data = json.loads(body)
+        data = self._json(body)
         names = data["head"]["vars"]
         return [[b[n]["value"] if n in b else None for n in names] for b in data["results"]["bindings"]]
 
     def query(self, sparql: str) -> QueryResult:
         ctype, body = self._query(sparql)
         if "json" in ctype:
-            data = json.loads(body)
+            data = self._json(body)
             if "boolean" in data:
                 return QueryResult(kind="ask", boolean=bool(data["boolean"]))
             rows = [{k: _from_json(v) for k, v in b.items()} for b in data["results"]["bindings"]]
             return QueryResult(kind="select", vars=list(data["head"]["vars"]), rows=rows)
         g = Graph()
-        g.parse(data=body.decode("utf-8"), format="nt")
+        try:
+            g.parse(data=body.decode("utf-8", "replace"), format="nt")
+        except Exception as exc:  # noqa: BLE001 - any parser failure is the server's answer
+            raise KBError(f"the SPARQL server at {self.query_url} sent unreadable triples: {exc}") from exc
         return QueryResult(kind="construct", triples=[(s, p, o) for s, p, o in g])  # type: ignore[misc]
 
     def count_triples(self) -> int:
