@@ -16,7 +16,7 @@ from pathlib import Path
 import pyoxigraph as ox
 from rdflib import Graph
 
-from srp_kb.errors import InputError, UnknownNameError
+from srp_kb.errors import InputError, KBError, UnknownNameError
 from srp_kb.kb import queries as Q
 from srp_kb.kb import records as R
 from srp_kb.kb import terms as T
