@@ -177,3 +177,8 @@ def test_default_update_url() -> None:
     assert default_update_url("http://127.0.0.1:7878/query") == "http://127.0.0.1:7878/update"
     assert default_update_url("http://h:3030/ds/sparql") == "http://h:3030/ds/update"
     assert default_update_url("http://h:3030/ds/query/") == "http://h:3030/ds/update"
+
+
+def test_query_evaluation_error_is_kberror(kb: KnowledgeBase) -> None:
+    with pytest.raises(KBError):
+        kb.query("SELECT * WHERE { SERVICE <http://127.0.0.1:9/sparql> { ?s ?p ?o } }")
