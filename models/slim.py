@@ -344,11 +344,14 @@ class SlimFilter:
         pairs, match = self.associate(obs, parts, uniform)
         if pairs and match is not None:
             k_det = max(1, int(round(cfg.detection_proposals * m)))
+            moved = False
             for i, d in pairs:
                 if bool(self.pinned[i]) or float(match[d, i].float().mean()) >= cfg.detection_proposals:
                     continue
                 slot = torch.randperm(m, generator=self.gen)[:k_det]
                 parts[i, slot] = self._sample_detection(obs, obs.detections[d], i, k_det)
+                moved = True
+            if moved:
                 match = None  # particles moved: match again
         # 5-6. weights: measurement times context; the context enters as the change of the
         # neighbours' belief since the last step, so a prior is not re-counted at every step

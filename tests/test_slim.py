@@ -88,3 +88,12 @@ def test_views_look_at_components_and_rank_by_utility() -> None:
     far = views.d_nav.argmax()
     if views.omega[near] >= views.omega[far]:
         assert u[near] > u[far]
+
+
+def test_two_detections_of_two_objects_in_one_frame() -> None:
+    f = _filter(seed=2)
+    obs = SlimObservation((1.0, 1.0), 0.8, math.radians(60),
+                          (SeenDetection("Table", 0.6, 1.0, 1.4), SeenDetection("Cup", 0.7, 0.8, 1.3)))
+    for _ in range(2):
+        f.step(obs)
+    assert torch.allclose(f.weights.sum(1), torch.ones(2), atol=1e-5)
