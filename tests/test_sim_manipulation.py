@@ -69,7 +69,7 @@ def test_object_does_not_move_with_the_gripper_before_the_grasp() -> None:
     with _world() as world:
         cup0 = _position(world, "cup")
         centre, width, yaws = manipulation._grasp_frame(world, "cup")
-        arm.to_carry(world)
+        arm.unstow(world)
         plan = manipulation._plan_grasp(world, centre, centre[2] + 0.01, yaws, manipulation.GraspConfig())
         assert plan is not None
         path, quat = plan
@@ -77,9 +77,13 @@ def test_object_does_not_move_with_the_gripper_before_the_grasp() -> None:
         assert manipulation._run(world, path)
         grip, _ = world.robot.link_pose("gripper_link")
         assert np.linalg.norm(grip[:2] - cup0[:2]) < 0.01  # the pads are around the cup
-        manipulation._retreat(world, quat, 0.15)
+        manipulation._retreat(world, quat, grip[2] + 0.15)
         world.step(60)
-        assert np.linalg.norm(_position(world, "cup") - cup0) < 0.005
+        up, _ = world.robot.link_pose("gripper_link")
+        assert up[2] > grip[2] + 0.1
+        cup = _position(world, "cup")
+        assert abs(cup[2] - cup0[2]) < 0.002  # not lifted ...
+        assert np.linalg.norm(cup[:2] - cup0[:2]) < 0.01  # ... nor dragged (a brush at most)
         assert world.held is None and world.grasp_constraint is None
 
 

@@ -22,10 +22,13 @@ if TYPE_CHECKING:
 CHAIN: tuple[str, ...] = ("torso_lift_joint", *ARM_JOINTS)
 #: a pose with the gripper pointing down over the front of the robot (null-space rest pose)
 READY: tuple[float, ...] = (0.30, 0.0, 0.45, 0.0, 1.70, 0.0, 1.0, 0.0)
-#: torso up, arm raised beside the robot (left), out of the camera's way: reached from the tuck
-#: pose without sweeping the space in front of the robot
+#: torso up, arm raised beside the robot (left), out of the camera's way
 SIDE: tuple[float, ...] = (0.386, 1.32, -0.4, 0.0, 1.9, 0.0, 1.2, 0.0)
-#: torso up, gripper pointing down 0.55 m ahead at z 1.0: the transit pose between table tasks
+#: upper arm raised, gripper level and forward at z 1.23: nothing hangs below the wrist, so
+#: the arm can swing between the front and the side above everything on a table
+HIGH: tuple[float, ...] = (0.386, 0.0, -1.2, 0.0, 2.2, 0.0, -1.0, 0.0)
+HIGH_SIDE: tuple[float, ...] = (0.386, 1.32, -1.2, 0.0, 2.2, 0.0, -1.0, 0.0)
+#: torso up, gripper pointing down 0.55 m ahead at z 1.0
 CARRY: tuple[float, ...] = (0.386, 0.0, -1.15, 0.0, 1.8, 0.0, 0.93, 0.0)
 
 
@@ -39,6 +42,8 @@ class ArmConfig:
     speed_scale: float = 0.9    # fraction of each joint's velocity limit used
     min_duration: float = 0.15  # s
     track_tol: float = 0.03     # rad / m, final tracking error allowed
+    abort_tol: float = 0.12     # rad / m, tracking error that means the arm is blocked
+    converge_tol: float = 0.003  # rad / m, wait (up to settle_time) until this close at the end
     settle_time: float = 0.5    # s of extra steps to converge
 
 
@@ -257,11 +262,17 @@ def move_path(world: World, waypoints: list[np.ndarray], config: ArmConfig | Non
         target = pts_a[i] + (pts_a[i + 1] - pts_a[i]) * min(max(frac, 0.0), 1.0)
         robot.command(dict(zip(CHAIN, target.tolist(), strict=True)))
         world.step(1)
+        if k % 8 == 0 and np.abs(robot.joint_positions(CHAIN) - target).max() > cfg.abort_tol:
+            # blocked by a collision: stop where the arm is instead of pushing on
+            here = robot.joint_positions(CHAIN)
+            robot.command(dict(zip(CHAIN, here.tolist(), strict=True)))
+            world.clock.advance(k * dt, what)
+            return False, k * dt
     q1 = pts_a[-1]
     robot.command(dict(zip(CHAIN, q1.tolist(), strict=True)))
     extra = 0
     for _ in range(int(cfg.settle_time / dt)):
-        if np.abs(robot.joint_positions(CHAIN) - q1).max() < cfg.track_tol / 3:
+        if np.abs(robot.joint_positions(CHAIN) - q1).max() < cfg.converge_tol:
             break
         world.step(1)
         extra += 1
@@ -271,17 +282,23 @@ def move_path(world: World, waypoints: list[np.ndarray], config: ArmConfig | Non
     return err < cfg.track_tol, t
 
 
-def to_carry(world: World) -> bool:
-    """Bring the arm to :data:`CARRY`, through :data:`SIDE` when it is tucked or beside the robot."""
+def unstow(world: World) -> bool:
+    """From the tuck or side pose, raise the arm and bring it to :data:`HIGH` in front."""
     q = world.robot.joint_positions(CHAIN)
-    if q[1] > 1.0:  # tucked or beside the robot: swing out through SIDE
-        return move_path(world, [np.array(SIDE), np.array(CARRY)])[0]
-    return move_chain(world, np.array(CARRY))[0]
+    if q[1] > 1.0:  # tucked or beside the robot
+        return move_path(world, [np.array(HIGH_SIDE), np.array(HIGH)])[0]
+    return True
 
 
 def stow(world: World) -> bool:
-    """Clear the camera's view: arm to :data:`CARRY`, then to :data:`SIDE`."""
-    return move_path(world, [np.array(CARRY), np.array(SIDE)])[0]
+    """Clear the camera's view: up to :data:`HIGH`, swing to the side, down to :data:`SIDE`."""
+    return move_path(world, [np.array(HIGH), np.array(HIGH_SIDE), np.array(SIDE)])[0]
+
+
+def to_carry(world: World) -> bool:
+    """Bring the arm to :data:`CARRY` (through :data:`HIGH` when it is tucked)."""
+    unstow(world)
+    return move_chain(world, np.array(CARRY))[0]
 
 
 def move_gripper(world: World, opening: float, force: float | None = None, max_time: float = 1.5,

@@ -25,8 +25,8 @@ from srp_kb.sim.arm import (
     move_gripper,
     move_path,
     stow,
-    to_carry,
     top_down,
+    unstow,
 )
 from srp_kb.sim.faults import after_primitive, should_slip
 from srp_kb.sim.fetch import MAX_OPENING
@@ -36,6 +36,11 @@ from srp_kb.sim.reach import reposition_base
 from srp_kb.sim.world import World
 
 RELATIONS = ("on", "in", "near")
+#: the open fingers reach this far below gripper_link's origin
+FINGER_HANG = 0.035
+#: clearance above the highest object in reach when moving across, and the highest transit
+TRANSIT_MARGIN = 0.04
+TRANSIT_MAX = 1.15
 
 
 @dataclass(frozen=True)
@@ -45,6 +50,7 @@ class GraspConfig:
     pregrasp: float = 0.12        # approach from this far above the grasp point
     lift: float = 0.15
     clearance: float = 0.035      # opening beyond the object's width
+    inner_clearance: float = 0.016  # ... when the object lies in a container (fingers inside)
     force: float = 40.0           # finger effort while grasping
     below_top: float = 0.028      # grasp point below the object's top (pads span +-0.03)
     above_bottom: float = 0.034   # ... and at least this far above its bottom
@@ -125,18 +131,39 @@ def _settle(world: World, seconds: float) -> None:
     world.clock.advance(steps * world.client.time_step, "settle")
 
 
-def _plan_grasp(world: World, centre: np.ndarray, z: float, yaws: list[float],
-                cfg: GraspConfig) -> tuple[list[np.ndarray], np.ndarray] | None:
+def _transit_z(world: World, hang: float, exclude: set[str]) -> float:
+    """Gripper height for moving over the table: ``hang`` (what hangs below the gripper: the
+    fingers, or the held object) above the highest object within reach, capped by the arm."""
+    x, y, _ = world.robot.base_pose()
+    tops = [z_range(s.pose, s.size)[1] for s in world.object_states()
+            if s.id not in exclude and math.hypot(s.pose[0] - x, s.pose[1] - y) < 1.6]
+    return min(max(tops, default=0.0) + hang + TRANSIT_MARGIN, TRANSIT_MAX)
+
+
+def _above(world: World, xy: np.ndarray, z_low: float, z_high: float, quat: np.ndarray,
+           cur: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """IK at (x, y, z) for the highest reachable z from ``z_high`` down to ``z_low``."""
     ik = ik_of(world)
+    for z in np.linspace(z_high, z_low, 4) if z_high > z_low else [z_low]:
+        q = ik.solve(np.array([xy[0], xy[1], z]), quat, current=cur)
+        if q is not None:
+            return q, float(z)
+    return None
+
+
+def _plan_grasp(world: World, centre: np.ndarray, z: float, yaws: list[float],
+                cfg: GraspConfig, z_transit: float | None = None) -> tuple[list[np.ndarray], np.ndarray] | None:
+    """Joint path: above the grasp point at the transit height, then straight down to it."""
     cur = world.robot.joint_positions(CHAIN)
-    target = np.array([centre[0], centre[1], z])
-    above = target + np.array([0.0, 0.0, cfg.pregrasp])
+    z_hi = max(z + cfg.pregrasp, z_transit or 0.0)
     for yaw in yaws:
         quat = top_down(yaw)
-        q_pre = ik.solve(above, quat, current=cur)
-        if q_pre is None:
+        found = _above(world, centre[:2], z + cfg.pregrasp, z_hi, quat, cur)
+        if found is None:
             continue
-        down = _line(world, above, target, quat, q_pre, cfg.line_step)
+        q_pre, z_pre = found
+        down = _line(world, np.array([centre[0], centre[1], z_pre]), np.array([centre[0], centre[1], z]),
+                     quat, q_pre, cfg.line_step)
         if down is not None:
             return [q_pre, *down], quat
     return None
@@ -158,49 +185,57 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
     if obj_id in world.static_ids:
         return _fail(world, t0, f"'{obj_id}' is furniture and cannot be picked")
     centre, width, yaws = _grasp_frame(world, obj_id)
-    if width > MAX_OPENING - 0.008:
+    if width > MAX_OPENING - 0.002:
         return _fail(world, t0, f"'{obj_id}' is {width:.3f} m across, wider than the gripper opens")
     bottom, top = z_range(world.pose_of(obj_id), world.sizes[obj_id])
     z = max(top - cfg.below_top, bottom + cfg.above_bottom)
-    to_carry(world)
-    plan = _plan_grasp(world, centre, z, yaws, cfg)
+    unstow(world)
+    z_t = _transit_z(world, FINGER_HANG, {obj_id})
+    plan = _plan_grasp(world, centre, z, yaws, cfg, z_t)
     if plan is None:
         moved = reposition_base(world, centre[:2], lambda: _plan_grasp(world, centre, z, yaws, cfg) is not None)
-        plan = _plan_grasp(world, centre, z, yaws, cfg) if moved else None
+        plan = _plan_grasp(world, centre, z, yaws, cfg, z_t) if moved else None
         if plan is None:
             return _fail(world, t0, f"'{obj_id}' is out of reach (no IK solution for a grasp from above)")
     path, quat = plan
     uid = world.bodies[obj_id]
-    move_gripper(world, min(MAX_OPENING, width + cfg.clearance))
+    support = world.scene_graph().supporter.get(obj_id)
+    inside = support is not None and support in world.classes and world.catalog.is_container(world.classes[support])
+    opening = min(MAX_OPENING, width + (cfg.inner_clearance if inside else cfg.clearance))
+    move_gripper(world, opening)
     if not _run(world, path[:1]) or not _run(world, path[1:]):
-        _retreat(world, quat, cfg.pregrasp)
-        to_carry(world)
+        _retreat(world, quat, z_t)
         return _fail(world, t0, f"arm blocked on the way to '{obj_id}'")
     touched, _ = move_gripper(world, 0.0, force=cfg.force, contact_body=uid)
     if not touched:
-        move_gripper(world, min(MAX_OPENING, width + cfg.clearance))
-        _retreat(world, quat, cfg.pregrasp)
-        to_carry(world)
+        move_gripper(world, opening)
+        _retreat(world, quat, z_t)
         return _fail(world, t0, f"no contact: the fingers closed without touching '{obj_id}'")
     _attach(world, obj_id)
     world.grasps += 1
     z0 = world.pose_of(obj_id)[2]
-    lifted = _retreat(world, quat, cfg.lift, slip=should_slip(world))
+    grip_z = float(world.robot.link_pose("gripper_link")[0][2])
+    z_lift = max(grip_z + cfg.lift, _transit_z(world, grip_z - bottom + 0.01, {obj_id}))
+    lifted = _retreat(world, quat, z_lift, slip=should_slip(world), min_rise=cfg.lift)
     rise = world.pose_of(obj_id)[2] - z0
     if world.held != obj_id or not lifted or rise < 0.5 * cfg.lift:
         _detach(world)
-        move_gripper(world, min(MAX_OPENING, width + cfg.clearance))
+        move_gripper(world, opening)
         _settle(world, cfg.settle_time)
         return _fail(world, t0, f"slipped: '{obj_id}' fell out of the gripper during the lift")
-    to_carry(world)
     return PrimitiveResult(True, f"holding '{obj_id}'", world.clock.t - t0)
 
 
-def _retreat(world: World, quat: np.ndarray, height: float, slip: bool = False) -> bool:
-    """Move the gripper straight up by ``height``; with ``slip`` the grasp is lost halfway."""
+def _retreat(world: World, quat: np.ndarray, z_to: float, slip: bool = False, min_rise: float = 0.05) -> bool:
+    """Move the gripper straight up to height ``z_to`` (the highest reachable of ``z_to`` and
+    lower, at least ``min_rise``); with ``slip`` the grasp is lost halfway."""
     start, _ = world.robot.link_pose("gripper_link")
-    end = start + np.array([0.0, 0.0, height])
-    path = _line(world, start, end, quat, world.robot.joint_positions(CHAIN), GraspConfig().line_step)
+    cur = world.robot.joint_positions(CHAIN)
+    path = None
+    for z in np.linspace(max(z_to, start[2] + min_rise), start[2] + min_rise, 3):
+        path = _line(world, start, np.array([start[0], start[1], z]), quat, cur, GraspConfig().line_step)
+        if path is not None:
+            break
     if path is None:
         return False
     if slip and world.held is not None:  # the injected fault: the grasp gives way halfway up
@@ -237,7 +272,6 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
             if not regrasp.ok:
                 return _fail(world, t0, f"'{obj_id}' did not end {relation} '{target_id}' and the regrasp failed:"
                              f" {regrasp.reason}")
-        to_carry(world)
         plan = _plan_place(world, obj_id, relation, target_id, cfg, place_config)
         if plan is None:
             moved = reposition_base(world, np.array(world.pose_of(target_id)[:2]),
@@ -246,13 +280,13 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
             plan = _plan_place(world, obj_id, relation, target_id, cfg, place_config) if moved else None
         if plan is None:
             return _fail(world, t0, f"no reachable free place {relation} '{target_id}' for '{obj_id}'")
-        path, quat = plan
-        if not _run(world, path[:1]) or not _run(world, path[1:]):
-            _retreat(world, quat, cfg.pregrasp)
+        path, quat, z_t = plan
+        if not _run(world, path):
+            _retreat(world, quat, z_t)
             continue
         move_gripper(world, min(MAX_OPENING, _held_width(world) + cfg.clearance), max_time=0.6)
         _detach(world)
-        _retreat(world, quat, cfg.pregrasp)
+        _retreat(world, quat, _transit_z(world, FINGER_HANG, set()))
         stow(world)
         _settle(world, cfg.settle_time)
         if world.scene_graph().holds(relation, obj_id, target_id):
@@ -266,8 +300,9 @@ def _held_width(world: World) -> float:
 
 
 def _plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspConfig,
-                place_config: PlaceConfig | None) -> tuple[list[np.ndarray], np.ndarray] | None:
-    """IK path (pre-place above, then straight down) to the first reachable sampled pose."""
+                place_config: PlaceConfig | None) -> tuple[list[np.ndarray], np.ndarray, float] | None:
+    """Joint path to the first reachable sampled pose: across at the transit height (a straight
+    line), then straight down to the release height; and the transit height."""
     robot, cid, uid = world.robot, world.client.id, world.bodies[obj_id]
     g_pos, g_orn = robot.link_pose("gripper_link")
     o_pos, o_orn = p.getBasePositionAndOrientation(uid, physicsClientId=cid)
@@ -275,21 +310,36 @@ def _plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: G
     rel = p.multiplyTransforms(inv[0], inv[1], o_pos, o_orn)  # object in the gripper frame
     rel_inv = p.invertTransform(*rel)
     size = world.sizes[obj_id]
-    yaw_now = world.pose_of(obj_id)[5]
-    poses = sample_place_poses(world, obj_id, relation, target_id, yaw_options(yaw_now), place_config)
-    ik = ik_of(world)
+    held_bottom = z_range(world.pose_of(obj_id), size)[0]
+    hang = float(g_pos[2]) - held_bottom
+    z_t = max(_transit_z(world, hang + 0.01, {obj_id}), float(g_pos[2]))
+    drop = cfg.release_drop
+    if relation == "in":  # release with the fingers above the rim: the object drops in
+        rim = z_range(world.pose_of(target_id), world.sizes[target_id])[1]
+        drop_rim = rim + 0.01 + FINGER_HANG - hang  # object bottom height that keeps fingers clear
+    poses = sample_place_poses(world, obj_id, relation, target_id, yaw_options(world.pose_of(obj_id)[5]),
+                               place_config)
     cur = robot.joint_positions(CHAIN)
     for pose in poses:
-        body_z = pose[2] + cfg.release_drop + size[2] / 2
+        bottom = pose[2] + drop
+        if relation == "in":
+            bottom = max(bottom, drop_rim)
         orn = p.getQuaternionFromEuler((0.0, 0.0, pose[5]))
-        grip_pos, grip_orn = p.multiplyTransforms((pose[0], pose[1], body_z), orn, *rel_inv)
-        target = np.asarray(grip_pos)
-        quat = np.asarray(grip_orn)
-        above = target + np.array([0.0, 0.0, cfg.pregrasp])
-        q_pre = ik.solve(above, quat, current=cur)
-        if q_pre is None:
+        grip_pos, grip_orn = p.multiplyTransforms((pose[0], pose[1], bottom + size[2] / 2), orn, *rel_inv)
+        target, quat = np.asarray(grip_pos), np.asarray(grip_orn)
+        found = _above(world, target[:2], target[2] + 0.05, max(z_t, target[2] + 0.05), quat, cur)
+        if found is None:
             continue
-        down = _line(world, above, target, quat, q_pre, cfg.line_step)
-        if down is not None:
-            return [q_pre, *down], quat
+        q_pre, z_pre = found
+        start = np.array([g_pos[0], g_pos[1], z_pre])
+        across = _line(world, np.asarray(g_pos), start, quat, cur, 0.05) if abs(g_pos[2] - z_pre) > 0.01 else []
+        if across is None:
+            continue
+        over = _line(world, start, np.array([target[0], target[1], z_pre]), quat,
+                     across[-1] if across else cur, 0.06)
+        q_top = over[-1] if over else q_pre
+        down = _line(world, np.array([target[0], target[1], z_pre]), target, quat, q_top, cfg.line_step)
+        if down is None:
+            continue
+        return [*across, *(over if over is not None else [q_pre]), *down], quat, z_t
     return None

@@ -8,6 +8,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
 from shapely.affinity import rotate, translate
 from shapely.geometry import Point, Polygon, box
 
@@ -26,11 +27,15 @@ class PlaceConfig:
     samples: int = 16
     raw_draws: int = 600
     margin: float = 0.008
-    #: inside a container the open fingers (about 0.03 beyond the object's sides) must clear the walls
-    container_margin: float = 0.035
+    #: in a container the object is dropped from above the rim, so it may nearly fill it
+    in_margin: float = 0.001
+    #: ``on`` a surface other than a tray: the share of the footprint that must rest on it
+    min_overlap: float = 0.6
     near_gap: tuple[float, float] = (0.03, 0.08)
     #: kept free around the object for the opening fingers
     clearance: float = 0.02
+    #: ... and beside objects taller than the placed one (palm and wrist tube, 0.063 / 0.052)
+    palm_clearance: float = 0.045
 
 
 def _area_polygon(world: World, support_id: str, relation: str) -> tuple[Polygon, float]:
@@ -57,15 +62,18 @@ def _floor_polygon(world: World) -> Polygon:
     return box(-50, -50, 50, 50)
 
 
-def _obstacles(world: World, obj_id: str, z0: float, z1: float, skip: set[str]) -> list[Polygon]:
-    """Footprints of objects that reach into the height band [z0, z1] (the held one excluded)."""
+def _obstacles(world: World, obj_id: str, z0: float, z1: float, skip: set[str],
+               clearance: float, palm: float) -> list[Polygon]:
+    """Footprints of objects reaching into the height band [z0, z1] (the held one excluded),
+    grown by ``clearance``, or by ``palm`` for those taller than the band (the palm and wrist
+    come down beside them)."""
     out = []
     for s in world.object_states():
         if s.id == obj_id or s.id in skip:
             continue
         b, t = z_range(s.pose, s.size)
         if t > z0 + 0.005 and b < z1:
-            out.append(footprint(s.pose, s.size))
+            out.append(footprint(s.pose, s.size).buffer(palm if t > z1 - 0.01 else clearance))
     return out
 
 
@@ -93,10 +101,16 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
             region, z = _area_polygon(world, support, rel)
         anchor = footprint(world.pose_of(target_id), world.sizes[target_id])
         skip = {support} if support != "floor" else set()
-    obstacles = _obstacles(world, obj_id, z, z + size[2], skip)
-    if relation == "near":
-        obstacles = [o for o in obstacles if not o.equals(anchor)] + [anchor]
-    inner = region.buffer(-(cfg.container_margin if relation == "in" else cfg.margin))
+    # what the target (or the support) itself stands on is no obstacle
+    chain = next(iter(skip), None)
+    while chain is not None and chain != "floor":
+        skip.add(chain)
+        chain = graph.supporter.get(chain)
+    obstacles = _obstacles(world, obj_id, z, z + size[2], skip, cfg.clearance, cfg.palm_clearance)
+    inner = region.buffer(-(cfg.in_margin if relation == "in" else cfg.margin))
+    # on a plain surface the object may overhang a little (CONTRACT 2 needs overlap, not
+    # containment); in a container or on a tray (rims) it must lie inside
+    contain = relation != "on" or world.catalog.get(world.classes[target_id]).shape == "tray"
     if inner.is_empty:
         return []
     if anchor is not None:
@@ -110,17 +124,25 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     xs = rng.uniform(minx, maxx, cfg.raw_draws)
     ys = rng.uniform(miny, maxy, cfg.raw_draws)
     ks = rng.integers(len(yaws), size=cfg.raw_draws)
+    if anchor is None:  # the centre of the area first: the only pose when it barely fits
+        c = inner.centroid
+        xs = np.concatenate([[c.x] * len(yaws), xs])
+        ys = np.concatenate([[c.y] * len(yaws), ys])
+        ks = np.concatenate([np.arange(len(yaws)), ks])
     out: list[Pose6] = []
     for x, y, k in zip(xs, ys, ks, strict=True):
         pose: Pose6 = (float(x), float(y), z, 0.0, 0.0, float(yaws[k]))
         fp = footprint(pose, size)
-        if not inner.contains(fp):
+        if contain and not inner.contains(fp):
+            continue
+        if not contain and (not inner.contains(Point(x, y))
+                            or fp.intersection(region).area < cfg.min_overlap * fp.area):
             continue
         if anchor is not None:
             gap = fp.distance(anchor)
             if not cfg.near_gap[0] <= gap <= cfg.near_gap[1]:
                 continue
-        if any(fp.buffer(cfg.clearance).intersects(o) for o in obstacles if o is not anchor) or (
+        if any(fp.intersects(o) for o in obstacles) or (
             anchor is not None and fp.intersects(anchor)
         ):
             continue
