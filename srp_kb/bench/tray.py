@@ -31,8 +31,8 @@ class TrayBenchConfig:
     goals: tuple[str, ...] = GOALS
     starts: tuple[str, ...] = ("a", "b")
     perception: str = "oracle"
-    fault_goal: str = "snack"
-    fault_start: str = "a"
+    #: (goal, start) of the fault-injection runs; --quick runs the first only
+    fault_scenarios: tuple[tuple[str, str], ...] = (("dinner", "a"), ("snack", "a"))
     #: the knock-off fires after this many completed primitives (pick + place of one object)
     knock_off_after: int = 2
     max_replans: int = 5
@@ -65,11 +65,11 @@ def run(options: BenchOptions, progress: Progress, config: TrayBenchConfig | Non
     goals = cfg.goals[:2] if options.quick else cfg.goals
     starts = cfg.starts[:1] if options.quick else cfg.starts
     runs += [(g, s, None, "") for g in goals for s in starts]
-    runs.append((cfg.fault_goal, cfg.fault_start, FaultInjection(slip_first_grasp=True),
-                 f"fault: first grasp slips ({cfg.fault_goal}_{cfg.fault_start})"))
-    runs.append((cfg.fault_goal, cfg.fault_start, FaultInjection(knock_off_after_action=cfg.knock_off_after),
-                 f"fault: knocked off the tray after {cfg.knock_off_after} primitives "
-                 f"({cfg.fault_goal}_{cfg.fault_start})"))
+    for goal, start in cfg.fault_scenarios[:1] if options.quick else cfg.fault_scenarios:
+        runs.append((goal, start, FaultInjection(slip_first_grasp=True),
+                     f"fault: first grasp slips ({goal}_{start})"))
+        runs.append((goal, start, FaultInjection(knock_off_after_action=cfg.knock_off_after),
+                     f"fault: knocked off the tray after {cfg.knock_off_after} primitives ({goal}_{start})"))
     rows = []
     for i, (goal, start, faults, label) in enumerate(runs):
         progress(label or f"{goal}_{start}", i, len(runs))

@@ -161,6 +161,29 @@ def _surprises(expected: SymbolicState, obs: Observation, held: str | None) -> s
     return "; ".join(out[:3])
 
 
+def _defer(queue: list[Action], failed: set[str], obs: Observation, problem: PlanningProblem,
+           held: str | None) -> list[Action]:
+    """Move the pick-and-place of an object whose pick failed as late in the plan as the
+    goal allows (checked symbolically from what is seen), so the robot tries the rest of
+    the table first and reaches for it again later, from another base pose."""
+    segments: list[list[Action]] = []
+    for step in queue:
+        if step.name == "pick" or not segments:
+            segments.append([step])
+        else:
+            segments[-1].append(step)
+    for i, seg in enumerate(segments):
+        if seg[0].name != "pick" or seg[0].args[0] not in failed:
+            continue
+        rest = segments[:i] + segments[i + 1:]
+        for j in range(len(rest), i, -1):            # as late as the goal allows
+            trial = rest[:j] + [seg] + rest[j:]
+            flat = [a for part in trial for a in part]
+            if _still_works(obs, problem, held, flat, problem.goal):
+                return flat
+    return queue
+
+
 def _perceived_id(p: Perception, world_id: str | None) -> str | None:
     """The perceived id of a world body (the robot knows what its hand holds)."""
     if world_id is None:
@@ -186,6 +209,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
     record = kb.task(task)
     scene = load_scene(scene_path)
     executed = replans = 0
+    failed_picks: set[str] = set()
     first_plan: list[Action] = []
     history: list[dict[str, Any]] = []
     with World.from_scene(scene, seed=seed, faults=faults) as world:
@@ -212,6 +236,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 if ok:
                     with contextlib.suppress(PlanningError):
                         expected.apply(step.name, step.args)
+                if not ok and step.name == "pick":
+                    failed_picks.add(step.args[0])
                 history.append({"action": step.name, "args": list(step.args), "ok": ok, "reason": reason})
                 log(f"{'ok  ' if ok else 'FAIL'} {step.name}({', '.join(step.args)})" + ("" if ok else f": {reason}"))
             obs = observe(kb, world, oracle, seed + executed, _visit("do", task))
@@ -228,7 +254,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             problem, result = _plan(obs, record, held, cfg, prefer=violated_now)
             full_goal = _full_goal(problem, record)
             solved = result.status == "solved"
-            queue = list(result.plan) if solved else []
+            queue = _defer(list(result.plan), failed_picks, obs, problem, held) if solved else []
             expected = SymbolicState.from_relations(obs.graph.relations, _kinds(obs, problem), held)
             log(f"replan {replans}" + (f" ({reason})" if reason else "") + ": " +
                 (f"{len(queue)} actions" if solved else result.reason))
