@@ -10,6 +10,7 @@ its limit is reported as a timeout with the limit.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from srp_kb.bench.base import BenchOptions, BenchResult, Progress
 from srp_kb.planning import solve
@@ -71,4 +72,35 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         ok = isinstance(t, float) and t < cfg.goal_s
         notes.append(f"goal: {max(cfg.sizes)} objects under {cfg.goal_s:g} s by the default planner: "
                      f"{'met' if ok else 'NOT met'} (wall {t} s, CPU {c} s)")
-    return BenchResult("Planning: default planner vs breadth-first search", rows, [], notes)
+    plots = [_plot(rows, cfg, options.out_dir)]
+    return BenchResult("Planning: default planner vs breadth-first search", rows, plots, notes)
+
+
+def _plot(rows: list[dict[str, object]], cfg: PlanningBenchConfig, out_dir: Path) -> Path:
+    """Plan time against object count, both planners (a timeout drawn at its limit, hollow)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for key, label, limit in (("default", cfg.default_planner, cfg.default_timeout_s),
+                              ("bfs", f"{cfg.baseline_planner} (pyperplan)", cfg.baseline_timeout_s)):
+        xs = [r["objects"] for r in rows]
+        ys = [r[f"{key}_s"] if isinstance(r[f"{key}_s"], float) else limit for r in rows]
+        timed_out = [not isinstance(r[f"{key}_s"], float) for r in rows]
+        line, = ax.plot(xs, ys, marker="o", label=label)
+        ax.scatter([x for x, t in zip(xs, timed_out, strict=True) if t],
+                   [y for y, t in zip(ys, timed_out, strict=True) if t], s=80, facecolors="white",
+                   edgecolors=line.get_color(), zorder=3)
+    ax.axhline(cfg.goal_s, color="grey", ls="--", lw=0.8, label=f"goal {cfg.goal_s:g} s")
+    ax.set_xlabel("objects")
+    ax.set_ylabel("plan time (s, wall)")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "bench_planning.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
