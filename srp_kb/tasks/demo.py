@@ -1,0 +1,137 @@
+"""The headline run of ``srp demo``: teach a tray goal, do it from another start, and find
+the coke in the familiar building, writing the pictures to runs/.
+
+Stages report through ``log(stage, line)``; nothing here prints.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from srp_kb.kb import KnowledgeBase
+from srp_kb.paths import scenes_dir
+
+GOAL = "tabletop/goal_breakfast.yaml"
+START = "tabletop/start_breakfast_a.yaml"
+WORLD = "building/lounge.yaml"
+TASK = "breakfast"
+PAST_VISITS = 20
+
+Log = Callable[[str, str], None]
+
+
+@dataclass
+class DemoResult:
+    teach: dict[str, Any] = field(default_factory=dict)
+    do: dict[str, Any] = field(default_factory=dict)
+    memories: dict[str, Any] = field(default_factory=dict)
+    find: dict[str, Any] = field(default_factory=dict)
+    pictures: list[Path] = field(default_factory=list)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return bool(self.do.get("success")) and bool(self.find.get("found"))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"teach": self.teach, "do": self.do, "memories": self.memories, "find": self.find,
+                "pictures": [str(p) for p in self.pictures], "seconds": self.seconds, "success": self.success}
+
+
+def _camera_picture(goal: Path, out: Path, seed: int) -> Path:
+    from srp_kb.sim.drawing import show_scene
+
+    return show_scene(goal, out, seed=seed).out
+
+
+def _graph_picture(kb: KnowledgeBase, out: Path) -> Path:
+    from srp_kb.scene.graph import ObjectState, compute_scene_graph
+    from srp_kb.tasks.pictures import draw_scene_graph
+
+    record = kb.task(TASK)
+    states = [ObjectState(o.id, o.cls, tuple(o.pose), tuple(o.size)) for o in record.objects]
+    graph = compute_scene_graph(states, "tabletop")
+    return draw_scene_graph(graph, {o.id: o.cls for o in record.objects}, out,
+                            f"task '{TASK}': the goal scene graph as perceived ({record.perception})")
+
+
+def remember_visits(kb: KnowledgeBase, world_path: Path, seed: int) -> dict[str, Any]:
+    """Fill the KB with the relation observations of past visits when it holds none of this
+    building (simulated memories from the world's hidden placements, seed 5.6.3.1)."""
+    from srp_kb.scene.catalog import get_catalog
+    from srp_kb.scene.loader import load_scene
+    from srp_kb.tasks.memories import generate_visits
+
+    scene = load_scene(world_path)
+    catalog = get_catalog()
+    movers = sorted(scene.placements)
+    landmarks = [o.id for o in scene.objects if catalog.get(o.cls).is_landmark or catalog.is_container(o.cls)]
+    if any(sum(kb.relation_counts(m, lm).values()) for m in movers[:1] for lm in landmarks):
+        return {"visits": 0, "observations": 0, "note": "the KB already remembers this building"}
+    obs = generate_visits(scene, movers, [m for m in landmarks if m not in movers], PAST_VISITS, seed)
+    with kb.transaction() as txn:
+        kb.add_observations(obs, txn=txn)
+    return {"visits": PAST_VISITS, "observations": len(obs), "note": "simulated past visits (bench memories)"}
+
+
+def _search_picture(kb: KnowledgeBase, world_path: Path, found: Any, seed: int, out: Path) -> Path:
+    """The belief particles the search started from, over the floor map, with the path taken."""
+    import torch
+
+    from models.slim import SlimObservation
+    from srp_kb.scene.catalog import get_catalog
+    from srp_kb.scene.graph import states_of
+    from srp_kb.scene.loader import load_scene, resolve_placements
+    from srp_kb.sim.drawing import save_picture
+    from srp_kb.tasks.search_setup import make_filter, prepare
+
+    scene = load_scene(world_path)
+    world_scene = resolve_placements(scene, np.random.default_rng(seed))
+    setup = prepare(world_scene, get_catalog(), found.target, found.strategy, kb)
+    torch.manual_seed(seed)
+    filt = make_filter(setup, found.strategy, found.prior, seed)
+    for _ in range(3):
+        filt.step(SlimObservation((0.0, 0.0), 0.0, 0.0, ()))
+    parts = filt.particles[0].numpy()
+    w = filt.weights[0].numpy()
+    robot = world_scene.robot or (0.0, 0.0, 0.0)
+    path = [tuple(robot[:2])] + [(x, y) for x, y, _ in found.trace]
+    return save_picture(out, None, [], world_scene, states=states_of(world_scene), robot_pose=robot,
+                        particles={found.target: np.column_stack([parts, w])}, path=path, reach=4.0)
+
+
+def run_demo(kb: KnowledgeBase, out_dir: Path, seed: int = 0, oracle: bool = False,
+             log: Log = lambda stage, line: None) -> DemoResult:
+    from srp_kb.tasks.search import find
+    from srp_kb.tasks.srp import do, teach
+
+    res = DemoResult()
+    goal, start, world = scenes_dir() / GOAL, scenes_dir() / START, scenes_dir() / WORLD
+    t = time.perf_counter()
+    res.pictures.append(_camera_picture(goal, out_dir / "demo_camera.png", seed))
+    res.teach = teach(kb, goal, TASK, oracle=oracle, seed=seed, log=lambda line: log("teach", line))
+    res.pictures.append(_graph_picture(kb, out_dir / "demo_scene_graph.png"))
+    res.seconds["teach"] = round(time.perf_counter() - t, 1)
+    t = time.perf_counter()
+    res.do = do(kb, TASK, start, oracle=oracle, seed=seed, log=lambda line: log("do", line))
+    res.seconds["do"] = round(time.perf_counter() - t, 1)
+    t = time.perf_counter()
+    res.memories = remember_visits(kb, world, seed)
+    log("find", f"memories: {res.memories['note']} ({res.memories['observations']} observations)")
+    found = find(kb, _load(world), "Coke", strategy="ihs", prior="unknown", seed=seed)
+    res.find = found.to_json()
+    res.pictures.append(_search_picture(kb, world, found, seed, out_dir / "demo_search.png"))
+    res.seconds["find"] = round(time.perf_counter() - t, 1)
+    return res
+
+
+def _load(path: Path) -> Any:
+    from srp_kb.scene.loader import load_scene
+
+    return load_scene(path)
