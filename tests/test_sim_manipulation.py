@@ -70,10 +70,12 @@ def test_object_does_not_move_with_the_gripper_before_the_grasp() -> None:
         cup0 = _position(world, "cup")
         centre, width, yaws = manipulation._grasp_frame(world, "cup")
         arm.unstow(world)
-        plan = manipulation._plan_grasp(world, centre, centre[2] + 0.01, yaws, manipulation.GraspConfig())
+        cfg = manipulation.GraspConfig()
+        top = cup0[2] + world.sizes["cup"][2]
+        plan = manipulation._plan_grasp(world, centre, top - cfg.below_top, yaws, cfg, obj_id="cup")
         assert plan is not None
-        path, quat = plan
-        arm.move_gripper(world, 0.10)
+        path, quat, opening = plan
+        arm.move_gripper(world, opening)
         assert manipulation._run(world, path)
         grip, _ = world.robot.link_pose("gripper_link")
         assert np.linalg.norm(grip[:2] - cup0[:2]) < 0.01  # the pads are around the cup

@@ -13,7 +13,7 @@ import pybullet as p
 from scipy.spatial.transform import Rotation
 
 from srp_kb.sim.client import SimClient
-from srp_kb.sim.fetch import ARM_JOINTS, Fetch
+from srp_kb.sim.fetch import ARM_JOINTS, FINGER_JOINTS, Fetch
 
 if TYPE_CHECKING:
     from srp_kb.sim.world import World
@@ -280,6 +280,32 @@ def move_path(world: World, waypoints: list[np.ndarray], config: ArmConfig | Non
     world.clock.advance(t, what)
     err = float(np.abs(robot.joint_positions(CHAIN) - q1).max())
     return err < cfg.track_tol, t
+
+
+#: links checked for collisions at a planned grasp or place configuration
+HAND_LINKS = ("gripper_link", "r_gripper_finger_link", "l_gripper_finger_link", "wrist_roll_link",
+              "wrist_flex_link", "forearm_roll_link")
+
+
+def collides(world: World, q: np.ndarray, ignore: set[int], opening: float | None = None,
+             margin: float = 0.003) -> bool:
+    """Whether the hand and forearm at chain values ``q`` [8] (fingers at ``opening``) would
+    touch any object or wall other than the bodies in ``ignore``. The joints are set for the
+    query only and restored at once (no physics step happens in between)."""
+    robot, cid = world.robot, world.client.id
+    names = list(CHAIN) + (list(FINGER_JOINTS) if opening is not None else [])
+    idx = [robot.joints[n].index for n in names]
+    saved = p.getJointStates(robot.body, idx, physicsClientId=cid)
+    values = list(q) + ([opening / 2, opening / 2] if opening is not None else [])
+    for i, v in zip(idx, values, strict=True):
+        p.resetJointState(robot.body, i, float(v), physicsClientId=cid)
+    links = [robot.link_index(n) for n in HAND_LINKS]
+    others = [uid for uid in world.bodies.values() if uid not in ignore] + list(world.walls)
+    hit = any(p.getClosestPoints(robot.body, uid, margin, linkIndexA=link, physicsClientId=cid)
+              for uid in others for link in links)
+    for i, st in zip(idx, saved, strict=True):
+        p.resetJointState(robot.body, i, st[0], st[1], physicsClientId=cid)
+    return hit
 
 
 def unstow(world: World) -> bool:

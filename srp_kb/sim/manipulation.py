@@ -21,6 +21,7 @@ from srp_kb.scene.geometry import z_range
 from srp_kb.sim.arm import (
     CHAIN,
     ArmConfig,
+    collides,
     ik_of,
     move_gripper,
     move_path,
@@ -69,8 +70,9 @@ def _check_object(world: World, obj_id: str) -> None:
         raise UnknownNameError("object", obj_id, world.bodies)
 
 
-def _grasp_frame(world: World, obj_id: str) -> tuple[np.ndarray, float, list[float]]:
-    """Grasp centre (world xyz at the object's middle), width across the fingers, gripper yaws."""
+def _grasp_frame(world: World, obj_id: str) -> tuple[np.ndarray, float, list[tuple[float, float]]]:
+    """Grasp centre (world xyz at the object's middle), the narrowest width, and the gripper
+    yaws to try with the object's width across the fingers at each."""
     pose, size = world.pose_of(obj_id), world.sizes[obj_id]
     theta = pose[5]
     cx = 0.0
@@ -82,10 +84,11 @@ def _grasp_frame(world: World, obj_id: str) -> tuple[np.ndarray, float, list[flo
     body = size[1] if cx else min(size[0], size[1])
     # fingers close along the gripper's y axis = (-sin yaw, cos yaw): across the narrow side
     yaw = theta if cx or size[1] <= size[0] else theta - math.pi / 2  # close across the narrow side
-    yaws = [yaw, yaw + math.pi]
-    if abs(size[0] - size[1]) < 0.01:  # square or round: any quarter turn will do
-        yaws += [yaw + math.pi / 2, yaw - math.pi / 2]
-    return centre, float(body), [math.remainder(y, 2 * math.pi) for y in yaws]
+    wide = size[0] if body == size[1] else size[1]
+    yaws = [(yaw, body), (yaw + math.pi, body)]
+    if wide < MAX_OPENING - 0.01 and not cx:  # fits both ways: quarter turns too
+        yaws += [(yaw + math.pi / 2, wide), (yaw - math.pi / 2, wide)]
+    return centre, float(body), [(math.remainder(y, 2 * math.pi), float(w)) for y, w in yaws]
 
 
 def _line(world: World, start: np.ndarray, end: np.ndarray, quat: np.ndarray, q0: np.ndarray,
@@ -151,12 +154,16 @@ def _above(world: World, xy: np.ndarray, z_low: float, z_high: float, quat: np.n
     return None
 
 
-def _plan_grasp(world: World, centre: np.ndarray, z: float, yaws: list[float],
-                cfg: GraspConfig, z_transit: float | None = None) -> tuple[list[np.ndarray], np.ndarray] | None:
-    """Joint path: above the grasp point at the transit height, then straight down to it."""
+def _plan_grasp(world: World, centre: np.ndarray, z: float, yaws: list[tuple[float, float]],
+                cfg: GraspConfig, z_transit: float | None = None, obj_id: str | None = None,
+                clearance: float | None = None) -> tuple[list[np.ndarray], np.ndarray, float] | None:
+    """Joint path: above the grasp point at the transit height, then straight down to it; the
+    grasp configuration must leave the hand clear of everything but the object."""
     cur = world.robot.joint_positions(CHAIN)
+    ignore = {world.bodies[obj_id]} if obj_id else set()
     z_hi = max(z + cfg.pregrasp, z_transit or 0.0)
-    for yaw in yaws:
+    for yaw, width in yaws:
+        opening = min(MAX_OPENING, width + (cfg.clearance if clearance is None else clearance))
         quat = top_down(yaw)
         found = _above(world, centre[:2], z + cfg.pregrasp, z_hi, quat, cur)
         if found is None:
@@ -164,8 +171,8 @@ def _plan_grasp(world: World, centre: np.ndarray, z: float, yaws: list[float],
         q_pre, z_pre = found
         down = _line(world, np.array([centre[0], centre[1], z_pre]), np.array([centre[0], centre[1], z]),
                      quat, q_pre, cfg.line_step)
-        if down is not None:
-            return [q_pre, *down], quat
+        if down is not None and not collides(world, down[-1], ignore, opening):
+            return [q_pre, *down], quat, opening
     return None
 
 
@@ -190,18 +197,23 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
     bottom, top = z_range(world.pose_of(obj_id), world.sizes[obj_id])
     z = max(top - cfg.below_top, bottom + cfg.above_bottom)
     unstow(world)
-    z_t = _transit_z(world, FINGER_HANG, {obj_id})
-    plan = _plan_grasp(world, centre, z, yaws, cfg, z_t)
-    if plan is None:
-        moved = reposition_base(world, centre[:2], lambda: _plan_grasp(world, centre, z, yaws, cfg) is not None)
-        plan = _plan_grasp(world, centre, z, yaws, cfg, z_t) if moved else None
-        if plan is None:
-            return _fail(world, t0, f"'{obj_id}' is out of reach (no IK solution for a grasp from above)")
-    path, quat = plan
-    uid = world.bodies[obj_id]
     support = world.scene_graph().supporter.get(obj_id)
     inside = support is not None and support in world.classes and world.catalog.is_container(world.classes[support])
-    opening = min(MAX_OPENING, width + (cfg.inner_clearance if inside else cfg.clearance))
+    clearance = cfg.inner_clearance if inside else cfg.clearance
+    z_t = _transit_z(world, FINGER_HANG, {obj_id})
+
+    def plan_now(z_transit: float | None) -> tuple[list[np.ndarray], np.ndarray, float] | None:
+        return _plan_grasp(world, centre, z, yaws, cfg, z_transit, obj_id, clearance)
+
+    plan = plan_now(z_t)
+    if plan is None:
+        moved = reposition_base(world, centre[:2], lambda: plan_now(None) is not None)
+        plan = plan_now(z_t) if moved else None
+        if plan is None:
+            return _fail(world, t0, f"'{obj_id}' is out of reach (no collision-free IK solution for a grasp"
+                         " from above)")
+    path, quat, opening = plan
+    uid = world.bodies[obj_id]
     move_gripper(world, opening)
     if not _run(world, path[:1]) or not _run(world, path[1:]):
         _retreat(world, quat, z_t)
@@ -339,7 +351,7 @@ def _plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: G
                      across[-1] if across else cur, 0.06)
         q_top = over[-1] if over else q_pre
         down = _line(world, np.array([target[0], target[1], z_pre]), target, quat, q_top, cfg.line_step)
-        if down is None:
+        if down is None or collides(world, down[-1], {uid}):
             continue
         return [*across, *(over if over is not None else [q_pre]), *down], quat, z_t
     return None
