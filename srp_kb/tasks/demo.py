@@ -88,7 +88,7 @@ def _search_picture(kb: KnowledgeBase, world_path: Path, found: Any, seed: int, 
     from srp_kb.scene.catalog import get_catalog
     from srp_kb.scene.graph import states_of
     from srp_kb.scene.loader import load_scene, resolve_placements
-    from srp_kb.sim.drawing import save_picture
+    from srp_kb.tasks.pictures import draw_search
     from srp_kb.tasks.search_setup import make_filter, prepare
 
     scene = load_scene(world_path)
@@ -102,8 +102,12 @@ def _search_picture(kb: KnowledgeBase, world_path: Path, found: Any, seed: int, 
     w = filt.weights[0].numpy()
     robot = world_scene.robot or (0.0, 0.0, 0.0)
     path = [tuple(robot[:2])] + [(x, y) for x, y, _ in found.trace]
-    return save_picture(out, None, [], world_scene, states=states_of(world_scene), robot_pose=robot,
-                        particles={found.target: np.column_stack([parts, w])}, path=path, reach=4.0)
+    found_xy = setup.truth.get(found.object_id) if found.object_id else None
+    verdict = f"found {found.object_id}" if found.found else "not found"
+    title = (f"find the {found.target.lower()} ({found.strategy.upper()}, {found.prior} prior): {verdict}, "
+             f"{found.views} views, {found.search_time_s:.0f} s, {found.path_m:.1f} m")
+    return draw_search(world_scene, states_of(world_scene), robot, parts, w, path, found.target, found_xy,
+                       out, title)
 
 
 def run_demo(kb: KnowledgeBase, out_dir: Path, seed: int = 0, oracle: bool = False,

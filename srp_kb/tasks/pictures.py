@@ -69,3 +69,40 @@ def draw_scene_graph(graph: SceneGraph, classes: dict[str, str], out: Path | str
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+def draw_search(scene, states, robot_pose, particles, weights, path, target: str, found_xy,  # noqa: ANN001
+                out: Path | str, title: str) -> Path:
+    """Belief particles over the floor map with the search path (seed figures 5.3 and 5.7):
+    the whole building above, the searched part enlarged below."""
+    import numpy as np
+
+    from srp_kb.sim.drawing import draw_top_down
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    walls = np.array([[*w.start] for w in scene.walls] + [[*w.end] for w in scene.walls]) if scene.walls else \
+        np.asarray(particles)
+    x0, y0 = walls.min(0)
+    x1, y1 = walls.max(0)
+    w = np.asarray(weights, dtype=float)
+    pts = np.asarray(particles, dtype=float)[:, :2]
+    order = np.argsort(-w)
+    keep = order[: max(1, int(np.searchsorted(np.cumsum(w[order]) / max(w.sum(), 1e-12), 0.9)) + 1)]
+    (zx0, zy0), (zx1, zy1) = pts[keep].min(0) - 1.0, pts[keep].max(0) + 1.0
+    aspect = max((y1 - y0) / max(x1 - x0, 1e-6), 0.12)
+    zaspect = min(max((zy1 - zy0) / max(zx1 - zx0, 1e-6), 0.3), 1.5)
+    fig, (top, zoom) = plt.subplots(2, 1, figsize=(10, 10 * (aspect + zaspect) + 1.2), dpi=100,
+                                    gridspec_kw={"height_ratios": [aspect, zaspect]}, layout="constrained")
+    cloud = np.column_stack([particles, weights])
+    for ax in (top, zoom):
+        draw_top_down(ax, scene, states, robot_pose=robot_pose, particles={target: cloud}, path=path,
+                      title=title if ax is top else "enlarged: 90% of the belief the search started from",
+                      label_objects=ax is zoom)
+        if found_xy is not None:
+            ax.plot(*found_xy, marker="X", markersize=12, color="#2ca02c", zorder=9, linestyle="none")
+    zoom.set_xlim(zx0, zx1)
+    zoom.set_ylim(zy0, zy1)
+    fig.savefig(out)
+    plt.close(fig)
+    return out
