@@ -148,8 +148,10 @@ class SlimFilter:
     def set_prior(self, index: int, xy: tuple[float, float], sigma: float) -> None:
         """Put object ``index``'s particles around ``xy`` (a landmark prior, Table 5.1)."""
         m = self.config.num_particles
-        noise = torch.randn(m, 2, generator=self.gen) * sigma
-        self.particles[index] = torch.tensor(xy, dtype=torch.float32) + noise
+        centre = torch.tensor(xy, dtype=torch.float32)
+        pts = centre + torch.randn(m, 2, generator=self.gen) * sigma
+        outside = self.map.room_of(pts) < 0  # objects stand inside rooms
+        self.particles[index] = torch.where(outside.unsqueeze(1), centre.expand(m, 2), pts)
         self.weights[index] = 1.0 / m
 
     def _sample_related(self, k: int) -> torch.Tensor:
@@ -329,7 +331,8 @@ class SlimFilter:
         parts = torch.gather(prev, 1, idx.unsqueeze(-1).expand(n, m, 2))
         # 4. phi_p: random walk; pinned landmarks do not move
         move = (~self.pinned).float().reshape(n, 1, 1) * cfg.motion_sigma
-        parts = parts + torch.randn(n, m, 2, generator=self.gen) * move
+        walked = parts + torch.randn(n, m, 2, generator=self.gen) * move
+        parts = torch.where((self.map.room_of(walked) >= 0).unsqueeze(-1), walked, parts)
         # reinvigoration (5.4.1): from rooms and around related objects
         k = int(round(cfg.reinvigorate * m))
         if k > 0:

@@ -155,11 +155,7 @@ def make_filter(
     filt = SlimFilter(objs, setup.map, relations, setup.room_weights, cfg, seed)
     if prior in ("known-static", "known-dynamic") or strategy == "direct":
         for k, o in enumerate(objs[1:], start=1):
-            if kb_poses and o.id in kb_poses:
-                xy = kb_poses[o.id]
-            else:
-                tx, ty = setup.truth[o.id]
-                xy = (tx + float(rng.normal(0, PRIOR_NOISE)), ty + float(rng.normal(0, PRIOR_NOISE)))
+            xy = kb_poses[o.id] if kb_poses and o.id in kb_poses else _noisy_prior(setup, o.id, rng)
             filt.set_prior(k, xy, 0.02 if prior == "known-static" else PRIOR_SIGMA)
     if strategy == "direct":
         # the target's metric prior from the remembered scene structure, sampled once
@@ -168,6 +164,17 @@ def make_filter(
         filt.particles[0] = parts
         filt.weights[0] = 1.0 / m
     return filt
+
+
+def _noisy_prior(setup: SearchSetup, obj_id: str, rng: np.random.Generator) -> tuple[float, float]:
+    """The landmark's position with N(0, PRIOR_NOISE) noise, kept inside the room it is in."""
+    tx, ty = setup.truth[obj_id]
+    room = int(setup.map.room_of(torch.tensor([[tx, ty]]))[0])
+    for _ in range(50):
+        xy = (tx + float(rng.normal(0, PRIOR_NOISE)), ty + float(rng.normal(0, PRIOR_NOISE)))
+        if int(setup.map.room_of(torch.tensor([xy]))[0]) == room:
+            return xy
+    return tx, ty
 
 
 def _related_samples(filt: SlimFilter, setup: SearchSetup, m: int) -> torch.Tensor:
