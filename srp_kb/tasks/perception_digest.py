@@ -38,9 +38,9 @@ PERCEPTION_CONFIG = DigestConfig(num_particles=200, iterations=200, roi_grid=(12
 class ViewPlan:
     """Where to look: points on the table top spaced along its long axis."""
 
-    views: int = 2
+    views: int = 3
     #: keep the view points this far inside the table's ends (m)
-    margin: float = 0.35
+    margin: float = 0.2
     #: further rounds over the view points while fewer than N_c objects are estimated
     extra_rounds: int = 1
     merge_distance: float = 0.06
@@ -77,11 +77,13 @@ def _view_points(table: ObjectState, plan: ViewPlan) -> list[np.ndarray]:
 
 
 def _merge(estimates: list[EstimatedObject], distance: float) -> list[EstimatedObject]:
-    """One estimate per object seen in several views: the most likely within ``distance``."""
+    """One estimate per object seen in several views: the most likely of those of one class
+    within ``distance`` or half the object's largest extent of each other."""
     kept: list[EstimatedObject] = []
     for est in sorted(estimates, key=lambda e: -e.likelihood):
         c = np.asarray(est.pose[:3])
-        if any(k.cls == est.cls and np.linalg.norm(np.asarray(k.pose[:3]) - c) < distance for k in kept):
+        gate = max(distance, 0.5 * max(est.size))
+        if any(k.cls == est.cls and np.linalg.norm(np.asarray(k.pose[:3]) - c) < gate for k in kept):
             continue
         kept.append(est)
     return kept
