@@ -24,6 +24,26 @@ ANGLES = 16
 #: links of the base that must stay clear of furniture and walls
 BASE_LINKS = ("base_link", "r_wheel_link", "l_wheel_link", "torso_fixed_link", "torso_lift_link")
 MAX_CANDIDATES = 10
+#: the base only moves this far on its own (further: navigate_to first), in a straight line
+MAX_TRAVEL = 2.5
+
+
+def _straight_line_free(world: World, a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
+    """No wall or furniture on the straight drive from a to b (rays at three heights, both sides)."""
+    cid = world.client.id
+    d = np.array([b[0] - a[0], b[1] - a[1]])
+    n = np.linalg.norm(d)
+    if n < 1e-6:
+        return True
+    side = np.array([-d[1], d[0]]) / n * 0.25
+    ignore = {world.robot.body} | ({world.bodies[world.held]} if world.held else set())
+    starts, ends = [], []
+    for off in (-side, np.zeros(2), side):
+        for z in (0.1, 0.4):
+            starts.append([a[0] + off[0], a[1] + off[1], z])
+            ends.append([b[0] + off[0], b[1] + off[1], z])
+    hits = p.rayTestBatch(starts, ends, physicsClientId=cid)
+    return all(h[0] < 0 or h[0] in ignore for h in hits)
 
 
 def _held_rel(world: World) -> tuple | None:
@@ -84,6 +104,9 @@ def reposition_base(world: World, xy: np.ndarray, feasible: Callable[[], bool]) 
     cands.sort(key=lambda c: c[0])
     tried = 0
     for cost, pose in cands:
+        if math.hypot(pose[0] - start[0], pose[1] - start[1]) > MAX_TRAVEL or not _straight_line_free(
+                world, start, pose):
+            continue
         _set_base(world, pose, rel)
         if not base_is_free(world):
             continue
