@@ -154,6 +154,26 @@ def _above(world: World, xy: np.ndarray, z_low: float, z_high: float, quat: np.n
     return None
 
 
+def _grasp_candidates(world: World, obj_id: str | None, centre: np.ndarray,
+                      yaws: list[tuple[float, float]]) -> list[tuple[np.ndarray, float, float]]:
+    """(grasp centre, yaw, width) to try: the middle first, then for a long object points
+    off the middle along its long axis (away from a neighbour the palm would hit)."""
+    out = [(centre, yaw, width) for yaw, width in yaws]
+    if obj_id is None:
+        return out
+    pose, size = world.pose_of(obj_id), world.sizes[obj_id]
+    long_x = size[0] >= size[1]
+    half_long = max(size[0], size[1]) / 2
+    if half_long < 0.03 or world.catalog.get(world.classes[obj_id]).shape == "mug":
+        return out
+    axis = np.array([math.cos(pose[5]), math.sin(pose[5]), 0.0]) if long_x else \
+        np.array([-math.sin(pose[5]), math.cos(pose[5]), 0.0])
+    shift = min(0.025, half_long - 0.015)
+    for sign in (1.0, -1.0):
+        out += [(centre + sign * shift * axis, yaw, width) for yaw, width in yaws[:2]]
+    return out
+
+
 def _plan_grasp(world: World, centre: np.ndarray, z: float, yaws: list[tuple[float, float]],
                 cfg: GraspConfig, z_transit: float | None = None, obj_id: str | None = None,
                 clearance: float | None = None) -> tuple[list[np.ndarray], np.ndarray, float] | None:
@@ -162,14 +182,14 @@ def _plan_grasp(world: World, centre: np.ndarray, z: float, yaws: list[tuple[flo
     cur = world.robot.joint_positions(CHAIN)
     ignore = {world.bodies[obj_id]} if obj_id else set()
     z_hi = max(z + cfg.pregrasp, z_transit or 0.0)
-    for yaw, width in yaws:
+    for point, yaw, width in _grasp_candidates(world, obj_id, centre, yaws):
         opening = min(MAX_OPENING, width + (cfg.clearance if clearance is None else clearance))
         quat = top_down(yaw)
-        found = _above(world, centre[:2], z + cfg.pregrasp, z_hi, quat, cur)
+        found = _above(world, point[:2], z + cfg.pregrasp, z_hi, quat, cur)
         if found is None:
             continue
         q_pre, z_pre = found
-        down = _line(world, np.array([centre[0], centre[1], z_pre]), np.array([centre[0], centre[1], z]),
+        down = _line(world, np.array([point[0], point[1], z_pre]), np.array([point[0], point[1], z]),
                      quat, q_pre, cfg.line_step)
         if down is not None and not collides(world, down[-1], ignore, opening):
             return [q_pre, *down], quat, opening
