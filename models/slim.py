@@ -361,6 +361,8 @@ class SlimFilter:
         ctx = self.context(parts, prev, prev_w) - self.context(parts, self._ctx_parts, self._ctx_w)
         self._ctx_parts, self._ctx_w = prev, prev_w
         logw = self.measurement(obs, parts, pairs, match).log() + ctx
+        # objects are inside rooms: a proposal that fell outside (a wall, outdoors) keeps no mass
+        logw = logw + torch.where(self.map.room_of(parts) >= 0, 0.0, -20.0)
         logw = logw - logw.max(dim=1, keepdim=True).values
         w = logw.exp()
         self.particles = parts

@@ -70,12 +70,15 @@ class FindResult:
     trace: list[tuple[float, float, float]] = field(default_factory=list)
     select_ms: list[float] = field(default_factory=list)
     env: str = "sim"
+    #: why the loop ended: found | timeout | converged | no-view | unreachable
+    stop: str = "timeout"
 
     def to_json(self) -> dict[str, Any]:
         out = asdict(self)
         out.pop("trace")
         out.pop("select_ms")
         out.pop("env")
+        out.pop("stop")
         return out
 
 
@@ -152,6 +155,7 @@ def find_in(
     select_ms: list[float] = []
     recent: list[torch.Tensor] = []
     failures = 0
+    stop = "timeout"
     while env.t - t0 < budget_s and (max_views is None or len(trace) < max_views):
         x, y, _ = env.robot_pose()
         tic = time.perf_counter()
@@ -159,12 +163,14 @@ def find_in(
         choice = select_view(setup, filt, strategy, field_, cfg)
         select_ms.append((time.perf_counter() - tic) * 1000)
         if choice is None:
+            stop = "no-view"
             break
         xy, yaw, aim = choice
         d_nav = float(setup.map.lookup(field_, xy.reshape(1, 2))[0])
         if not env.move_to(float(xy[0]), float(xy[1]), yaw, d_nav):
             failures += 1
             if failures >= MAX_MOVE_FAILURES:
+                stop = "unreachable"
                 break  # the base cannot reach the views the belief asks for
             filt.step(blind)
             continue
@@ -173,11 +179,12 @@ def find_in(
         trace.append((float(xy[0]), float(xy[1]), yaw))
         hit = [d for d in report.detections if d.label == setup.target_cls and d.truth in setup.target_ids]
         if hit:
-            found, object_id = True, hit[0].truth
+            found, object_id, stop = True, hit[0].truth, "found"
             break
         filt.step(report.observation)
         recent = (recent + [aim])[-CONVERGED_VIEWS:]
         if len(recent) == CONVERGED_VIEWS and float(torch.stack(recent).std(0).norm()) < 0.3 and _spread(filt) < 0.5:
+            stop = "converged"
             break  # converged: a compact belief keeps pointing at a spot that shows nothing
     elapsed = min(env.t - t0, budget_s)
     spl = 0.0
@@ -186,7 +193,7 @@ def find_in(
         if math.isfinite(best):
             spl = best / max(env.path_m, best, 1e-9) if best > 0 else 1.0
     return FindResult(setup.target_cls, found, object_id, len(trace), round(elapsed, 2), round(env.path_m, 2),
-                      strategy, prior, seed, round(spl, 3), trace, select_ms)
+                      strategy, prior, seed, round(spl, 3), trace, select_ms, stop=stop)
 
 
 def _spread(filt: Any) -> float:
