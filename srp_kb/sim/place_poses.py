@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import shapely
 from shapely.affinity import rotate, translate
 from shapely.geometry import Point, Polygon, box
 
@@ -80,7 +81,12 @@ def _obstacles(world: World, obj_id: str, z0: float, z1: float, skip: set[str],
 def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str, yaws: list[float],
                        config: PlaceConfig | None = None) -> list[Pose6]:
     """Up to ``config.samples`` poses (bottom-face centre, upright, one of ``yaws``) for ``obj_id``
-    at which ``relation(obj_id, target_id)`` holds and no other object is in the way."""
+    at which ``relation(obj_id, target_id)`` holds and no other object is in the way.
+
+    Seed 3.5.3: the goal is the relations, not exact poses, so place poses are sampled to
+    satisfy them. ``config.raw_draws`` candidates are drawn from ``world.rng`` and tested at
+    once (vectorised shapely); the area's centre comes first for ``on`` / ``in``.
+    """
     cfg = config or PlaceConfig()
     rng = world.rng
     size = world.sizes[obj_id]
@@ -129,27 +135,32 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         xs = np.concatenate([[c.x] * len(yaws), xs])
         ys = np.concatenate([[c.y] * len(yaws), ys])
         ks = np.concatenate([np.arange(len(yaws)), ks])
-    out: list[Pose6] = []
-    for x, y, k in zip(xs, ys, ks, strict=True):
-        pose: Pose6 = (float(x), float(y), z, 0.0, 0.0, float(yaws[k]))
-        fp = footprint(pose, size)
-        if contain and not inner.contains(fp):
-            continue
-        if not contain and (not inner.contains(Point(x, y))
-                            or fp.intersection(region).area < cfg.min_overlap * fp.area):
-            continue
-        if anchor is not None:
-            gap = fp.distance(anchor)
-            if not cfg.near_gap[0] <= gap <= cfg.near_gap[1]:
-                continue
-        if any(fp.intersects(o) for o in obstacles) or (
-            anchor is not None and fp.intersects(anchor)
-        ):
-            continue
-        out.append(pose)
-        if len(out) >= cfg.samples:
-            break
-    return out
+    fps = _footprints(xs, ys, np.asarray(yaws, dtype=float)[ks], hx, hy)
+    if contain:
+        ok = shapely.within(fps, inner)
+    else:
+        ok = shapely.contains_xy(inner, xs, ys)
+        ok &= shapely.area(shapely.intersection(fps, region)) >= cfg.min_overlap * shapely.area(fps)
+    if anchor is not None:
+        gap = shapely.distance(fps, anchor)
+        ok &= (gap >= cfg.near_gap[0]) & (gap <= cfg.near_gap[1]) & ~shapely.intersects(fps, anchor)
+    for o in obstacles:
+        ok &= ~shapely.intersects(fps, o)
+    keep = np.flatnonzero(ok)[: cfg.samples]
+    return [(float(xs[i]), float(ys[i]), z, 0.0, 0.0, float(yaws[ks[i]])) for i in keep]
+
+
+def _footprints(xs: np.ndarray, ys: np.ndarray, yaws: np.ndarray, hx: float, hy: float) -> np.ndarray:
+    """Upright footprint rectangles of N candidate poses as a shapely array [N].
+
+    :param xs, ys, yaws: shape [N] candidate centres and headings.
+    """
+    assert xs.shape == ys.shape == yaws.shape
+    local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy], [-hx, -hy]])  # [5, 2] closed ring
+    c, s_ = np.cos(yaws)[:, None], np.sin(yaws)[:, None]  # [N, 1]
+    px = xs[:, None] + c * local[None, :, 0] - s_ * local[None, :, 1]  # [N, 5]
+    py = ys[:, None] + s_ * local[None, :, 0] + c * local[None, :, 1]
+    return shapely.polygons(np.stack([px, py], axis=-1))
 
 
 def yaw_options(current_yaw: float) -> list[float]:
