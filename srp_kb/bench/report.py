@@ -30,15 +30,24 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-def markdown_table(rows: list[dict[str, Any]]) -> str:
-    if not rows:
-        return "(no rows)\n"
-    keys: list[str] = []
-    for row in rows:
-        keys.extend(k for k in row if k not in keys)
+def _one_table(rows: list[dict[str, Any]]) -> str:
+    keys = list(rows[0])
     out = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     out += ["| " + " | ".join(_fmt(row.get(k, "")) for k in keys) + " |" for row in rows]
     return "\n".join(out) + "\n"
+
+
+def markdown_table(rows: list[dict[str, Any]]) -> str:
+    """Rows as markdown tables: one table per run of rows with the same columns."""
+    if not rows:
+        return "(no rows)\n"
+    groups: list[list[dict[str, Any]]] = []
+    for row in rows:
+        if groups and list(groups[-1][0]) == list(row):
+            groups[-1].append(row)
+        else:
+            groups.append([row])
+    return "\n".join(_one_table(g) for g in groups)
 
 
 def write_section(path: Path, command: str, result: BenchResult) -> None:
