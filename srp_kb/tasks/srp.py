@@ -45,6 +45,9 @@ class DoConfig:
     planner: str = DEFAULT_PLANNER
     plan_timeout_s: float = 30.0
     max_actions: int = 60
+    #: problems with at most this many movable objects try the optimal search first
+    optimal_up_to: int = 10
+    optimal_timeout_s: float = 10.0
 
 
 @dataclass
@@ -126,7 +129,43 @@ def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
     goal_classes = {o.id: o.cls for o in record.objects}
     classes = dict(obs.classes)
     problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer)
+    movable = sum(1 for _, mov in problem.kinds.values() if mov)
+    if cfg.planner == DEFAULT_PLANNER and movable <= cfg.optimal_up_to:
+        # few objects: Fast Downward's optimal search gives the fewest pick-and-places
+        # (fewer chances to fail), the satisficing search is the fallback
+        result = solve(problem, "fast-downward-opt", timeout=cfg.optimal_timeout_s)
+        if result.status in ("solved", "unsolvable"):
+            return problem, result
     return problem, solve(problem, cfg.planner, timeout=cfg.plan_timeout_s)
+
+
+def _clear_before_fill(queue: list[Action], obs: Observation, problem: PlanningProblem,
+                       held: str | None) -> list[Action]:
+    """Reorder the plan so that objects leave a surface before others are put on it
+    (a plate with a spoon on it has less free room), where the goal still follows."""
+    segments: list[list[Action]] = []
+    for step in queue:
+        if step.name == "pick" or not segments:
+            segments.append([step])
+        else:
+            segments[-1].append(step)
+    for _ in range(len(segments) ** 2):
+        moved = False
+        for i, seg in enumerate(segments):
+            put = next((a for a in seg if a.name in ("place_on", "place_in")), None)
+            if put is None:
+                continue
+            j = next((k for k in range(i + 1, len(segments))
+                      if segments[k][0].name == "pick" and segments[k][0].args[1] == put.args[1]), None)
+            if j is None:
+                continue
+            trial = segments[:i] + [segments[j]] + segments[i:j] + segments[j + 1:]
+            if _still_works(obs, problem, held, [a for part in trial for a in part], problem.goal):
+                segments, moved = trial, True
+                break
+        if not moved:
+            break
+    return [a for part in segments for a in part]
 
 
 def _kinds(obs: Observation, problem: PlanningProblem) -> dict[str, Kind]:
@@ -219,7 +258,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
         first_plan = list(result.plan)
         log(f"plan ({result.planner}, {result.time_s:.2f} s): {len(result.plan)} actions" if result.status == "solved"
             else f"no plan: {result.reason}")
-        queue = list(result.plan) if result.status == "solved" else []
+        queue = _clear_before_fill(list(result.plan), obs, problem, None) if result.status == "solved" else []
+        first_plan = list(queue)
         solved = result.status == "solved"
         expected = SymbolicState.from_relations(obs.graph.relations, _kinds(obs, problem), None)
         while solved and executed < cfg.max_actions:
@@ -254,7 +294,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             problem, result = _plan(obs, record, held, cfg, prefer=violated_now)
             full_goal = _full_goal(problem, record)
             solved = result.status == "solved"
-            queue = _defer(list(result.plan), failed_picks, obs, problem, held) if solved else []
+            queue = _defer(_clear_before_fill(list(result.plan), obs, problem, held), failed_picks, obs,
+                           problem, held) if solved else []
             expected = SymbolicState.from_relations(obs.graph.relations, _kinds(obs, problem), held)
             log(f"replan {replans}" + (f" ({reason})" if reason else "") + ": " +
                 (f"{len(queue)} actions" if solved else result.reason))
