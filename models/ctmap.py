@@ -303,7 +303,7 @@ class CTMap:
             log_m = self._measurement(view, pose, cls, det_boxes, det_scores, assigned)
             pyro.factor("measurement", log_m)
             if cfg.use_context and N > 1:
-                pyro.factor("context", self._context(pose, cls, best_pose, best_cls))
+                pyro.factor("context", self._context(pose, cls, best_pose, best_cls, seen_now))
         return pose, cls
 
     def _associate(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor) -> tuple[Tensor, Tensor, Tensor]:
@@ -380,8 +380,12 @@ class CTMap:
         mature = self.hits >= self.config.mature_hits  # a fresh track is no reliable context yet
         return (d < self.config.neighbour_gap) & ~torch.eye(N, dtype=torch.bool) & mature[None, :]
 
-    def _context(self, pose: Tensor, cls: Tensor, best_pose: Tensor, best_cls: Tensor) -> Tensor:
-        """``log prod_j phi_c(o_i^(k), o_j*)`` (eq. 4.5), physical terms included. [N, M]."""
+    def _context(self, pose: Tensor, cls: Tensor, best_pose: Tensor, best_cls: Tensor, seen_now: Tensor) -> Tensor:
+        """``log prod_j phi_c(o_i^(k), o_j*)`` (eq. 4.5), physical terms included. [N, M].
+
+        The co-occurrence part weighs in only for objects detected in this frame: it arbitrates
+        between the classes the detector offers; applied in frames without a detection it would
+        compound, iteration after iteration, into a verdict of its own."""
         cfg, ct = self.config, self.classes
         mask = self._neighbours(best_pose, best_cls)
         ins_known = self.ins_prec > 0
@@ -394,7 +398,7 @@ class CTMap:
             pose, ct.size[cls], best_pose, ct.size[best_cls], mask, ct.container[best_cls],
             cfg.sigma_float, cfg.cap_float, cfg.kappa_penetration,
         )
-        return log_ctx + log_phys
+        return log_ctx * seen_now[:, None] + log_phys
 
     def _best(self) -> tuple[Tensor, Tensor]:
         """Each object's most likely particle: pose [N, 6], class [N]."""

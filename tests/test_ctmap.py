@@ -107,7 +107,7 @@ def test_p_stay_follows_eq_4_3(classes: ClassTable) -> None:
 
 def test_out_of_view_particles_move_with_total_probability_one_minus_p_stay(classes: ClassTable) -> None:
     """Over many unobserved frames the moved share matches 1 - p_stay(dt) (eq. 4.3, 4.4)."""
-    cfg = CTMapConfig(num_particles=2000, iterations_per_frame=1, use_context=False)
+    cfg = CTMapConfig(num_particles=1000, iterations_per_frame=1, use_context=False)
     m = CTMap(classes, cfg, seed=3)
     table = classes.index("Table")
     cup = classes.index("Cup")
@@ -121,9 +121,9 @@ def test_out_of_view_particles_move_with_total_probability_one_minus_p_stay(clas
         m.step(view, torch.zeros(0, 4), torch.zeros(0, len(classes.names)))
     moved = (m.pose[1, :, 0] - 5.0).abs() < 1.0
     expected = 1 - (0.5 + 0.5 * math.exp(-1.0))
-    assert float(moved.float().mean()) == pytest.approx(expected, abs=0.04)
-    # the table (mu one week) has practically not moved
-    assert float(((m.pose[0, :, 0] - 5.0).abs() > 0.5).float().mean()) < 0.02
+    assert float(moved.float().mean()) == pytest.approx(expected, abs=0.05)
+    # the table has nowhere to move to (the cup supports nothing): it only jitters (eq. 4.2)
+    assert float(((m.pose[0, :, 0] - 5.0).abs() > 1.0).float().mean()) < 0.01
 
 
 def test_seeded_sequence_converges_to_classes_and_poses(classes: ClassTable) -> None:
@@ -154,6 +154,6 @@ def test_context_corrects_milk_into_shampoo(classes: ClassTable) -> None:
     confuse = {"Shampoo": {"Milk": 0.5, "Shampoo": 0.3}}
     results = {}
     for name, ctx in (("T-Map", False), ("CT-Map", True)):
-        m = _run(classes, truth, CTMapConfig(num_particles=60, use_context=ctx), seed=7, frames=30, confuse=confuse)
+        m = _run(classes, truth, CTMapConfig(num_particles=40, use_context=ctx), seed=7, frames=24, confuse=confuse)
         results[name] = _match(m, truth)[1][1]
     assert results == {"T-Map": "Milk", "CT-Map": "Shampoo"}

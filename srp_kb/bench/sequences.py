@@ -94,11 +94,13 @@ def make_sequence(seed: int, frames: int = 24) -> MappingSequence:
         size = {"Table": (1.2, 0.8), "CoffeeTable": (1.0, 0.6), "Desk": (1.4, 0.7), "Counter": (1.8, 0.6)}[cls]
         for k, (c, at) in enumerate(zip(picks, _placements(rng, len(picks), size), strict=False)):
             objects.append({"id": f"{c.lower()}_{t}_{k}", "class": c, "on": f"support_{t}", "at": list(at)})
-    cx = float(np.mean([c[0] for c in centres]))
-    cy = float(np.mean([c[1] for c in centres]))
-    radius = float(rng.uniform(1.7, 2.2)) + 0.6 * (n_tables - 1)
-    start = float(rng.uniform(-2.4, -0.7))
-    path = _arc((cx, cy), radius, start, float(rng.uniform(0.9, 1.4)), frames, float(rng.uniform(1.2, 1.45)), 0.7)
+    # an arc around each table in turn (frames split between them), at Fetch head height
+    path: list[CameraPose] = []
+    for t, (cx, cy) in enumerate(centres):
+        n = frames // len(centres) + (frames % len(centres) if t == 0 else 0)
+        radius = float(rng.uniform(1.5, 1.9))
+        start = float(rng.uniform(-2.4, -0.7)) + (math.pi if t else 0.0)
+        path += _arc((cx, cy), radius, start, float(rng.uniform(0.9, 1.4)), n, float(rng.uniform(1.2, 1.45)), 0.7)
     return MappingSequence(f"seq_{seed}", _scene(f"seq_{seed}", tables, objects), path)
 
 
