@@ -251,12 +251,12 @@ def write_pddl(problem: PlanningProblem, out_dir: str | Path) -> tuple[Path, Pat
     from unified_planning.io import PDDLWriter
 
     out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise PlanningError(f"cannot create PDDL folder {out}: {exc.strerror}") from exc
     writer = PDDLWriter(problem.up)
     dom, prob = out / "domain.pddl", out / "problem.pddl"
-    dom.write_text(writer.get_domain())
-    prob.write_text(writer.get_problem())
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        dom.write_text(writer.get_domain())
+        prob.write_text(writer.get_problem())
+    except OSError as exc:
+        raise PlanningError(f"cannot write PDDL into {out}: {exc.strerror or exc}") from exc
     return dom, prob
