@@ -154,6 +154,6 @@ def test_context_corrects_milk_into_shampoo(classes: ClassTable) -> None:
     confuse = {"Shampoo": {"Milk": 0.5, "Shampoo": 0.3}}
     results = {}
     for name, ctx in (("T-Map", False), ("CT-Map", True)):
-        m = _run(classes, truth, CTMapConfig(num_particles=40, use_context=ctx), seed=7, frames=24, confuse=confuse)
+        m = _run(classes, truth, CTMapConfig(num_particles=60, use_context=ctx), seed=7, frames=30, confuse=confuse)
         results[name] = _match(m, truth)[1][1]
     assert results == {"T-Map": "Milk", "CT-Map": "Shampoo"}
