@@ -200,7 +200,7 @@ def _baseline_errors(frames: list[Recorded], states: list[Any], quick: bool, see
     from srp_kb.scene.catalog import get_catalog
 
     cat = get_catalog()
-    cfg = baselines.BaselineConfig(ransac_iterations=20000 if quick else 100000)
+    cfg = baselines.BaselineConfig(ransac_iterations=10000 if quick else 100000)
     by_id = {s.id: s for s in states}
     out: dict[str, list[tuple[float, float] | None]] = {"ICP": [], "FPFH": []}
     for s in states:
@@ -248,7 +248,7 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
 
     classes = ClassTable.from_catalog(get_catalog())
     quick = options.quick
-    frames = 16 if quick else 24
+    frames = 12 if quick else 24
     seqs = benchmark_sequences(20, options.seed, frames)
     methods = {"T-Map": CTMapConfig(use_context=False), "CT-Map": CTMapConfig()}
     acc = {"detector": APAccumulator(), "T-Map": APAccumulator(), "CT-Map": APAccumulator()}
