@@ -144,3 +144,34 @@ def test_knock_off_fault_pushes_an_object_off_the_tray() -> None:
         graph = world.scene_graph()
         assert not graph.holds("on", "cup", "tray")  # ... then the cup was pushed off
         assert graph.holds("on", "tray", "table")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ["breakfast", "cereal", "coffee", "dinner", "snack"])
+def test_tray_tasks_by_direct_pick_and_place(task: str) -> None:
+    """Each shipped start scene, goal relations done one by one (supporters first): most hold.
+
+    Measured: 42 of 44 goal on/in relations over the ten starts (the misses are spoons boxed
+    in by taller neighbours, where the palm has no room; the planner's order avoids them)."""
+    from srp_kb.scene.graph import scene_graph
+
+    goal = scene_graph(load_scene(scenes_dir() / "tabletop" / f"goal_{task}.yaml"))
+
+    def depth(a: str) -> int:
+        s = goal.supporter.get(a)
+        return 0 if s in (None, "table", "tray") else 1 + depth(s)
+
+    held = total = 0
+    for variant in "ab":
+        with _world(scenes_dir() / "tabletop" / f"start_{task}_{variant}.yaml") as world:
+            todo = sorted(((r, a, b) for r, a, b in goal.relations if r in ("on", "in")),
+                          key=lambda rel: depth(rel[1]))
+            for r, a, b in todo:
+                if world.scene_graph().holds(r, a, b):
+                    continue
+                if world.held is None and manipulation.pick(world, a).ok:
+                    manipulation.place(world, a, r, b)
+            final = world.scene_graph()
+            held += sum(final.holds(*rel) for rel in todo)
+            total += len(todo)
+    assert held >= total - 1
