@@ -8,7 +8,10 @@ object of the same class nearest to it (a one-to-one assignment with a distance 
 the plan and the KB need scene ids.  Furniture (landmark classes: the table) is known to the
 robot and taken from the world; the floor is known too.  Estimates that match no scene
 object are dropped (false positives); scene objects no estimate matches are listed in
-``missed`` and are absent from ``objects`` -- perception is not ground truth.
+``missed`` and are absent from ``objects`` -- perception is not ground truth -- unless an
+earlier perception of the same world saw them: then they keep that pose (``remembered``;
+the robot does not forget an object it cannot see now).  The object in the gripper
+(``world.held``) is known to the robot, like the furniture.
 
 The result is a ``srp_kb.tasks.perception.Perception`` (``source == "digest"``, the
 likelihood being the mean of the views' best-hypothesis log-likelihoods) with the
@@ -19,6 +22,7 @@ graph with the ground-truth one attached.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,6 +32,9 @@ from scipy.optimize import linear_sum_assignment
 from models.digest import DigestConfig, EstimatedObject, estimate_scene, floor_object
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.perception import Perception
+
+#: what each world's earlier perceptions saw: world -> {id: ObjectState}
+_MEMORY: weakref.WeakKeyDictionary[Any, dict[str, ObjectState]] = weakref.WeakKeyDictionary()
 
 #: the filter budget teach/do use per view (the paper's 625 x 400 is `srp bench digest`'s)
 PERCEPTION_CONFIG = DigestConfig(num_particles=200, iterations=200, roi_grid=(12, 12), ray_spacing=8.0,
@@ -59,6 +66,8 @@ class DigestPerception(Perception):
     ground_truth: list[ObjectState] = field(default_factory=list)
     class_belief: dict[str, dict[str, float]] = field(default_factory=dict)
     missed: list[str] = field(default_factory=list)
+    #: missed now, but kept at the pose this world's earlier perception gave them
+    remembered: list[str] = field(default_factory=list)
     comparison: dict[str, Any] = field(default_factory=dict)
     views: int = 0
 
@@ -123,8 +132,10 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     cfg = config or PERCEPTION_CONFIG
     cat = world.catalog
     states = world.object_states()
-    known = [s for s in states if cat.get(s.cls).is_landmark]
-    movable = [s for s in states if not cat.get(s.cls).is_landmark]
+    held = getattr(world, "held", None)
+    # furniture is mapped, and the robot knows what is in its own gripper
+    known = [s for s in states if cat.get(s.cls).is_landmark or s.id == held]
+    movable = [s for s in states if not (cat.get(s.cls).is_landmark or s.id == held)]
     tables = [s for s in known if cat.is_surface(s.cls)]
     fixed = [*known, floor_object()]
     camera = Camera(world, plan.width, plan.height)
@@ -168,12 +179,21 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         est = merged[i]
         perceived.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
         beliefs[sid] = dict(est.class_belief)
+    memory = _MEMORY.setdefault(world, {})
+    seen_ids = {o.id for o in perceived}
+    remembered = [memory[s.id] for s in movable if s.id not in seen_ids and s.id in memory]
+    perceived.extend(remembered)
+    for o in perceived:
+        if o.id in {m.id for m in movable}:
+            memory[o.id] = o
     order = {s.id: j for j, s in enumerate(states)}
     perceived.sort(key=lambda s: order.get(s.id, len(order)))
     missed = sorted(set(s.id for s in movable) - set(names.values()))
+    beliefs.update({o.id: {o.cls: 1.0} for o in remembered if o.id not in beliefs})
     kind, rooms = world.scene.kind, list(world.scene.rooms or [])
     comparison = compare_graphs(compute_scene_graph(perceived, kind, rooms), compute_scene_graph(states, kind, rooms))
     comparison["missed"] = missed
     likelihood = float(np.mean(log_liks)) if log_liks else None
     return DigestPerception(perceived, "digest", likelihood, {}, ground_truth=states, class_belief=beliefs,
-                            missed=missed, comparison=comparison, views=looks)
+                            missed=missed, remembered=sorted(o.id for o in remembered), comparison=comparison,
+                            views=looks)
