@@ -131,6 +131,8 @@ class ArmIK:
         """
         cfg = self.config
         base = base if base is not None else self.real.base_pose()
+        if not _within_reach(np.asarray(pos, dtype=float), np.asarray(quat, dtype=float), base):
+            return None
         self.shadow.set_base_pose(*base)
         cur = current if current is not None else self.real.joint_positions(CHAIN)
         pos = np.asarray(pos, dtype=float)
@@ -187,6 +189,23 @@ class ArmIK:
                 if cost < 1.0:
                     break
         return None if best is None else best[1]
+
+
+#: shoulder_pan axis in the base frame (x), and what the arm can reach from it horizontally:
+#: 1.096 m at the zero pose, 0.79 m plus the wrist offset when the gripper points down
+PAN_AXIS_X = 0.03265
+REACH = 1.11
+REACH_DOWN = 0.86
+
+
+def _within_reach(pos: np.ndarray, quat: np.ndarray, base: tuple[float, float, float]) -> bool:
+    """Cheap necessary condition for an IK solution (skips hopeless solves)."""
+    x, y, yaw = base
+    ax, ay = x + PAN_AXIS_X * math.cos(yaw), y + PAN_AXIS_X * math.sin(yaw)
+    horizontal = math.hypot(pos[0] - ax, pos[1] - ay)
+    approach = Rotation.from_quat(quat).apply([1.0, 0.0, 0.0])
+    limit = REACH_DOWN if approach[2] < -0.9 else REACH
+    return horizontal <= limit and 0.2 <= pos[2] <= 1.9
 
 
 def _unwrap_to(q: np.ndarray, ref: np.ndarray, bounded: np.ndarray) -> np.ndarray:
