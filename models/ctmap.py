@@ -39,32 +39,30 @@ come back when the context or the geometry favour it.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import numpy as np
 import pyro
 import pyro.distributions as dist
 import torch
 from pyro import poutine
 from torch import Tensor
 
+from models.ctmap_io import camera_view, centre_point, detections_tensors
 from models.ctmap_potentials import (
     CameraView,
-    ClassParts,
     box_area,
     category_affinity,
     context_log_potential,
     depth_log_similarity,
-    floor_at,
     io_min,
     iou,
     physical_log_potential,
     project_boxes,
-    render_box_depth,
-    render_parts_depth,
 )
+from models.ctmap_render import ClassParts, floor_at, render_box_depth, render_parts_depth
 from models.render import primitives_from_parts
+
+__all__ = ["CTMap", "CTMapConfig", "ClassTable", "MapObject", "camera_view", "detections_tensors"]
 
 
 @dataclass(frozen=True)
@@ -429,7 +427,7 @@ class CTMap:
         if fresh:
             boxes = det_boxes[fresh]
             used: set[int] = set()
-            points = torch.stack([_centre_point(view, det_boxes[d]) for d in fresh])  # [F, 3]
+            points = torch.stack([centre_point(view, det_boxes[d]) for d in fresh])  # [F, 3]
             unit = det_scores[fresh] / det_scores[fresh].sum(-1, keepdim=True).clamp(min=1e-9)
             for tent in keep:
                 # the same thing seen again: its 3-D centre within assoc_dist (the camera moves,
@@ -552,46 +550,3 @@ class CTMap:
                 )
             )
         return out
-
-
-def _centre_point(view: CameraView, box: Tensor) -> Tensor:
-    """Median 3-D point (world) of the middle third of a box in the depth image. [3]."""
-    u0, v0, u1, v1 = (float(b) for b in box)
-    du, dv = (u1 - u0) / 3, (v1 - v0) / 3
-    ua, ub = int(max(0, u0 + du)), int(min(view.width, max(u0 + du + 1, u1 - du)))
-    va, vb = int(max(0, v0 + dv)), int(min(view.height, max(v0 + dv + 1, v1 - dv)))
-    patch = view.depth[va:vb, ua:ub].float()
-    if patch.numel() == 0:
-        return torch.full((3,), float("nan"))
-    vv, uu = torch.meshgrid(torch.arange(va, vb), torch.arange(ua, ub), indexing="ij")
-    ok = torch.isfinite(patch) & (patch > 0)
-    if not ok.any():
-        return torch.full((3,), float("nan"))
-    z = patch[ok]
-    K = view.K.float()
-    x = (uu[ok].float() + 0.5 - K[0, 2]) / K[0, 0] * z
-    y = (vv[ok].float() + 0.5 - K[1, 2]) / K[1, 1] * z
-    cam = torch.stack([x, y, z], -1).median(0).values
-    T = view.T_world_cam.float()
-    return T[:3, :3] @ cam + T[:3, 3]
-
-
-def camera_view(frame: object) -> CameraView:
-    """A :class:`CameraView` from a sim-sense ``Frame`` (depth, intrinsics, T_world_cam, time)."""
-    intr = frame.intrinsics  # type: ignore[attr-defined]
-    K = torch.tensor(np.asarray(intr.K(), dtype=np.float32))
-    return CameraView(
-        depth=torch.as_tensor(np.asarray(frame.depth, dtype=np.float32)),  # type: ignore[attr-defined]
-        K=K,
-        T_world_cam=torch.as_tensor(np.asarray(frame.T_world_cam, dtype=np.float32)),  # type: ignore[attr-defined]
-        time=float(frame.time),  # type: ignore[attr-defined]
-    ).with_floor()
-
-
-def detections_tensors(detections: Sequence[object], num_classes: int) -> tuple[Tensor, Tensor]:
-    """Boxes [D, 4] and score vectors [D, C] from sim-sense ``Detection`` objects."""
-    if not detections:
-        return torch.zeros(0, 4), torch.zeros(0, num_classes)
-    boxes = torch.tensor([list(d.box) for d in detections], dtype=torch.float32)  # type: ignore[attr-defined]
-    scores = torch.tensor(np.stack([np.asarray(d.scores, dtype=np.float32) for d in detections]))  # type: ignore[attr-defined]
-    return boxes, scores

@@ -30,7 +30,8 @@ import numpy as np
 import torch
 
 from models.ctmap import ClassTable, CTMap, CTMapConfig, MapObject
-from models.ctmap_potentials import project_boxes, render_parts_depth
+from models.ctmap_potentials import project_boxes
+from models.ctmap_render import render_parts_depth
 from srp_kb.bench.base import BenchOptions, BenchResult, Progress
 from srp_kb.bench.sequences import CASES, MappingSequence, benchmark_sequences, make_sequence
 
