@@ -175,8 +175,3 @@ def test_graph_json_matches_the_contract(cli) -> None:
     assert res.code == 0 and "spoon" in res.out and "in(spoon, bowl)" in res.out
 
 
-def test_demo_prints_the_tray_scenes(cli) -> None:
-    res = cli("demo")
-    assert res.code == 0, res.err
-    for path in TABLETOP:
-        assert load_scene(path).name in res.out

@@ -181,8 +181,10 @@ def _supporter(a: str, ids: Sequence[str], cls: dict[str, str], prints: dict[str
         overlap = fa.intersection(prints[b]).area
         if overlap <= 1e-8:
             continue
-        key = (top_b, overlap, b)
-        if best is None or key[:2] > best[:2]:
+        # quantised so that ties (equal tops and overlaps) do not depend on rounding noise after
+        # a rigid motion of the scene; a tie goes to the smaller id
+        key = (round(top_b, 6), round(overlap, 7), b)
+        if best is None or key[:2] > best[:2] or (key[:2] == best[:2] and b < best[2]):
             best = key
     if best is not None:
         return best[2]
