@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from cli.nl.ground import GroundedRequest, ground_request
 from cli.nl.parse import parse_request
-from cli.nl.replies import HELP_TEXT, describe_places, join_names, label_of
+from cli.nl.replies import HELP_TEXT, describe_places, join_names, label_of, landmark_phrases
 from srp_kb.errors import InputError, UnknownNameError
 from srp_kb.paths import scenes_dir
 
@@ -48,6 +48,7 @@ class Session:
         self.world_path = Path(world) if world else scenes_dir() / DEFAULT_WORLD
         self.scene_path = Path(scene) if scene else None
         self._kb: KnowledgeBase | None = None
+        self._scene: Any = None
 
     # -- resources -------------------------------------------------------------------------
     @property
@@ -62,9 +63,12 @@ class Session:
             self._kb = None
 
     def _world_scene(self):  # noqa: ANN202 - Scene
+        """The building world, loaded once per session."""
         from srp_kb.scene.loader import load_scene
 
-        return load_scene(self.world_path)
+        if self._scene is None:
+            self._scene = load_scene(self.world_path)
+        return self._scene
 
     def _need_scene(self, intent: str) -> Path:
         if self.scene_path is None:
@@ -131,8 +135,10 @@ class Session:
         from srp_kb.tasks.search import where
 
         cls = req.args["object"]
-        places = where(self.kb, self._world_scene(), cls)
-        return Answer("where", req.args, describe_places(cls, places), 0, {"places": [list(p) for p in places]})
+        scene = self._world_scene()
+        places = where(self.kb, scene, cls)
+        reply = describe_places(cls, places, landmark_phrases(scene))
+        return Answer("where", req.args, reply, 0, {"places": [list(p) for p in places]})
 
     def _do_what(self, req: GroundedRequest) -> Answer:
         rel, target_cls = req.args["relation"], req.args["target"]
