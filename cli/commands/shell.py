@@ -93,7 +93,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """An interactive session: type requests in plain words."""
         st = state(ctx)
-        session = Session(st, world=world, scene=scene)
+        session = Session(st, world=world, scene=scene, persistent=True)
         prompt = _prompt_session(session)
         if not st.json:
             console.print("srp shell: ask me in plain words ('help' lists what I understand; 'quit' ends).")

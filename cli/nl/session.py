@@ -43,8 +43,13 @@ class Answer:
 class Session:
     """Holds the options, the KB and the chosen worlds across requests."""
 
-    def __init__(self, st: AppState, world: Path | None = None, scene: Path | None = None) -> None:
+    def __init__(self, st: AppState, world: Path | None = None, scene: Path | None = None,
+                 persistent: bool = False) -> None:
+        """``persistent``: keep one simulated building open across requests (the shell), so the
+        robot goes on from where the last request left it."""
         self.state = st
+        self.persistent = persistent
+        self._env: Any = None
         self.world_path = Path(world) if world else scenes_dir() / DEFAULT_WORLD
         self.scene_path = Path(scene) if scene else None
         self._kb: KnowledgeBase | None = None
@@ -58,6 +63,9 @@ class Session:
         return self._kb
 
     def close(self) -> None:
+        if self._env is not None:
+            self._env.close()
+            self._env = None
         if self._kb is not None:
             self._kb.close()
             self._kb = None
@@ -69,6 +77,16 @@ class Session:
         if self._scene is None:
             self._scene = load_scene(self.world_path)
         return self._scene
+
+    def _open_env(self) -> Any:
+        """The open building world of a persistent session (None for one-shot requests)."""
+        if not self.persistent:
+            return None
+        if self._env is None:
+            from srp_kb.tasks.bring import open_world
+
+            self._env = open_world(self._world_scene(), self.state.seed)
+        return self._env
 
     def _need_scene(self, intent: str) -> Path:
         if self.scene_path is None:
@@ -120,8 +138,18 @@ class Session:
         from srp_kb.tasks.search import find
 
         cls = req.args["object"]
-        res = find(self.kb, self._world_scene(), cls, strategy="ihs", prior="unknown", seed=self.state.seed)
-        data = res.to_json() if hasattr(res, "to_json") else dict(res)
+        env = self._open_env()
+        if env is None:
+            res = find(self.kb, self._world_scene(), cls, strategy="ihs", prior="unknown", seed=self.state.seed)
+        else:
+            from srp_kb.scene.catalog import get_catalog
+            from srp_kb.tasks.search import find_in
+            from srp_kb.tasks.search_setup import prepare
+
+            setup = prepare(env.world.scene, get_catalog(), cls, "ihs", self.kb)
+            env.path_m = 0.0
+            res = find_in(setup, env, "ihs", "unknown", self.state.seed)
+        data = res.to_json()
         if data.get("found"):
             reply = (
                 f"Found the {label_of(cls)} ({data['object_id']}) after {data['views']} views, "
@@ -181,7 +209,8 @@ class Session:
         from srp_kb.tasks.bring import bring
 
         a = req.args
-        res = bring(self.kb, self._world_scene(), a["object"], a.get("target"), seed=self.state.seed)
+        res = bring(self.kb, self._world_scene(), a["object"], a.get("target"), seed=self.state.seed,
+                    env=self._open_env())
         ok = bool(res.get("success"))
         to = f"the {label_of(a['target'])}" if a.get("target") else "you"
         if ok:

@@ -58,34 +58,50 @@ def _approach(world: Any, grid: Any, xy: np.ndarray) -> Any:
     return res
 
 
+def open_world(scene: Scene, seed: int, catalog: Catalog | None = None) -> Any:
+    """A search environment (the pybullet Fetch in the world with its hidden placements
+    sampled by ``seed``) that stays open across requests; close it with ``.close()``."""
+    from srp_kb.scene.loader import resolve_placements
+    from srp_kb.sim.world import World
+    from srp_kb.tasks.search_env import SimSearchEnv
+
+    world_scene = resolve_placements(scene, np.random.default_rng(seed)) if scene.placements else scene
+    return SimSearchEnv(World.from_scene(world_scene, seed=seed), catalog or get_catalog(), seed)
+
+
 def bring(
     kb: Any, scene: Scene, target: str, to: str | None = None, seed: int = 0,
-    *, catalog: Catalog | None = None, strategy: str = "ihs", prior: str = "unknown",
+    *, catalog: Catalog | None = None, strategy: str = "ihs", prior: str = "unknown", env: Any = None,
 ) -> dict[str, Any]:
     """Find ``target`` (a class), pick it and deliver it ``on`` landmark class ``to`` (or back
-    to the start pose when ``to`` is None). Returns :meth:`BringResult.to_json`."""
-    from srp_kb.scene.loader import resolve_placements
+    to the start pose when ``to`` is None). Returns :meth:`BringResult.to_json`.
+
+    ``env`` is an open world from :func:`open_world` (the shell keeps one); without it a new
+    world is made for this request and closed afterwards."""
     from srp_kb.sim.manipulation import pick, place
-    from srp_kb.sim.world import World
     from srp_kb.tasks.search import find_in, ground_target
-    from srp_kb.tasks.search_env import SimSearchEnv
     from srp_kb.tasks.search_setup import prepare
 
     catalog = catalog or get_catalog()
     target_cls = ground_target(catalog, target)
-    world_scene = resolve_placements(scene, np.random.default_rng(seed)) if scene.placements else scene
+    own = env is None
+    env = env if env is not None else open_world(scene, seed, catalog)
+    world_scene = env.world.scene
     dest_id = None
     if to is not None:
         dests = [o.id for o in world_scene.objects if o.cls == to]
         if not dests:
             from srp_kb.errors import UnknownNameError
 
+            if own:
+                env.close()
             raise UnknownNameError("place", to, sorted({o.cls for o in world_scene.objects}))
         dest_id = dests[0]
     setup = prepare(world_scene, catalog, target_cls, strategy, kb, None, None)
     torch.manual_seed(seed)
-    env = SimSearchEnv(World.from_scene(world_scene, seed=seed), catalog, seed)
     world = env.world
+    env.path_m = 0.0
+    t_start = float(world.clock.t)
     start = env.robot_pose()
     out = BringResult(target_cls, False, None, dest_id or "you")
     try:
@@ -94,18 +110,18 @@ def bring(
         out.steps.append(f"find: {'found ' + str(found.object_id) if found.found else 'not found'}")
         if not found.found or found.object_id is None:
             out.reason = f"I could not find the {target_cls}"
-            return _finish(out, world, env)
+            return _finish(out, world, env, t_start)
         obj = found.object_id
         nav = _approach(world, env.grid, np.asarray(world.pose_of(obj)[:2]))
         if nav is None or not nav.ok:
             out.reason = f"I cannot get close to the {obj}"
-            return _finish(out, world, env)
+            return _finish(out, world, env, t_start)
         env.path_m += float(getattr(nav, "path_m", 0.0))
         res = pick(world, obj)
         out.steps.append(f"pick {obj}: {'ok' if res.ok else res.reason}")
         if not res.ok:
             out.reason = f"the grasp failed: {res.reason}"
-            return _finish(out, world, env)
+            return _finish(out, world, env, t_start)
         if dest_id is None:
             from srp_kb.sim.navigation import navigate_to
 
@@ -114,22 +130,23 @@ def bring(
             out.steps.append(f"carry to the start: {'ok' if nav.ok else nav.reason}")
             out.success = bool(nav.ok) and world.held == obj
             out.reason = "" if out.success else (nav.reason or "dropped on the way")
-            return _finish(out, world, env)
+            return _finish(out, world, env, t_start)
         nav = _approach(world, env.grid, np.asarray(world.pose_of(dest_id)[:2]))
         if nav is None or not nav.ok:
             out.reason = f"I cannot reach the {dest_id}"
-            return _finish(out, world, env)
+            return _finish(out, world, env, t_start)
         env.path_m += float(getattr(nav, "path_m", 0.0))
         res = place(world, obj, "on", dest_id)
         out.steps.append(f"place {obj} on {dest_id}: {'ok' if res.ok else res.reason}")
         out.success = bool(res.ok) and world.scene_graph().holds("on", obj, dest_id)
         out.reason = "" if out.success else (res.reason or "not on the target after placing")
-        return _finish(out, world, env)
+        return _finish(out, world, env, t_start)
     finally:
-        env.close()
+        if own:
+            env.close()
 
 
-def _finish(out: BringResult, world: Any, env: Any) -> dict[str, Any]:
-    out.time_s = float(world.clock.t)
+def _finish(out: BringResult, world: Any, env: Any, t_start: float) -> dict[str, Any]:
+    out.time_s = float(world.clock.t) - t_start
     out.path_m = float(env.path_m)
     return out.to_json()
