@@ -133,6 +133,7 @@ def build_problem(
     goal_classes: Mapping[str, str], *, held: str | None = None,
     kinds: Mapping[str, Kind] | None = None, kind_of: Callable[[str], Kind] = catalog_kind,
     name: str = "srp_rearrange", prefer_near: Iterable[Sequence[str]] = (),
+    avoid_near: Iterable[tuple[str, str]] = (),
 ) -> PlanningProblem:
     """The planning problem from a start scene graph to the goal relations.
 
@@ -140,7 +141,9 @@ def build_problem(
     triples; ``start_classes``/``goal_classes`` map object id -> class; ``held`` is an
     object in the robot's hand (it rests nowhere); ``kinds`` overrides role and
     movability per start object id (default: ``kind_of`` of its class); near goals in
-    ``prefer_near`` (start ids) are kept first when near goals form a cycle.
+    ``prefer_near`` (start ids) are kept first when near goals form a cycle; a direction
+    ``(obj, anchor)`` in ``avoid_near`` (a place_near that failed) is not offered while
+    the other direction is.
     """
     start_rel = _index(getattr(start, "relations", start))
     goal_rel = _index(goal_relations)
@@ -221,10 +224,13 @@ def build_problem(
         if r == "near" and a in relatable and b in relatable:
             set_init(f["near"](objs[a], objs[b]), True)
             set_init(f["near"](objs[b], objs[a]), True)
+    avoid = set(avoid_near)
     for r, a, b in goal:
         if r == "near":
-            set_init(f["wanted_near"](objs[a], objs[b]), True)
-            set_init(f["wanted_near"](objs[b], objs[a]), True)
+            both = (a, b) in avoid and (b, a) in avoid
+            for x, y in ((a, b), (b, a)):
+                if both or (x, y) not in avoid:
+                    set_init(f["wanted_near"](objs[x], objs[y]), True)
     if held is None:
         set_init(f["handempty"](), True)
     else:

@@ -125,10 +125,12 @@ def teach(kb: KnowledgeBase, scene_path: str | Path, task: str, oracle: bool = T
 
 
 def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
-          prefer: list[tuple[str, str, str]] = ()) -> tuple[PlanningProblem, PlanResult]:
+          prefer: list[tuple[str, str, str]] = (), avoid_near: set[tuple[str, str]] = frozenset(),
+          ) -> tuple[PlanningProblem, PlanResult]:
     goal_classes = {o.id: o.cls for o in record.objects}
     classes = dict(obs.classes)
-    problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer)
+    problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer,
+                            avoid_near=avoid_near)
     movable = sum(1 for _, mov in problem.kinds.values() if mov)
     if cfg.planner == DEFAULT_PLANNER and movable <= cfg.optimal_up_to:
         # few objects: Fast Downward's optimal search gives the fewest pick-and-places
@@ -249,6 +251,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
     scene = load_scene(scene_path)
     executed = replans = 0
     failed_picks: set[str] = set()
+    failed_near: set[tuple[str, str]] = set()
     first_plan: list[Action] = []
     history: list[dict[str, Any]] = []
     with World.from_scene(scene, seed=seed, faults=faults) as world:
@@ -278,6 +281,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                         expected.apply(step.name, step.args)
                 if not ok and step.name == "pick":
                     failed_picks.add(step.args[0])
+                if not ok and step.name == "place_near":      # try the other way round next
+                    failed_near.add((step.args[0], step.args[1]))
                 history.append({"action": step.name, "args": list(step.args), "ok": ok, "reason": reason})
                 log(f"{'ok  ' if ok else 'FAIL'} {step.name}({', '.join(step.args)})" + ("" if ok else f": {reason}"))
             obs = observe(kb, world, oracle, seed + executed, _visit("do", task))
@@ -291,7 +296,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 break
             replans += 1
             violated_now = [g for g in full_goal if not obs.graph.holds(*g)]
-            problem, result = _plan(obs, record, held, cfg, prefer=violated_now)
+            problem, result = _plan(obs, record, held, cfg, prefer=violated_now, avoid_near=failed_near)
             full_goal = _full_goal(problem, record)
             solved = result.status == "solved"
             queue = _defer(_clear_before_fill(list(result.plan), obs, problem, held), failed_picks, obs,
