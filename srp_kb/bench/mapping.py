@@ -294,7 +294,8 @@ def _cases(classes: ClassTable, frames: int, seed: int, progress: Progress, done
     rows: list[dict[str, Any]] = []
     for k, (name, make) in enumerate(CASES.items()):
         progress(f"case {name}", done + k, total)
-        seq = make(frames if name != "table" else 2 * frames)
+        n = max(frames, 24)  # the cases are short: always at full length
+        seq = make(n if name != "table" else 2 * n)
         rec, states = record(seq, classes, seed)
         target = next(s for s in states if s.id == seq.params["object"])
         labels = [d.label for r in rec for d in r.dets if d.truth == target.id]
@@ -305,8 +306,12 @@ def _cases(classes: ClassTable, frames: int, seed: int, progress: Progress, done
                      "correct": (det_label == target.cls) if name != "table" else bool(late)})
         for mname, cfg in (("T-Map", CTMapConfig(use_context=False)), ("CT-Map", CTMapConfig())):
             est = run_filter(rec, classes, cfg, seed)[0].estimates()
-            near = min(est, key=lambda e: math.dist(e.pose[:2], target.pose[:2]), default=None)
-            ok = near is not None and math.dist(near.pose[:2], target.pose[:2]) < 0.4
-            label = near.cls if ok and near is not None else None
+            # the map object standing for the target: within a radius that grows with its size
+            reach = max(0.15, 0.4 * max(target.size[0], target.size[1]))
+            cands = [e for e in est if math.dist(e.pose[:2], target.pose[:2]) < reach]
+            if name == "table":  # the question is whether the table is still in the map
+                cands = [e for e in cands if e.size[2] > 0.3] or cands
+            near = min(cands, key=lambda e: math.dist(e.pose[:2], target.pose[:2]), default=None)
+            label = near.cls if near is not None else None
             rows.append({"case": name, "method": mname, "truth": target.cls, "label": label, "correct": label == target.cls})
     return rows
