@@ -38,7 +38,7 @@ class SlimConfig:
     p_tn: float = 0.95
     p_fn: float = 0.2
     edge_threshold: float = 0.2
-    reinvigorate: float = 0.1  # fraction of each object's particles replaced per step
+    reinvigorate: float = 0.05  # fraction of each object's particles replaced per step
     reinvigorate_related: float = 0.7  # of those, the share drawn around related objects
     motion_sigma: float = 0.03  # m per step, targets and dynamic landmarks
     bearing_margin: float = 0.04  # rad, around a detection's bearing interval
@@ -48,6 +48,11 @@ class SlimConfig:
     detection_proposals: float = 0.1  # share of particles proposed inside an unexplained detection
     context: bool = True  # False: UDS, eq. 5.3 omitted
     context_points: int = 16  # C representatives of each neighbour in the context potential
+    #: m: a neighbour's belief lends context (eq. 5.3) and reinvigoration only once localised
+    #: (weighted spread below this, or pinned); a belief still spread over the rooms carries no
+    #: location, and its particles would only imprint sampling noise that the objects then
+    #: reinforce in each other until all of them clump at one random spot
+    localised_spread: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -133,7 +138,25 @@ class SlimFilter:
         self.weights = torch.full((n, m), 1.0 / m)
         self._ctx_parts = self.particles.clone()  # the neighbours the current context was computed on
         self._ctx_w = self.weights.clone()
+        self.anchored = torch.zeros(n, dtype=torch.bool)  # [N] seen (a detection) or given a prior
+        self._ctx_on = self.localised()  # [N] which neighbours that context used
         self._prior_done = False
+
+    def localised(self, parts: torch.Tensor | None = None, weights: torch.Tensor | None = None) -> torch.Tensor:
+        """Which objects' beliefs are localised ``[N]`` bool: pinned, or one mode holds most mass.
+
+        A mode: the weight within ``localised_spread`` of some particle; at least 0.6 of the
+        total (robust to the few reinvigorated particles anywhere in the building). ``[N, M, M]``.
+        Only objects ``anchored`` by evidence of their own (a detection associated with them, or
+        a landmark prior) count: one localised by its neighbours' context alone would pass that
+        context on, and the objects would pull each other into one clump.
+        """
+        parts = self.particles if parts is None else parts
+        weights = self.weights if weights is None else weights
+        close = torch.cdist(parts, parts) <= self.config.localised_spread  # [N, M, M]
+        mode = torch.bmm(close.to(weights.dtype), weights.unsqueeze(-1)).squeeze(-1).max(1).values
+        held = getattr(self, "_ctx_on", torch.zeros_like(self.pinned))  # hysteresis: 0.6 to enter, 0.3 to stay
+        return self.pinned | (self.anchored & ((mode >= 0.6) | (held & (mode >= 0.3))))
 
     # ----------------------------------------------------------------- sampling helpers
     def _sample_rooms(self, k: int) -> torch.Tensor:
@@ -153,12 +176,13 @@ class SlimFilter:
         outside = self.map.room_of(pts) < 0  # objects stand inside rooms
         self.particles[index] = torch.where(outside.unsqueeze(1), centre.expand(m, 2), pts)
         self.weights[index] = 1.0 / m
+        self.anchored[index] = True
 
     def _sample_related(self, k: int) -> torch.Tensor:
         """``k`` points per object ``[N, k, 2]`` near related objects: j ~ co-occurrence, r ~ B(R_ij)."""
         n = len(self.objects)
         obj = torch.arange(n).repeat_interleave(k)
-        co = (self.cooccur * self.edges)[obj]  # [K, N]
+        co = (self.cooccur * (self.edges & self.localised().unsqueeze(0)))[obj]  # [K, N]
         has = co.sum(1) > 0
         co = torch.where(has.unsqueeze(1), co, torch.ones_like(co))
         j = torch.multinomial(co, 1, generator=self.gen).squeeze(1)
@@ -275,7 +299,9 @@ class SlimFilter:
         idx = torch.searchsorted(cdf, u).clamp_max(m - 1)
         return torch.gather(parts, 1, idx.unsqueeze(-1).expand(n, c, 2)), torch.full((n, c), 1.0 / c)
 
-    def context(self, particles: torch.Tensor, prev: torch.Tensor, prev_w: torch.Tensor) -> torch.Tensor:
+    def context(
+        self, particles: torch.Tensor, prev: torch.Tensor, prev_w: torch.Tensor, on: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """log prod_j phi_c,B(R_ij) of eq. 5.3 (Algorithm 2, step 6) -> ``[N, M]``.
 
         Evaluated only on the edges (i, j) with 1 - B(R_ij = Disjoint) > threshold, O(E M^2).
@@ -286,13 +312,17 @@ class SlimFilter:
 
         :param particles: shape ``[N, M, 2]``, o_t^i(k)
         :param prev: shape ``[N, M, 2]``, o_{t-1}^j(l); ``prev_w`` ``[N, M]`` their weights
+        :param on: shape ``[N]``, the neighbours j that lend context (default: all)
         """
         n, m, _ = particles.shape
         out = torch.zeros(n, m)
-        if self._edge_i.numel() == 0:
+        ei, ej = self._edge_i, self._edge_j
+        if on is not None:
+            keep = on[ej]
+            ei, ej = ei[keep], ej[keep]
+        if ei.numel() == 0:
             return out
         cfg = self.config
-        ei, ej = self._edge_i, self._edge_j
         prev, prev_w = self._representatives(prev, prev_w)
         xi, yj = particles[ei], prev[ej]  # [E, M, 2], [E, C, 2]
         dx = (xi[..., 0].unsqueeze(2) - yj[..., 0].unsqueeze(1)).abs()  # [E, M, C]
@@ -345,6 +375,8 @@ class SlimFilter:
         # a detection with no particle near it also proposes particles inside it
         uniform = torch.full((n, m), 1.0 / m)
         pairs, match = self.associate(obs, parts, uniform)
+        for i, _ in pairs:
+            self.anchored[i] = True
         if pairs and match is not None:
             k_det = max(1, int(round(cfg.detection_proposals * m)))
             moved = False
@@ -358,8 +390,9 @@ class SlimFilter:
                 match = None  # particles moved: match again
         # 5-6. weights: measurement times context; the context enters as the change of the
         # neighbours' belief since the last step, so a prior is not re-counted at every step
-        ctx = self.context(parts, prev, prev_w) - self.context(parts, self._ctx_parts, self._ctx_w)
-        self._ctx_parts, self._ctx_w = prev, prev_w
+        on = self.localised(prev, prev_w)
+        ctx = self.context(parts, prev, prev_w, on) - self.context(parts, self._ctx_parts, self._ctx_w, self._ctx_on)
+        self._ctx_parts, self._ctx_w, self._ctx_on = prev, prev_w, on
         logw = self.measurement(obs, parts, pairs, match).log() + ctx
         # objects are inside rooms: a proposal that fell outside (a wall, outdoors) keeps no mass
         logw = logw + torch.where(self.map.room_of(parts) >= 0, 0.0, -20.0)
@@ -373,11 +406,12 @@ class SlimFilter:
 
         Call after the landmark priors are set; ``step`` calls it on first use.
         """
-        logw = self.context(self.particles, self.particles, self.weights)
+        on = self.localised()
+        logw = self.context(self.particles, self.particles, self.weights, on)
         logw = logw - logw.max(dim=1, keepdim=True).values
         w = logw.exp() * self.weights
         self.weights = w / w.sum(dim=1, keepdim=True)
-        self._ctx_parts, self._ctx_w = self.particles.clone(), self.weights.clone()
+        self._ctx_parts, self._ctx_w, self._ctx_on = self.particles.clone(), self.weights.clone(), on
         self._prior_done = True
 
     def index(self, obj_id: str) -> int:

@@ -56,9 +56,13 @@ def generate_visits(
     every: timedelta = timedelta(hours=8),
     p_seen: float = 0.9,
 ) -> list[RelationObservation]:
-    """Relation observations of ``visits`` past visits, the last one at ``end``."""
+    """Relation observations of ``visits`` past visits, the last one at ``end``.
+
+    ``end`` defaults to a day ago: these are past visits, so short-term memory (eq. 5.4,
+    mu = 12 min) must not read the last of them as something seen a moment ago.
+    """
     rng = np.random.default_rng(seed)
-    end = end or datetime.now().astimezone()
+    end = end or datetime.now().astimezone() - timedelta(days=1)
     out: list[RelationObservation] = []
     for v in range(visits):
         world = resolve_placements(scene, rng)

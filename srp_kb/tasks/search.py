@@ -48,7 +48,7 @@ from srp_kb.tasks.search_setup import (
 )
 
 BUDGET_S = 300.0
-LOOK_HEIGHT = 0.6  # m, where the head aims above a component mean
+LOOK_HEIGHT = 0.7  # m, where the head aims above a component mean (about table height)
 MAX_MOVE_FAILURES = 5  # navigation failures in a row that end a search
 CONVERGED_VIEWS = 6  # views in a row at one spot, with a compact belief and no detection: converged
 

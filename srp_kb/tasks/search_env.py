@@ -29,7 +29,9 @@ from srp_kb.scene.model import Scene
 from srp_kb.sim.camera import Intrinsics, look_at_matrix, project
 from srp_kb.sim.detector import Detection, Detector, DetectorConfig, VisibleObject
 
-CAMERA_HEIGHT = 1.10  # m, the Fetch head camera with the torso down
+CAMERA_HEIGHT = 1.43  # m, the Fetch head camera with the torso raised (the search posture)
+SEARCH_TORSO = 0.386  # m, torso lift while searching: look down into open boxes from higher up
+TORSO_SPEED = 0.1  # m/s
 OBSERVATION_TIME = 0.5  # s per frame (the camera's observation time)
 HEAD_SPEED = 1.0  # rad/s, head pan / tilt
 V_MAX, W_MAX = 1.0, 1.7  # m/s, rad/s (seed 5.6)
@@ -76,6 +78,29 @@ class GeometricSearchEnv:
         self.sizes = np.array([o.size for o in objs])
         self.yaw = np.array([o.pose[5] for o in objs])
         self.inside = np.array([o.in_ is not None for o in objs])
+        # open containers: (rim height, the container's smaller half extent) of what lies in one
+        self.rim = np.full((len(objs), 2), np.nan)
+        for k, o in enumerate(objs):
+            box = scene.object(o.in_) if o.in_ is not None and o.in_ in scene.ids() else None
+            if box is not None and catalog.get(box.cls).shape == "open_box":
+                self.rim[k] = (box.pose[2] + box.size[2], min(box.size[0], box.size[1]) / 2)
+        self.t += SEARCH_TORSO / TORSO_SPEED  # raise the torso once, as the sim env does
+
+    def _visible_share(self, i: int, cam: np.ndarray) -> float:
+        """Visible fraction of object i: over an open box's rim from the camera's height (the
+        sight line grazing the near wall), else 0.7 inside a container, 1 in the open."""
+        if not self.inside[i]:
+            return 1.0
+        rim, w = self.rim[i]
+        if not np.isfinite(rim):
+            return 0.7
+        z0 = self.centre[i, 2] - self.sizes[i, 2] / 2
+        z1 = z0 + self.sizes[i, 2]
+        d = float(np.linalg.norm(self.centre[i, :2] - cam[:2]))
+        slope = max(cam[2] - rim, 1e-3) / max(d - w, 1e-3)
+        lowest = rim - slope * w  # the lowest point of the object over the rim
+        # + 0.2: the top face, seen from above (matches the pybullet mask within ~0.15)
+        return float(np.clip(0.2 + (z1 - lowest) / max(z1 - z0, 1e-6), 0.0, 1.0))
 
     def robot_pose(self) -> tuple[float, float, float]:
         return self.pose
@@ -121,7 +146,7 @@ class GeometricSearchEnv:
                     continue
                 info = self.catalog.get(self.cls[i])
                 pixels = int((u1 - u0) * (v1 - v0) * (0.45 if info.shape in ("table", "desk") else 0.8))
-                visible = 0.7 if self.inside[i] else 1.0
+                visible = self._visible_share(i, cam)
                 vis.append(VisibleObject(self.ids[i], self.cls[i], info.size_class, (u0, v0, u1, v1),
                                          pixels, visible, float(d_all[i])))
         dets = self.detector.sample(vis, self.intr)
@@ -169,6 +194,9 @@ class SimSearchEnv:
         self.detector = Detector(DetectorConfig(), catalog, seed)
         self.grid = OccupancyGrid.from_world(world)
         self.path_m = 0.0
+        # the search posture: torso up, so the head camera looks down into open boxes
+        world.robot.reset_joints({"torso_lift_joint": SEARCH_TORSO})
+        world.clock.advance(SEARCH_TORSO / TORSO_SPEED, "torso")
 
     @property
     def t(self) -> float:
