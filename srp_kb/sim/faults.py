@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pybullet as p
+from shapely.geometry import Point
 
 from srp_kb.scene.geometry import footprint
 
@@ -61,17 +62,27 @@ def knock_off(world: World) -> str | None:
     pool = clear or victims
     victim = pool[int(world.rng.integers(len(pool)))]
     tray = graph.supporter[victim]
-    # push towards the nearest edge of the tray (in the tray's frame)
+    # push off the tray over a rim with table beyond it (a knocked object lands beside the tray,
+    # not on the floor), the one nearest the robot among those, so that it stays within reach
     tx, ty, _, _, _, tyaw = world.pose_of(tray)
     ox, oy = world.pose_of(victim)[:2]
     c, s_ = math.cos(tyaw), math.sin(tyaw)
-    lx, ly = c * (ox - tx) + s_ * (oy - ty), -s_ * (ox - tx) + c * (oy - ty)
     hx, hy = world.sizes[tray][0] / 2, world.sizes[tray][1] / 2
-    if hx - abs(lx) < hy - abs(ly):
-        local = (math.copysign(1.0, lx or 1.0), 0.0)
-    else:
-        local = (0.0, math.copysign(1.0, ly or 1.0))
-    d = np.array([c * local[0] - s_ * local[1], s_ * local[0] + c * local[1]])
+    under = graph.supporter.get(tray)
+    land = footprint(world.pose_of(under), world.sizes[under]) if under in world.bodies else None
+    reach = 0.5 * max(world.sizes[victim][:2]) + 0.06
+    best, d = -math.inf, np.array([1.0, 0.0])
+    robot = np.asarray(world.robot.base_pose()[:2], dtype=float)
+    for local in ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)):
+        w = np.array([c * local[0] - s_ * local[1], s_ * local[0] + c * local[1]])
+        edge = hx if local[0] else hy
+        centre = np.array([tx, ty]) + w * (edge + reach)
+        margin = -1.0 if land is None else land.exterior.distance(Point(*centre)) * (
+            1.0 if land.contains(Point(*centre)) else -1.0)
+        # on the table with room to spare first, then the nearest to the robot
+        score = (10.0 if margin > 0.05 else margin) - float(np.linalg.norm(centre - robot))
+        if score > best:
+            best, d = score, w
     cid = world.client.id
     uid = world.bodies[victim]
     tray_fp = footprint(world.pose_of(tray), world.sizes[tray])
@@ -81,6 +92,7 @@ def knock_off(world: World) -> str | None:
     for _ in range(PUSH_STEPS):
         world.step(1)
         if not footprint(world.pose_of(victim), world.sizes[victim]).intersects(tray_fp):
+            p.resetBaseVelocity(uid, [0, 0, 0], [0, 0, 0], physicsClientId=cid)  # clear of it: stop
             break
         v = p.getBaseVelocity(uid, physicsClientId=cid)[0]
         p.resetBaseVelocity(uid, [PUSH_SPEED * d[0], PUSH_SPEED * d[1], v[2]], [0, 0, 0], physicsClientId=cid)

@@ -260,7 +260,8 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
 
 def _retreat(world: World, quat: np.ndarray, z_to: float, slip: bool = False, min_rise: float = 0.05) -> bool:
     """Move the gripper straight up to height ``z_to`` (the highest reachable of ``z_to`` and
-    lower, at least ``min_rise``); with ``slip`` the grasp is lost halfway."""
+    lower, at least ``min_rise``); with ``slip`` the grasp gives way as the lift starts (after
+    the first waypoint, a few centimetres up, as a real slipping grasp does)."""
     start, _ = world.robot.link_pose("gripper_link")
     cur = world.robot.joint_positions(CHAIN)
     path = None
@@ -270,8 +271,8 @@ def _retreat(world: World, quat: np.ndarray, z_to: float, slip: bool = False, mi
             break
     if path is None:
         return False
-    if slip and world.held is not None:  # the injected fault: the grasp gives way halfway up
-        half = len(path) // 2
+    if slip and world.held is not None:  # the injected fault: the grasp gives way
+        half = 1
         if not move_path(world, path[: max(half, 1)])[0]:
             return False
         _detach(world)
