@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from models.render import euler_to_matrix
+
 
 @dataclass(frozen=True)
 class CameraView:
@@ -51,17 +53,12 @@ class CameraView:
 
 
 def rotation_matrices(rpy: Tensor) -> Tensor:
-    """Extrinsic XYZ Euler angles to rotation matrices, ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+    """Extrinsic XYZ Euler angles to rotation matrices (the renderer's :func:`euler_to_matrix`).
 
     :param Tensor rpy: shape [..., 3]
     :returns: shape [..., 3, 3]
     """
-    r, p, y = rpy.unbind(-1)
-    cr, sr, cp, sp, cy, sy = r.cos(), r.sin(), p.cos(), p.sin(), y.cos(), y.sin()
-    row0 = torch.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1)
-    row1 = torch.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1)
-    row2 = torch.stack([-sp, cp * sr, cp * cr], -1)
-    return torch.stack([row0, row1, row2], -2)
+    return euler_to_matrix(rpy)
 
 
 _UNIT_CORNERS = torch.tensor(
