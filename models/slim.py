@@ -26,6 +26,7 @@ import torch
 
 from models.gop import R_CONTAIN, R_DISJOINT, R_IN, R_ON, R_PROX, R_SUPPORT
 from models.search_map import SearchMap
+from models.search_views import visible_pairs
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,9 @@ class SlimConfig:
     #: location, and its particles would only imprint sampling noise that the objects then
     #: reinforce in each other until all of them clump at one random spot
     localised_spread: float = 1.0
+    #: weight reinvigorated particles by the negative information of the past views that
+    #: covered them (P_FN / P_TN per view), so that fresh particles do not refill searched space
+    view_memory: bool = True
 
 
 @dataclass(frozen=True)
@@ -139,6 +143,8 @@ class SlimFilter:
         self._ctx_parts = self.particles.clone()  # the neighbours the current context was computed on
         self._ctx_w = self.weights.clone()
         self.anchored = torch.zeros(n, dtype=torch.bool)  # [N] seen (a detection) or given a prior
+        self._views: list[tuple[float, float, float]] = []  # past camera poses (x, y, yaw)
+        self._hfov = 0.0
         self._ctx_on = self.localised()  # [N] which neighbours that context used
         self._prior_done = False
 
@@ -372,6 +378,9 @@ class SlimFilter:
             index = slot.unsqueeze(-1).expand(n, k, 2)
             keep = self.pinned.reshape(n, 1, 1)
             parts = parts.scatter(1, index, torch.where(keep, torch.gather(parts, 1, index), fresh))
+            fresh_log = self._view_memory(fresh, slot)
+        else:
+            fresh_log = None
         # a detection with no particle near it also proposes particles inside it
         uniform = torch.full((n, m), 1.0 / m)
         pairs, match = self.associate(obs, parts, uniform)
@@ -394,12 +403,32 @@ class SlimFilter:
         ctx = self.context(parts, prev, prev_w, on) - self.context(parts, self._ctx_parts, self._ctx_w, self._ctx_on)
         self._ctx_parts, self._ctx_w, self._ctx_on = prev, prev_w, on
         logw = self.measurement(obs, parts, pairs, match).log() + ctx
+        if fresh_log is not None:
+            logw = logw + fresh_log
+        if obs.hfov > 0:
+            self._views.append((float(obs.cam_xy[0]), float(obs.cam_xy[1]), float(obs.cam_yaw)))
+            self._hfov = float(obs.hfov)
         # objects are inside rooms: a proposal that fell outside (a wall, outdoors) keeps no mass
         logw = logw + torch.where(self.map.room_of(parts) >= 0, 0.0, -20.0)
         logw = logw - logw.max(dim=1, keepdim=True).values
         w = logw.exp()
         self.particles = parts
         self.weights = w / w.sum(dim=1, keepdim=True)
+
+    def _view_memory(self, fresh: torch.Tensor, slot: torch.Tensor) -> torch.Tensor | None:
+        """log prod over past views of P_FN / P_TN at the fresh particles ``[N, k, 2]`` placed
+        at ``slot`` ``[N, k]`` -> ``[N, M]`` (0 elsewhere; for objects never detected: a past
+        detection would make that view's negative evidence wrong there)."""
+        if not self.config.view_memory or not self._views:
+            return None
+        n, k, _ = fresh.shape
+        cams = torch.tensor(self._views)  # [V, 3]
+        ranges = self.range.repeat_interleave(k)
+        seen = visible_pairs(self.map, cams[:, :2], cams[:, 2], self._hfov, fresh.reshape(-1, 2), ranges)
+        count = seen.sum(0).reshape(n, k).float()  # [N, k]: views that covered each fresh particle
+        count = torch.where((self.anchored | self.pinned).unsqueeze(1), torch.zeros_like(count), count)
+        log_ratio = math.log(self.config.p_fn / self.config.p_tn)
+        return torch.zeros(n, self.config.num_particles).scatter(1, slot, count * log_ratio)
 
     def apply_prior(self) -> None:
         """Weight the initial particles by the context of eq. 5.3 (the prior from B(R_ij)).
