@@ -62,8 +62,8 @@ def knock_off(world: World) -> str | None:
     pool = clear or victims
     victim = pool[int(world.rng.integers(len(pool)))]
     tray = graph.supporter[victim]
-    # push off the tray over its nearest rim among those with table beyond them (a knocked
-    # object lands beside the tray, not on the floor)
+    # push off the tray over a near rim with table beyond it (a knocked object lands beside the
+    # tray, not on the floor, and within the arm's reach)
     tx, ty, _, _, _, tyaw = world.pose_of(tray)
     ox, oy = world.pose_of(victim)[:2]
     c, s_ = math.cos(tyaw), math.sin(tyaw)
@@ -73,6 +73,7 @@ def knock_off(world: World) -> str | None:
     reach = 0.5 * max(world.sizes[victim][:2]) + 0.06
     best, d = -math.inf, np.array([1.0, 0.0])
     lx, ly = c * (ox - tx) + s_ * (oy - ty), -s_ * (ox - tx) + c * (oy - ty)
+    robot = np.asarray(world.robot.base_pose()[:2], dtype=float)
     for local in ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)):
         w = np.array([c * local[0] - s_ * local[1], s_ * local[0] + c * local[1]])
         edge = hx if local[0] else hy
@@ -80,8 +81,9 @@ def knock_off(world: World) -> str | None:
         margin = -1.0 if land is None else land.exterior.distance(Point(*centre)) * (
             1.0 if land.contains(Point(*centre)) else -1.0)
         to_rim = (hx - local[0] * lx) if local[0] else (hy - local[1] * ly)
-        # on the table with room to spare first, then the shortest way over the rim
-        score = (10.0 if margin > 0.05 else margin) - to_rim
+        # on the table with room to spare first, then a short way over the rim that lands
+        # near the robot (within the arm's reach)
+        score = (10.0 if margin > 0.05 else margin) - to_rim - float(np.linalg.norm(centre - robot))
         if score > best:
             best, d = score, w
     cid = world.client.id
