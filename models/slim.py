@@ -184,11 +184,12 @@ class SlimFilter:
         self.weights[index] = 1.0 / m
         self.anchored[index] = True
 
-    def _sample_related(self, k: int) -> torch.Tensor:
+    def _sample_related(self, k: int, on: torch.Tensor | None = None) -> torch.Tensor:
         """``k`` points per object ``[N, k, 2]`` near related objects: j ~ co-occurrence, r ~ B(R_ij)."""
         n = len(self.objects)
         obj = torch.arange(n).repeat_interleave(k)
-        co = (self.cooccur * (self.edges & self.localised().unsqueeze(0)))[obj]  # [K, N]
+        on = self.localised() if on is None else on
+        co = (self.cooccur * (self.edges & on.unsqueeze(0)))[obj]  # [K, N]
         has = co.sum(1) > 0
         co = torch.where(has.unsqueeze(1), co, torch.ones_like(co))
         j = torch.multinomial(co, 1, generator=self.gen).squeeze(1)
@@ -320,27 +321,34 @@ class SlimFilter:
         :param prev: shape ``[N, M, 2]``, o_{t-1}^j(l); ``prev_w`` ``[N, M]`` their weights
         :param on: shape ``[N]``, the neighbours j that lend context (default: all)
         """
-        n, m, _ = particles.shape
-        out = torch.zeros(n, m)
         ei, ej = self._edge_i, self._edge_j
         if on is not None:
             keep = on[ej]
             ei, ej = ei[keep], ej[keep]
+        return self._context_edges(particles, prev, prev_w, ei, ej, torch.ones(ei.shape[0]))
+
+    def _context_edges(self, particles: torch.Tensor, prev: torch.Tensor, prev_w: torch.Tensor,
+                       ei: torch.Tensor, ej: torch.Tensor, sign: torch.Tensor) -> torch.Tensor:
+        """sum over edges (i, j) of sign * log phi_c(o_i | o_j) -> ``[N, M]``; j indexes ``prev``
+        (whose objects are ``j mod N``: the object's sizes and B(R_ij))."""
+        n, m, _ = particles.shape
+        out = torch.zeros(n, m)
         if ei.numel() == 0:
             return out
         cfg = self.config
+        ej_obj = ej % n
         prev, prev_w = self._representatives(prev, prev_w)
         xi, yj = particles[ei], prev[ej]  # [E, M, 2], [E, C, 2]
         dx = (xi[..., 0].unsqueeze(2) - yj[..., 0].unsqueeze(1)).abs()  # [E, M, C]
         dy = (xi[..., 1].unsqueeze(2) - yj[..., 1].unsqueeze(1)).abs()
-        hj = self.half[ej] + cfg.footprint_margin  # [E, 2]
+        hj = self.half[ej_obj] + cfg.footprint_margin  # [E, 2]
         hi = self.half[ei] + cfg.footprint_margin
         in_j = (dx <= hj[:, 0, None, None]) & (dy <= hj[:, 1, None, None])  # o_i on / in o_j
         in_i = (dx <= hi[:, 0, None, None]) & (dy <= hi[:, 1, None, None])  # o_j on / in o_i
-        sig = cfg.proximity_sigma + 0.5 * (self.half[ei].mean(1) + self.half[ej].mean(1))
+        sig = cfg.proximity_sigma + 0.5 * (self.half[ei].mean(1) + self.half[ej_obj].mean(1))
         s2 = (sig**2).reshape(-1, 1, 1)
         prox = torch.exp(-(dx * dx + dy * dy) / (2 * s2))
-        b = self.relations[ei, ej]  # [E, 6]
+        b = self.relations[ei, ej_obj]  # [E, 6]
         # densities: uniform on a footprint (1 / area), a 2-D Gaussian, uniform over the map
         c_in = (b[:, R_IN] + b[:, R_ON]) / (4 * hj[:, 0] * hj[:, 1])
         c_con = (b[:, R_CONTAIN] + b[:, R_SUPPORT]) / (4 * hi[:, 0] * hi[:, 1])
@@ -349,7 +357,19 @@ class SlimFilter:
                   + prox * c_prox[:, None, None])  # [E, M, C]
         phi = torch.bmm(kernel, prev_w[ej].unsqueeze(-1)).squeeze(-1)  # [E, M]
         phi = phi + (b[:, R_DISJOINT] / self._area).unsqueeze(1)
-        return out.index_add_(0, ei, phi.clamp_min(1e-9).log())
+        return out.index_add_(0, ei, phi.clamp_min(1e-9).log() * sign.unsqueeze(1))
+
+    def context_change(self, parts: torch.Tensor, prev: torch.Tensor, prev_w: torch.Tensor,
+                       on: torch.Tensor) -> torch.Tensor:
+        """``context(parts, prev) - context(parts, last)`` ``[N, M]`` in one batched pass (the
+        neighbours now and when the context was last applied, stacked as 2N neighbours)."""
+        n = parts.shape[0]
+        both = torch.cat([prev, self._ctx_parts]), torch.cat([prev_w, self._ctx_w])
+        keep_now, keep_then = on[self._edge_j], self._ctx_on[self._edge_j]
+        ei = torch.cat([self._edge_i[keep_now], self._edge_i[keep_then]])
+        ej = torch.cat([self._edge_j[keep_now], self._edge_j[keep_then] + n])
+        sign = torch.cat([torch.ones(int(keep_now.sum())), -torch.ones(int(keep_then.sum()))])
+        return self._context_edges(parts, *both, ei, ej, sign)
 
     # ----------------------------------------------------------------- Algorithm 2
     def step(self, obs: SlimObservation) -> None:
@@ -359,6 +379,7 @@ class SlimFilter:
         if not self._prior_done:
             self.apply_prior()
         prev, prev_w = self.particles, self.weights
+        on = self.localised(prev, prev_w)  # the neighbours that lend context this step
         # 1. systematic resampling, all objects at once
         cdf = torch.cumsum(prev_w, dim=1)
         cdf = cdf / cdf[:, -1:]
@@ -373,7 +394,7 @@ class SlimFilter:
         k = int(round(cfg.reinvigorate * m))
         if k > 0:
             n_rel = int(round(cfg.reinvigorate_related * k))
-            fresh = torch.cat([self._sample_related(n_rel), self._sample_rooms(k - n_rel)], dim=1)
+            fresh = torch.cat([self._sample_related(n_rel, on), self._sample_rooms(k - n_rel)], dim=1)
             slot = torch.argsort(torch.rand(n, m, generator=self.gen), dim=1)[:, :k]
             index = slot.unsqueeze(-1).expand(n, k, 2)
             keep = self.pinned.reshape(n, 1, 1)
@@ -399,8 +420,7 @@ class SlimFilter:
                 match = None  # particles moved: match again
         # 5-6. weights: measurement times context; the context enters as the change of the
         # neighbours' belief since the last step, so a prior is not re-counted at every step
-        on = self.localised(prev, prev_w)
-        ctx = self.context(parts, prev, prev_w, on) - self.context(parts, self._ctx_parts, self._ctx_w, self._ctx_on)
+        ctx = self.context_change(parts, prev, prev_w, on)
         self._ctx_parts, self._ctx_w, self._ctx_on = prev, prev_w, on
         logw = self.measurement(obs, parts, pairs, match).log() + ctx
         if fresh_log is not None:

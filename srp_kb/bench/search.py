@@ -171,10 +171,10 @@ def belief_rate(steps: int = 200) -> float:
     obs = SlimObservation((6.5, 1.5), 1.57, math.radians(60), (SeenDetection("Sofa", 1.4, 1.7, 3.9),))
     for _ in range(5):
         filt.step(obs)
-    tic = time.perf_counter()
+    tic = time.process_time()  # CPU time: the machine is shared, wall time would measure the others
     for _ in range(steps):
         filt.step(obs)
-    return steps / (time.perf_counter() - tic)
+    return steps / max(time.process_time() - tic, 1e-9)
 
 
 def run(options: BenchOptions, progress: Progress) -> BenchResult:
@@ -236,9 +236,9 @@ def _run(options: BenchOptions, progress: Progress) -> BenchResult:
     progress("belief update rate", 0, 1)
     rate = belief_rate(100 if options.quick else 300)
     rows.append({"experiment": "speed", "target": "-", "method": "belief update (5 objects x 100 particles)",
-                 "value": round(rate, 1), "unit": "updates/s", "target_value": ">= 500"})
+                 "value": round(rate, 1), "unit": "updates/s (CPU time)", "target_value": ">= 500"})
     rows.append({"experiment": "speed", "target": "-", "method": "view selection",
-                 "value": round(float(np.mean(select)), 1), "unit": "ms (mean)",
+                 "value": round(float(np.mean(select)), 1), "unit": "ms CPU (mean)",
                  "p95": round(float(np.percentile(select, 95)), 1), "target_value": "<= 50"})
     plots = _plots(options.out_dir, table51, fam_rows)
     notes = _notes(table51, fam_rows, rate, select)
@@ -260,7 +260,8 @@ def _notes(table51: dict, fam_rows: list[dict], rate: float, select: list[float]
         notes.append(f"{t}: GOP-informed {g['time_all_s']} s vs uninformed {u['time_all_s']} s "
                      f"-> {'faster' if g['time_all_s'] < u['time_all_s'] else 'NOT faster'}")
     notes.append(f"belief update {rate:.0f}/s (target >= 500); view selection mean {np.mean(select):.0f} ms, "
-                 f"p95 {np.percentile(select, 95):.0f} ms (target <= 50)")
+                 f"p95 {np.percentile(select, 95):.0f} ms (target <= 50); both in CPU time (time.process_time, "
+                 "one torch thread): the machine is shared, wall time would also count the others' load")
     return notes
 
 

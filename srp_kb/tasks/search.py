@@ -158,10 +158,10 @@ def find_in(
     stop = "timeout"
     while env.t - t0 < budget_s and (max_views is None or len(trace) < max_views):
         x, y, _ = env.robot_pose()
-        tic = time.perf_counter()
+        tic = time.process_time()  # CPU time (a shared machine)
         field_ = setup.map.distance_field((x, y))
         choice = select_view(setup, filt, strategy, field_, cfg)
-        select_ms.append((time.perf_counter() - tic) * 1000)
+        select_ms.append((time.process_time() - tic) * 1000)
         if choice is None:
             stop = "no-view"
             break
