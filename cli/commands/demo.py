@@ -23,7 +23,10 @@ STAGES = {"teach": "1/3 teach the breakfast tray", "do": "2/3 set it up from ano
 
 def demo(
     ctx: typer.Context,
-    oracle: Annotated[bool, typer.Option("--oracle", help="Ground-truth perception instead of DIGEST.")] = False,
+    oracle: Annotated[bool, typer.Option("--oracle", help="Teach from ground truth instead of DIGEST.")] = False,
+    digest_do: Annotated[
+        bool, typer.Option("--digest-do", help="Also track with DIGEST while doing (slow on a CPU).")
+    ] = False,
 ) -> None:
     """The headline run: teach a tray goal, do it from another start, find the coke."""
     from srp_kb.tasks.demo import run_demo
@@ -45,7 +48,7 @@ def demo(
                 if not st.json:
                     bar.console.print(f"  [dim]{stage}[/dim] {line}", markup=True, highlight=False)
 
-            result = run_demo(kb, runs_dir(), seed=st.seed, oracle=oracle, log=log)
+            result = run_demo(kb, runs_dir(), seed=st.seed, oracle=oracle, log=log, do_oracle=not digest_do)
             for t in tasks.values():
                 bar.update(t, total=1, completed=1)
     finally:
@@ -60,7 +63,7 @@ def demo(
         table.add_row("teach", f"task '{te['task']}': {len(te['goal'])} goal relations ({te['perception']})",
                       f"{result.seconds.get('teach', 0):.0f}")
         table.add_row("do", f"{'success' if do['success'] else 'FAILED'}: {do['executed']} actions, "
-                      f"{do['replans']} replans, {do['sim_time_s']:.0f} s robot time",
+                      f"{do['replans']} replans, {do['sim_time_s']:.0f} s robot time ({do['perception']})",
                       f"{result.seconds.get('do', 0):.0f}")
         table.add_row("find", (f"found {fi['object_id']}" if fi["found"] else "not found") +
                       f" after {fi['views']} views, {fi['search_time_s']:.0f} s, {fi['path_m']:.1f} m (SPL {fi['spl']:.2f})",

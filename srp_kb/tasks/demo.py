@@ -111,7 +111,10 @@ def _search_picture(kb: KnowledgeBase, world_path: Path, found: Any, seed: int, 
 
 
 def run_demo(kb: KnowledgeBase, out_dir: Path, seed: int = 0, oracle: bool = False,
-             log: Log = lambda stage, line: None) -> DemoResult:
+             log: Log = lambda stage, line: None, do_oracle: bool = True) -> DemoResult:
+    """Teach perceives the goal with the head camera and DIGEST (``oracle``: ground truth);
+    the closed-loop ``do`` tracks the objects with ground truth unless ``do_oracle`` is False
+    (DIGEST after every action costs minutes on a 2-core CPU)."""
     from srp_kb.tasks.search import find
     from srp_kb.tasks.srp import do, teach
 
@@ -123,7 +126,7 @@ def run_demo(kb: KnowledgeBase, out_dir: Path, seed: int = 0, oracle: bool = Fal
     res.pictures.append(_graph_picture(kb, out_dir / "demo_scene_graph.png"))
     res.seconds["teach"] = round(time.perf_counter() - t, 1)
     t = time.perf_counter()
-    res.do = do(kb, TASK, start, oracle=oracle, seed=seed, log=lambda line: log("do", line))
+    res.do = do(kb, TASK, start, oracle=oracle or do_oracle, seed=seed, log=lambda line: log("do", line))
     res.seconds["do"] = round(time.perf_counter() - t, 1)
     t = time.perf_counter()
     res.memories = remember_visits(kb, world, seed)
