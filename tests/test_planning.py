@@ -86,6 +86,8 @@ def test_time_limit_is_kept() -> None:
     result = solve(problem, "bfs", timeout=1.0)
     assert result.status == "timeout" and result.time_s < 5
     assert result.to_json()["status"] == "unsolvable" and result.to_json()["proven"] is False
+    assert isinstance(result.reason, str) and "time limit" in result.reason
+    assert isinstance(result.cpu_s, float)
 
 
 def test_written_pddl_is_solved_by_an_independent_reader(tmp_path) -> None:

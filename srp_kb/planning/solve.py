@@ -239,10 +239,10 @@ def solve(
         # up-pyperplan reports every failed search as incomplete (it compares the search
         # function with names); our pyperplan searches (wastar, astar, bfs) are complete
         proven = status == "UNSOLVABLE_PROVEN" or engine.startswith("pyperplan")
-        return PlanResult("unsolvable" if proven else "timeout", used, [], elapsed, timeout,
-                          "no plan exists" if proven else "the search gave up without proof", cpu)
+        return PlanResult("unsolvable" if proven else "timeout", used, [], elapsed, timeout, cpu_s=cpu,
+                          reason="no plan exists" if proven else "the search gave up without proof")
     if status == "TIMEOUT" or elapsed >= timeout:
-        return PlanResult("timeout", used, [], elapsed, timeout, f"time limit of {timeout:g} s reached", cpu)
+        return PlanResult("timeout", used, [], elapsed, timeout, cpu_s=cpu, reason=f"time limit of {timeout:g} s reached")
     raise PlanningError(f"planner {used} failed ({status}): {err or 'no detail'}")
 
 
