@@ -80,29 +80,18 @@ def remember_visits(kb: KnowledgeBase, world_path: Path, seed: int) -> dict[str,
     return {"visits": PAST_VISITS, "observations": len(obs), "note": "simulated past visits (bench memories)"}
 
 
-def _search_picture(kb: KnowledgeBase, world_path: Path, found: Any, seed: int, out: Path) -> Path:
-    """The belief particles the search started from, over the floor map, with the path taken."""
-    import torch
-
-    from models.slim import SlimObservation
-    from srp_kb.scene.catalog import get_catalog
+def _search_picture(world_path: Path, found: Any, seed: int, out: Path) -> Path:
+    """The target's belief particles when the search ended, over the floor map, with the path
+    the robot took (seed figures 5.3 and 5.7)."""
     from srp_kb.scene.graph import states_of
     from srp_kb.scene.loader import load_scene, resolve_placements
     from srp_kb.tasks.pictures import draw_search
-    from srp_kb.tasks.search_setup import make_filter, prepare
 
-    scene = load_scene(world_path)
-    world_scene = resolve_placements(scene, np.random.default_rng(seed))
-    setup = prepare(world_scene, get_catalog(), found.target, found.strategy, kb)
-    torch.manual_seed(seed)
-    filt = make_filter(setup, found.strategy, found.prior, seed)
-    for _ in range(3):
-        filt.step(SlimObservation((0.0, 0.0), 0.0, 0.0, ()))
-    parts = filt.particles[0].numpy()
-    w = filt.weights[0].numpy()
+    world_scene = resolve_placements(load_scene(world_path), np.random.default_rng(seed))
+    parts, w = found.belief
     robot = world_scene.robot or (0.0, 0.0, 0.0)
     path = [tuple(robot[:2])] + [(x, y) for x, y, _ in found.trace]
-    found_xy = setup.truth.get(found.object_id) if found.object_id else None
+    found_xy = next((tuple(o.pose[:2]) for o in world_scene.objects if o.id == found.object_id), None)
     verdict = f"found {found.object_id}" if found.found else "not found"
     title = (f"find the {found.target.lower()} ({found.strategy.upper()}, {found.prior} prior): {verdict}, "
              f"{found.views} views, {found.search_time_s:.0f} s, {found.path_m:.1f} m")
@@ -133,7 +122,7 @@ def run_demo(kb: KnowledgeBase, out_dir: Path, seed: int = 0, oracle: bool = Fal
     log("find", f"memories: {res.memories['note']} ({res.memories['observations']} observations)")
     found = find(kb, _load(world), "Coke", strategy="ihs", prior="unknown", seed=seed)
     res.find = found.to_json()
-    res.pictures.append(_search_picture(kb, world, found, seed, out_dir / "demo_search.png"))
+    res.pictures.append(_search_picture(world, found, seed, out_dir / "demo_search.png"))
     res.seconds["find"] = round(time.perf_counter() - t, 1)
     return res
 

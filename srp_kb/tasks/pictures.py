@@ -97,7 +97,7 @@ def draw_search(scene, states, robot_pose, particles, weights, path, target: str
     cloud = np.column_stack([particles, weights])
     for ax in (top, zoom):
         draw_top_down(ax, scene, states, robot_pose=robot_pose, particles={target: cloud}, path=path,
-                      title=title if ax is top else "enlarged: 90% of the belief the search started from",
+                      title=title if ax is top else "enlarged: 90% of the belief when the search ended",
                       label_objects=ax is zoom)
         if found_xy is not None:
             ax.plot(*found_xy, marker="X", markersize=12, color="#2ca02c", zorder=9, linestyle="none")

@@ -72,13 +72,17 @@ class FindResult:
     env: str = "sim"
     #: why the loop ended: found | timeout | converged | no-view | unreachable
     stop: str = "timeout"
+    #: the target's belief when the loop ended: particles [M, 2] and weights [M] (for pictures)
+    belief: tuple[Any, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
-        out = asdict(self)
-        out.pop("trace")
-        out.pop("select_ms")
-        out.pop("env")
-        out.pop("stop")
+        belief, self.belief = self.belief, None
+        try:
+            out = asdict(self)
+        finally:
+            self.belief = belief
+        for key in ("trace", "select_ms", "env", "stop", "belief"):
+            out.pop(key)
         return out
 
 
@@ -192,8 +196,9 @@ def find_in(
         best = oracle_path(setup, (start[0], start[1]), object_id)
         if math.isfinite(best):
             spl = best / max(env.path_m, best, 1e-9) if best > 0 else 1.0
+    belief = (filt.particles[0].detach().cpu().numpy().copy(), filt.weights[0].detach().cpu().numpy().copy())
     return FindResult(setup.target_cls, found, object_id, len(trace), round(elapsed, 2), round(env.path_m, 2),
-                      strategy, prior, seed, round(spl, 3), trace, select_ms, stop=stop)
+                      strategy, prior, seed, round(spl, 3), trace, select_ms, stop=stop, belief=belief)
 
 
 def _spread(filt: Any) -> float:
