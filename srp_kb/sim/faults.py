@@ -11,7 +11,7 @@ import numpy as np
 import pybullet as p
 from shapely.geometry import Point
 
-from srp_kb.scene.geometry import footprint
+from srp_kb.scene.geometry import footprint, z_range
 
 if TYPE_CHECKING:
     from srp_kb.sim.world import World
@@ -32,7 +32,7 @@ class FaultInjection:
 
 
 #: push speed (m/s) and its upward part, enough to clear a tray rim and land beside the tray
-PUSH_SPEED = 0.8
+PUSH_SPEED = 1.2
 PUSH_UP = 1.0
 PUSH_STEPS = 240
 
@@ -89,16 +89,21 @@ def knock_off(world: World) -> str | None:
     cid = world.client.id
     uid = world.bodies[victim]
     tray_fp = footprint(world.pose_of(tray), world.sizes[tray])
-    # a hop over the rim, then a sustained sideways shove until it is clear of the tray
-    v = p.getBaseVelocity(uid, physicsClientId=cid)[0]
-    p.resetBaseVelocity(uid, [PUSH_SPEED * d[0], PUSH_SPEED * d[1], PUSH_UP], [0, 0, 0], physicsClientId=cid)
+    # a hop straight up until it clears the rim, then a sustained sideways shove (no spin) until
+    # it is clear of the tray; then it is let go where it is
+    rim = z_range(world.pose_of(tray), world.sizes[tray])[1] + 0.01
+    for _ in range(PUSH_STEPS // 4):
+        if z_range(world.pose_of(victim), world.sizes[victim])[0] > rim:
+            break
+        p.resetBaseVelocity(uid, [0, 0, PUSH_UP], [0, 0, 0], physicsClientId=cid)
+        world.step(1)
     for _ in range(PUSH_STEPS):
+        v = p.getBaseVelocity(uid, physicsClientId=cid)[0]
+        p.resetBaseVelocity(uid, [PUSH_SPEED * d[0], PUSH_SPEED * d[1], v[2]], [0, 0, 0], physicsClientId=cid)
         world.step(1)
         if not footprint(world.pose_of(victim), world.sizes[victim]).intersects(tray_fp):
             p.resetBaseVelocity(uid, [0, 0, 0], [0, 0, 0], physicsClientId=cid)  # clear of it: stop
             break
-        v = p.getBaseVelocity(uid, physicsClientId=cid)[0]
-        p.resetBaseVelocity(uid, [PUSH_SPEED * d[0], PUSH_SPEED * d[1], v[2]], [0, 0, 0], physicsClientId=cid)
     world.settle()
     return victim
 
