@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -57,7 +59,5 @@ def test_unknown_word_suggests(cli) -> None:
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.text(max_size=400))
 def test_any_text_parses_or_is_input_error(text: str) -> None:
-    try:
+    with contextlib.suppress(InputError):
         parse_request(text)
-    except InputError:
-        pass

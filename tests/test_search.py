@@ -84,14 +84,16 @@ def test_cli_find_unknown_object_and_strategy(cli, small_world: Path) -> None:
 
 def test_where_ranks_the_likely_places(small_world: Path) -> None:
     from srp_kb.scene import load_scene
-    from srp_kb.tasks.search import where, where_text
+    from srp_kb.tasks.search import where
 
     scene = load_scene(small_world)
     answers = where(None, scene, "cup")
     assert answers and all(0 <= p <= 1 for *_, p in answers)
     assert answers == sorted(answers, key=lambda a: -a[2])
     assert {a[1] for a in answers} <= {"table", "sofa"}
-    assert where_text(scene, "Cup", answers).startswith("The Cup is most likely")
+    from cli.nl.replies import describe_places, landmark_phrases
+
+    assert describe_places("Cup", answers, landmark_phrases(scene)).startswith("The cup is most likely")
     with pytest.raises(UnknownNameError):
         where(None, scene, "cupp")
 

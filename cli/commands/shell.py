@@ -14,7 +14,7 @@ from typing import Annotated
 import typer
 from platformdirs import user_data_dir
 
-from cli.nl.ground import AmbiguousReference, GroundedRequest
+from cli.nl.ground import GroundedRequest
 from cli.nl.session import Answer, Session
 from cli.output import console, error
 from cli.state import state
@@ -74,8 +74,8 @@ def _answer(session: Session, prompt, line: str) -> Answer:  # noqa: ANN001
     for _ in range(3):
         try:
             return session.act(request)
-        except (AmbiguousReference, AmbiguousObject) as amb:
-            said = getattr(amb, "cls", None) or amb.phrase
+        except AmbiguousObject as amb:
+            said = amb.cls
             choice = (_read(prompt, f"Which one: {', '.join(amb.candidates)}? ") or "").strip()
             if choice not in amb.candidates:
                 raise InputError(f"'{choice}' is none of {', '.join(amb.candidates)}; request dropped") from None

@@ -1,13 +1,13 @@
 """Grounding: the words of a parsed request to ontology classes (through the SKOS labels of
-ontology/srp.ttl), then to knowledge-base instances.
+ontology/srp.ttl). Classes go to scene instances in the tasks (``srp_kb.tasks.arrange``,
+whose ``AmbiguousObject`` names the candidates; the shell asks back).
 
 Tolerates articles, plurals and typos (rapidfuzz); an unknown word is an error naming the
-nearest valid names; an ambiguous instance reference names the candidates.
+nearest valid names.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import cache
 
@@ -23,18 +23,6 @@ _STOP = {
 }
 #: fuzzy matches below this rapidfuzz ratio are not accepted (they become suggestions)
 FUZZY_ACCEPT = 84.0
-
-
-class AmbiguousReference(InputError):
-    """'the cup' when the KB holds two cups; carries the candidate instance ids."""
-
-    def __init__(self, phrase: str, candidates: Sequence[str]) -> None:
-        self.phrase = phrase
-        self.candidates = list(candidates)
-        super().__init__(
-            f"'{phrase}' is ambiguous: it could be " + ", ".join(f"'{c}'" for c in candidates)
-            + "; name one of them"
-        )
 
 
 @dataclass(frozen=True)
@@ -122,19 +110,3 @@ def ground_request(parsed: ParsedRequest) -> GroundedRequest:
     elif parsed.intent == "explore":
         args["room"] = ground_class(s["room"], room=True)
     return GroundedRequest(parsed.intent, args)
-
-
-def ground_instance(cls: str, instances: Iterable[tuple[str, str]], phrase: str | None = None) -> str:
-    """The one instance id of class ``cls`` among ``(id, class)`` pairs.
-
-    Raises :class:`UnknownNameError` when there is none and :class:`AmbiguousReference`
-    when there are several.
-    """
-    pairs = list(instances)
-    ids = sorted(i for i, c in pairs if c == cls)
-    if len(ids) == 1:
-        return ids[0]
-    said = phrase or cls
-    if not ids:
-        raise UnknownNameError("object", said, [i for i, _ in pairs] + [c for _, c in pairs])
-    raise AmbiguousReference(said, ids)

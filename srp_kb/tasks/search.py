@@ -308,19 +308,4 @@ def where(
     return [(r, j, round(p / total, 3)) for r, j, p in cands[:top]]
 
 
-def where_text(scene: Scene, target_cls: str, answers: list[tuple[str, str, float]]) -> str:
-    """"The coke is most likely in box_1 (p = 0.62), otherwise on counter (0.21)."""
-    if not answers:
-        return f"I have no idea where the {target_cls} is."
-
-    def place(rel: str, lid: str) -> str:
-        sup = next((o.on or o.in_ for o in scene.objects if o.id == lid and (o.on or o.in_)), None)
-        tail = f" {'in' if any(o.id == lid and o.in_ for o in scene.objects) else 'on'} the {sup}" if sup else ""
-        return f"{rel} the {lid}{tail}"
-
-    head = f"The {target_cls} is most likely {place(*answers[0][:2])} (p = {answers[0][2]:.2f})"
-    rest = [f"{place(r, j)} ({p:.2f})" for r, j, p in answers[1:]]
-    return head + (", otherwise " + ", ".join(rest) if rest else "") + "."
-
-
 Progress = Callable[[str, int, int], None]
