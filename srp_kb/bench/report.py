@@ -31,22 +31,29 @@ def _fmt(value: Any) -> str:
 
 
 def _one_table(rows: list[dict[str, Any]]) -> str:
-    keys = list(rows[0])
+    keys: list[str] = []
+    for row in rows:
+        keys.extend(k for k in row if k not in keys)
     out = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     out += ["| " + " | ".join(_fmt(row.get(k, "")) for k in keys) + " |" for row in rows]
     return "\n".join(out) + "\n"
 
 
 def markdown_table(rows: list[dict[str, Any]]) -> str:
-    """Rows as markdown tables: one table per run of rows with the same columns."""
+    """Rows as markdown tables: consecutive rows of the same kind (same first column, at most two
+    columns more than the wider of them) share one table; a different kind of row starts a new one."""
     if not rows:
         return "(no rows)\n"
     groups: list[list[dict[str, Any]]] = []
+    group_keys: set[str] = set()
     for row in rows:
-        if groups and list(groups[-1][0]) == list(row):
+        if groups and next(iter(groups[-1][0])) == next(iter(row), None) and \
+                len(group_keys | set(row)) <= max(len(group_keys), len(row)) + 2:
             groups[-1].append(row)
+            group_keys |= set(row)
         else:
             groups.append([row])
+            group_keys = set(row)
     return "\n".join(_one_table(g) for g in groups)
 
 
