@@ -31,7 +31,7 @@ from srp_kb.sim.arm import (
 )
 from srp_kb.sim.faults import after_primitive, should_slip
 from srp_kb.sim.fetch import MAX_OPENING
-from srp_kb.sim.place_poses import PlaceConfig, sample_place_poses, yaw_options
+from srp_kb.sim.place_poses import Hand, PlaceConfig, sample_place_poses, yaw_options
 from srp_kb.sim.primitive import PrimitiveResult
 from srp_kb.sim.reach import reposition_base
 from srp_kb.sim.world import World
@@ -350,8 +350,10 @@ def _plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: G
     if relation == "in":  # release with the fingers above the rim: the object drops in
         rim = z_range(world.pose_of(target_id), world.sizes[target_id])[1]
         drop_rim = rim + 0.01 + FINGER_HANG - hang  # object bottom height that keeps fingers clear
+    closing = np.array(p.getMatrixFromQuaternion(rel_inv[1])).reshape(3, 3)[:, 1]  # fingers' axis, object frame
+    hand = Hand(float(rel_inv[0][0]), float(rel_inv[0][1]), math.atan2(closing[1], closing[0]))
     poses = sample_place_poses(world, obj_id, relation, target_id, yaw_options(world.pose_of(obj_id)[5]),
-                               place_config)
+                               place_config, hand)
     cur = robot.joint_positions(CHAIN)
     for pose in poses:
         bottom = pose[2] + drop

@@ -36,7 +36,22 @@ class PlaceConfig:
     #: kept free around the object for the opening fingers
     clearance: float = 0.02
     #: ... and beside objects taller than the placed one (palm and wrist tube, 0.063 / 0.052)
+    #: when the hand's place over the object is not known
     palm_clearance: float = 0.045
+    #: the palm box's horizontal half-extents (fetch.urdf gripper_link: 0.126 along the
+    #: fingers' closing axis, 0.080 across it) and the room kept around it
+    palm_half: tuple[float, float] = (0.063, 0.040)
+    palm_margin: float = 0.01
+
+
+@dataclass(frozen=True)
+class Hand:
+    """Where the hand holds the object, in the object's frame: the gripper's xy offset from
+    the footprint centre (m) and the angle of the fingers' closing axis (rad)."""
+
+    dx: float
+    dy: float
+    closing: float
 
 
 def _area_polygon(world: World, support_id: str, relation: str) -> tuple[Polygon, float]:
@@ -64,28 +79,38 @@ def _floor_polygon(world: World) -> Polygon:
 
 
 def _obstacles(world: World, obj_id: str, z0: float, z1: float, skip: set[str],
-               clearance: float, palm: float) -> list[Polygon]:
+               clearance: float, palm: float | None) -> tuple[list[Polygon], list[Polygon]]:
     """Footprints of objects reaching into the height band [z0, z1] (the held one excluded),
-    grown by ``clearance``, or by ``palm`` for those taller than the band (the palm and wrist
-    come down beside them)."""
-    out = []
+    grown by ``clearance``; and those of objects taller than the band, which the palm and
+    wrist come down beside. With ``palm`` (the hand's place is not known) the taller ones
+    are grown by ``palm`` and join the first list; else they are returned second, grown by
+    ``clearance`` only, to be tested against the palm's own footprint."""
+    low, tall = [], []
     for s in world.object_states():
         if s.id == obj_id or s.id in skip:
             continue
         b, t = z_range(s.pose, s.size)
         if t > z0 + 0.005 and b < z1:
-            out.append(footprint(s.pose, s.size).buffer(palm if t > z1 - 0.01 else clearance))
-    return out
+            fp = footprint(s.pose, s.size)
+            if t > z1 - 0.01:
+                tall.append(fp)
+                low.append(fp.buffer(palm if palm is not None else clearance))
+            else:
+                low.append(fp.buffer(clearance))
+    return low, (tall if palm is None else [])
 
 
 def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str, yaws: list[float],
-                       config: PlaceConfig | None = None) -> list[Pose6]:
+                       config: PlaceConfig | None = None, hand: Hand | None = None) -> list[Pose6]:
     """Up to ``config.samples`` poses (bottom-face centre, upright, one of ``yaws``) for ``obj_id``
     at which ``relation(obj_id, target_id)`` holds and no other object is in the way.
 
     Seed 3.5.3: the goal is the relations, not exact poses, so place poses are sampled to
     satisfy them. ``config.raw_draws`` candidates are drawn from ``world.rng`` and tested at
-    once (vectorised shapely); the area's centre comes first for ``on`` / ``in``.
+    once (vectorised shapely); the area's centre comes first for ``on`` / ``in``. With
+    ``hand`` (how the gripper holds the object) the palm's own footprint at each candidate
+    must clear the objects taller than the placed one; without it those are kept
+    ``config.palm_clearance`` from the whole object.
     """
     cfg = config or PlaceConfig()
     rng = world.rng
@@ -112,7 +137,8 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     while chain is not None and chain != "floor":
         skip.add(chain)
         chain = graph.supporter.get(chain)
-    obstacles = _obstacles(world, obj_id, z, z + size[2], skip, cfg.clearance, cfg.palm_clearance)
+    obstacles, tall = _obstacles(world, obj_id, z, z + size[2], skip, cfg.clearance,
+                                 None if hand is not None else cfg.palm_clearance)
     inner = region.buffer(-(cfg.in_margin if relation == "in" else cfg.margin))
     # on a plain surface the object may overhang a little (CONTRACT 2 needs overlap, not
     # containment); in a container or on a tray (rims) it must lie inside
@@ -146,6 +172,10 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         ok &= (gap >= cfg.near_gap[0]) & (gap <= cfg.near_gap[1]) & ~shapely.intersects(fps, anchor)
     for o in obstacles:
         ok &= ~shapely.intersects(fps, o)
+    if tall and hand is not None:
+        palms = _palm_footprints(xs, ys, np.asarray(yaws, dtype=float)[ks], hand, cfg)
+        for o in tall:
+            ok &= ~shapely.intersects(palms, o)
     keep = np.flatnonzero(ok)[: cfg.samples]
     return [(float(xs[i]), float(ys[i]), z, 0.0, 0.0, float(yaws[ks[i]])) for i in keep]
 
@@ -161,6 +191,20 @@ def _footprints(xs: np.ndarray, ys: np.ndarray, yaws: np.ndarray, hx: float, hy:
     px = xs[:, None] + c * local[None, :, 0] - s_ * local[None, :, 1]  # [N, 5]
     py = ys[:, None] + s_ * local[None, :, 0] + c * local[None, :, 1]
     return shapely.polygons(np.stack([px, py], axis=-1))
+
+
+def _palm_footprints(xs: np.ndarray, ys: np.ndarray, yaws: np.ndarray, hand: Hand,
+                     cfg: PlaceConfig) -> np.ndarray:
+    """The palm box's horizontal footprint [N] (grown by ``cfg.palm_margin``) when the object
+    is put at the N candidate poses, the hand holding it as ``hand`` says.
+
+    :param xs, ys, yaws: shape [N] candidate object centres and headings.
+    """
+    c, s_ = np.cos(yaws), np.sin(yaws)
+    hx_w = xs + c * hand.dx - s_ * hand.dy  # [N] palm centre in the world
+    hy_w = ys + s_ * hand.dx + c * hand.dy
+    return _footprints(hx_w, hy_w, yaws + hand.closing,
+                       cfg.palm_half[0] + cfg.palm_margin, cfg.palm_half[1] + cfg.palm_margin)
 
 
 def yaw_options(current_yaw: float) -> list[float]:
