@@ -119,3 +119,25 @@ def test_near_cycle_keeps_a_spanning_forest_and_prefers_what_is_asked() -> None:
     assert dropped == [("near", "b", "c")] and ("on", "a", "tray") in kept
     kept, dropped = _near_forest(goal, prefer=[("near", "b", "c")])
     assert ("near", "b", "c") in kept and len(dropped) == 1
+
+
+def test_a_placement_that_found_no_room_is_not_planned_again(tmp_path) -> None:
+    """breakfast_b after a replan: the bowl must move beside the plate, so the spoon leaves
+    it for a while; once putting the spoon on the (full) plate has failed, the plan puts it
+    elsewhere. A goal placement is never ruled out."""
+    start = [("on", "tray", "table"), ("on", "plate", "tray"), ("on", "cup", "plate"),
+             ("on", "bowl", "tray"), ("in", "spoon", "bowl")]
+    classes = {"table": "Table", "tray": "Tray", "plate": "Plate", "cup": "Cup", "bowl": "Bowl",
+               "spoon": "Spoon"}
+    goal = [("on", "plate", "tray"), ("on", "cup", "plate"), ("on", "bowl", "tray"), ("in", "spoon", "bowl"),
+            ("near", "bowl", "plate")]
+    for avoid in ([], [("spoon", "plate"), ("spoon", "tray"), ("cup", "plate")]):
+        problem = build_problem(start, goal, classes, classes, avoid_place=avoid)
+        result = solve(problem, "fast-downward-opt", timeout=20)
+        assert result.status == "solved"
+        places = {(a.args[0], a.args[1]) for a in result.plan if a.name in ("place_on", "place_in")}
+        assert not places & ({("spoon", "plate"), ("spoon", "tray")} if avoid else set())
+        assert unmet(apply_plan(start, problem.kinds, _steps(result.plan)), problem.goal) == []
+    dom, prob = write_pddl(build_problem(start, goal, classes, classes, avoid_place=[("spoon", "plate")]), tmp_path)
+    assert "(allowed ?" in dom.read_text() and "(allowed spoon plate)" not in prob.read_text()
+    assert "(allowed spoon tray)" in prob.read_text()

@@ -26,7 +26,9 @@ are expanded over the problem's objects as constants, so the domain is written p
 problem and stays STRIPS. Fluents: on, in, near (stored both ways), rests (supporter of
 either kind), unrests (its complement, for holders), clear, placed (not in the hand),
 holding, handempty; static: surface, container, movable, plain, holder, stackable, gate,
-load, wanted_near (the goal's near pairs, both ways).
+load, wanted_near (the goal's near pairs, both ways), allowed (only in a problem that rules
+out some placements: ``place_on`` / ``place_in`` of obj onto target need ``allowed(obj,
+target)``, set for every pair but those that failed for lack of room).
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ FLUENT_ARITY = {
     "on": 2, "in": 2, "near": 2, "rests": 2, "unrests": 2, "clear": 1, "placed": 1,
     "holding": 1, "handempty": 0, "surface": 1, "container": 1, "movable": 1,
     "stackable": 1, "gate": 2, "wanted_near": 2, "plain": 1, "holder": 1, "load": 2,
+    "allowed": 2,
 }
 
 
@@ -71,7 +74,7 @@ def make_fluents() -> dict[str, Fluent]:
 
 def add_domain(
     problem: Problem, objects: dict[str, Object], holders: Sequence[str], movable: Sequence[str],
-    relatable: Sequence[str],
+    relatable: Sequence[str], guard_places: bool = False,
 ) -> dict[str, Fluent]:
     """Add the fluents and actions to ``problem``.
 
@@ -81,7 +84,8 @@ def add_domain(
     use ``clear``); ``relatable`` the objects of the goal's near relations (expanded in
     pick's "leave every near relation" effect; place_near is only for the pairs marked
     ``wanted_near``). ``load(x, t)`` names x's load token: x itself for a holder, else
-    ``unbounded``, so that only holders' unrests facts change.
+    ``unbounded``, so that only holders' unrests facts change. With ``guard_places``,
+    place_on and place_in also need the static ``allowed(obj, target)``.
     """
     f = make_fluents()
     for fl in f.values():
@@ -135,6 +139,8 @@ def add_domain(
     place_on.add_precondition(f["clear"](g))
     put_down(place_on, o, s, t)
     place_on.add_effect(f["on"](o, s), True)
+    if guard_places:
+        place_on.add_precondition(f["allowed"](o, s))
 
     place_in = InstantaneousAction("place_in", obj=THING, container=THING, load=THING)
     o, c, t = place_in.parameters
@@ -142,6 +148,8 @@ def add_domain(
     place_in.add_precondition(f["container"](c))
     put_down(place_in, o, c, t)
     place_in.add_effect(f["in"](o, c), True)
+    if guard_places:
+        place_in.add_precondition(f["allowed"](o, c))
 
     place_near = InstantaneousAction("place_near", obj=THING, anchor=THING, support=THING, load=THING)
     o, a, s, t = place_near.parameters

@@ -133,7 +133,7 @@ def build_problem(
     goal_classes: Mapping[str, str], *, held: str | None = None,
     kinds: Mapping[str, Kind] | None = None, kind_of: Callable[[str], Kind] = catalog_kind,
     name: str = "srp_rearrange", prefer_near: Iterable[Sequence[str]] = (),
-    avoid_near: Iterable[tuple[str, str]] = (),
+    avoid_near: Iterable[tuple[str, str]] = (), avoid_place: Iterable[tuple[str, str]] = (),
 ) -> PlanningProblem:
     """The planning problem from a start scene graph to the goal relations.
 
@@ -143,7 +143,9 @@ def build_problem(
     movability per start object id (default: ``kind_of`` of its class); near goals in
     ``prefer_near`` (start ids) are kept first when near goals form a cycle; a direction
     ``(obj, anchor)`` in ``avoid_near`` (a place_near that failed) is not offered while
-    the other direction is.
+    the other direction is; a pair ``(obj, target)`` in ``avoid_place`` (a place_on /
+    place_in that found no room) is not offered again, unless the goal itself puts obj
+    on or in target.
     """
     start_rel = _index(getattr(start, "relations", start))
     goal_rel = _index(goal_relations)
@@ -188,7 +190,9 @@ def build_problem(
     movable = [n for n in names if kinds_all[n][1]]
     holders = [n for n in movable if kinds_all[n][0] != "object"]
     relatable = sorted({x for r, a, b in goal if r == "near" for x in (a, b)})
-    f = add_domain(problem, objs, holders, movable, relatable)
+    goal_puts = {(a, b) for r, a, b in goal if r in ("on", "in")}
+    blocked = {(a, b) for a, b in avoid_place if (a, b) not in goal_puts and a in kinds_all and b in kinds_all}
+    f = add_domain(problem, objs, holders, movable, relatable, guard_places=bool(blocked))
     set_init = problem.set_initial_value
     set_init(f["clear"](objs[UNBOUNDED]), True)
     rests_on = defaultdict(list)
@@ -220,6 +224,11 @@ def build_problem(
         for x in holders:
             if supporter.get(y) != x:
                 set_init(f["unrests"](objs[y], objs[x]), True)
+    if blocked:
+        for a in movable:
+            for b in names:
+                if b != a and (a, b) not in blocked:
+                    set_init(f["allowed"](objs[a], objs[b]), True)
     for r, a, b in start_rel:
         if r == "near" and a in relatable and b in relatable:
             set_init(f["near"](objs[a], objs[b]), True)
