@@ -57,6 +57,12 @@ class SlimConfig:
     #: weight reinvigorated particles by the negative information of the past views that
     #: covered them (P_FN / P_TN per view), so that fresh particles do not refill searched space
     view_memory: bool = True
+    #: weight of the reinvigorated particles of an object anchored by its own evidence (a
+    #: detection or a landmark prior), relative to its surviving particles: the probability
+    #: that it moved since, per step, is about reinvigorate * this
+    anchored_fresh_weight: float = 0.05
+    #: a localised object takes a detection only with this much of its mass inside the box
+    association_gate: float = 0.02
 
 
 @dataclass(frozen=True)
@@ -239,10 +245,15 @@ class SlimFilter:
         return ok
 
     def associate(
-        self, obs: SlimObservation, parts: torch.Tensor, weights: torch.Tensor
+        self, obs: SlimObservation, parts: torch.Tensor, weights: torch.Tensor, on: torch.Tensor | None = None
     ) -> tuple[list[tuple[int, int]], torch.Tensor | None]:
         """Greedy data association: (object, detection) pairs by the object mass inside each box,
-        and the match table ``[D, N, M]`` (None without detections of tracked classes)."""
+        and the match table ``[D, N, M]`` (None without detections of tracked classes).
+
+        Gating: an object whose belief is localised (``on`` ``[N]``) elsewhere, with less than
+        ``association_gate`` of its mass inside the box, is not a candidate: the detection is
+        another instance of its class (or clutter), not evidence that it jumped there.
+        """
         if not obs.detections:
             return [], None
         n, m, _ = parts.shape
@@ -254,6 +265,8 @@ class SlimFilter:
         same = cls.unsqueeze(1) == self.cls_index.unsqueeze(0)  # [D, N]
         mass = (match.float() * weights.unsqueeze(0)).sum(-1) + 1e-3  # [D, N]
         mass = mass * same
+        if on is not None:
+            same = same & ~(on.unsqueeze(0) & (mass < self.config.association_gate))
         pairs: list[tuple[int, int]] = []
         taken: set[int] = set()
         for d in torch.argsort(mass.max(1).values, descending=True).tolist():
@@ -400,11 +413,17 @@ class SlimFilter:
             keep = self.pinned.reshape(n, 1, 1)
             parts = parts.scatter(1, index, torch.where(keep, torch.gather(parts, 1, index), fresh))
             fresh_log = self._view_memory(fresh, slot)
+            if cfg.anchored_fresh_weight < 1.0:
+                # an object localised by evidence of its own moves away only rarely: its fresh
+                # particles are a small kidnap hypothesis, not an equal share of the belief
+                low = (self.anchored & ~self.pinned).float() * math.log(cfg.anchored_fresh_weight)
+                kid = torch.zeros(n, m).scatter(1, slot, low.unsqueeze(1).expand(n, k))
+                fresh_log = kid if fresh_log is None else fresh_log + kid
         else:
             fresh_log = None
         # a detection with no particle near it also proposes particles inside it
         uniform = torch.full((n, m), 1.0 / m)
-        pairs, match = self.associate(obs, parts, uniform)
+        pairs, match = self.associate(obs, parts, uniform, on)
         for i, _ in pairs:
             self.anchored[i] = True
         if pairs and match is not None:

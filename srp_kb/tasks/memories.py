@@ -3,7 +3,7 @@
 Used by ``srp bench search`` (5.6.3), not by ``srp find`` (which reads whatever ``srp map``
 recorded). Each visit samples the world's hidden placements, computes the ground-truth scene
 graph, and records, for the pairs the simulated detector would have seen (each object seen
-with the detector's close-range true-positive rate), the GOP relation of the pair: In / On
+with the detector's close-range true-positive rate; landmark pairs as well as the movers'), the GOP relation of the pair: In / On
 through the support chain (coke in a box on the table gives In(coke, box) and On(coke,
 table), as 5.6.3.3 reads it), Proximity for ``near``, Disjoint otherwise.
 """
@@ -68,7 +68,10 @@ def generate_visits(
         world = resolve_placements(scene, rng)
         t = end - every * (visits - 1 - v)
         seen = {o for o in movers + landmarks if rng.random() < p_seen}
-        rels = pair_relations(world, [m for m in movers if m in seen], [o for o in movers + landmarks if o in seen])
+        # every pair seen together, landmarks included: the robot remembers that the counter in
+        # one room was never near the counter in another (LT of every pair, 5.4.2)
+        both = [o for o in movers + landmarks if o in seen]
+        rels = pair_relations(world, both, both)
         for (s, o), r in sorted(rels.items()):
             out.append(RelationObservation(s, o, r, t, visit=f"visit_{v}", source="bench-memory"))
     return out
