@@ -62,7 +62,7 @@ class SlimConfig:
     #: that it moved since, per step, is about reinvigorate * this
     anchored_fresh_weight: float = 0.05
     #: a localised object takes a detection only with this much of its mass inside the box
-    association_gate: float = 0.02
+    association_gate: float = 0.0
 
 
 @dataclass(frozen=True)
