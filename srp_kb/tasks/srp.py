@@ -25,11 +25,12 @@ from srp_kb.planning import DEFAULT_PLANNER, Action, PlanResult, build_problem, 
 from srp_kb.planning.problem import Kind, PlanningProblem, catalog_kind
 from srp_kb.planning.symbolic import SymbolicState, unmet
 from srp_kb.scene import load_scene
-from srp_kb.scene.graph import SceneGraph, compute_scene_graph
+from srp_kb.scene.graph import ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.sim import manipulation
 from srp_kb.sim.faults import FaultInjection
 from srp_kb.sim.world import World
-from srp_kb.tasks.perception import Perception, perceive
+from srp_kb.tasks.perception import Perception, digest_available, perceive
+from srp_kb.tasks.tracking import BeliefTracker
 
 #: one progress line per event (the CLI prints them)
 Log = Callable[[str], None]
@@ -68,8 +69,27 @@ def _now() -> datetime:
 
 
 def _records(p: Perception, room: dict[str, str] | None = None) -> list[ObjectRecord]:
-    return [ObjectRecord(o.id, o.cls, tuple(o.pose), tuple(o.size), {o.cls: 1.0},
+    beliefs = getattr(p, "class_belief", {}) or {}
+    return [ObjectRecord(o.id, o.cls, tuple(o.pose), tuple(o.size), dict(beliefs.get(o.id) or {o.cls: 1.0}),
                          (room or {}).get(o.id), p.source, p.likelihood) for o in p.objects]
+
+
+def _graph_lines(graph: SceneGraph, objects: list[ObjectState], scene: str, visit: str, which: str,
+                 likelihood: float | None) -> list[str]:
+    """N-Triples of one observation's scene graph under kb:perception/<visit>/<which>/
+    (``perceived`` with its likelihood, or ``truth``), linked to the visit."""
+    from srp_kb.kb import terms as T
+    from srp_kb.scene.rdf import scene_graph_to_rdf
+
+    base = f"{T.KB_IRI}perception/{visit}/{which}/"
+    g = scene_graph_to_rdf(graph, objects, scene, base=base)
+    lines = [line for line in g.serialize(format="nt").splitlines() if line.strip()]
+    root = T.nt(base)
+    lines.append(f"{root} {T.nt(T.srp_term('source'))} {T.lit('digest' if which == 'perceived' else 'oracle')} .")
+    lines.append(f"{root} <http://www.w3.org/ns/prov#wasGeneratedBy> {T.nt(T.visit_iri(visit))} .")
+    if likelihood is not None and which == "perceived":
+        lines.append(f"{root} {T.nt(T.srp_term('likelihood'))} {T.lit_double(float(likelihood))} .")
+    return lines
 
 
 def relation_observations(graph: SceneGraph, when: datetime, visit: str, source: str) -> list[RelationObservation]:
@@ -83,15 +103,36 @@ def relation_observations(graph: SceneGraph, when: datetime, visit: str, source:
     return out
 
 
-def observe(kb: KnowledgeBase | None, world: World, oracle: bool, seed: int, visit: str) -> Observation:
-    """Perceive, derive the scene graph, and record both in the KB in one transaction."""
-    p = perceive(world, oracle, seed)
-    graph = compute_scene_graph(p.objects, world.scene.kind, world.scene.rooms)
+def observe(kb: KnowledgeBase | None, world: World, oracle: bool, seed: int, visit: str,
+            tracker: BeliefTracker | None = None, step: tuple[str, tuple[str, ...], bool] | None = None,
+            ) -> Observation:
+    """Perceive, derive the scene graph, and record both in the KB in one transaction.
+
+    With a ``tracker`` (DIGEST perception) the belief is updated after the robot's action
+    ``step`` = (name, args, ok) -- a full DIGEST perception when ``step`` is None -- and its
+    graph has hysteresis; the perceived and the ground-truth scene graphs both go into the
+    KB, the perceived one with its likelihood."""
+    if tracker is not None:
+        p: Perception = tracker.full() if step is None else tracker.update(*step)
+        graph = tracker.graph(p)
+    else:
+        p = perceive(world, oracle, seed)
+        graph = compute_scene_graph(p.objects, world.scene.kind, world.scene.rooms)
     if kb is not None:
         with kb.transaction() as txn:
             kb.put_objects(_records(p, graph.rooms), txn=txn)
             kb.add_observations(relation_observations(graph, _now(), visit, p.source), txn=txn)
+            truth = getattr(p, "ground_truth", None)
+            if p.source == "digest" and truth:
+                txn.add(_graph_lines(graph, list(p.objects), world.scene.name, visit, "perceived", p.likelihood))
+                txn.add(_graph_lines(compute_scene_graph(truth, world.scene.kind, world.scene.rooms), list(truth),
+                                     world.scene.name, visit, "truth", None))
     return Observation(p, graph, {o.id: o.cls for o in p.objects})
+
+
+def _tracker(world: World, oracle: bool, seed: int) -> BeliefTracker | None:
+    """DIGEST belief tracking unless oracle (or when DIGEST is not installed)."""
+    return None if oracle or not digest_available() else BeliefTracker(world, seed)
 
 
 def _visit(kind: str, task: str) -> str:
@@ -112,16 +153,23 @@ def teach(kb: KnowledgeBase, scene_path: str | Path, task: str, oracle: bool = T
     _check_task_name(task)
     scene = load_scene(scene_path)
     with World.from_scene(scene, seed=seed) as world:
-        obs = observe(kb, world, oracle, seed, _visit("teach", task))
+        obs = observe(kb, world, oracle, seed, _visit("teach", task), _tracker(world, oracle, seed))
     goal = [tuple(r) for r in obs.graph.relations if r[0] in GOP_PAIRS]
     objects = _records(obs.perception, obs.graph.rooms)
     record = TaskRecord(task, goal, objects, _now(), obs.perception.source, scene.name)
     kb.save_task(record)
     log(f"taught '{task}' from {scene.name}: {len(goal)} relations, {len(objects)} objects "
         f"({obs.perception.source} perception)")
-    return {"task": task, "goal": [list(g) for g in goal],
-            "objects": [{"id": o.id, "class": o.cls, "pose": list(o.pose)} for o in objects],
-            "perception": obs.perception.source}
+    out = {"task": task, "goal": [list(g) for g in goal],
+           "objects": [{"id": o.id, "class": o.cls, "pose": list(o.pose)} for o in objects],
+           "perception": obs.perception.source}
+    if getattr(obs.perception, "comparison", None):
+        out["comparison"] = _comparison_json(obs.perception.comparison)
+    return out
+
+
+def _comparison_json(c: dict[str, Any]) -> dict[str, Any]:
+    return {k: ([list(r) for r in v] if k in ("matched", "extra", "missing") else v) for k, v in c.items()}
 
 
 def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
@@ -255,7 +303,9 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
     first_plan: list[Action] = []
     history: list[dict[str, Any]] = []
     with World.from_scene(scene, seed=seed, faults=faults) as world:
-        obs = observe(kb, world, oracle, seed, _visit("do", task))
+        tracker = _tracker(world, oracle, seed)
+        obs = observe(kb, world, oracle, seed, _visit("do", task), tracker)
+        start_comparison = getattr(obs.perception, "comparison", None)
         problem, result = _plan(obs, record, None, cfg)
         full_goal = _full_goal(problem, record)
         first_plan = list(result.plan)
@@ -285,7 +335,10 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                     failed_near.add((step.args[0], step.args[1]))
                 history.append({"action": step.name, "args": list(step.args), "ok": ok, "reason": reason})
                 log(f"{'ok  ' if ok else 'FAIL'} {step.name}({', '.join(step.args)})" + ("" if ok else f": {reason}"))
-            obs = observe(kb, world, oracle, seed + executed, _visit("do", task))
+            obs = observe(kb, world, oracle, seed + executed, _visit("do", task), tracker,
+                          None if queue is None else (step.name, tuple(step.args), ok))
+            if tracker is not None:
+                log(f"     perception: {obs.perception.event}")
             held = _perceived_id(obs.perception, world.held)
             if queue is not None and ok and _still_works(obs, problem, held, queue, problem.goal):
                 continue
@@ -310,7 +363,12 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
         sim_time = world.clock.t
         hand_empty = world.held is None
     success = not violated and hand_empty
-    return {"task": task, "success": success, "goal": [list(g) for g in full_goal], "satisfied": satisfied,
+    extra: dict[str, Any] = {}
+    if tracker is not None:
+        extra = {"perception_check": {"start": _comparison_json(start_comparison or {}),
+                                      "end": _comparison_json(obs.perception.comparison)},
+                 "full_perceptions": tracker.full_perceptions}
+    return {**extra, "task": task, "success": success, "goal": [list(g) for g in full_goal], "satisfied": satisfied,
             "violated": violated, "plan": [a.to_json() for a in first_plan], "executed": executed,
             "replans": replans, "perception": obs.perception.source, "sim_time_s": round(sim_time, 3),
             "actions": history, "matching": problem.matching}

@@ -1,0 +1,178 @@
+"""Scene graphs from perceived poses: resting-pose projection and relation hysteresis.
+
+Perceived poses carry errors of a few millimetres to a few centimetres (DIGEST, seed
+3.4.1); the scene-graph rules (CONTRACT section 2, ``srp_kb.scene.graph``) have sharp
+thresholds (a 2 cm support gap, a 0.10 m near gap).  Two steps keep the graph a robot
+derives from its belief stable:
+
+- ``settle``: objects at rest lie on a face, on the surface under them.  Roll and pitch
+  within ``snap_angle`` of a quarter turn are snapped to it, and an object whose bottom is
+  within ``drop`` above (or ``sink`` below) the highest surface under its footprint centre
+  is put on that surface (a tray's inner floor, the top of anything else; objects inside a
+  container are left as they are).  Objects are settled bottom-up.
+- ``hysteresis_graph``: the strict graph of the belief, except that a relation the robot
+  believed before (``prior``: the last graph with the effect of its own action) is kept
+  while the geometry stays within a tolerance of the rule's threshold -- a supporter while
+  the gap between the bottom and its surface is within ``support_tol`` and the footprints
+  overlap, a near relation while the footprint gap is below ``NEAR_GAP + near_tol``.  A
+  relation is entered at the rule's threshold and left only beyond it plus the tolerance.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import networkx as nx
+
+from srp_kb.scene.catalog import CONTAINER_CLASSES, get_catalog
+from srp_kb.scene.geometry import footprint, z_range
+from srp_kb.scene.graph import NEAR_GAP, ObjectState, SceneGraph, compute_scene_graph
+from srp_kb.scene.model import Room
+
+Relation = tuple[str, str, str]
+
+
+@dataclass(frozen=True)
+class BeliefGraphConfig:
+    """Tolerances of the resting-pose projection and of the relation hysteresis (m, rad)."""
+
+    snap_angle: float = 0.35
+    drop: float = 0.04
+    sink: float = 0.03
+    support_tol: float = 0.035
+    near_tol: float = 0.03
+
+
+def _surface(o: ObjectState) -> float:
+    """World z of the surface ``on:`` puts things on (a tray's floor, else the top)."""
+    bottom, top = z_range(o.pose, o.size)
+    if abs(o.pose[3]) < 1e-3 and abs(o.pose[4]) < 1e-3:
+        try:
+            return bottom + get_catalog().support_area(o.cls, tuple(o.size), "on").height
+        except (KeyError, ValueError):
+            return top
+    return top
+
+
+def _snap(angle: float, tol: float) -> float:
+    k = round(angle / (math.pi / 2))
+    return k * math.pi / 2 if abs(angle - k * math.pi / 2) <= tol else angle
+
+
+def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGraphConfig = BeliefGraphConfig(),
+           ) -> list[ObjectState]:
+    """The resting-pose projection of the module docstring, for the ids in ``movable``."""
+    out = {o.id: o for o in objects}
+    order = sorted(movable & set(out), key=lambda i: z_range(out[i].pose, out[i].size)[0])
+    for oid in order:
+        o = out[oid]
+        r, p = _snap(o.pose[3], config.snap_angle), _snap(o.pose[4], config.snap_angle)
+        o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2], r, p, o.pose[5]))
+        fa = footprint(o.pose, o.size)
+        bottom = z_range(o.pose, o.size)[0]
+        inside = False
+        best = None
+        for b in out.values():
+            if b.id == oid:
+                continue
+            fb = footprint(b.pose, b.size)
+            if not fa.intersects(fb) or fa.intersection(fb).area <= 1e-6:
+                continue
+            b_bottom, b_top = z_range(b.pose, b.size)
+            if b_bottom >= bottom - 0.003:
+                continue                            # a supporter lies below (support is acyclic)
+            if b.cls in CONTAINER_CLASSES and b_bottom < bottom < b_top and fb.buffer(0.01).contains(fa.centroid):
+                inside = True
+                break
+            if not fb.contains(fa.centroid):
+                continue                            # it rests on what is under its centre
+            s = _surface(b)
+            if bottom - config.drop <= s <= bottom + config.sink and (best is None or s > best):
+                best = s
+        if not inside and best is not None:
+            o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + best - bottom, *o.pose[3:]))
+        out[oid] = o
+    return [out[o.id] for o in objects]
+
+
+def _supports(a: ObjectState, b: ObjectState, rel: str, tol: float) -> bool:
+    """Whether b may still be a's supporter (``rel`` on | in) within ``tol``."""
+    fa, fb = footprint(a.pose, a.size), footprint(b.pose, b.size)
+    if not fa.intersects(fb) or fa.intersection(fb).area <= 1e-6:
+        return False
+    a_bottom = z_range(a.pose, a.size)[0]
+    b_bottom, b_top = z_range(b.pose, b.size)
+    if rel == "in":
+        return b_bottom - tol < a_bottom < b_top + tol and fb.buffer(tol).contains(fa.centroid)
+    return abs(a_bottom - b_top) <= tol or abs(a_bottom - _surface(b)) <= tol
+
+
+def hysteresis_graph(objects: Sequence[ObjectState], kind: str, rooms: Sequence[Room] = (),
+                     prior: Sequence[Relation] | None = None,
+                     config: BeliefGraphConfig = BeliefGraphConfig()) -> SceneGraph:
+    """The scene graph of ``objects`` with the hysteresis of the module docstring."""
+    strict = compute_scene_graph(objects, kind, rooms)
+    if not prior:
+        return strict
+    by_id = {o.id: o for o in objects}
+    supporter = dict(strict.supporter)
+    for rel, a, b in prior:
+        if rel not in ("on", "in") or a not in by_id or b not in by_id or supporter.get(a) == b:
+            continue
+        chain, cur = set(), b                       # keep support acyclic
+        while cur is not None and cur not in chain:
+            chain.add(cur)
+            cur = supporter.get(cur)
+        if a in chain:
+            continue
+        if _supports(by_id[a], by_id[b], rel, config.support_tol):
+            supporter[a] = b
+    prior_near = {frozenset((a, b)) for rel, a, b in prior if rel == "near"}
+    ids = sorted(by_id)
+    prints = {i: footprint(by_id[i].pose, by_id[i].size) for i in ids}
+    g = nx.DiGraph()
+    for o in objects:
+        g.add_node(o.id, cls=o.cls, pose=tuple(o.pose), size=tuple(o.size))
+    relations: list[Relation] = []
+    for a, b in supporter.items():
+        if b is None:
+            continue
+        if b not in g:
+            g.add_node(b, cls="Floor")
+        rel = "in" if by_id.get(b) is not None and by_id[b].cls in CONTAINER_CLASSES else "on"
+        g.add_edge(a, b, relation=rel)
+        relations.append((rel, a, b))
+    for i, a in enumerate(ids):
+        for b in ids[i + 1:]:
+            if supporter.get(a) is None or supporter.get(a) != supporter.get(b):
+                continue
+            gap = prints[a].distance(prints[b])
+            limit = NEAR_GAP + (config.near_tol if frozenset((a, b)) in prior_near else 0.0)
+            if gap <= limit + 1e-6:
+                g.add_edge(a, b, relation="near")
+                relations.append(("near", a, b))
+    held_up = {b for b in supporter.values() if b is not None}
+    clear = sorted(i for i in ids if i not in held_up)
+    return SceneGraph(graph=g, relations=sorted(relations), clear=clear, rooms=dict(strict.rooms),
+                      supporter=supporter)
+
+
+def apply_action(relations: Sequence[Relation], name: str, args: Sequence[str]) -> list[Relation]:
+    """The relations the robot believes after its own successful action (its effect):
+    ``pick`` removes the object's relations; ``place_on``/``place_in`` give it its new
+    supporter; ``place_near`` puts it on the anchor's supporter, near the anchor."""
+    obj = args[0]
+    rest = [r for r in relations if obj not in (r[1], r[2]) or (r[0] in ("on", "in") and r[2] == obj)]
+    if name == "place_on":
+        rest.append(("on", obj, args[1]))
+    elif name == "place_in":
+        rest.append(("in", obj, args[1]))
+    elif name == "place_near":
+        anchor = args[1]
+        sup = next((r for r in rest if r[0] in ("on", "in") and r[1] == anchor), None)
+        if sup is not None:
+            rest.append((sup[0], obj, sup[2]))
+        rest.append(("near", *sorted((obj, anchor))))
+    return sorted(set(rest))
