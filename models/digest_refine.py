@@ -69,53 +69,71 @@ def box_of_pose(pose: Sequence[float], size: Sequence[float], intrinsics: Any, T
     return (u0, v0, u1, v1)
 
 
-def refine_object(frame: Any, cls: str, size: Sequence[float] | None, pose: Sequence[float],
+def refine_object(frames: Any, cls: str, size: Sequence[float] | None, pose: Sequence[float],
                   fixed: Sequence[Any], config: DigestConfig, seed: int = 0, *,
                   box: tuple[float, float, float, float] | None = None, spread: float = 0.02,
                   turn_fraction: float = 0.3, class_belief: dict[str, float] | None = None,
-                  ) -> EstimatedObject | None:
+                  window: float | None = None) -> EstimatedObject | None:
     """One object's DIGEST filter started about ``pose`` (eqs. 3.3-3.5); None when the
     object's region is not in the frame.
 
+    :param frames: one ``Frame`` or several (views of the same scene): the log weight is
+        the mean over the frames that see the region of eq. 3.5's log weight.
     :param fixed: the other believed objects and the furniture (``cls``, ``pose``, ``size``),
         rendered as the background of every particle; the highest top is the support surface.
-    :param box: the region of interest (a detection box); default the projected bounding
+    :param box: the region of interest (a detection box, single frame); default the projected bounding
         box of ``pose`` grown by ``spread`` + 3 cm.
     :param spread: initial standard deviation of the particles' positions (m).
     :param turn_fraction: share of particles started a quarter or half turn away in yaw
         (objects without a symmetry axis).
+    :param window: when given, a planar search instead: the particles start uniformly
+        within +-``window`` (m) of the believed x, y and with uniform yaw, at the believed
+        height, roll and pitch (an object resting on a known surface), the region of
+        interest growing by the window.
     """
     model = object_model(cls, tuple(size) if size is not None else None)
-    roi = box if box is not None else box_of_pose(pose, model.size, frame.intrinsics, frame.T_world_cam,
-                                                   margin=spread + 0.03)
-    if roi is None:
-        return None
+    frame_list = list(frames) if isinstance(frames, (list, tuple)) else [frames]
+    grow = (window if window is not None else spread) + 0.03
     pyro.set_rng_seed(seed)
     gen = torch.Generator().manual_seed(seed)
-    r = DepthRenderer(frame.intrinsics, frame.T_world_cam, device=config.device, compiled=config.compiled)
-    rays = r.rays(roi, _grid(roi, config))
-    obs, scale = r.observed(frame.depth, rays), rays.point_scale()
-    fixed_scene = [(r.primitives(object_model(o.cls, tuple(o.size)).parts), tuple(o.pose)) for o in fixed]
-    background = r.render_scene(fixed_scene, rays)
+    support_z = max((_top(o) for o in fixed), default=-1e6)
+    views = []
+    for frame in frame_list:
+        roi = box if box is not None and len(frame_list) == 1 else box_of_pose(
+            pose, model.size, frame.intrinsics, frame.T_world_cam, margin=grow)
+        if roi is None:
+            continue
+        r = DepthRenderer(frame.intrinsics, frame.T_world_cam, device=config.device, compiled=config.compiled)
+        rays = r.rays(roi, _grid(roi, config))
+        obs, scale = r.observed(frame.depth, rays), rays.point_scale()
+        fixed_scene = [(r.primitives(object_model(o.cls, tuple(o.size)).parts), tuple(o.pose)) for o in fixed]
+        background = r.render_scene(fixed_scene, rays)
+        prim = r.primitives(_centred(model))
+        params = torch.tensor([config.lambda_r, config.truncation, config.far, config.support_penalty,
+                               support_z if config.support_penalty > 0 else -1e6], dtype=r.dtype)
+        const = (rays.origin, rays.dirs, background, *(getattr(prim, f) for f in _FIELDS), obs, scale,
+                 torch.tensor(model.size, dtype=r.dtype) / 2.0, params)
+        views.append((r, rays, obs, scale, fixed_scene, const, roi))
+    if not views:
+        return None
+    r = views[0][0]
     n = config.num_particles
     c0 = torch.tensor(centre_pose(pose, model.size), dtype=r.dtype)
     init = c0[None, :].repeat(n, 1)
     init[:, :3] += spread * torch.randn(n, 3, generator=gen).to(r.dtype)
     init[:, 3:] += 0.05 * torch.randn(n, 3, generator=gen).to(r.dtype)
-    if model.symmetry is None and turn_fraction > 0:
+    if window is not None:
+        init[:, :2] = c0[:2] + (torch.rand(n, 2, generator=gen).to(r.dtype) * 2 - 1) * window
+        init[:, 2:5] = c0[2:5]
+        init[:, 5] = (torch.rand(n, generator=gen).to(r.dtype) * 2 - 1) * math.pi
+    elif model.symmetry is None and turn_fraction > 0:
         k = torch.randint(1, 4, (n,), generator=gen)
         turned = torch.rand(n, generator=gen) < turn_fraction
         init[turned, 5] += k[turned].to(r.dtype) * (math.pi / 2)
-    support_z = max((_top(o) for o in fixed), default=-1e6)
-    prim = r.primitives(_centred(model))
-    params = torch.tensor([config.lambda_r, config.truncation, config.far, config.support_penalty,
-                           support_z if config.support_penalty > 0 else -1e6], dtype=r.dtype)
-    const = (rays.origin, rays.dirs, background, *(getattr(prim, f) for f in _FIELDS), obs, scale,
-             torch.tensor(model.size, dtype=r.dtype) / 2.0, params)
 
     def log_lik(p: torch.Tensor) -> torch.Tensor:
-        """log w [P] of particles [P, 6] (eq. 3.5 plus the support penalty)."""
-        return log_weight(p, const, config.compiled)
+        """log w [P] of particles [P, 6]: eq. 3.5 plus the support penalty, mean over the views."""
+        return torch.stack([log_weight(p, v[5], config.compiled) for v in views]).mean(0)
 
     best = _Best()
     fmodel = PoseFilterModel(log_lik, init.to(r.device), _schedule(config.iterations, config).to(init), best)
@@ -128,11 +146,12 @@ def refine_object(frame: Any, cls: str, size: Sequence[float] | None, pose: Sequ
     # the believed pose itself competes: refinement never makes the estimate less likely
     start = torch.tensor(centre_pose(pose, model.size), dtype=r.dtype)[None, :]
     start_log_w = float(log_lik(start)[0])
-    log_w = best.log_w
-    if start_log_w >= log_w:
-        est, log_w = tuple(float(v) for v in pose), start_log_w
-    depth = r.render_scene([*fixed_scene, (r.primitives(model.parts), est)], rays)
-    total = float(depth_log_likelihood(depth[None, :], obs, scale, config)[0])
+    if start_log_w >= best.log_w:
+        est = tuple(float(v) for v in pose)
+    total = 0.0
+    for rv, rays, obs, scale, fixed_scene, _, _ in views:
+        depth = rv.render_scene([*fixed_scene, (rv.primitives(model.parts), est)], rays)
+        total += float(depth_log_likelihood(depth[None, :], obs, scale, config)[0]) / len(views)
     return EstimatedObject(id=cls.lower(), cls=cls, pose=est, size=model.size,
                            class_belief=dict(class_belief or {cls: 1.0}), likelihood=total, candidate=-1,
-                           box=tuple(roi), detection=-1)
+                           box=tuple(views[0][6]), detection=-1)

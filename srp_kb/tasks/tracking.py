@@ -71,7 +71,13 @@ class TrackConfig:
                                         sigma_rot=(0.10, 0.01), roi_grid=(10, 10), ray_spacing=10.0,
                                         max_roi_grid=(18, 18), max_hypotheses=1, support_penalty=0.0,
                                         compiled=True)
-    #: refine every object seeded at its full-perception estimate (costs ~15 CPU-s per object)
+    #: the planar search of surfaces after a full perception (+-window m, any yaw)
+    surface: DigestConfig = DigestConfig(num_particles=800, iterations=80, sigma_pos=(0.01, 0.001),
+                                         sigma_rot=(0.08, 0.005), roi_grid=(10, 10), ray_spacing=10.0,
+                                         max_roi_grid=(24, 24), max_hypotheses=1, support_penalty=0.0,
+                                         compiled=True)
+    surface_window: float = 0.12
+    #: refine every other object seeded at its full-perception estimate
     refine_after_full: bool = False
     #: refine a placed / moved object after its estimate from the detection box
     refine_moved: bool = True
@@ -258,16 +264,17 @@ class BeliefTracker:
         objs = settle([*known, *self.belief.values()], ids, self.cfg.graph)
         self.belief = {o.id: o for o in objs if o.id in self.belief}
 
-    def _refine(self, looks: list[tuple[Any, list[Any]]], ids: list[str]) -> None:
-        dis = self._disagreement(looks, ids)
+    def _refine(self, looks: list[tuple[Any, list[Any]]], ids: list[str], planar: bool = False) -> None:
+        """DIGEST seeded at the belief of each of ``ids``, over every view that sees it;
+        ``planar``: the search over x, y and yaw of an object resting on the table."""
+        frames = [f for f, _ in looks]
         for oid in ids:
-            if oid not in dis:
-                continue
             o = self.belief[oid]
-            frame = looks[dis[oid][1]][0]
             self.updates += 1
-            est = refine_object(frame, o.cls, o.size, o.pose, self._scene(without=oid), self.cfg.refine,
-                                seed=self.seed * 137 + self.updates)
+            cfg = self.cfg.surface if planar else self.cfg.refine
+            est = refine_object(frames, o.cls, o.size, o.pose, self._scene(without=oid), cfg,
+                                seed=self.seed * 137 + self.updates,
+                                window=self.cfg.surface_window if planar else None)
             if est is not None:
                 self.belief[oid] = ObjectState(oid, o.cls, tuple(est.pose), tuple(est.size))
                 self._settle({oid})
@@ -282,8 +289,13 @@ class BeliefTracker:
         self.class_belief = {k: dict(v) for k, v in p.class_belief.items() if k in self.belief}
         self._settle(set(self.belief))
         looks = self._look()
+        # surfaces (a tray, a plate) are flat and mostly hidden under what they hold: the
+        # planar search over every view, then what rests on them settles again
+        surfaces = sorted(k for k, o in self.belief.items() if self.cat.is_surface(o.cls))
+        self._refine(looks, surfaces, planar=True)
+        self._settle(set(self.belief))
         if self.cfg.refine_after_full:
-            self._refine(looks, sorted(self.belief))
+            self._refine(looks, sorted(set(self.belief) - set(surfaces)))
         self.base = {k: v[0] for k, v in self._disagreement(looks).items()}
         self.relations = None
         self.likelihood = p.likelihood
@@ -317,24 +329,35 @@ class BeliefTracker:
             moved.append(obj)
         dis = self._disagreement(looks)
         for oid, (frac, _) in sorted(dis.items()):
-            if oid in moved or frac <= max(self.base.get(oid, 0.0) + self.cfg.disagree_margin, self.cfg.disagree_min):
+            if oid in moved or not self._surprising(oid, frac):
                 continue
+            # first the belief refined where it is (a shift, or a new view of a thin object) ...
+            kept = self.belief[oid]
+            self._refine(looks, [oid])
+            if not self._surprising(oid, self._disagreement(looks, [oid]).get(oid, (0.0, 0))[0]):
+                if self.belief[oid].pose != kept.pose:
+                    moved.append(oid)
+                continue
+            # ... then from its class's detection nearest to it (it was moved)
             o = self.belief.pop(oid)
-            est = self._estimate_from(looks, oid, o.cls, np.asarray(o.pose[:2]))
+            est = self._estimate_from(looks, oid, o.cls, np.asarray(kept.pose[:2]))
             if est is None:
                 return self.full()
             self.belief[oid] = est
             self._settle({oid})
             if self.cfg.refine_moved:
                 self._refine(looks, [oid])
-            again = self._disagreement(looks, [oid]).get(oid, (0.0, 0))[0]
-            if again > max(self.base.get(oid, 0.0) + self.cfg.disagree_margin, self.cfg.disagree_min):
+            if self._surprising(oid, self._disagreement(looks, [oid]).get(oid, (0.0, 0))[0]):
                 return self.full()
             moved.append(oid)
         new = self._disagreement(looks, moved)
         self.base.update({k: v[0] for k, v in new.items()})
         self.relations = [r for r in prior if not (set(r[1:]) & (set(moved) - {obj}))]
         return self._perception(f"{name} ok" + (f"; re-estimated {', '.join(moved)}" if moved else ""), moved, [])
+
+    def _surprising(self, oid: str, frac: float) -> bool:
+        """Whether the observation disagrees with the belief of ``oid`` beyond its baseline."""
+        return frac > max(self.base.get(oid, 0.0) + self.cfg.disagree_margin, self.cfg.disagree_min)
 
     def graph(self, p: TrackedPerception) -> SceneGraph:
         """The belief's scene graph with hysteresis against the last one (module docstring)."""
