@@ -17,7 +17,8 @@ the observation disagrees with it:
   other believed object rendered as known;
 - after every action: a surprise check.  Per object, in the view that sees most of it, the
   fraction of the rays where the belief shows it whose observed depth differs from the
-  belief's rendered depth by more than ``disagree_depth``; an object whose fraction rises
+  belief's rendered depth by more than ``disagree_depth`` (rays on the robot's own body and
+  the object in its hand are left out: the robot knows where they are); an object whose fraction rises
   above the one it had when it was last estimated by ``disagree_margin`` (and above
   ``disagree_min``) has moved: it is re-estimated from its class's detection nearest to
   it, and if that does not explain the observation, the whole table is perceived again;
@@ -186,7 +187,7 @@ class BeliefTracker:
                 others = [v for key, v in parts.items() if key != id(o)]
                 d_wo = r.render_scene(others, rays)
                 d_all = torch.minimum(d_wo, r.render_scene([parts[id(o)]], rays))
-                mine = torch.isfinite(d_all) & (d_all < d_wo - 0.004)
+                mine = torch.isfinite(d_all) & (d_all < d_wo - 0.004) & ~self._own(frame, rays)
                 n = int(mine.sum())
                 if n < cfg.min_rays or (oid in out and out[oid][2] >= n):
                     continue
@@ -194,6 +195,16 @@ class BeliefTracker:
                 bad = ((obs - d_all).abs() * rays.point_scale() > cfg.disagree_depth)[mine]
                 out[oid] = (float(bad.float().mean()), k, n)
         return {k: (v[0], v[1]) for k, v in out.items()}
+
+    def _own(self, frame: Any, rays: Any) -> torch.Tensor:
+        """[R] rays that see the robot itself or what it holds (the self-filter: the robot
+        knows its own body and the object in its hand, so it does not read them as a change)."""
+        uv = rays.uv.long()
+        seg = torch.as_tensor(np.asarray(frame.seg))[uv[:, 1], uv[:, 0]]
+        own = [self.world.robot.body]
+        if self.world.held is not None and self.world.held in self.world.bodies:
+            own.append(self.world.bodies[self.world.held])
+        return torch.isin(seg, torch.tensor(own, dtype=seg.dtype))
 
     # -- estimating ----------------------------------------------------------------------
     def _candidates(self, looks: list[tuple[Any, list[Any]]], oid: str, cls: str) -> list[tuple[Any, Any]]:
