@@ -13,91 +13,30 @@ its 2-D location (x, y); all objects are updated at once with tensors ``[N, M, .
    neighbours j with ``1 - B(R_ij = Disjoint) > 0.2``.
 
 phi_r: In / On hold when o_i's point lies in o_j's footprint, Contain / Support the other way
-round, Proximity is a Gaussian whose spread grows with both sizes, Disjoint = 1 - the others.
+round, Proximity is a Gaussian whose spread grows with both sizes, Disjoint = 1 - the others
+(:mod:`models.slim_potentials`).
+
+One step is a fixed sequence of batched tensor operations over all objects: no loop over
+objects or particles (only over the few detections of a frame, for the greedy association).
+The region E of eq. 5.2 comes from one depth profile per camera pose
+(:meth:`SearchMap.depth_profile`), kept for every past view, so that the view memory of the
+reinvigorated particles costs one table look-up per (view, particle).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import torch
 
 from models.gop import R_CONTAIN, R_DISJOINT, R_IN, R_ON, R_PROX, R_SUPPORT
 from models.search_map import SearchMap
-from models.search_views import visible_pairs
+from models.slim_potentials import EdgeConstants, context_edges, match_detections
+from models.slim_types import SeenDetection, SlimConfig, SlimObject, SlimObservation
+from models.slim_views import ViewBank
 
-
-@dataclass(frozen=True)
-class SlimConfig:
-    """Settings of the SLiM filter; potentials of eq. 5.2, edge threshold of 5.4.1."""
-
-    num_particles: int = 100
-    p_tp: float = 0.8
-    p_fp: float = 0.05
-    p_tn: float = 0.95
-    p_fn: float = 0.2
-    edge_threshold: float = 0.2
-    reinvigorate: float = 0.05  # fraction of each object's particles replaced per step
-    reinvigorate_related: float = 0.7  # of those, the share drawn around related objects
-    motion_sigma: float = 0.03  # m per step, targets and dynamic landmarks
-    bearing_margin: float = 0.04  # rad, around a detection's bearing interval
-    range_tolerance: float = 0.5  # m, around a detection's range
-    footprint_margin: float = 0.05  # m, phi_In / phi_On tolerance
-    proximity_sigma: float = 0.3  # m, plus half the two objects' mean extents
-    detection_proposals: float = 0.1  # share of particles proposed inside an unexplained detection
-    context: bool = True  # False: UDS, eq. 5.3 omitted
-    context_points: int = 16  # C representatives of each neighbour in the context potential
-    #: m: a neighbour's belief lends context (eq. 5.3) and reinvigoration only once localised
-    #: (weighted spread below this, or pinned); a belief still spread over the rooms carries no
-    #: location, and its particles would only imprint sampling noise that the objects then
-    #: reinforce in each other until all of them clump at one random spot
-    localised_spread: float = 1.0
-    #: weight reinvigorated particles by the negative information of the past views that
-    #: covered them (P_FN / P_TN per view), so that fresh particles do not refill searched space
-    view_memory: bool = True
-    #: weight of the reinvigorated particles of an object anchored by its own evidence (a
-    #: detection or a landmark prior), relative to its surviving particles: the probability
-    #: that it moved since, per step, is about reinvigorate * this
-    anchored_fresh_weight: float = 0.05
-    #: a localised object takes a detection only with this much of its mass inside the box
-    association_gate: float = 0.0
-
-
-@dataclass(frozen=True)
-class SlimObject:
-    """A tracked object: id, class, size (x, y, z), detection range (m), whether it is pinned."""
-
-    id: str
-    cls: str
-    size: tuple[float, float, float]
-    range_m: float
-    pinned: bool = False
-
-
-@dataclass(frozen=True)
-class SeenDetection:
-    """One detection in world terms: class, bearing interval (rad, world frame), range (m)."""
-
-    cls: str
-    bearing_lo: float
-    bearing_hi: float
-    range_m: float | None
-
-
-@dataclass(frozen=True)
-class SlimObservation:
-    """The camera's 2-D pose and field of view at time t, and what was detected (z_t)."""
-
-    cam_xy: tuple[float, float]
-    cam_yaw: float
-    hfov: float
-    detections: tuple[SeenDetection, ...] = ()
-
-
-def _wrap(a: torch.Tensor) -> torch.Tensor:
-    return torch.remainder(a + math.pi, 2 * math.pi) - math.pi
+__all__ = ["SeenDetection", "SlimConfig", "SlimFilter", "SlimObject", "SlimObservation"]
 
 
 class SlimFilter:
@@ -114,15 +53,14 @@ class SlimFilter:
     ) -> None:
         self.objects = list(objects)
         self.map = smap
-        self.config = config or SlimConfig()
-        n, m = len(self.objects), self.config.num_particles
+        self.config = cfg = config or SlimConfig()
+        n, m = len(self.objects), cfg.num_particles
         self.gen = torch.Generator().manual_seed(seed)
         self.half = torch.tensor([[o.size[0] / 2, o.size[1] / 2] for o in self.objects])  # [N, 2]
         self.range = torch.tensor([o.range_m for o in self.objects])  # [N]
         self.pinned = torch.tensor([o.pinned for o in self.objects])  # [N]
-        classes = sorted({o.cls for o in self.objects})
-        self.cls_index = torch.tensor([classes.index(o.cls) for o in self.objects])
-        self.classes = classes
+        self.classes = sorted({o.cls for o in self.objects})
+        self.cls_index = torch.tensor([self.classes.index(o.cls) for o in self.objects])
         if relations is None:
             relations = torch.zeros(n, n, 6)
             relations[..., R_DISJOINT] = 1.0
@@ -131,8 +69,17 @@ class SlimFilter:
         co = 1.0 - self.relations[..., R_DISJOINT]
         co.fill_diagonal_(0.0)
         self.cooccur = co  # [N, N]
-        self.edges = (co > self.config.edge_threshold) & self.config.context  # [N, N]
+        self.edges = (co > cfg.edge_threshold) & cfg.context  # [N, N]
         self._edge_i, self._edge_j = torch.nonzero(self.edges, as_tuple=True)
+        # the room grid padded by one cell of "outside" (-1), flattened: a room look-up is one gather
+        h, w = smap.shape
+        pad = torch.full((h + 2, w + 2), -1, dtype=torch.long)
+        pad[1:-1, 1:-1] = smap.room
+        self._room_pad = pad.reshape(-1)
+        self._origin = torch.tensor(smap.origin, dtype=torch.float32)
+        self._cell_max = torch.tensor([w, h], dtype=torch.float32)
+        self._stride = torch.tensor([1.0, float(w + 2)])
+        self._stride0 = float(w + 2 + 1)
         # reinvigoration from rooms: a cumulative distribution over cells per object [N, C]
         assert room_weights.shape == (n, len(smap.rooms)), room_weights.shape
         flat_room = smap.room.reshape(-1)
@@ -144,14 +91,34 @@ class SlimFilter:
         cell_p[cell_p.sum(1) <= 0] = ok.to(torch.float32)
         self._cell_cdf = torch.cumsum(cell_p / cell_p.sum(1, keepdim=True), dim=1)
         self._area = float(((smap.room >= 0) & ~smap.walls).sum()) * smap.resolution**2
+        # constants of the context potential (eq. 5.3) and of the related reinvigoration
+        self._consts = EdgeConstants.build(self._edge_i, self._edge_j, self.half, self.relations, self._area,
+                                           cfg.footprint_margin, cfg.proximity_sigma)
+        rel = self.relations.clone()
+        rel[..., R_DISJOINT] = 0.0
+        rel = torch.where(rel.sum(-1, keepdim=True) > 0, rel, torch.ones_like(rel))
+        self._rel_norm = rel / rel.sum(-1, keepdim=True)  # [N, N, 6], B(R_ij = r | not Disjoint)
+        mean_half = self.half.mean(1)
+        prox_sig = cfg.proximity_sigma + 0.5 * (mean_half.unsqueeze(1) + mean_half.unsqueeze(0))  # [N, N]
+        # per (i, j, r): the half box o_i is drawn in around o_j's point, and the Gaussian spread
+        box = torch.zeros(n, n, 6, 2)
+        box[:, :, R_IN] = box[:, :, R_ON] = self.half.unsqueeze(0).expand(n, n, 2)  # on o_j's footprint
+        box[:, :, R_CONTAIN] = box[:, :, R_SUPPORT] = self.half.unsqueeze(1).expand(n, n, 2)  # o_j on o_i's
+        gauss = torch.zeros(n, n, 6, 1)
+        gauss[:, :, R_PROX, 0] = prox_sig
+        self._box_half, self._gauss = box.reshape(-1, 2), gauss.reshape(-1, 1)
+        self._obj_k: dict[int, torch.Tensor] = {}
+        self._move = ((~self.pinned).float() * cfg.motion_sigma).reshape(n, 1, 1)
+        self._log = {k: math.log(getattr(cfg, k)) for k in ("p_tp", "p_fp", "p_tn", "p_fn")}
+        self._steps = torch.arange(m, dtype=torch.float32).unsqueeze(0)
         self.particles = self._sample_rooms(m)
         self.weights = torch.full((n, m), 1.0 / m)
-        self._ctx_parts = self.particles.clone()  # the neighbours the current context was computed on
-        self._ctx_w = self.weights.clone()
         self.anchored = torch.zeros(n, dtype=torch.bool)  # [N] seen (a detection) or given a prior
-        self._views: list[tuple[float, float, float]] = []  # past camera poses (x, y, yaw)
-        self._hfov = 0.0
-        self._ctx_on = self.localised()  # [N] which neighbours that context used
+        self._views = ViewBank(smap, cfg.profile_bins)  # past camera poses and depth profiles
+        self._range_m = self.range.repeat_interleave(m)  # [N M]
+        self._range_k: dict[int, torch.Tensor] = {}
+        self._ctx_on = self.localised()  # [N] which neighbours the current context used
+        self._ctx_reps = self._representatives(self.particles, self.weights)
         self._prior_done = False
 
     def localised(self, parts: torch.Tensor | None = None, weights: torch.Tensor | None = None) -> torch.Tensor:
@@ -165,17 +132,25 @@ class SlimFilter:
         """
         parts = self.particles if parts is None else parts
         weights = self.weights if weights is None else weights
-        close = torch.cdist(parts, parts) <= self.config.localised_spread  # [N, M, M]
-        mode = torch.bmm(close.to(weights.dtype), weights.unsqueeze(-1)).squeeze(-1).max(1).values
+        sq = (parts * parts).sum(-1)  # squared distances by one batched product, [N, M, M]
+        d2 = torch.baddbmm(sq.unsqueeze(2), parts, parts.transpose(1, 2), alpha=-2.0).add_(sq.unsqueeze(1))
+        close = (d2 <= self.config.localised_spread**2).to(weights.dtype)
+        mode = torch.bmm(close, weights.unsqueeze(-1)).max(1).values.squeeze(1)
         held = getattr(self, "_ctx_on", torch.zeros_like(self.pinned))  # hysteresis: 0.6 to enter, 0.3 to stay
         return self.pinned | (self.anchored & ((mode >= 0.6) | (held & (mode >= 0.3))))
 
     # ----------------------------------------------------------------- sampling helpers
+    def _room_at(self, xy: torch.Tensor) -> torch.Tensor:
+        """Room index of points ``[..., 2]`` (-1 outside every room), one gather on the padded grid."""
+        cell = torch.floor((xy - self._origin) / self.map.resolution)
+        cell = torch.minimum(cell.clamp_(min=-1.0), self._cell_max)
+        return self._room_pad[(cell @ self._stride + self._stride0).long()]
+
     def _sample_rooms(self, k: int) -> torch.Tensor:
         """``k`` points per object ``[N, k, 2]`` from each object's room prior."""
         n = len(self.objects)
         u = torch.rand(n, k, generator=self.gen)
-        idx = torch.searchsorted(self._cell_cdf, u).clamp_max(self._cell_cdf.shape[1] - 1)
+        idx = torch.searchsorted(self._cell_cdf, u).clamp_max_(self._cell_cdf.shape[1] - 1)
         w = self.map.shape[1]
         jitter = (torch.rand(n, k, 2, generator=self.gen) - 0.5) * self.map.resolution
         return self.map.cell_centres(idx // w, idx % w) + jitter
@@ -190,36 +165,37 @@ class SlimFilter:
         self.weights[index] = 1.0 / m
         self.anchored[index] = True
 
-    def _sample_related(self, k: int, on: torch.Tensor | None = None) -> torch.Tensor:
-        """``k`` points per object ``[N, k, 2]`` near related objects: j ~ co-occurrence, r ~ B(R_ij)."""
-        n = len(self.objects)
-        obj = torch.arange(n).repeat_interleave(k)
+    def _sample_related(self, k: int, on: torch.Tensor | None = None, fallback: torch.Tensor | None = None) -> torch.Tensor:
+        """``k`` points per object ``[N, k, 2]`` near related objects: j ~ co-occurrence, r ~ B(R_ij).
+
+        Objects with no related neighbour in ``on`` get ``fallback`` (default: room samples).
+        All N k draws at once by inverse CDFs: (j, r) jointly, then o_j's particle l.
+        """
+        n, m = self.weights.shape
+        if k not in self._obj_k:
+            self._obj_k[k] = torch.arange(n).repeat_interleave(k)
+        obj = self._obj_k[k]
         on = self.localised() if on is None else on
-        co = (self.cooccur * (self.edges & on.unsqueeze(0)))[obj]  # [K, N]
+        co = self.cooccur * (self.edges & on)  # [N, N]: j must lend context
         has = co.sum(1) > 0
-        co = torch.where(has.unsqueeze(1), co, torch.ones_like(co))
-        j = torch.multinomial(co, 1, generator=self.gen).squeeze(1)
-        l_idx = torch.multinomial(self.weights[j], 1, generator=self.gen).squeeze(1)
-        base = self.particles[j, l_idx]  # [K, 2]
-        rel = self.relations[obj, j].clone()
-        rel[:, R_DISJOINT] = 0.0
-        rel = torch.where(rel.sum(1, keepdim=True) > 0, rel, torch.ones_like(rel))
-        r = torch.multinomial(rel, 1, generator=self.gen).squeeze(1)
-        u = torch.rand(obj.shape[0], 2, generator=self.gen) * 2 - 1
-        inside = (r == R_IN) | (r == R_ON)
-        around = (r == R_CONTAIN) | (r == R_SUPPORT)
-        offset = torch.where(inside.unsqueeze(1), u * self.half[j], torch.zeros_like(u))
-        offset = torch.where(around.unsqueeze(1), u * self.half[obj], offset)
-        sig = self.config.proximity_sigma + 0.5 * (self.half[obj].mean(1) + self.half[j].mean(1))
-        prox = (r == R_PROX).unsqueeze(1)
-        offset = torch.where(prox, torch.randn(obj.shape[0], 2, generator=self.gen) * sig.unsqueeze(1), offset)
-        out = (base + offset).reshape(n, k, 2)
-        return torch.where(has.reshape(n, k, 1), out, self._sample_rooms(k))
+        joint = (co + (~has).unsqueeze(1)).unsqueeze(-1) * self._rel_norm  # [N, N, 6]
+        cdf = joint.reshape(n, -1).cumsum(1).index_select(0, obj)  # [K, 6 N]
+        u = torch.rand(obj.shape[0], 5, generator=self.gen)
+        jr = torch.searchsorted(cdf, u[:, :1] * cdf[:, -1:]).squeeze(1).clamp_max_(6 * n - 1)
+        j = torch.div(jr, 6, rounding_mode="floor")
+        w_cdf = self.weights.cumsum(1).index_select(0, j)  # [K, M]
+        l_idx = torch.searchsorted(w_cdf, u[:, 1:2] * w_cdf[:, -1:]).squeeze(1).clamp_max_(m - 1)
+        idx = obj * (6 * n) + jr  # (i, j, r)
+        offset = (u[:, 3:5] * 2 - 1) * self._box_half.index_select(0, idx)
+        offset += torch.randn(obj.shape[0], 2, generator=self.gen) * self._gauss.index_select(0, idx)
+        out = (self.particles[j, l_idx] + offset).reshape(n, k, 2)
+        fallback = self._sample_rooms(k) if fallback is None else fallback
+        return torch.where(has.reshape(n, 1, 1), out, fallback)
 
     def _sample_detection(self, obs: SlimObservation, det: SeenDetection, i: int, k: int) -> torch.Tensor:
         """``k`` points ``[k, 2]`` inside a detection's bearing interval and range band."""
-        lo, hi = det.bearing_lo, det.bearing_lo + float(_wrap(torch.tensor(det.bearing_hi - det.bearing_lo)))
-        bearing = lo + (hi - lo) * torch.rand(k, generator=self.gen)
+        span = (det.bearing_hi - det.bearing_lo + math.pi) % (2 * math.pi) - math.pi
+        bearing = det.bearing_lo + span * torch.rand(k, generator=self.gen)
         if det.range_m is None:
             rng = 0.3 + (float(self.range[i]) - 0.3) * torch.rand(k, generator=self.gen)
         else:
@@ -229,76 +205,89 @@ class SlimFilter:
         return cam + rng.unsqueeze(1) * torch.stack([torch.cos(bearing), torch.sin(bearing)], dim=1)
 
     # ----------------------------------------------------------------- potentials
-    def _match(self, obs: SlimObservation, pts: torch.Tensor) -> torch.Tensor:
-        """``pi(o) in z``: which points ``[K, 2]`` fall in which detection -> bool ``[D, K]``."""
+    def _match(self, obs: SlimObservation, pts: torch.Tensor, frame: tuple | None = None) -> torch.Tensor:
+        """``pi(o) in z``: which points ``[K, 2]`` fall in which detection -> bool ``[D, K]``
+        (in the camera's frame, one bearing per point, when ``frame`` is given)."""
+        cfg = self.config
+        if frame is not None:
+            rows = []
+            for z in obs.detections:
+                span = (z.bearing_hi - z.bearing_lo + math.pi) % (2 * math.pi) - math.pi
+                mid = (z.bearing_lo + span / 2 - obs.cam_yaw + math.pi) % (2 * math.pi) - math.pi
+                rows.append((mid, abs(span) / 2 + cfg.bearing_margin, -1.0 if z.range_m is None else z.range_m))
+            det = torch.tensor(rows, dtype=torch.float32)  # [D, 3]: mid bearing, half width, range
+            loc = self._views.local(frame[0].unsqueeze(0), frame[1].unsqueeze(0), pts)[0]  # [K, 2]
+            bearing = torch.atan2(loc[:, 1], loc[:, 0])
+            off = torch.remainder(bearing - det[:, :1] + math.pi, 2 * math.pi).sub_(math.pi).abs_()
+            rng = det[:, 2:]
+            near = (torch.linalg.vector_norm(loc, dim=1) - rng).abs_() <= cfg.range_tolerance
+            return (off <= det[:, 1:2]) & (near | (rng < 0))
+        det = torch.tensor([[z.bearing_lo, z.bearing_hi, -1.0 if z.range_m is None else z.range_m]
+                            for z in obs.detections], dtype=torch.float32)
         cam = torch.tensor(obs.cam_xy, dtype=torch.float32)
-        d = pts - cam
-        bearing = torch.atan2(d[:, 1], d[:, 0])
-        dist = d.norm(dim=-1)
-        lo = torch.tensor([z.bearing_lo for z in obs.detections]).unsqueeze(1)
-        hi = torch.tensor([z.bearing_hi for z in obs.detections]).unsqueeze(1)
-        mid = _wrap((lo + hi) / 2)
-        half = _wrap(hi - lo).abs() / 2 + self.config.bearing_margin
-        ok = _wrap(bearing.unsqueeze(0) - mid).abs() <= half
-        rng = torch.tensor([z.range_m if z.range_m is not None else -1.0 for z in obs.detections]).unsqueeze(1)
-        ok &= (rng < 0) | ((dist.unsqueeze(0) - rng).abs() <= self.config.range_tolerance)
-        return ok
+        return match_detections(cam, det, pts, self.config.bearing_margin, self.config.range_tolerance)
 
     def associate(
-        self, obs: SlimObservation, parts: torch.Tensor, weights: torch.Tensor, on: torch.Tensor | None = None
+        self, obs: SlimObservation, parts: torch.Tensor, weights: torch.Tensor | None, on: torch.Tensor | None = None,
+        frame: tuple | None = None,
     ) -> tuple[list[tuple[int, int]], torch.Tensor | None]:
-        """Greedy data association: (object, detection) pairs by the object mass inside each box,
-        and the match table ``[D, N, M]`` (None without detections of tracked classes).
+        """Greedy data association: (object, detection) pairs by the object mass inside each box
+        (``weights`` None: equal weights), and the match table ``[D, N, M]`` (None without
+        detections of tracked classes).
 
         Gating: an object whose belief is localised (``on`` ``[N]``) elsewhere, with less than
-        ``association_gate`` of its mass inside the box, is not a candidate: the detection is
-        another instance of its class (or clutter), not evidence that it jumped there.
+        ``association_gate`` of its mass inside the box, is not a candidate.
         """
-        if not obs.detections:
+        cls = [self.classes.index(z.cls) if z.cls in self.classes else -1 for z in obs.detections]
+        if not obs.detections or max(cls) < 0:
             return [], None
         n, m, _ = parts.shape
-        known = [d for d, z in enumerate(obs.detections) if z.cls in self.classes]
-        if not known:
-            return [], None
-        match = self._match(obs, parts.reshape(-1, 2)).reshape(len(obs.detections), n, m)
-        cls = torch.tensor([self.classes.index(z.cls) if z.cls in self.classes else -1 for z in obs.detections])
-        same = cls.unsqueeze(1) == self.cls_index.unsqueeze(0)  # [D, N]
-        mass = (match.float() * weights.unsqueeze(0)).sum(-1) + 1e-3  # [D, N]
-        mass = mass * same
-        if on is not None:
-            same = same & ~(on.unsqueeze(0) & (mass < self.config.association_gate))
+        match = self._match(obs, parts.reshape(-1, 2), frame).reshape(len(cls), n, m)
+        same = torch.tensor(cls).unsqueeze(1) == self.cls_index.unsqueeze(0)  # [D, N]
+        mass = match.float().mean(-1) if weights is None else (match.float() * weights.unsqueeze(0)).sum(-1)
+        if on is not None and self.config.association_gate > 0:
+            same &= ~(on.unsqueeze(0) & (mass < self.config.association_gate))
+        score = ((mass + 1e-3) * same).tolist()
+        ok = same.tolist()
         pairs: list[tuple[int, int]] = []
         taken: set[int] = set()
-        for d in torch.argsort(mass.max(1).values, descending=True).tolist():
-            if not bool(same[d].any()):
-                continue
-            for i in torch.argsort(mass[d], descending=True).tolist():
-                if bool(same[d, i]) and i not in taken:
-                    taken.add(i)
-                    pairs.append((i, d))
-                    break
+        for d in sorted(range(len(cls)), key=lambda d: -max(score[d])):
+            cand = [i for i in range(n) if ok[d][i] and i not in taken]
+            if cand:
+                i = max(cand, key=lambda i: score[d][i])
+                taken.add(i)
+                pairs.append((i, d))
         return pairs, match
 
+    def _log_measurement(self, obs: SlimObservation, parts: torch.Tensor, pairs: Sequence[tuple[int, int]],
+                         match: torch.Tensor | None, frame: tuple | None) -> torch.Tensor:
+        """log phi_m of eq. 5.2 ``[N, M]``; ``frame`` the camera's (position, rotation, profile)."""
+        n, m, _ = parts.shape
+        lg = self._log
+        if frame is None:
+            logw = torch.full((n, m), lg["p_tn"])
+        else:
+            cam, rot, prof = frame
+            loc = self._views.local(cam.unsqueeze(0), rot.unsqueeze(0), parts.reshape(-1, 2))
+            vis = self._views.seen(loc, prof.unsqueeze(0), obs.hfov, self._range_m)
+            logw = torch.where(vis.reshape(n, m), lg["p_fn"], lg["p_tn"])
+        if pairs:
+            if match is None:
+                match = self._match(obs, parts.reshape(-1, 2), frame).reshape(len(obs.detections), n, m)
+            ii = torch.tensor([i for i, _ in pairs])
+            dd = torch.tensor([d for _, d in pairs])
+            logw[ii] = torch.where(match[dd, ii], lg["p_tp"], lg["p_fp"])
+        return logw
+
+    def _frame(self, obs: SlimObservation) -> tuple | None:
+        return self._views.frame(obs.cam_xy, obs.cam_yaw, obs.hfov) if obs.hfov > 0 else None
+
     def measurement(
-        self,
-        obs: SlimObservation,
-        parts: torch.Tensor,
-        pairs: Sequence[tuple[int, int]],
+        self, obs: SlimObservation, parts: torch.Tensor, pairs: Sequence[tuple[int, int]],
         match: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """phi_m of eq. 5.2 for every particle ``parts`` ``[N, M, 2]`` -> ``[N, M]``."""
-        cfg = self.config
-        n, m, _ = parts.shape
-        flat = parts.reshape(-1, 2)
-        cam = torch.tensor(obs.cam_xy, dtype=torch.float32)
-        vis = self.map.visible(cam, obs.cam_yaw, obs.hfov, flat, self.range.repeat_interleave(m)).reshape(n, m)
-        phi = torch.where(vis, torch.tensor(cfg.p_fn), torch.tensor(cfg.p_tn))
-        if pairs:
-            if match is None:
-                match = self._match(obs, flat).reshape(len(obs.detections), n, m)
-            for i, d in pairs:
-                phi[i] = torch.where(match[d, i], torch.tensor(cfg.p_tp), torch.tensor(cfg.p_fp))
-        return phi
+        return self._log_measurement(obs, parts, pairs, match, self._frame(obs)).exp()
 
     def representatives(self, c: int) -> torch.Tensor:
         """``c`` equally weighted points ``[N, c, 2]`` summarising each object's belief."""
@@ -314,79 +303,51 @@ class SlimFilter:
         if c >= m:
             return parts, weights
         cdf = torch.cumsum(weights, dim=1)
-        cdf = cdf / cdf[:, -1:]
-        u = ((torch.arange(c) + 0.5) / c).expand(n, c).contiguous()
-        idx = torch.searchsorted(cdf, u).clamp_max(m - 1)
+        u = ((torch.arange(c) + 0.5) / c).unsqueeze(0) * cdf[:, -1:]
+        idx = torch.searchsorted(cdf, u).clamp_max_(m - 1)
         return torch.gather(parts, 1, idx.unsqueeze(-1).expand(n, c, 2)), torch.full((n, c), 1.0 / c)
 
     def context(
         self, particles: torch.Tensor, prev: torch.Tensor, prev_w: torch.Tensor, on: torch.Tensor | None = None
     ) -> torch.Tensor:
-        """log prod_j phi_c,B(R_ij) of eq. 5.3 (Algorithm 2, step 6) -> ``[N, M]``.
-
-        Evaluated only on the edges (i, j) with 1 - B(R_ij = Disjoint) > threshold, O(E M^2).
-        Each phi_r is a density over o_i given o_j: In / On uniform on o_j's footprint, Contain /
-        Support uniform on o_i's footprint around o_j, Proximity a 2-D Gaussian, Disjoint uniform
-        over the map (the seed's 0/1 indicators and Disjoint = 1 - the rest, normalised by the
-        area each covers, so that B(R_ij = r) puts that share of o_i's mass where r holds).
+        """log prod_j phi_c,B(R_ij) of eq. 5.3 (Algorithm 2, step 6) -> ``[N, M]``, over the edges
+        (i, j) with 1 - B(R_ij = Disjoint) > threshold and j in ``on`` ``[N]`` (default: all).
 
         :param particles: shape ``[N, M, 2]``, o_t^i(k)
         :param prev: shape ``[N, M, 2]``, o_{t-1}^j(l); ``prev_w`` ``[N, M]`` their weights
-        :param on: shape ``[N]``, the neighbours j that lend context (default: all)
         """
-        ei, ej = self._edge_i, self._edge_j
-        if on is not None:
-            keep = on[ej]
-            ei, ej = ei[keep], ej[keep]
-        return self._context_edges(particles, prev, prev_w, ei, ej, torch.ones(ei.shape[0]))
+        reps, rep_w = self._representatives(prev, prev_w)
+        keep = torch.ones_like(self._edge_j, dtype=torch.bool) if on is None else on[self._edge_j]
+        edges = torch.nonzero(keep).squeeze(1)
+        return context_edges(particles, self._consts, reps, rep_w, edges, self._edge_j[edges],
+                             torch.ones(edges.shape[0]))
 
-    def _context_edges(self, particles: torch.Tensor, prev: torch.Tensor, prev_w: torch.Tensor,
-                       ei: torch.Tensor, ej: torch.Tensor, sign: torch.Tensor) -> torch.Tensor:
-        """sum over edges (i, j) of sign * log phi_c(o_i | o_j) -> ``[N, M]``; j indexes ``prev``
-        (whose objects are ``j mod N``: the object's sizes and B(R_ij))."""
-        n, m, _ = particles.shape
-        out = torch.zeros(n, m)
-        if ei.numel() == 0:
-            return out
-        cfg = self.config
-        ej_obj = ej % n
-        prev, prev_w = self._representatives(prev, prev_w)
-        xi, yj = particles[ei], prev[ej]  # [E, M, 2], [E, C, 2]
-        dx = (xi[..., 0].unsqueeze(2) - yj[..., 0].unsqueeze(1)).abs()  # [E, M, C]
-        dy = (xi[..., 1].unsqueeze(2) - yj[..., 1].unsqueeze(1)).abs()
-        hj = self.half[ej_obj] + cfg.footprint_margin  # [E, 2]
-        hi = self.half[ei] + cfg.footprint_margin
-        in_j = (dx <= hj[:, 0, None, None]) & (dy <= hj[:, 1, None, None])  # o_i on / in o_j
-        in_i = (dx <= hi[:, 0, None, None]) & (dy <= hi[:, 1, None, None])  # o_j on / in o_i
-        sig = cfg.proximity_sigma + 0.5 * (self.half[ei].mean(1) + self.half[ej_obj].mean(1))
-        s2 = (sig**2).reshape(-1, 1, 1)
-        prox = torch.exp(-(dx * dx + dy * dy) / (2 * s2))
-        b = self.relations[ei, ej_obj]  # [E, 6]
-        # densities: uniform on a footprint (1 / area), a 2-D Gaussian, uniform over the map
-        c_in = (b[:, R_IN] + b[:, R_ON]) / (4 * hj[:, 0] * hj[:, 1])
-        c_con = (b[:, R_CONTAIN] + b[:, R_SUPPORT]) / (4 * hi[:, 0] * hi[:, 1])
-        c_prox = b[:, R_PROX] / (2 * math.pi * s2.reshape(-1))
-        kernel = (in_j.float() * c_in[:, None, None] + in_i.float() * c_con[:, None, None]
-                  + prox * c_prox[:, None, None])  # [E, M, C]
-        phi = torch.bmm(kernel, prev_w[ej].unsqueeze(-1)).squeeze(-1)  # [E, M]
-        phi = phi + (b[:, R_DISJOINT] / self._area).unsqueeze(1)
-        return out.index_add_(0, ei, phi.clamp_min(1e-9).log() * sign.unsqueeze(1))
-
-    def context_change(self, parts: torch.Tensor, prev: torch.Tensor, prev_w: torch.Tensor,
-                       on: torch.Tensor) -> torch.Tensor:
-        """``context(parts, prev) - context(parts, last)`` ``[N, M]`` in one batched pass (the
-        neighbours now and when the context was last applied, stacked as 2N neighbours)."""
+    def context_change(self, parts: torch.Tensor, reps: tuple[torch.Tensor, torch.Tensor], on: torch.Tensor) -> torch.Tensor:
+        """``context(parts, now) - context(parts, last)`` ``[N, M]`` in one batched pass (the
+        neighbours' representatives now, ``reps``, and when the context was last applied, stacked
+        as 2N neighbours; only the edges whose neighbour lends context)."""
         n = parts.shape[0]
-        both = torch.cat([prev, self._ctx_parts]), torch.cat([prev_w, self._ctx_w])
-        keep_now, keep_then = on[self._edge_j], self._ctx_on[self._edge_j]
-        ei = torch.cat([self._edge_i[keep_now], self._edge_i[keep_then]])
-        ej = torch.cat([self._edge_j[keep_now], self._edge_j[keep_then] + n])
-        sign = torch.cat([torch.ones(int(keep_now.sum())), -torch.ones(int(keep_then.sum()))])
-        return self._context_edges(parts, *both, ei, ej, sign)
+        keep = torch.cat([on[self._edge_j], self._ctx_on[self._edge_j]])
+        edges = torch.nonzero(keep).squeeze(1)
+        e0 = self._edge_j.shape[0]
+        then = edges >= e0
+        edges = edges - then * e0
+        nbr = self._edge_j[edges] + then * n
+        sign = 1.0 - 2.0 * then.float()
+        both = torch.cat([reps[0], self._ctx_reps[0]]), torch.cat([reps[1], self._ctx_reps[1]])
+        return context_edges(parts, self._consts, *both, edges, nbr, sign)
 
     # ----------------------------------------------------------------- Algorithm 2
     def step(self, obs: SlimObservation) -> None:
-        """One belief update (Algorithm 2) given observation z_t at camera pose x_t."""
+        """One belief update (Algorithm 2) given observation z_t at camera pose x_t.
+
+        Runs in inference mode (no autograd bookkeeping): the particles and weights it leaves
+        are read-only outside it.
+        """
+        with torch.inference_mode():
+            self._step(obs)
+
+    def _step(self, obs: SlimObservation) -> None:
         cfg = self.config
         n, m = self.weights.shape
         if not self._prior_done:
@@ -395,79 +356,81 @@ class SlimFilter:
         on = self.localised(prev, prev_w)  # the neighbours that lend context this step
         # 1. systematic resampling, all objects at once
         cdf = torch.cumsum(prev_w, dim=1)
-        cdf = cdf / cdf[:, -1:]
-        u = (torch.arange(m).unsqueeze(0) + torch.rand(n, 1, generator=self.gen)) / m
-        idx = torch.searchsorted(cdf, u).clamp_max(m - 1)
+        u = (self._steps + torch.rand(n, 1, generator=self.gen)) * (cdf[:, -1:] / m)
+        idx = torch.searchsorted(cdf, u).clamp_max_(m - 1)
         parts = torch.gather(prev, 1, idx.unsqueeze(-1).expand(n, m, 2))
         # 4. phi_p: random walk; pinned landmarks do not move
-        move = (~self.pinned).float().reshape(n, 1, 1) * cfg.motion_sigma
-        walked = parts + torch.randn(n, m, 2, generator=self.gen) * move
-        parts = torch.where((self.map.room_of(walked) >= 0).unsqueeze(-1), walked, parts)
-        # reinvigoration (5.4.1): from rooms and around related objects
+        walked = parts + torch.randn(n, m, 2, generator=self.gen) * self._move
+        parts = torch.where((self._room_at(walked) >= 0).unsqueeze(-1), walked, parts)
+        # reinvigoration (5.4.1): from rooms and around related objects, the same slots for all
         k = int(round(cfg.reinvigorate * m))
+        fresh_log = None
         if k > 0:
             n_rel = int(round(cfg.reinvigorate_related * k))
-            fresh = torch.cat([self._sample_related(n_rel, on), self._sample_rooms(k - n_rel)], dim=1)
-            slot = torch.argsort(torch.rand(n, m, generator=self.gen), dim=1)[:, :k]
-            index = slot.unsqueeze(-1).expand(n, k, 2)
-            keep = self.pinned.reshape(n, 1, 1)
-            parts = parts.scatter(1, index, torch.where(keep, torch.gather(parts, 1, index), fresh))
-            fresh_log = self._view_memory(fresh, slot)
-            if cfg.anchored_fresh_weight < 1.0:
-                # an object localised by evidence of its own moves away only rarely: its fresh
-                # particles are a small kidnap hypothesis, not an equal share of the belief
-                low = (self.anchored & ~self.pinned).float() * math.log(cfg.anchored_fresh_weight)
-                kid = torch.zeros(n, m).scatter(1, slot, low.unsqueeze(1).expand(n, k))
-                fresh_log = kid if fresh_log is None else fresh_log + kid
-        else:
-            fresh_log = None
+            rooms = self._sample_rooms(k)
+            fresh = torch.cat([self._sample_related(n_rel, on, rooms[:, :n_rel]), rooms[:, n_rel:]], dim=1)
+            slot = torch.randperm(m, generator=self.gen)[:k]
+            if bool(self.pinned.any()):
+                fresh = torch.where(self.pinned.reshape(n, 1, 1), parts[:, slot], fresh)
+            parts[:, slot] = fresh
+            fresh_log = self._fresh_log(fresh, slot)
         # a detection with no particle near it also proposes particles inside it
-        uniform = torch.full((n, m), 1.0 / m)
-        pairs, match = self.associate(obs, parts, uniform, on)
-        for i, _ in pairs:
-            self.anchored[i] = True
-        if pairs and match is not None:
+        frame = self._frame(obs)
+        pairs, match = self.associate(obs, parts, None, on, frame)
+        if pairs:
+            self.anchored[torch.tensor([i for i, _ in pairs])] = True
+            frac = match.float().mean(-1).tolist()  # [D][N]
+            props = [(i, d) for i, d in pairs if not bool(self.pinned[i]) and frac[d][i] < cfg.detection_proposals]
             k_det = max(1, int(round(cfg.detection_proposals * m)))
-            moved = False
-            for i, d in pairs:
-                if bool(self.pinned[i]) or float(match[d, i].float().mean()) >= cfg.detection_proposals:
-                    continue
-                slot = torch.randperm(m, generator=self.gen)[:k_det]
-                parts[i, slot] = self._sample_detection(obs, obs.detections[d], i, k_det)
-                moved = True
-            if moved:
+            for i, d in props:
+                slot_d = torch.randperm(m, generator=self.gen)[:k_det]
+                parts[i, slot_d] = self._sample_detection(obs, obs.detections[d], i, k_det)
+            if props:
                 match = None  # particles moved: match again
         # 5-6. weights: measurement times context; the context enters as the change of the
         # neighbours' belief since the last step, so a prior is not re-counted at every step
-        ctx = self.context_change(parts, prev, prev_w, on)
-        self._ctx_parts, self._ctx_w, self._ctx_on = prev, prev_w, on
-        logw = self.measurement(obs, parts, pairs, match).log() + ctx
+        reps = self._representatives(prev, prev_w)
+        logw = self.context_change(parts, reps, on)
+        self._ctx_reps, self._ctx_on = reps, on
+        logw += self._log_measurement(obs, parts, pairs, match, frame)
         if fresh_log is not None:
-            logw = logw + fresh_log
-        if obs.hfov > 0:
-            self._views.append((float(obs.cam_xy[0]), float(obs.cam_xy[1]), float(obs.cam_yaw)))
-            self._hfov = float(obs.hfov)
+            logw += fresh_log
+        if frame is not None:
+            self._views.add(*frame, float(obs.hfov))
         # objects are inside rooms: a proposal that fell outside (a wall, outdoors) keeps no mass
-        logw = logw + torch.where(self.map.room_of(parts) >= 0, 0.0, -20.0)
-        logw = logw - logw.max(dim=1, keepdim=True).values
-        w = logw.exp()
+        logw += torch.where(self._room_at(parts) >= 0, 0.0, -20.0)
+        logw -= logw.max(dim=1, keepdim=True).values
+        w = logw.exp_()
         self.particles = parts
         self.weights = w / w.sum(dim=1, keepdim=True)
 
-    def _view_memory(self, fresh: torch.Tensor, slot: torch.Tensor) -> torch.Tensor | None:
-        """log prod over past views of P_FN / P_TN at the fresh particles ``[N, k, 2]`` placed
-        at ``slot`` ``[N, k]`` -> ``[N, M]`` (0 elsewhere; for objects never detected: a past
-        detection would make that view's negative evidence wrong there)."""
-        if not self.config.view_memory or not self._views:
-            return None
+    def _fresh_log(self, fresh: torch.Tensor, slot: torch.Tensor) -> torch.Tensor | None:
+        """log weights ``[N, M]`` of the fresh particles ``[N, k, 2]`` placed at ``slot`` ``[k]`` (0 elsewhere).
+
+        - view memory: prod over past views of P_FN / P_TN at each fresh particle, for objects
+          never detected (a past detection would make that view's negative evidence wrong there);
+        - an object anchored by its own evidence: ``anchored_fresh_weight`` (a small kidnap hypothesis).
+        """
+        cfg = self.config
         n, k, _ = fresh.shape
-        cams = torch.tensor(self._views)  # [V, 3]
-        ranges = self.range.repeat_interleave(k)
-        seen = visible_pairs(self.map, cams[:, :2], cams[:, 2], self._hfov, fresh.reshape(-1, 2), ranges)
-        count = seen.sum(0).reshape(n, k).float()  # [N, k]: views that covered each fresh particle
-        count = torch.where((self.anchored | self.pinned).unsqueeze(1), torch.zeros_like(count), count)
-        log_ratio = math.log(self.config.p_fn / self.config.p_tn)
-        return torch.zeros(n, self.config.num_particles).scatter(1, slot, count * log_ratio)
+        log = None
+        if cfg.view_memory and self._views.cams.shape[0]:
+            if k not in self._range_k:
+                self._range_k[k] = self.range.repeat_interleave(k)
+            seen = self._views.seen_by_all(fresh.reshape(-1, 2), self._range_k[k])
+            count = seen.sum(0).reshape(n, k).float()  # [N, k]: views that covered each fresh particle
+            free = (~(self.anchored | self.pinned)).float().unsqueeze(1) * math.log(cfg.p_fn / cfg.p_tn)
+            log = count * free
+        if cfg.anchored_fresh_weight < 1.0:
+            # an object localised by evidence of its own moves away only rarely: its fresh
+            # particles are a small kidnap hypothesis, not an equal share of the belief
+            low = ((self.anchored & ~self.pinned).float() * math.log(cfg.anchored_fresh_weight)).unsqueeze(1)
+            log = low.expand(n, k) if log is None else log + low
+        if log is None:
+            return None
+        out = torch.zeros(n, cfg.num_particles)
+        out[:, slot] = log
+        return out
 
     def apply_prior(self) -> None:
         """Weight the initial particles by the context of eq. 5.3 (the prior from B(R_ij)).
@@ -479,7 +442,8 @@ class SlimFilter:
         logw = logw - logw.max(dim=1, keepdim=True).values
         w = logw.exp() * self.weights
         self.weights = w / w.sum(dim=1, keepdim=True)
-        self._ctx_parts, self._ctx_w, self._ctx_on = self.particles.clone(), self.weights.clone(), on
+        self._ctx_reps = self._representatives(self.particles.clone(), self.weights.clone())
+        self._ctx_on = on
         self._prior_done = True
 
     def index(self, obj_id: str) -> int:

@@ -1,0 +1,74 @@
+"""The settings and data types of SLiM (seed 5.4): config, tracked objects, observations."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SlimConfig:
+    """Settings of the SLiM filter; potentials of eq. 5.2, edge threshold of 5.4.1."""
+
+    num_particles: int = 100
+    p_tp: float = 0.8
+    p_fp: float = 0.05
+    p_tn: float = 0.95
+    p_fn: float = 0.2
+    edge_threshold: float = 0.2
+    reinvigorate: float = 0.05  # fraction of each object's particles replaced per step
+    reinvigorate_related: float = 0.7  # of those, the share drawn around related objects
+    motion_sigma: float = 0.03  # m per step, targets and dynamic landmarks
+    bearing_margin: float = 0.04  # rad, around a detection's bearing interval
+    range_tolerance: float = 0.5  # m, around a detection's range
+    footprint_margin: float = 0.05  # m, phi_In / phi_On tolerance
+    proximity_sigma: float = 0.3  # m, plus half the two objects' mean extents
+    detection_proposals: float = 0.1  # share of particles proposed inside an unexplained detection
+    context: bool = True  # False: UDS, eq. 5.3 omitted
+    context_points: int = 16  # C representatives of each neighbour in the context potential
+    #: m: a neighbour's belief lends context (eq. 5.3) and reinvigoration only once localised
+    #: (weighted spread below this, or pinned); a belief still spread over the rooms carries no
+    #: location, and its particles would only imprint sampling noise that the objects then
+    #: reinforce in each other until all of them clump at one random spot
+    localised_spread: float = 1.0
+    #: weight reinvigorated particles by the negative information of the past views that
+    #: covered them (P_FN / P_TN per view), so that fresh particles do not refill searched space
+    view_memory: bool = True
+    #: weight of the reinvigorated particles of an object anchored by its own evidence (a
+    #: detection or a landmark prior), relative to its surviving particles: the probability
+    #: that it moved since, per step, is about reinvigorate * this
+    anchored_fresh_weight: float = 0.05
+    #: a localised object takes a detection only with this much of its mass inside the box
+    association_gate: float = 0.0
+    #: bearing bins of the depth profile of each camera pose (E of eq. 5.2)
+    profile_bins: int = 128
+
+
+@dataclass(frozen=True)
+class SlimObject:
+    """A tracked object: id, class, size (x, y, z), detection range (m), whether it is pinned."""
+
+    id: str
+    cls: str
+    size: tuple[float, float, float]
+    range_m: float
+    pinned: bool = False
+
+
+@dataclass(frozen=True)
+class SeenDetection:
+    """One detection in world terms: class, bearing interval (rad, world frame), range (m)."""
+
+    cls: str
+    bearing_lo: float
+    bearing_hi: float
+    range_m: float | None
+
+
+@dataclass(frozen=True)
+class SlimObservation:
+    """The camera's 2-D pose and field of view at time t, and what was detected (z_t)."""
+
+    cam_xy: tuple[float, float]
+    cam_yaw: float
+    hfov: float
+    detections: tuple[SeenDetection, ...] = ()
