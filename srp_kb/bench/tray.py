@@ -5,7 +5,7 @@ teach the goal, then do it from the start, each experiment in a scratch KB. Goal
 dissertation: 10 of 10. Two fault-injection runs (the first grasp slips; an object is
 knocked off the tray mid-task) must still reach the goal by replanning. The ten experiments
 run with ground-truth perception and again with DIGEST perception (``TrayBenchConfig.perceptions``);
-the fault runs with ground truth (``fault_perceptions``).
+the fault runs with both as well (``fault_perceptions``).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ class TrayBenchConfig:
     perceptions: tuple[str, ...] = ("oracle", "digest")
     #: (goal, start) of the fault-injection runs; --quick runs the first only
     fault_scenarios: tuple[tuple[str, str], ...] = (("dinner", "a"), ("snack", "a"))
-    fault_perceptions: tuple[str, ...] = ("oracle",)
+    fault_perceptions: tuple[str, ...] = ("oracle", "digest")
     #: the knock-off fires after this many completed primitives (pick + place of one object)
     knock_off_after: int = 2
     max_replans: int = 5

@@ -21,6 +21,7 @@ graph with the ground-truth one attached.
 
 from __future__ import annotations
 
+import copy
 import math
 import weakref
 from dataclasses import dataclass, field
@@ -85,17 +86,53 @@ def _view_points(table: ObjectState, plan: ViewPlan) -> list[np.ndarray]:
     return [centre + long_axis * s for s in np.linspace(-half, half, plan.views)]
 
 
+def _confusable(a: EstimatedObject, b: EstimatedObject, floor: float = 0.05) -> bool:
+    """Whether each estimate's class belief gives the other's class some mass (look-alikes)."""
+    return a.class_belief.get(b.cls, 0.0) >= floor and b.class_belief.get(a.cls, 0.0) >= floor
+
+
 def _merge(estimates: list[EstimatedObject], distance: float) -> list[EstimatedObject]:
     """One estimate per object seen in several views: the most likely of those of one class
-    within ``distance`` or half the object's largest extent of each other."""
+    (or of look-alike classes) within ``distance`` or half the object's largest extent of each
+    other; the class beliefs of the merged views are averaged."""
     kept: list[EstimatedObject] = []
+    seen: list[list[dict[str, float]]] = []
     for est in sorted(estimates, key=lambda e: -e.likelihood):
         c = np.asarray(est.pose[:3])
         gate = max(distance, 0.5 * max(est.size))
-        if any(k.cls == est.cls and np.linalg.norm(np.asarray(k.pose[:3]) - c) < gate for k in kept):
-            continue
-        kept.append(est)
+        j = next((j for j, k in enumerate(kept) if (k.cls == est.cls or _confusable(k, est))
+                  and np.linalg.norm(np.asarray(k.pose[:3]) - c) < gate), None)
+        if j is None:
+            kept.append(copy.copy(est))
+            seen.append([dict(est.class_belief)])
+        else:
+            seen[j].append(dict(est.class_belief))
+    for k, beliefs in zip(kept, seen, strict=True):
+        classes = {c for b in beliefs for c in b}
+        k.class_belief = {c: sum(b.get(c, 0.0) for b in beliefs) / len(beliefs) for c in classes}
     return kept
+
+
+def relabel(estimates: list[EstimatedObject], counts: dict[str, int]) -> list[EstimatedObject]:
+    """Labels of most joint class belief given how many objects of each class the scene holds
+    (the task's objects, as N_c is known): an assignment of estimates to class slots with cost
+    -log p(class), one slot per object plus a "none" slot per estimate (a false positive, cost
+    -log 0.05); estimates of a class absent from ``counts`` keep their label when not assigned."""
+    if not counts or not estimates:
+        return estimates
+    slots = [c for c, n in sorted(counts.items()) for _ in range(n)]
+    cost = np.full((len(estimates), len(slots) + len(estimates)), -math.log(0.05))
+    for i, e in enumerate(estimates):
+        for j, c in enumerate(slots):
+            cost[i, j] = -math.log(max(e.class_belief.get(c, 0.0), 1e-3))
+    rows, cols = linear_sum_assignment(cost)
+    out = list(estimates)
+    for i, j in zip(rows, cols, strict=True):
+        if j < len(slots) and slots[j] != estimates[i].cls and estimates[i].class_belief.get(slots[j], 0.0) >= 0.02:
+            e = estimates[i]
+            out[i] = EstimatedObject(e.id, slots[j], e.pose, e.size, e.class_belief, e.likelihood, e.candidate, e.box,
+                                     e.detection, e.source)
+    return out
 
 
 def _assign(estimates: list[EstimatedObject], truth: list[ObjectState], gate: float) -> dict[int, str]:
@@ -123,8 +160,11 @@ def compare_graphs(perceived: Any, truth: Any) -> dict[str, Any]:
 
 
 def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = None,
-                    plan: ViewPlan = ViewPlan()) -> DigestPerception:
-    """Look at the table, detect, estimate with DIGEST; see the module docstring."""
+                    plan: ViewPlan = ViewPlan(), class_counts: dict[str, int] | None = None) -> DigestPerception:
+    """Look at the table, detect, estimate with DIGEST; see the module docstring.
+
+    :param class_counts: how many objects of each class the robot expects (a task's objects):
+        the estimates' labels are then those of most joint class belief (``relabel``)."""
     from srp_kb.sim.camera import Camera
     from srp_kb.sim.detector import Detector, DetectorConfig
     from srp_kb.sim.navigation import look_at
@@ -172,6 +212,7 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         top = float(robot.joint_positions(["torso_lift_joint"])[0])
         robot.reset_joints({"torso_lift_joint": torso0})
         world.clock.advance(abs(top - torso0) / plan.torso_speed, "torso")
+    merged = relabel(merged, class_counts or {})
     names = _assign(merged, movable, plan.match_distance)
     perceived = list(known)
     beliefs: dict[str, dict[str, float]] = {s.id: {s.cls: 1.0} for s in known}

@@ -130,9 +130,16 @@ def observe(kb: KnowledgeBase | None, world: World, oracle: bool, seed: int, vis
     return Observation(p, graph, {o.id: o.cls for o in p.objects})
 
 
-def _tracker(world: World, oracle: bool, seed: int) -> BeliefTracker | None:
-    """DIGEST belief tracking unless oracle (or when DIGEST is not installed)."""
-    return None if oracle or not digest_available() else BeliefTracker(world, seed)
+def _tracker(world: World, oracle: bool, seed: int, record: TaskRecord | None = None) -> BeliefTracker | None:
+    """DIGEST belief tracking unless oracle (or when DIGEST is not installed); with a task,
+    the robot expects its objects' classes (labels of most joint class belief)."""
+    if oracle or not digest_available():
+        return None
+    counts: dict[str, int] = {}
+    for o in record.objects if record is not None else []:
+        if not world.catalog.get(o.cls).is_landmark:
+            counts[o.cls] = counts.get(o.cls, 0) + 1
+    return BeliefTracker(world, seed, class_counts=counts)
 
 
 def _visit(kind: str, task: str) -> str:
@@ -303,10 +310,17 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
     first_plan: list[Action] = []
     history: list[dict[str, Any]] = []
     with World.from_scene(scene, seed=seed, faults=faults) as world:
-        tracker = _tracker(world, oracle, seed)
+        tracker = _tracker(world, oracle, seed, record)
         obs = observe(kb, world, oracle, seed, _visit("do", task), tracker)
         start_comparison = getattr(obs.perception, "comparison", None)
-        problem, result = _plan(obs, record, None, cfg)
+        try:
+            problem, result = _plan(obs, record, None, cfg)
+        except PlanningError as exc:
+            if tracker is None:
+                raise
+            log(f"perceiving again ({exc})")   # a missed or mislabelled object: look once more
+            obs = observe(kb, world, oracle, seed, _visit("do", task), tracker)
+            problem, result = _plan(obs, record, None, cfg)
         full_goal = _full_goal(problem, record)
         first_plan = list(result.plan)
         log(f"plan ({result.planner}, {result.time_s:.2f} s): {len(result.plan)} actions" if result.status == "solved"
@@ -349,7 +363,14 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 break
             replans += 1
             violated_now = [g for g in full_goal if not obs.graph.holds(*g)]
-            problem, result = _plan(obs, record, held, cfg, prefer=violated_now, avoid_near=failed_near)
+            try:
+                problem, result = _plan(obs, record, held, cfg, prefer=violated_now, avoid_near=failed_near)
+            except PlanningError as exc:
+                if tracker is None:
+                    raise
+                log(f"perceiving again ({exc})")
+                obs = observe(kb, world, oracle, seed + executed, _visit("do", task), tracker)
+                problem, result = _plan(obs, record, held, cfg, prefer=violated_now, avoid_near=failed_near)
             full_goal = _full_goal(problem, record)
             solved = result.status == "solved"
             queue = _defer(_clear_before_fill(list(result.plan), obs, problem, held), failed_picks, obs,

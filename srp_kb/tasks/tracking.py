@@ -78,6 +78,8 @@ class TrackConfig:
                                          max_roi_grid=(24, 24), max_hypotheses=1, support_penalty=0.0,
                                          compiled=True)
     surface_window: float = 0.12
+    #: further full perceptions while an expected object is missing
+    full_retries: int = 2
     #: refine every other object seeded at its full-perception estimate
     refine_after_full: bool = False
     #: refine a placed / moved object after its estimate from the detection box
@@ -112,11 +114,13 @@ class BeliefTracker:
     """The belief of one ``do`` run (see the module docstring)."""
 
     def __init__(self, world: Any, seed: int = 0, config: TrackConfig = TrackConfig(),
-                 plan: ViewPlan = ViewPlan()) -> None:
+                 plan: ViewPlan = ViewPlan(), class_counts: dict[str, int] | None = None) -> None:
         from srp_kb.sim.camera import Camera
         from srp_kb.sim.detector import Detector, DetectorConfig
 
         self.world, self.seed, self.cfg, self.plan = world, seed, config, plan
+        #: how many objects of each class the task has (labels of most joint class belief)
+        self.class_counts = dict(class_counts or {})
         self.cat = world.catalog
         self.camera = Camera(world, plan.width, plan.height)
         self.detector = Detector(DetectorConfig(), self.cat, seed=seed * 7919 + 17)
@@ -293,8 +297,17 @@ class BeliefTracker:
     # -- the loop's entry points -----------------------------------------------------------
     def full(self) -> TrackedPerception:
         """Perceive the whole table with DIGEST and start the belief from it."""
-        p = perceive_digest(self.world, self.seed + 1000 * self.full_perceptions, plan=self.plan)
+        p = perceive_digest(self.world, self.seed + 1000 * self.full_perceptions, plan=self.plan,
+                            class_counts=self.class_counts)
         self.full_perceptions += 1
+        for _ in range(self.cfg.full_retries):
+            if not p.missed:
+                break
+            # fewer objects than the task has (a miss, or look-alikes labelled alike): look
+            # again with fresh detections; what was seen before is remembered
+            p = perceive_digest(self.world, self.seed + 1000 * self.full_perceptions, plan=self.plan,
+                                class_counts=self.class_counts)
+            self.full_perceptions += 1
         known = {s.id for s in self._known()}
         self.belief = {o.id: o for o in p.objects if o.id not in known}
         self.class_belief = {k: dict(v) for k, v in p.class_belief.items() if k in self.belief}
