@@ -373,7 +373,7 @@ class SlimFilter:
             if bool(self.pinned.any()):
                 fresh = torch.where(self.pinned.reshape(n, 1, 1), parts[:, slot], fresh)
             parts[:, slot] = fresh
-            fresh_log = self._fresh_log(fresh, slot)
+            fresh_log = self._fresh_log(fresh, slot, on)
         # a detection with no particle near it also proposes particles inside it
         frame = self._frame(obs)
         pairs, match = self.associate(obs, parts, None, on, frame)
@@ -404,12 +404,16 @@ class SlimFilter:
         self.particles = parts
         self.weights = w / w.sum(dim=1, keepdim=True)
 
-    def _fresh_log(self, fresh: torch.Tensor, slot: torch.Tensor) -> torch.Tensor | None:
+    def _fresh_log(self, fresh: torch.Tensor, slot: torch.Tensor, on: torch.Tensor) -> torch.Tensor | None:
         """log weights ``[N, M]`` of the fresh particles ``[N, k, 2]`` placed at ``slot`` ``[k]`` (0 elsewhere).
 
+        ``on`` ``[N]``: the objects localised by evidence of their own (a detection, a prior).
+
         - view memory: prod over past views of P_FN / P_TN at each fresh particle, for objects
-          never detected (a past detection would make that view's negative evidence wrong there);
-        - an object anchored by its own evidence: ``anchored_fresh_weight`` (a small kidnap hypothesis).
+          not localised (for one localised by a detection, the views that saw it would make
+          their negative evidence wrong there; a refuted false positive no longer counts);
+        - an object localised by its own evidence: ``anchored_fresh_weight`` (a small kidnap
+          hypothesis); once its belief has spread again, its fresh particles count in full.
         """
         cfg = self.config
         n, k, _ = fresh.shape
@@ -419,12 +423,12 @@ class SlimFilter:
                 self._range_k[k] = self.range.repeat_interleave(k)
             seen = self._views.seen_by_all(fresh.reshape(-1, 2), self._range_k[k])
             count = seen.sum(0).reshape(n, k).float()  # [N, k]: views that covered each fresh particle
-            free = (~(self.anchored | self.pinned)).float().unsqueeze(1) * math.log(cfg.p_fn / cfg.p_tn)
+            free = (~(on | self.pinned)).float().unsqueeze(1) * math.log(cfg.p_fn / cfg.p_tn)
             log = count * free
         if cfg.anchored_fresh_weight < 1.0:
             # an object localised by evidence of its own moves away only rarely: its fresh
             # particles are a small kidnap hypothesis, not an equal share of the belief
-            low = ((self.anchored & ~self.pinned).float() * math.log(cfg.anchored_fresh_weight)).unsqueeze(1)
+            low = ((on & ~self.pinned).float() * math.log(cfg.anchored_fresh_weight)).unsqueeze(1)
             log = low.expand(n, k) if log is None else log + low
         if log is None:
             return None

@@ -13,7 +13,7 @@ class SlimConfig:
     p_tp: float = 0.8
     p_fp: float = 0.05
     p_tn: float = 0.95
-    p_fn: float = 0.2
+    p_fn: float = 0.3  # 1 - the detector's mean P_TP inside E (srp_kb.sim.detector: 0.95, falling to half at the range)
     edge_threshold: float = 0.2
     reinvigorate: float = 0.05  # fraction of each object's particles replaced per step
     reinvigorate_related: float = 0.7  # of those, the share drawn around related objects
