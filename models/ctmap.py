@@ -15,19 +15,23 @@ sites). The importance weights are read from the factor sites of a ``poutine.tra
   moved with total probability ``1 - p_stay(dt)``, however many frames it spans. A move puts
   the particle on the support region of another mapped surface or container, picked uniformly.
 - measurement (4.3.2): ``g = sum_k h(o, s_k) l(s_k^b, b(o)) f(o)``; ``h`` the class score,
-  ``l`` the intersection over minimum area of the boxes (times ``sqrt(min area / max area)``,
+  ``l`` the intersection over minimum area of the boxes (times ``min area / max area``,
   our addition: without it a tiny box inside a large detection scores as well as the right
-  one), ``f = exp(-lambda d)`` (eq. 4.6) from
-  depth ray-cast from the class's primitive parts (the catalog shapes, with the kernels of
-  ``models.render``, batched over particles of mixed classes) against the observed depth; ``delta`` out of view; ``f`` alone when the
-  object is in view but no detection overlaps it (occluded or missed).
+  one, and the box's shape says little about the yaw of oblong objects), ``f = exp(-lambda d)``
+  (eq. 4.6) from depth ray-cast from the class's primitive parts (the catalog shapes, with the
+  kernels of ``models.render``, batched over particles of mixed classes) against the observed
+  depth, on rays over the associated detection's box (the same rays for every particle of the
+  object, so that a smaller class nested in the object explains fewer of them); ``delta`` out
+  of view; ``f`` alone, on rays over the particle's own box, when the object is in view but no
+  detection overlaps it (occluded or missed).
 - context (4.3.3): ``w1 phi_cat + w2 phi_ins`` (eq. 4.5) against each neighbour's best
   particle (O(NM)); ``phi_cat`` from the ontology's categories plus no interpenetration and
   no floating; ``phi_ins`` a Gaussian over each instance pair's offset, learnt by Bayesian
   (Normal-Normal) updates at the end of each visit (:meth:`CTMap.end_visit`).
 - tracks (4.4): detections not explained by a mapped object are associated across
-  consecutive frames (by the distance of their 3-D centre points, as the camera moves too
-  fast for small boxes to overlap, or by IoU where depth is missing); after ``track_min_frames`` frames a track starts, its classes
+  frames (by the distance of their 3-D near-surface points, within a third of the expected
+  object size, as the camera moves too fast for small boxes to overlap, or by IoU where
+  depth is missing); after ``track_min_frames`` frames a track starts, its classes
   drawn from the mean score vector and its poses around the 3-D points at the centre of the
   box, orientation (yaw) uniform.
 
@@ -84,10 +88,11 @@ class CTMapConfig:
     depth_sigma: float = 0.015        # depth noise scale of a ray, metres
     log_delta: float = -3.0           # log delta, out of view
     hl_floor: float = 1e-3            # keeps g > 0 for a particle off every detection
+    box_agree_power: float = 1.0      # l = IoMin * (min area / max area)^power
     ray_grid: int = 6                 # rays per particle: ray_grid^2
     max_range: float = 6.0
-    track_min_frames: int = 3
-    track_max_gap: int = 2            # frames a tentative track may go undetected
+    track_min_frames: int = 2          # "several frames" (4.4): two, consistent in 3-D
+    track_max_gap: int = 6            # frames a tentative track may go undetected
     assoc_iou: float = 0.3            # association of boxes across frames
     assoc_dist: float = 0.15          # association of tentative tracks by their 3-D centres (m)
     assoc_compat: float = 0.1         # min belief . scores for a detection to feed an object
@@ -345,22 +350,28 @@ class CTMap:
         N, M = cls.shape
         flat_pose, flat_size = pose.reshape(N * M, 6), ct.size[cls].reshape(N * M, 3)
         boxes, in_view = project_boxes(flat_pose, flat_size, view, cfg.max_range)
-        rendered, observed, hit = render_box_depth(flat_pose, flat_size, boxes, view, cfg.ray_grid)
+        detected = assigned.any(-1)  # [N]
+        # the rays: over the associated detection's box for a detected object, the same rays for
+        # all its particles (a hypothesis is judged by how much of the detected region it
+        # explains, so a smaller class nested in the object gains nothing); over the
+        # particle's own box otherwise
+        roi = self._detection_roi(det_boxes, assigned)  # [N, 4]
+        roi = torch.where(detected[:, None, None], roi[:, None, :], boxes.reshape(N, M, 4)).reshape(N * M, 4)
+        rendered, observed, hit = render_box_depth(flat_pose, flat_size, roi, view, cfg.ray_grid)
         if ct.parts is not None:
             # classes whose shape is more than its bounding box (tables, bowls, ...): their parts
             flat_cls = cls.reshape(-1)
             sub = torch.nonzero(ct.parts.complex[flat_cls]).flatten()
             if sub.numel():
-                r_sub, _, h_sub = render_parts_depth(flat_pose[sub], flat_cls[sub], boxes[sub], view, cfg.ray_grid, ct.parts)
+                r_sub, _, h_sub = render_parts_depth(flat_pose[sub], flat_cls[sub], roi[sub], view, cfg.ray_grid, ct.parts)
                 rendered, hit = rendered.clone(), hit.clone()
                 rendered[sub], hit[sub] = r_sub, h_sub
-        detected = assigned.any(-1)  # [N]
         occ_score = torch.where(detected, -3.0, 0.0)[:, None].expand(N, M).reshape(-1)
-        floor = floor_at(boxes, view, cfg.ray_grid)
+        floor = floor_at(roi, view, cfg.ray_grid)
         log_f = depth_log_similarity(rendered, observed, hit, cfg.depth_lambda, cfg.depth_sigma, occ_score, floor).reshape(N, M)
         if det_boxes.shape[0]:
             ratio = box_area(boxes)[:, None] / box_area(det_boxes)[None, :].clamp(min=1e-6)
-            agree = torch.minimum(ratio, 1 / ratio.clamp(min=1e-6)).sqrt()
+            agree = torch.minimum(ratio, 1 / ratio.clamp(min=1e-6)) ** cfg.box_agree_power
             l_ = (io_min(boxes, det_boxes) * agree).reshape(N, M, -1)
             h = det_scores.T[cls]  # [N, M, D]
             hl = (h * l_ * assigned[:, None, :]).sum(-1)
@@ -368,6 +379,17 @@ class CTMap:
             hl = torch.zeros(N, M)
         log_g = torch.where(detected[:, None], log_f + torch.log(hl + cfg.hl_floor), log_f)
         return torch.where(in_view.reshape(N, M), log_g, torch.full_like(log_g, cfg.log_delta))
+
+    @staticmethod
+    def _detection_roi(det_boxes: Tensor, assigned: Tensor) -> Tensor:
+        """Per object the union of the boxes of its associated detections. [N, 4] (zeros if none)."""
+        N, D = assigned.shape
+        if D == 0:
+            return torch.zeros(N, 4)
+        big = torch.tensor(1e9)
+        lo = torch.where(assigned[..., None], det_boxes[None, :, :2], big).amin(1)
+        hi = torch.where(assigned[..., None], det_boxes[None, :, 2:], -big).amax(1)
+        return torch.where(assigned.any(-1)[:, None], torch.cat([lo, hi], -1), torch.zeros(N, 4))
 
     def _neighbours(self, best_pose: Tensor, best_cls: Tensor) -> Tensor:
         """``Gamma(i)``: objects whose footprint lies within ``neighbour_gap`` of i's. [N, N] bool."""
@@ -435,7 +457,11 @@ class CTMap:
                 # overlapping where depth is missing; and a compatible score vector
                 last = tent.points[-1]
                 dist3 = (points - last).norm(dim=-1)
-                close = (torch.isfinite(dist3) & (dist3 < cfg.assoc_dist)) | (iou(tent.box[None], boxes)[0] > cfg.assoc_iou)
+                # within assoc_dist or a third of the expected size of the object (a table's
+                # near surface point moves by decimetres as the camera goes round it)
+                expect = (tent.scores / tent.scores.sum().clamp(min=1e-9)) @ self.classes.size[:, :2].amax(-1)
+                reach = max(cfg.assoc_dist, float(expect) / 3)
+                close = (torch.isfinite(dist3) & (dist3 < reach)) | (iou(tent.box[None], boxes)[0] > cfg.assoc_iou)
                 compat = unit @ (tent.scores / tent.scores.sum().clamp(min=1e-9))
                 score = torch.where(close & (compat > 0.05), compat, torch.zeros_like(compat))
                 if used:

@@ -16,8 +16,13 @@ from torch import Tensor
 from models.ctmap_potentials import CameraView
 
 
-def centre_point(view: CameraView, box: Tensor) -> Tensor:
-    """Median 3-D point (world) of the middle third of a box in the depth image. [3]."""
+def centre_point(view: CameraView, box: Tensor, quantile: float = 0.3) -> Tensor:
+    """3-D point (world) of the object's near surface in the middle third of a box. [3].
+
+    The median of the points whose depth lies within 0.1 of ``quantile`` in the depth
+    distribution of that region: the object is the nearest surface in its own box, and what
+    is seen behind or through it (the floor under a table) lies deeper, so that a plain median
+    can jump from the table top to the floor from one frame to the next."""
     u0, v0, u1, v1 = (float(b) for b in box)
     du, dv = (u1 - u0) / 3, (v1 - v0) / 3
     ua, ub = int(max(0, u0 + du)), int(min(view.width, max(u0 + du + 1, u1 - du)))
@@ -30,10 +35,13 @@ def centre_point(view: CameraView, box: Tensor) -> Tensor:
     if not ok.any():
         return torch.full((3,), float("nan"))
     z = patch[ok]
+    lo = torch.quantile(z, max(0.0, quantile - 0.1), interpolation="lower")
+    hi = torch.quantile(z, min(1.0, quantile + 0.1), interpolation="higher")
+    near = (z >= lo) & (z <= hi)
     K = view.K.float()
     x = (uu[ok].float() + 0.5 - K[0, 2]) / K[0, 0] * z
     y = (vv[ok].float() + 0.5 - K[1, 2]) / K[1, 1] * z
-    cam = torch.stack([x, y, z], -1).median(0).values
+    cam = torch.stack([x, y, z], -1)[near].median(0).values
     T = view.T_world_cam.float()
     return T[:3, :3] @ cam + T[:3, 3]
 
