@@ -35,6 +35,11 @@ sites). The importance weights are read from the factor sites of a ``poutine.tra
   drawn from the mean score vector and its poses around the 3-D points at the centre of the
   box, orientation (yaw) uniform.
 
+The settings and the per-class table live in ``models.ctmap_types``, the data association
+and the track management in ``models.ctmap_tracks``, the potentials in
+``models.ctmap_potentials`` and the ray casting in ``models.ctmap_render``; this module is
+the filter.
+
 Beyond the seed: a small share of particles redraws its class from the object's accumulated
 score vector at each step (``class_jitter``), so that a class the first frames underrated can
 come back when the context or the geometry favour it.
@@ -43,7 +48,6 @@ come back when the context or the geometry favour it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import pyro
 import pyro.distributions as dist
@@ -51,119 +55,27 @@ import torch
 from pyro import poutine
 from torch import Tensor
 
-from models.ctmap_io import camera_view, centre_point, detections_tensors
+from models.ctmap_io import camera_view, detections_tensors
 from models.ctmap_potentials import (
     CameraView,
     box_area,
-    category_affinity,
     context_log_potential,
     depth_log_similarity,
     io_min,
-    iou,
     physical_log_potential,
     project_boxes,
 )
-from models.ctmap_render import ClassParts, floor_at, render_box_depth, render_parts_depth
-from models.render import primitives_from_parts
+from models.ctmap_render import floor_at, render_box_depth, render_parts_depth
+from models.ctmap_tracks import (
+    Tentative,
+    associate,
+    detection_roi,
+    initial_particles,
+    update_tentative,
+)
+from models.ctmap_types import ClassTable, CTMapConfig, MapObject
 
 __all__ = ["CTMap", "CTMapConfig", "ClassTable", "MapObject", "camera_view", "detections_tensors"]
-
-
-@dataclass(frozen=True)
-class CTMapConfig:
-    """Settings of CT-Map (seed 4.3-4.6; r1 = r2 = 0.5 and w1 = w2 = 0.5 as in 4.6)."""
-
-    num_particles: int = 100
-    iterations_per_frame: int = 2
-    r1: float = 0.5
-    r2: float = 0.5
-    w_cat: float = 0.5
-    w_ins: float = 0.5
-    use_context: bool = True          # False gives T-Map
-    sigma_pos: float = 0.015          # Sigma of eq. 4.2, metres
-    sigma_rot: float = 0.06           # radians (yaw); roll/pitch get a tenth
-    sigma_ref_size: float = 0.15      # objects larger than this (m) get a proportionally larger Sigma
-    sigma_max_growth: float = 6.0
-    depth_lambda: float = 3.0         # lambda of eq. 4.6 (per unit of mean per-ray cost)
-    depth_sigma: float = 0.015        # depth noise scale of a ray, metres
-    log_delta: float = -3.0           # log delta, out of view
-    hl_floor: float = 1e-3            # keeps g > 0 for a particle off every detection
-    box_agree_power: float = 1.0      # l = IoMin * (min area / max area)^power
-    ray_grid: int = 6                 # rays per particle: ray_grid^2
-    max_range: float = 6.0
-    track_min_frames: int = 2          # "several frames" (4.4): two, consistent in 3-D
-    track_max_gap: int = 6            # frames a tentative track may go undetected
-    assoc_iou: float = 0.3            # association of boxes across frames
-    assoc_dist: float = 0.15          # association of tentative tracks by their 3-D centres (m)
-    assoc_compat: float = 0.1         # min belief . scores for a detection to feed an object
-    explained_iou: float = 0.4        # a detection already explained by a mapped object
-    detected_io_min: float = 0.5      # an object counts as detected in a frame
-    class_jitter: float = 0.03
-    neighbour_gap: float = 0.5        # footprint gap under which two objects are neighbours
-    sigma_cat: float = 0.6            # spread of phi_cat, metres
-    floor_cat: float = 0.05
-    sigma_float: float = 0.02
-    cap_float: float = 0.035
-    kappa_penetration: float = 4.0
-    mature_hits: int = 6              # detections before an object serves as context
-    ins_obs_sigma: float = 0.10       # observation noise of the instance offsets (metres)
-
-
-@dataclass(frozen=True)
-class ClassTable:
-    """What CT-Map needs per class, in the detector's class order.
-
-    :param Tensor size: shape [C, 3]; ``mu`` [C] seconds; ``support``/``container`` [C] bool;
-        ``affinity`` [C, C]
-    """
-
-    names: tuple[str, ...]
-    size: Tensor
-    mu: Tensor
-    support: Tensor
-    container: Tensor
-    affinity: Tensor
-    #: the catalog's primitive shapes; None renders every class as its bounding box
-    parts: ClassParts | None = None
-
-    @classmethod
-    def from_catalog(cls, catalog: object) -> ClassTable:
-        names = tuple(catalog.object_classes)  # type: ignore[attr-defined]
-        infos = [catalog.get(n) for n in names]  # type: ignore[attr-defined]
-        return cls(
-            names=names,
-            size=torch.tensor([i.size for i in infos], dtype=torch.float32),
-            mu=torch.tensor([float(i.mu) for i in infos], dtype=torch.float32),
-            support=torch.tensor([i.role in ("surface", "container") for i in infos]),
-            container=torch.tensor([i.role == "container" for i in infos]),
-            affinity=category_affinity([tuple(i.categories) or (i.name,) for i in infos]),
-            parts=ClassParts.from_primitives([primitives_from_parts(catalog.shape_parts(n)) for n in names]),  # type: ignore[attr-defined]
-        )
-
-    def index(self, name: str) -> int:
-        return self.names.index(name)
-
-
-@dataclass(frozen=True)
-class MapObject:
-    """One object of the semantic map: its class belief and pose estimate."""
-
-    track: str
-    cls: str
-    class_belief: dict[str, float]
-    pose: tuple[float, float, float, float, float, float]
-    size: tuple[float, float, float]
-    existence: float                 # detected frames over in-view frames (smoothed)
-    last_seen: float
-
-
-@dataclass
-class _Tentative:
-    box: Tensor           # [4]
-    scores: Tensor        # [C] summed
-    frames: int
-    last: int
-    points: list[Tensor] = field(default_factory=list)
 
 
 class CTMap:
@@ -190,7 +102,7 @@ class CTMap:
         self.ins_mean = torch.zeros(0, 0, 3)
         self.ins_prec = torch.zeros(0, 0)
         self.tracks: list[str] = []
-        self._tentative: list[_Tentative] = []
+        self._tentative: list[Tentative] = []
         self._frame = 0
         self._t_prev: float | None = None
 
@@ -268,7 +180,7 @@ class CTMap:
         grow = (ct.size[prev_cls][..., :2].amax(-1) / cfg.sigma_ref_size).clamp(1.0, cfg.sigma_max_growth)
         scale = sigma.expand(N, M, 6).clone()
         scale[..., :2] *= grow[..., None]
-        assigned, _, _ = self._associate(view, det_boxes, det_scores)
+        assigned, _, _ = associate(self.pose, self.cls, self.logw, self.classes, view, det_boxes, det_scores, self.config)
         seen_now = assigned.any(-1)
 
         with pyro.plate("objects", N, dim=-2), pyro.plate("particles", M, dim=-1):
@@ -309,39 +221,6 @@ class CTMap:
                 pyro.factor("context", self._context(pose, cls, best_pose, best_cls, seen_now))
         return pose, cls
 
-    def _associate(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """Detections to objects, each detection to at most one object: by the IoU of the boxes
-        (of the weighted mean particle box, or the weighted mean over the particles' boxes),
-        among the objects whose class belief is compatible with the detection's scores.
-
-        :returns: assigned [N, D] bool, explained [D] bool (a detection some object accounts
-            for, so that it starts no track), in_view [N] bool
-        """
-        cfg, ct = self.config, self.classes
-        N, M = self.cls.shape
-        D = det_boxes.shape[0]
-        boxes, vis = project_boxes(self.pose.reshape(N * M, 6), ct.size[self.cls].reshape(N * M, 3), view, cfg.max_range)
-        boxes, vis = boxes.reshape(N, M, 4), vis.reshape(N, M)
-        w = torch.softmax(self.logw, -1) * vis
-        in_view = w.sum(-1) > 0.5 * torch.softmax(self.logw, -1).sum(-1)
-        mean_box = (w[..., None] * boxes).sum(1) / w.sum(-1, keepdim=True).clamp(min=1e-9)
-        if D == 0 or N == 0:
-            return torch.zeros(N, D, dtype=torch.bool), torch.zeros(D, dtype=torch.bool), in_view
-        part_iou = iou(boxes.reshape(N * M, 4), det_boxes).reshape(N, M, D)
-        geo = torch.maximum(iou(mean_box, det_boxes), (w[..., None] * part_iou).sum(1) / w.sum(-1)[:, None].clamp(min=1e-9))
-        belief = torch.zeros(N, len(ct.names)).scatter_add_(1, self.cls, torch.softmax(self.logw, -1))
-        compat = belief @ (det_scores / det_scores.sum(-1, keepdim=True).clamp(min=1e-9)).T  # [N, D]
-        ov = geo * (compat > cfg.assoc_compat) * in_view[:, None]
-        best = (ov * compat).argmax(0)
-        assigned = torch.zeros(N, D, dtype=torch.bool)
-        ok = ov[best, torch.arange(D)] > cfg.assoc_iou
-        assigned[best[ok], torch.arange(D)[ok]] = True
-        part = part_iou.amax(1)
-        ratio = box_area(mean_box)[:, None] / box_area(det_boxes)[None, :].clamp(min=1e-6)
-        nested = (io_min(mean_box, det_boxes) > 0.7) & (ratio > 0.5) & (ratio < 2.0) & in_view[:, None]
-        explained = ok | (part > cfg.explained_iou).any(0) | nested.any(0)
-        return assigned, explained, in_view
-
     def _measurement(self, view: CameraView, pose: Tensor, cls: Tensor, det_boxes: Tensor, det_scores: Tensor,
                      assigned: Tensor) -> Tensor:
         """``log phi_m``: ``log delta`` out of view, ``log(f * sum_k h l)`` over the detections
@@ -355,7 +234,7 @@ class CTMap:
         # all its particles (a hypothesis is judged by how much of the detected region it
         # explains, so a smaller class nested in the object gains nothing); over the
         # particle's own box otherwise
-        roi = self._detection_roi(det_boxes, assigned)  # [N, 4]
+        roi = detection_roi(det_boxes, assigned)  # [N, 4]
         roi = torch.where(detected[:, None, None], roi[:, None, :], boxes.reshape(N, M, 4)).reshape(N * M, 4)
         rendered, observed, hit = render_box_depth(flat_pose, flat_size, roi, view, cfg.ray_grid)
         if ct.parts is not None:
@@ -379,17 +258,6 @@ class CTMap:
             hl = torch.zeros(N, M)
         log_g = torch.where(detected[:, None], log_f + torch.log(hl + cfg.hl_floor), log_f)
         return torch.where(in_view.reshape(N, M), log_g, torch.full_like(log_g, cfg.log_delta))
-
-    @staticmethod
-    def _detection_roi(det_boxes: Tensor, assigned: Tensor) -> Tensor:
-        """Per object the union of the boxes of its associated detections. [N, 4] (zeros if none)."""
-        N, D = assigned.shape
-        if D == 0:
-            return torch.zeros(N, 4)
-        big = torch.tensor(1e9)
-        lo = torch.where(assigned[..., None], det_boxes[None, :, :2], big).amin(1)
-        hi = torch.where(assigned[..., None], det_boxes[None, :, 2:], -big).amax(1)
-        return torch.where(assigned.any(-1)[:, None], torch.cat([lo, hi], -1), torch.zeros(N, 4))
 
     def _neighbours(self, best_pose: Tensor, best_cls: Tensor) -> Tensor:
         """``Gamma(i)``: objects whose footprint lies within ``neighbour_gap`` of i's. [N, N] bool."""
@@ -434,7 +302,7 @@ class CTMap:
         D = det_boxes.shape[0]
         explained = torch.zeros(D, dtype=torch.bool)
         if N:
-            assigned, explained, in_view = self._associate(view, det_boxes, det_scores)
+            assigned, explained, in_view = associate(self.pose, self.cls, self.logw, self.classes, view, det_boxes, det_scores, self.config)
             detected = assigned.any(-1)
             if D:
                 owner = assigned.float().argmax(0)
@@ -445,37 +313,7 @@ class CTMap:
             self.last_seen = torch.where(in_view, torch.as_tensor(view.time), self.last_seen)
         # tentative tracks from unexplained detections (association by IoU across frames)
         fresh = [d for d in range(D) if not bool(explained[d])]
-        keep: list[_Tentative] = [t for t in self._tentative if self._frame - t.last <= cfg.track_max_gap + 1]
-        if fresh:
-            boxes = det_boxes[fresh]
-            used: set[int] = set()
-            points = torch.stack([centre_point(view, det_boxes[d]) for d in fresh])  # [F, 3]
-            unit = det_scores[fresh] / det_scores[fresh].sum(-1, keepdim=True).clamp(min=1e-9)
-            for tent in keep:
-                # the same thing seen again: its 3-D centre within assoc_dist (the camera moves,
-                # so image boxes of small objects rarely overlap between frames), or its box
-                # overlapping where depth is missing; and a compatible score vector
-                last = tent.points[-1]
-                dist3 = (points - last).norm(dim=-1)
-                # within assoc_dist or a third of the expected size of the object (a table's
-                # near surface point moves by decimetres as the camera goes round it)
-                expect = (tent.scores / tent.scores.sum().clamp(min=1e-9)) @ self.classes.size[:, :2].amax(-1)
-                reach = max(cfg.assoc_dist, float(expect) / 3)
-                close = (torch.isfinite(dist3) & (dist3 < reach)) | (iou(tent.box[None], boxes)[0] > cfg.assoc_iou)
-                compat = unit @ (tent.scores / tent.scores.sum().clamp(min=1e-9))
-                score = torch.where(close & (compat > 0.05), compat, torch.zeros_like(compat))
-                if used:
-                    score[list(used)] = 0
-                j = int(score.argmax())
-                if float(score[j]) > 0:
-                    used.add(j)
-                    d = fresh[j]
-                    tent.box, tent.frames, tent.last = det_boxes[d], tent.frames + 1, self._frame
-                    tent.scores = tent.scores + det_scores[d]
-                    tent.points.append(points[j])
-            for j, d in enumerate(fresh):
-                if j not in used:
-                    keep.append(_Tentative(det_boxes[d], det_scores[d].clone(), 1, self._frame, [points[j]]))
+        keep = update_tentative(self._tentative, view, det_boxes, det_scores, fresh, self._frame, self.classes, cfg)
         self._tentative = []
         for tent in keep:
             if tent.frames >= cfg.track_min_frames and tent.last == self._frame:
@@ -483,28 +321,11 @@ class CTMap:
             else:
                 self._tentative.append(tent)
 
-    def _start_track(self, view: CameraView, tent: _Tentative) -> None:
-        """Initial particles (4.4): class from the score vector, pose around the box's 3-D points."""
-        ct, M = self.classes, self.config.num_particles
-        points = [p for p in tent.points if torch.isfinite(p).all()]
-        if not points:
-            return
-        C = len(ct.names)
-        probs = tent.scores / tent.scores.sum().clamp(min=1e-9)
-        probs = 0.98 * probs + 0.02 / C
-        cls = torch.multinomial(probs, M, replacement=True)
-        centre = points[-1]
-        cam = view.T_world_cam[:3, 3].float()
-        ray = centre - cam
-        ray_h = torch.stack([ray[0], ray[1]]) / ray[:2].norm().clamp(min=1e-6)
-        size = ct.size[cls]
-        depth = torch.rand(M) * 0.5 * size[:, :2].amax(-1)
-        x = centre[0] + ray_h[0] * depth + 0.02 * torch.randn(M)
-        y = centre[1] + ray_h[1] * depth + 0.02 * torch.randn(M)
-        z = (centre[2] - torch.rand(M) * size[:, 2]).clamp(min=0.0)
-        yaw = (torch.rand(M) * 2 - 1) * math.pi
-        pose = torch.stack([x, y, z, torch.zeros(M), torch.zeros(M), yaw], -1)
-        self._append(cls, pose, tent.scores, view.time, float(tent.frames))
+    def _start_track(self, view: CameraView, tent: Tentative) -> None:
+        """A confirmed tentative track becomes a mapped object (initial particles of 4.4)."""
+        init = initial_particles(view, tent, self.classes, self.config.num_particles)
+        if init is not None:
+            self._append(init[0], init[1], tent.scores, view.time, float(tent.frames))
 
     def add_object(self, cls: int, pose: Tensor, time: float, spread: float = 0.01) -> str:
         """Start a track at a known pose and class (a prior map entry): every particle at

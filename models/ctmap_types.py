@@ -1,0 +1,108 @@
+"""CT-Map's settings, its per-class table and its output (seed 4.3-4.6).
+
+:class:`CTMapConfig` holds every setting of the filter, :class:`ClassTable` what the filter
+needs per detector class (sizes, ``mu`` of eq. 4.3, roles, the category affinity of
+``phi_cat`` and the primitive parts the depth term renders), :class:`MapObject` one entry of
+the semantic map. ``models.ctmap`` re-exports all three.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from models.ctmap_potentials import category_affinity
+from models.ctmap_render import ClassParts
+from models.render import primitives_from_parts
+
+__all__ = ["CTMapConfig", "ClassTable", "MapObject"]
+
+
+@dataclass(frozen=True)
+class CTMapConfig:
+    """Settings of CT-Map (seed 4.3-4.6; r1 = r2 = 0.5 and w1 = w2 = 0.5 as in 4.6)."""
+
+    num_particles: int = 100
+    iterations_per_frame: int = 2
+    r1: float = 0.5
+    r2: float = 0.5
+    w_cat: float = 0.5
+    w_ins: float = 0.5
+    use_context: bool = True          # False gives T-Map
+    sigma_pos: float = 0.015          # Sigma of eq. 4.2, metres
+    sigma_rot: float = 0.06           # radians (yaw); roll/pitch get a tenth
+    sigma_ref_size: float = 0.15      # objects larger than this (m) get a proportionally larger Sigma
+    sigma_max_growth: float = 6.0
+    depth_lambda: float = 3.0         # lambda of eq. 4.6 (per unit of mean per-ray cost)
+    depth_sigma: float = 0.015        # depth noise scale of a ray, metres
+    log_delta: float = -3.0           # log delta, out of view
+    hl_floor: float = 1e-3            # keeps g > 0 for a particle off every detection
+    box_agree_power: float = 1.0      # l = IoMin * (min area / max area)^power
+    ray_grid: int = 6                 # rays per particle: ray_grid^2
+    max_range: float = 6.0
+    track_min_frames: int = 2          # "several frames" (4.4): two, consistent in 3-D
+    track_max_gap: int = 6            # frames a tentative track may go undetected
+    assoc_iou: float = 0.3            # association of boxes across frames
+    assoc_dist: float = 0.15          # association of tentative tracks by their 3-D centres (m)
+    assoc_compat: float = 0.1         # min belief . scores for a detection to feed an object
+    explained_iou: float = 0.4        # a detection already explained by a mapped object
+    detected_io_min: float = 0.5      # an object counts as detected in a frame
+    class_jitter: float = 0.03
+    neighbour_gap: float = 0.5        # footprint gap under which two objects are neighbours
+    sigma_cat: float = 0.6            # spread of phi_cat, metres
+    floor_cat: float = 0.05
+    sigma_float: float = 0.02
+    cap_float: float = 0.035
+    kappa_penetration: float = 4.0
+    mature_hits: int = 6              # detections before an object serves as context
+    ins_obs_sigma: float = 0.10       # observation noise of the instance offsets (metres)
+
+
+@dataclass(frozen=True)
+class ClassTable:
+    """What CT-Map needs per class, in the detector's class order.
+
+    :param Tensor size: shape [C, 3]; ``mu`` [C] seconds; ``support``/``container`` [C] bool;
+        ``affinity`` [C, C]
+    """
+
+    names: tuple[str, ...]
+    size: Tensor
+    mu: Tensor
+    support: Tensor
+    container: Tensor
+    affinity: Tensor
+    #: the catalog's primitive shapes; None renders every class as its bounding box
+    parts: ClassParts | None = None
+
+    @classmethod
+    def from_catalog(cls, catalog: object) -> ClassTable:
+        names = tuple(catalog.object_classes)  # type: ignore[attr-defined]
+        infos = [catalog.get(n) for n in names]  # type: ignore[attr-defined]
+        return cls(
+            names=names,
+            size=torch.tensor([i.size for i in infos], dtype=torch.float32),
+            mu=torch.tensor([float(i.mu) for i in infos], dtype=torch.float32),
+            support=torch.tensor([i.role in ("surface", "container") for i in infos]),
+            container=torch.tensor([i.role == "container" for i in infos]),
+            affinity=category_affinity([tuple(i.categories) or (i.name,) for i in infos]),
+            parts=ClassParts.from_primitives([primitives_from_parts(catalog.shape_parts(n)) for n in names]),  # type: ignore[attr-defined]
+        )
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+
+@dataclass(frozen=True)
+class MapObject:
+    """One object of the semantic map: its class belief and pose estimate."""
+
+    track: str
+    cls: str
+    class_belief: dict[str, float]
+    pose: tuple[float, float, float, float, float, float]
+    size: tuple[float, float, float]
+    existence: float                 # detected frames over in-view frames (smoothed)
+    last_seen: float
