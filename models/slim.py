@@ -71,12 +71,19 @@ class SlimFilter:
         self.cooccur = co  # [N, N]
         self.edges = (co > cfg.edge_threshold) & cfg.context  # [N, N]
         self._edge_i, self._edge_j = torch.nonzero(self.edges, as_tuple=True)
+        e0 = self._edge_j.shape[0]
+        # the edges twice: against the neighbours now (rows 0..N-1) and at the last context (N..2N-1)
+        self._edge2 = torch.cat([torch.arange(e0), torch.arange(e0)])
+        self._nbr2 = torch.cat([self._edge_j, self._edge_j + n])
+        self._sign2 = torch.cat([torch.ones(e0), -torch.ones(e0)])
+        self._any_pinned = bool(self.pinned.any())
         # the room grid padded by one cell of "outside" (-1), flattened: a room look-up is one gather
         h, w = smap.shape
         pad = torch.full((h + 2, w + 2), -1, dtype=torch.long)
         pad[1:-1, 1:-1] = smap.room
         self._room_pad = pad.reshape(-1)
         self._origin = torch.tensor(smap.origin, dtype=torch.float32)
+        self._cell_lo = torch.tensor([-1.0, -1.0])
         self._cell_max = torch.tensor([w, h], dtype=torch.float32)
         self._stride = torch.tensor([1.0, float(w + 2)])
         self._stride0 = float(w + 2 + 1)
@@ -142,8 +149,7 @@ class SlimFilter:
     # ----------------------------------------------------------------- sampling helpers
     def _room_at(self, xy: torch.Tensor) -> torch.Tensor:
         """Room index of points ``[..., 2]`` (-1 outside every room), one gather on the padded grid."""
-        cell = torch.floor((xy - self._origin) / self.map.resolution)
-        cell = torch.minimum(cell.clamp_(min=-1.0), self._cell_max)
+        cell = torch.floor((xy - self._origin) / self.map.resolution).clamp_(self._cell_lo, self._cell_max)
         return self._room_pad[(cell @ self._stride + self._stride0).long()]
 
     def _sample_rooms(self, k: int) -> torch.Tensor:
@@ -326,16 +332,9 @@ class SlimFilter:
         """``context(parts, now) - context(parts, last)`` ``[N, M]`` in one batched pass (the
         neighbours' representatives now, ``reps``, and when the context was last applied, stacked
         as 2N neighbours; only the edges whose neighbour lends context)."""
-        n = parts.shape[0]
-        keep = torch.cat([on[self._edge_j], self._ctx_on[self._edge_j]])
-        edges = torch.nonzero(keep).squeeze(1)
-        e0 = self._edge_j.shape[0]
-        then = edges >= e0
-        edges = edges - then * e0
-        nbr = self._edge_j[edges] + then * n
-        sign = 1.0 - 2.0 * then.float()
+        keep = torch.nonzero(torch.cat([on, self._ctx_on])[self._nbr2]).squeeze(1)
         both = torch.cat([reps[0], self._ctx_reps[0]]), torch.cat([reps[1], self._ctx_reps[1]])
-        return context_edges(parts, self._consts, *both, edges, nbr, sign)
+        return context_edges(parts, self._consts, *both, self._edge2[keep], self._nbr2[keep], self._sign2[keep])
 
     # ----------------------------------------------------------------- Algorithm 2
     def step(self, obs: SlimObservation) -> None:
@@ -370,7 +369,7 @@ class SlimFilter:
             rooms = self._sample_rooms(k)
             fresh = torch.cat([self._sample_related(n_rel, on, rooms[:, :n_rel]), rooms[:, n_rel:]], dim=1)
             slot = torch.randperm(m, generator=self.gen)[:k]
-            if bool(self.pinned.any()):
+            if self._any_pinned:
                 fresh = torch.where(self.pinned.reshape(n, 1, 1), parts[:, slot], fresh)
             parts[:, slot] = fresh
             fresh_log = self._fresh_log(fresh, slot, on)
@@ -400,7 +399,7 @@ class SlimFilter:
         # objects are inside rooms: a proposal that fell outside (a wall, outdoors) keeps no mass
         logw += torch.where(self._room_at(parts) >= 0, 0.0, -20.0)
         logw -= logw.max(dim=1, keepdim=True).values
-        w = logw.exp_()
+        w = logw.clamp_min_(-80.0).exp_()  # below e^-80 a weight is nil (and exp would go denormal)
         self.particles = parts
         self.weights = w / w.sum(dim=1, keepdim=True)
 

@@ -93,7 +93,9 @@ def context_edges(
     xi = particles.index_select(0, ei).permute(2, 1, 0).unsqueeze(2)  # [2, M, 1, E]
     yj = reps.index_select(0, nbr).permute(2, 1, 0).unsqueeze(1)  # [2, 1, C, E]
     dx, dy = (xi - yj).abs_().unbind(0)  # [M, C, E], the edges last: per-edge constants broadcast
-    kernel = torch.exp_((dx * dx).add_(dy * dy).mul_(g)).mul_(c_prox)  # Proximity
+    # Proximity; the exponent floored at -80 (e^-80 ~ 1e-35 is nil next to the Disjoint term):
+    # exp into the denormal range costs some thirty times a normal one on x86
+    kernel = torch.exp_((dx * dx).add_(dy * dy).mul_(g).clamp_min_(-80.0)).mul_(c_prox)
     kernel += torch.where((dx <= hjx) & (dy <= hjy), c_in, 0.0)  # o_i on / in o_j
     kernel += torch.where((dx <= hix) & (dy <= hiy), c_con, 0.0)  # o_j on / in o_i
     phi = (kernel * rep_w.index_select(0, nbr).T).sum(1).add_(c_dis)  # [M, E]
