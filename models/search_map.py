@@ -71,7 +71,8 @@ class SearchMap:
     room: torch.Tensor  # long [H, W]
     rooms: tuple[MapRoom, ...]
     _graph: object | None = field(default=None, repr=False)
-    #: the wall segments ``[W, 4]`` (ax, ay, bx, by) and their half thickness: depth profiles
+    #: the wall segments ``[W, 4]`` (ax, ay, bx, by), extended by the wall cells' reach, and the
+    #: cells' half width: the depth profiles of :class:`models.slim_views.ViewBank`
     segments: torch.Tensor | None = field(default=None, repr=False)
     wall_half: float = 0.075
 
@@ -178,41 +179,6 @@ class SearchMap:
         out[sel] = ~blocked
         return out
 
-    def depth_profile(
-        self, cam_xy: torch.Tensor, cam_yaw: float, hfov: float, max_range: float, bins: int = 128
-    ) -> torch.Tensor:
-        """Free distance (m) along ``bins`` bearings across the field of view -> ``[bins]``.
-
-        Where the wall segments are known: the nearest ray-segment intersection less the wall
-        cells' half width along the ray, ``[bins, W]`` at once; otherwise the same ray
-        march as :meth:`visible` at the bin-centre bearings. Computed once per camera pose, so
-        that E of eq. 5.2 for any number of points is a table look-up (:func:`profile_visible`);
-        ``inf`` where no wall lies ahead.
-        """
-        ang = cam_yaw - hfov / 2 + (torch.arange(bins, dtype=torch.float32) + 0.5) * (hfov / bins)
-        ux, uy = torch.cos(ang).unsqueeze(1), torch.sin(ang).unsqueeze(1)  # [B, 1]
-        if self.segments is not None and self.segments.shape[0]:
-            seg = self.segments  # extended at both ends by the wall cells' reach (their round caps)
-            ax, ay = seg[:, 0] - cam_xy[0], seg[:, 1] - cam_xy[1]  # [W]
-            ex, ey = seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1]
-            denom = ux * ey - uy * ex  # [B, W]
-            t = (ax * ey - ay * ex) / denom  # along the ray
-            s = (ax * uy - ay * ux) / denom  # along the segment
-            # the wall cells reach wall_half + a quarter cell either side of the line: along the
-            # ray that is that much over |sin| of the angle between ray and wall
-            sin = denom.abs() / torch.sqrt(ex * ex + ey * ey).clamp_min(1e-9)
-            hit = (t >= 0) & (s >= 0) & (s <= 1)
-            t = t - (self.wall_half + self.resolution / 4) / sin.clamp_min(0.05)
-            return torch.where(hit, t, float("inf")).min(dim=1).values.clamp_min_(0.0)
-        steps = int(math.ceil(max_range / (self.resolution * 0.5))) + 1
-        t = torch.arange(steps, dtype=torch.float32) * (self.resolution * 0.5)  # [S]
-        direc = torch.cat([ux, uy], dim=1)  # [B, 2]
-        ray = cam_xy.reshape(1, 1, 2) + t.reshape(1, -1, 1) * direc.unsqueeze(1)  # [B, S, 2]
-        r, c, ok = self.cells(ray)
-        hit = self.walls[r, c] & ok  # [B, S]
-        first = hit.to(torch.int8).argmax(dim=1)  # the first wall sample (0 when none)
-        return torch.where(hit.any(dim=1), t[first], torch.tensor(float("inf")))
-
     def _grid_graph(self) -> object:
         if self._graph is None:
             h, w = self.shape
@@ -276,23 +242,3 @@ class SearchMap:
         centres = self.cell_centres(idx // w, idx % w)
         jitter = (torch.rand(n, 2, generator=gen) - 0.5) * self.resolution
         return centres + jitter
-
-
-def profile_visible(
-    cams: torch.Tensor, yaws: torch.Tensor, hfov: float, profiles: torch.Tensor, points: torch.Tensor,
-    ranges: torch.Tensor,
-) -> torch.Tensor:
-    """E of eq. 5.2 from depth profiles: cameras ``[V, 2]``, ``yaws`` ``[V]``, ``profiles`` ``[V, B]``
-    (:meth:`SearchMap.depth_profile`), points ``[P, 2]``, ``ranges`` ``[P]`` -> bool ``[V, P]``.
-
-    A point is seen when it lies within range and the field of view, and the first wall along
-    its bearing bin is beyond the point less 0.2 m (the ray stops short of an object against a wall).
-    """
-    bins = profiles.shape[1]
-    d = points.unsqueeze(0) - cams.unsqueeze(1)  # [V, P, 2]
-    dist = torch.linalg.vector_norm(d, dim=-1)
-    off = torch.remainder(torch.atan2(d[..., 1], d[..., 0]) - yaws.unsqueeze(1) + math.pi, 2 * math.pi) - math.pi
-    half = hfov / 2
-    k = ((off + half) * (bins / hfov)).long().clamp_(0, bins - 1)
-    free = torch.gather(profiles, 1, k)
-    return (dist <= ranges.unsqueeze(0)) & (off.abs() <= half) & (free > dist - 0.2)

@@ -19,7 +19,7 @@ round, Proximity is a Gaussian whose spread grows with both sizes, Disjoint = 1 
 One step is a fixed sequence of batched tensor operations over all objects: no loop over
 objects or particles (only over the few detections of a frame, for the greedy association).
 The region E of eq. 5.2 comes from one depth profile per camera pose
-(:meth:`SearchMap.depth_profile`), kept for every past view, so that the view memory of the
+(:class:`models.slim_views.ViewBank`), kept for every past view, so that the view memory of the
 reinvigorated particles costs one table look-up per (view, particle).
 """
 

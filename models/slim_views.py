@@ -2,9 +2,9 @@
 
 Each camera pose gets one depth profile: the free distance along ``B`` rays spread uniformly
 in the image plane (tan of the bearing, as the image columns are) across the field of view,
-from the ray-wall-segment intersections of the map (the wall cells' reach included, as
-:meth:`SearchMap.depth_profile`). A point is in E when it lies in front of the camera, within
-range, and closer than the wall along its column (less 0.2 m: the ray stops short of an object
+from the ray-wall-segment intersections of the map (the wall cells' reach included, as the
+grid's ray march in :meth:`SearchMap.visible` sees them). A point is in E when it lies in front
+of the camera, within range, and closer than the wall along its column (less 0.2 m: the ray stops short of an object
 against a wall). :class:`ViewBank` keeps the profiles of every past view, so that E of all of
 them for many points is a handful of batched tensor operations, no atan2 and no ray march.
 """
