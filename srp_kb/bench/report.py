@@ -6,6 +6,7 @@ import datetime as _dt
 import os
 import platform
 import re
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -66,8 +67,14 @@ def write_section(path: Path, command: str, result: BenchResult) -> None:
         body.append(f"- {note}")
     if result.notes:
         body.append("")
+    images = path.parent / "images"      # the plots travel with the page (runs/ is not kept)
     for plot in result.plots:
-        body.append(f"![{Path(plot).stem}](../{Path(plot).as_posix()})")
+        src = Path(plot)
+        if src.is_file():
+            images.mkdir(parents=True, exist_ok=True)
+            if src.resolve() != (images / src.name).resolve():
+                shutil.copyfile(src, images / src.name)
+        body.append(f"![{src.stem}](images/{src.name})")
     section = "\n".join(body).rstrip() + "\n\n"
     text = path.read_text() if path.exists() else "# Benchmarks\n\nFigures measured by `srp bench`.\n\n"
     pattern = re.compile(rf"^## {re.escape(result.title)}\n.*?(?=^## |\Z)", re.S | re.M)
