@@ -38,7 +38,7 @@ Relation = tuple[str, str, str]
 class BeliefGraphConfig:
     """Tolerances of the resting-pose projection and of the relation hysteresis (m, rad)."""
 
-    snap_angle: float = 0.35
+    snap_angle: float = 0.6
     drop: float = 0.04
     sink: float = 0.03
     support_tol: float = 0.035
