@@ -92,3 +92,26 @@ def test_refine_object_recovers_a_shifted_belief_from_a_real_frame():
     assert np.isfinite(est.likelihood)
     again = refine_object([frame], "CrackerBox", None, belief, [states["table"], floor_object()], cfg, seed=2)
     assert again.pose == est.pose
+
+
+def _est(cls, xy, belief, lik=0.0):
+    from models.digest import EstimatedObject
+
+    return EstimatedObject(cls.lower(), cls, (xy[0], xy[1], 0.74, 0.0, 0.0, 0.0), (0.066, 0.066, 0.122),
+                           belief, lik, 0, (0, 0, 1, 1))
+
+
+def test_look_alikes_merge_across_views_and_take_the_labels_of_most_joint_belief():
+    from srp_kb.tasks.perception_digest import _merge, relabel
+
+    views = [_est("Sprite", (0.5, 0.3), {"Sprite": 0.7, "Coke": 0.2}, -0.1),
+             _est("Coke", (0.51, 0.3), {"Coke": 0.6, "Sprite": 0.3}, -0.2),
+             _est("Sprite", (0.5, -0.3), {"Sprite": 0.9, "Coke": 0.05}, -0.1)]
+    merged = _merge(views, 0.06)
+    assert len(merged) == 2
+    first = next(m for m in merged if m.pose[1] > 0)
+    assert first.class_belief["Coke"] == pytest.approx(0.4) and first.class_belief["Sprite"] == pytest.approx(0.5)
+    labels = {m.pose[1] > 0: m.cls for m in relabel(merged, {"Coke": 1, "Sprite": 1})}
+    assert labels == {True: "Coke", False: "Sprite"}
+    assert [m.cls for m in relabel(merged, {})] == [m.cls for m in merged]
+    assert views[0].class_belief == {"Sprite": 0.7, "Coke": 0.2}        # inputs are not changed

@@ -2,8 +2,10 @@
 
 ``perceive_digest(world, seed, config)`` points the Fetch head at the table (a few views
 along its long side, so that the whole top is seen), captures RGB-D, runs the simulated
-detector and DIGEST on each view, merges the views' estimates (the same class within
-``merge_distance``: the more likely one is kept), and names each estimate after the scene
+detector and DIGEST on each view, merges the views' estimates (the same or a look-alike
+class within ``merge_distance``: the more likely one is kept, the class beliefs averaged),
+relabels them by the most joint class belief when the expected classes are given
+(``class_counts``: a task's objects), and names each estimate after the scene
 object of the same class nearest to it (a one-to-one assignment with a distance gate), as
 the plan and the KB need scene ids.  Furniture (landmark classes: the table) is known to the
 robot and taken from the world; the floor is known too.  Estimates that match no scene

@@ -7,7 +7,10 @@ execute each action with the Fetch primitives, re-observe after every action and
 when the remaining plan no longer reaches the goal from what is seen (a slipped grasp, a
 knocked-off object), then verify the goal against the simulator's ground truth. Every
 observation step goes into the KB in one transaction (objects and relation observations,
-the memories of GOP).
+the memories of GOP). Without ``oracle`` the robot perceives with DIGEST through a belief
+tracker (``srp_kb.tasks.tracking``): a full perception at the start and after a failure,
+cheap updates after its own successful actions; the perceived and the ground-truth scene
+graphs of each step both go into the KB, the perceived one with its likelihood.
 """
 
 from __future__ import annotations
