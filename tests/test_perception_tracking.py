@@ -50,6 +50,20 @@ def test_hysteresis_keeps_a_believed_relation_within_the_tolerance_only():
     assert hysteresis_graph(objs, "tabletop", prior=None) == strict
 
 
+def test_hysteresis_lets_go_of_a_supporter_the_object_no_longer_rests_over():
+    """A plate knocked off the tray lands on the table, its end still over the tray's rim:
+    the footprints overlap and the heights are within the tolerance, but its centre is off
+    the tray, so the believed on(plate, tray) is dropped."""
+    # the tray spans x 0.455..0.805; the plate's centre 0.07 m beyond its edge, one end over it
+    plate = ObjectState("plate", "Plate", (0.875, 0.0, 0.74, 0.0, 0.0, 0.0), (0.2, 0.09, 0.015))
+    objs = [TABLE, TRAY, plate]
+    graph = hysteresis_graph(objs, "tabletop", prior=[("on", "plate", "tray"), ("on", "tray", "table")])
+    assert not graph.holds("on", "plate", "tray") and graph.holds("on", "plate", "table")
+    inside = ObjectState("plate", "Plate", (0.75, 0.0, 0.748 + 0.03, 0.0, 0.0, 0.0), (0.2, 0.09, 0.015))
+    assert hysteresis_graph([TABLE, TRAY, inside], "tabletop", prior=[("on", "plate", "tray")]).holds(
+        "on", "plate", "tray")
+
+
 def test_apply_action_is_the_effect_of_the_robots_own_actions():
     rel = [("near", "bowl", "cup"), ("on", "bowl", "table"), ("on", "cup", "table"), ("on", "tray", "table")]
     picked = apply_action(rel, "pick", ("cup", "table"))

@@ -106,6 +106,8 @@ def _supports(a: ObjectState, b: ObjectState, rel: str, tol: float) -> bool:
     b_bottom, b_top = z_range(b.pose, b.size)
     if rel == "in":
         return b_bottom - tol < a_bottom < b_top + tol and fb.buffer(tol).contains(fa.centroid)
+    if not fb.buffer(tol).contains(fa.centroid):   # it rests on what is under its centre
+        return False                                 # (a plate knocked off a tray may still overlap it)
     return abs(a_bottom - b_top) <= tol or abs(a_bottom - _surface(b)) <= tol
 
 

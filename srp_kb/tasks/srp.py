@@ -25,14 +25,15 @@ from typing import Any
 from srp_kb.errors import InputError, PlanningError
 from srp_kb.kb import KnowledgeBase, ObjectRecord, RelationObservation, TaskRecord
 from srp_kb.planning import DEFAULT_PLANNER, Action, PlanResult, build_problem, check_planner, solve
-from srp_kb.planning.problem import Kind, PlanningProblem, catalog_kind
-from srp_kb.planning.symbolic import SymbolicState, unmet
+from srp_kb.planning.problem import PlanningProblem
+from srp_kb.planning.symbolic import SymbolicState
 from srp_kb.scene import load_scene
 from srp_kb.scene.graph import ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.sim import manipulation
 from srp_kb.sim.faults import FaultInjection
 from srp_kb.sim.world import World
 from srp_kb.tasks.perception import Perception, digest_available, perceive
+from srp_kb.tasks.replan import Failures, clear_before_fill, defer, kinds_of, still_works, surprises
 from srp_kb.tasks.tracking import BeliefTracker
 
 #: one progress line per event (the CLI prints them)
@@ -183,12 +184,13 @@ def _comparison_json(c: dict[str, Any]) -> dict[str, Any]:
 
 
 def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
-          prefer: list[tuple[str, str, str]] = (), avoid_near: set[tuple[str, str]] = frozenset(),
+          prefer: list[tuple[str, str, str]] = (), failed: Failures | None = None,
           ) -> tuple[PlanningProblem, PlanResult]:
     goal_classes = {o.id: o.cls for o in record.objects}
     classes = dict(obs.classes)
+    failed = failed or Failures()
     problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer,
-                            avoid_near=avoid_near)
+                            avoid_near=failed.near, avoid_place=failed.places)
     movable = sum(1 for _, mov in problem.kinds.values() if mov)
     if cfg.planner == DEFAULT_PLANNER and movable <= cfg.optimal_up_to:
         # few objects: Fast Downward's optimal search gives the fewest pick-and-places
@@ -197,90 +199,6 @@ def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
         if result.status in ("solved", "unsolvable"):
             return problem, result
     return problem, solve(problem, cfg.planner, timeout=cfg.plan_timeout_s)
-
-
-def _clear_before_fill(queue: list[Action], obs: Observation, problem: PlanningProblem,
-                       held: str | None) -> list[Action]:
-    """Reorder the plan so that objects leave a surface before others are put on it
-    (a plate with a spoon on it has less free room), where the goal still follows."""
-    segments: list[list[Action]] = []
-    for step in queue:
-        if step.name == "pick" or not segments:
-            segments.append([step])
-        else:
-            segments[-1].append(step)
-    for _ in range(len(segments) ** 2):
-        moved = False
-        for i, seg in enumerate(segments):
-            put = next((a for a in seg if a.name in ("place_on", "place_in")), None)
-            if put is None:
-                continue
-            j = next((k for k in range(i + 1, len(segments))
-                      if segments[k][0].name == "pick" and segments[k][0].args[1] == put.args[1]), None)
-            if j is None:
-                continue
-            trial = segments[:i] + [segments[j]] + segments[i:j] + segments[j + 1:]
-            if _still_works(obs, problem, held, [a for part in trial for a in part], problem.goal):
-                segments, moved = trial, True
-                break
-        if not moved:
-            break
-    return [a for part in segments for a in part]
-
-
-def _kinds(obs: Observation, problem: PlanningProblem) -> dict[str, Kind]:
-    kinds = dict(problem.kinds)
-    for oid, cls in obs.classes.items():
-        if oid not in kinds:
-            kinds[oid] = catalog_kind(cls)
-    return kinds
-
-
-def _still_works(obs: Observation, problem: PlanningProblem, held: str | None,
-                 queue: list[Action], goal: list[tuple[str, str, str]]) -> bool:
-    """Does the rest of the plan, applied to what is seen now, still reach the goal?"""
-    state = SymbolicState.from_relations(obs.graph.relations, _kinds(obs, problem), held)
-    try:
-        for step in queue:
-            state.apply(step.name, step.args)
-    except PlanningError:
-        return False
-    return not unmet(state, goal)
-
-
-def _surprises(expected: SymbolicState, obs: Observation, held: str | None) -> str:
-    """What is seen that the plan did not expect (supporters and near relations)."""
-    seen = SymbolicState.from_relations(obs.graph.relations, expected.kinds, held)
-    out = []
-    for obj, (rel, sup) in sorted(expected.support.items()):
-        now = seen.support.get(obj)
-        if obj != held and now != (rel, sup):
-            out.append(f"{obj} is {'held' if now is None else f'{now[0]} {now[1]}'}, expected {rel} {sup}")
-    out += [f"{'/'.join(sorted(p))} no longer near" for p in sorted(expected.near, key=sorted) if p not in seen.near]
-    return "; ".join(out[:3])
-
-
-def _defer(queue: list[Action], failed: set[str], obs: Observation, problem: PlanningProblem,
-           held: str | None) -> list[Action]:
-    """Move the pick-and-place of an object whose pick failed as late in the plan as the
-    goal allows (checked symbolically from what is seen), so the robot tries the rest of
-    the table first and reaches for it again later, from another base pose."""
-    segments: list[list[Action]] = []
-    for step in queue:
-        if step.name == "pick" or not segments:
-            segments.append([step])
-        else:
-            segments[-1].append(step)
-    for i, seg in enumerate(segments):
-        if seg[0].name != "pick" or seg[0].args[0] not in failed:
-            continue
-        rest = segments[:i] + segments[i + 1:]
-        for j in range(len(rest), i, -1):            # as late as the goal allows
-            trial = rest[:j] + [seg] + rest[j:]
-            flat = [a for part in trial for a in part]
-            if _still_works(obs, problem, held, flat, problem.goal):
-                return flat
-    return queue
 
 
 def _perceived_id(p: Perception, world_id: str | None) -> str | None:
@@ -308,8 +226,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
     record = kb.task(task)
     scene = load_scene(scene_path)
     executed = replans = 0
-    failed_picks: set[str] = set()
-    failed_near: set[tuple[str, str]] = set()
+    failed = Failures()
     first_plan: list[Action] = []
     history: list[dict[str, Any]] = []
     with World.from_scene(scene, seed=seed, faults=faults) as world:
@@ -328,10 +245,10 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
         first_plan = list(result.plan)
         log(f"plan ({result.planner}, {result.time_s:.2f} s): {len(result.plan)} actions" if result.status == "solved"
             else f"no plan: {result.reason}")
-        queue = _clear_before_fill(list(result.plan), obs, problem, None) if result.status == "solved" else []
+        queue = clear_before_fill(list(result.plan), obs, problem, None) if result.status == "solved" else []
         first_plan = list(queue)
         solved = result.status == "solved"
-        expected = SymbolicState.from_relations(obs.graph.relations, _kinds(obs, problem), None)
+        expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), None)
         while solved and executed < cfg.max_actions:
             if not queue:
                 truth_unmet = [g for g in full_goal if not obs.graph.holds(*g)]
@@ -346,10 +263,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 if ok:
                     with contextlib.suppress(PlanningError):
                         expected.apply(step.name, step.args)
-                if not ok and step.name == "pick":
-                    failed_picks.add(step.args[0])
-                if not ok and step.name == "place_near":      # try the other way round next
-                    failed_near.add((step.args[0], step.args[1]))
+                if not ok:
+                    failed.add(step)
                 history.append({"action": step.name, "args": list(step.args), "ok": ok, "reason": reason})
                 log(f"{'ok  ' if ok else 'FAIL'} {step.name}({', '.join(step.args)})" + ("" if ok else f": {reason}"))
             obs = observe(kb, world, oracle, seed + executed, _visit("do", task), tracker,
@@ -357,28 +272,28 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             if tracker is not None:
                 log(f"     perception: {obs.perception.event}")
             held = _perceived_id(obs.perception, world.held)
-            if queue is not None and ok and _still_works(obs, problem, held, queue, problem.goal):
+            if queue is not None and ok and still_works(obs, problem, held, queue, problem.goal):
                 continue
             if queue is not None and ok:
-                reason = _surprises(expected, obs, held) or "the rest of the plan no longer reaches the goal"
+                reason = surprises(expected, obs, held) or "the rest of the plan no longer reaches the goal"
             if replans >= cfg.max_replans:
                 log(f"replan limit ({cfg.max_replans}) reached")
                 break
             replans += 1
             violated_now = [g for g in full_goal if not obs.graph.holds(*g)]
             try:
-                problem, result = _plan(obs, record, held, cfg, prefer=violated_now, avoid_near=failed_near)
+                problem, result = _plan(obs, record, held, cfg, prefer=violated_now, failed=failed)
             except PlanningError as exc:
                 if tracker is None:
                     raise
                 log(f"perceiving again ({exc})")
                 obs = observe(kb, world, oracle, seed + executed, _visit("do", task), tracker)
-                problem, result = _plan(obs, record, held, cfg, prefer=violated_now, avoid_near=failed_near)
+                problem, result = _plan(obs, record, held, cfg, prefer=violated_now, failed=failed)
             full_goal = _full_goal(problem, record)
             solved = result.status == "solved"
-            queue = _defer(_clear_before_fill(list(result.plan), obs, problem, held), failed_picks, obs,
+            queue = defer(clear_before_fill(list(result.plan), obs, problem, held), failed.picks, obs,
                            problem, held) if solved else []
-            expected = SymbolicState.from_relations(obs.graph.relations, _kinds(obs, problem), held)
+            expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), held)
             log(f"replan {replans}" + (f" ({reason})" if reason else "") + ": " +
                 (f"{len(queue)} actions" if solved else result.reason))
         truth = world.scene_graph()

@@ -1,0 +1,120 @@
+"""Plan repair for the closed loop of ``do`` (seed 3.5.3): what failed is fed back to the
+planner, and a plan is reordered where the goal still follows, checked symbolically against
+what is seen now.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from srp_kb.errors import PlanningError
+from srp_kb.planning import Action
+from srp_kb.planning.problem import Kind, PlanningProblem, catalog_kind
+from srp_kb.planning.symbolic import SymbolicState, unmet
+
+if TYPE_CHECKING:
+    from srp_kb.tasks.srp import Observation
+
+
+@dataclass
+class Failures:
+    """What failed so far in one ``do``, fed back to the planner: picks (tried again as late
+    as the goal allows), place_near directions (the other way round is tried next) and
+    place_on / place_in targets that found no room (not planned again; 3.5.3)."""
+
+    picks: set[str] = field(default_factory=set)
+    near: set[tuple[str, str]] = field(default_factory=set)
+    places: set[tuple[str, str]] = field(default_factory=set)
+
+    def add(self, step: Action) -> None:
+        if step.name == "pick":
+            self.picks.add(step.args[0])
+        elif step.name == "place_near":
+            self.near.add((step.args[0], step.args[1]))
+        else:
+            self.places.add((step.args[0], step.args[1]))
+
+
+def clear_before_fill(queue: list[Action], obs: Observation, problem: PlanningProblem,
+                       held: str | None) -> list[Action]:
+    """Reorder the plan so that objects leave a surface before others are put on it
+    (a plate with a spoon on it has less free room), where the goal still follows."""
+    segments: list[list[Action]] = []
+    for step in queue:
+        if step.name == "pick" or not segments:
+            segments.append([step])
+        else:
+            segments[-1].append(step)
+    for _ in range(len(segments) ** 2):
+        moved = False
+        for i, seg in enumerate(segments):
+            put = next((a for a in seg if a.name in ("place_on", "place_in")), None)
+            if put is None:
+                continue
+            j = next((k for k in range(i + 1, len(segments))
+                      if segments[k][0].name == "pick" and segments[k][0].args[1] == put.args[1]), None)
+            if j is None:
+                continue
+            trial = segments[:i] + [segments[j]] + segments[i:j] + segments[j + 1:]
+            if still_works(obs, problem, held, [a for part in trial for a in part], problem.goal):
+                segments, moved = trial, True
+                break
+        if not moved:
+            break
+    return [a for part in segments for a in part]
+
+
+def kinds_of(obs: Observation, problem: PlanningProblem) -> dict[str, Kind]:
+    kinds = dict(problem.kinds)
+    for oid, cls in obs.classes.items():
+        if oid not in kinds:
+            kinds[oid] = catalog_kind(cls)
+    return kinds
+
+
+def still_works(obs: Observation, problem: PlanningProblem, held: str | None,
+                 queue: list[Action], goal: list[tuple[str, str, str]]) -> bool:
+    """Does the rest of the plan, applied to what is seen now, still reach the goal?"""
+    state = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), held)
+    try:
+        for step in queue:
+            state.apply(step.name, step.args)
+    except PlanningError:
+        return False
+    return not unmet(state, goal)
+
+
+def surprises(expected: SymbolicState, obs: Observation, held: str | None) -> str:
+    """What is seen that the plan did not expect (supporters and near relations)."""
+    seen = SymbolicState.from_relations(obs.graph.relations, expected.kinds, held)
+    out = []
+    for obj, (rel, sup) in sorted(expected.support.items()):
+        now = seen.support.get(obj)
+        if obj != held and now != (rel, sup):
+            out.append(f"{obj} is {'held' if now is None else f'{now[0]} {now[1]}'}, expected {rel} {sup}")
+    out += [f"{'/'.join(sorted(p))} no longer near" for p in sorted(expected.near, key=sorted) if p not in seen.near]
+    return "; ".join(out[:3])
+
+
+def defer(queue: list[Action], failed: set[str], obs: Observation, problem: PlanningProblem,
+           held: str | None) -> list[Action]:
+    """Move the pick-and-place of an object whose pick failed as late in the plan as the
+    goal allows (checked symbolically from what is seen), so the robot tries the rest of
+    the table first and reaches for it again later, from another base pose."""
+    segments: list[list[Action]] = []
+    for step in queue:
+        if step.name == "pick" or not segments:
+            segments.append([step])
+        else:
+            segments[-1].append(step)
+    for i, seg in enumerate(segments):
+        if seg[0].name != "pick" or seg[0].args[0] not in failed:
+            continue
+        rest = segments[:i] + segments[i + 1:]
+        for j in range(len(rest), i, -1):            # as late as the goal allows
+            trial = rest[:j] + [seg] + rest[j:]
+            flat = [a for part in trial for a in part]
+            if still_works(obs, problem, held, flat, problem.goal):
+                return flat
+    return queue
