@@ -100,10 +100,10 @@ def _search_picture(world_path: Path, found: Any, seed: int, out: Path) -> Path:
 
 
 def run_demo(kb: KnowledgeBase, out_dir: Path, seed: int = 0, oracle: bool = False,
-             log: Log = lambda stage, line: None, do_oracle: bool = True) -> DemoResult:
+             log: Log = lambda stage, line: None, do_oracle: bool = False) -> DemoResult:
     """Teach perceives the goal with the head camera and DIGEST (``oracle``: ground truth);
-    the closed-loop ``do`` tracks the objects with ground truth unless ``do_oracle`` is False
-    (DIGEST after every action costs minutes on a 2-core CPU)."""
+    the closed-loop ``do`` perceives the start with DIGEST and tracks its belief after every
+    action (srp_kb.tasks.tracking); ``do_oracle`` tracks with ground truth instead."""
     from srp_kb.tasks.search import find
     from srp_kb.tasks.srp import do, teach
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -103,6 +104,8 @@ def draw_search(scene, states, robot_pose, particles, weights, path, target: str
             ax.plot(*found_xy, marker="X", markersize=12, color="#2ca02c", zorder=9, linestyle="none")
     zoom.set_xlim(zx0, zx1)
     zoom.set_ylim(zy0, zy1)
-    fig.savefig(out)
+    with warnings.catch_warnings():  # equal-aspect maps leave the layout engine no slack; harmless
+        warnings.filterwarnings("ignore", message="constrained_layout not applied")
+        fig.savefig(out)
     plt.close(fig)
     return out
