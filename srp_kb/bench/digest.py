@@ -128,7 +128,7 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         f"DIGEST: {config.num_particles} particles x {config.iterations} iterations per hypothesis,"
         f" {config.roi_grid[0]}x{config.roi_grid[1]} rays per box, at most {config.max_hypotheses} hypotheses,"
         f" torch {'compiled' if config.compiled else 'eager'} on CPU, 1 thread; paper: about 30 s per"
-        " hypothesis on a GTX 980M. The machine is shared by eight engineers: seconds_per_hypothesis is"
+        " hypothesis on a GTX 980M. The machine may be shared: seconds_per_hypothesis is"
         " wall time, cpu_seconds_per_hypothesis this process's CPU time (what a free core gives).",
     ]
     if options.quick:
