@@ -24,8 +24,8 @@ STAGES = {"teach": "1/3 teach the breakfast tray", "do": "2/3 set it up from ano
 def demo(
     ctx: typer.Context,
     oracle: Annotated[bool, typer.Option("--oracle", help="Teach from ground truth instead of DIGEST.")] = False,
-    oracle_do: Annotated[
-        bool, typer.Option("--oracle-do", help="Track with ground truth while doing (faster; teach still uses DIGEST).")
+    digest_do: Annotated[
+        bool, typer.Option("--digest-do", help="Also perceive and track with DIGEST while doing (about 40 s more).")
     ] = False,
 ) -> None:
     """The headline run: teach a tray goal, do it from another start, find the coke."""
@@ -48,7 +48,7 @@ def demo(
                 if not st.json:
                     bar.console.print(f"  [dim]{stage}[/dim] {line}", markup=True, highlight=False)
 
-            result = run_demo(kb, runs_dir(), seed=st.seed, oracle=oracle, log=log, do_oracle=oracle_do)
+            result = run_demo(kb, runs_dir(), seed=st.seed, oracle=oracle, log=log, do_oracle=not digest_do)
             for t in tasks.values():
                 bar.update(t, total=1, completed=1)
     finally:

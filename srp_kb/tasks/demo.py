@@ -100,10 +100,12 @@ def _search_picture(world_path: Path, found: Any, seed: int, out: Path) -> Path:
 
 
 def run_demo(kb: KnowledgeBase, out_dir: Path, seed: int = 0, oracle: bool = False,
-             log: Log = lambda stage, line: None, do_oracle: bool = False) -> DemoResult:
+             log: Log = lambda stage, line: None, do_oracle: bool = True) -> DemoResult:
     """Teach perceives the goal with the head camera and DIGEST (``oracle``: ground truth);
-    the closed-loop ``do`` perceives the start with DIGEST and tracks its belief after every
-    action (srp_kb.tasks.tracking); ``do_oracle`` tracks with ground truth instead."""
+    the closed-loop ``do`` tracks the objects with ground truth unless ``do_oracle`` is False,
+    when it perceives the start with DIGEST and tracks its belief after every action
+    (srp_kb.tasks.tracking; about 40 s more here, which would take the demo past 2 minutes
+    on a first run, when torch compiles the renderer)."""
     from srp_kb.tasks.search import find
     from srp_kb.tasks.srp import do, teach
 
