@@ -36,16 +36,22 @@ class Failures:
             self.places.add((step.args[0], step.args[1]))
 
 
-def clear_before_fill(queue: list[Action], obs: Observation, problem: PlanningProblem,
-                       held: str | None) -> list[Action]:
-    """Reorder the plan so that objects leave a surface before others are put on it
-    (a plate with a spoon on it has less free room), where the goal still follows."""
+def _segments(queue: list[Action]) -> list[list[Action]]:
+    """The plan cut into pick-and-place segments (each starts with a pick)."""
     segments: list[list[Action]] = []
     for step in queue:
         if step.name == "pick" or not segments:
             segments.append([step])
         else:
             segments[-1].append(step)
+    return segments
+
+
+def clear_before_fill(queue: list[Action], obs: Observation, problem: PlanningProblem,
+                       held: str | None) -> list[Action]:
+    """Reorder the plan so that objects leave a surface before others are put on it
+    (a plate with a spoon on it has less free room), where the goal still follows."""
+    segments = _segments(queue)
     for _ in range(len(segments) ** 2):
         moved = False
         for i, seg in enumerate(segments):
@@ -102,12 +108,7 @@ def defer(queue: list[Action], failed: set[str], obs: Observation, problem: Plan
     """Move the pick-and-place of an object whose pick failed as late in the plan as the
     goal allows (checked symbolically from what is seen), so the robot tries the rest of
     the table first and reaches for it again later, from another base pose."""
-    segments: list[list[Action]] = []
-    for step in queue:
-        if step.name == "pick" or not segments:
-            segments.append([step])
-        else:
-            segments[-1].append(step)
+    segments = _segments(queue)
     for i, seg in enumerate(segments):
         if seg[0].name != "pick" or seg[0].args[0] not in failed:
             continue
