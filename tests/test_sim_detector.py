@@ -143,3 +143,12 @@ def test_an_object_cut_off_by_the_image_border_counts_as_visible(box_world, fake
     (obj,) = Detector(DetectorConfig(), fake_catalog, seed=0).visible(frame, box_world)
     assert obj.box[0] == 0.0                          # touches the left border
     assert obj.visible == pytest.approx(1.0, abs=0.08)
+
+
+def test_box_iou_of_image_boxes() -> None:
+    from srp_kb.sim.detector import box_iou
+
+    assert box_iou((0, 0, 2, 2), (1, 1, 3, 3)) == pytest.approx(1 / 7)
+    assert box_iou((0, 0, 2, 2), (0, 0, 2, 2)) == 1.0
+    assert box_iou((0, 0, 1, 1), (2, 2, 3, 3)) == 0.0
+    assert box_iou((0, 0, 0, 0), (0, 0, 0, 0)) == 0.0

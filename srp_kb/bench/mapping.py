@@ -34,6 +34,7 @@ from models.ctmap_potentials import project_boxes
 from models.ctmap_render import render_parts_depth
 from srp_kb.bench.base import BenchOptions, BenchResult, Progress
 from srp_kb.bench.sequences import CASES, MappingSequence, benchmark_sequences, make_sequence
+from srp_kb.sim.detector import box_iou
 
 DT = (0.02, 0.05, 0.10)
 DTHETA = (15.0, 30.0)
@@ -141,14 +142,6 @@ def map_boxes(estimates: list[MapObject], classes: ClassTable, r: Recorded, grid
     return out
 
 
-def _iou(a: tuple, b: tuple) -> float:
-    iw = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    ih = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = iw * ih
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return inter / union if union > 0 else 0.0
-
-
 class APAccumulator:
     """VOC average precision per class (all-point interpolation), IoU >= 0.5."""
 
@@ -164,7 +157,7 @@ class APAccumulator:
             best, j = 0.0, -1
             for k, (tc, tb) in enumerate(truth):
                 if tc == cls and not used[k]:
-                    o = _iou(box, tb)
+                    o = box_iou(box, tb)
                     if o > best:
                         best, j = o, k
             hit = best >= 0.5

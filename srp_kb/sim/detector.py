@@ -179,6 +179,15 @@ def silhouette_area(shape: str, pose: Sequence[float], size: Sequence[float], in
     return float(hull.volume)                    # a 2-D hull's "volume" is its area
 
 
+def box_iou(a: Sequence[float], b: Sequence[float]) -> float:
+    """Intersection over union of two image boxes ``(u0, v0, u1, v1)`` (pixels)."""
+    iw = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    ih = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = iw * ih
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
+    return inter / union if union > 0 else 0.0
+
+
 class Detector:
     """Seeded simulated detector; ``detect(frame, world)`` gives a list of :class:`Detection`."""
 

@@ -44,6 +44,7 @@ from models.digest_refine import box_of_pose, refine_object
 from models.pose_metrics import object_model
 from models.render import DepthRenderer
 from srp_kb.scene.graph import ObjectState, SceneGraph, compute_scene_graph
+from srp_kb.sim.detector import box_iou
 from srp_kb.tasks.belief_graph import (
     BeliefGraphConfig,
     Relation,
@@ -100,14 +101,6 @@ class TrackedPerception(DigestPerception):
 
     event: str = ""
     reestimated: list[str] = field(default_factory=list)
-
-
-def _iou(a: tuple[float, ...], b: tuple[float, ...]) -> float:
-    w = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    h = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = w * h
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return inter / union if union > 0 else 0.0
 
 
 class BeliefTracker:
@@ -222,7 +215,7 @@ class BeliefTracker:
             for det in dets:
                 if det.label != cls and float(det.scores[ci]) < self.cfg.min_class_score:
                     continue
-                if any(b is not None and _iou(b, det.box) > 0.5 for b in boxes):
+                if any(b is not None and box_iou(b, det.box) > 0.5 for b in boxes):
                     continue
                 out.append((frame, det))
         return out
@@ -343,13 +336,8 @@ class BeliefTracker:
             target = self.belief.get(args[1]) or next((s for s in self._known() if s.id == args[1]), None)
             near = np.asarray(target.pose[:2]) if target is not None else np.zeros(2)
             self.belief.pop(obj, None)
-            est = self._estimate_from(looks, obj, cls, near)
-            if est is None:
+            if not self._reestimate(looks, obj, cls, near):
                 return self.full()
-            self.belief[obj] = est
-            self._settle({obj})
-            if self.cfg.refine_moved:
-                self._refine(looks, [obj])
             moved.append(obj)
         dis = self._disagreement(looks)
         for oid, (frac, _) in sorted(dis.items()):
@@ -364,13 +352,8 @@ class BeliefTracker:
                 continue
             # ... then from its class's detection nearest to it (it was moved)
             o = self.belief.pop(oid)
-            est = self._estimate_from(looks, oid, o.cls, np.asarray(kept.pose[:2]))
-            if est is None:
+            if not self._reestimate(looks, oid, o.cls, np.asarray(kept.pose[:2])):
                 return self.full()
-            self.belief[oid] = est
-            self._settle({oid})
-            if self.cfg.refine_moved:
-                self._refine(looks, [oid])
             if self._surprising(oid, self._disagreement(looks, [oid]).get(oid, (0.0, 0))[0]):
                 return self.full()
             moved.append(oid)
@@ -378,6 +361,18 @@ class BeliefTracker:
         self.base.update({k: v[0] for k, v in new.items()})
         self.relations = [r for r in prior if not (set(r[1:]) & (set(moved) - {obj}))]
         return self._perception(f"{name} ok" + (f"; re-estimated {', '.join(moved)}" if moved else ""), moved, [])
+
+    def _reestimate(self, looks: list[tuple[Any, list[Any]]], oid: str, cls: str, near: np.ndarray) -> bool:
+        """Estimate ``oid`` afresh from its class's detection nearest ``near`` (xy), settle it
+        and refine it; False when no detection explains it (the caller perceives in full)."""
+        est = self._estimate_from(looks, oid, cls, near)
+        if est is None:
+            return False
+        self.belief[oid] = est
+        self._settle({oid})
+        if self.cfg.refine_moved:
+            self._refine(looks, [oid])
+        return True
 
     def _surprising(self, oid: str, frac: float) -> bool:
         """Whether the observation disagrees with the belief of ``oid`` beyond its baseline."""
