@@ -27,11 +27,13 @@ BENCHMARKS = {
 }
 
 
-def _run_bench(ctx: typer.Context, name: str, quick: bool, write_docs: bool) -> None:
+def _run_bench(ctx: typer.Context, name: str, quick: bool, write_docs: bool, generated: int = 0,
+               env: str = "sim", sensor: str = "kinect", concurrency: bool = False) -> None:
     st = state(ctx)
     module = importlib.import_module(f"srp_kb.bench.{name}")
     report = Path("docs/benchmarks.md") if write_docs else None
-    options = BenchOptions(quick=quick, seed=st.seed, out_dir=runs_dir(), report_path=report)
+    options = BenchOptions(quick=quick, seed=st.seed, out_dir=runs_dir(), report_path=report,
+                           generated=generated, env=env, sensor=sensor, concurrency=concurrency)
     with Progress(
         TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
         TimeElapsedColumn(), console=console, transient=True, disable=st.json,
@@ -74,8 +76,12 @@ def register(app: typer.Typer) -> None:
             write_docs: Annotated[
                 bool, typer.Option("--docs/--no-docs", help="Write the figures into docs/benchmarks.md.")
             ] = True,
+            generated: Annotated[int, typer.Option("--generated", help="Also run N generated scenes/worlds.")] = 0,
+            env: Annotated[str, typer.Option("--env", help="Environment: sim (pybullet Fetch) or geometric.")] = "sim",
+            sensor: Annotated[str, typer.Option("--sensor", help="Sensor model: ideal or kinect.")] = "kinect",
+            concurrency: Annotated[bool, typer.Option("--concurrency", help="Many writers and readers at once (kb).")] = False,
         ) -> None:
-            _run_bench(ctx, name, quick, write_docs)
+            _run_bench(ctx, name, quick, write_docs, generated, env, sensor, concurrency)
 
         command.__doc__ = help_text
         bench.command(name, help=help_text)(command)

@@ -15,6 +15,14 @@ class BenchOptions:
     out_dir: Path = Path("runs")
     #: where `srp bench` appends its figures (docs/benchmarks.md); None to skip
     report_path: Path | None = None
+    #: `--generated N`: run N generated inputs (scenes, worlds) instead of / beside the shipped ones
+    generated: int = 0
+    #: `--env sim|geometric`: the environment a benchmark runs in (sim = the pybullet Fetch)
+    env: str = "sim"
+    #: `--sensor ideal|kinect`: the depth camera / detector model
+    sensor: str = "kinect"
+    #: `--concurrency`: the many-writers / many-readers variant (bench kb)
+    concurrency: bool = False
 
 
 @dataclass
