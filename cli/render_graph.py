@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 from rich.table import Table
 
-from srp_kb.scene.graph import ObjectState, SceneGraph
+if TYPE_CHECKING:
+    from srp_kb.scene.graph import ObjectState, SceneGraph
 
 
 def graph_table(title: str, objects: Sequence[ObjectState], graph: SceneGraph) -> Table:

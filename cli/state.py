@@ -31,7 +31,14 @@ class AppState:
 
         if self.endpoint:
             return KnowledgeBase.remote(self.endpoint, self.update_endpoint)
-        return KnowledgeBase.embedded(self.kb_path or default_kb_path())
+        path = Path(self.kb_path or default_kb_path()).expanduser()
+        fresh = not path.exists()
+        kb = KnowledgeBase.embedded(path)
+        if fresh:
+            from cli.output import err_console
+
+            err_console.print(f"new KB created at {path}", markup=False, highlight=False, soft_wrap=True)
+        return kb
 
 
 def state(ctx: typer.Context) -> AppState:

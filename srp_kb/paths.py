@@ -49,3 +49,59 @@ def runs_dir() -> Path:
     path = Path(os.environ.get("SRP_RUNS", "runs"))
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+#: scene kinds and the shipped folder each one's names come from
+SCENE_KINDS = ("tabletop", "building")
+
+
+def shipped_scenes(kind: str | None = None) -> dict[str, Path]:
+    """The shipped scene files by name (file stem): ``lounge``, ``goal_breakfast``, ...
+
+    ``kind`` limits them to ``scenes/<kind>/``; without it every kind is listed."""
+    kinds = [kind] if kind else list(SCENE_KINDS)
+    out: dict[str, Path] = {}
+    for k in kinds:
+        folder = scenes_dir() / k
+        if folder.is_dir():
+            out.update({f.stem: f for f in sorted(folder.glob("*.yaml"))})
+    return out
+
+
+def resolve_scene(arg: str | Path, kind: str | None = None, what: str = "scene") -> Path:
+    """A scene argument -> its file: a path (relative to the current folder first, then to the
+    data root, so ``scenes/tabletop/goal_breakfast.yaml`` works from any folder) or a shipped
+    scene's name (``lounge``, ``apartment``, ``goal_breakfast``, ``tabletop/goal_breakfast``).
+
+    An unknown name raises :class:`~srp_kb.errors.UnknownNameError` naming the shipped
+    choices of ``kind``. The kind of a file that exists is checked by the loader, not here."""
+    from srp_kb.errors import UnknownNameError
+
+    text = str(arg).strip()
+    if not text:
+        raise UnknownNameError(what, text, shipped_scenes(kind))
+    path = Path(text).expanduser()
+    candidates = [path]
+    if not path.is_absolute():
+        candidates.append(data_root() / path)
+        stem = text[:-5] if text.endswith(".yaml") else text[:-4] if text.endswith(".yml") else text
+        candidates += [scenes_dir() / f"{stem}.yaml"]
+        candidates += [scenes_dir() / k / f"{stem}.yaml" for k in ([kind] if kind else SCENE_KINDS)]
+    for cand in candidates:
+        if cand.is_file():
+            return cand
+    err = UnknownNameError(what, text, shipped_scenes(kind))
+    if any(sep in text for sep in ("/", "\\")) or text.endswith((".yaml", ".yml")):
+        err.lines[0] = f"{text}: no such {what} file"
+    names = ", ".join(shipped_scenes(kind))
+    if names:
+        err.lines.append(f"shipped {kind + ' ' if kind else ''}{what}s: {names}")
+    raise err
+
+
+def checkout_root() -> Path | None:
+    """The source checkout srp runs from (an editable install), or None for an installed copy."""
+    root = _REPO_ROOT
+    if (root / "pyproject.toml").is_file() and (root / "docs").is_dir() and (root / "cli").is_dir():
+        return root
+    return None

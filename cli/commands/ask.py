@@ -1,39 +1,49 @@
-"""``srp ask "TEXT" [--dry-run]``: one natural-language request (CONTRACT `ask`)."""
+"""``srp ask "TEXT" [--dry-run] [--oracle]``: one natural-language request (CONTRACT `ask`)."""
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from cli.nl.session import Session
-from cli.output import emit
+from cli.commands.scene_args import SCENE_HELP, WORLD_HELP, scene_path
+from cli.output import emit, progress_line
 from cli.state import state
+
+#: the longest request accepted (cli.nl.parse refuses longer ones)
+MAX_REQUEST_CHARS = 300
+
+
+def ask(
+    ctx: typer.Context,
+    text: Annotated[str, typer.Argument(metavar="TEXT", help=(
+        f"The request, e.g. \"find the coke\" (at most {MAX_REQUEST_CHARS} characters)."))],
+    dry_run: Annotated[bool, typer.Option("--dry-run", help="Parse and ground only; do not act.")] = False,
+    world: Annotated[
+        str | None, typer.Option("--world", metavar="WORLD", help="For find/where/bring/explore. " + WORLD_HELP)
+    ] = None,
+    scene: Annotated[str | None, typer.Option("--scene", metavar="SCENE", help="For put/teach/do. " + SCENE_HELP)] = None,
+    oracle: Annotated[bool, typer.Option("--oracle", help="Teach, do and put with ground-truth poses instead of DIGEST.")] = False,
+) -> None:
+    """Answer or carry out one request in plain words."""
+    from cli.nl.session import Session
+
+    st = state(ctx)
+    session = Session(st, world=scene_path(world, "building") if world else None,
+                      scene=scene_path(scene, "tabletop") if scene else None, oracle=oracle)
+    try:
+        if dry_run:
+            answer = session.handle(text, dry_run=True)
+        else:
+            request = session.understand(text)
+            with progress_line(not st.json, f"{request.intent}: {text[:60]}"):
+                answer = session.act(request)
+    finally:
+        session.close()
+    emit(st.json, answer.payload(), lambda c: c.print(answer.reply, markup=False))
+    if answer.exit_code:
+        raise typer.Exit(answer.exit_code)
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("ask")
-    def ask(
-        ctx: typer.Context,
-        text: Annotated[str, typer.Argument(help="The request, e.g. \"find the coke\".")],
-        dry_run: Annotated[
-            bool, typer.Option("--dry-run", help="Parse and ground only; do not act.")
-        ] = False,
-        world: Annotated[
-            Path | None, typer.Option("--world", help="Building scene for find/where/bring/explore.")
-        ] = None,
-        scene: Annotated[
-            Path | None, typer.Option("--scene", help="Tabletop scene for put/teach/do.")
-        ] = None,
-    ) -> None:
-        """Answer or carry out one request in plain words."""
-        st = state(ctx)
-        session = Session(st, world=world, scene=scene)
-        try:
-            answer = session.handle(text, dry_run=dry_run)
-        finally:
-            session.close()
-        emit(st.json, answer.payload(), lambda c: c.print(answer.reply, markup=False))
-        if answer.exit_code:
-            raise typer.Exit(answer.exit_code)
+    app.command("ask")(ask)

@@ -1,20 +1,18 @@
-"""``srp bench kb|digest|mapping|search|planning|tray|sim [--quick]``."""
+"""``srp bench kb|digest|mapping|search|planning|tray|sim|cli [--quick] [--docs]``.
+
+Figures go into ``runs/benchmarks.md`` (with the plots in runs/); ``--docs`` writes them into
+the checkout's docs/benchmarks.md instead, and is refused outside a source checkout.
+"""
 
 from __future__ import annotations
 
 import importlib
-from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
-from cli.output import console, emit
+from cli.output import console, emit, progress_line
 from cli.state import state
-from srp_kb.bench.base import BenchOptions, BenchResult
-from srp_kb.bench.report import write_section
-from srp_kb.paths import runs_dir
 
 BENCHMARKS = {
     "kb": "knowledge base: insert rate, long-term and last-seen queries at 10^4..10^6",
@@ -24,31 +22,38 @@ BENCHMARKS = {
     "planning": "plan time for 5..40-object rearrangements, default planner vs BFS",
     "tray": "the ten tray-setting experiments of 3.6.2, plus fault injection",
     "sim": "camera frame, detection pass and pick-and-place timings",
+    "cli": "start-up of srp commands as ratios to a bare `python -c 'import typer, rich'`",
 }
 
 
 def _run_bench(ctx: typer.Context, name: str, quick: bool, write_docs: bool, generated: int = 0,
                env: str = "sim", sensor: str = "kinect", concurrency: bool = False) -> None:
+    from srp_kb.bench.base import BenchOptions, BenchResult
+    from srp_kb.bench.report import write_section
+    from srp_kb.paths import checkout_root, runs_dir
+
     st = state(ctx)
-    module = importlib.import_module(f"srp_kb.bench.{name}")
-    report = Path("docs/benchmarks.md") if write_docs else None
+    if write_docs:
+        root = checkout_root()
+        if root is None:
+            from srp_kb.errors import InputError
+
+            raise InputError("--docs writes docs/benchmarks.md of a source checkout, and srp runs from an "
+                             f"installed copy; leave --docs out to write {runs_dir() / 'benchmarks.md'}")
+        report = root / "docs" / "benchmarks.md"
+    else:
+        report = runs_dir() / "benchmarks.md"
     options = BenchOptions(quick=quick, seed=st.seed, out_dir=runs_dir(), report_path=report,
                            generated=generated, env=env, sensor=sensor, concurrency=concurrency)
-    with Progress(
-        TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-        TimeElapsedColumn(), console=console, transient=True, disable=st.json,
-    ) as bar:
-        task = bar.add_task(name, total=1)
-
-        def progress(stage: str, done: int, total: int) -> None:
-            bar.update(task, description=stage, completed=done, total=max(total, 1))
-
-        result: BenchResult = module.run(options, progress)
-    if report is not None:
-        cmd = f"srp bench {name}" + (" --quick" if quick else "")
-        write_section(report, cmd, result)
+    module = importlib.import_module(f"srp_kb.bench.{name}")
+    with progress_line(not st.json, name) as bar:
+        result: BenchResult = module.run(options, bar.update)
+    cmd = f"srp bench {name}" + (" --quick" if quick else "")
+    write_section(report, cmd, result)
 
     def render(c: object) -> None:
+        from rich.table import Table
+
         table = Table(title=result.title)
         keys: list[str] = []
         for row in result.rows:
@@ -62,6 +67,7 @@ def _run_bench(ctx: typer.Context, name: str, quick: bool, write_docs: bool, gen
             console.print(f"  {note}")
         for plot in result.plots:
             console.print(f"  plot: {plot}")
+        console.print(f"  figures written to {report}")
 
     emit(st.json, result.to_json(), render)
 
@@ -74,13 +80,21 @@ def register(app: typer.Typer) -> None:
             ctx: typer.Context,
             quick: Annotated[bool, typer.Option("--quick", help="A small version that finishes in minutes.")] = False,
             write_docs: Annotated[
-                bool, typer.Option("--docs/--no-docs", help="Write the figures into docs/benchmarks.md.")
-            ] = True,
-            generated: Annotated[int, typer.Option("--generated", help="Also run N generated scenes/worlds.")] = 0,
-            env: Annotated[str, typer.Option("--env", help="Environment: sim (pybullet Fetch) or geometric.")] = "sim",
-            sensor: Annotated[str, typer.Option("--sensor", help="Sensor model: ideal or kinect.")] = "kinect",
+                bool, typer.Option("--docs", help="Write the figures into the checkout's docs/benchmarks.md "
+                                   "(default: runs/benchmarks.md).")
+            ] = False,
+            generated: Annotated[int, typer.Option("--generated", metavar="N", help="Also run N generated scenes/worlds.")] = 0,
+            env: Annotated[str, typer.Option("--env", metavar="NAME", help="Environment: sim (pybullet Fetch) or geometric.")] = "sim",
+            sensor: Annotated[str, typer.Option("--sensor", metavar="NAME", help="Sensor model: ideal or kinect.")] = "kinect",
             concurrency: Annotated[bool, typer.Option("--concurrency", help="Many writers and readers at once (kb).")] = False,
         ) -> None:
+            from cli.commands.scene_args import check_choice
+            from srp_kb.errors import InputError
+
+            check_choice("environment", env, ("sim", "geometric"))
+            check_choice("sensor", sensor, ("ideal", "kinect"))
+            if generated < 0:
+                raise InputError(f"--generated must be >= 0, got {generated}")
             _run_bench(ctx, name, quick, write_docs, generated, env, sensor, concurrency)
 
         command.__doc__ = help_text

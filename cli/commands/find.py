@@ -2,73 +2,68 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
-from cli.output import emit
+from cli.commands.scene_args import WORLD_HELP, check_choice, load_kind
+from cli.output import emit, progress_line
 from cli.state import state
-from srp_kb.errors import InputError, TaskFailed
-from srp_kb.paths import scenes_dir
 
-
-def world_path(world: str) -> Path:
-    """A scene file path, or a building scene's name (``apartment`` -> scenes/building/apartment.yaml)."""
-    p = Path(world)
-    if p.exists():
-        return p
-    for cand in (scenes_dir() / "building" / f"{world}.yaml", scenes_dir() / f"{world}.yaml"):
-        if cand.exists():
-            return cand
-    names = sorted(f.stem for f in (scenes_dir() / "building").glob("*.yaml"))
-    from srp_kb.errors import UnknownNameError
-
-    raise UnknownNameError("world", world, names)
+#: the same names as srp_kb.tasks.search_setup (a test holds them equal), here so that
+#: checking an option imports no search code
+STRATEGIES = ("ihs", "ids", "uds", "direct")
+PRIORS = ("known-static", "known-dynamic", "unknown")
+ENVS = ("sim", "geometric")
 
 
 def find(
     ctx: typer.Context,
     obj: Annotated[str, typer.Argument(metavar="OBJECT", help="What to find: a word ('coke') or a class (Coke).")],
-    world: Annotated[str, typer.Option("--world", help="A building scene file or name (apartment, lounge).")],
-    strategy: Annotated[str, typer.Option(help="ihs | ids | uds | direct")] = "ihs",
-    prior: Annotated[str, typer.Option(help="Landmark prior: known-static | known-dynamic | unknown.")] = "unknown",
+    world: Annotated[str, typer.Option("--world", metavar="WORLD", help=WORLD_HELP)],
+    strategy: Annotated[str, typer.Option(metavar="NAME", help="ihs | ids | uds | direct")] = "ihs",
+    prior: Annotated[str, typer.Option(metavar="NAME", help="Landmark prior: known-static | known-dynamic | unknown.")] = "unknown",
     env: Annotated[
-        str, typer.Option(help="sim: the pybullet Fetch; geometric: the fast stand-in the benchmark uses.")
+        str, typer.Option(metavar="NAME", help="sim: the pybullet Fetch; geometric: the fast stand-in the benchmark uses.")
     ] = "sim",
-    budget: Annotated[float, typer.Option(help="Search time limit in simulated seconds (at most 300).")] = 300.0,
+    budget: Annotated[float, typer.Option(metavar="S", help="Search time limit in robot (simulated) seconds, at most 300.")] = 300.0,
 ) -> None:
     """Search a building world for an object with the Fetch (SLiM + GOP, seed chapter 5)."""
-    from srp_kb.scene import load_scene
-    from srp_kb.tasks.search import find as run_find
+    from srp_kb.errors import InputError, TaskFailed
 
     st = state(ctx)
-    if env not in ("sim", "geometric"):
-        from srp_kb.errors import UnknownNameError
-
-        raise UnknownNameError("environment", env, ("sim", "geometric"))
+    check_choice("strategy", strategy, STRATEGIES)
+    check_choice("prior", prior, PRIORS)
+    check_choice("environment", env, ENVS)
     if not 0 < budget <= 300:
-        raise InputError(f"--budget must be in (0, 300] seconds, got {budget}")
-    scene = load_scene(world_path(world))
-    if scene.kind != "building":
-        raise InputError(f"{world}: `srp find` needs a building scene (kind: building), not {scene.kind}")
+        raise InputError(f"--budget must be in (0, 300] seconds, got {budget:g}")
+    scene = load_kind(world, "building", "find")
+    from srp_kb.tasks.search import find as run_find
+
     kb = st.open_kb() if strategy != "uds" else None
-    result = run_find(kb, scene, obj, strategy, prior, st.seed, env=env, budget_s=budget, gui=st.gui)
+    try:
+        with progress_line(not st.json, f"searching {scene.name} for {obj} ({strategy})"):
+            result = run_find(kb, scene, obj, strategy, prior, st.seed, env=env, budget_s=budget, gui=st.gui)
+    finally:
+        if kb is not None:
+            kb.close()
     payload = result.to_json()
 
     def render(con: object) -> None:
+        from rich.table import Table
+
         table = Table(title=f"find {result.target} in {scene.name} ({strategy}, {prior})")
         table.add_column("")
         table.add_column("")
         for k in ("found", "object_id", "views", "search_time_s", "path_m", "spl", "seed"):
-            table.add_row(k, str(payload[k]))
+            label = "robot time (s)" if k == "search_time_s" else k
+            table.add_row(label, str(payload[k]))
         con.print(table)  # type: ignore[attr-defined]
 
     emit(st.json, payload, render)
     if not result.found:
         raise TaskFailed(f"{result.target} not found in {scene.name} after {result.views} views "
-                         f"({result.search_time_s:.0f} s)")
+                         f"({result.search_time_s:.0f} s robot time)")
 
 
 def register(app: typer.Typer) -> None:

@@ -2,28 +2,32 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from cli.output import emit
-from cli.render_graph import render_graph
 from cli.state import state
-from srp_kb.scene import load_scene, resolve_placements, scene_graph, states_of
 
 
 def graph(
     ctx: typer.Context,
-    scene: Annotated[Path, typer.Argument(help="A scene file (scenes/**/*.yaml).")],
+    scene: Annotated[str, typer.Argument(
+        metavar="SCENE", help="A scene file, or a shipped scene's name (goal_breakfast, lounge, apartment).")],
     sample: Annotated[bool, typer.Option(
         "--sample", help="Draw the hidden `placements` with --seed instead of the most likely one.")] = False,
 ) -> None:
     """Print the scene graph of a scene file: on/in/near relations, clear objects, rooms."""
+    from cli.render_graph import render_graph
+    from srp_kb.paths import resolve_scene
+    from srp_kb.scene.graph import scene_graph, states_of
+    from srp_kb.scene.loader import load_scene, resolve_placements
+
     st = state(ctx)
-    loaded = load_scene(scene)
+    loaded = load_scene(resolve_scene(scene))
     if sample and loaded.placements:
+        import numpy as np
+
         loaded = resolve_placements(loaded, np.random.default_rng(st.seed))
     objects = states_of(loaded)
     sg = scene_graph(loaded)

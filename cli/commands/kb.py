@@ -11,11 +11,11 @@ from rich.table import Table
 
 from cli.output import emit
 from cli.state import state
-from srp_kb.kb.queries import term_text
-from srp_kb.kb.terms import curie
 
 
 def _short(text: str) -> str:
+    from srp_kb.kb.terms import curie
+
     return curie(text)
 
 
@@ -24,6 +24,8 @@ def query(
     sparql: Annotated[str, typer.Argument(help="A SELECT, ASK, CONSTRUCT or DESCRIBE query (srp:, kb:, ... predeclared).")],
 ) -> None:
     """Run a read-only SPARQL query; an update is refused (exit 2)."""
+    from srp_kb.kb.queries import term_text
+
     st = state(ctx)
     with st.open_kb() as kb:
         result = kb.query(sparql)

@@ -2,49 +2,41 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
-from cli.output import console, emit
+from cli.commands.scene_args import WORLD_HELP, load_kind
+from cli.output import emit, progress_line
 from cli.state import state
-from srp_kb.errors import InputError
 
 
 def map_command(
     ctx: typer.Context,
-    world: Annotated[Path | None, typer.Option("--world", help="A building scene file (scenes/building/*.yaml).")] = None,
-    visits: Annotated[int, typer.Option("--visits", help="How many visits; objects move between them.")] = 1,
+    world: Annotated[str, typer.Option("--world", metavar="WORLD", help=WORLD_HELP)],
+    visits: Annotated[int, typer.Option("--visits", metavar="N", help="How many visits (>= 1); objects move between them.")] = 1,
 ) -> None:
     """Drive the Fetch through the world, map it with CT-Map, store objects and relation memories in the KB."""
-    from srp_kb.tasks.mapping import map_world
+    from srp_kb.errors import InputError
 
     st = state(ctx)
-    if world is None:
-        raise InputError("srp map needs --world SCENE (for example --world scenes/building/lounge.yaml)")
     if visits < 1:
         raise InputError(f"--visits must be at least 1, got {visits}")
+    scene = load_kind(world, "building", "map")
+    from srp_kb.tasks.mapping import map_world
+
     kb = st.open_kb()
     try:
-        with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                      TimeElapsedColumn(), console=console, transient=True, disable=st.json) as bar:
-            task = bar.add_task("mapping", total=1)
-
-            def progress(stage: str, done: int, total: int) -> None:
-                bar.update(task, description=stage, completed=done, total=max(total, 1))
-
-            result = map_world(kb, world, visits=visits, seed=st.seed, progress=progress)
+        with progress_line(not st.json, f"mapping {scene.name}") as bar:
+            result = map_world(kb, scene, visits=visits, seed=st.seed, progress=bar.update)
     finally:
-        close = getattr(kb, "close", None)
-        if close is not None:
-            close()
+        kb.close()
 
     def render(con: Console) -> None:
-        table = Table(title=f"semantic map of {world.name} ({visits} visit{'s' if visits != 1 else ''})")
+        from rich.table import Table
+
+        table = Table(title=f"semantic map of {scene.name} ({visits} visit{'s' if visits != 1 else ''})")
         for col in ("id", "class", "belief", "pose (x y z yaw)"):
             table.add_column(col)
         for o in result.objects:

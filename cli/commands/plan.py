@@ -9,42 +9,48 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from cli.output import emit
+from cli.commands.scene_args import SCENE_HELP, check_choice, load_kind
+from cli.output import emit, progress_line
 from cli.state import state
-from srp_kb.errors import InputError
-from srp_kb.planning import (
-    DEFAULT_PLANNER,
-    PLANNERS,
-    build_problem,
-    check_planner,
-    solve,
-    write_pddl,
-)
-from srp_kb.scene import load_scene, scene_graph
+
+#: the names of srp_kb.planning.PLANNERS (a test holds them equal), here so that the help
+#: and the option check import no planner
+PLANNER_NAMES = ("fast-downward", "fast-downward-opt", "pyperplan", "pyperplan-opt", "bfs")
+#: `srp plan`'s default: the optimal search gives the fewest actions in about the same time
+#: on the shipped tasks (docs/cli.md); a large problem may want --planner fast-downward
+PLAN_DEFAULT = "fast-downward-opt"
 
 
 def plan(
     ctx: typer.Context,
-    init: Annotated[Path, typer.Argument(help="The start scene file.")],
-    goal: Annotated[Path, typer.Argument(help="The goal scene file: its on/in/near relations are the goal.")],
-    planner: Annotated[str, typer.Option("--planner", help=f"One of: {', '.join(PLANNERS)}.")] = DEFAULT_PLANNER,
+    init: Annotated[str, typer.Argument(metavar="INIT", help="The start scene. " + SCENE_HELP)],
+    goal: Annotated[str, typer.Argument(metavar="GOAL", help="The goal scene: its on/in/near relations are the goal.")],
+    planner: Annotated[str, typer.Option("--planner", metavar="NAME", help=(
+        f"One of: {', '.join(PLANNER_NAMES)}. The default is optimal (fewest actions).")
+    )] = PLAN_DEFAULT,
     pddl_out: Annotated[
-        Path | None, typer.Option("--pddl-out", help="Write domain.pddl and problem.pddl into this folder.")
+        Path | None, typer.Option("--pddl-out", metavar="DIR", help="Write domain.pddl and problem.pddl into this folder.")
     ] = None,
-    timeout: Annotated[float, typer.Option("--timeout", help="Planner time limit in seconds.")] = 30.0,
+    timeout: Annotated[float, typer.Option("--timeout", metavar="S", help="Planner time limit in seconds.")] = 30.0,
 ) -> None:
     """Plan pick-and-place actions that give INIT the on/in/near relations of GOAL."""
+    from srp_kb.errors import InputError
+
     st = state(ctx)
-    check_planner(planner)
+    check_choice("planner", planner, PLANNER_NAMES)
     if not timeout > 0:
         raise InputError(f"--timeout must be a positive number of seconds, got {timeout:g}")
-    start_scene, goal_scene = load_scene(init), load_scene(goal)
+    start_scene, goal_scene = load_kind(init, None, "plan"), load_kind(goal, None, "plan")
+    from srp_kb.planning import build_problem, solve, write_pddl
+    from srp_kb.scene.graph import scene_graph
+
     problem = build_problem(
         scene_graph(start_scene), scene_graph(goal_scene).relations,
         {o.id: o.cls for o in start_scene.objects}, {o.id: o.cls for o in goal_scene.objects},
     )
     written = write_pddl(problem, pddl_out) if pddl_out is not None else ()
-    result = solve(problem, planner, timeout=timeout)
+    with progress_line(not st.json, f"planning with {planner}"):
+        result = solve(problem, planner, timeout=timeout)
     payload = result.to_json()
     payload["goal"] = [list(g) for g in problem.goal]
     if problem.notes:

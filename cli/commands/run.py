@@ -13,7 +13,9 @@ The script is YAML 1.2::
 
 Each step runs as the srp command it names, with the script's global options; the run stops
 at the first failing step with its message and that step's exit code. Relative paths are
-taken relative to the script's folder when they exist there.
+taken relative to the script's folder when they exist there (else as every command takes
+them: a shipped scene's name, or a path relative to the current folder). ``srp run
+--oracle`` gives every teach, do and ask step ``--oracle``. The format is in docs/cli.md.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ from cli.state import AppState, state
 from srp_kb.errors import InputError
 
 STEP_KINDS = ("teach", "do", "find", "ask", "kb", "map", "plan", "graph")
+#: the steps `srp run --oracle` passes --oracle on to
+ORACLE_STEPS = ("teach", "do", "ask")
 _POSITIONAL = {"teach": ["scene"], "do": ["task"], "find": ["object"], "plan": ["init", "goal"],
                "graph": ["scene"], "ask": ["text"]}
 
@@ -109,7 +113,9 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     def run_script(
         ctx: typer.Context,
-        script: Annotated[Path, typer.Argument(help="The script (YAML) of steps.")],
+        script: Annotated[Path, typer.Argument(metavar="SCRIPT", help="The script (YAML) of steps; see docs/cli.md.")],
+        oracle: Annotated[bool, typer.Option(
+            "--oracle", help="Every teach, do and ask step with ground-truth poses instead of DIGEST.")] = False,
     ) -> None:
         """Run a scripted demonstration-and-execute session, step by step."""
         from cli.app import run as run_srp
@@ -117,6 +123,8 @@ def register(app: typer.Typer) -> None:
         st = state(ctx)
         steps = load_script(script)
         argvs = [step_argv(s, script.parent, i + 1) for i, s in enumerate(steps)]
+        if oracle:
+            argvs = [a + ["--oracle"] if a and a[0] in ORACLE_STEPS and "--oracle" not in a else a for a in argvs]
         done: list[dict[str, Any]] = []
         for i, argv in enumerate(argvs, start=1):
             if not st.json:

@@ -7,19 +7,19 @@ back; Ctrl-C stops the current action, not the session; Ctrl-D or 'quit' ends it
 
 from __future__ import annotations
 
-import json
+import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from platformdirs import user_data_dir
 
-from cli.nl.ground import GroundedRequest
-from cli.nl.session import Answer, Session
-from cli.output import console, error
+from cli.commands.scene_args import SCENE_HELP, WORLD_HELP, scene_path
+from cli.output import console, err_console, error, json_error, progress_line, write_json
 from cli.state import state
 from srp_kb.errors import InputError, SrpError
-from srp_kb.tasks.arrange import AmbiguousObject
+
+if TYPE_CHECKING:
+    from cli.nl.session import Answer, Session
 
 QUIT_WORDS = {"quit", "exit", "bye", "q", ":q"}
 
@@ -39,11 +39,16 @@ def _completion_words(session: Session) -> list[str]:
     return sorted(words)
 
 
-def _prompt_session(session: Session):  # noqa: ANN202 - prompt_toolkit PromptSession or None
-    import sys
+def interactive() -> bool:
+    """Prompts, the banner and line editing only when a person types (stdin is a terminal);
+    on a pipe the output is the answers alone (JSON lines with ``--json``)."""
+    return sys.stdin.isatty()
 
-    if not sys.stdin.isatty():
+
+def _prompt_session(session: Session):  # noqa: ANN202 - prompt_toolkit PromptSession or None
+    if not interactive():
         return None
+    from platformdirs import user_data_dir
     from prompt_toolkit import PromptSession
     from prompt_toolkit.completion import WordCompleter
     from prompt_toolkit.history import FileHistory
@@ -55,25 +60,35 @@ def _prompt_session(session: Session):  # noqa: ANN202 - prompt_toolkit PromptSe
 
 
 def _read(prompt, text: str) -> str | None:  # noqa: ANN001
+    """One line: prompted in a terminal; from a pipe with no prompt (a question is said on stderr)."""
     try:
-        return prompt.prompt(text) if prompt is not None else input(text)
+        if prompt is not None:
+            return prompt.prompt(text)
+        if text.strip() and not text.startswith("srp>"):
+            err_console.print(text.strip(), markup=False, highlight=False)
+        line = sys.stdin.readline()
+        return line.rstrip("\n") if line else None
     except EOFError:
         return None
 
 
 def _show(answer: Answer, as_json: bool) -> None:
     if as_json:
-        print(json.dumps(answer.payload()))  # noqa: T201 - cli output
+        write_json(answer.payload())
     else:
         console.print(answer.reply, markup=False)
 
 
-def _answer(session: Session, prompt, line: str) -> Answer:  # noqa: ANN001
+def _answer(session: Session, prompt, line: str, show_progress: bool = False) -> Answer:  # noqa: ANN001
     """Understand and act; an ambiguous reference is asked back, then the request retried."""
+    from cli.nl.ground import GroundedRequest
+    from srp_kb.tasks.arrange import AmbiguousObject
+
     request = session.understand(line)
     for _ in range(3):
         try:
-            return session.act(request)
+            with progress_line(show_progress, line.strip()[:60]):
+                return session.act(request)
         except AmbiguousObject as amb:
             said = amb.cls
             choice = (_read(prompt, f"Which one: {', '.join(amb.candidates)}? ") or "").strip()
@@ -88,14 +103,21 @@ def register(app: typer.Typer) -> None:
     @app.command("shell")
     def shell(
         ctx: typer.Context,
-        world: Annotated[Path | None, typer.Option("--world", help="Building scene for find/where/bring.")] = None,
-        scene: Annotated[Path | None, typer.Option("--scene", help="Tabletop scene for put/teach/do.")] = None,
+        world: Annotated[str | None, typer.Option(
+            "--world", metavar="WORLD", help="For find/where/bring/explore. " + WORLD_HELP)] = None,
+        scene: Annotated[str | None, typer.Option(
+            "--scene", metavar="SCENE", help="For put/teach/do. " + SCENE_HELP)] = None,
+        oracle: Annotated[bool, typer.Option(
+            "--oracle", help="Teach, do and put with ground-truth poses instead of DIGEST.")] = False,
     ) -> None:
-        """An interactive session: type requests in plain words."""
+        """An interactive session: type requests in plain words (one per line from a pipe)."""
+        from cli.nl.session import Session
+
         st = state(ctx)
-        session = Session(st, world=world, scene=scene, persistent=True)
+        session = Session(st, world=scene_path(world, "building") if world else None,
+                          scene=scene_path(scene, "tabletop") if scene else None, persistent=True, oracle=oracle)
         prompt = _prompt_session(session)
-        if not st.json:
+        if interactive() and not st.json:
             console.print("srp shell: ask me in plain words ('help' lists what I understand; 'quit' ends).")
         try:
             while True:
@@ -105,9 +127,11 @@ def register(app: typer.Typer) -> None:
                 if not line.strip():
                     continue
                 try:
-                    _show(_answer(session, prompt, line), st.json)
+                    _show(_answer(session, prompt, line, interactive() and not st.json), st.json)
                 except SrpError as exc:
                     error(exc.lines)
+                    if st.json:
+                        json_error(exc.lines, exc.exit_code)
                 except KeyboardInterrupt:
                     error("stopped the current action")
         finally:

@@ -18,14 +18,17 @@ def register(app: typer.Typer) -> None:
     @sim.command("show")
     def show(
         ctx: typer.Context,
-        scene: Annotated[Path, typer.Argument(help="A scene file (scenes/**/*.yaml).")],
+        scene: Annotated[str, typer.Argument(metavar="SCENE", help="A scene file, or a shipped scene's name.")],
         out: Annotated[Path, typer.Option("--out", help="The PNG to write.")],
     ) -> None:
         """Render the head camera view (with detections) and a top-down map into one PNG."""
-        from srp_kb.sim.drawing import show_scene
+        from cli.commands.scene_args import scene_path
 
         st = state(ctx)
-        result = show_scene(scene, out, seed=st.seed, gui=st.gui)
+        path = scene_path(scene, None)
+        from srp_kb.sim.drawing import show_scene
+
+        result = show_scene(path, out, seed=st.seed, gui=st.gui)
 
         def render(c: Console) -> None:
             c.print(f"[bold]{result.scene}[/]: looked at {result.look}; {len(result.detections)} detections")

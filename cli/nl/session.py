@@ -44,11 +44,13 @@ class Session:
     """Holds the options, the KB and the chosen worlds across requests."""
 
     def __init__(self, st: AppState, world: Path | None = None, scene: Path | None = None,
-                 persistent: bool = False) -> None:
+                 persistent: bool = False, oracle: bool = False) -> None:
         """``persistent``: keep one simulated building open across requests (the shell), so the
-        robot goes on from where the last request left it."""
+        robot goes on from where the last request left it. ``oracle``: teach and do perceive
+        with ground-truth poses instead of DIGEST (``--oracle``)."""
         self.state = st
         self.persistent = persistent
+        self.oracle = oracle
         self._env: Any = None
         self.world_path = Path(world) if world else scenes_dir() / DEFAULT_WORLD
         self.scene_path = Path(scene) if scene else None
@@ -198,7 +200,8 @@ class Session:
 
         scene = self._need_scene("put")
         a = req.args
-        res = put(self.kb, scene, a["object"], a["relation"], a["target"], seed=self.state.seed)
+        res = put(self.kb, scene, a["object"], a["relation"], a["target"], seed=self.state.seed,
+                  oracle=self.oracle)
         ok = bool(res.get("success"))
         rel = "next to" if a["relation"] == "near" else a["relation"]
         what = f"the {label_of(a['object'])} {rel} the {label_of(a['target'])}"
@@ -222,14 +225,15 @@ class Session:
     def _do_teach(self, req: GroundedRequest) -> Answer:
         from srp_kb.tasks.srp import teach
 
-        res = teach(self.kb, self._need_scene("teach"), req.args["task"], oracle=False, seed=self.state.seed)
+        res = teach(self.kb, self._need_scene("teach"), req.args["task"], oracle=self.oracle,
+                    seed=self.state.seed)
         n = len(res["goal"])
         return Answer("teach", req.args, f"Learnt task '{req.args['task']}' with {n} goal relations.", 0, res)
 
     def _do_do(self, req: GroundedRequest) -> Answer:
         from srp_kb.tasks.srp import do
 
-        res = do(self.kb, req.args["task"], self._need_scene("do"), oracle=False, seed=self.state.seed)
+        res = do(self.kb, req.args["task"], self._need_scene("do"), oracle=self.oracle, seed=self.state.seed)
         ok = bool(res["success"])
         if ok:
             reply = f"Task '{req.args['task']}' done in {res['executed']} actions ({res['sim_time_s']:.0f} s)."
@@ -245,8 +249,16 @@ class Session:
         rooms = [r.id for r in scene.rooms if r.cls == room_cls]
         if not rooms:
             raise UnknownNameError("room", label_of(room_cls), [label_of(r.cls) for r in scene.rooms])
-        res = map_world(self.kb, scene, visits=1, seed=self.state.seed, rooms=rooms)
-        data = res.to_json() if hasattr(res, "to_json") else dict(res)
-        names = [o["id"] for o in data.get("objects", [])]
+        res = map_world(self.kb, scene, visits=1, seed=self.state.seed)   # the route covers the world
+        data = res.to_json()
+        names = _in_rooms(data.get("objects", []), [r for r in scene.rooms if r.id in rooms])
         reply = f"Explored the {label_of(room_cls)}: I saw {join_names(names) or 'nothing'}."
         return Answer("explore", req.args, reply, 0, data)
+
+
+def _in_rooms(objects: list[dict[str, Any]], rooms: list[Any]) -> list[str]:
+    """Ids of the mapped objects whose position lies in one of ``rooms`` (CONTRACT 2: room(a))."""
+    from shapely.geometry import Point, Polygon
+
+    shapes = [Polygon(r.polygon) for r in rooms]
+    return [o["id"] for o in objects if any(p.covers(Point(o["pose"][0], o["pose"][1])) for p in shapes)]

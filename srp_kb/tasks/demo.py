@@ -100,24 +100,26 @@ def _search_picture(world_path: Path, found: Any, seed: int, out: Path) -> Path:
 
 
 def run_demo(kb: KnowledgeBase, out_dir: Path, seed: int = 0, oracle: bool = False,
-             log: Log = lambda stage, line: None, do_oracle: bool = True) -> DemoResult:
-    """Teach perceives the goal with the head camera and DIGEST (``oracle``: ground truth);
-    the closed-loop ``do`` tracks the objects with ground truth unless ``do_oracle`` is False,
-    when it perceives the start with DIGEST and tracks its belief after every action
-    (srp_kb.tasks.tracking; about 40 s more here, which would take the demo past 2 minutes
-    on a first run, when torch compiles the renderer)."""
+             log: Log = lambda stage, line: None) -> DemoResult:
+    """Teach perceives the goal with the head camera and DIGEST, and the closed-loop ``do``
+    perceives the start with DIGEST and tracks its belief after every action
+    (srp_kb.tasks.tracking); ``oracle``: both from ground truth. The task is saved under
+    :data:`TASK`, replacing one of that name (the CLI asks for --replace first)."""
     from srp_kb.tasks.search import find
     from srp_kb.tasks.srp import do, teach
 
     res = DemoResult()
     goal, start, world = scenes_dir() / GOAL, scenes_dir() / START, scenes_dir() / WORLD
     t = time.perf_counter()
+    how = "ground truth" if oracle else "DIGEST"
+    log("teach", f"the head camera looks at {GOAL}; poses by {how}")
     res.pictures.append(_camera_picture(goal, out_dir / "demo_camera.png", seed))
     res.teach = teach(kb, goal, TASK, oracle=oracle, seed=seed, log=lambda line: log("teach", line))
     res.pictures.append(_graph_picture(kb, out_dir / "demo_scene_graph.png"))
     res.seconds["teach"] = round(time.perf_counter() - t, 1)
     t = time.perf_counter()
-    res.do = do(kb, TASK, start, oracle=oracle or do_oracle, seed=seed, log=lambda line: log("do", line))
+    log("do", f"from {START}; poses by {how}, tracked after every action")
+    res.do = do(kb, TASK, start, oracle=oracle, seed=seed, log=lambda line: log("do", line))
     res.seconds["do"] = round(time.perf_counter() - t, 1)
     t = time.perf_counter()
     res.memories = remember_visits(kb, world, seed)
