@@ -88,10 +88,11 @@ class ProgressLine:
         self._bar.update(self._task, **fields)
 
     def log(self, line: str) -> None:
-        if self._bar is None:
+        if not self.enabled:
             return
-        self._bar.console.print(f"  {line}", markup=False, highlight=False)
-        self._bar.update(self._task, description=line[:70])
+        err_console.print(f"  {line}", markup=False, highlight=False)
+        if self._bar is not None:
+            self._bar.update(self._task, description=line[:70])
 
     def stage(self, name: str) -> Callable[[str], None]:
         """A log callback whose lines are prefixed by the stage ``name``."""
@@ -104,9 +105,10 @@ class ProgressLine:
 
 @contextmanager
 def progress_line(enabled: bool, description: str) -> Iterator[ProgressLine]:
-    """Show a progress line on stderr while the block runs (``enabled`` False: nothing)."""
-    if not enabled:
-        yield ProgressLine(None, None, False)
+    """Show a progress line on stderr while the block runs (``enabled`` False: nothing). When
+    stderr is no terminal there is no live line, and logged lines are plain stderr lines."""
+    if not enabled or not err_console.is_terminal:
+        yield ProgressLine(None, None, enabled)
         return
     from rich.progress import (
         BarColumn,
