@@ -66,6 +66,10 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         m = statistics.median(times[label])
         rows.append({"command": label, "median_s": round(m, 3), "ratio": round(m / b, 2),
                      "target": f"<= {target:g}x", "met": "yes" if m / b <= target else "no"})
-    notes = [f"medians of {repeats} fresh processes each, interleaved with the baseline; "
-             f"one embedded KB (empty); python {sys.version.split()[0]}"]
+    verdict = "; ".join(f"{r['command']} {r['ratio']}x (target {r['target']}: {'met' if r['met'] == 'yes' else 'NOT met'})"
+                        for r in rows[1:])
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    notes = [verdict,
+             f"medians of {repeats} fresh processes each, interleaved with the baseline; one embedded KB "
+             f"(empty); 1-min load average {load:.1f} at the end on {os.cpu_count()} cores (shared)"]
     return BenchResult("srp bench cli: command start-up", rows, notes=notes)
