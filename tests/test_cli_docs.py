@@ -51,8 +51,9 @@ def test_readme_links_stay_inside_the_repository() -> None:
 
 
 def test_cli_doc_names_every_command() -> None:
-    from cli.app import app
     from typer.main import get_command
+
+    from cli.app import app
 
     doc = (ROOT / "docs" / "cli.md").read_text()
     group = get_command(app)
