@@ -242,3 +242,15 @@ def test_json_runs_print_no_progress(cli) -> None:
     res = cli("--json", "plan", "start_breakfast_a", "goal_breakfast")
     assert res.code == 0 and res.err.strip() == ""
     assert res.json()["planner"] == "fast-downward-opt"
+
+
+def test_ask_does_not_overwrite_a_taught_task(cli) -> None:
+    from srp_kb.kb import KnowledgeBase, TaskRecord
+    from srp_kb.paths import default_kb_path
+
+    with KnowledgeBase.embedded(default_kb_path()) as kb:
+        kb.save_task(TaskRecord("breakfast", [("on", "cup", "tray")]))
+    res = cli("ask", "remember this as breakfast", "--scene", "goal_breakfast", "--oracle")
+    assert res.code == 2 and "--replace" in res.err
+    with KnowledgeBase.embedded(default_kb_path()) as kb:
+        assert kb.task("breakfast").goal == [("on", "cup", "tray")]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -103,7 +104,7 @@ def test_bad_scene_refused(cli, tmp_path: Path, name: str, text: str, fragments:
     path.write_text(text)
     res = cli("graph", path, "--json")
     assert res.code == 2, res.out + res.err
-    assert res.out == ""
+    assert json.loads(res.out)["exit_code"] == 2     # with --json the error is on stdout too
     assert "Traceback" not in res.err
     lines = [ln for ln in res.err.splitlines() if ln.strip()]
     assert lines and all(ln.startswith("error:") for ln in lines), res.err

@@ -225,6 +225,10 @@ class Session:
     def _do_teach(self, req: GroundedRequest) -> Answer:
         from srp_kb.tasks.srp import teach
 
+        name = req.args["task"]
+        if name in self.kb.tasks():     # KB safety: a taught task is only replaced on purpose
+            raise InputError(f"task '{name}' exists already; to replace it, "
+                             f"`srp teach SCENE --task {name} --replace`, or say another name")
         res = teach(self.kb, self._need_scene("teach"), req.args["task"], oracle=self.oracle,
                     seed=self.state.seed)
         n = len(res["goal"])
