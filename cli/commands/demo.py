@@ -95,16 +95,17 @@ def demo(
         table.add_column("stage")
         table.add_column("result")
         table.add_column("wall s", justify="right")
+        table.add_column("CPU s", justify="right")
         te, do, fi = result.teach, result.do, result.find
         table.add_row("teach", f"task '{te['task']}': {len(te['goal'])} goal relations ({te['perception']})",
-                      f"{result.seconds.get('teach', 0):.0f}")
+                      f"{result.seconds.get('teach', 0):.0f}", f"{result.cpu_seconds.get('teach', 0):.0f}")
         table.add_row("do", f"{'success' if do['success'] else 'FAILED'}: {do['executed']} actions, "
                       f"{do['replans']} replans, {do['sim_time_s']:.0f} s robot time ({do['perception']})",
-                      f"{result.seconds.get('do', 0):.0f}")
+                      f"{result.seconds.get('do', 0):.0f}", f"{result.cpu_seconds.get('do', 0):.0f}")
         table.add_row("find", (f"found {fi['object_id']}" if fi["found"] else "not found") +
                       f" after {fi['views']} views, {fi['search_time_s']:.0f} s robot time, {fi['path_m']:.1f} m "
-                      f"(SPL {fi['spl']:.2f})", f"{result.seconds.get('find', 0):.0f}")
-        table.add_row("total", "", f"{sum(result.seconds.values()):.0f}")
+                      f"(SPL {fi['spl']:.2f})", f"{result.seconds.get('find', 0):.0f}", f"{result.cpu_seconds.get('find', 0):.0f}")
+        table.add_row("total", "", f"{sum(result.seconds.values()):.0f}", f"{sum(result.cpu_seconds.values()):.0f}")
         console.print(table)
         console.print(Panel("\n".join(str(p) for p in result.pictures), title="pictures"))
 

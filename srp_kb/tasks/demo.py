@@ -34,6 +34,8 @@ class DemoResult:
     find: dict[str, Any] = field(default_factory=dict)
     pictures: list[Path] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
+    #: CPU seconds of this process per stage (what the stage costs on a machine not shared)
+    cpu_seconds: dict[str, float] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -41,7 +43,12 @@ class DemoResult:
 
     def to_json(self) -> dict[str, Any]:
         return {"teach": self.teach, "do": self.do, "memories": self.memories, "find": self.find,
-                "pictures": [str(p) for p in self.pictures], "seconds": self.seconds, "success": self.success}
+                "pictures": [str(p) for p in self.pictures], "seconds": self.seconds,
+                "cpu_seconds": self.cpu_seconds, "success": self.success}
+
+    def stamp(self, stage: str, wall0: float, cpu0: float) -> None:
+        self.seconds[stage] = round(time.perf_counter() - wall0, 1)
+        self.cpu_seconds[stage] = round(time.process_time() - cpu0, 1)
 
 
 def _camera_picture(goal: Path, out: Path, seed: int) -> Path:
@@ -110,24 +117,24 @@ def run_demo(kb: KnowledgeBase, out_dir: Path, seed: int = 0, oracle: bool = Fal
 
     res = DemoResult()
     goal, start, world = scenes_dir() / GOAL, scenes_dir() / START, scenes_dir() / WORLD
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     how = "ground truth" if oracle else "DIGEST"
     log("teach", f"the head camera looks at {GOAL}; poses by {how}")
     res.pictures.append(_camera_picture(goal, out_dir / "demo_camera.png", seed))
     res.teach = teach(kb, goal, TASK, oracle=oracle, seed=seed, log=lambda line: log("teach", line))
     res.pictures.append(_graph_picture(kb, out_dir / "demo_scene_graph.png"))
-    res.seconds["teach"] = round(time.perf_counter() - t, 1)
-    t = time.perf_counter()
+    res.stamp("teach", t, c)
+    t, c = time.perf_counter(), time.process_time()
     log("do", f"from {START}; poses by {how}, tracked after every action")
     res.do = do(kb, TASK, start, oracle=oracle, seed=seed, log=lambda line: log("do", line))
-    res.seconds["do"] = round(time.perf_counter() - t, 1)
-    t = time.perf_counter()
+    res.stamp("do", t, c)
+    t, c = time.perf_counter(), time.process_time()
     res.memories = remember_visits(kb, world, seed)
     log("find", f"memories: {res.memories['note']} ({res.memories['observations']} observations)")
     found = find(kb, _load(world), "Coke", strategy="ihs", prior="unknown", seed=seed)
     res.find = found.to_json()
     res.pictures.append(_search_picture(world, found, seed, out_dir / "demo_search.png"))
-    res.seconds["find"] = round(time.perf_counter() - t, 1)
+    res.stamp("find", t, c)
     return res
 
 
