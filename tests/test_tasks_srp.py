@@ -34,7 +34,7 @@ def test_plan_solves_and_writes_pddl(cli, tray_scenes, tmp_path: Path) -> None:
     res = cli("plan", tray_scenes["start"], tray_scenes["goal"], "--pddl-out", tmp_path / "pddl", "--json")
     assert res.code == 0, res.err
     out = res.json()
-    assert out["status"] == "solved" and out["planner"] == "fast-downward"
+    assert out["status"] == "solved" and out["planner"] == "fast-downward-opt"   # plan's default: optimal (docs/cli.md)
     assert out["plan"] == [{"action": "pick", "args": ["coke", "table"]},
                            {"action": "place_on", "args": ["coke", "tray"]}]
     assert (tmp_path / "pddl" / "domain.pddl").is_file() and (tmp_path / "pddl" / "problem.pddl").is_file()
