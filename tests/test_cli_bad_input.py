@@ -53,6 +53,7 @@ CASES = [
     ["map", "--world", "kitchen"],
     ["map", "--world", "lounge", "--visits", "0"],
     ["map", "--world", "goal_breakfast"],
+    ["--json", "map", "--visits", "x", "--world", "lounge"],
     ["ask", ""],
     ["ask", "frobnicate the wug"],
     ["ask", "find the coke", "--world", "kitchen"],
@@ -79,15 +80,14 @@ CASES = [
 def test_bad_input_is_one_error_and_exit_2(cli, tmp_path: Path, argv: list[str]) -> None:
     files = _files(tmp_path)
     args = [files[a[1:-1]] if a.startswith("{") and a.endswith("}") and a[1:-1] in files else a for a in argv]
-    res = cli(*args)
+    res = cli("--json", *args)           # (the plain run differs only in leaving stdout empty)
     assert res.code == 2, (res.code, res.err)
     assert res.err.strip().splitlines()[-1].startswith("error:"), res.err
     assert all(line.startswith(("error:", "new KB created")) for line in res.err.strip().splitlines()), res.err
     assert "Traceback" not in res.err + res.out
-    res = cli("--json", *args)
-    assert res.code == 2
     payload = json.loads(res.out.strip().splitlines()[-1])
     assert payload["exit_code"] == 2 and payload["error"]
+    assert payload["error"].splitlines()[0] in res.err
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -104,3 +104,8 @@ def test_any_unknown_scene_word_is_exit_2(cli, word: str) -> None:
     res = cli("graph", "--", word) if word.startswith("-") else cli("graph", word)
     assert res.code == 2 and "Traceback" not in res.err
     assert res.err.startswith("error:")
+
+
+def test_plain_errors_leave_stdout_empty(cli) -> None:
+    res = cli("graph", "kitchen")
+    assert res.code == 2 and res.out == "" and res.err.startswith("error: unknown scene 'kitchen'")
