@@ -254,3 +254,13 @@ def test_ask_does_not_overwrite_a_taught_task(cli) -> None:
     assert res.code == 2 and "--replace" in res.err
     with KnowledgeBase.embedded(default_kb_path()) as kb:
         assert kb.task("breakfast").goal == [("on", "cup", "tray")]
+
+
+def test_run_oracle_reaches_teach_do_and_ask_steps(cli, tmp_path: Path) -> None:
+    script = tmp_path / "s.yaml"
+    script.write_text('steps:\n  - ask: {text: "find the coke", dry_run: true}\n  - graph: {scene: goal_breakfast}\n')
+    res = cli("run", script, "--oracle", "--json")
+    assert res.code == 0, res.err
+    steps = res.json()["steps"]
+    assert "--oracle" in steps[0]["argv"] and "--oracle" not in steps[1]["argv"]
+    assert steps[1]["output"]["scene"] == "tray_goal_breakfast"
