@@ -33,8 +33,6 @@ def _new_app() -> typer.Typer:
                        add_completion=False, rich_markup_mode=None)
 
 
-app = _new_app()
-
 COMMAND_MODULES = (
     "demo",
     "graph",
