@@ -1,7 +1,9 @@
-"""Text -> :class:`ParsedRequest` (intent + the raw phrases of its slots).
+"""Text -> :class:`ParsedRequest` (intent + the raw phrases of its slots): the first pass.
 
 Normalisation first: lower case, control characters and punctuation dropped, politeness
-("could you ... please") stripped; then the lark grammar of :mod:`cli.nl.grammar`.
+("could you ... please") stripped, at most ``MAX_REQUEST_CHARS`` characters; then the lark
+grammar of :mod:`cli.nl.grammar` (LALR: well under a millisecond). What the grammar does not
+cover goes to the second pass (:mod:`cli.nl.lexical`); :mod:`cli.nl.understand` joins them.
 Nothing here touches the knowledge base; grounding is :mod:`cli.nl.ground`.
 """
 
@@ -78,7 +80,9 @@ def normalize(text: str) -> str:
             kept.append(" ")
         else:
             kept.append(" ")
-    out = re.sub(r"\s+", " ", "".join(kept)).strip(" -'_")
+    out = "".join(kept)
+    out = re.sub(r"(?<![a-z0-9])'|'(?![a-z0-9])", " ", out)  # quotes, not apostrophes ("'coke'" -> coke)
+    out = re.sub(r"\s+", " ", out).strip(" -'_")
     out = re.sub(r"(?<=\w)'s\b", " 's", out)  # "where's" -> "where 's"
     prev = None
     while prev != out:
@@ -93,7 +97,7 @@ def normalize(text: str) -> str:
 
 @cache
 def _parser() -> Lark:
-    return Lark(GRAMMAR, start="start", parser="earley", ambiguity="resolve")
+    return Lark(GRAMMAR, start="start", parser="lalr")
 
 
 def _words(tree: Tree) -> str:
@@ -106,18 +110,37 @@ def _children(tree: Tree) -> tuple[list[Tree], list[Token]]:
     return subtrees, tokens
 
 
-def parse_request(text: str) -> ParsedRequest:
-    """Parse one request. Raises :class:`InputError` for text the grammar does not cover."""
-    norm = normalize(text)
-    if not norm:
-        raise InputError("empty request; try 'help'")
+NOT_UNDERSTOOD = (
+    "try 'find the coke', 'where is the remote', 'what is on the table', "
+    "'put the cup on the tray', 'bring me the coke' or 'help'"
+)
+
+
+def parse_grammar(norm: str) -> ParsedRequest | None:
+    """The grammar's parse of normalised text, or None where the grammar does not cover it."""
     try:
         tree = _parser().parse(norm)
     except (UnexpectedInput, UnexpectedEOF):
-        raise InputError(
-            f"I did not understand '{norm[:80]}'; try 'find the coke', 'where is the remote', "
-            "'put the cup on the tray', 'bring me the coke' or 'help'"
-        ) from None
+        return None
+    for tok in tree.scan_values(lambda v: isinstance(v, Token)):
+        end = tok.end_pos
+        if end is not None and end < len(norm) and norm[end] != " ":
+            return None  # a keyword matched inside a word ("dog" is not "do g")
+    return _slots(tree)
+
+
+def parse_request(text: str) -> ParsedRequest:
+    """Parse one request with the grammar alone. :class:`InputError` for text it does not cover."""
+    norm = normalize(text)
+    if not norm:
+        raise InputError("empty request; try 'help'")
+    parsed = parse_grammar(norm)
+    if parsed is None:
+        raise InputError(f"I did not understand '{norm[:80]}'; {NOT_UNDERSTOOD}")
+    return parsed
+
+
+def _slots(tree: Tree) -> ParsedRequest:
     intent = str(tree.data)
     nps, tokens = _children(tree)
     phrases = [_words(n) for n in nps]
@@ -132,14 +155,17 @@ def parse_request(text: str) -> ParsedRequest:
         prep = next(t for t in tokens if t.type == "PREP")
         slots.update(object=phrases[0], relation=RELATION_WORDS[str(prep)], target=phrases[1])
     elif intent == "bring":
-        slots["object"] = phrases[0]
+        words = phrases[0].split()
+        while len(words) > 1 and words[0] in ("me", "us"):
+            words = words[1:]
+        slots["object"] = " ".join(words)
         if len(phrases) > 1:
             slots["target"] = phrases[1]
     elif intent in ("teach", "do"):
-        words = phrases[0].split()
-        while len(words) > 1 and words[0] in ("the", "a", "an", "my", "task", "our"):
-            words = words[1:]
-        slots["task"] = "_".join(words)
+        from cli.nl.lexical import task_name
+        from cli.nl.lexicon import get_lexicon
+
+        slots["task"] = task_name(phrases[0].split(), get_lexicon()) or "_".join(phrases[0].split())
     elif intent == "explore":
         slots["room"] = phrases[0]
     return ParsedRequest(intent, slots)

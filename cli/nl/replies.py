@@ -1,4 +1,5 @@
-"""Sentences: answers carry the belief behind them."""
+"""Sentences: answers carry the belief behind them, in the words people use ("the coke",
+"the living room", "85 s of robot time"), never class names or room ids."""
 
 from __future__ import annotations
 
@@ -6,21 +7,24 @@ from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
+from cli.nl.readings import label_of, rel_words
+from srp_kb.paths import scenes_dir
+
+__all__ = ["HELP_TEXT", "describe_places", "describe_what", "describe_where", "join_names", "label_of",
+           "landmark_phrases", "robot_time"]
+
 HELP_TEXT = (
-    "You can ask me: 'find the coke', 'where is the remote?', 'what is on the table?', "
-    "'put the cup on the tray', 'bring me the coke', 'remember this as breakfast', "
-    "'set up breakfast', 'explore the kitchen'."
+    "You can ask me: 'find the coke', 'find the cup in the kitchen', 'where is the remote?', "
+    "'what is on the table?', 'is there a coke on the table?', 'put the cup on the tray', "
+    "'bring me the coke', 'remember this as breakfast', 'set up breakfast', 'explore the kitchen'. "
+    "Put names in quotes if you like ('find the \"coke\"'). A request is at most "
+    "300 characters."
 )
 
 
-def label_of(cls: str | None) -> str:
-    """The preferred label of a class ("TVRemote" -> "tv remote")."""
-    if not cls:
-        return ""
-    from srp_kb.scene.catalog import get_catalog
-
-    info = get_catalog().classes.get(cls)
-    return info.labels[0] if info and info.labels else cls.lower()
+def robot_time(seconds: float) -> str:
+    """Simulated seconds, said as such ("85 s of robot time")."""
+    return f"{seconds:.0f} s of robot time"
 
 
 def join_names(names: Sequence[str]) -> str:
@@ -30,11 +34,14 @@ def join_names(names: Sequence[str]) -> str:
     return ", ".join(names[:-1]) + " and " + names[-1]
 
 
-def landmark_phrases(scene: Any) -> dict[str, str]:
-    """How to say each object of a world: "box on the table", "counter in cr1"."""
+def landmark_phrases(scene: Any, rooms: dict[str, str] | None = None) -> dict[str, str]:
+    """How to say each object of a world: "box on the table in the lounge", "counter in
+    conference room 1" (room names, not ids; a room only where the world has several)."""
     from srp_kb.scene.graph import scene_graph
+    from srp_kb.tasks.answers import room_names
 
     graph = scene_graph(scene)
+    names = rooms if rooms is not None else room_names(scene)
     cls = {o.id: o.cls for o in scene.objects}
     same = Counter(cls.values())
     out: dict[str, str] = {}
@@ -43,8 +50,10 @@ def landmark_phrases(scene: Any) -> dict[str, str]:
         sup = graph.supporter.get(oid)
         if sup and sup in cls and sup != "floor":
             phrase += f" {'in' if graph.holds('in', oid, sup) else 'on'} the {label_of(cls[sup])}"
-        if same[c] > 1 and graph.rooms.get(oid):
-            phrase += f" in {graph.rooms[oid]}"
+        room = graph.rooms.get(oid)
+        if room and len(scene.rooms) > 1 and (same[c] > 1 or sup in (None, "floor")):
+            name = names.get(room, room.replace("_", " "))
+            phrase += f" in {'the ' if not name[-1].isdigit() else ''}{name}"
         out[oid] = phrase
     return out
 
@@ -65,3 +74,51 @@ def describe_places(cls: str, places: Sequence[tuple[str, str, float]], phrases:
     if rest:
         text += ", otherwise " + ", or ".join(f"{_place(r, lm, phrases)} ({q:.2f})" for r, lm, q in rest)
     return text + "."
+
+
+def describe_where(answer: Any, phrases: dict[str, str], room: str | None = None) -> str:
+    """A :class:`srp_kb.tasks.answers.WhereAnswer` in words, saying what it rests on."""
+    name = label_of(answer.target)
+    places = [(p.relation, p.landmark, p.p) for p in answer.places]
+    inside = f" in the {label_of(room)}" if room else ""
+    if answer.basis == "nothing" or not places:
+        return f"I have no idea where the {name} is{inside}; ask me to find it."
+    text = describe_places(answer.target, places, phrases)
+    if answer.basis == "memories":
+        top = answer.places[0]
+        return (text[:-1] + f"; from {answer.observations} observations in my memory (the {name} was seen "
+                f"{_place(top.relation, top.landmark, phrases)} {top.seen} times).")
+    return ("I have no memories of the " + name + inside + " yet, so this is common sense alone: "
+            + text[0].lower() + text[1:])
+
+
+def describe_what(answer: Any, phrases: dict[str, str], object_cls: str | None = None) -> str:
+    """A :class:`srp_kb.tasks.answers.WhatAnswer` in words, naming the episode it comes from."""
+    where = f"{rel_words(answer.relation)} the {label_of(answer.target)}"
+    source = {"map": "in my map"}.get(answer.source, "")
+    if answer.source.startswith("scene "):
+        source = f"in scene {answer.source[6:]}"
+    elif answer.source.startswith("visit "):
+        source = f"when I last looked ({answer.source[6:].replace('_', ' ')})"
+    said = [phrases.get(i, label_of(c)).split(" on the ")[0].split(" in the ")[0] for i, c in answer.objects]
+    if object_cls is not None:
+        hits = [i for i, c in answer.objects if c == object_cls]
+        what = label_of(object_cls)
+        if hits:
+            return f"Yes: there is a {what} {where} ({source})."
+        also = f"; I saw {join_names(['the ' + s for s in said])} there" if said else ""
+        return f"No, I know of no {what} {where} ({source}){also}."
+    if not said:
+        return f"I know of nothing {where} ({source})."
+    return f"{where[0].upper() + where[1:]} ({source}): {join_names(['the ' + s for s in said])}."
+
+
+def world_name(path: Any) -> str:
+    """The shipped world a path is, or its file stem."""
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        return p.resolve().relative_to((scenes_dir() / "building").resolve()).stem
+    except ValueError:
+        return p.stem

@@ -10,9 +10,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cli.nl.ground import GroundedRequest, ground_request
-from cli.nl.parse import parse_request
-from cli.nl.replies import HELP_TEXT, describe_places, join_names, label_of, landmark_phrases
+from cli.nl.ground import GroundedRequest
+from cli.nl.readings import Reading
+from cli.nl.replies import (
+    HELP_TEXT,
+    describe_what,
+    describe_where,
+    join_names,
+    label_of,
+    landmark_phrases,
+    robot_time,
+    world_name,
+)
+from cli.nl.understand import decide, understand
 from srp_kb.errors import InputError, UnknownNameError
 from srp_kb.paths import scenes_dir
 
@@ -21,6 +31,8 @@ if TYPE_CHECKING:
     from srp_kb.kb import KnowledgeBase
 
 DEFAULT_WORLD = "building/lounge.yaml"
+#: share of the target's room prior kept outside the room a request names ("in the kitchen")
+ROOM_HINT_ELSEWHERE = 0.05
 
 
 @dataclass
@@ -32,9 +44,12 @@ class Answer:
     reply: str
     exit_code: int = 0
     detail: dict[str, Any] = field(default_factory=dict)
+    #: how sure the front end was of the reading acted on (1.0 for a reading chosen by the user)
+    confidence: float = 1.0
 
     def payload(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"intent": self.intent, "args": self.args, "reply": self.reply}
+        out: dict[str, Any] = {"intent": self.intent, "args": self.args, "reply": self.reply,
+                               "confidence": round(self.confidence, 3)}
         if self.detail:
             out["result"] = self.detail
         return out
@@ -51,6 +66,7 @@ class Session:
         self.persistent = persistent
         self._env: Any = None
         self.world_path = Path(world) if world else scenes_dir() / DEFAULT_WORLD
+        self.world_given = world is not None
         self.scene_path = Path(scene) if scene else None
         self._kb: KnowledgeBase | None = None
         self._scene: Any = None
@@ -94,104 +110,119 @@ class Session:
         return self.scene_path
 
     # -- requests --------------------------------------------------------------------------
+    def reading(self, text: str) -> Reading:
+        """The reading to act on; :class:`cli.nl.understand.NotSure` (exit 2) below the threshold."""
+        return decide(understand(text))
+
     def understand(self, text: str) -> GroundedRequest:
-        return ground_request(parse_request(text))
+        r = self.reading(text)
+        return GroundedRequest(r.intent, dict(r.args))
 
     def handle(self, text: str, *, dry_run: bool = False) -> Answer:
-        request = self.understand(text)
+        reading = self.reading(text)
+        request = GroundedRequest(reading.intent, dict(reading.args))
         if dry_run:
-            return Answer(request.intent, request.args, self._dry_reply(request))
-        return self.act(request)
+            return Answer(request.intent, request.args, self._dry_reply(reading), 0, {}, reading.confidence)
+        answer = self.act(request, reading)
+        answer.confidence = reading.confidence
+        return answer
 
-    def act(self, request: GroundedRequest) -> Answer:
-        """Carry out a grounded request (an arg may also be an instance id)."""
-        handler = getattr(self, f"_do_{request.intent}")
-        return handler(request)
+    def act(self, request: GroundedRequest, reading: Reading | None = None) -> Answer:
+        """Carry out a grounded request (an arg may also be an instance id). The reply starts
+        with the reading taken ("Finding the popcorn: ...") for requests that act."""
+        reading = reading or Reading(request.intent, request.args, 1.0)
+        self._use_world(request.args.get("world"))
+        answer = getattr(self, f"_do_{request.intent}")(request)
+        if request.intent in ("find", "put", "bring", "teach", "do", "explore"):
+            said = reading.gerund()
+            answer.reply = f"{said[0].upper()}{said[1:]}: {answer.reply}"
+        return answer
 
-    def _dry_reply(self, req: GroundedRequest) -> str:
-        a = req.args
-        match req.intent:
-            case "find":
-                return f"I would search for the {label_of(a['object'])}."
-            case "where":
-                return f"I would tell you where the {label_of(a['object'])} most likely is."
-            case "what":
-                return f"I would list what is {a['relation']} the {label_of(a['target'])}."
-            case "put":
-                rel = "next to" if a["relation"] == "near" else a["relation"]
-                return f"I would put the {label_of(a['object'])} {rel} the {label_of(a['target'])}."
-            case "bring":
-                to = f"the {label_of(a['target'])}" if a.get("target") else "you"
-                return f"I would find the {label_of(a['object'])} and bring it to {to}."
-            case "teach":
-                return f"I would watch the scene and remember it as task '{a['task']}'."
-            case "do":
-                return f"I would set up task '{a['task']}'."
-            case "explore":
-                return f"I would explore the {label_of(a['room'])} and map what is there."
-        return HELP_TEXT
+    def _use_world(self, name: str | None) -> None:
+        """A world named in the request ("in the apartment"): the shipped world of that name."""
+        if not name or world_name(self.world_path) == name:
+            return
+        if self.world_given or self._env is not None:
+            raise InputError(f"you asked about the {name}, but this session's world is "
+                             f"{world_name(self.world_path)}; give --world {name}")
+        self.world_path = scenes_dir() / "building" / f"{name}.yaml"
+        self._scene = None
+
+    def _dry_reply(self, reading: Reading) -> str:
+        if reading.intent == "help":
+            return HELP_TEXT
+        return f"I would be {reading.gerund()} (confidence {reading.confidence:.2f})."
 
     def _do_help(self, req: GroundedRequest) -> Answer:
         return Answer("help", {}, HELP_TEXT)
 
     def _do_find(self, req: GroundedRequest) -> Answer:
-        from srp_kb.tasks.search import find
-
-        cls = req.args["object"]
-        env = self._open_env()
-        if env is None:
-            res = find(self.kb, self._world_scene(), cls, strategy="ihs", prior="unknown", seed=self.state.seed)
-        else:
-            from srp_kb.scene.catalog import get_catalog
-            from srp_kb.tasks.search import find_in
-            from srp_kb.tasks.search_setup import prepare
-
-            setup = prepare(env.world.scene, get_catalog(), cls, "ihs", self.kb)
-            env.path_m = 0.0
-            res = find_in(setup, env, "ihs", "unknown", self.state.seed)
-        data = res.to_json()
+        cls, room = req.args["object"], req.args.get("room")
+        data = self._search(cls, room).to_json()
+        views, t = data["views"], robot_time(data["search_time_s"])
         if data.get("found"):
-            reply = (
-                f"Found the {label_of(cls)} ({data['object_id']}) after {data['views']} views, "
-                f"{data['search_time_s']:.0f} s and {data['path_m']:.1f} m."
-            )
+            reply = f"found the {label_of(cls)} ({data['object_id']}) after {views} views, {t} and {data['path_m']:.1f} m."
             return Answer("find", req.args, reply, 0, data)
-        reply = f"I could not find the {label_of(cls)} ({data['views']} views, {data['search_time_s']:.0f} s)."
-        return Answer("find", req.args, reply, 1, data)
+        return Answer("find", req.args, f"I could not find the {label_of(cls)} ({views} views, {t}).", 1, data)
+
+    def _search(self, cls: str, room: str | None) -> Any:
+        """SLiM search (srp_kb.tasks.search); a room named in the request weights the target's
+        room prior towards that room (a hint: the rest keeps ``ROOM_HINT_ELSEWHERE`` of its mass)."""
+        import numpy as np
+        import torch
+
+        from srp_kb.scene.catalog import get_catalog
+        from srp_kb.scene.loader import resolve_placements
+        from srp_kb.tasks.search import find, find_in
+        from srp_kb.tasks.search_setup import prepare
+
+        env = self._open_env()
+        seed = self.state.seed
+        if env is None and room is None:
+            return find(self.kb, self._world_scene(), cls, strategy="ihs", prior="unknown", seed=seed)
+        close = env is None
+        if env is None:
+            from srp_kb.sim.world import World
+            from srp_kb.tasks.search_env import SimSearchEnv
+
+            scene = self._world_scene()
+            world = resolve_placements(scene, np.random.default_rng(seed)) if scene.placements else scene
+            env = SimSearchEnv(World.from_scene(world, seed=seed), get_catalog(), seed)
+        try:
+            setup = prepare(env.world.scene, get_catalog(), cls, "ihs", self.kb)
+            if room is not None:
+                mask = torch.tensor([1.0 if r.cls == room else ROOM_HINT_ELSEWHERE for r in setup.map.rooms])
+                if not any(r.cls == room for r in setup.map.rooms):
+                    raise UnknownNameError("room", label_of(room), [label_of(r.cls) for r in setup.map.rooms])
+                setup.room_weights[0] = setup.room_weights[0] * mask
+            env.path_m = 0.0
+            torch.manual_seed(seed)
+            return find_in(setup, env, "ihs", "unknown", seed)
+        finally:
+            if close:
+                env.close()
 
     def _do_where(self, req: GroundedRequest) -> Answer:
-        from srp_kb.tasks.search import where
+        from srp_kb.tasks.answers import room_names, where
 
-        cls = req.args["object"]
+        cls, room = req.args["object"], req.args.get("room")
         scene = self._world_scene()
-        places = where(self.kb, scene, cls)
-        reply = describe_places(cls, places, landmark_phrases(scene))
-        return Answer("where", req.args, reply, 0, {"places": [list(p) for p in places]})
+        answer = where(self.kb, scene, cls, room=room)
+        reply = describe_where(answer, landmark_phrases(scene, room_names(scene)), room)
+        return Answer("where", req.args, reply, 0, answer.to_json())
 
     def _do_what(self, req: GroundedRequest) -> Answer:
-        rel, target_cls = req.args["relation"], req.args["target"]
-        found = self._related(rel, target_cls)
-        where_word = "next to" if rel == "near" else rel
-        if not found:
-            return Answer("what", req.args, f"I know of nothing {where_word} the {label_of(target_cls)}.")
-        reply = f"{where_word.capitalize()} the {label_of(target_cls)}: {join_names(found)}."
-        return Answer("what", req.args, reply, 0, {"objects": found})
+        from srp_kb.scene.loader import load_scene
+        from srp_kb.tasks.answers import room_names, what_is
 
-    def _related(self, rel: str, target_cls: str) -> list[str]:
-        """Object ids the KB's latest map has ``rel`` to an instance of ``target_cls``."""
-        from srp_kb.scene.graph import ObjectState, compute_scene_graph
-
-        records = self.kb.objects()
-        if not any(r.cls == target_cls for r in records):
-            raise UnknownNameError(
-                "object", label_of(target_cls), [label_of(r.cls) for r in records] or ["(the KB is empty)"]
-            )
-        states = [ObjectState(r.id, r.cls, tuple(r.pose), tuple(r.size)) for r in records]
-        graph = compute_scene_graph(states, "building")
-        targets = {r.id for r in records if r.cls == target_cls}
-        return sorted(
-            a for (r, a, b) in graph.relations if r == rel and b in targets
-        ) + sorted(b for (r, a, b) in graph.relations if rel == "near" and r == "near" and a in targets)
+        rel, target_cls, obj = req.args["relation"], req.args["target"], req.args.get("object")
+        scene = load_scene(self.scene_path) if self.scene_path is not None else None
+        world = self._world_scene()
+        answer = what_is(self.kb, rel, target_cls, scene=scene, world=world)
+        phrases = landmark_phrases(scene if scene is not None else world,
+                                   room_names(world) if scene is None else {})
+        reply = describe_what(answer, phrases, obj)
+        return Answer("what", req.args, reply, 0, answer.to_json())
 
     def _do_put(self, req: GroundedRequest) -> Answer:
         from srp_kb.tasks.arrange import put
@@ -202,7 +233,7 @@ class Session:
         ok = bool(res.get("success"))
         rel = "next to" if a["relation"] == "near" else a["relation"]
         what = f"the {label_of(a['object'])} {rel} the {label_of(a['target'])}"
-        reply = f"Done: {what} ({res.get('executed', 0)} actions)." if ok else f"I could not put {what}."
+        reply = f"done in {res.get('executed', 0)} actions." if ok else f"I could not put {what}."
         return Answer("put", a, reply, 0 if ok else 1, res)
 
     def _do_bring(self, req: GroundedRequest) -> Answer:
@@ -214,7 +245,7 @@ class Session:
         ok = bool(res.get("success"))
         to = f"the {label_of(a['target'])}" if a.get("target") else "you"
         if ok:
-            reply = f"Here is the {label_of(a['object'])}: brought to {to} in {res.get('time_s', 0):.0f} s."
+            reply = f"here is the {label_of(a['object'])}, brought to {to} in {robot_time(res.get('time_s', 0))}."
         else:
             reply = f"I could not bring the {label_of(a['object'])}: {res.get('reason', 'failed')}."
         return Answer("bring", a, reply, 0 if ok else 1, res)
@@ -224,7 +255,7 @@ class Session:
 
         res = teach(self.kb, self._need_scene("teach"), req.args["task"], oracle=False, seed=self.state.seed)
         n = len(res["goal"])
-        return Answer("teach", req.args, f"Learnt task '{req.args['task']}' with {n} goal relations.", 0, res)
+        return Answer("teach", req.args, f"learnt task '{req.args['task']}' with {n} goal relations.", 0, res)
 
     def _do_do(self, req: GroundedRequest) -> Answer:
         from srp_kb.tasks.srp import do
@@ -232,9 +263,9 @@ class Session:
         res = do(self.kb, req.args["task"], self._need_scene("do"), oracle=False, seed=self.state.seed)
         ok = bool(res["success"])
         if ok:
-            reply = f"Task '{req.args['task']}' done in {res['executed']} actions ({res['sim_time_s']:.0f} s)."
+            reply = f"done in {res['executed']} actions ({robot_time(res['sim_time_s'])})."
         else:
-            reply = f"Task '{req.args['task']}' failed; still violated: {res['violated']}."
+            reply = f"task '{req.args['task']}' failed; still violated: {res['violated']}."
         return Answer("do", req.args, reply, 0 if ok else 1, res)
 
     def _do_explore(self, req: GroundedRequest) -> Answer:
@@ -245,8 +276,11 @@ class Session:
         rooms = [r.id for r in scene.rooms if r.cls == room_cls]
         if not rooms:
             raise UnknownNameError("room", label_of(room_cls), [label_of(r.cls) for r in scene.rooms])
-        res = map_world(self.kb, scene, visits=1, seed=self.state.seed, rooms=rooms)
-        data = res.to_json() if hasattr(res, "to_json") else dict(res)
-        names = [o["id"] for o in data.get("objects", [])]
-        reply = f"Explored the {label_of(room_cls)}: I saw {join_names(names) or 'nothing'}."
+        import inspect
+
+        kwargs = {"rooms": rooms} if "rooms" in inspect.signature(map_world).parameters else {}
+        res = map_world(self.kb, scene, visits=1, seed=self.state.seed, **kwargs)  # the whole world
+        data = res.to_json()
+        names = sorted({f"the {label_of(o.cls)}" for o in res.objects if o.room in rooms})
+        reply = f"I saw {join_names(names) or 'nothing'} there."
         return Answer("explore", req.args, reply, 0, data)
