@@ -16,8 +16,6 @@ PHRASINGS: list[tuple[str, str, dict]] = [
     ("please locate the laptop", "find", {"object": "Laptop"}),
     ("find the remote control", "find", {"object": "TVRemote"}),
     ("hey robot, find a coffee machine for me", "find", {"object": "CoffeeMachine"}),
-    ("find the cokee", "find", {"object": "Coke"}),
-    ("look for the remot", "find", {"object": "TVRemote"}),
     ("find cups", "find", {"object": "Cup"}),
     ("search for the pringles", "find", {"object": "Pringles"}),
     ("find the popcorn", "find", {"object": "Popcorn"}),

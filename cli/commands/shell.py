@@ -70,10 +70,13 @@ def _show(answer: Answer, as_json: bool) -> None:
 
 def _answer(session: Session, prompt, line: str) -> Answer:  # noqa: ANN001
     """Understand and act; an ambiguous reference is asked back, then the request retried."""
-    request = session.understand(line)
+    from cli.nl.dialog import clarify
+
+    reading = clarify(session.reading, lambda question: _read(prompt, question), line)
+    request = GroundedRequest(reading.intent, dict(reading.args))
     for _ in range(3):
         try:
-            return session.act(request)
+            return session.act(request, reading)
         except AmbiguousObject as amb:
             said = amb.cls
             choice = (_read(prompt, f"Which one: {', '.join(amb.candidates)}? ") or "").strip()

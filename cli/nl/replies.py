@@ -105,12 +105,12 @@ def describe_what(answer: Any, phrases: dict[str, str], object_cls: str | None =
         hits = [i for i, c in answer.objects if c == object_cls]
         what = label_of(object_cls)
         if hits:
-            return f"Yes: there is a {what} {where} ({source})."
+            return f"Yes: there is a {what} {where}, {source}."
         also = f"; I saw {join_names(['the ' + s for s in said])} there" if said else ""
-        return f"No, I know of no {what} {where} ({source}){also}."
+        return f"No, I know of no {what} {where}, {source}{also}."
     if not said:
-        return f"I know of nothing {where} ({source})."
-    return f"{where[0].upper() + where[1:]} ({source}): {join_names(['the ' + s for s in said])}."
+        return f"I know of nothing {where}, {source}."
+    return f"{where[0].upper() + where[1:]}, {source}: {join_names(['the ' + s for s in said])}."
 
 
 def world_name(path: Any) -> str:
