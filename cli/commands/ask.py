@@ -16,7 +16,7 @@ def register(app: typer.Typer) -> None:
     @app.command("ask")
     def ask(
         ctx: typer.Context,
-        text: Annotated[str, typer.Argument(help="The request, e.g. \"find the coke\".")],
+        text: Annotated[str, typer.Argument(help="The request, e.g. \"find the coke\" (at most 300 characters).")],
         dry_run: Annotated[
             bool, typer.Option("--dry-run", help="Parse and ground only; do not act.")
         ] = False,

@@ -24,6 +24,7 @@ BENCHMARKS = {
     "planning": "plan time for 5..40-object rearrangements, default planner vs BFS",
     "tray": "the ten tray-setting experiments of 3.6.2, plus fault injection",
     "sim": "camera frame, detection pass and pick-and-place timings",
+    "language": "the language front end: paraphrase and hand-written request accuracy, parse time",
 }
 
 
