@@ -184,3 +184,48 @@ def test_ask_typo_exits_2_like_find(cli) -> None:
     assert ask.code == 2 and "did you mean 'coke'" in ask.err and ask.out == ""
     find = cli("find", "cokee", "--world", "lounge")
     assert find.code == 2 and "did you mean 'coke'" in find.err
+
+
+@pytest.mark.parametrize(("text", "intent", "args"), [
+    ("search everywhere for the crackers", "find", {"object": "CrackerBox"}),
+    ("look in the kitchen for the milk", "find", {"object": "Milk", "room": "Kitchen"}),
+    ("where on earth is the laptop", "where", {"object": "Laptop"}),
+    ("i'm thirsty, bring me a coke", "bring", {"object": "Coke"}),
+    ("remember how this looks as lunch", "teach", {"task": "lunch"}),
+    ("is the laptop in the office", "where", {"object": "Laptop", "room": "Office"}),
+])
+def test_second_round(text: str, intent: str, args: dict) -> None:
+    assert act(text) == (intent, args)
+
+
+def test_a_room_is_not_a_what_target() -> None:
+    with pytest.raises(SrpError):
+        decide(understand("what's in the kitchen"))
+
+
+def test_world_named_in_a_request(monkeypatch, tmp_path) -> None:
+    """"find the cup in the apartment" searches the apartment world; with --world lounge given,
+    it is a clear error naming the option."""
+    from cli.nl.session import Session
+    from cli.state import AppState
+    from srp_kb.paths import scenes_dir
+    from srp_kb.tasks.search import FindResult
+
+    worlds = []
+
+    def fake(self, cls, room):
+        worlds.append(self.world_path.name)
+        return FindResult(cls, False, None, 2, 300.0, 9.0, "ihs", "unknown", 0, 0.0)
+
+    monkeypatch.setattr(Session, "_search", fake)
+    st = AppState(kb_path=tmp_path / "kb")
+    session = Session(st)
+    try:
+        answer = session.handle("find the cup in the apartment")
+    finally:
+        session.close()
+    assert worlds == ["apartment.yaml"] and answer.exit_code == 1
+    assert answer.reply.startswith("Finding the cup in the apartment: I could not find the cup")
+    given = Session(st, world=scenes_dir() / "building" / "lounge.yaml")
+    with pytest.raises(InputError, match="--world apartment"):
+        given.handle("find the cup in the apartment")

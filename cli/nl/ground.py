@@ -29,7 +29,7 @@ STOP = frozenset({
     "think", "might", "would", "could", "can", "should", "thing", "stuff", "over", "up", "down",
     "right", "away", "anywhere", "somewhere", "around", "last", "time", "today", "thanks",
     "thank", "pls", "plz", "kindly", "okay", "ok", "hey", "hi", "yo", "um", "uh", "see", "seen",
-    "saw", "find", "know", "whole", "entire", "other", "another",
+    "saw", "find", "know", "whole", "entire", "other", "another", "everywhere", "anything",
 })
 
 

@@ -145,6 +145,8 @@ def _find(segs: list[Span]) -> list[Reading]:
         obj = _g(rest[0][1])
         args = {"object": obj.cls if obj else None, "room": first.cls}
         return _reading("find", args, [obj, first], _place_hints(rest[1:], args, []))
+    if not [w for w in head if w not in STOP] and rest and rest[0][0] == "for":
+        head, rest = rest[0][1], rest[1:]  # "search everywhere for the crackers"
     obj = _g(head)
     args: dict = {"object": obj.cls if obj else None}
     parts: list = [obj]
@@ -153,6 +155,12 @@ def _find(segs: list[Span]) -> list[Reading]:
 
 
 def _where(segs: list[Span]) -> list[Reading]:
+    if not [w for w in segs[0][1] if w not in STOP]:  # "where on earth is the laptop": the first
+        for i, (_, ws) in enumerate(segs[1:], start=1):  # span that names an object
+            g = _g(ws)
+            if g is not None and g.kind == "object":
+                segs = [(None, ws)] + segs[i + 1 :]
+                break
     words = [w for _, ws in segs[:1] for w in ws]
     obj = _g(words)
     args: dict = {"object": obj.cls if obj else None}
@@ -168,6 +176,13 @@ def _what(segs: list[Span]) -> list[Reading]:
         return []
     marker, target_words = rels[0]
     target = _g(target_words, ("object", "room"))
+    if target is not None and target.kind == "room":
+        # "is the laptop in the office" asks where the laptop is, within a room; what is in a
+        # whole room is not a question the answers take (a room is no landmark)
+        obj = _g(segs[0][1])
+        if obj is None or marker.rstrip("~") != "in":
+            return []
+        return _reading("where", {"object": obj.cls, "room": target.cls}, [obj, target])
     factor = 0.6 if marker.endswith("~") else 1.0
     args: dict = {"relation": marker.rstrip("~"), "target": target.cls if target else None}
     parts: list = [target]
@@ -237,7 +252,10 @@ def _explore(segs: list[Span]) -> list[Reading]:
 
 
 def task_name(words: list[str], lex: Lexicon) -> str:
-    """The task name without its filler: "this as tea time" -> tea_time, "the lunch one" -> lunch."""
+    """The task name without its filler: "this as tea time" -> tea_time, "the lunch one" -> lunch;
+    "as" introduces the name ("remember how this looks as lunch" -> lunch)."""
+    if "as" in words[:-1]:
+        words = words[len(words) - words[::-1].index("as") :]
     out: list[str] = []
     i = 0
     while i < len(words):

@@ -9,6 +9,7 @@ the best readings, which the shell offers back. A guess is never acted on.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -18,6 +19,11 @@ from cli.nl.lexicon import get_lexicon
 from cli.nl.parse import NOT_UNDERSTOOD, ParsedRequest, normalize, parse_grammar
 from cli.nl.readings import ACT_THRESHOLD, OFFER_THRESHOLD, Reading, label_of
 from srp_kb.errors import InputError, UnknownNameError
+
+
+_CLAUSE = re.compile(r"[,;:.!?]+\s+|\s+-+\s+")
+#: a reading of one clause of several is a little less sure than one of the whole text
+CLAUSE_FACTOR = 0.95
 
 
 class NotSure(InputError):
@@ -55,6 +61,11 @@ def understand(text: str, tasks: Sequence[str] | None = None) -> Understanding:
         readings += grammar_readings(parsed, tasks)
     if not readings or readings[0].confidence < 1.0:  # the second pass may read more (a room, ...)
         readings += lexical_readings(norm.split(), get_lexicon(), tasks)
+    clauses = [c for c in (normalize(part) for part in _CLAUSE.split(text)) if c]
+    if len(clauses) > 1 and (not readings or max(r.confidence for r in readings) < ACT_THRESHOLD):
+        # "i'm thirsty, bring me a coke": the request may be one clause of several
+        for clause in clauses:
+            readings += [r.scaled(CLAUSE_FACTOR) for r in lexical_readings(clause.split(), get_lexicon(), tasks)]
     best: dict[tuple, Reading] = {}
     for r in readings:
         if r.key() not in best or r.confidence > best[r.key()].confidence:
@@ -73,7 +84,7 @@ def grammar_readings(p: ParsedRequest, tasks: Sequence[str] | None = None) -> li
         return [Reading("help", {}, 1.0, "grammar")]
     args: dict = {}
     parts = []
-    for slot, kinds in (("object", ("object",)), ("target", ("object", "room")), ("room", ("room",))):
+    for slot, kinds in (("object", ("object",)), ("target", ("object",)), ("room", ("room",))):
         phrase = s.get(slot)
         if phrase is None or slot == "target" and p.intent == "bring" and phrase in ("me", "us"):
             continue

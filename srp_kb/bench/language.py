@@ -28,8 +28,10 @@ from srp_kb.bench.base import BenchOptions, BenchResult, Progress
 
 DATA = Path(__file__).resolve().parents[2] / "tests" / "data"
 HANDWRITTEN = DATA / "language_handwritten.tsv"
-#: written after the first tuning round on HANDWRITTEN and never tuned on
+#: written after the first tuning round on HANDWRITTEN; measured once (76.2 %), then tuned on
 HELDOUT = DATA / "language_heldout.tsv"
+#: written after the second tuning round, measured once and never tuned on: the honest figure
+HELDOUT2 = DATA / "language_heldout2.tsv"
 TASKS = ("breakfast", "lunch", "tea_time", "snack", "breakfast_tray", "dinner", "coffee_break", "picnic")
 INTENTS = ("find", "where", "what", "put", "bring", "teach", "do", "explore", "help", "reject")
 
@@ -224,7 +226,7 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
     rows = [{"set": "generated", **r} for r in gen_rows]
     misses = gen_miss[:10]
     totals = [gen_rows[-1]]
-    for name, path in (("hand-written", HANDWRITTEN), ("held-out", HELDOUT)):
+    for name, path in (("hand-written", HANDWRITTEN), ("held-out 1", HELDOUT), ("held-out 2", HELDOUT2)):
         if not path.is_file():
             notes.append(f"{name} set not found at {path} (an installed package without tests/)")
             continue
