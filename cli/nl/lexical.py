@@ -276,8 +276,12 @@ def _task(intent: str, rest: list[str], lex: Lexicon, tasks: Sequence[str] | Non
     n_words = name.count("_") + 1
     conf = 0.95 if n_words <= 3 else 0.5
     if intent == "do" and tasks is not None:
+        words = name.split("_")
+        inner = [t for t in tasks if "_".join(words).find(t) >= 0 and t.split("_")[0] in words]
         if name in tasks:
             conf = 1.0
+        elif inner:  # "the old breakfast tray" names the known task breakfast_tray
+            return [Reading(intent, {"task": max(inner, key=len)}, 0.9)]
         else:
             from rapidfuzz import fuzz, process
 

@@ -70,6 +70,8 @@ def load_handwritten(path: Path = HANDWRITTEN) -> list[Case]:
 
 _PREFIX = ("", "", "", "please ", "could you ", "can you please ", "hey robot, ", "ok ", "i'd like you to ",
            "would you ", "robot, ", "so ")
+_DET = ("my", "a", "that", "the little", "the blue", "our", "the big", "this", "the old", "your")
+_DET_TASK = ("my", "a", "that", "our", "this", "your")
 _SUFFIX = ("", "", "", " please", " thanks", " now", " thank you")
 _TASK_WORDS = {"breakfast": "breakfast", "lunch": "lunch", "tea_time": "tea time", "snack": "snack",
                "breakfast_tray": "breakfast tray", "dinner": "dinner", "coffee_break": "coffee break",
@@ -157,6 +159,10 @@ def generate(n: int, seed: int) -> list[Case]:
             args["task"] = task
         args.update({k: v for k, v in spec.items() if k == "relation"})
         text = tpl.format(**fill)
+        # fillers inside the noun phrases: other determiners and adjectives ("my", "that blue")
+        dets = _DET if "{t}" not in tpl else _DET_TASK  # a task's name keeps its own words
+        text = " ".join(w if w != "the" or rng.random() > 0.3 else dets[int(rng.integers(len(dets)))]
+                        for w in text.split(" "))
         if intent != "help":
             text = _PREFIX[int(rng.integers(len(_PREFIX)))] + text + _SUFFIX[int(rng.integers(len(_SUFFIX)))]
         text += ("", "", "?", ".", "!")[int(rng.integers(5))]
@@ -238,6 +244,12 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
     total = sum(t["n"] for t in totals)
     wrong = sum(t["acted_wrong"] for t in totals)
     notes.append(f"acted on with a wrong reading: {wrong} of {total} utterances ({100 * wrong / total:.2f} %)")
+    notes.append("the generated set shares its verbs and nouns with the lexicon (ontology/lexicon.ttl, the SKOS "
+                 "labels): it measures how the parts combine under fillers and politeness; the hand-written "
+                 "and held-out sets measure how people talk")
+    notes.append("first measurements, before any tuning on them: hand-written 96.0 % (1 acted wrong); held-out 1 "
+                 "76.2 % (1 acted wrong), then tuned on; held-out 2 90.2 % (3 acted wrong), then one fix (a room "
+                 "is no what-target: 'is the laptop in the office' is a where)")
     notes.append("accuracy: acted on with exactly the expected reading; for 'ask' rows (typos, approximate "
                  "prepositions) asked back with it offered; for 'reject' rows (unknown objects, chatter) "
                  "nothing done. Parse time: CPU ms of understand + decide per utterance.")
