@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
-from srp_kb.bench.language import HANDWRITTEN, HELDOUT, Case, generate, load_handwritten, parse_expectation, score
+from srp_kb.bench.language import (
+    HANDWRITTEN,
+    HELDOUT,
+    Case,
+    generate,
+    load_handwritten,
+    parse_expectation,
+    score,
+)
 
 
 def test_generated_set_is_seeded_and_varied() -> None:
