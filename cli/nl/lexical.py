@@ -95,7 +95,7 @@ def lexical_readings(words: list[str], lex: Lexicon, tasks: Sequence[str] | None
 def fill(intent: str, rest: list[str], lex: Lexicon, tasks: Sequence[str] | None) -> list[Reading]:
     """The readings of ``intent`` with slots from the words after its verb."""
     if intent in ("teach", "do"):
-        return _task(intent, rest, lex, tasks)
+        return task_readings(intent, rest, lex, tasks)
     if intent == "help":
         content = [w for w in rest if w not in STOP]
         return [Reading("help", {}, 1.0 if not content else 0.4)]
@@ -269,7 +269,8 @@ def task_name(words: list[str], lex: Lexicon) -> str:
     return "_".join(w.replace("-", "_") for w in out)
 
 
-def _task(intent: str, rest: list[str], lex: Lexicon, tasks: Sequence[str] | None) -> list[Reading]:
+def task_readings(intent: str, rest: list[str], lex: Lexicon, tasks: Sequence[str] | None) -> list[Reading]:
+    """teach / do readings: the name without filler; for `do`, grounded in the KB's ``tasks`` if given."""
     name = task_name(rest, lex)
     if not name or not name.replace("_", "").isalnum():
         return []

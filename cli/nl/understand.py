@@ -14,12 +14,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from cli.nl.ground import content_words, ground_span, suggestions
-from cli.nl.lexical import _task, lexical_readings
+from cli.nl.lexical import lexical_readings, task_readings
 from cli.nl.lexicon import get_lexicon
 from cli.nl.parse import NOT_UNDERSTOOD, ParsedRequest, normalize, parse_grammar
 from cli.nl.readings import ACT_THRESHOLD, OFFER_THRESHOLD, Reading, label_of
 from srp_kb.errors import InputError, UnknownNameError
-
 
 _CLAUSE = re.compile(r"[,;:.!?]+\s+|\s+-+\s+")
 #: a reading of one clause of several is a little less sure than one of the whole text
@@ -79,7 +78,7 @@ def grammar_readings(p: ParsedRequest, tasks: Sequence[str] | None = None) -> li
     s = p.slots
     if p.intent in ("teach", "do"):
         return [Reading(r.intent, r.args, r.confidence, "grammar", r.doubt)
-                for r in _task(p.intent, s["task"].split("_"), get_lexicon(), tasks)]
+                for r in task_readings(p.intent, s["task"].split("_"), get_lexicon(), tasks)]
     if p.intent == "help":
         return [Reading("help", {}, 1.0, "grammar")]
     args: dict = {}
