@@ -229,3 +229,18 @@ def test_world_named_in_a_request(monkeypatch, tmp_path) -> None:
     given = Session(st, world=scenes_dir() / "building" / "lounge.yaml")
     with pytest.raises(InputError, match="--world apartment"):
         given.handle("find the cup in the apartment")
+
+
+def test_do_is_grounded_in_the_kb_tasks(cli, tmp_path) -> None:
+    """With no task of that name in the KB, `do` asks back the nearest task or names none."""
+    from datetime import UTC, datetime
+
+    from srp_kb.kb import KnowledgeBase, TaskRecord
+
+    kb_path = tmp_path / "kb"
+    with KnowledgeBase.embedded(kb_path) as kb:
+        kb.save_task(TaskRecord("breakfast", [("on", "Cup", "Tray")], [], datetime.now(UTC), "oracle", "s"))
+    res = cli("--kb", kb_path, "ask", "set up breakfst")
+    assert res.code == 2 and "'set up breakfast'" in res.err and "nothing was done" in res.err
+    res = cli("--kb", kb_path, "ask", "set up the zebra dance")
+    assert res.code == 2 and "Traceback" not in res.err

@@ -110,16 +110,20 @@ class Session:
         return self.scene_path
 
     # -- requests --------------------------------------------------------------------------
-    def reading(self, text: str) -> Reading:
-        """The reading to act on; :class:`cli.nl.understand.NotSure` (exit 2) below the threshold."""
-        return decide(understand(text))
+    def reading(self, text: str, *, ground_tasks: bool = True) -> Reading:
+        """The reading to act on; :class:`cli.nl.understand.NotSure` (exit 2) below the threshold.
+        A `do` is grounded in the KB's task names ("set up breakfst" asks back "set up breakfast")."""
+        u = understand(text)
+        if ground_tasks and any(r.intent == "do" for r in u.readings):
+            u = understand(text, self.kb.tasks())
+        return decide(u)
 
     def understand(self, text: str) -> GroundedRequest:
         r = self.reading(text)
         return GroundedRequest(r.intent, dict(r.args))
 
     def handle(self, text: str, *, dry_run: bool = False) -> Answer:
-        reading = self.reading(text)
+        reading = self.reading(text, ground_tasks=not dry_run)
         request = GroundedRequest(reading.intent, dict(reading.args))
         if dry_run:
             return Answer(request.intent, request.args, self._dry_reply(reading), 0, {}, reading.confidence)
