@@ -243,4 +243,4 @@ def test_do_is_grounded_in_the_kb_tasks(cli, tmp_path) -> None:
     res = cli("--kb", kb_path, "ask", "set up breakfst")
     assert res.code == 2 and "'set up breakfast'" in res.err and "nothing was done" in res.err
     res = cli("--kb", kb_path, "ask", "set up the zebra dance")
-    assert res.code == 2 and "Traceback" not in res.err
+    assert res.code == 2 and "unknown task 'zebra_dance'; the tasks I know: breakfast" in res.err

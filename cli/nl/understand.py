@@ -39,6 +39,7 @@ class Understanding:
 
     text: str
     readings: tuple[Reading, ...]
+    tasks: tuple[str, ...] | None = None
 
     @property
     def best(self) -> Reading | None:
@@ -70,7 +71,7 @@ def understand(text: str, tasks: Sequence[str] | None = None) -> Understanding:
         if r.key() not in best or r.confidence > best[r.key()].confidence:
             best[r.key()] = r
     ranked = sorted(best.values(), key=lambda r: (-r.confidence, r.source != "grammar"))
-    return Understanding(norm, tuple(ranked))
+    return Understanding(norm, tuple(ranked), tuple(tasks) if tasks is not None else None)
 
 
 def grammar_readings(p: ParsedRequest, tasks: Sequence[str] | None = None) -> list[Reading]:
@@ -109,6 +110,9 @@ def decide(u: Understanding) -> Reading:
     offers = [r for r in u.readings if r.confidence >= OFFER_THRESHOLD][:3]
     if not offers:
         raise _not_understood(u.text)
+    if "unknown task" in offers[0].doubt:
+        known = ", ".join(u.tasks or ()) or "none yet (teach one: 'remember this as NAME')"
+        raise NotSure([f"unknown task '{offers[0].args['task']}'; the tasks I know: {known}"], offers)
     said = " or ".join(f"'{r.canonical()}'" for r in offers)
     typo = next((d for d in offers[0].doubt if "~" in d), None)
     if typo is not None:
