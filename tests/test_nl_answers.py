@@ -26,9 +26,11 @@ def test_where_answers_with_probabilities(cli, tmp_path: Path) -> None:
     assert ps == sorted(ps, reverse=True) and 0 < sum(ps) <= 1.0 + 1e-6
 
 
-def test_what_is_on_with_an_empty_kb_is_a_clear_error(cli) -> None:
-    res = cli("ask", "what is on the table")
-    assert res.code == 2 and "unknown object 'table'" in res.err
+def test_what_is_on_with_an_empty_kb_says_it_has_not_looked(cli, tmp_path: Path) -> None:
+    res = cli("--kb", tmp_path / "kb", "ask", "what is on the table")
+    assert res.code == 0 and res.out.startswith("I have not looked at the table yet"), res.err
+    res = cli("--kb", tmp_path / "kb", "ask", "what is on the bed")  # the lounge has no bed
+    assert res.code == 2 and "unknown object 'bed'" in res.err
 
 
 def test_put_needs_a_scene(cli) -> None:

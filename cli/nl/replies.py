@@ -95,6 +95,9 @@ def describe_where(answer: Any, phrases: dict[str, str], room: str | None = None
 def describe_what(answer: Any, phrases: dict[str, str], object_cls: str | None = None) -> str:
     """A :class:`srp_kb.tasks.answers.WhatAnswer` in words, naming the episode it comes from."""
     where = f"{rel_words(answer.relation)} the {label_of(answer.target)}"
+    if answer.source == "nothing":
+        return (f"I have not looked at the {label_of(answer.target)} yet, so I know of nothing "
+                f"{rel_words(answer.relation)} it; ask me to explore the room it is in (or give --scene).")
     source = {"map": "in my map"}.get(answer.source, "")
     if answer.source.startswith("scene "):
         source = f"in scene {answer.source[6:]}"

@@ -58,13 +58,19 @@ class WhatAnswer:
     relation: str
     target: str
     objects: list[tuple[str, str]]  # (id, class)
-    source: str  # "scene <name>" | "visit <name>" | "map" | "nothing"
+    source: str  # "scene <name>" | "visit <name>" | "map" | "nothing" (in the world, not observed yet)
     when: datetime | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         return {"objects": [i for i, _ in self.objects], "source": self.source,
                 "time": self.when.isoformat() if self.when else None}
+
+
+def _label(cls: str) -> str:
+    """A class as people write it ("CoffeeTable" -> "coffee table")."""
+    info = get_catalog().classes.get(cls)
+    return info.labels[0] if info and info.labels else cls.lower()
 
 
 def room_names(scene: Scene, catalog: Catalog | None = None) -> dict[str, str]:
@@ -197,9 +203,12 @@ def what_is(kb: Any, relation: str, target_cls: str, *, scene: Scene | None = No
     targets = [r.id for r in records if r.cls == target_cls]
     if observed is not None:
         return observed
+    world_targets = [o.id for o in (world.objects if world else []) if o.cls == target_cls]
+    if not targets and world_targets:
+        return WhatAnswer(relation, target_cls, [], "nothing")  # in the world, never observed yet
     if not targets:
-        raise UnknownNameError("object", target_cls.lower(),
-                               sorted({r.cls.lower() for r in records}) or ["(the KB holds no map yet)"])
+        known = sorted({_label(r.cls) for r in records} | {_label(o.cls) for o in (world.objects if world else [])})
+        raise UnknownNameError("object", _label(target_cls), known or ["(the KB holds no map yet)"])
     from srp_kb.scene.graph import ObjectState, compute_scene_graph
 
     states = [ObjectState(r.id, r.cls, tuple(r.pose), tuple(r.size)) for r in records]
@@ -221,8 +230,10 @@ def _from_scene(scene: Scene, relation: str, target_cls: str) -> WhatAnswer:
 
     targets = {o.id for o in scene.objects if o.cls == target_cls}
     if not targets:
-        raise UnknownNameError(f"object in scene {scene.name}", target_cls.lower(),
-                               sorted({o.cls.lower() for o in scene.objects}))
+        from srp_kb.errors import InputError
+
+        raise InputError(f"there is no {_label(target_cls)} in scene {scene.name}; it has: "
+                         + ", ".join(sorted({_label(o.cls) for o in scene.objects})))
     cls = {o.id: o.cls for o in scene.objects}
     found = _related(scene_graph(scene).relations, relation, targets)
     return WhatAnswer(relation, target_cls, [(i, cls[i]) for i in found], f"scene {scene.name}")
