@@ -147,3 +147,15 @@ def test_replies_say_robot_time_and_the_reading(monkeypatch, tmp_path: Path) -> 
     assert answer.reply == ("Finding the popcorn: found the popcorn (popcorn) after 3 views, "
                             "42 s of robot time and 5.1 m.")
     assert robot_time(85.4) == "85 s of robot time"
+
+
+def test_where_counts_a_support_chain_once(tmp_path: Path) -> None:
+    """In the box on the table is also on the table: those sightings are one place, not two."""
+    lounge = load_scene(scenes_dir() / "building" / "lounge.yaml")
+    with KnowledgeBase.embedded(tmp_path / "kb") as kb:
+        obs = [o for h in (0, 1, 2) for o in _obs("coke", "In", "box_table", h, f"v{h}")
+               + _obs("coke", "On", "table", h, f"v{h}")]
+        kb.add_observations(obs + _obs("coke", "On", "counter", 3, "v3"))
+        answer = where(kb, lounge, "Coke")
+    assert [(p.relation, p.landmark) for p in answer.places] == [("in", "box_table"), ("on", "counter")]
+    assert answer.observations == 4

@@ -144,6 +144,7 @@ def _from_memories(kb: Any, scene: Scene, target_cls: str, catalog: Catalog,
             last = m.last_seen.get(rel)
             if last is not None and (entry[1] is None or last > entry[1]):
                 entry[1] = last
+    _drop_support_chain(seen, scene)
     total = sum(n for n, _ in seen.values())
     if total == 0:
         return None
@@ -159,6 +160,23 @@ def _from_memories(kb: Any, scene: Scene, target_cls: str, catalog: Catalog,
     places = [Place(rel, lm, round(s / z, 3), seen[(rel, lm)][0], seen[(rel, lm)][1])
               for (rel, lm), s in sorted(score.items(), key=lambda kv: (-kv[1], kv[0]))]
     return places, total
+
+
+def _drop_support_chain(seen: dict[tuple[str, str], list], scene: Scene) -> None:
+    """Sightings "on the table" that were sightings "in the box on the table" count once: the
+    memories follow the support chain (srp_kb.tasks.memories), so "on X" keeps only the
+    sightings not explained by a place resting on X."""
+    from srp_kb.scene.graph import scene_graph
+
+    supporter = scene_graph(scene).supporter
+    for (rel, lm), entry in list(seen.items()):
+        if rel != "on":
+            continue
+        inner = sum(n for (r, other), (n, _) in seen.items() if other != lm and supporter.get(other) == lm
+                    and r in ("in", "on"))
+        entry[0] = max(0, entry[0] - inner)
+        if entry[0] == 0:
+            del seen[(rel, lm)]
 
 
 def _from_common_sense(kb: Any, scene: Scene, target_cls: str, catalog: Catalog, keep: set[str] | None,
