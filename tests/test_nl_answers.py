@@ -155,7 +155,7 @@ def test_where_counts_a_support_chain_once(tmp_path: Path) -> None:
     with KnowledgeBase.embedded(tmp_path / "kb") as kb:
         obs = [o for h in (0, 1, 2) for o in _obs("coke", "In", "box_table", h, f"v{h}")
                + _obs("coke", "On", "table", h, f"v{h}")]
-        kb.add_observations(obs + _obs("coke", "On", "counter", 3, "v3"))
+        kb.add_observations(obs + _obs("coke", "On", "counter", -5, "v3"))
         answer = where(kb, lounge, "Coke")
     assert [(p.relation, p.landmark) for p in answer.places] == [("in", "box_table"), ("on", "counter")]
     assert answer.observations == 4
