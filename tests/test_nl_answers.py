@@ -159,3 +159,22 @@ def test_where_counts_a_support_chain_once(tmp_path: Path) -> None:
         answer = where(kb, lounge, "Coke")
     assert [(p.relation, p.landmark) for p in answer.places] == [("in", "box_table"), ("on", "counter")]
     assert answer.observations == 4
+
+
+def test_where_and_what_read_the_map_with_tolerance(tmp_path: Path, apartment) -> None:
+    """After `srp map` (estimated poses, landmarks tilted a few degrees, no relation observed),
+    the cup on the coffee table is still found there (issue 12 item 4)."""
+    from srp_kb.kb import ObjectRecord
+
+    records = [ObjectRecord("coffee_table", "CoffeeTable", (7.66, 4.15, 0.01, -0.02, -0.07, 0.85), (1.0, 0.6, 0.45)),
+               ObjectRecord("counter", "Counter", (1.2, 1.3, 0.0, 0.0, 0.0, 0.0), (1.8, 0.6, 0.9)),
+               ObjectRecord("cup", "Cup", (7.63, 4.33, 0.46, 0.07, 0.01, 2.46), (0.08, 0.08, 0.1),
+                            class_belief={"Cup": 0.9})]
+    with KnowledgeBase.embedded(tmp_path / "kb") as kb:
+        kb.put_objects(records)
+        answer = where(kb, apartment, "Cup")
+        what = what_is(kb, "on", "CoffeeTable", world=apartment)
+    assert answer.basis == "map" and (answer.places[0].relation, answer.places[0].landmark) == ("on", "coffee_table")
+    assert describe_where(answer, landmark_phrases(apartment)).startswith(
+        "The cup is most likely on the coffee table in the living room (p = 1.00); from my map")
+    assert what.objects == [("cup", "Cup")] and what.source == "map"

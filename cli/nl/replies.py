@@ -84,10 +84,13 @@ def describe_where(answer: Any, phrases: dict[str, str], room: str | None = None
     if answer.basis == "nothing" or not places:
         return f"I have no idea where the {name} is{inside}; ask me to find it."
     text = describe_places(answer.target, places, phrases)
+    if answer.basis == "map":
+        return text[:-1] + "; from my map (srp map), not from past sightings."
     if answer.basis == "memories":
         top = answer.places[0]
-        return (text[:-1] + f"; from {answer.observations} observations in my memory (the {name} was seen "
-                f"{_place(top.relation, top.landmark, phrases)} {top.seen} times).")
+        n, k = answer.observations, top.seen
+        return (text[:-1] + f"; from {n} observation{'s' * (n != 1)} in my memory (the {name} was seen "
+                f"{_place(top.relation, top.landmark, phrases)} {k} time{'s' * (k != 1)}).")
     return ("I have no memories of the " + name + inside + " yet, so this is common sense alone: "
             + text[0].lower() + text[1:])
 

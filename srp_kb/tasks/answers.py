@@ -9,8 +9,9 @@ on common sense alone (the GOP marginals B(R_ij) of the ontology's F_CS, seed 5.
 so (``basis``). Places carry human room names ("living room", "conference room 1"), never
 room ids.
 
-``what_is`` answers from the scene given, or else from the latest observation (one visit)
-of the target in the KB, never from a mix of episodes.
+Without relation observations but with a map (``srp map``), places are read from the map's
+estimated poses (:func:`map_places`). ``what_is`` answers from the scene given, or else from
+the latest observation (one visit) of the target in the KB, else the map: never a mix.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ from srp_kb.scene.model import Scene
 _FORWARD = {"In": "in", "On": "on", "Proximity": "near"}
 _BACKWARD = {"Contain": "in", "Support": "on", "Proximity": "near"}
 NEAR_WEIGHT = 0.5  # "near" places are vaguer than "in" / "on": ranked after them at equal evidence
+MAP_Z_TOL = 0.12  # m: an object's bottom this close to a landmark's top (mapped poses) rests on it
+MAP_NEAR_M = 0.8  # m: a mapped object this close to a landmark's footprint is near it
 
 
 @dataclass(frozen=True)
@@ -45,7 +48,7 @@ class Place:
 class WhereAnswer:
     target: str
     places: list[Place]
-    basis: str  # "memories" | "common sense" | "nothing"
+    basis: str  # "memories" (relation observations) | "map" (the KB's map) | "common sense" | "nothing"
     observations: int = 0
 
     def to_json(self) -> dict[str, Any]:
@@ -100,8 +103,74 @@ def where(kb: Any, scene: Scene, target_cls: str, *, room: str | None = None, no
     if memory is not None:
         places, n = memory
         return WhereAnswer(target_cls, places[:top], "memories", n)
+    mapped = _from_map(kb, target_cls, catalog, keep)
+    if mapped:
+        return WhereAnswer(target_cls, mapped[:top], "map")
     places = _from_common_sense(kb, scene, target_cls, catalog, keep, now, gop)
     return WhereAnswer(target_cls, places[:top], "common sense" if places else "nothing")
+
+
+def map_places(records: list[Any], catalog: Catalog) -> dict[str, tuple[str, str]]:
+    """Object id -> (in | on | near, landmark id) read from the KB's map (``srp map``). The map's
+    poses are estimates (landmarks tilt a few degrees), so this reads a place with tolerances:
+    the object's centre over a landmark's footprint (+5 cm) with its bottom within
+    ``MAP_Z_TOL`` of the top is on it (inside a container's height: in it); else the nearest
+    footprint within ``MAP_NEAR_M`` is near it."""
+    from shapely.geometry import Point
+
+    from srp_kb.scene.geometry import footprint, z_range
+
+    def info(cls: str) -> Any:
+        return catalog.classes.get(cls)
+
+    holders = [r for r in records if info(r.cls) is not None and (
+        info(r.cls).is_landmark or catalog.is_container(r.cls) or catalog.is_surface(r.cls))]
+    shapes = [(h, footprint(h.pose, h.size), z_range(h.pose, h.size)) for h in holders]
+    out: dict[str, tuple[str, str]] = {}
+    for r in records:
+        if info(r.cls) is None or info(r.cls).is_landmark:
+            continue
+        pt = Point(float(r.pose[0]), float(r.pose[1]))
+        bottom = z_range(r.pose, r.size)[0]
+        best: tuple[float, str, str] | None = None
+        for h, fp, (lo, hi) in shapes:
+            if h.id == r.id:
+                continue
+            if fp.buffer(0.05).contains(pt):
+                if catalog.is_container(h.cls) and lo - 0.02 <= bottom <= hi:
+                    cand = (0.0, "in", h.id)
+                elif abs(bottom - hi) <= MAP_Z_TOL:
+                    cand = (0.0, "on", h.id)
+                else:
+                    continue
+            else:
+                d = float(fp.distance(pt))
+                if d > MAP_NEAR_M:
+                    continue
+                cand = (1.0 + d, "near", h.id)
+            if best is None or cand[0] < best[0]:
+                best = cand
+        if best is not None:
+            out[r.id] = (best[1], best[2])
+    return out
+
+
+def _from_map(kb: Any, target_cls: str, catalog: Catalog, keep: set[str] | None) -> list[Place]:
+    """Places of the mapped instances of the class, weighted by their class belief."""
+    if kb is None:
+        return []
+    records = kb.objects()
+    places = map_places(records, catalog)
+    weight: dict[tuple[str, str], float] = {}
+    for r in records:
+        if r.cls != target_cls or r.id not in places or keep is not None and places[r.id][1] not in keep:
+            continue
+        w = float(r.class_belief.get(target_cls, 1.0)) * (NEAR_WEIGHT if places[r.id][0] == "near" else 1.0)
+        weight[places[r.id]] = weight.get(places[r.id], 0.0) + w
+    z = sum(weight.values())
+    if z <= 0:
+        return []
+    return [Place(rel, lm, round(w / z, 3)) for (rel, lm), w in sorted(weight.items(), key=lambda kv: -kv[1])]
 
 
 def _room_filter(scene: Scene, room_cls: str | None) -> set[str] | None:
@@ -227,12 +296,9 @@ def what_is(kb: Any, relation: str, target_cls: str, *, scene: Scene | None = No
     if not targets:
         known = sorted({_label(r.cls) for r in records} | {_label(o.cls) for o in (world.objects if world else [])})
         raise UnknownNameError("object", _label(target_cls), known or ["(the KB holds no map yet)"])
-    from srp_kb.scene.graph import ObjectState, compute_scene_graph
-
-    states = [ObjectState(r.id, r.cls, tuple(r.pose), tuple(r.size)) for r in records]
-    graph = compute_scene_graph(states, "building")
     cls = {r.id: r.cls for r in records}
-    found = _related(graph.relations, relation, set(targets))
+    places = map_places(records, get_catalog())
+    found = sorted(i for i, (rel, lm) in places.items() if rel == relation and lm in targets)
     return WhatAnswer(relation, target_cls, [(i, cls[i]) for i in found], "map")
 
 
