@@ -252,7 +252,7 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
                  "is no what-target: 'is the laptop in the office' is a where)")
     notes.append("accuracy: acted on with exactly the expected reading; for 'ask' rows (typos, approximate "
                  "prepositions) asked back with it offered; for 'reject' rows (unknown objects, chatter) "
-                 "nothing done. Parse time: CPU ms of understand + decide per utterance.")
+                 "nothing done. Parse time: CPU ms of understand + decide per utterance (a 2-core machine shared by six engineers: noisy).")
     for m in misses:
         notes.append("miss: " + m)
     return BenchResult("language: parsing paraphrases and people's requests", rows, notes=notes)
