@@ -35,9 +35,12 @@ def ask(
         if dry_run:
             answer = session.handle(text, dry_run=True)
         else:
-            request = session.understand(text)
-            with progress_line(not st.json, f"{request.intent}: {text[:60]}"):
-                answer = session.act(request)
+            from cli.nl.ground import GroundedRequest
+
+            reading = session.reading(text)
+            with progress_line(not st.json, f"{reading.intent}: {text[:60]}"):
+                answer = session.act(GroundedRequest(reading.intent, dict(reading.args)), reading)
+            answer.confidence = reading.confidence
     finally:
         session.close()
     emit(st.json, answer.payload(), lambda c: c.print(answer.reply, markup=False))

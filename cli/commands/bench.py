@@ -23,6 +23,7 @@ BENCHMARKS = {
     "tray": "the ten tray-setting experiments of 3.6.2, plus fault injection",
     "sim": "camera frame, detection pass and pick-and-place timings",
     "cli": "start-up of srp commands as ratios to a bare `python -c 'import typer, rich'`",
+    "language": "the language front end: paraphrase and hand-written request accuracy, parse time",
 }
 
 

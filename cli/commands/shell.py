@@ -81,14 +81,16 @@ def _show(answer: Answer, as_json: bool) -> None:
 
 def _answer(session: Session, prompt, line: str, show_progress: bool = False) -> Answer:  # noqa: ANN001
     """Understand and act; an ambiguous reference is asked back, then the request retried."""
+    from cli.nl.dialog import clarify
     from cli.nl.ground import GroundedRequest
     from srp_kb.tasks.arrange import AmbiguousObject
 
-    request = session.understand(line)
+    reading = clarify(session.reading, lambda question: _read(prompt, question), line)
+    request = GroundedRequest(reading.intent, dict(reading.args))
     for _ in range(3):
         try:
             with progress_line(show_progress, line.strip()[:60]):
-                return session.act(request)
+                return session.act(request, reading)
         except AmbiguousObject as amb:
             said = amb.cls
             choice = (_read(prompt, f"Which one: {', '.join(amb.candidates)}? ") or "").strip()
