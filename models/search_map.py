@@ -7,6 +7,12 @@ the robot radius: where the base may not stand), ``walls`` (what blocks the came
 observation region E of eq. 5.2 for many points at once (frustum, range, a ray march through
 the wall grid); :meth:`SearchMap.distance_field` gives d_nav to every cell from one start
 (8-connected Dijkstra on the free cells: the same distances A* finds goal by goal).
+
+Free space: a search shares one free-space model with the navigator (:class:`FreeSpace`, the
+navigator's occupancy grid: its cells, resolution and robot-radius inflation, and its connected
+regions). Once attached (:meth:`SearchMap.with_free_space`), :meth:`free`,
+:meth:`nearest_free`, :meth:`distance_field` and :meth:`lookup` all answer on that grid, so a
+view pose the search may choose is exactly a pose the navigator can reach.
 """
 
 from __future__ import annotations
@@ -60,6 +66,38 @@ def _segment_distance(px: np.ndarray, py: np.ndarray, a: tuple[float, float], b:
     return np.hypot(px - (ax + t * dx), py - (ay + t * dy))
 
 
+@dataclass(frozen=True)
+class FreeSpace:
+    """The navigator's free space: ``free`` bool ``[H', W']`` (the robot centre may stand in the
+    cell), connected-region ``labels`` ``[H', W']`` (0 = not free), cell (r, c) centred at
+    origin + res * (c + .5, r + .5)."""
+
+    origin: tuple[float, float]
+    resolution: float
+    free: np.ndarray
+    labels: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return tuple(self.free.shape)  # type: ignore[return-value]
+
+    def cells(self, xy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        h, w = self.shape
+        c = torch.floor((xy[..., 0] - self.origin[0]) / self.resolution).long()
+        r = torch.floor((xy[..., 1] - self.origin[1]) / self.resolution).long()
+        ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        return r.clamp(0, h - 1), c.clamp(0, w - 1), ok
+
+    def centres(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        return np.stack([self.origin[0] + self.resolution * (cols + 0.5),
+                         self.origin[1] + self.resolution * (rows + 0.5)], axis=-1)
+
+
+#: d_nav is exact up to this many metres (a bounded Dijkstra); beyond, the straight-line
+#: distance (at least this) stands in: U_DS's arctan(sigma d) has plateaued there (5.5.2)
+NAV_EXACT_M = 6.0
+
+
 @dataclass
 class SearchMap:
     """Grids over the world's bounding box; cell (r, c) has centre origin + res * (c + .5, r + .5)."""
@@ -75,6 +113,22 @@ class SearchMap:
     #: cells' half width: the depth profiles of :class:`models.slim_views.ViewBank`
     segments: torch.Tensor | None = field(default=None, repr=False)
     wall_half: float = 0.075
+    #: the navigator's free space, once attached (see :meth:`with_free_space`)
+    nav: FreeSpace | None = field(default=None, repr=False)
+    _nav_graph: object | None = field(default=None, repr=False)
+    _nav_room_ok: torch.Tensor | None = field(default=None, repr=False)
+
+    def with_free_space(self, nav: FreeSpace) -> SearchMap:
+        """This map with the navigator's free space attached (a copy; grids shared)."""
+        out = SearchMap(self.origin, self.resolution, self.occupied, self.walls, self.room, self.rooms,
+                        segments=self.segments, wall_half=self.wall_half, nav=nav)
+        # free for a view pose: free for the base and inside a room
+        rr, cc = np.nonzero(nav.free)
+        ok = np.zeros(nav.shape, dtype=bool)
+        inside = self.room_of(torch.from_numpy(nav.centres(rr, cc)).float()).numpy() >= 0
+        ok[rr[inside], cc[inside]] = True
+        out._nav_room_ok = torch.from_numpy(ok)
+        return out
 
     @classmethod
     def build(
@@ -141,7 +195,11 @@ class SearchMap:
         return torch.stack([x, y], dim=-1)
 
     def free(self, xy: torch.Tensor) -> torch.Tensor:
-        """Whether the base may stand at ``xy`` ``[..., 2]`` -> bool ``[...]``."""
+        """Whether the base may stand at ``xy`` ``[..., 2]`` -> bool ``[...]`` (on the navigator's
+        grid once attached: free there and inside a room)."""
+        if self.nav is not None:
+            r, c, ok = self.nav.cells(xy)
+            return ok & self._nav_room_ok[r, c]
         r, c, ok = self.cells(xy)
         return ok & ~self.occupied[r, c]
 
@@ -180,24 +238,12 @@ class SearchMap:
         return out
 
     def _grid_graph(self) -> object:
+        if self.nav is not None:
+            if self._nav_graph is None:
+                self._nav_graph = _graph_of(self.nav.free, self.nav.resolution)
+            return self._nav_graph
         if self._graph is None:
-            h, w = self.shape
-            free = ~self.occupied.numpy()
-            idx = np.arange(h * w).reshape(h, w)
-            rows, cols, vals = [], [], []
-            for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-                a = free[max(0, -dr) : h - max(0, dr), max(0, -dc) : w - max(0, dc)]
-                b = free[max(0, dr) : h + min(0, dr) or None, max(0, dc) : w + min(0, dc) or None]
-                both = a & b
-                ia = idx[max(0, -dr) : h - max(0, dr), max(0, -dc) : w - max(0, dc)][both]
-                ib = idx[max(0, dr) : h + min(0, dr) or None, max(0, dc) : w + min(0, dc) or None][both]
-                cost = self.resolution * math.hypot(dr, dc)
-                rows += [ia, ib]
-                cols += [ib, ia]
-                vals += [np.full(ia.shape, cost), np.full(ib.shape, cost)]
-            self._graph = coo_matrix(
-                (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
-            ).tocsr()
+            self._graph = _graph_of(~self.occupied.numpy(), self.resolution)
         return self._graph
 
     def nearest_free(self, xy: tuple[float, float]) -> tuple[float, float]:
@@ -205,24 +251,61 @@ class SearchMap:
         p = torch.tensor(xy, dtype=torch.float32)
         if bool(self.free(p.reshape(1, 2))[0]):
             return float(p[0]), float(p[1])
+        if self.nav is not None:
+            rr, cc = np.nonzero(self.nav.free)
+            cen = self.nav.centres(rr, cc)
+            k = int(np.argmin(np.hypot(cen[:, 0] - xy[0], cen[:, 1] - xy[1])))
+            return float(cen[k, 0]), float(cen[k, 1])
         rows, cols = torch.nonzero(~self.occupied, as_tuple=True)
         centres = self.cell_centres(rows, cols)
         k = int((centres - p).norm(dim=-1).argmin())
         return float(centres[k, 0]), float(centres[k, 1])
 
-    def distance_field(self, start_xy: tuple[float, float]) -> torch.Tensor:
-        """Shortest 8-connected travel distance from ``start_xy`` to every cell ``[H, W]`` (inf: unreachable)."""
-        h, w = self.shape
+    def distance_field(self, start_xy: tuple[float, float], exact: bool = False) -> torch.Tensor:
+        """Shortest 8-connected travel distance from ``start_xy`` to every cell (inf: unreachable).
+
+        On the navigator's grid once attached (``[H', W']``): exact within :data:`NAV_EXACT_M`
+        (all of it with ``exact``), beyond that the straight-line distance (at least
+        NAV_EXACT_M) for the cells of the start's connected region, inf for the others.
+        """
         sx, sy = self.nearest_free(start_xy)
-        r, c, _ = self.cells(torch.tensor([[sx, sy]]))
+        if self.nav is None:
+            h, w = self.shape
+            r, c, _ = self.cells(torch.tensor([[sx, sy]]))
+            start = int(r[0]) * w + int(c[0])
+            dist = dijkstra(self._grid_graph(), indices=start, directed=True)
+            return torch.from_numpy(dist.reshape(h, w)).to(torch.float32)
+        nav = self.nav
+        h, w = nav.shape
+        r, c, _ = nav.cells(torch.tensor([[sx, sy]]))
         start = int(r[0]) * w + int(c[0])
-        dist = dijkstra(self._grid_graph(), indices=start, directed=True)
-        return torch.from_numpy(dist.reshape(h, w)).to(torch.float32)
+        limit = np.inf if exact else NAV_EXACT_M
+        dist = dijkstra(self._grid_graph(), indices=start, directed=True, limit=limit).reshape(h, w)
+        if not exact:
+            label = nav.labels[int(r[0]), int(c[0])]
+            far = np.isinf(dist) & (nav.labels == label) & (label > 0)
+            rr, cc = np.nonzero(far)
+            cen = nav.centres(rr, cc)
+            dist[rr, cc] = np.maximum(np.hypot(cen[:, 0] - sx, cen[:, 1] - sy), NAV_EXACT_M)
+        return torch.from_numpy(dist).to(torch.float32)
 
     def lookup(self, field_: torch.Tensor, xy: torch.Tensor) -> torch.Tensor:
-        """Values of a grid ``[H, W]`` at points ``[..., 2]`` (inf outside the map)."""
-        r, c, ok = self.cells(xy)
+        """Values of a grid at points ``[..., 2]`` (inf outside the map): this map's ``[H, W]``
+        grids, or the attached free space's ``[H', W']`` (a distance field)."""
+        if self.nav is not None and tuple(field_.shape) == self.nav.shape:
+            r, c, ok = self.nav.cells(xy)
+        else:
+            r, c, ok = self.cells(xy)
         return torch.where(ok, field_[r, c], torch.full(r.shape, float("inf")))
+
+    def reachable_cells(self, start_xy: tuple[float, float]) -> np.ndarray:
+        """Cell centres ``[K, 2]`` of the free space a base at ``start_xy`` can reach (inside rooms)."""
+        assert self.nav is not None, "attach the navigator's free space first"
+        sx, sy = self.nearest_free(start_xy)
+        r, c, _ = self.nav.cells(torch.tensor([[sx, sy]]))
+        label = self.nav.labels[int(r[0]), int(c[0])]
+        rr, cc = np.nonzero((self.nav.labels == label) & self._nav_room_ok.numpy() & (label > 0))
+        return self.nav.centres(rr, cc)
 
     def sample_in_rooms(self, n: int, room_weights: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
         """``n`` points ``[n, 2]`` uniform within rooms, room k chosen with weight ``room_weights[k]``.
@@ -242,3 +325,21 @@ class SearchMap:
         centres = self.cell_centres(idx // w, idx % w)
         jitter = (torch.rand(n, 2, generator=gen) - 0.5) * self.resolution
         return centres + jitter
+
+
+def _graph_of(free: np.ndarray, resolution: float) -> object:
+    """The 8-connected graph of the free cells of a grid (CSR, edge = step length)."""
+    h, w = free.shape
+    idx = np.arange(h * w).reshape(h, w)
+    rows, cols, vals = [], [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        a = free[max(0, -dr) : h - max(0, dr), max(0, -dc) : w - max(0, dc)]
+        b = free[max(0, dr) : h + min(0, dr) or None, max(0, dc) : w + min(0, dc) or None]
+        both = a & b
+        ia = idx[max(0, -dr) : h - max(0, dr), max(0, -dc) : w - max(0, dc)][both]
+        ib = idx[max(0, dr) : h + min(0, dr) or None, max(0, dc) : w + min(0, dc) or None][both]
+        cost = resolution * math.hypot(dr, dc)
+        rows += [ia, ib]
+        cols += [ib, ia]
+        vals += [np.full(ia.shape, cost), np.full(ib.shape, cost)]
+    return coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)).tocsr()

@@ -168,6 +168,30 @@ def view_candidates(
     return Views(xy[sel], yaw[sel], tgt[sel], comp[sel], omega[comp[sel]], d_nav[sel])
 
 
+def subset(views: Views, keep: torch.Tensor) -> Views:
+    """The views at indices ``keep`` ``[K]``."""
+    return Views(views.xy[keep], views.yaw[keep], views.target[keep], views.component[keep], views.omega[keep],
+                 views.d_nav[keep])
+
+
+def particle_views(
+    smap: SearchMap, particles: torch.Tensor, weights: torch.Tensor, range_m: float, dist_field: torch.Tensor,
+    config: SearchConfig, min_weight: float = 0.0,
+) -> Views:
+    """Views of 5.5.1 aimed at single particles ``[M, 2]`` (the heaviest 24 above ``min_weight``),
+    on the same circles as :func:`view_candidates`: the fallback when no component's view sees
+    enough of the belief (a belief spread thin, or its components' circles unreachable)."""
+    order = torch.argsort(weights, descending=True)[:24]
+    order = order[weights[order] > min_weight * 0.5]
+    if order.numel() == 0:
+        return Views(torch.zeros(0, 2), torch.zeros(0), torch.zeros(0, 2), torch.zeros(0, dtype=torch.long),
+                     torch.zeros(0), torch.zeros(0))
+    k = order.numel()
+    mix = Mixture(particles[order].unsqueeze(0), torch.eye(2).expand(1, k, 2, 2) * 0.01,
+                  weights[order].unsqueeze(0) + 1e-3)
+    return view_candidates(smap, mix, 0, range_m, dist_field, config)
+
+
 def visible_pairs(
     smap: SearchMap,
     cams: torch.Tensor,

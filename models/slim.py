@@ -122,6 +122,10 @@ class SlimFilter(SlimSampling):
         self.particles = self._sample_rooms(m)
         self.weights = torch.full((n, m), 1.0 / m)
         self.anchored = torch.zeros(n, dtype=torch.bool)  # [N] seen (a detection) or given a prior
+        #: [N] log-odds that an anchor is real: + log(P_TP / P_FP) per associated detection,
+        #: + (share of the belief in E) log(P_FN / P_TN) per view that covers it and sees nothing;
+        #: at or below 0 the anchor is released (a false positive decays)
+        self.evidence = torch.zeros(n)
         self._views = ViewBank(smap, cfg.profile_bins)  # past camera poses and depth profiles
         self._range_m = self.range.repeat_interleave(m)  # [N M]
         self._range_k: dict[int, torch.Tensor] = {}
@@ -214,6 +218,7 @@ class SlimFilter(SlimSampling):
             loc = self._views.local(cam.unsqueeze(0), rot.unsqueeze(0), parts.reshape(-1, 2))
             vis = self._views.seen(loc, prof.unsqueeze(0), obs.hfov, self._range_m)
             logw = torch.where(vis.reshape(n, m), lg["p_fn"], lg["p_tn"])
+            self._in_view = vis.reshape(n, m).float().mean(1)  # [N] share of each belief in E
         if pairs:
             if match is None:
                 match = self._match(obs, parts.reshape(-1, 2), frame).reshape(len(obs.detections), n, m)
@@ -314,7 +319,10 @@ class SlimFilter(SlimSampling):
         frame = self._frame(obs)
         pairs, match = self.associate(obs, parts, None, on, frame)
         if pairs:
-            self.anchored[torch.tensor([i for i, _ in pairs])] = True
+            hit = torch.tensor([i for i, _ in pairs])
+            self.anchored[hit] = True
+            gain = self._log["p_tp"] - self._log["p_fp"]
+            self.evidence[hit] = (self.evidence[hit] + gain).clamp_max(cfg.evidence_cap * gain)
             frac = match.float().mean(-1).tolist()  # [D][N]
             props = [(i, d) for i, d in pairs if not bool(self.pinned[i]) and frac[d][i] < cfg.detection_proposals]
             k_det = max(1, int(round(cfg.detection_proposals * m)))
@@ -329,6 +337,8 @@ class SlimFilter(SlimSampling):
         logw = self.context_change(parts, reps, on)
         self._ctx_reps, self._ctx_on = reps, on
         logw += self._log_measurement(obs, parts, pairs, match, frame)
+        if frame is not None:
+            self._release(pairs)
         if fresh_log is not None:
             logw += fresh_log
         if frame is not None:
@@ -339,6 +349,18 @@ class SlimFilter(SlimSampling):
         w = logw.clamp_min_(-80.0).exp_()  # below e^-80 a weight is nil (and exp would go denormal)
         self.particles = parts
         self.weights = w / w.sum(dim=1, keepdim=True)
+
+    def _release(self, pairs: Sequence[tuple[int, int]]) -> None:
+        """Negative evidence against anchors (Bayes on the anchor being real): an anchored, not
+        pinned object none of whose detections came in a view covering at least half of its
+        belief loses ``share * log(P_FN / P_TN)``; at or below zero it is released."""
+        share = self._in_view
+        got = torch.zeros_like(self.anchored)
+        if pairs:
+            got[torch.tensor([i for i, _ in pairs])] = True
+        miss = self.anchored & ~got & ~self.pinned & (share >= 0.5)
+        self.evidence = torch.where(miss, self.evidence + share * (self._log["p_fn"] - self._log["p_tn"]), self.evidence)
+        self.anchored &= ~(miss & (self.evidence <= 0))
 
     def _fresh_log(self, fresh: torch.Tensor, slot: torch.Tensor, on: torch.Tensor) -> torch.Tensor | None:
         """log weights ``[N, M]`` of the fresh particles ``[N, k, 2]`` placed at ``slot`` ``[k]`` (0 elsewhere).

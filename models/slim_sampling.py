@@ -39,6 +39,7 @@ class SlimSampling:
         self.particles[index] = torch.where(outside.unsqueeze(1), centre.expand(m, 2), pts)
         self.weights[index] = 1.0 / m
         self.anchored[index] = True
+        self.evidence[index] = self._log["p_tp"] - self._log["p_fp"]
 
     def _sample_related(self, k: int, on: torch.Tensor | None = None, fallback: torch.Tensor | None = None) -> torch.Tensor:
         """``k`` points per object ``[N, k, 2]`` near related objects: j ~ co-occurrence, r ~ B(R_ij).

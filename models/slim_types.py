@@ -39,6 +39,9 @@ class SlimConfig:
     anchored_fresh_weight: float = 0.05
     #: a localised object takes a detection only with this much of its mass inside the box
     association_gate: float = 0.0
+    #: an anchor's evidence is capped at this many detections' worth (log P_TP / P_FP each), so
+    #: that a long-confirmed false positive still decays within a few views that refute it
+    evidence_cap: float = 2.0
     #: bearing bins of the depth profile of each camera pose (E of eq. 5.2)
     profile_bins: int = 128
 

@@ -61,14 +61,15 @@ def find(
         table = Table(title=f"find {result.target} in {scene.name} ({strategy}, {prior})")
         table.add_column("")
         table.add_column("")
-        for k in ("found", "object_id", "views", "search_time_s", "path_m", "spl", "seed"):
-            table.add_row(k, str(payload[k]))
+        for k, v in result.report():
+            table.add_row(k, v)
         con.print(table)  # type: ignore[attr-defined]
 
     emit(st.json, payload, render)
     if not result.found:
+        why = dict(result.report())["stopped"]
         raise TaskFailed(f"{result.target} not found in {scene.name} after {result.views} views "
-                         f"({result.search_time_s:.0f} s)")
+                         f"({result.search_time_s:.0f} s): {why}")
 
 
 def register(app: typer.Typer) -> None:

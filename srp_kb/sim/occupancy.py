@@ -103,18 +103,31 @@ class OccupancyGrid:
                    config: GridConfig | None = None) -> OccupancyGrid:
         """Walls of ``world.scene`` and footprints of the floor-standing ground-truth objects."""
         cfg = config or GridConfig(resolution=resolution, robot_radius=robot_radius)
-        scene = world.scene
+        x, y, _ = world.robot.base_pose()
+        boxes = [(st.pose, st.size) for st in world.object_states()]
+        return cls.from_boxes(world.scene, boxes, cfg, [(float(x), float(y))])
+
+    @classmethod
+    def from_boxes(cls, scene: Any, boxes: Iterable[tuple[Sequence[float], Sequence[float]]],
+                   config: GridConfig = GridConfig(), extra_points: Iterable[Point] = ()) -> OccupancyGrid:
+        """Walls of ``scene`` and the footprints of the floor-standing (pose, size) ``boxes``
+        (the map a search and its navigator share: :func:`srp_kb.tasks.search_setup.free_space_grid`)."""
+        cfg = config
         obstacles: list[Polygon] = [
             LineString([tuple(w.start), tuple(w.end)]).buffer(cfg.wall_thickness / 2.0, cap_style="square")
             for w in scene.walls
         ]
-        for st in world.object_states():
-            if bottom_z(st.pose, st.size) <= cfg.floor_tolerance:
-                obstacles.append(footprint_polygon(st.pose, st.size))
+        for pose, size in boxes:
+            if bottom_z(pose, size) <= cfg.floor_tolerance:
+                obstacles.append(footprint_polygon(pose, size))
         extra: list[Point] = [tuple(q) for room in scene.rooms for q in room.polygon]
-        x, y, _ = world.robot.base_pose()
-        extra.append((float(x), float(y)))
+        extra += [tuple(q) for q in extra_points]
         return cls.from_obstacles(obstacles, cfg, extra)
+
+    @property
+    def labels(self) -> np.ndarray:
+        """Connected free regions ``[H, W]`` int (0: not free; 8-connected)."""
+        return self._labels
 
     # -- queries ---------------------------------------------------------------------------
     @property

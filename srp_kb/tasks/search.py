@@ -1,10 +1,12 @@
 """Active visual object search with SLiM (seed 5.5) and "where is X" from the belief alone.
 
 ``find`` iterates belief update (Algorithm 2) and view selection (5.5: GMMs over the target's
-particles, view poses around each component, U_DS or U_HS) until the target is detected (and
-the detection really came from it: ``Detection.truth``), the belief has converged (six views
-in a row at the same spot without a detection), no view is feasible, or 300 s of simulated
-time have passed.
+particles, view poses around each component, U_DS or U_HS) on the navigator's own free space
+until the target is detected (and the detection really came from it: ``Detection.truth``, the
+scorer's check), the 300 s budget is spent, no reachable view has a detection probability
+above EPSILON, or the base keeps failing to reach its goals. A converged belief is no reason
+to stop while budget remains: its views apply negative evidence (eq. 5.2), the filter releases
+an anchor that later views do not confirm, and the search moves on.
 
 Strategies: ``uds`` (uninformed direct search: no landmarks, no eq. 5.3), ``ids`` (informed
 direct search: full SLiM, U_DS), ``ihs`` (informed hybrid search: full SLiM, U_HS) and
@@ -25,9 +27,12 @@ import numpy as np
 import torch
 
 from models.gop import RELATIONS, GopConfig
+from models.search_goals import FailedGoals, snap_goal
 from models.search_views import (
     SearchConfig,
     fit_gmms,
+    particle_views,
+    subset,
     utilities,
     view_candidates,
     view_mass,
@@ -41,6 +46,7 @@ from srp_kb.tasks.search_setup import (
     PRIORS,
     STRATEGIES,
     SearchSetup,
+    attach_free_space,
     check_choice,
     make_filter,
     oracle_path,
@@ -49,8 +55,10 @@ from srp_kb.tasks.search_setup import (
 
 BUDGET_S = 300.0
 LOOK_HEIGHT = 0.7  # m, where the head aims above a component mean (about table height)
-MAX_MOVE_FAILURES = 5  # navigation failures in a row that end a search
-CONVERGED_VIEWS = 6  # views in a row at one spot, with a compact belief and no detection: converged
+MAX_MOVE_FAILURES = 8  # goals in a row the base fails to reach (each snapped once) that end a search
+#: a view is worth taking while its detection probability (P_TP x belief mass in E) exceeds this
+EPSILON = 0.01
+STOPS = ("found", "budget", "no-view", "unreachable")
 
 
 @dataclass
@@ -70,10 +78,14 @@ class FindResult:
     trace: list[tuple[float, float, float]] = field(default_factory=list)
     select_ms: list[float] = field(default_factory=list)
     env: str = "sim"
-    #: why the loop ended: found | timeout | converged | no-view | unreachable
-    stop: str = "timeout"
+    #: why the loop ended: found | budget | no-view | unreachable (CONTRACT ``find``)
+    stop: str = "budget"
     #: the target's belief when the loop ended: particles [M, 2] and weights [M] (for pictures)
     belief: tuple[Any, Any] | None = None
+    #: the room the object was found in, as people name it (the human report), else None
+    room: str | None = None
+    #: the goals the base failed to reach (x, y)
+    failed_goals: list[tuple[float, float]] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         belief, self.belief = self.belief, None
@@ -81,9 +93,19 @@ class FindResult:
             out = asdict(self)
         finally:
             self.belief = belief
-        for key in ("trace", "select_ms", "env", "stop", "belief"):
+        for key in ("trace", "select_ms", "env", "belief", "room", "failed_goals"):
             out.pop(key)
         return out
+
+    def report(self) -> list[tuple[str, str]]:
+        """The human report's rows (room names, not ids)."""
+        where = f"in {self.room}" if self.room else "-"
+        return [("found", "yes" if self.found else "no"), ("where", where if self.found else "-"),
+                ("stopped", {"found": "found it", "budget": "time budget spent",
+                             "no-view": "no reachable view left that could see it",
+                             "unreachable": "the base could not reach the views"}.get(self.stop, self.stop)),
+                ("views", str(self.views)), ("search time", f"{self.search_time_s:.0f} s"),
+                ("path", f"{self.path_m:.1f} m")]
 
 
 def ground_target(catalog: Catalog, word: str) -> str:
@@ -100,16 +122,44 @@ def ground_target(catalog: Catalog, word: str) -> str:
     raise UnknownNameError("object", word, words)
 
 
-def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.Tensor, cfg: SearchConfig) -> tuple:
-    """The best view (xy, yaw, aim point) by U_DS / U_HS; None when nothing is feasible."""
+@dataclass(frozen=True)
+class ViewChoice:
+    """A chosen view: base position ``xy`` [2], yaw, aim point [2], its detection probability."""
+
+    xy: torch.Tensor
+    yaw: float
+    aim: torch.Tensor
+    p_detect: float
+
+
+def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.Tensor, cfg: SearchConfig,
+                failed: FailedGoals | None = None, p_det: float = 0.7, eps: float = EPSILON) -> ViewChoice | None:
+    """The best reachable view by U_DS / U_HS among those whose detection probability (P_TP
+    times the target's belief mass in E) exceeds ``eps``; None when there is none.
+
+    Candidates: poses around the GMM components (5.5.1) on the navigator's free space (finite
+    d_nav: reachable), not near a ``failed`` goal. When none of them clears ``eps``, poses
+    looking at each heavy particle are tried as well, so that the loop stops for "no view" only
+    when no reachable pose sees enough of the belief.
+    """
     hybrid = strategy == "ihs" and len(setup.objects) > 1
+    rng_t = setup.objects[0].range_m
     mix = fit_gmms(filt.particles[:1], filt.weights[:1], cfg.k_max, cfg.em_iterations, cfg.max_std)
-    views = view_candidates(setup.map, mix, 0, setup.objects[0].range_m, dist_field, cfg)
-    if views.xy.shape[0] == 0:
-        return None
+    views = _usable(view_candidates(setup.map, mix, 0, rng_t, dist_field, cfg), failed)
+    mass = view_mass(setup.map, views, filt.particles[0], filt.weights[0], rng_t, cfg.hfov)
+    good = mass * p_det > eps
+    if not bool(good.any()):
+        views = _usable(particle_views(setup.map, filt.particles[0], filt.weights[0], rng_t, dist_field, cfg,
+                                       eps / p_det), failed)
+        mass = view_mass(setup.map, views, filt.particles[0], filt.weights[0], rng_t, cfg.hfov)
+        good = mass * p_det > eps
+        if not bool(good.any()):
+            return None
+    keep = torch.nonzero(good).squeeze(1)
+    views = subset(views, keep)
+    mass = mass[keep]
     if cfg.omega == "mass":
-        views = with_omega(views, view_mass(setup.map, views, filt.particles[0], filt.weights[0],
-                                            setup.objects[0].range_m, cfg.hfov))
+        views = with_omega(views, mass)
     if hybrid and cfg.omega == "mass":
         u = utilities(views, cfg)
         top = torch.topk(u, min(cfg.hybrid_candidates, u.shape[0])).indices
@@ -117,12 +167,12 @@ def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.
         n_l, c, _ = reps.shape
         ranges = filt.range[1:].repeat_interleave(c)
         seen = visible_pairs(setup.map, views.xy[top], views.yaw[top], cfg.hfov, reps.reshape(-1, 2), ranges)
-        mass = seen.reshape(top.shape[0], n_l, c).float().mean(-1)  # [C', L]: landmark j's mass in view
+        lm_mass = seen.reshape(top.shape[0], n_l, c).float().mean(-1)  # [C', L]: landmark j's mass in view
         # a landmark already localised has nothing left to explore: weight by its spread (<= 1 m)
         mean = (filt.particles[1:] * filt.weights[1:].unsqueeze(-1)).sum(1, keepdim=True)
         spread = (((filt.particles[1:] - mean) ** 2).sum(-1) * filt.weights[1:]).sum(1).sqrt()
         co = filt.cooccur[0, 1:] * spread.clamp_max(1.0)
-        bonus = (co.unsqueeze(0) * mass).max(1).values
+        bonus = (co.unsqueeze(0) * lm_mass).max(1).values
         u = torch.full_like(u, -1e9).index_put_((top,), u[top] + cfg.beta * bonus)
     elif hybrid:
         co = filt.cooccur[0, 1:]
@@ -131,7 +181,14 @@ def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.
     else:
         u = utilities(views, cfg)
     k = int(u.argmax())
-    return views.xy[k], float(views.yaw[k]), views.target[k]
+    return ViewChoice(views.xy[k], float(views.yaw[k]), views.target[k], float(mass[k] * p_det))
+
+
+def _usable(views: Any, failed: FailedGoals | None) -> Any:
+    """The views not near a failed goal."""
+    if failed is None or len(failed) == 0 or views.xy.shape[0] == 0:
+        return views
+    return subset(views, torch.nonzero(~failed.near(views.xy)).squeeze(1))
 
 
 def find_in(
@@ -146,9 +203,19 @@ def find_in(
     search: SearchConfig | None = None,
     max_views: int | None = None,
 ) -> FindResult:
-    """Run the search loop in ``env`` (a SimSearchEnv or GeometricSearchEnv)."""
+    """Run the search loop in ``env`` (a SimSearchEnv or GeometricSearchEnv).
+
+    View selection and the base share the env's free space (``env.grid``). A goal the base
+    fails to reach is remembered (never proposed again) and snapped to the nearest reachable
+    pose that still sees the aim point. The loop ends only when the target is found
+    (``stop="found"``), the budget is spent (``"budget"``), no reachable view has a detection
+    probability above EPSILON (``"no-view"``), or the base fails MAX_MOVE_FAILURES times in a
+    row (``"unreachable"``).
+    """
     cfg = search or SearchConfig()
+    setup = attach_free_space(setup, env.grid)
     filt = make_filter(setup, strategy, prior, seed, kb_poses, slim)
+    p_det = 1.0 - filt.config.p_fn
     blind = SlimObservation((0.0, 0.0), 0.0, 0.0, ())
     for _ in range(3):  # let the context potentials shape the prior before the first view
         filt.step(blind)
@@ -157,26 +224,37 @@ def find_in(
     found, object_id = False, None
     trace: list[tuple[float, float, float]] = []
     select_ms: list[float] = []
-    recent: list[torch.Tensor] = []
+    failed = FailedGoals()
     failures = 0
-    stop = "timeout"
+    stop = "budget"
+    rng_t = setup.objects[0].range_m
     while env.t - t0 < budget_s and (max_views is None or len(trace) < max_views):
         x, y, _ = env.robot_pose()
         tic = time.process_time()  # CPU time (a shared machine)
         field_ = setup.map.distance_field((x, y))
-        choice = select_view(setup, filt, strategy, field_, cfg)
+        choice = select_view(setup, filt, strategy, field_, cfg, failed, p_det)
         select_ms.append((time.process_time() - tic) * 1000)
         if choice is None:
             stop = "no-view"
             break
-        xy, yaw, aim = choice
+        xy, yaw, aim = choice.xy, choice.yaw, choice.aim
         d_nav = float(setup.map.lookup(field_, xy.reshape(1, 2))[0])
-        if not env.move_to(float(xy[0]), float(xy[1]), yaw, d_nav):
+        moved = env.move_to(float(xy[0]), float(xy[1]), yaw, d_nav)
+        if not moved:
+            failed.add(xy)
+            snapped = snap_goal(setup.map, env.robot_pose()[:2], (float(xy[0]), float(xy[1])),
+                                (float(aim[0]), float(aim[1])), rng_t, cfg.hfov, failed)
+            if snapped is not None:
+                (sx, sy), yaw = snapped
+                xy = torch.tensor([sx, sy])
+                moved = env.move_to(sx, sy, yaw, d_nav)
+                if not moved:
+                    failed.add(xy)
+        if not moved:
             failures += 1
             if failures >= MAX_MOVE_FAILURES:
                 stop = "unreachable"
                 break  # the base cannot reach the views the belief asks for
-            filt.step(blind)
             continue
         failures = 0
         report = env.observe((float(aim[0]), float(aim[1]), LOOK_HEIGHT))
@@ -186,10 +264,6 @@ def find_in(
             found, object_id, stop = True, hit[0].truth, "found"
             break
         filt.step(report.observation)
-        recent = (recent + [aim])[-CONVERGED_VIEWS:]
-        if len(recent) == CONVERGED_VIEWS and float(torch.stack(recent).std(0).norm()) < 0.3 and _spread(filt) < 0.5:
-            stop = "converged"
-            break  # converged: a compact belief keeps pointing at a spot that shows nothing
     elapsed = min(env.t - t0, budget_s)
     spl = 0.0
     if found and object_id is not None:
@@ -197,15 +271,26 @@ def find_in(
         if math.isfinite(best):
             spl = best / max(env.path_m, best, 1e-9) if best > 0 else 1.0
     belief = (filt.particles[0].detach().cpu().numpy().copy(), filt.weights[0].detach().cpu().numpy().copy())
+    room = room_name(setup.scene, object_id) if object_id else None
     return FindResult(setup.target_cls, found, object_id, len(trace), round(elapsed, 2), round(env.path_m, 2),
-                      strategy, prior, seed, round(spl, 3), trace, select_ms, stop=stop, belief=belief)
+                      strategy, prior, seed, round(spl, 3), trace, select_ms, stop=stop, belief=belief,
+                      room=room, failed_goals=[tuple(map(float, g)) for g in failed.goals.tolist()])
 
 
-def _spread(filt: Any) -> float:
-    """Weighted standard deviation (m) of the target's particles."""
-    mean = filt.mean(0)
-    var = (((filt.particles[0] - mean) ** 2).sum(1) * filt.weights[0]).sum()
-    return float(var.sqrt())
+def room_name(scene: Scene, object_id: str | None) -> str | None:
+    """The room an object stands in, as people name it ("the lounge", "conference room 2")."""
+    if object_id is None or object_id not in scene.ids():
+        return None
+    from shapely.geometry import Point, Polygon
+
+    o = scene.object(object_id)
+    here = next((r for r in scene.rooms if Polygon(r.polygon).contains(Point(o.pose[0], o.pose[1]))), None)
+    if here is None:
+        return None
+    cat = get_catalog()
+    label = cat.get(here.cls).labels[0] if here.cls in cat.classes and cat.get(here.cls).labels else here.cls.lower()
+    same = [r.id for r in scene.rooms if r.cls == here.cls]
+    return f"the {label}" if len(same) == 1 else f"{label} {same.index(here.id) + 1}"
 
 
 def find(
@@ -242,6 +327,7 @@ def find(
         from srp_kb.tasks.search_env import GeometricSearchEnv
 
         environment: Any = GeometricSearchEnv(world_scene, catalog, setup.map, seed)
+        setup = attach_free_space(setup, environment.grid)
     else:
         from srp_kb.sim.world import World
         from srp_kb.tasks.search_env import SimSearchEnv

@@ -60,10 +60,16 @@ class GeometricSearchEnv:
     """The world as scene geometry: ground-truth object positions, the wall grid, the detector."""
 
     def __init__(self, scene: Scene, catalog: Catalog, smap: SearchMap, seed: int = 0,
-                 detector: DetectorConfig | None = None, width: int = 320, height: int = 240) -> None:
+                 detector: DetectorConfig | None = None, width: int = 320, height: int = 240,
+                 grid: Any = None) -> None:
+        from srp_kb.tasks.search_setup import free_space_grid, free_space_of
+
         self.scene = scene
         self.catalog = catalog
-        self.map = smap
+        #: the one free-space model (the navigator's grid), shared with view selection
+        self.grid = grid if grid is not None else free_space_grid(scene, catalog)
+        self.map = smap if smap.nav is not None else smap.with_free_space(free_space_of(self.grid))
+        smap = self.map
         self.detector = Detector(detector or DetectorConfig(), catalog, seed)
         self.intr = Intrinsics.from_fov(width, height, 60.0)
         self.rng = np.random.default_rng(seed + 7919)
@@ -106,8 +112,16 @@ class GeometricSearchEnv:
         return self.pose
 
     def move_to(self, x: float, y: float, yaw: float, d_nav: float) -> bool:
-        """Travel to (x, y, yaw): turn, drive the grid's shortest path, turn (clock: 1 m/s, 1.7 rad/s)."""
+        """Travel to (x, y, yaw) as ``navigate_to`` would on the same grid: fail (the clock
+        unchanged) when the goal is not free or not connected to the robot's free region; else
+        turn, drive the grid's shortest path, turn (clock: 1 m/s, 1.7 rad/s)."""
         x0, y0, yaw0 = self.pose
+        goal = torch.tensor([[x, y]], dtype=torch.float32)
+        if not self.grid.free(x, y):
+            return False
+        d_nav = float(self.map.lookup(self.map.distance_field((x0, y0), exact=True), goal)[0])
+        if not math.isfinite(d_nav):
+            return False
         heading = math.atan2(y - y0, x - x0) if math.hypot(x - x0, y - y0) > 1e-3 else yaw0
         turns = abs(_wrap(heading - yaw0)) + abs(_wrap(yaw - heading))
         self.t += d_nav / V_MAX + turns / W_MAX
@@ -186,13 +200,14 @@ class SimSearchEnv:
 
     def __init__(self, world: Any, catalog: Catalog, seed: int = 0, width: int = 320, height: int = 240) -> None:
         from srp_kb.sim.camera import Camera
-        from srp_kb.sim.occupancy import OccupancyGrid
+        from srp_kb.tasks.search_setup import free_space_grid
 
         self.world = world
         self.catalog = catalog
         self.camera = Camera(world, width, height, 60.0)
         self.detector = Detector(DetectorConfig(), catalog, seed)
-        self.grid = OccupancyGrid.from_world(world)
+        #: the one free-space model of this world: navigation and view selection share it
+        self.grid = free_space_grid(world.scene, catalog)
         self.path_m = 0.0
         # the search posture: torso up, so the head camera looks down into open boxes
         world.robot.reset_joints({"torso_lift_joint": SEARCH_TORSO})

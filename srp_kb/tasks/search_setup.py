@@ -11,16 +11,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import datetime
+from typing import Any
 
 import numpy as np
 import torch
 
 from models.gop import GopBeliefs, GopConfig, GopObject, PairMemory, gop_marginals
-from models.search_map import MapObstacle, MapRoom, SearchMap
+from models.search_map import FreeSpace, MapObstacle, MapRoom, SearchMap
 from models.slim import SlimConfig, SlimFilter, SlimObject
 from srp_kb.errors import UnknownNameError
 from srp_kb.scene.catalog import Catalog
@@ -41,16 +43,49 @@ def check_choice(kind: str, value: str, choices: tuple[str, ...]) -> str:
     return value
 
 
+def mapped_obstacles(scene: Scene, catalog: Catalog) -> list:
+    """The furniture the given map holds: objects standing on the floor that are landmarks or
+    taller than 0.3 m, and not among the hidden movers (``scene.placements``)."""
+    out = []
+    for o in scene.objects:
+        info = catalog.get(o.cls)
+        if o.id in scene.placements:
+            continue
+        if o.on is None and o.in_ is None and o.pose[2] < 0.05 and (info.is_landmark or o.size[2] > 0.3):
+            out.append(o)
+    return out
+
+
 def build_map(scene: Scene, catalog: Catalog, resolution: float = 0.1) -> SearchMap:
     """The occupancy map of a building scene: walls and the footprints of furniture on the floor."""
     rooms = [MapRoom(r.id, r.cls, tuple((float(x), float(y)) for x, y in r.polygon)) for r in scene.rooms]
     walls = [((float(w.start[0]), float(w.start[1])), (float(w.end[0]), float(w.end[1]))) for w in scene.walls]
-    obstacles = []
-    for o in scene.objects:
-        info = catalog.get(o.cls)
-        if o.on is None and o.in_ is None and o.pose[2] < 0.05 and (info.is_landmark or o.size[2] > 0.3):
-            obstacles.append(MapObstacle((o.pose[0], o.pose[1]), (o.size[0], o.size[1]), o.pose[5]))
+    obstacles = [MapObstacle((o.pose[0], o.pose[1]), (o.size[0], o.size[1]), o.pose[5])
+                 for o in mapped_obstacles(scene, catalog)]
     return SearchMap.build(rooms, walls, obstacles, resolution=resolution)
+
+
+def free_space_grid(scene: Scene, catalog: Catalog) -> Any:
+    """The one free-space model of a search world: the navigator's occupancy grid (0.05 m cells,
+    0.30 m robot radius + a cell diagonal) over the walls and the mapped furniture. Built once
+    per world; the search env navigates on it and view selection chooses poses on it."""
+    from srp_kb.sim.occupancy import GridConfig, OccupancyGrid
+
+    boxes = [(o.pose, o.size) for o in mapped_obstacles(scene, catalog)]
+    start = [(float(scene.robot[0]), float(scene.robot[1]))] if scene.robot else []
+    return OccupancyGrid.from_boxes(scene, boxes, GridConfig(margin=0.5), start)
+
+
+def free_space_of(grid: Any) -> FreeSpace:
+    """An occupancy grid as the search map's :class:`FreeSpace` (the same arrays)."""
+    return FreeSpace(grid.origin, grid.resolution, grid.free_mask, grid.labels)
+
+
+def attach_free_space(setup: SearchSetup, grid: Any) -> SearchSetup:
+    """``setup`` whose map answers free / d_nav on the navigator's ``grid`` (idempotent)."""
+    if setup.map.nav is not None and setup.map.nav.free is grid.free_mask:
+        return setup
+    return dataclasses.replace(setup, map=setup.map.with_free_space(free_space_of(grid)))
 
 
 @dataclass

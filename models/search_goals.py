@@ -1,0 +1,99 @@
+"""Goals of the search loop (seed 5.5.1): failed goals, snapping a goal to a reachable pose.
+
+The view pose optimisation of 5.5.1 asks for a collision-free camera pose (c(tau) > 0) from
+which the component mean lies in E. The search loop keeps that on the navigator's own free
+space (:class:`models.search_map.FreeSpace`); when a goal still cannot be reached (the base
+fails on the way), :func:`snap_goal` moves it to the nearest pose of the robot's connected
+free region from which the aim point is still in E (in range, in view, no wall between), and
+:class:`FailedGoals` remembers every goal that failed so that no view near it is proposed
+again.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from models.search_map import SearchMap
+from models.search_views import visible_pairs
+
+
+class FailedGoals:
+    """Goals the base failed to reach; a pose within ``radius`` of one is never proposed again."""
+
+    def __init__(self, radius: float = 0.15) -> None:
+        self.radius = radius
+        self._xy = torch.zeros(0, 2)
+
+    def __len__(self) -> int:
+        return int(self._xy.shape[0])
+
+    def add(self, xy: torch.Tensor | tuple[float, float]) -> None:
+        p = torch.as_tensor(xy, dtype=torch.float32).reshape(1, 2)
+        self._xy = torch.cat([self._xy, p])
+
+    def near(self, xy: torch.Tensor) -> torch.Tensor:
+        """bool ``[C]``: which poses ``xy`` ``[C, 2]`` lie within ``radius`` of a failed goal."""
+        if self._xy.shape[0] == 0 or xy.shape[0] == 0:
+            return torch.zeros(xy.shape[0], dtype=torch.bool)
+        return (torch.cdist(xy.to(torch.float32), self._xy) <= self.radius).any(1)
+
+    @property
+    def goals(self) -> torch.Tensor:
+        return self._xy.clone()
+
+
+def snap_goal(
+    smap: SearchMap,
+    start_xy: tuple[float, float],
+    goal_xy: tuple[float, float],
+    aim_xy: tuple[float, float],
+    range_m: float,
+    hfov: float = math.radians(60.0),
+    failed: FailedGoals | None = None,
+    max_dist: float = 2.0,
+) -> tuple[tuple[float, float], float] | None:
+    """The reachable pose nearest ``goal_xy`` (within ``max_dist``) that still sees ``aim_xy``.
+
+    Candidates: the free cells of the navigator's grid in the start's connected region, inside
+    a room, not near a failed goal; each looks straight at the aim point, which must lie in E
+    (0.3 m .. ``range_m`` away, no wall cell between). Returns ((x, y), yaw) or None.
+    """
+    cells = torch.from_numpy(smap.reachable_cells(start_xy)).to(torch.float32)  # [K, 2]
+    if cells.shape[0] == 0:
+        return None
+    goal = torch.tensor(goal_xy, dtype=torch.float32)
+    aim = torch.tensor(aim_xy, dtype=torch.float32)
+    d_goal = torch.linalg.vector_norm(cells - goal, dim=1)
+    d_aim = torch.linalg.vector_norm(cells - aim, dim=1)
+    keep = (d_goal <= max_dist) & (d_aim >= 0.3) & (d_aim <= range_m)
+    if failed is not None:
+        keep &= ~failed.near(cells)
+    idx = torch.nonzero(keep).squeeze(1)
+    if idx.numel() == 0:
+        return None
+    idx = idx[torch.argsort(d_goal[idx])][:2000]  # the nearest first; enough to find a visible one
+    c = cells[idx]
+    d = aim - c
+    yaw = torch.atan2(d[:, 1], d[:, 0])
+    seen = visible_pairs(smap, c, yaw, hfov, aim.expand_as(c), torch.full((c.shape[0],), float(range_m)),
+                         diagonal=True)
+    if not bool(seen.any()):
+        return None
+    k = int(torch.nonzero(seen)[0, 0])  # sorted by distance to the goal: the first visible one
+    return (float(c[k, 0]), float(c[k, 1])), float(yaw[k])
+
+
+def reachable_now(smap: SearchMap, start_xy: tuple[float, float], xy: torch.Tensor) -> np.ndarray:
+    """bool ``[C]``: which poses ``xy`` ``[C, 2]`` the navigator can reach from ``start_xy``
+    (free on its grid, in the start's connected region, inside a room)."""
+    assert smap.nav is not None, "attach the navigator's free space first"
+    nav = smap.nav
+    sx, sy = smap.nearest_free(start_xy)
+    r0, c0, _ = nav.cells(torch.tensor([[sx, sy]]))
+    label = int(nav.labels[int(r0[0]), int(c0[0])])
+    r, c, ok = nav.cells(xy)
+    lab = torch.from_numpy(nav.labels)[r, c]
+    return (ok & smap.free(xy) & (lab == label) & (label > 0)).numpy()
