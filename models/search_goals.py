@@ -18,6 +18,7 @@ import torch
 
 from models.search_map import SearchMap
 from models.search_views import visible_pairs
+from models.slim_types import SeenDetection, SlimObservation
 
 
 class FailedGoals:
@@ -97,3 +98,42 @@ def reachable_now(smap: SearchMap, start_xy: tuple[float, float], xy: torch.Tens
     r, c, ok = nav.cells(xy)
     lab = torch.from_numpy(nav.labels)[r, c]
     return (ok & smap.free(xy) & (lab == label) & (label > 0)).numpy()
+
+
+class LookAlikes:
+    """Explains away target-class detections a look-alike produced (the detector's confusion table).
+
+    The detector labels a look-alike (a sprite for a coke) as the target at a known rate. A
+    target-class detection within ``radius`` of where a look-alike has been detected (this frame
+    or earlier) is taken as that confusion and not given to the filter (eq. 5.2's z_t^i keeps
+    only detections that may come from o^i); the scorer's check of a find is separate.
+    """
+
+    def __init__(self, target_cls: str, confusions: tuple[tuple[str, str, float], ...], radius: float = 0.4) -> None:
+        self.target = target_cls
+        self.classes = {b for a, b, _ in confusions if a == target_cls} | {a for a, b, _ in confusions if b == target_cls}
+        self.radius = radius
+        self._seen: list[tuple[float, float]] = []
+
+    @staticmethod
+    def _xy(obs: SlimObservation, det: SeenDetection) -> tuple[float, float] | None:
+        if det.range_m is None:
+            return None
+        span = (det.bearing_hi - det.bearing_lo + math.pi) % (2 * math.pi) - math.pi
+        mid = det.bearing_lo + span / 2
+        return obs.cam_xy[0] + det.range_m * math.cos(mid), obs.cam_xy[1] + det.range_m * math.sin(mid)
+
+    def filter(self, obs: SlimObservation) -> SlimObservation:
+        """``obs`` without the target-class detections explained by a look-alike."""
+        if not self.classes:
+            return obs
+        for d in obs.detections:
+            if d.cls in self.classes and (p := self._xy(obs, d)) is not None:
+                self._seen.append(p)
+        keep = []
+        for d in obs.detections:
+            p = self._xy(obs, d) if d.cls == self.target else None
+            if p is not None and any(math.hypot(p[0] - q[0], p[1] - q[1]) <= self.radius for q in self._seen):
+                continue
+            keep.append(d)
+        return SlimObservation(obs.cam_xy, obs.cam_yaw, obs.hfov, tuple(keep))

@@ -30,9 +30,9 @@ class SearchConfig:
     sigma: float = 0.5
     #: d_nav floor (m): 1 / arctan(sigma d) is unbounded as d -> 0
     d_min: float = 1.0
-    k_max: int = 12
+    k_max: int = 8
     k_max_landmarks: int = 4
-    em_iterations: int = 8
+    em_iterations: int = 6
     #: m, the widest component a view can cover (the GMM resolution constraint)
     max_std: float = 1.2
     radii: tuple[float, ...] = (0.9, 1.5, 2.2, 3.0)
@@ -45,6 +45,13 @@ class SearchConfig:
     hybrid_candidates: int = 32
     hybrid_points: int = 12
     hfov: float = math.radians(60.0)
+    #: "seed": omega + alpha / arctan(sigma d_nav) (eq. 5.6); "rate": omega / (view_s + d_nav / v),
+    #: the detection probability per second of travel and observation (a greedy search that
+    #: empties nearby places before long trips: the seed's additive term barely separates 3 m
+    #: from 30 m once omega is a belief mass)
+    utility: str = "seed"
+    view_s: float = 4.0
+    speed: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -97,15 +104,19 @@ def fit_gmms(
     active = torch.arange(k_max).unsqueeze(0) < k_of.unsqueeze(1)  # [R, K]
     cov = torch.eye(2).expand(runs, k_max, 2, 2) * 0.5
     pi = active.float() / k_of.unsqueeze(1)
-    reg = torch.eye(2) * 1e-3
     for _ in range(iterations):
         logp = _log_gauss(x, mu, cov) + pi.clamp_min(1e-12).log().unsqueeze(1)
         logp = logp.masked_fill(~active.unsqueeze(1), -1e30)
         resp = torch.softmax(logp, dim=2) * wr.unsqueeze(2)  # [R, M, K]
         nk = resp.sum(1).clamp_min(1e-8)  # [R, K]
-        mu = torch.einsum("rmk,rmd->rkd", resp, x) / nk.unsqueeze(-1)
-        dx = x.unsqueeze(2) - mu.unsqueeze(1)
-        cov = torch.einsum("rmk,rmkd,rmke->rkde", resp, dx, dx) / nk.reshape(runs, k_max, 1, 1) + reg
+        mu = torch.bmm(resp.transpose(1, 2), x) / nk.unsqueeze(-1)  # [R, K, 2]
+        # second moments by one batched product: E[x x^T] - mu mu^T (no einsum path search)
+        xx = torch.stack([x[..., 0] * x[..., 0], x[..., 0] * x[..., 1], x[..., 1] * x[..., 1]], -1)  # [R, M, 3]
+        m2 = torch.bmm(resp.transpose(1, 2), xx) / nk.unsqueeze(-1)  # [R, K, 3]
+        a_ = m2[..., 0] - mu[..., 0] ** 2 + 1e-3
+        b_ = m2[..., 1] - mu[..., 0] * mu[..., 1]
+        d_ = m2[..., 2] - mu[..., 1] ** 2 + 1e-3
+        cov = torch.stack([torch.stack([a_, b_], -1), torch.stack([b_, d_], -1)], -2)
         pi = nk * active / (nk * active).sum(1, keepdim=True)
     logp = _log_gauss(x, mu, cov) + pi.clamp_min(1e-12).log().unsqueeze(1)
     logp = logp.masked_fill(~active.unsqueeze(1), -1e30)
@@ -266,7 +277,10 @@ def utilities(
     1 - B(R_target,j = Disjoint).
     """
     d = views.d_nav.clamp_min(config.d_min)
-    u = views.omega + config.alpha / torch.atan(config.sigma * d)
+    if config.utility == "rate":
+        u = views.omega / (config.view_s + views.d_nav.clamp_min(0.0) / config.speed)
+    else:
+        u = views.omega + config.alpha / torch.atan(config.sigma * d)
     if not hybrid or landmark_means is None or views.xy.shape[0] == 0 or landmark_means.numel() == 0:
         return u
     assert smap is not None and landmark_weights is not None and landmark_ranges is not None and cooccur is not None
@@ -275,4 +289,7 @@ def utilities(
     rng = landmark_ranges.repeat_interleave(k)
     seen = visible_pairs(smap, views.xy, views.yaw, config.hfov, pts, rng)  # [C, L * K]
     score = (cooccur.reshape(-1, 1) * landmark_weights).reshape(1, -1) * seen.float()
-    return u + config.beta * score.max(1).values
+    bonus = config.beta * score.max(1).values
+    if config.utility == "rate":
+        bonus = bonus / (config.view_s + views.d_nav.clamp_min(0.0) / config.speed)
+    return u + bonus

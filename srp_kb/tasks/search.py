@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from models.gop import RELATIONS, GopConfig
-from models.search_goals import FailedGoals, snap_goal
+from models.search_goals import FailedGoals, LookAlikes, snap_goal
 from models.search_views import (
     SearchConfig,
     fit_gmms,
@@ -172,8 +172,10 @@ def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.
         mean = (filt.particles[1:] * filt.weights[1:].unsqueeze(-1)).sum(1, keepdim=True)
         spread = (((filt.particles[1:] - mean) ** 2).sum(-1) * filt.weights[1:]).sum(1).sqrt()
         co = filt.cooccur[0, 1:] * spread.clamp_max(1.0)
-        bonus = (co.unsqueeze(0) * lm_mass).max(1).values
-        u = torch.full_like(u, -1e9).index_put_((top,), u[top] + cfg.beta * bonus)
+        bonus = cfg.beta * (co.unsqueeze(0) * lm_mass).max(1).values
+        if cfg.utility == "rate":
+            bonus = bonus / (cfg.view_s + views.d_nav[top].clamp_min(0.0) / cfg.speed)
+        u = torch.full_like(u, -1e9).index_put_((top,), u[top] + bonus)
     elif hybrid:
         co = filt.cooccur[0, 1:]
         lm = fit_gmms(filt.particles[1:], filt.weights[1:], cfg.k_max_landmarks, cfg.em_iterations, cfg.max_std)
@@ -228,6 +230,7 @@ def find_in(
     failures = 0
     stop = "budget"
     rng_t = setup.objects[0].range_m
+    lookalikes = LookAlikes(setup.target_cls, env.detector.config.confusions)
     while env.t - t0 < budget_s and (max_views is None or len(trace) < max_views):
         x, y, _ = env.robot_pose()
         tic = time.process_time()  # CPU time (a shared machine)
@@ -263,7 +266,7 @@ def find_in(
         if hit:
             found, object_id, stop = True, hit[0].truth, "found"
             break
-        filt.step(report.observation)
+        filt.step(lookalikes.filter(report.observation))
     elapsed = min(env.t - t0, budget_s)
     spl = 0.0
     if found and object_id is not None:

@@ -34,7 +34,7 @@ PRIOR_NOISE = 0.6  # m, standard deviation of the noisy landmark prior (per axis
 PRIOR_SIGMA = 0.4
 #: the effective observation region's depth as a share of the detector's range: beyond it the
 #: detector's true-positive rate has fallen below ~0.6 (srp_kb.sim.detector)
-EFFECTIVE_SHARE = 0.8  # m, spread of known-dynamic landmark particles around the prior
+EFFECTIVE_SHARE = 0.6  # m, spread of known-dynamic landmark particles around the prior
 
 
 def check_choice(kind: str, value: str, choices: tuple[str, ...]) -> str:
