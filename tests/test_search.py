@@ -66,10 +66,11 @@ def test_cli_find_json(cli, small_world: Path) -> None:
     res = cli("find", "cup", "--world", str(small_world), "--env", "geometric", "--seed", "3", "--json")
     assert res.code == 0, res.err
     out = res.json()
-    for key in ("target", "found", "object_id", "views", "search_time_s", "path_m", "strategy", "prior", "seed", "spl"):
+    for key in ("target", "found", "object_id", "views", "search_time_s", "path_m", "strategy", "prior", "seed", "spl",
+                "stop"):
         assert key in out
     assert out["target"] == "Cup" and out["found"] is True and out["object_id"] == "cup"
-    assert out["strategy"] == "ihs" and out["prior"] == "unknown" and out["seed"] == 3
+    assert out["strategy"] == "ihs" and out["prior"] == "unknown" and out["seed"] == 3 and out["stop"] == "found"
 
 
 def test_cli_find_unknown_object_and_strategy(cli, small_world: Path) -> None:
