@@ -12,8 +12,10 @@
     the coke (5.6.3.4). Search time is simulated seconds, a failed trial counts 300 s.
 (c) the belief update rate (5 objects x 100 particles) and the view-selection time.
 
-Searches run in :class:`srp_kb.tasks.search_env.GeometricSearchEnv` (the detector's noise
-model over scene geometry, the Fetch's speed limits), so that hundreds of trials fit in minutes.
+Searches run where ``--env`` says: ``sim`` (default) the pybullet Fetch, ``geometric``
+:class:`srp_kb.tasks.search_env.GeometricSearchEnv` (the detector's noise model over scene
+geometry, the Fetch's speed limits, the navigator's free space), so that hundreds of trials fit
+in minutes.
 """
 
 from __future__ import annotations
@@ -63,13 +65,13 @@ def _trial(args: tuple) -> dict[str, Any]:
     from srp_kb.scene.loader import scene_from_dict
     from srp_kb.tasks.search import find
 
-    doc, target, strategy, prior, seed, kb_path, gop_kw, resolve = args
+    doc, target, strategy, prior, seed, kb_path, gop_kw, resolve, env = args
     scene = scene_from_dict(doc)
     kb = KnowledgeBase.embedded(kb_path) if kb_path else None
     from models.gop import GopConfig
 
     try:
-        r = find(kb, scene, target, strategy, prior, seed, env="geometric", now=NOW,
+        r = find(kb, scene, target, strategy, prior, seed, env=env, now=NOW,
                  gop=GopConfig(**gop_kw), resolve=resolve)
     finally:
         if kb is not None and hasattr(kb, "close"):
@@ -193,7 +195,8 @@ def _run(options: BenchOptions, progress: Progress) -> BenchResult:
     rows: list[dict[str, Any]] = []
     apt = _scene_doc("apartment")
     gop_full: dict[str, float] = {}
-    jobs = [(apt, t, s, p, seed0 + k, None, gop_full, True)
+    env = options.env if options.env in ("sim", "geometric") else "sim"
+    jobs = [(apt, t, s, p, seed0 + k, None, gop_full, True, env)
             for t in APARTMENT_TARGETS for _, s, p in METHODS for k in range(trials_a)]
     res = _run_jobs(jobs, progress, "Table 5.1 (apartment)")
     select = [ms for r in res for ms in r["select_ms"]]
@@ -213,10 +216,11 @@ def _run(options: BenchOptions, progress: Progress) -> BenchResult:
         for t in LOUNGE_TARGETS:
             for name, gkw, strat in (("GOP-informed", {}, "ids"), ("uninformed", {"w_lt": 0.0, "w_st": 0.0}, "ids")):
                 labels.append(("5.11 lounge", t, name))
-                fam_jobs += [(lounge, t, strat, "known-dynamic", seed0 + k, kb_lt, gkw, True) for k in range(trials_b)]
+                fam_jobs += [(lounge, t, strat, "known-dynamic", seed0 + k, kb_lt, gkw, True, env)
+                         for k in range(trials_b)]
         for name, strat in (("GOP-informed", "ids"), ("direct", "direct")):
             labels.append(("5.6.3.4 lounge", "Coke", name))
-            fam_jobs += [(lounge, "Coke", strat, "known-dynamic", seed0 + 100 + k, kb_lt, {}, True)
+            fam_jobs += [(lounge, "Coke", strat, "known-dynamic", seed0 + 100 + k, kb_lt, {}, True, env)
                          for k in range(trials_b)]
         rng = np.random.default_rng(seed0)
         for case, recent in (("A", [("On", "coke", "counter")]), ("B", [("On", "box_table", "counter")])):
@@ -224,7 +228,7 @@ def _run(options: BenchOptions, progress: Progress) -> BenchResult:
             docs = [_case_doc(lounge, case, rng) for _ in range(trials_b)]
             for name, gkw in (("with ST", {}), ("without ST", {"w_st": 0.0})):
                 labels.append((f"5.12 case {case}", "Coke", name))
-                fam_jobs += [(docs[k], "Coke", "ids", "known-dynamic", seed0 + 200 + k, kb_st, gkw, True)
+                fam_jobs += [(docs[k], "Coke", "ids", "known-dynamic", seed0 + 200 + k, kb_st, gkw, True, env)
                              for k in range(trials_b)]
         fres = _run_jobs(fam_jobs, progress, "familiar building (lounge)")
     select += [ms for r in fres for ms in r["select_ms"]]
@@ -236,18 +240,20 @@ def _run(options: BenchOptions, progress: Progress) -> BenchResult:
     progress("belief update rate", 0, 1)
     rate = belief_rate(100 if options.quick else 300)
     rows.append({"experiment": "speed", "target": "-", "method": "belief update (5 objects x 100 particles)",
-                 "value": round(rate, 1), "unit": "updates/s (CPU time)", "target_value": ">= 500"})
+                 "value": round(rate, 1), "unit": "updates/s (CPU time)", "target_value": ">= 2000"})
     rows.append({"experiment": "speed", "target": "-", "method": "view selection",
                  "value": round(float(np.mean(select)), 1), "unit": "ms CPU (mean)",
-                 "p95": round(float(np.percentile(select, 95)), 1), "target_value": "<= 50"})
+                 "p95": round(float(np.percentile(select, 95)), 1), "target_value": "<= 20"})
     plots = _plots(options.out_dir, table51, fam_rows)
-    notes = _notes(table51, fam_rows, rate, select)
+    notes = _notes(table51, fam_rows, rate, select, env)
     return BenchResult("Object search (seed 5.6)", rows, plots, notes)
 
 
-def _notes(table51: dict, fam_rows: list[dict], rate: float, select: list[float]) -> list[str]:
-    notes = ["searches run in the geometric environment: the detector's noise model over scene geometry, "
-             "1 m/s and 1.7 rad/s over grid shortest paths, 0.5 s per frame (srp_kb/tasks/search_env.py)",
+def _notes(table51: dict, fam_rows: list[dict], rate: float, select: list[float], env: str = "sim") -> list[str]:
+    where = ("the pybullet Fetch (navigate_to, look_at, rendered camera, simulated detector)" if env == "sim" else
+             "the geometric environment: the detector's noise model over scene geometry, 1 m/s and 1.7 rad/s "
+             "over the navigator's grid shortest paths (a goal off it fails), 0.5 s per frame")
+    notes = [f"searches run in {where} (--env {env}; srp_kb/tasks/search_env.py)",
              "lounge memories: 20 generated past visits (srp_kb/tasks/memories.py), not srp map"]
     for t in APARTMENT_TARGETS:
         ihs, uds = table51[(t, "IHS unknown")], table51[(t, "UDS")]
@@ -259,8 +265,8 @@ def _notes(table51: dict, fam_rows: list[dict], rate: float, select: list[float]
         g, u = by[("5.11 lounge", t, "GOP-informed")], by[("5.11 lounge", t, "uninformed")]
         notes.append(f"{t}: GOP-informed {g['time_all_s']} s vs uninformed {u['time_all_s']} s "
                      f"-> {'faster' if g['time_all_s'] < u['time_all_s'] else 'NOT faster'}")
-    notes.append(f"belief update {rate:.0f}/s (target >= 500); view selection mean {np.mean(select):.0f} ms, "
-                 f"p95 {np.percentile(select, 95):.0f} ms (target <= 50); both in CPU time (time.process_time, "
+    notes.append(f"belief update {rate:.0f}/s (target >= 2000); view selection mean {np.mean(select):.0f} ms, "
+                 f"p95 {np.percentile(select, 95):.0f} ms (target <= 20); both in CPU time (time.process_time, "
                  "one torch thread): the machine is shared, wall time would also count the others' load")
     return notes
 
