@@ -338,7 +338,7 @@ class SlimFilter(SlimSampling):
         self._ctx_reps, self._ctx_on = reps, on
         logw += self._log_measurement(obs, parts, pairs, match, frame)
         if frame is not None:
-            self._release(pairs)
+            self._release(pairs, on)
         if fresh_log is not None:
             logw += fresh_log
         if frame is not None:
@@ -349,18 +349,6 @@ class SlimFilter(SlimSampling):
         w = logw.clamp_min_(-80.0).exp_()  # below e^-80 a weight is nil (and exp would go denormal)
         self.particles = parts
         self.weights = w / w.sum(dim=1, keepdim=True)
-
-    def _release(self, pairs: Sequence[tuple[int, int]]) -> None:
-        """Negative evidence against anchors (Bayes on the anchor being real): an anchored, not
-        pinned object none of whose detections came in a view covering at least half of its
-        belief loses ``share * log(P_FN / P_TN)``; at or below zero it is released."""
-        share = self._in_view
-        got = torch.zeros_like(self.anchored)
-        if pairs:
-            got[torch.tensor([i for i, _ in pairs])] = True
-        miss = self.anchored & ~got & ~self.pinned & (share >= 0.5)
-        self.evidence = torch.where(miss, self.evidence + share * (self._log["p_fn"] - self._log["p_tn"]), self.evidence)
-        self.anchored &= ~(miss & (self.evidence <= 0))
 
     def _fresh_log(self, fresh: torch.Tensor, slot: torch.Tensor, on: torch.Tensor) -> torch.Tensor | None:
         """log weights ``[N, M]`` of the fresh particles ``[N, k, 2]`` placed at ``slot`` ``[k]`` (0 elsewhere).

@@ -1,4 +1,5 @@
-"""Sampling helpers of SLiM (seed 5.4.1): room priors, landmark priors, related objects, detections.
+"""Sampling helpers of SLiM (seed 5.4.1): room priors, landmark priors, related objects, detections;
+and the release of anchors that later views refute (eq. 5.2 negative evidence).
 
 A mixin of :class:`models.slim.SlimFilter`: the methods read the filter's tensors (``particles``
 ``[N, M, 2]``, ``weights`` ``[N, M]``, the precomputed tables of ``__init__``) and its generator.
@@ -7,6 +8,7 @@ A mixin of :class:`models.slim.SlimFilter`: the methods read the filter's tensor
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import torch
 
@@ -80,3 +82,18 @@ class SlimSampling:
         cam = torch.tensor(obs.cam_xy, dtype=torch.float32)
         return cam + rng.unsqueeze(1) * torch.stack([torch.cos(bearing), torch.sin(bearing)], dim=1)
 
+    def _release(self, pairs: Sequence[tuple[int, int]], on: torch.Tensor | None = None) -> None:
+        """Negative evidence against anchors (Bayes on the anchor being real): an anchored, not
+        pinned object none of whose detections came in a view covering at least half of its
+        belief loses ``share * log(P_FN / P_TN)``; at or below zero it is released. One whose
+        belief the negative evidence has already spread (not localised, ``on`` ``[N]``) is
+        released at the first view that does not confirm it."""
+        share = self._in_view
+        got = torch.zeros_like(self.anchored)
+        if pairs:
+            got[torch.tensor([i for i, _ in pairs])] = True
+        miss = self.anchored & ~got & ~self.pinned & (share >= 0.5)
+        self.evidence = torch.where(miss, self.evidence + share * (self._log["p_fn"] - self._log["p_tn"]), self.evidence)
+        spread = self.anchored & ~got & ~self.pinned & (~on if on is not None else torch.zeros_like(got))
+        self.anchored &= ~((miss & (self.evidence <= 0)) | spread)
+        self.evidence = torch.where(spread, torch.zeros_like(self.evidence), self.evidence)

@@ -97,3 +97,16 @@ def test_two_detections_of_two_objects_in_one_frame() -> None:
     for _ in range(2):
         f.step(obs)
     assert torch.allclose(f.weights.sum(1), torch.ones(2), atol=1e-5)
+
+
+def test_a_false_positive_anchor_is_released_by_views_that_do_not_confirm_it() -> None:
+    f = _filter(context=False, seed=4)
+    cam, yaw = (6.0, 2.5), 0.0
+    hit = SlimObservation(cam, yaw, math.radians(60), (SeenDetection("Cup", -0.05, 0.05, 1.5),))
+    f.step(hit)
+    assert bool(f.anchored[0]) and float(f.evidence[0]) > 0
+    # later views covering the anchored belief (a wide field of view: it cannot slip out) see nothing
+    empty = SlimObservation(cam, yaw, math.radians(170), ())
+    for _ in range(8):
+        f.step(empty)
+    assert not bool(f.anchored[0]) and float(f.evidence[0]) <= 0
