@@ -240,7 +240,7 @@ class SearchMap:
     def _grid_graph(self) -> object:
         if self.nav is not None:
             if self._nav_graph is None:
-                self._nav_graph = _graph_of(self.nav.free, self.nav.resolution)
+                self._nav_graph = _graph_of(self.nav.free, self.nav.resolution, no_corner_cutting=True)
             return self._nav_graph
         if self._graph is None:
             self._graph = _graph_of(~self.occupied.numpy(), self.resolution)
@@ -327,8 +327,9 @@ class SearchMap:
         return centres + jitter
 
 
-def _graph_of(free: np.ndarray, resolution: float) -> object:
-    """The 8-connected graph of the free cells of a grid (CSR, edge = step length)."""
+def _graph_of(free: np.ndarray, resolution: float, no_corner_cutting: bool = False) -> object:
+    """The 8-connected graph of the free cells of a grid (CSR, edge = step length); with
+    ``no_corner_cutting`` a diagonal edge only where both side cells are free (the navigator's A*)."""
     h, w = free.shape
     idx = np.arange(h * w).reshape(h, w)
     rows, cols, vals = [], [], []
@@ -336,6 +337,11 @@ def _graph_of(free: np.ndarray, resolution: float) -> object:
         a = free[max(0, -dr) : h - max(0, dr), max(0, -dc) : w - max(0, dc)]
         b = free[max(0, dr) : h + min(0, dr) or None, max(0, dc) : w + min(0, dc) or None]
         both = a & b
+        if dr and dc and no_corner_cutting:  # a diagonal step needs both side cells free (as A*)
+            r0, c0 = max(0, -dr), max(0, -dc)
+            rows_a = np.arange(r0, h - max(0, dr))[:, None]
+            cols_a = np.arange(c0, w - max(0, dc))[None, :]
+            both &= free[rows_a + dr, cols_a] & free[rows_a, cols_a + dc]
         ia = idx[max(0, -dr) : h - max(0, dr), max(0, -dc) : w - max(0, dc)][both]
         ib = idx[max(0, dr) : h + min(0, dr) or None, max(0, dc) : w + min(0, dc) or None][both]
         cost = resolution * math.hypot(dr, dc)

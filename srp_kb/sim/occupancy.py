@@ -73,7 +73,9 @@ class OccupancyGrid:
         # point is within half a cell diagonal h of its cell centre, an obstacle point within h
         # of an occupied cell centre, so the true gap is at least clearance - 2 h
         self.free_mask: np.ndarray = clearance > self.robot_radius + _SQRT2 * self.resolution
-        self._labels, _ = ndimage.label(self.free_mask, structure=np.ones((3, 3), dtype=int))
+        # 4-connected regions: A* takes no diagonal past a blocked corner, so what it reaches is
+        # exactly the 4-connected region of the start
+        self._labels, _ = ndimage.label(self.free_mask)
 
     # -- construction ------------------------------------------------------------------
     @classmethod
@@ -126,7 +128,7 @@ class OccupancyGrid:
 
     @property
     def labels(self) -> np.ndarray:
-        """Connected free regions ``[H, W]`` int (0: not free; 8-connected)."""
+        """Connected free regions ``[H, W]`` int (0: not free; 4-connected = what A* reaches)."""
         return self._labels
 
     # -- queries ---------------------------------------------------------------------------
