@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from datetime import datetime
 from typing import Any
@@ -262,6 +262,8 @@ def find_in(
         failures = 0
         report = env.observe((float(aim[0]), float(aim[1]), LOOK_HEIGHT))
         trace.append((float(xy[0]), float(xy[1]), yaw))
+        if env.t - t0 > budget_s:
+            break  # the view ended past the budget: what it shows comes too late
         hit = [d for d in report.detections if d.label == setup.target_cls and d.truth in setup.target_ids]
         if hit:
             found, object_id, stop = True, hit[0].truth, "found"
@@ -395,6 +397,3 @@ def where(
         return []
     cands.sort(key=lambda c: -c[2])
     return [(r, j, round(p / total, 3)) for r, j, p in cands[:top]]
-
-
-Progress = Callable[[str, int, int], None]
