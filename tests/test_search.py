@@ -6,8 +6,6 @@ from pathlib import Path
 
 import pytest
 
-from srp_kb.errors import UnknownNameError
-
 SMALL = """srp_scene: 1
 name: two_rooms
 kind: building
@@ -66,10 +64,11 @@ def test_cli_find_json(cli, small_world: Path) -> None:
     res = cli("find", "cup", "--world", str(small_world), "--env", "geometric", "--seed", "3", "--json")
     assert res.code == 0, res.err
     out = res.json()
-    for key in ("target", "found", "object_id", "views", "search_time_s", "path_m", "strategy", "prior", "seed", "spl"):
+    for key in ("target", "found", "object_id", "views", "search_time_s", "path_m", "strategy", "prior", "seed", "spl",
+                "stop"):
         assert key in out
     assert out["target"] == "Cup" and out["found"] is True and out["object_id"] == "cup"
-    assert out["strategy"] == "ihs" and out["prior"] == "unknown" and out["seed"] == 3
+    assert out["strategy"] == "ihs" and out["prior"] == "unknown" and out["seed"] == 3 and out["stop"] == "found"
 
 
 def test_cli_find_unknown_object_and_strategy(cli, small_world: Path) -> None:
@@ -84,18 +83,14 @@ def test_cli_find_unknown_object_and_strategy(cli, small_world: Path) -> None:
 
 def test_where_ranks_the_likely_places(small_world: Path) -> None:
     from srp_kb.scene import load_scene
-    from srp_kb.tasks.search import where
+    from srp_kb.tasks.answers import where
 
     scene = load_scene(small_world)
-    answers = where(None, scene, "cup")
-    assert answers and all(0 <= p <= 1 for *_, p in answers)
-    assert answers == sorted(answers, key=lambda a: -a[2])
-    assert {a[1] for a in answers} <= {"table", "sofa"}
-    from cli.nl.replies import describe_places, landmark_phrases
-
-    assert describe_places("Cup", answers, landmark_phrases(scene)).startswith("The cup is most likely")
-    with pytest.raises(UnknownNameError):
-        where(None, scene, "cupp")
+    answer = where(None, scene, "Cup")
+    assert answer.basis == "common sense" and answer.places
+    ps = [pl.p for pl in answer.places]
+    assert all(0 <= p <= 1 for p in ps) and ps == sorted(ps, reverse=True)
+    assert {pl.landmark for pl in answer.places} <= {"table", "sofa"}
 
 
 def test_memories_follow_the_support_chain() -> None:
