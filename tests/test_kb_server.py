@@ -11,11 +11,13 @@ import pytest
 
 from srp_kb.errors import KBError
 from srp_kb.kb import KnowledgeBase, RelationObservation
+from tests.fixtures_kb import Server
 
 WRITER = """
 import sys
 from datetime import datetime, timedelta, timezone
 from srp_kb.kb import KnowledgeBase, RelationObservation
+from tests.fixtures_kb import Server
 url, who, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
 kb = KnowledgeBase.remote(url)
 t0 = datetime(2026, 1, 1, tzinfo=timezone.utc)
@@ -32,12 +34,11 @@ sys.stdin.readline()
 """
 
 
-def test_two_processes_write_to_one_server(oxigraph_server: str) -> None:
-    kb = KnowledgeBase.remote(oxigraph_server)
-    kb.clear()
+def test_two_processes_write_to_one_server(sparql_server: Server) -> None:
+    kb = KnowledgeBase.remote(sparql_server.url)
     n = 60
     procs = [
-        subprocess.Popen([sys.executable, "-c", WRITER, oxigraph_server, who, str(n)])
+        subprocess.Popen([sys.executable, "-c", WRITER, sparql_server.url, who, str(n)])
         for who in ("robot_a", "robot_b")
     ]
     for p in procs:
@@ -47,10 +48,9 @@ def test_two_processes_write_to_one_server(oxigraph_server: str) -> None:
     assert kb.show()["observations"] == 2 * n
 
 
-def test_server_update_request_is_atomic(oxigraph_server: str) -> None:
+def test_server_update_request_is_atomic(sparql_server: Server) -> None:
     """A failing operation in one update request leaves the earlier ones unapplied."""
-    kb = KnowledgeBase.remote(oxigraph_server)
-    kb.clear()
+    kb = KnowledgeBase.remote(sparql_server.url)
     with pytest.raises(KBError):
         kb.backend.write(["LOAD <http://127.0.0.1:9/missing.ttl>"], ["<urn:a> <urn:b> <urn:c> ."])
     assert kb.show()["triples"] == 0

@@ -11,8 +11,11 @@ layout). An unreachable server raises :class:`KBError` naming the URL.
 
 from __future__ import annotations
 
+import html
+import http.client
 import json
 import re
+import ssl
 import urllib.error
 import urllib.request
 from pathlib import Path
@@ -21,6 +24,7 @@ from urllib.parse import urlsplit, urlunsplit
 from rdflib import BNode, Graph, Literal, URIRef
 
 from srp_kb.errors import KBError
+from srp_kb.kb.auth import Credentials, credentials_for, redact, redact_url, split_url, ssl_context
 from srp_kb.kb.queries import QueryResult, Term
 from srp_kb.kb.terms import PREFIXES, sparql_prefixes
 
@@ -53,84 +57,175 @@ def _shift_lines(msg: str, body: str) -> str:
     return re.sub(r"at (\d+):", lambda m: f"at {max(int(m.group(1)) - n, 1)}:", msg, count=1)
 
 
+def _detail(exc: urllib.error.HTTPError) -> str:
+    """The first line of an error answer; the <title> of an HTML page."""
+    try:
+        text = exc.read().decode("utf-8", "replace")
+    except (OSError, http.client.HTTPException):
+        text = ""
+    title = re.search(r"<title[^>]*>(.*?)</title>", text, re.I | re.S)
+    if title:
+        text = html.unescape(title.group(1))
+    elif "<" in text and ">" in text:
+        text = html.unescape(re.sub(r"<[^>]+>", " ", text))
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
+    return redact(lines[0][:300] if lines else str(exc.reason))
+
+
+def _http_error(exc: urllib.error.HTTPError, shown: str, body: str, creds: Credentials) -> Exception:
+    msg = _detail(exc)
+    if exc.code == 400:
+        return SyntaxError(_shift_lines(msg, body))
+    if exc.code == 401:
+        challenge = exc.headers.get("WWW-Authenticate", "") if exc.headers else ""
+        if creds.source == "token":
+            why = "expired or invalid" if "invalid_token" in challenge or "expired" in challenge.lower() else "refused"
+            return KBError(f"the SPARQL server at {shown} answered 401 Unauthorized: the bearer token in "
+                           f"SRP_SPARQL_TOKEN was {why}")
+        if creds.source == "none":
+            return KBError(f"the SPARQL server at {shown} answered 401 Unauthorized: it needs credentials and "
+                           "none were given (set SRP_SPARQL_USER and SRP_SPARQL_PASSWORD, SRP_SPARQL_TOKEN or ~/.netrc)")
+        return KBError(f"the SPARQL server at {shown} answered 401 Unauthorized: it refused "
+                       f"{creds.describe()} (wrong user name or password?)")
+    if exc.code == 403:
+        return KBError(f"the SPARQL server at {shown} answered 403 Forbidden: {creds.describe()} may not do this")
+    return KBError(f"the SPARQL server at {shown} answered {exc.code}: {msg}")
+
+
 class RemoteBackend:
-    """A SPARQL 1.1 server (see the module docstring)."""
+    """A SPARQL 1.1 server (see the module docstring; credentials: :mod:`srp_kb.kb.auth`)."""
 
     kind = "server"
     read_only = False
 
     def __init__(self, query_url: str, update_url: str | None = None) -> None:
-        parts = urlsplit(query_url)
-        if parts.scheme not in ("http", "https") or not parts.netloc:
-            raise KBError(f"bad SPARQL endpoint URL '{query_url}'; expected e.g. http://127.0.0.1:7878/query")
-        self.query_url = query_url
-        self.update_url = update_url or default_update_url(query_url)
+        for url in (query_url, update_url or query_url):
+            parts = urlsplit(url)
+            if parts.scheme not in ("http", "https") or not parts.hostname:
+                raise KBError(
+                    f"bad SPARQL endpoint URL '{redact_url(url)}'; expected e.g. http://127.0.0.1:7878/query"
+                )
+        self.query_url, self.creds = credentials_for(query_url)
+        if update_url is None:
+            self.update_url, self.update_creds = default_update_url(self.query_url), self.creds
+        else:
+            clean, user, _ = split_url(update_url)
+            self.update_url, self.update_creds = (
+                credentials_for(update_url) if user is not None else (clean, self.creds)
+            )
+        https = self.query_url.startswith("https:") or self.update_url.startswith("https:")
+        handlers: list[urllib.request.BaseHandler] = []
+        if https:
+            handlers.append(urllib.request.HTTPSHandler(context=ssl_context()))
+        self._opener = urllib.request.build_opener(*handlers)
 
     @property
     def location(self) -> str:
-        return self.query_url
+        return redact_url(self.query_url)
 
     def close(self) -> None:
         return None
 
     def _post(self, url: str, body: str, content_type: str, accept: str | None = None) -> tuple[str, bytes]:
+        shown = redact_url(url)
+        creds = self.update_creds if url == self.update_url else self.creds
         headers = {"Content-Type": f"{content_type}; charset=utf-8"}
         if accept:
             headers["Accept"] = accept
+        if creds.header:
+            headers["Authorization"] = creds.header
         req = urllib.request.Request(url, data=body.encode("utf-8"), headers=headers, method="POST")
         try:
-            with urllib.request.urlopen(req, timeout=TIMEOUT_S) as resp:
+            with self._opener.open(req, timeout=TIMEOUT_S) as resp:
                 return resp.headers.get("Content-Type", ""), resp.read()
         except urllib.error.HTTPError as exc:
-            detail = exc.read().decode("utf-8", "replace").strip().splitlines()
-            msg = detail[0] if detail else exc.reason
-            if exc.code == 400:
-                raise SyntaxError(_shift_lines(msg, body)) from exc
-            raise KBError(f"the SPARQL server at {url} answered {exc.code}: {msg}") from exc
+            raise _http_error(exc, shown, body, creds) from None
+        except http.client.HTTPException as exc:  # IncompleteRead, BadStatusLine, RemoteDisconnected
+            raise KBError(
+                f"the SPARQL server at {shown} closed the connection in the middle of its answer "
+                f"({type(exc).__name__}); nothing was read"
+            ) from None
+        except ssl.SSLCertVerificationError as exc:
+            raise KBError(
+                f"the TLS certificate of {shown} is not trusted: {redact(exc.verify_message or str(exc))} "
+                "(name a CA bundle in SRP_SPARQL_CA)"
+            ) from None
         except (urllib.error.URLError, OSError) as exc:
             reason = getattr(exc, "reason", exc)
-            raise KBError(f"cannot reach the SPARQL server at {url}: {reason}") from exc
+            if isinstance(reason, (http.client.HTTPException, ConnectionResetError)):
+                raise KBError(
+                    f"the SPARQL server at {shown} closed the connection in the middle of its answer "
+                    f"({type(reason).__name__}); nothing was read"
+                ) from None
+            raise KBError(f"cannot reach the SPARQL server at {shown}: {redact(str(reason))}") from None
 
     # -- reads ------------------------------------------------------------------------
     def _query(self, sparql: str) -> tuple[str, bytes]:
+        """POST a query; the server's 400 is a SyntaxError (``KnowledgeBase.query`` reports it)."""
         return self._post(
             self.query_url, sparql_prefixes() + sparql, "application/sparql-query",
             "application/sparql-results+json, application/n-triples;q=0.9",
         )
 
-    def _json(self, body: bytes) -> dict:
+    def _json(self, ctype: str, body: bytes) -> dict:
+        """SPARQL JSON results, or :class:`KBError` for anything else (an HTML page, a cut answer)."""
+        shown = self.location
+        if "html" in ctype.lower():
+            raise KBError(
+                f"the SPARQL server at {shown} answered with an HTML page, not SPARQL results "
+                "(is this the query URL of a SPARQL endpoint, e.g. http://host:3030/ds/query?)"
+            )
         try:
             data = json.loads(body)
             if not isinstance(data, dict):
                 raise ValueError("not a JSON object")
+            if "boolean" not in data:
+                data["head"]["vars"], data["results"]["bindings"]  # noqa: B018 - shape check
             return data
-        except ValueError as exc:
-            raise KBError(f"the SPARQL server at {self.query_url} sent an unreadable answer: {exc}") from exc
+        except (ValueError, KeyError, TypeError) as exc:
+            raise KBError(
+                f"the SPARQL server at {shown} sent an unreadable answer ({ctype or 'no content type'}): "
+                f"{redact(str(exc))[:200]}"
+            ) from None
+
+    def _internal(self, sparql: str) -> dict:
+        """The JSON answer of one of srp's own queries (a 400 here is the server's refusal)."""
+        try:
+            return self._json(*self._query(sparql))
+        except SyntaxError as exc:
+            raise KBError(f"the SPARQL server at {self.location} refused a query of srp: {exc}") from None
 
     def select(self, sparql: str) -> list[dict[str, Term]]:
-        _, body = self._query(sparql)
-        data = self._json(body)
-        return [{k: _from_json(v) for k, v in b.items()} for b in data["results"]["bindings"]]
+        data = self._internal(sparql)
+        try:
+            return [{k: _from_json(v) for k, v in b.items()} for b in data["results"]["bindings"]]
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise KBError(f"the SPARQL server at {self.location} sent malformed bindings: {exc}") from None
 
     def select_raw(self, sparql: str) -> list[list[str | None]]:
-        _, body = self._query(sparql)
-        data = self._json(body)
-        names = data["head"]["vars"]
-        return [[b[n]["value"] if n in b else None for n in names] for b in data["results"]["bindings"]]
+        data = self._internal(sparql)
+        try:
+            names = data["head"]["vars"]
+            return [[b[n]["value"] if n in b else None for n in names] for b in data["results"]["bindings"]]
+        except (KeyError, TypeError) as exc:
+            raise KBError(f"the SPARQL server at {self.location} sent malformed bindings: {exc}") from None
 
     def query(self, sparql: str) -> QueryResult:
         ctype, body = self._query(sparql)
-        if "json" in ctype:
-            data = self._json(body)
+        if "json" in ctype or "html" in ctype:
+            data = self._json(ctype, body)
             if "boolean" in data:
                 return QueryResult(kind="ask", boolean=bool(data["boolean"]))
-            rows = [{k: _from_json(v) for k, v in b.items()} for b in data["results"]["bindings"]]
+            try:
+                rows = [{k: _from_json(v) for k, v in b.items()} for b in data["results"]["bindings"]]
+            except (KeyError, TypeError, AttributeError) as exc:
+                raise KBError(f"the SPARQL server at {self.location} sent malformed bindings: {exc}") from None
             return QueryResult(kind="select", vars=list(data["head"]["vars"]), rows=rows)
         g = Graph()
         try:
             g.parse(data=body.decode("utf-8", "replace"), format="nt")
         except Exception as exc:  # noqa: BLE001 - any parser failure is the server's answer
-            raise KBError(f"the SPARQL server at {self.query_url} sent unreadable triples: {exc}") from exc
+            raise KBError(f"the SPARQL server at {self.location} sent unreadable triples: {redact(str(exc))[:200]}") from None
         return QueryResult(kind="construct", triples=[(s, p, o) for s, p, o in g])  # type: ignore[misc]
 
     def count_triples(self) -> int:
@@ -150,7 +245,7 @@ class RemoteBackend:
         try:
             self._post(self.update_url, sparql_prefixes() + sparql, "application/sparql-update")
         except SyntaxError as exc:
-            raise KBError(f"the SPARQL server at {self.update_url} refused the update: {exc}") from exc
+            raise KBError(f"the SPARQL server at {redact_url(self.update_url)} refused the update: {exc}") from None
 
     def clear(self) -> None:
         self.update("DROP ALL")
@@ -164,7 +259,10 @@ class RemoteBackend:
             "application/n-triples",
         )
         mem = ox.Store()
-        mem.load(body, format=ox.RdfFormat.N_TRIPLES, to_graph=ox.DefaultGraph())
+        try:
+            mem.load(body, format=ox.RdfFormat.N_TRIPLES, to_graph=ox.DefaultGraph())
+        except (SyntaxError, ValueError) as exc:
+            raise KBError(f"the SPARQL server at {self.location} sent unreadable triples: {redact(str(exc))[:200]}") from None
         mem.dump(str(path), format=ox.RdfFormat.TURTLE, from_graph=ox.DefaultGraph(), prefixes=PREFIXES)
 
     def graph(self) -> Graph:
