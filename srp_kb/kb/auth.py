@@ -82,8 +82,8 @@ def split_url(url: str) -> tuple[str, str | None, str | None]:
     return clean, unquote(user), unquote(password)
 
 
-def _from_netrc(host: str) -> tuple[str, str] | None:
-    path = Path(os.environ.get("NETRC") or Path.home() / ".netrc")
+def _from_netrc(host: str, env: dict[str, str]) -> tuple[str, str] | None:
+    path = Path(env.get("NETRC") or Path.home() / ".netrc")
     if not path.is_file():
         return None
     try:
@@ -108,7 +108,7 @@ def credentials_for(url: str, env: dict[str, str] | None = None) -> tuple[str, C
     if env.get("SRP_SPARQL_USER"):
         return clean, Credentials(_basic(env["SRP_SPARQL_USER"], env.get("SRP_SPARQL_PASSWORD", "")), "env")
     host = urlsplit(clean).hostname or ""
-    found = _from_netrc(host) if host else None
+    found = _from_netrc(host, env) if host else None
     if found is not None:
         return clean, Credentials(_basic(*found), "netrc")
     return clean, Credentials()

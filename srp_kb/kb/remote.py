@@ -145,13 +145,13 @@ class RemoteBackend:
                 f"the SPARQL server at {shown} closed the connection in the middle of its answer "
                 f"({type(exc).__name__}); nothing was read"
             ) from None
-        except ssl.SSLCertVerificationError as exc:
-            raise KBError(
-                f"the TLS certificate of {shown} is not trusted: {redact(exc.verify_message or str(exc))} "
-                "(name a CA bundle in SRP_SPARQL_CA)"
-            ) from None
         except (urllib.error.URLError, OSError) as exc:
             reason = getattr(exc, "reason", exc)
+            if isinstance(reason, ssl.SSLCertVerificationError):
+                raise KBError(
+                    f"the TLS certificate of {shown} is not trusted: "
+                    f"{redact(reason.verify_message or str(reason))} (name a CA bundle in SRP_SPARQL_CA)"
+                ) from None
             if isinstance(reason, (http.client.HTTPException, ConnectionResetError)):
                 raise KBError(
                     f"the SPARQL server at {shown} closed the connection in the middle of its answer "
