@@ -51,8 +51,9 @@ def test_show_and_tasks(kb: KnowledgeBase, cli) -> None:
     g = kb_cli_args(kb)
     res = cli(*g, "kb", "show", "--json")
     assert res.code == 0
-    assert {k: res.json()[k] for k in ("objects", "observations", "tasks", "visits")} == {
-        "objects": 1, "observations": 1, "tasks": 1, "visits": 1}
+    keys = ("objects", "world_objects", "task_objects", "observations", "tasks", "visits")
+    assert {k: res.json()[k] for k in keys} == {  # the world cup and the task's goal-scene cup
+        "objects": 2, "world_objects": 1, "task_objects": 1, "observations": 1, "tasks": 1, "visits": 1}
     res = cli(*g, "kb", "show", "cup", "--json")
     assert res.json()["properties"]["srp:objectId"] == ["cup"]
     res = cli(*g, "kb", "show", "cupp")
@@ -97,3 +98,28 @@ def test_unreachable_endpoint_cli(cli) -> None:
     res = cli("--endpoint", "http://127.0.0.1:9/query", "kb", "show")
     assert res.code == 2
     assert res.err.startswith("error: cannot reach the SPARQL server") and "Traceback" not in res.err
+
+
+BNODES_TTL = """@prefix ex: <http://example.org/> .
+ex:robot ex:calibration [ ex:offset "0.1" ; ex:axis [ ex:name "x" ] ] ;
+         ex:calibration [ ex:offset "0.2" ; ex:axis [ ex:name "y" ] ] .
+( 1 2 3 ) ex:listOf ex:robot .
+"""
+
+
+def test_import_twice_is_idempotent(kb: KnowledgeBase, cli, tmp_path: Path) -> None:
+    _fill(kb)
+    g = kb_cli_args(kb)
+    ttl = tmp_path / "bnodes.ttl"
+    ttl.write_text(BNODES_TTL)
+    assert cli(*g, "kb", "import", str(ttl)).code == 0
+    once = kb.show()
+    assert cli(*g, "kb", "import", str(ttl)).code == 0
+    assert kb.show() == once
+    ttl.write_text(BNODES_TTL.replace("[ ex:name", "[ ex:name").replace("( 1 2 3 )", "( 1 2 3 )"))
+    exported = tmp_path / "all.ttl"
+    assert cli(*g, "kb", "export", str(exported)).code == 0
+    assert cli(*g, "kb", "import", str(exported)).code == 0  # a round trip of our own export adds nothing
+    assert kb.show() == once
+    res = cli(*g, "kb", "query", "SELECT (COUNT(*) AS ?n) WHERE { ?c <http://example.org/offset> ?o }", "--json")
+    assert res.json()["rows"] == [{"n": "2"}]

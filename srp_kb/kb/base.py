@@ -234,9 +234,9 @@ class KnowledgeBase:
             raise KBError(f"the query failed on {self.location}: {exc}") from exc
 
     def counts(self) -> dict[str, int]:
-        """Numbers of objects, observations, tasks, visits and triples."""
+        """Numbers of object instances (all; world and task-goal ones), observations, tasks, visits, triples."""
         rows = self.backend.select_raw(Q.COUNTS_QUERY)
-        names = ("objects", "observations", "tasks", "visits")
+        names = ("objects", "world_objects", "task_objects", "observations", "tasks", "visits")
         out = {k: int(v or 0) for k, v in zip(names, rows[0] if rows else [], strict=False)}
         for k in names:
             out.setdefault(k, 0)
@@ -275,7 +275,9 @@ class KnowledgeBase:
         """Add the triples of an RDF file (Turtle by default) in one transaction.
 
         The file is parsed completely before anything is written: a bad file raises
-        :class:`InputError` with the parser's message and leaves the KB unchanged.
+        :class:`InputError` with the parser's message and leaves the KB unchanged. Blank
+        nodes are skolemised from their content (:mod:`srp_kb.kb.skolem`), so importing
+        the same file again changes nothing.
         """
         path = Path(path)
         if not path.is_file():
@@ -287,6 +289,9 @@ class KnowledgeBase:
             raise InputError(f"{path}: not valid {fmt.name}: {exc.msg if hasattr(exc, 'msg') else exc}") from exc
         except (OSError, ValueError) as exc:
             raise InputError(f"cannot read {path}: {exc}") from exc
+        from srp_kb.kb.skolem import skolemize
+
+        triples = skolemize([ox.Triple(q.subject, q.predicate, q.object) for q in triples])
         lines = [f"{_ox_nt(t.subject)} {_ox_nt(t.predicate)} {_ox_nt(t.object)} ." for t in triples]
         self._submit(None, lines)
         return len(lines)

@@ -164,12 +164,17 @@ def delete_task(name: str) -> list[str]:
 
 TASKS_QUERY = "SELECT ?name WHERE { ?t a srp:Task ; skos:prefLabel ?name } ORDER BY ?name"
 
+#: every srp:ObjectInstance (world objects under kb:object/, task-goal objects under
+#: kb:task/<name>/object/, and any imported elsewhere), observations, tasks, visits
 COUNTS_QUERY = """
 SELECT
-  (SUM(IF(?k = 1, 1, 0)) AS ?objects) (SUM(IF(?k = 2, 1, 0)) AS ?observations)
+  (SUM(IF(?k = 1 || ?k = 5 || ?k = 6, 1, 0)) AS ?objects) (SUM(IF(?k = 1, 1, 0)) AS ?world_objects)
+  (SUM(IF(?k = 5, 1, 0)) AS ?task_objects) (SUM(IF(?k = 2, 1, 0)) AS ?observations)
   (SUM(IF(?k = 3, 1, 0)) AS ?tasks) (SUM(IF(?k = 4, 1, 0)) AS ?visits)
 WHERE {
-  { ?x a srp:ObjectInstance . FILTER(STRSTARTS(STR(?x), "https://srp.dev/kb/object/")) BIND(1 AS ?k) }
+  { ?x a srp:ObjectInstance .
+    BIND(IF(STRSTARTS(STR(?x), "https://srp.dev/kb/object/"), 1,
+         IF(STRSTARTS(STR(?x), "https://srp.dev/kb/task/"), 5, 6)) AS ?k) }
   UNION { ?x a srp:RelationObservation . BIND(2 AS ?k) }
   UNION { ?x a srp:Task . BIND(3 AS ?k) }
   UNION { ?x a srp:Visit . BIND(4 AS ?k) }

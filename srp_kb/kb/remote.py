@@ -251,19 +251,21 @@ class RemoteBackend:
         self.update("DROP ALL")
 
     def export_turtle(self, path: Path) -> None:
-        """CONSTRUCT everything as N-Triples, write Turtle with pyoxigraph (exact lexical forms)."""
+        """CONSTRUCT everything as N-Triples and write it as Turtle with pyoxigraph's streaming
+        parser and serializer: the server's lexical forms are kept exactly (an Oxigraph store
+        in between would canonicalise ``"1.0"^^xsd:double`` to ``"1"``, and importing that
+        back into Fuseki would add a second literal)."""
         import pyoxigraph as ox
 
         _, body = self._post(
             self.query_url, "CONSTRUCT { ?s ?p ?o } WHERE { ?s ?p ?o }", "application/sparql-query",
             "application/n-triples",
         )
-        mem = ox.Store()
         try:
-            mem.load(body, format=ox.RdfFormat.N_TRIPLES, to_graph=ox.DefaultGraph())
+            triples = list(ox.parse(body, format=ox.RdfFormat.N_TRIPLES))
         except (SyntaxError, ValueError) as exc:
             raise KBError(f"the SPARQL server at {self.location} sent unreadable triples: {redact(str(exc))[:200]}") from None
-        mem.dump(str(path), format=ox.RdfFormat.TURTLE, from_graph=ox.DefaultGraph(), prefixes=PREFIXES)
+        ox.serialize(triples, str(path), format=ox.RdfFormat.TURTLE, prefixes=PREFIXES)
 
     def graph(self) -> Graph:
         """A local rdflib Graph copy of the server's default graph."""
