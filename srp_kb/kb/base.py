@@ -155,29 +155,21 @@ class KnowledgeBase:
         return {_rel_name(rel): T.parse_time(t) for rel, t in rows if rel is not None and t}
 
     def pair_memory(self, pairs: Sequence[tuple[str, str]]) -> dict[tuple[str, str], R.PairMemory]:
-        """LT and ST of many ordered pairs in one query; every pair asked is in the result."""
+        """LT and ST of many ordered pairs in one query (one round trip); every pair asked is in the result."""
         pairs = list(dict.fromkeys((str(s), str(o)) for s, o in pairs))
         out = {p: R.PairMemory() for p in pairs}
-        if self.kind == "embedded":  # in-process: one indexed query per pair beats one UNION
-            for s, o in pairs:
-                mem = out[(s, o)]
-                for rel, n, last in self.backend.select_raw(Q.pair_query(s, o)):
-                    if rel is not None:
-                        mem.counts[_rel_name(rel)] = int(n or 0)
-                        if last:
-                            mem.last_seen[_rel_name(rel)] = T.parse_time(last)
+        if not pairs:
             return out
         by_iri = {T.pair_iri(s, o): (s, o) for s, o in pairs}
-        for start in range(0, len(pairs), 200):  # server: one request per 200 pairs
-            chunk = pairs[start:start + 200]
-            for pair, rel, n, last in self.backend.select_raw(Q.pair_memory_query(chunk)):
-                if rel is None or pair is None:
-                    continue
-                mem = out[by_iri[pair]]
-                name = _rel_name(rel)
-                mem.counts[name] = int(n or 0)
-                if last:
-                    mem.last_seen[name] = T.parse_time(last)
+        query = Q.pair_memory_query(pairs, lateral=self.kind == "embedded")
+        for pair, rel, n, last in self.backend.select_raw(query):
+            if rel is None or pair is None:
+                continue
+            mem = out[by_iri[pair]]
+            name = _rel_name(rel)
+            mem.counts[name] = int(n or 0)
+            if last:
+                mem.last_seen[name] = T.parse_time(last)
         return out
 
     # -- tasks ------------------------------------------------------------------------

@@ -9,8 +9,8 @@ that returns only that pair's observations and stay fast at 10^6 stored:
 - ST (short-term): ``MAX(sosa:phenomenonTime)`` grouped by ``srp:relation``, the time
   from which eq. 5.4's Delta t is taken.
 
-:func:`pair_memory_query` answers both for many pairs at once (a ``UNION`` of bound
-blocks: Oxigraph joins a ``VALUES`` block after scanning, which is ~10x slower here).
+:func:`pair_memory_query` answers both for many pairs at once: ``VALUES`` over the pairs
+and ``GROUP BY ?pair ?rel``, one round trip (embedded: with ``LATERAL``, see there).
 """
 
 from __future__ import annotations
@@ -111,13 +111,20 @@ def last_seen_query(subj: str, obj: str) -> str:
     return f"SELECT ?rel (MAX(?t) AS ?last) WHERE {{ {pattern} }} GROUP BY ?rel"
 
 
-def pair_memory_query(pairs: Sequence[tuple[str, str]]) -> str:
-    """LT and ST of many pairs in one query: rows (pair IRI, relation, count, latest)."""
-    blocks = " UNION ".join(
-        f"{{ BIND({_pair(s, o)} AS ?pair) {_PAIR_PATTERN.format(p=_pair(s, o))} }}" for s, o in pairs
-    )
+def pair_memory_query(pairs: Sequence[tuple[str, str]], *, lateral: bool = False) -> str:
+    """LT and ST of many pairs in one query: rows (pair IRI, relation, count, latest).
+
+    ``VALUES ?pair {...}`` over the pairs, the observation pattern, ``GROUP BY ?pair ?rel``:
+    plain SPARQL 1.1, one round trip. ``lateral=True`` wraps the pattern in ``LATERAL``
+    (SPARQL 1.2, Oxigraph): the engine then runs one bound index lookup per pair instead
+    of joining after a scan, 2.5x faster at 10^6 observations (docs/benchmarks.md).
+    """
+    values = " ".join(_pair(s, o) for s, o in pairs)
+    pattern = _PAIR_PATTERN.format(p="?pair")
+    body = f"LATERAL {{ {pattern} }}" if lateral else pattern
     return (
-        f"SELECT ?pair ?rel (COUNT(?x) AS ?n) (MAX(?t) AS ?last) WHERE {{ {blocks} }} GROUP BY ?pair ?rel"
+        f"SELECT ?pair ?rel (COUNT(?x) AS ?n) (MAX(?t) AS ?last) "
+        f"WHERE {{ VALUES ?pair {{ {values} }} {body} }} GROUP BY ?pair ?rel"
     )
 
 
