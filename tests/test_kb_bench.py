@@ -10,7 +10,7 @@ from srp_kb.bench.kb import KBBenchConfig, run, synthetic_observations
 
 def test_bench_kb_tiny(tmp_path: Path) -> None:
     cfg = KBBenchConfig(levels=(300, 900), quick_levels=(300, 900), batch=200, bulk_chunk=250, n_queries=5,
-                        n_objects=40, n_landmarks=5)
+                        n_objects=40, n_landmarks=5, fuseki=False)
     result = run(BenchOptions(quick=True, seed=3, out_dir=tmp_path), no_progress, cfg)
     assert [(r["backend"], r["stored"]) for r in result.rows] == [
         ("embedded", 300), ("embedded", 900), ("server", 300), ("server", 900)]
@@ -30,3 +30,19 @@ def test_synthetic_observations_seeded() -> None:
     assert all(o.subject != o.object for o in a)
     share = sum(int(o.object.split("_")[1]) < cfg.n_landmarks for o in a) / len(a)
     assert 0.35 < share < 0.75
+
+
+def test_bench_kb_concurrency_tiny(tmp_path: Path) -> None:
+    """Writers and readers at once on both servers: nothing lost, latencies measured."""
+    from srp_kb.bench.kb_load import LoadConfig
+    from srp_kb.bench.kb_load import run as run_load
+    from srp_kb.kb import fuseki
+
+    cfg = LoadConfig(writers=2, readers=2, quick_duration_s=1.5, quick_preload=400, visit_obs=5)
+    result = run_load(BenchOptions(quick=True, seed=2, out_dir=tmp_path, concurrency=True), no_progress, cfg)
+    names = [r["backend"] for r in result.rows]
+    assert names == (["oxigraph"] if fuseki.tools_missing() else ["oxigraph", "fuseki"])
+    for r in result.rows:
+        assert r["stored_before"] == 400 and r["errors"] == 0, r["first_error"]
+        assert r["written_obs"] > 0 and r["lost"] == 0 and r["read_back_obs"] == r["written_obs"]
+        assert r["lt_p50_ms"] > 0 and r["lt_p95_ms"] >= r["lt_p50_ms"] and r["lt_queries_per_s"] > 0

@@ -39,6 +39,8 @@ from srp_kb.bench.base import BenchOptions, BenchResult, Progress
 from srp_kb.kb import GOP_RELATIONS, KnowledgeBase, RelationObservation
 from srp_kb.kb.embedded import EmbeddedBackend
 from srp_kb.kb.records import observation_lines
+from srp_kb.kb import fuseki
+from srp_kb.kb.auth import credentials_for
 from srp_kb.kb.server import OxigraphServer, bulk_post_ntriples
 
 
@@ -55,6 +57,8 @@ class KBBenchConfig:
     bulk_chunk: int = 50_000   # observations per bulk-load request
     n_queries: int = 50
     target_ms: float = 50.0
+    #: also run against Apache Jena Fuseki (when java and mvn, or its cached jar, are here)
+    fuseki: bool = True
 
 
 def synthetic_observations(rng: np.random.Generator, n: int, cfg: KBBenchConfig) -> list[RelationObservation]:
@@ -128,6 +132,23 @@ def _bench_backend(
     return rows
 
 
+def _bench_fuseki(work: Path, levels: tuple[int, ...], cfg: KBBenchConfig, rng: np.random.Generator,
+                  progress: Progress) -> list[dict]:
+    """The same levels against Fuseki (in-memory dataset, basic auth; credentials in the URL)."""
+    server = fuseki.FusekiServer(work / "fuseki")
+    server.start()
+    try:
+        url = server.query_url.replace("://", f"://{server.user}:{server.password}@")
+        kb = KnowledgeBase.remote(url)
+        auth = credentials_for(url)[1].header or ""
+        return _bench_backend(
+            "fuseki", kb, lambda text: fuseki.bulk_post_ntriples(server.data_url, text, auth), levels, cfg, rng,
+            progress,
+        )
+    finally:
+        server.stop()
+
+
 def _plot(rows: list[dict], out: Path) -> Path | None:
     try:
         import matplotlib
@@ -157,6 +178,10 @@ def _plot(rows: list[dict], out: Path) -> Path | None:
 
 def run(options: BenchOptions, progress: Progress, config: KBBenchConfig | None = None) -> BenchResult:
     """Run the benchmark of the module docstring on both back ends."""
+    if options.concurrency:
+        from srp_kb.bench.kb_load import run as run_load
+
+        return run_load(options, progress)
     cfg = config or KBBenchConfig()
     levels = cfg.quick_levels if options.quick else cfg.levels
     rng = np.random.default_rng(options.seed)
@@ -179,6 +204,8 @@ def run(options: BenchOptions, progress: Progress, config: KBBenchConfig | None 
             )
         finally:
             server.stop()
+        if cfg.fuseki and fuseki.tools_missing() is None:
+            rows += _bench_fuseki(work, levels, cfg, rng, progress)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     top = max(levels)
@@ -190,11 +217,15 @@ def run(options: BenchOptions, progress: Progress, config: KBBenchConfig | None 
         "pyoxigraph bulk_load (embedded) / POST /store?default&no_transaction (server), N-Triples",
         f"data: {cfg.n_objects} objects ({cfg.n_landmarks} landmarks, object a landmark with p="
         f"{cfg.landmark_share}), 6 relations, {cfg.days} days, {cfg.n_visits} visits, seed {options.seed}",
-        f"queries: {cfg.n_queries} observed pairs per level; pair_memory: one batched call for 100 pairs",
+        f"queries: {cfg.n_queries} observed pairs per level; pair_memory: one query (one round trip) for 100 pairs",
         f"goal at {top:.0e} embedded: LT {emb['lt_median_ms']:.2f} ms, last seen {emb['st_median_ms']:.2f} ms "
         f"(< {cfg.target_ms:.0f} ms: {'met' if met else 'NOT met'})",
         f"machine: {os.cpu_count()} CPU cores, 1-min load average {load:.1f} at the end (shared)",
     ]
+    for r in (r for r in rows if r["stored"] == top):
+        goal = cfg.target_ms if r["backend"] == "embedded" else 2 * cfg.target_ms
+        notes.append(f"pair_memory(100 pairs) at {top:.0e} on {r['backend']}: {r['pair_memory_100_ms']:.1f} ms "
+                     f"(< {goal:.0f} ms: {'met' if r['pair_memory_100_ms'] < goal else 'NOT met'})")
     plot = _plot(rows, options.out_dir / "bench_kb.png")
     return BenchResult(
         title="Knowledge base: insert rate and GOP memory queries", rows=rows,

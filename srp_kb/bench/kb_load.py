@@ -1,0 +1,191 @@
+"""``srp bench kb --concurrency``: many robots on one SPARQL server at once.
+
+For each server (``oxigraph serve``, and Apache Jena Fuseki with basic auth where java and
+mvn are here) the store is first bulk-loaded with ``preload`` relation observations (10^5;
+``--quick`` 10^4), then ``writers`` writer threads and ``readers`` reader threads run for
+``duration_s`` seconds (60 s; ``--quick`` 10 s), each with its own
+:class:`~srp_kb.kb.KnowledgeBase` (its own HTTP connections):
+
+- a writer stores one visit after another, ``visit_obs`` observations each, one
+  transaction (one SPARQL update request) per visit, and counts what it wrote;
+- a reader asks the long-term frequency of a random observed pair
+  (``relation_counts``, the F_LT of GOP, seed 5.4.2) again and again.
+
+Reported per server: observations written and read back afterwards (``COUNT`` of
+``srp:RelationObservation`` minus the preload; lost = written - read back), write and
+LT query latency (p50/p95, ms) and throughput (observations written/s, queries/s).
+Targets (issue 16): 0 lost; LT p95 < 50 ms at 10^5 stored.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+
+import numpy as np
+
+from srp_kb.bench.base import BenchOptions, BenchResult, Progress
+from srp_kb.bench.kb import KBBenchConfig, synthetic_observations
+from srp_kb.kb import KnowledgeBase, RelationObservation, fuseki
+from srp_kb.kb.auth import credentials_for
+from srp_kb.kb.records import observation_lines
+from srp_kb.kb.server import OxigraphServer, bulk_post_ntriples
+
+
+@dataclass(frozen=True)
+class LoadConfig:
+    writers: int = 8
+    readers: int = 8
+    duration_s: float = 60.0
+    quick_duration_s: float = 10.0
+    preload: int = 10**5
+    quick_preload: int = 10**4
+    visit_obs: int = 20
+    bulk_chunk: int = 50_000
+    target_p95_ms: float = 50.0
+    fuseki: bool = True
+
+
+COUNT_OBS = "SELECT (COUNT(?x) AS ?n) WHERE { ?x a srp:RelationObservation }"
+
+
+def _pct(xs: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(xs), q)) if xs else float("nan")
+
+
+def _load_server(name: str, url: str, bulk: Callable[[str], None], cfg: LoadConfig, preload: int,
+                 duration: float, seed: int, progress: Progress) -> dict:
+    rng = np.random.default_rng(seed)
+    data = KBBenchConfig()
+    sample: list[tuple[str, str]] = []
+    done = 0
+    while done < preload:
+        n = min(cfg.bulk_chunk, preload - done)
+        obs = synthetic_observations(rng, n, data)
+        sample.extend((o.subject, o.object) for o in obs[:: max(n // 200, 1)])
+        bulk("\n".join(observation_lines(obs)))
+        done += n
+        progress(f"kb --concurrency {name}: preload", done, preload)
+    base = KnowledgeBase.remote(url)
+    stored0 = int(base.backend.select_raw(COUNT_OBS)[0][0] or 0)
+    stop = threading.Event()
+    lock = threading.Lock()
+    written = [0] * cfg.writers
+    write_ms: list[float] = []
+    read_ms: list[float] = []
+    errors: list[str] = []
+    t0 = datetime(2026, 3, 1, tzinfo=UTC)
+
+    def writer(k: int) -> None:
+        kb = KnowledgeBase.remote(url)
+        r = np.random.default_rng(seed * 100 + k)
+        v = 0
+        while not stop.is_set():
+            pairs = [sample[i] for i in r.integers(0, len(sample), cfg.visit_obs)]
+            rels = r.integers(0, 6, cfg.visit_obs)
+            obs = [RelationObservation(s, o, ("In", "On", "Contain", "Support", "Proximity", "Disjoint")[int(x)],
+                                       t0 + timedelta(seconds=v * 60 + i), f"load_w{k}_v{v}", "bench")
+                   for i, ((s, o), x) in enumerate(zip(pairs, rels, strict=True))]
+            a = time.perf_counter()
+            try:
+                kb.add_observations(obs)
+            except Exception as exc:  # noqa: BLE001 - a failed write is counted and reported, not lost silently
+                with lock:
+                    errors.append(f"write: {exc}")
+                continue
+            with lock:
+                write_ms.append((time.perf_counter() - a) * 1e3)
+            written[k] += len(obs)
+            v += 1
+
+    def reader(k: int) -> None:
+        kb = KnowledgeBase.remote(url)
+        r = np.random.default_rng(seed * 1000 + k)
+        while not stop.is_set():
+            s, o = sample[int(r.integers(0, len(sample)))]
+            a = time.perf_counter()
+            try:
+                kb.relation_counts(s, o)
+            except Exception as exc:  # noqa: BLE001
+                with lock:
+                    errors.append(f"read: {exc}")
+                continue
+            with lock:
+                read_ms.append((time.perf_counter() - a) * 1e3)
+
+    threads = [threading.Thread(target=writer, args=(k,)) for k in range(cfg.writers)]
+    threads += [threading.Thread(target=reader, args=(k,)) for k in range(cfg.readers)]
+    start = time.perf_counter()
+    for t in threads:
+        t.start()
+    while (elapsed := time.perf_counter() - start) < duration:
+        progress(f"kb --concurrency {name}: {cfg.writers} writers + {cfg.readers} readers", int(elapsed), int(duration))
+        time.sleep(min(1.0, duration - elapsed))
+    stop.set()
+    for t in threads:
+        t.join()
+    wall = time.perf_counter() - start
+    read_back = int(base.backend.select_raw(COUNT_OBS)[0][0] or 0) - stored0
+    total = sum(written)
+    return {
+        "backend": name, "stored_before": stored0, "writers": cfg.writers, "readers": cfg.readers,
+        "duration_s": round(wall, 1), "written_obs": total, "read_back_obs": read_back, "lost": total - read_back,
+        "errors": len(errors),
+        "write_p50_ms": _pct(write_ms, 50), "write_p95_ms": _pct(write_ms, 95),
+        "lt_p50_ms": _pct(read_ms, 50), "lt_p95_ms": _pct(read_ms, 95),
+        "write_obs_per_s": total / wall, "lt_queries_per_s": len(read_ms) / wall,
+        "first_error": errors[0][:200] if errors else "",
+    }
+
+
+def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = None) -> BenchResult:
+    """Run the benchmark of the module docstring against each server."""
+    cfg = config or LoadConfig()
+    preload = cfg.quick_preload if options.quick else cfg.preload
+    duration = cfg.quick_duration_s if options.quick else cfg.duration_s
+    work = Path(tempfile.mkdtemp(prefix="srp-bench-kb-load-"))
+    rows = []
+    try:
+        ox_server = OxigraphServer(work / "oxigraph")
+        url = ox_server.start()
+        try:
+            rows.append(_load_server("oxigraph", url, lambda t: bulk_post_ntriples(ox_server.store_url, t), cfg,
+                                     preload, duration, options.seed, progress))
+        finally:
+            ox_server.stop()
+        if cfg.fuseki and fuseki.tools_missing() is None:
+            fu = fuseki.FusekiServer(work / "fuseki")
+            fu.start()
+            try:
+                url = fu.query_url.replace("://", f"://{fu.user}:{fu.password}@")
+                auth = credentials_for(url)[1].header or ""
+                rows.append(_load_server("fuseki", url, lambda t: fuseki.bulk_post_ntriples(fu.data_url, t, auth),
+                                         cfg, preload, duration, options.seed, progress))
+            finally:
+                fu.stop()
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    notes = [
+        f"{cfg.writers} writer + {cfg.readers} reader threads per server for {duration:.0f} s after a bulk preload "
+        f"of {preload} observations; a write = one visit of {cfg.visit_obs} observations, one update request; "
+        "a read = the long-term frequency query (relation_counts) of a random observed pair",
+    ]
+    for r in rows:
+        ok = r["lost"] == 0 and r["errors"] == 0
+        notes.append(
+            f"{r['backend']}: written {r['written_obs']}, read back {r['read_back_obs']} ({'0 lost' if ok else 'LOST / ERRORS'}); "
+            f"LT p95 {r['lt_p95_ms']:.1f} ms (< {cfg.target_p95_ms:.0f} ms: "
+            f"{'met' if r['lt_p95_ms'] < cfg.target_p95_ms else 'NOT met'})"
+        )
+    notes.append(f"clients are Python threads in one process; machine: {os.cpu_count()} CPU cores shared with the "
+                 f"servers, 1-min load average {load:.1f} at the end")
+    return BenchResult(title="Knowledge base under load: many writers and readers on one server", rows=rows,
+                       notes=notes)
