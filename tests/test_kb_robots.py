@@ -44,16 +44,17 @@ def test_two_robots_map_one_building_then_find(sparql_server: Server, tmp_path: 
         with open(worlds[robot], "w") as f:
             yaml.dump(half, f)
     g = ["--endpoint", sparql_server.url, "--json"]
-    procs = {r: _srp(*g, "--seed", str(i), "map", "--world", str(w)) for i, (r, w) in enumerate(worlds.items())}
+    procs = {r: _srp(*g, "--seed", str(i), "map", "--world", str(w), "--visits", "2")
+             for i, (r, w) in enumerate(worlds.items())}
+    recorded = 0
     for robot, p in procs.items():
         out, err = p.communicate(timeout=1800)
         assert p.returncode == 0, f"robot {robot}: {err[-2000:]}"
-        assert json.loads(out)["relations_recorded"] > 0
+        recorded += json.loads(out)["relations_recorded"]
     kb = KnowledgeBase.remote(sparql_server.url)
-    rows = kb.query("SELECT DISTINCT ?b WHERE { ?x a srp:RelationObservation ; srp:objectObject ?o . "
-                    "BIND(STRAFTER(STR(?o), 'https://srp.dev/kb/object/') AS ?b) }").rows
-    seen = {str(r["b"]) for r in rows}
-    assert LANDMARKS["a"] & seen and LANDMARKS["b"] & seen, seen  # both halves' memories are in the one KB
+    assert kb.show()["observations"] == recorded > 0  # every observation of both robots is in the one KB
+    mapped = {o.id for o in kb.objects()}
+    assert LANDMARKS["a"] & mapped and LANDMARKS["b"] & mapped, mapped  # each robot mapped its own half
     find = _srp(*g, "find", "laptop", "--world", str(APARTMENT), "--prior", "known-dynamic")
     out, err = find.communicate(timeout=1800)
     assert find.returncode in (0, 1), err[-2000:]  # 1: searched, not found within budget
@@ -64,6 +65,11 @@ def test_two_robots_map_one_building_then_find(sparql_server: Server, tmp_path: 
     from srp_kb.tasks.search_setup import memory_of, tracked_ids
 
     targets, landmarks = tracked_ids(load_scene(APARTMENT), get_catalog(), "Laptop")
-    memory = memory_of(kb, targets + landmarks)  # what find read: pairs observed by both robots
-    used = {b for _, b in memory}
-    assert used & LANDMARKS["a"] and used & LANDMARKS["b"], used
+    ids = targets + landmarks
+    known = {o.id for o in kb.objects() if o.id in ids}  # the object poses find reads from the KB
+    assert known & LANDMARKS["a"] and known & LANDMARKS["b"], known
+    memory = memory_of(kb, ids)  # and the pair memories it reads: one query over both robots' visits
+    rows = kb.query("SELECT ?s ?o WHERE { ?x a srp:RelationObservation ; srp:subjectObject ?s ; srp:objectObject ?o }").rows
+    prefix = "https://srp.dev/kb/object/"
+    expected = sum(1 for r in rows if str(r["s"])[len(prefix):] in ids and str(r["o"])[len(prefix):] in ids)
+    assert sum(m.total for m in memory.values()) == expected

@@ -36,11 +36,10 @@ from pathlib import Path
 import numpy as np
 
 from srp_kb.bench.base import BenchOptions, BenchResult, Progress
-from srp_kb.kb import GOP_RELATIONS, KnowledgeBase, RelationObservation
+from srp_kb.kb import GOP_RELATIONS, KnowledgeBase, RelationObservation, fuseki
+from srp_kb.kb.auth import credentials_for
 from srp_kb.kb.embedded import EmbeddedBackend
 from srp_kb.kb.records import observation_lines
-from srp_kb.kb import fuseki
-from srp_kb.kb.auth import credentials_for
 from srp_kb.kb.server import OxigraphServer, bulk_post_ntriples
 
 
