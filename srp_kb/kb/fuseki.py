@@ -93,12 +93,15 @@ class FusekiServer:
     """A running Fuseki with one in-memory dataset ``/ds`` behind HTTP basic auth."""
 
     def __init__(self, folder: str | Path | None = None, *, user: str = "srp", password: str | None = None,
-                 start_timeout_s: float = 120.0, heap: str = "1g") -> None:
+                 start_timeout_s: float = 120.0, heap: str = "1g",
+                 jvm_flags: tuple[str, ...] = ("-XX:+UseSerialGC", "-XX:TieredStopAtLevel=1")) -> None:
         self.folder = Path(folder) if folder else Path(tempfile.mkdtemp(prefix="srp-fuseki-"))
         self.user = user
         self.password = password or secrets.token_urlsafe(12)
         self.start_timeout_s = start_timeout_s
         self.heap = heap
+        #: the default starts fastest (tests); benchmarks pass () for the JVM's own tuning
+        self.jvm_flags = jvm_flags
         self.port = 0
         self.proc: subprocess.Popen[bytes] | None = None
 
@@ -128,7 +131,7 @@ class FusekiServer:
         self.port = free_port()
         log = open(self.folder / "fuseki.log", "wb")  # noqa: SIM115
         self.proc = subprocess.Popen(
-            ["java", f"-Xmx{self.heap}", "-XX:+UseSerialGC", "-XX:TieredStopAtLevel=1", "-jar", str(jar),
+            ["java", f"-Xmx{self.heap}", *self.jvm_flags, "-jar", str(jar),
              "--mem", "--update", "--localhost", "--port", str(self.port),
              f"--passwd={passwd}", "--auth=basic", "/ds"],
             stdout=log, stderr=subprocess.STDOUT, cwd=self.folder,
