@@ -90,7 +90,13 @@ _SAFE = re.compile(r"[A-Za-z0-9_.~-]+")
 
 @lru_cache(maxsize=65536)
 def _seg(name: str) -> str:
-    """One IRI path segment: ids as they are when safe, else percent-encoded (cached: hot)."""
+    """One IRI path segment: ids as they are when safe, else percent-encoded (cached: hot).
+
+    ``.`` and ``..`` are encoded too (``%2E``): servers that normalise IRIs (Jena) would
+    otherwise remove them as dot segments (RFC 3986 5.2.4).
+    """
+    if name in (".", ".."):
+        return name.replace(".", "%2E")
     return name if _SAFE.fullmatch(name) else quote(name, safe="")
 
 
