@@ -46,11 +46,16 @@ for v in range(10**6):
     print(visit, flush=True)
 """
 
-VISITS = """
-SELECT ?label (COUNT(?x) AS ?n) WHERE {
-  ?v a srp:Visit ; skos:prefLabel ?label . OPTIONAL { ?x prov:wasGeneratedBy ?v } } GROUP BY ?label
+#: one query, so one snapshot of the store: a killed client's last request may still be
+#: committing on the server while we look, and two separate queries could straddle it
+BY_VISIT = """
+SELECT ?label (SUM(?a) AS ?obs) (SUM(?b) AS ?objects) (SUM(?c) AS ?visit) WHERE {
+  { ?x prov:wasGeneratedBy ?v . BIND(STRAFTER(STR(?v), "https://srp.dev/kb/visit/") AS ?label)
+    BIND(1 AS ?a) BIND(0 AS ?b) BIND(0 AS ?c) }
+  UNION { ?o a srp:ObjectInstance ; srp:source ?label . BIND(0 AS ?a) BIND(1 AS ?b) BIND(0 AS ?c) }
+  UNION { ?v a srp:Visit ; skos:prefLabel ?label . BIND(0 AS ?a) BIND(0 AS ?b) BIND(1 AS ?c) }
+} GROUP BY ?label
 """
-OBJECTS_BY_VISIT = "SELECT ?src (COUNT(?o) AS ?n) WHERE { ?o a srp:ObjectInstance ; srp:source ?src } GROUP BY ?src"
 
 
 def _kill_mid_visit(where: str, tag: str, rng: random.Random) -> list[str]:
@@ -77,14 +82,12 @@ def _kill_mid_visit(where: str, tag: str, rng: random.Random) -> list[str]:
 
 
 def _check_whole(kb: KnowledgeBase, reported: list[str]) -> int:
-    visits = {str(r["label"]): int(str(r["n"])) for r in kb.query(VISITS).rows}
-    objects = {str(r["src"]): int(str(r["n"])) for r in kb.query(OBJECTS_BY_VISIT).rows}
-    assert set(reported) <= set(visits), "a visit reported stored is missing"
-    for label, n in visits.items():
-        assert n == PER_VISIT, f"visit {label} holds {n} of {PER_VISIT} observations"
-        assert objects.get(label) == OBJECTS, f"visit {label} holds {objects.get(label)} of {OBJECTS} objects"
-    assert set(objects) <= set(visits), "objects of a visit whose observations are missing"
-    return len(visits)
+    found = {str(r["label"]): (int(str(r["obs"])), int(str(r["objects"])), int(str(r["visit"])))
+             for r in kb.query(BY_VISIT).rows}
+    assert set(reported) <= set(found), "a visit reported stored is missing"
+    for label, got in found.items():
+        assert got == (PER_VISIT, OBJECTS, 1), f"visit {label}: (observations, objects, visit node) = {got}"
+    return len(found)
 
 
 def _tries(where: str, n: int, seed: int) -> None:

@@ -40,6 +40,7 @@ from srp_kb.kb import GOP_RELATIONS, KnowledgeBase, RelationObservation, fuseki
 from srp_kb.kb.auth import credentials_for
 from srp_kb.kb.embedded import EmbeddedBackend
 from srp_kb.kb.records import observation_lines
+from srp_kb.kb.remote import RemoteBackend
 from srp_kb.kb.server import OxigraphServer, bulk_post_ntriples
 
 
@@ -138,7 +139,7 @@ def _bench_fuseki(work: Path, levels: tuple[int, ...], cfg: KBBenchConfig, rng: 
     server.start()
     try:
         url = server.query_url.replace("://", f"://{server.user}:{server.password}@")
-        kb = KnowledgeBase.remote(url)
+        kb = KnowledgeBase(RemoteBackend(url, timeout_s=900.0))  # 10^4-observation inserts: minutes here
         auth = credentials_for(url)[1].header or ""
         return _bench_backend(
             "fuseki", kb, lambda text: fuseki.bulk_post_ntriples(server.data_url, text, auth), levels, cfg, rng,

@@ -98,7 +98,8 @@ class RemoteBackend:
     kind = "server"
     read_only = False
 
-    def __init__(self, query_url: str, update_url: str | None = None) -> None:
+    def __init__(self, query_url: str, update_url: str | None = None, *, timeout_s: float = TIMEOUT_S) -> None:
+        self.timeout_s = timeout_s
         for url in (query_url, update_url or query_url):
             parts = urlsplit(url)
             if parts.scheme not in ("http", "https") or not parts.hostname:
@@ -136,7 +137,7 @@ class RemoteBackend:
             headers["Authorization"] = creds.header
         req = urllib.request.Request(url, data=body.encode("utf-8"), headers=headers, method="POST")
         try:
-            with self._opener.open(req, timeout=TIMEOUT_S) as resp:
+            with self._opener.open(req, timeout=self.timeout_s) as resp:
                 return resp.headers.get("Content-Type", ""), resp.read()
         except urllib.error.HTTPError as exc:
             raise _http_error(exc, shown, body, creds) from None
