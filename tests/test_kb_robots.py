@@ -33,6 +33,7 @@ def _srp(*args: str) -> subprocess.Popen[str]:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)
 def test_two_robots_map_one_building_then_find(sparql_server: Server, tmp_path: Path) -> None:
     yaml = YAML()
     scene = yaml.load(APARTMENT.read_text())
