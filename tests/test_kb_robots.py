@@ -73,4 +73,4 @@ def test_two_robots_map_one_building_then_find(sparql_server: Server, tmp_path: 
     rows = kb.query("SELECT ?s ?o WHERE { ?x a srp:RelationObservation ; srp:subjectObject ?s ; srp:objectObject ?o }").rows
     prefix = "https://srp.dev/kb/object/"
     expected = sum(1 for r in rows if str(r["s"])[len(prefix):] in ids and str(r["o"])[len(prefix):] in ids)
-    assert sum(m.total for m in memory.values()) == expected
+    assert sum(sum(m.counts.values()) for m in memory.values()) == expected
