@@ -155,29 +155,21 @@ class KnowledgeBase:
         return {_rel_name(rel): T.parse_time(t) for rel, t in rows if rel is not None and t}
 
     def pair_memory(self, pairs: Sequence[tuple[str, str]]) -> dict[tuple[str, str], R.PairMemory]:
-        """LT and ST of many ordered pairs in one query; every pair asked is in the result."""
+        """LT and ST of many ordered pairs in one query (one round trip); every pair asked is in the result."""
         pairs = list(dict.fromkeys((str(s), str(o)) for s, o in pairs))
         out = {p: R.PairMemory() for p in pairs}
-        if self.kind == "embedded":  # in-process: one indexed query per pair beats one UNION
-            for s, o in pairs:
-                mem = out[(s, o)]
-                for rel, n, last in self.backend.select_raw(Q.pair_query(s, o)):
-                    if rel is not None:
-                        mem.counts[_rel_name(rel)] = int(n or 0)
-                        if last:
-                            mem.last_seen[_rel_name(rel)] = T.parse_time(last)
+        if not pairs:
             return out
         by_iri = {T.pair_iri(s, o): (s, o) for s, o in pairs}
-        for start in range(0, len(pairs), 200):  # server: one request per 200 pairs
-            chunk = pairs[start:start + 200]
-            for pair, rel, n, last in self.backend.select_raw(Q.pair_memory_query(chunk)):
-                if rel is None or pair is None:
-                    continue
-                mem = out[by_iri[pair]]
-                name = _rel_name(rel)
-                mem.counts[name] = int(n or 0)
-                if last:
-                    mem.last_seen[name] = T.parse_time(last)
+        query = Q.pair_memory_query(pairs, lateral=self.kind == "embedded")
+        for pair, rel, n, last in self.backend.select_raw(query):
+            if rel is None or pair is None:
+                continue
+            mem = out[by_iri[pair]]
+            name = _rel_name(rel)
+            mem.counts[name] = int(n or 0)
+            if last:
+                mem.last_seen[name] = T.parse_time(last)
         return out
 
     # -- tasks ------------------------------------------------------------------------
@@ -234,9 +226,9 @@ class KnowledgeBase:
             raise KBError(f"the query failed on {self.location}: {exc}") from exc
 
     def counts(self) -> dict[str, int]:
-        """Numbers of objects, observations, tasks, visits and triples."""
+        """Numbers of object instances (all; world and task-goal ones), observations, tasks, visits, triples."""
         rows = self.backend.select_raw(Q.COUNTS_QUERY)
-        names = ("objects", "observations", "tasks", "visits")
+        names = ("objects", "world_objects", "task_objects", "observations", "tasks", "visits")
         out = {k: int(v or 0) for k, v in zip(names, rows[0] if rows else [], strict=False)}
         for k in names:
             out.setdefault(k, 0)
@@ -275,7 +267,9 @@ class KnowledgeBase:
         """Add the triples of an RDF file (Turtle by default) in one transaction.
 
         The file is parsed completely before anything is written: a bad file raises
-        :class:`InputError` with the parser's message and leaves the KB unchanged.
+        :class:`InputError` with the parser's message and leaves the KB unchanged. Blank
+        nodes are skolemised from their content (:mod:`srp_kb.kb.skolem`), so importing
+        the same file again changes nothing.
         """
         path = Path(path)
         if not path.is_file():
@@ -287,6 +281,9 @@ class KnowledgeBase:
             raise InputError(f"{path}: not valid {fmt.name}: {exc.msg if hasattr(exc, 'msg') else exc}") from exc
         except (OSError, ValueError) as exc:
             raise InputError(f"cannot read {path}: {exc}") from exc
+        from srp_kb.kb.skolem import skolemize
+
+        triples = skolemize([ox.Triple(q.subject, q.predicate, q.object) for q in triples])
         lines = [f"{_ox_nt(t.subject)} {_ox_nt(t.predicate)} {_ox_nt(t.object)} ." for t in triples]
         self._submit(None, lines)
         return len(lines)

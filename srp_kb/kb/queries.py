@@ -9,8 +9,8 @@ that returns only that pair's observations and stay fast at 10^6 stored:
 - ST (short-term): ``MAX(sosa:phenomenonTime)`` grouped by ``srp:relation``, the time
   from which eq. 5.4's Delta t is taken.
 
-:func:`pair_memory_query` answers both for many pairs at once (a ``UNION`` of bound
-blocks: Oxigraph joins a ``VALUES`` block after scanning, which is ~10x slower here).
+:func:`pair_memory_query` answers both for many pairs at once: ``VALUES`` over the pairs
+and ``GROUP BY ?pair ?rel``, one round trip (embedded: with ``LATERAL``, see there).
 """
 
 from __future__ import annotations
@@ -111,13 +111,20 @@ def last_seen_query(subj: str, obj: str) -> str:
     return f"SELECT ?rel (MAX(?t) AS ?last) WHERE {{ {pattern} }} GROUP BY ?rel"
 
 
-def pair_memory_query(pairs: Sequence[tuple[str, str]]) -> str:
-    """LT and ST of many pairs in one query: rows (pair IRI, relation, count, latest)."""
-    blocks = " UNION ".join(
-        f"{{ BIND({_pair(s, o)} AS ?pair) {_PAIR_PATTERN.format(p=_pair(s, o))} }}" for s, o in pairs
-    )
+def pair_memory_query(pairs: Sequence[tuple[str, str]], *, lateral: bool = False) -> str:
+    """LT and ST of many pairs in one query: rows (pair IRI, relation, count, latest).
+
+    ``VALUES ?pair {...}`` over the pairs, the observation pattern, ``GROUP BY ?pair ?rel``:
+    plain SPARQL 1.1, one round trip. ``lateral=True`` wraps the pattern in ``LATERAL``
+    (SPARQL 1.2, Oxigraph): the engine then runs one bound index lookup per pair instead
+    of joining after a scan, 2.5x faster at 10^6 observations (docs/benchmarks.md).
+    """
+    values = " ".join(_pair(s, o) for s, o in pairs)
+    pattern = _PAIR_PATTERN.format(p="?pair")
+    body = f"LATERAL {{ {pattern} }}" if lateral else pattern
     return (
-        f"SELECT ?pair ?rel (COUNT(?x) AS ?n) (MAX(?t) AS ?last) WHERE {{ {blocks} }} GROUP BY ?pair ?rel"
+        f"SELECT ?pair ?rel (COUNT(?x) AS ?n) (MAX(?t) AS ?last) "
+        f"WHERE {{ VALUES ?pair {{ {values} }} {body} }} GROUP BY ?pair ?rel"
     )
 
 
@@ -164,12 +171,17 @@ def delete_task(name: str) -> list[str]:
 
 TASKS_QUERY = "SELECT ?name WHERE { ?t a srp:Task ; skos:prefLabel ?name } ORDER BY ?name"
 
+#: every srp:ObjectInstance (world objects under kb:object/, task-goal objects under
+#: kb:task/<name>/object/, and any imported elsewhere), observations, tasks, visits
 COUNTS_QUERY = """
 SELECT
-  (SUM(IF(?k = 1, 1, 0)) AS ?objects) (SUM(IF(?k = 2, 1, 0)) AS ?observations)
+  (SUM(IF(?k = 1 || ?k = 5 || ?k = 6, 1, 0)) AS ?objects) (SUM(IF(?k = 1, 1, 0)) AS ?world_objects)
+  (SUM(IF(?k = 5, 1, 0)) AS ?task_objects) (SUM(IF(?k = 2, 1, 0)) AS ?observations)
   (SUM(IF(?k = 3, 1, 0)) AS ?tasks) (SUM(IF(?k = 4, 1, 0)) AS ?visits)
 WHERE {
-  { ?x a srp:ObjectInstance . FILTER(STRSTARTS(STR(?x), "https://srp.dev/kb/object/")) BIND(1 AS ?k) }
+  { ?x a srp:ObjectInstance .
+    BIND(IF(STRSTARTS(STR(?x), "https://srp.dev/kb/object/"), 1,
+         IF(STRSTARTS(STR(?x), "https://srp.dev/kb/task/"), 5, 6)) AS ?k) }
   UNION { ?x a srp:RelationObservation . BIND(2 AS ?k) }
   UNION { ?x a srp:Task . BIND(3 AS ?k) }
   UNION { ?x a srp:Visit . BIND(4 AS ?k) }
