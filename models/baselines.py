@@ -90,7 +90,11 @@ def crop_points(frame: Any, box: Sequence[float], fixed: Sequence[tuple[Any, Pos
     rays = r.rays((max(0.0, u0), max(0.0, v0), min(float(W), u1), min(float(H), v1)), (h, w))
     z = r.observed(frame.depth, rays)
     bg = r.render_scene(list(fixed), rays) if fixed else torch.full_like(z, math.inf)
-    keep = torch.isfinite(z) & (z < torch.nan_to_num(bg, posinf=1e9) - 0.01)
+    # what the fixed scene explains within the depth noise (kinect: 3 sigma_z + a disparity step)
+    b = torch.nan_to_num(bg, posinf=1e9)
+    bz = b.clamp(max=10.0)
+    margin = 0.01 + 3 * (0.0012 + 0.0019 * (bz - 0.4) ** 2) + bz**2 / 43.5 * 0.125
+    keep = torch.isfinite(z) & (z < b - margin)
     pts = rays.origin[None, :] + z[keep, None] * rays.dirs[keep]
     return pts.numpy().astype(np.float64)
 

@@ -40,7 +40,7 @@ def test_depth_buffer_conversion_is_metric() -> None:
 def test_box_face_backprojects_to_its_plane(box_world) -> None:
     box_world.robot.set_base_pose(-10.0, 0.0, 0.0)  # out of the free camera's view
     uid = box_world.add_box("wall_box", "Table", (3.5, 0.0, 0.0), (1.0, 1.0, 1.0))
-    cam = Camera(box_world, 160, 120, observation_time=0.5)
+    cam = Camera(box_world, 160, 120, observation_time=0.5, sensor="ideal")  # the renderer's geometry
     T = look_at_matrix([0.0, 0.0, 0.5], [1.0, 0.0, 0.5])
     frame = cam.capture(T)
     assert frame.rgb.shape == (120, 160, 3) and frame.rgb.dtype == np.uint8

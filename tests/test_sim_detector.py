@@ -57,7 +57,7 @@ def test_occlusion_lowers_the_rate(fake_catalog) -> None:
 
 
 def test_false_positive_and_confusion_rates(fake_catalog) -> None:
-    cfg = DetectorConfig(fp_per_frame=0.3, tp_max=1.0)
+    cfg = DetectorConfig(fp_per_frame=0.3, tp_max=1.0, sensor="ideal")  # fresh per-frame confusions
     det = Detector(cfg, fake_catalog, seed=9)
     n = 2500
     fps = confused = tps = 0

@@ -8,6 +8,19 @@ the principal point is ``(W / 2, H / 2 - 1)``, where pybullet's TinyRenderer put
 centroid of a centred square measured at 64 x 48, 160 x 120 and 640 x 480). Depth is metres along the optical axis, recovered from
 pybullet's nonlinear depth buffer as ``z = f n / (f - (f - n) d)``; ``inf`` where the ray
 meets nothing. Segmentation holds the pybullet body uid, ``-1`` for background.
+
+Sensor models (``CameraConfig.sensor``): ``ideal`` returns the renderer's depth as it is;
+``kinect`` (the default on every user path) applies :class:`KinectNoise`, a structured-light
+model after Khoshelham & Elberink (2012) and Nguyen, Izadi & Lovell (2012):
+
+- axial noise ``sigma_z(z) = a + b (z - z0)^2`` metres (a = 0.0012, b = 0.0019, z0 = 0.4);
+- lateral noise: each pixel reads the depth of a neighbour displaced by ``N(0, sigma_L)``
+  pixels (sigma_L = 0.8 px at 640 x 480, scaled with the resolution), which frays edges;
+- quantisation in disparity: ``d = f b / z`` rounded to 1/8 pixel, so the depth step grows
+  as ``z^2 / (f b) / 8`` (about 1.2 cm at 2 m, 4.5 cm at 4 m for f b = 580 px * 7.5 cm);
+- missing pixels (``inf``, no reading) at depth edges (a neighbour more than ``edge_jump``
+  away) with ``edge_dropout``, a sparse random dropout elsewhere, and outside the working
+  range ``[min_range, max_range]``.
 """
 
 from __future__ import annotations
@@ -150,9 +163,80 @@ def render(
     return rgba[..., :3].copy(), depth, seg
 
 
+SENSORS = ("ideal", "kinect")
+
+
+def check_sensor(sensor: str) -> str:
+    """``sensor`` if it names a sensor model, else ValueError (the CLI turns it into exit 2)."""
+    if sensor not in SENSORS:
+        raise ValueError(f"unknown sensor '{sensor}' (expected one of {', '.join(SENSORS)})")
+    return sensor
+
+
+@dataclass(frozen=True)
+class KinectNoise:
+    """The structured-light depth noise of the ``kinect`` sensor (module docstring)."""
+
+    axial_a: float = 0.0012
+    axial_b: float = 0.0019
+    axial_z0: float = 0.4
+    #: lateral noise in pixels at ``reference_width`` (scaled to the image's width)
+    lateral_px: float = 0.8
+    reference_width: int = 640
+    #: the native sensor's focal length (px) times projector-camera baseline (m); the depth
+    #: step does not depend on the resolution the image is delivered at
+    focal_baseline: float = 580.0 * 0.075
+    #: disparity quantisation step, pixels
+    disparity_step: float = 0.125
+    edge_jump: float = 0.05
+    edge_dropout: float = 0.5
+    dropout: float = 0.005
+    min_range: float = 0.35
+    max_range: float = 8.0
+
+    def sigma_axial(self, z: np.ndarray) -> np.ndarray:
+        """``sigma_z(z) = a + b (z - z0)^2`` (metres) for depths ``z`` (metres)."""
+        z = np.asarray(z, dtype=np.float64)
+        return self.axial_a + self.axial_b * (z - self.axial_z0) ** 2
+
+    def apply(self, depth: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """A noisy reading of the ideal depth [H, W] (inf where no reading). Vectorised."""
+        clean = np.asarray(depth, dtype=np.float64)
+        H, W = clean.shape
+        scale = W / float(self.reference_width)
+        # edges of the clean image: a 4-neighbour more than edge_jump away (inf counts as far)
+        far = np.where(np.isfinite(clean), clean, 1e3)
+        jump = np.zeros((H, W), dtype=bool)
+        dv = np.abs(far[1:] - far[:-1]) > self.edge_jump
+        dh = np.abs(far[:, 1:] - far[:, :-1]) > self.edge_jump
+        jump[1:] |= dv
+        jump[:-1] |= dv
+        jump[:, 1:] |= dh
+        jump[:, :-1] |= dh
+        # lateral: read a displaced neighbour
+        sl = self.lateral_px * scale
+        vv, uu = np.mgrid[0:H, 0:W]
+        vs = np.clip(np.rint(vv + rng.normal(0.0, sl, (H, W))), 0, H - 1).astype(np.intp)
+        us = np.clip(np.rint(uu + rng.normal(0.0, sl, (H, W))), 0, W - 1).astype(np.intp)
+        z = clean[vs, us]
+        ok = np.isfinite(z)
+        zf = np.where(ok, z, 1.0)
+        # axial noise, then disparity quantisation
+        zf = zf + rng.normal(0.0, 1.0, (H, W)) * self.sigma_axial(zf)
+        fb = self.focal_baseline  # disparity is measured at the sensor's native resolution
+        disp = fb / np.maximum(zf, 1e-3)
+        q = self.disparity_step
+        disp = np.maximum(np.rint(disp / q) * q, q)
+        zq = fb / disp
+        drop = (jump & (rng.random((H, W)) < self.edge_dropout)) | (rng.random((H, W)) < self.dropout)
+        drop |= (zq < self.min_range) | (zq > self.max_range)
+        return np.where(ok & ~drop, zq, np.inf).astype(np.float32)
+
+
 @dataclass(frozen=True)
 class CameraConfig:
-    """Resolution, field of view, clipping planes and the time one observation takes."""
+    """Resolution, field of view, clipping planes, the time one observation takes and the
+    sensor model (``ideal`` or ``kinect``, see the module docstring)."""
 
     width: int = 640
     height: int = 480
@@ -161,18 +245,27 @@ class CameraConfig:
     far: float = 20.0
     #: simulated seconds one capture costs (the robot holds still to look)
     observation_time: float = 0.5
+    sensor: str = "kinect"
+    kinect: KinectNoise = field(default_factory=KinectNoise)
 
 
 class Camera:
-    """The head camera of a World: ``capture()`` renders from the optical frame's pose."""
+    """The head camera of a World: ``capture()`` renders from the optical frame's pose.
+
+    ``sensor`` picks the depth model (``kinect`` by default); its noise is drawn from a
+    generator seeded by ``seed`` (default: the world's seed), so the same seed gives the
+    same frames."""
 
     def __init__(
         self, world: Any, width: int = 640, height: int = 480, hfov_deg: float = 60.0, *,
-        near: float = 0.05, far: float = 20.0, observation_time: float = 0.5,
+        near: float = 0.05, far: float = 20.0, observation_time: float = 0.5, sensor: str = "kinect",
+        seed: int | None = None,
     ) -> None:
         self.world = world
-        self.config = CameraConfig(width, height, hfov_deg, near, far, observation_time)
+        self.config = CameraConfig(width, height, hfov_deg, near, far, observation_time, check_sensor(sensor))
         self.intrinsics = Intrinsics.from_fov(width, height, hfov_deg)
+        base = int(getattr(world, "seed", 0) or 0) if seed is None else int(seed)
+        self.rng = np.random.default_rng([base, 0x5E45])
 
     def pose(self) -> np.ndarray:
         """``T_world_cam`` (4 x 4) of the robot's head camera now."""
@@ -186,11 +279,13 @@ class Camera:
         T = self.pose() if T_world_cam is None else np.asarray(T_world_cam, dtype=float)
         cfg = self.config
         rgb, depth, seg = render(self.world.client.id, T, self.intrinsics, cfg.near, cfg.far)
+        if cfg.sensor == "kinect":
+            depth = cfg.kinect.apply(depth, self.rng)
         clock = getattr(self.world, "clock", None)
         if advance_clock and clock is not None and cfg.observation_time > 0:
             clock.advance(cfg.observation_time, "observe")
         t = float(clock.t) if clock is not None else 0.0
-        return Frame(rgb, depth, seg, self.intrinsics, T, t)
+        return Frame(rgb, depth, seg, self.intrinsics, T, t, {"sensor": cfg.sensor})
 
 
 def backproject(depth: np.ndarray, intrinsics: Intrinsics, T_world_cam: np.ndarray, *, stride: int = 1) -> np.ndarray:

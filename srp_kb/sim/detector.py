@@ -17,7 +17,14 @@ Two steps, kept apart so that statistics can reuse one rendered frame:
      ``range_factor`` falls linearly from 1 at ``near_range`` to ``tp_at_range`` at the size
      class's range R and is 0 beyond R, and ``occlusion_factor`` rises linearly from 0 at
      ``min_visible`` to 1 at ``full_visible`` (see :meth:`DetectorConfig.tp_probability`);
-   - class confusion: the label becomes a look-alike with the table's rate;
+   - class confusion: the label becomes a look-alike with the table's rate ``r``. With the
+     ``ideal`` sensor the draw is fresh every frame. With ``kinect`` (the default) the
+     confusion persists, as a real CNN's does: a seeded hash of (instance id, coarse
+     viewpoint bin: camera azimuth in ``viewpoint_bin_deg`` sectors and range in
+     ``range_bin_m`` bands) makes the view a *confused view* with probability
+     ``min(1, view_rate_scale * r)``; in a confused view the look-alike label comes with
+     probability ``persist_strength`` per frame, elsewhere with ``fresh_scale * r``
+     (:meth:`DetectorConfig.confusion_probability`);
    - box jitter: each box edge moves by ``N(0, jitter * box side)``;
    - false positives: ``Poisson(fp_per_frame)`` random boxes with plausible scores.
 
@@ -27,6 +34,8 @@ the rest, the other classes a little; they sum to at most 1.
 
 from __future__ import annotations
 
+import hashlib
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -85,6 +94,33 @@ class DetectorConfig:
     #: share of the label's remaining mass given to its look-alikes, drawn uniformly
     lookalike_share: tuple[float, float] = (0.5, 0.9)
     fill: tuple[tuple[str, float], ...] = DEFAULT_FILL
+    #: "ideal": confusions drawn afresh per frame; "kinect": persistent per instance and view
+    sensor: str = "kinect"
+    viewpoint_bin_deg: float = 60.0
+    range_bin_m: float = 1.5
+    view_rate_scale: float = 2.5
+    persist_strength: float = 0.9
+    fresh_scale: float = 0.3
+    #: seeds the hash of the persistent confusions (a property of the "network", not of a run)
+    confusion_seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.sensor not in ("ideal", "kinect"):
+            raise ValueError(f"unknown sensor '{self.sensor}' (expected ideal or kinect)")
+
+    def viewpoint_bin(self, bearing: float, distance: float) -> tuple[int, int]:
+        """The coarse viewpoint bin (azimuth sector, range band) of a camera seen from an object."""
+        a = int(math.floor((bearing % (2 * math.pi)) / math.radians(self.viewpoint_bin_deg)))
+        return a, int(distance // self.range_bin_m)
+
+    def confusion_hash(self, instance: str, vbin: tuple[int, int], salt: str = "view") -> float:
+        """A uniform number in [0, 1) fixed by (confusion_seed, instance, viewpoint bin, salt)."""
+        key = f"{self.confusion_seed}|{instance}|{vbin[0]}|{vbin[1]}|{salt}".encode()
+        return int.from_bytes(hashlib.blake2b(key, digest_size=8).digest(), "big") / 2.0**64
+
+    def confusion_probability(self, rate: float, confused_view: bool) -> float:
+        """Per-frame probability of the look-alike label under ``kinect``."""
+        return self.persist_strength if confused_view else min(1.0, self.fresh_scale * rate)
 
     def range_of(self, size_class: str) -> float:
         return float(self.ranges.get(size_class, self.ranges.get("mid", 4.0)))
@@ -138,6 +174,8 @@ class VisibleObject:
     pixels: int
     visible: float
     distance: float
+    #: azimuth (rad, world) of the camera seen from the object's centre: the viewpoint
+    bearing: float = 0.0
 
 
 def _shape_points(shape: str, size: Sequence[float]) -> np.ndarray:
@@ -229,7 +267,9 @@ class Detector:
             vis = float(min(1.0, n / expected)) if expected > 0 else 1.0
             R = Rotation.from_euler("xyz", st.pose[3:6]).as_matrix()
             centre = np.asarray(st.pose[:3]) + R @ np.array([0.0, 0.0, 0.5 * st.size[2]])
-            out.append(VisibleObject(oid, st.cls, info.size_class, box, int(n), vis, float(np.linalg.norm(centre - cam))))
+            bearing = math.atan2(cam[1] - centre[1], cam[0] - centre[0])
+            out.append(VisibleObject(oid, st.cls, info.size_class, box, int(n), vis,
+                                     float(np.linalg.norm(centre - cam)), float(bearing)))
         return sorted(out, key=lambda o: o.id)
 
     # -- step 2: the noise ---------------------------------------------------------------
@@ -249,7 +289,7 @@ class Detector:
             for k, obj in enumerate(visible):
                 if not hit[k]:
                     continue
-                label = self._confused_label(obj.cls, u_conf[k])
+                label = self._confused_label(obj.cls, u_conf[k], obj)
                 u0, v0, u1, v1 = obj.box
                 w, h = u1 - u0, v1 - v0
                 box = self._clip_box(u0 + jit[k, 0] * w, v0 + jit[k, 1] * h, u1 + jit[k, 2] * w, v1 + jit[k, 3] * h, W, H)
@@ -268,7 +308,26 @@ class Detector:
         return self.sample(self.visible(frame, world), frame.intrinsics)
 
     # -- helpers --------------------------------------------------------------------------
-    def _confused_label(self, cls: str, u: float) -> str:
+    def _confused_label(self, cls: str, u: float, obj: VisibleObject | None = None) -> str:
+        """The label of a true positive of class ``cls``; ``u`` the frame's uniform draw."""
+        cfg = self.config
+        if cfg.sensor == "kinect" and obj is not None:
+            alikes = [(b if a == cls else a, r) for a, b, r in self._confusions if cls in (a, b)]
+            if not alikes:
+                return cls
+            vbin = cfg.viewpoint_bin(obj.bearing, obj.distance)
+            total = sum(r for _, r in alikes)
+            # which look-alike this instance is mistaken for from this view, and whether the
+            # view is a confused one: both fixed by the hash
+            pick = cfg.confusion_hash(obj.id, vbin, "which") * total
+            acc, other, rate = 0.0, alikes[-1][0], alikes[-1][1]
+            for c, r in alikes:
+                acc += r
+                if pick < acc:
+                    other, rate = c, r
+                    break
+            confused_view = cfg.confusion_hash(obj.id, vbin) < min(1.0, cfg.view_rate_scale * total)
+            return other if u < cfg.confusion_probability(total, confused_view) else cls
         acc = 0.0
         for a, b, r in self._confusions:
             other = b if a == cls else a if b == cls else None
