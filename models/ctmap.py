@@ -55,6 +55,7 @@ import torch
 from pyro import poutine
 from torch import Tensor
 
+from models.ctmap_furniture import update_furniture
 from models.ctmap_io import camera_view, detections_tensors
 from models.ctmap_potentials import (
     CameraView,
@@ -102,6 +103,12 @@ class CTMap:
         self.ins_mean = torch.zeros(0, 0, 3)
         self.ins_prec = torch.zeros(0, 0)
         self.tracks: list[str] = []
+        #: per object: world points [K, 5] (x y z, camera x y) of its detection boxes (furniture)
+        self.evidence: list[Tensor] = []
+        #: per object: (class, x, y, yaw) of its last footprint fit, or None
+        self.fitted: list[tuple[int, float, float, float] | None] = []
+        #: [N, 3] where each object's belief peaked when it was last detected (NaN: never)
+        self.anchor = torch.zeros(0, 3)
         self._tentative: list[Tentative] = []
         self._frame = 0
         self._t_prev: float | None = None
@@ -162,7 +169,8 @@ class CTMap:
         C = len(ct.names)
         prev_pose, prev_cls = self.pose, self.cls
         size_prev = ct.size[prev_cls].reshape(N * M, 3)
-        _, was_in_view = project_boxes(prev_pose.reshape(N * M, 6), size_prev, view, cfg.max_range)
+        _, was_in_view = project_boxes(prev_pose.reshape(N * M, 6), size_prev, view,
+                                       ct.view_range(prev_cls.reshape(-1), cfg.max_range))
         was_in_view = was_in_view.reshape(N, M)
         best_pose, best_cls = self._best()
         supporters = ct.support[best_cls][None, :] & ~torch.eye(N, dtype=torch.bool)  # [N, N]
@@ -228,7 +236,7 @@ class CTMap:
         cfg, ct = self.config, self.classes
         N, M = cls.shape
         flat_pose, flat_size = pose.reshape(N * M, 6), ct.size[cls].reshape(N * M, 3)
-        boxes, in_view = project_boxes(flat_pose, flat_size, view, cfg.max_range)
+        boxes, in_view = project_boxes(flat_pose, flat_size, view, ct.view_range(cls.reshape(-1), cfg.max_range))
         detected = assigned.any(-1)  # [N]
         # the rays: over the associated detection's box for a detected object, the same rays for
         # all its particles (a hypothesis is judged by how much of the detected region it
@@ -284,7 +292,7 @@ class CTMap:
         )
         log_phys = physical_log_potential(
             pose, ct.size[cls], best_pose, ct.size[best_cls], mask, ct.container[best_cls],
-            cfg.sigma_float, cfg.cap_float, cfg.kappa_penetration,
+            cfg.sigma_float, cfg.cap_float, cfg.kappa_penetration, own_container=ct.container[cls],
         )
         return log_ctx * seen_now[:, None] + log_phys
 
@@ -310,7 +318,13 @@ class CTMap:
                 self.score_sum.index_add_(0, owner[take], det_scores[take])
             self.in_view_frames += in_view.float()
             self.hits += (detected & in_view).float()
+            seen = detected & in_view
+            if bool(seen.any()):
+                best_pose, _ = self._best()
+                self.anchor[seen] = best_pose[seen, :3]
             self.last_seen = torch.where(in_view, torch.as_tensor(view.time), self.last_seen)
+            if cfg.furniture_extent > 0 and D:
+                self._furniture(view, det_boxes, det_scores, assigned)
         # tentative tracks from unexplained detections (association by IoU across frames)
         fresh = [d for d in range(D) if not bool(explained[d])]
         keep = update_tentative(self._tentative, view, det_boxes, det_scores, fresh, self._frame, self.classes, cfg)
@@ -320,6 +334,10 @@ class CTMap:
                 self._start_track(view, tent)
             else:
                 self._tentative.append(tent)
+
+    def _furniture(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor, assigned: Tensor) -> None:
+        """Large furniture's pose from its own points (:func:`models.ctmap_furniture.update_furniture`)."""
+        update_furniture(self, view, det_boxes, det_scores, assigned)
 
     def _start_track(self, view: CameraView, tent: Tentative) -> None:
         """A confirmed tentative track becomes a mapped object (initial particles of 4.4)."""
@@ -353,6 +371,9 @@ class CTMap:
         mean[:n, :n], prec[:n, :n] = self.ins_mean, self.ins_prec
         self.ins_mean, self.ins_prec = mean, prec
         self.tracks.append(f"track_{n}")
+        self.evidence.append(torch.zeros(0, 5))
+        self.fitted.append(None)
+        self.anchor = torch.cat([self.anchor, pose[:, :3].mean(0, keepdim=True)])
 
     # ----------------------------------------------------------------- across visits
     def end_visit(self) -> None:
@@ -381,10 +402,28 @@ class CTMap:
             c = int(belief.argmax())
             wc = w * (self.cls[i] == c)
             wc = wc / wc.sum().clamp(min=1e-12)
-            pos = (wc[:, None] * self.pose[i, :, :3]).sum(0)
+            # the mode of the position belief: the weighted mean of the particles near the
+            # densest one (out of view, particles that "moved" (eq. 4.3) spread over other
+            # supports; their mean would be a place the object never was)
+            xyz = self.pose[i, :, :3]
+            r = float(self.classes.size[c].max().clamp(0.1, 0.6)) * 0.5
+            close = torch.cdist(xyz, xyz) < r
+            dens = (close.float() * wc[None, :]).sum(-1) * (wc > 0)
+            k = int(dens.argmax())
+            wk = wc * close[k]
+            # an object not seen since stays where it was seen, unless its particles mostly
+            # left (p_stay >= r1 of eq. 4.3): the stay component, where it holds weight
+            stay = wc * ((xyz - self.anchor[i]).norm(dim=-1) < r)
+            if float(stay.sum()) >= 0.25 * float(wc.sum()):
+                wk = stay
+            wk = wk / wk.sum().clamp(min=1e-12)
+            pos = (wk[:, None] * xyz).sum(0)
             # orientation of the best particle: a mean over symmetric boxes' yaws is meaningless
-            ang = self.pose[i, int(wc.argmax()), 3:]
+            ang = self.pose[i, int(wk.argmax()), 3:]
             pose = tuple(float(v) for v in torch.cat([pos, ang]))
+            fit = self.fitted[i]
+            if fit is not None and fit[0] == c:  # large furniture: the pose its points give
+                pose = (fit[1], fit[2], 0.0, 0.0, 0.0, fit[3])
             top = torch.nonzero(belief > 0.01).flatten().tolist()
             out.append(
                 MapObject(

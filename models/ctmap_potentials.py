@@ -78,13 +78,14 @@ def box_corners(pose: Tensor, size: Tensor) -> Tensor:
     return torch.einsum("pij,pkj->pki", R, local) + pose[:, None, :3]
 
 
-def project_boxes(pose: Tensor, size: Tensor, view: CameraView, max_range: float = 6.0) -> tuple[Tensor, Tensor]:
+def project_boxes(pose: Tensor, size: Tensor, view: CameraView, max_range: float | Tensor = 6.0) -> tuple[Tensor, Tensor]:
     """Minimum enclosing image boxes ``b(o, x_t)`` of projected objects (seed 4.3.2).
 
     :param Tensor pose: shape [P, 6]
     :param Tensor size: shape [P, 3]
     :returns: boxes shape [P, 4] (u0, v0, u1, v1) clipped to the image, and in_view shape [P]
-        (centre in front of the camera, within ``max_range`` and the box inside the image)
+        (centre in front of the camera, within ``max_range`` (a number or [P]) and the box
+        inside the image)
     """
     corners = box_corners(pose, size)
     T = view.T_world_cam.to(pose)
@@ -150,7 +151,7 @@ def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: f
     themselves. A surface in front of the hypothesis (an occluder) scores ``occluded_score``
     per ray ([P] or one number: 0 for an object believed occluded, -3 for one the detector
     sees); pixels of the floor (``floor`` [P, R]) earn nothing, so that flat hypotheses do not
-    feed on the floor.
+    feed on the floor. Rays without a reading (non-finite ``observed``) cost nothing.
 
     :param Tensor rendered: shape [P, R]
     :param Tensor observed: shape [P, R]
@@ -164,6 +165,9 @@ def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: f
     cost = torch.where(diff < -4.0 * sigma, occ.expand_as(cost), cost)
     if floor is not None:
         cost = torch.where(floor, cost.clamp(min=0.0), cost)
+    # no reading (the kinect's missing pixels at edges and out of range) says nothing: were it
+    # scored as "far", a hypothesis would gain by claiming fewer of the frayed edge pixels
+    cost = torch.where(torch.isfinite(observed), cost, torch.zeros_like(cost))
     d = (cost * hit).sum(-1) / hit.shape[-1]
     return -lam * d
 
@@ -193,6 +197,7 @@ def footprint_overlap(pose_a: Tensor, size_a: Tensor, pose_b: Tensor, size_b: Te
 def physical_log_potential(
     pose: Tensor, size: Tensor, nb_pose: Tensor, nb_size: Tensor, nb_mask: Tensor,
     nb_container: Tensor, sigma_float: float, cap_float: float, kappa: float, tolerance: float = 0.02,
+    own_container: Tensor | None = None,
 ) -> Tensor:
     """The physical part of ``phi_cat`` (seed 4.3.3): no interpenetration, no floating.
 
@@ -207,6 +212,8 @@ def physical_log_potential(
     :param Tensor nb_size: shape [N, 3]
     :param Tensor nb_mask: shape [N, N] bool, True where j is a neighbour of i (i != j)
     :param Tensor nb_container: shape [N] bool, neighbour j is a container
+    :param Tensor own_container: shape [N, M] bool, the particle's class is a container (a
+        box may hold its neighbour as much as a neighbour box may hold the object)
     :returns: log potential shape [N, M]
     """
     N, M, _ = pose.shape
@@ -215,6 +222,8 @@ def physical_log_potential(
     vol = (ov - tolerance).clamp(min=0).prod(-1)  # touching (within ``tolerance``) is not penetrating
     vmin = torch.minimum(flat_s.prod(-1).reshape(N, M, 1), nb_size.prod(-1)[None, None, :]).clamp(min=1e-6)
     container = nb_container[None, None, :]
+    if own_container is not None:
+        container = container | own_container[..., None]
     frac = torch.where(container, torch.zeros_like(vol), (vol / vmin).clamp(max=1.0))
     penetration = (frac * nb_mask[:, None, :]).sum(-1)
     # floating: supports whose footprint overlaps the particle's

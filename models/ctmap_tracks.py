@@ -51,7 +51,8 @@ def associate(pose: Tensor, cls: Tensor, logw: Tensor, classes: ClassTable, view
     ct = classes
     N, M = cls.shape
     D = det_boxes.shape[0]
-    boxes, vis = project_boxes(pose.reshape(N * M, 6), ct.size[cls].reshape(N * M, 3), view, cfg.max_range)
+    boxes, vis = project_boxes(pose.reshape(N * M, 6), ct.size[cls].reshape(N * M, 3), view,
+                               ct.view_range(cls.reshape(-1), cfg.max_range))
     boxes, vis = boxes.reshape(N, M, 4), vis.reshape(N, M)
     w = torch.softmax(logw, -1) * vis
     in_view = w.sum(-1) > 0.5 * torch.softmax(logw, -1).sum(-1)

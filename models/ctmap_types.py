@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from models.ctmap_context import ensure_rows
 from models.ctmap_potentials import category_affinity
 from models.ctmap_render import ClassParts
 from models.render import primitives_from_parts
@@ -58,6 +59,12 @@ class CTMapConfig:
     kappa_penetration: float = 4.0
     mature_hits: int = 6              # detections before an object serves as context
     ins_obs_sigma: float = 0.10       # observation noise of the instance offsets (metres)
+    #: large furniture (footprint side >= this, metres) takes its pose from its own points
+    #: (models.ctmap_furniture); 0 disables
+    furniture_extent: float = 0.6
+    furniture_points: int = 4000      # points kept per object (a random subset beyond)
+    furniture_share: float = 0.8      # share of its particles re-drawn at the fitted pose
+    furniture_min_score: float = 0.5  # share of the points the fitted footprint must hold
 
 
 @dataclass(frozen=True)
@@ -76,6 +83,15 @@ class ClassTable:
     affinity: Tensor
     #: the catalog's primitive shapes; None renders every class as its bounding box
     parts: ClassParts | None = None
+    #: [C] the detector's effective range per class (m; seed 5.6.1); None: no limit. Beyond
+    #: it an object counts as out of view: not being detected there says nothing
+    range: Tensor | None = None
+
+    def view_range(self, cls: Tensor, max_range: float) -> Tensor | float:
+        """Per particle the range within which it counts as in view (``cls`` any shape)."""
+        if self.range is None:
+            return max_range
+        return self.range[cls].clamp(max=max_range)
 
     @classmethod
     def from_catalog(cls, catalog: object) -> ClassTable:
@@ -87,7 +103,8 @@ class ClassTable:
             mu=torch.tensor([float(i.mu) for i in infos], dtype=torch.float32),
             support=torch.tensor([i.role in ("surface", "container") for i in infos]),
             container=torch.tensor([i.role == "container" for i in infos]),
-            affinity=category_affinity([tuple(i.categories) or (i.name,) for i in infos]),
+            affinity=ensure_rows(category_affinity([tuple(i.categories) or (i.name,) for i in infos])),
+            range=torch.tensor([float(i.detection_range) for i in infos], dtype=torch.float32),
             parts=ClassParts.from_primitives([primitives_from_parts(catalog.shape_parts(n)) for n in names]),  # type: ignore[attr-defined]
         )
 

@@ -19,15 +19,18 @@ def map_command(
     ctx: typer.Context,
     world: Annotated[Path | None, typer.Option("--world", help="A building scene file (scenes/building/*.yaml).")] = None,
     visits: Annotated[int, typer.Option("--visits", help="How many visits; objects move between them.")] = 1,
+    sensor: Annotated[str, typer.Option("--sensor", help="Sensor model: kinect (default) or ideal.")] = "kinect",
 ) -> None:
     """Drive the Fetch through the world, map it with CT-Map, store objects and relation memories in the KB."""
-    from srp_kb.tasks.mapping import map_world
+    from srp_kb.tasks.mapping import MappingConfig, map_world
 
     st = state(ctx)
     if world is None:
         raise InputError("srp map needs --world SCENE (for example --world scenes/building/lounge.yaml)")
     if visits < 1:
         raise InputError(f"--visits must be at least 1, got {visits}")
+    if sensor not in ("kinect", "ideal"):
+        raise InputError(f"--sensor must be kinect or ideal, got '{sensor}'")
     kb = st.open_kb()
     try:
         with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
@@ -37,7 +40,8 @@ def map_command(
             def progress(stage: str, done: int, total: int) -> None:
                 bar.update(task, description=stage, completed=done, total=max(total, 1))
 
-            result = map_world(kb, world, visits=visits, seed=st.seed, progress=progress)
+            result = map_world(kb, world, visits=visits, seed=st.seed, progress=progress,
+                               config=MappingConfig(sensor=sensor))
     finally:
         close = getattr(kb, "close", None)
         if close is not None:

@@ -81,19 +81,20 @@ def _perturb(seq: MappingSequence, k: int, dets: list[Any], index: dict[str, int
     return out
 
 
-def record(seq: MappingSequence, classes: ClassTable, seed: int, width: int = 320, height: int = 240) -> tuple[list[Recorded], list[Any]]:
+def record(seq: MappingSequence, classes: ClassTable, seed: int, width: int = 320, height: int = 240,
+           sensor: str = "kinect") -> tuple[list[Recorded], list[Any]]:
     """Render the sequence in pybullet and run the detector: (frames, final object states)."""
     from models.ctmap import camera_view, detections_tensors
     from srp_kb.sim.camera import Camera, look_at_matrix
-    from srp_kb.sim.detector import Detector
+    from srp_kb.sim.detector import Detector, DetectorConfig
     from srp_kb.sim.world import World
 
     rng = np.random.default_rng(seed)
     index = {c: i for i, c in enumerate(classes.names)}
     out: list[Recorded] = []
     with World.from_scene(seq.scene, seed=seed) as world:
-        cam = Camera(world, width, height)
-        det = Detector(seed=seed)
+        cam = Camera(world, width, height, sensor=sensor, seed=seed)
+        det = Detector(DetectorConfig(sensor=sensor), seed=seed)
         for k, cp in enumerate(seq.path):
             frame = cam.capture(look_at_matrix(np.array(cp.eye), np.array(cp.target)))
             vis = det.visible(frame, world)
@@ -105,15 +106,56 @@ def record(seq: MappingSequence, classes: ClassTable, seed: int, width: int = 32
     return out, states
 
 
-def run_filter(frames: list[Recorded], classes: ClassTable, config: CTMapConfig, seed: int) -> tuple[CTMap, float]:
-    """CT-Map (or T-Map) over recorded frames: (filter, seconds spent in ``step``)."""
+def run_filter(frames: list[Recorded], classes: ClassTable, config: CTMapConfig, seed: int,
+               past: list[Recorded] | None = None, interval: float = 3600.0) -> tuple[CTMap, float]:
+    """CT-Map (or T-Map) over recorded frames: (filter, seconds spent in ``step``). With
+    ``past``, the same filter first maps a past visit (then ``end_visit``); the scored visit
+    follows ``interval`` seconds later."""
     m = CTMap(classes, config, seed=seed)
     spent = 0.0
+    offset = 0.0
+    if past:
+        for r in past:
+            m.step(r.view, r.boxes, r.scores)
+        m.end_visit()
+        offset = interval + max(r.view.time for r in past)
     for r in frames:
+        view = replace(r.view, time=r.view.time + offset) if offset else r.view
         t0 = time.perf_counter()
-        m.step(r.view, r.boxes, r.scores)
+        m.step(view, r.boxes, r.scores)
         spent += time.perf_counter() - t0
     return m, spent
+
+
+def past_visit(seq: MappingSequence) -> MappingSequence:
+    """The sequence's scene seen from the other side: every eye mirrored through the point
+    it looks at (other viewpoint bins, so other persistent confusions)."""
+    from srp_kb.bench.sequences import CameraPose
+
+    path = [CameraPose((2 * p.target[0] - p.eye[0], 2 * p.target[1] - p.eye[1], p.eye[2]), p.target) for p in seq.path]
+    return replace(seq, name=f"{seq.name}_past", path=path)
+
+
+def learnt_classes(classes: ClassTable, seed: int, count: int = 20) -> ClassTable:
+    """``phi_cat`` learnt from ``count`` past visits of other generated scenes (their objects
+    sharing a support co-occur), the ontology's affinity as prior (models.ctmap_context)."""
+    from models.ctmap_context import learnt_affinity
+    from srp_kb.bench.sequences import make_sequence as _make
+
+    pairs = []
+    for k in range(count):
+        seq = _make(10_000 + seed * 1000 + k, 2)
+        by_support: dict[str, list[str]] = {}
+        cls = {o.id: o.cls for o in seq.scene.objects}
+        for o in seq.scene.objects:
+            sup = getattr(o, "on", None)
+            if sup:
+                by_support.setdefault(sup, []).append(o.cls)
+        for sup, members in by_support.items():
+            for i, a in enumerate(members):
+                pairs.append((a, cls[sup], seq.name))
+                pairs += [(a, b, seq.name) for b in members[i + 1:]]
+    return replace(classes, affinity=learnt_affinity(classes.names, classes.affinity, pairs))
 
 
 def map_boxes(estimates: list[MapObject], classes: ClassTable, r: Recorded, grid: int = 24) -> list[tuple[str, float, tuple]]:
@@ -240,20 +282,31 @@ def _speed(classes: ClassTable, seed: int, frames: int) -> float:
 def run(options: BenchOptions, progress: Progress) -> BenchResult:
     from srp_kb.scene.catalog import get_catalog
 
-    classes = ClassTable.from_catalog(get_catalog())
+    prior = ClassTable.from_catalog(get_catalog())
+    classes = learnt_classes(prior, options.seed)
     quick = options.quick
     frames = 12 if quick else 24
-    seqs = benchmark_sequences(20, options.seed, frames)
-    methods = {"T-Map": CTMapConfig(use_context=False), "CT-Map": CTMapConfig()}
-    acc = {"detector": APAccumulator(), "T-Map": APAccumulator(), "CT-Map": APAccumulator()}
+    count = options.generated or (6 if quick else 20)
+    sensor = options.sensor
+    seqs = benchmark_sequences(count, options.seed, frames)
+    # (config, past visit?, class table): T-Map = CT-Map without the context potential
+    methods = {
+        "T-Map": (CTMapConfig(use_context=False), True, classes),
+        "CT-Map": (CTMapConfig(), True, classes),
+        "CT-Map w/o persistence": (CTMapConfig(), False, classes),
+        "CT-Map ontology phi_cat": (CTMapConfig(), True, prior),
+    }
+    acc = {name: APAccumulator() for name in ["detector", *methods]}
     pose_err: dict[str, list[tuple[float, float] | None]] = {"CT-Map": [], "ICP": [], "FPFH": []}
     from models.pose_metrics import object_model, pose_errors
 
     total = len(seqs) + len(CASES) + 1
     for n, seq in enumerate(seqs):
         progress(f"sequence {seq.name}", n, total)
-        rec, states = record(seq, classes, options.seed + n)
-        maps = {name: run_filter(rec, classes, cfg, options.seed + n)[0].estimates() for name, cfg in methods.items()}
+        rec, states = record(seq, classes, options.seed + n, sensor=sensor)
+        past, _ = record(past_visit(seq), classes, options.seed + n + 7919, sensor=sensor)
+        maps = {name: run_filter(rec, table, cfg, options.seed + n, past if with_past else None)[0].estimates()
+                for name, (cfg, with_past, table) in methods.items()}
         for r in rec:
             truth = [(v.cls, v.box) for v in r.truth]
             acc["detector"].add_frame([(d.label, d.score, d.box) for d in r.dets], truth)
@@ -264,32 +317,36 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
             pose_err["CT-Map"].append(pose_errors(e.pose, s.pose, object_model(s.cls, tuple(s.size))) if e else None)
         for name, errs in _baseline_errors(rec, states, quick, options.seed + n).items():
             pose_err[name] += errs
-    rows: list[dict[str, Any]] = [{"method": m, "mAP": round(a.mean_ap(), 4), "paper": PAPER[m]} for m, a in acc.items()]
+    rows: list[dict[str, Any]] = [{"method": m, "mAP": round(a.mean_ap(), 4), "paper": PAPER.get(m), "sensor": sensor}
+                                  for m, a in acc.items()]
     for name, errs in pose_err.items():
-        row: dict[str, Any] = {"method": name}
+        row: dict[str, Any] = {"method": name, "sensor": sensor}
         for dt in DT:
             for dth in DTHETA:
                 ok = sum(1 for e in errs if e is not None and e[0] <= dt and e[1] <= dth)
                 row[f"pose acc {dt * 100:.0f}cm/{dth:.0f}deg"] = round(ok / max(len(errs), 1), 3)
         rows.append(row)
-    rows += _cases(classes, frames, options.seed, progress, len(seqs), total)
+    rows += _cases(classes, frames, options.seed, progress, len(seqs), total, sensor)
     progress("speed", total - 1, total)
     rows.append({"method": "CT-Map", "fps": round(_speed(classes, options.seed, 12 if quick else 24), 2),
                  "objects": 10, "particles": 100, "iterations_per_frame": 2})
     progress("done", total, total)
-    notes = [f"{len(seqs)} sequences of {frames} frames (320 x 240), seed {options.seed}",
+    notes = [f"{len(seqs)} sequences of {frames} frames (320 x 240), sensor {sensor}, seed {options.seed}; "
+             "each scored visit follows a past visit from the mirrored side (w/o persistence: no past visit)",
+             "phi_cat learnt from 20 past visits of other generated scenes (ontology phi_cat: the prior alone)",
              "paper Table 4.1: Faster R-CNN 0.607, T-Map 0.715, CT-Map 0.871; paper speed 1 FPS on a GTX 980M"]
     return BenchResult("CT-Map semantic mapping (Table 4.1, fig. 4.3, fig. 4.4)", rows, [], notes)
 
 
-def _cases(classes: ClassTable, frames: int, seed: int, progress: Progress, done: int, total: int) -> list[dict[str, Any]]:
+def _cases(classes: ClassTable, frames: int, seed: int, progress: Progress, done: int, total: int,
+           sensor: str = "kinect") -> list[dict[str, Any]]:
     """Figure 4.4's confusions, one row per (case, method): the object's label or presence."""
     rows: list[dict[str, Any]] = []
     for k, (name, make) in enumerate(CASES.items()):
         progress(f"case {name}", done + k, total)
         n = max(frames, 24)  # the cases are short: always at full length
         seq = make(n if name != "table" else 2 * n)
-        rec, states = record(seq, classes, seed)
+        rec, states = record(seq, classes, seed, sensor=sensor)
         target = next(s for s in states if s.id == seq.params["object"])
         labels = [d.label for r in rec for d in r.dets if d.truth == target.id]
         late = [d for r in rec[len(rec) // 2:] for d in r.dets if d.truth == target.id]

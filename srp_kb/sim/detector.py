@@ -98,8 +98,8 @@ class DetectorConfig:
     sensor: str = "kinect"
     viewpoint_bin_deg: float = 60.0
     range_bin_m: float = 1.5
-    view_rate_scale: float = 2.5
-    persist_strength: float = 0.9
+    view_rate_scale: float = 1.5
+    persist_strength: float = 0.7
     fresh_scale: float = 0.3
     #: seeds the hash of the persistent confusions (a property of the "network", not of a run)
     confusion_seed: int = 0
@@ -320,11 +320,11 @@ class Detector:
             # which look-alike this instance is mistaken for from this view, and whether the
             # view is a confused one: both fixed by the hash
             pick = cfg.confusion_hash(obj.id, vbin, "which") * total
-            acc, other, rate = 0.0, alikes[-1][0], alikes[-1][1]
+            acc, other = 0.0, alikes[-1][0]
             for c, r in alikes:
                 acc += r
                 if pick < acc:
-                    other, rate = c, r
+                    other = c
                     break
             confused_view = cfg.confusion_hash(obj.id, vbin) < min(1.0, cfg.view_rate_scale * total)
             return other if u < cfg.confusion_probability(total, confused_view) else cls

@@ -2,10 +2,23 @@
 
 One run is ``visits`` visits of the world. Before every visit after the first, the objects
 with hidden ``placements`` move (``resolve_placements`` with the seeded generator) and the
-world is rebuilt. In a visit the robot goes room by room; in each room to a viewpoint in
-front of every landmark (``navigate_to``), points the head along the landmark
-(``look_at``) and streams frames (320 x 240: at 160 x 120 a bowl two metres away is a dozen pixels) into one CT-Map filter that lives across all
-visits (its time runs on, so ``p_stay`` of eq. 4.3 decays between visits).
+world is rebuilt. Nothing here reads the world's object poses or ids: the robot knows its
+metric map (the occupancy grid's obstacle outlines, as a SLAM map would give them; seed 4.3
+assumes localisation) and the room outlines, and nothing else.
+
+Route. In each room the robot visits every obstacle outline of the metric map (unlabelled
+footprints: it does not know what they are), from ``view_sides`` viewpoints in front of it
+(``navigate_to``), sweeps the head along it at ``look_height`` (``look_at``) and streams
+frames (320 x 240) from the camera (``sensor``: ``kinect`` by default, ``ideal``) and the
+detector into one CT-Map filter that lives across all visits (its time runs on, so
+``p_stay`` of eq. 4.3 decays between visits; ``end_visit`` updates phi_ins).
+
+Identities come from the filter: a track keeps its id for as long as it lives, across
+visits; ids are the class in lower case, ``_2``, ``_3``, ... for further instances. Objects
+mapped by earlier runs (source "ctmap" in the KB, inside this building's rooms) start the
+filter as prior tracks under their ids (the instance-level map across runs). Published are
+the tracks detected at least ``min_hits`` times with an existence of ``min_existence``;
+of two same-class tracks overlapping, the better supported one.
 
 Times. Inside the filter a visit starts ``visit_interval_s`` (default 3600 s = 1 hour)
 after the previous one, plus the robot's simulated clock within the visit. In the KB the
@@ -15,11 +28,10 @@ fresh and older ones as decayed.
 
 What goes into the KB after each visit, in one transaction: the semantic map as
 ``ObjectRecord`` (source "ctmap": MAP class, class belief, pose, room) and one
-``RelationObservation`` per relation of the scene graph of the *estimated* poses: on ->
-On(a, b) + Support(b, a), in -> In + Contain, near -> Proximity both ways. Map objects are
-named after the world scene's instance of their class nearest to the estimate (so that GOP
-and ``srp find`` can join memories with scene ids); the inference itself never reads the
-scene's poses. Estimates of a class with no free scene instance keep a ``<class>_m<k>`` id.
+``RelationObservation`` per relation the map shows (:func:`map_relations`, tolerant of
+the estimates' noise): In(a, c) + Contain for a inside a container, On(a, b) + Support for a
+standing on b (and On(a, b) for a in a container standing on b, as 5.6.3.3 reads it),
+Proximity both ways for neighbours on the same support.
 """
 
 from __future__ import annotations
@@ -27,42 +39,51 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
+import torch
 from shapely.geometry import Point, Polygon
 
 from models.ctmap import ClassTable, CTMap, CTMapConfig, MapObject, camera_view, detections_tensors
+from models.ctmap_context import kb_co_occurrences, learnt_affinity
 from srp_kb.errors import InputError
 from srp_kb.kb.records import ObjectRecord, RelationObservation
 from srp_kb.scene.catalog import get_catalog
-from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.scene.loader import load_scene, resolve_placements
 from srp_kb.scene.model import Scene
-from srp_kb.sim.camera import Camera
-from srp_kb.sim.detector import Detector
+from srp_kb.sim.camera import Camera, check_sensor
+from srp_kb.sim.detector import Detector, DetectorConfig
 from srp_kb.sim.navigation import look_at, navigate_to
 from srp_kb.sim.occupancy import OccupancyGrid
 from srp_kb.sim.world import World
 
 Progress = Callable[[str, int, int], None]
+#: called with (frame, world) for every captured frame: for scoring (benchmarks, tests) only
+FrameHook = Callable[[object, object], None]
 
 
 @dataclass(frozen=True)
 class MappingConfig:
-    """Route and stream settings of ``srp map``."""
+    """Route, stream, sensor and publication settings of ``srp map``."""
 
     width: int = 320
     height: int = 240
     frames_per_look: int = 7
-    view_sides: tuple[float, ...] = (-0.5, 0.5)   # viewpoints per landmark, radians off the room side
-    standoff: float = 0.75             # metres in front of a landmark's footprint
+    view_sides: tuple[float, ...] = (-0.5, 0.5)   # viewpoints per obstacle, radians off the room side
+    standoff: float = 0.75             # metres in front of an obstacle's footprint
+    look_height: float = 0.75          # the head sweeps at this height (furniture tops)
     visit_interval_s: float = 3600.0
     max_frames_per_visit: int = 120
+    sensor: str = "kinect"             # "kinect" or "ideal" (camera and detector)
+    min_hits: int = 3                  # detections before a track is published
+    min_existence: float = 0.3         # detected / in-view frames (smoothed) of a published track
+    on_tol: float = 0.06               # |bottom - top| of On, metres (the estimates' noise)
+    in_margin: float = 0.03            # footprint margin of In, metres
+    near_gap: float = 0.25             # footprint gap of Proximity, metres
     ctmap: CTMapConfig = field(default_factory=CTMapConfig)
 
 
@@ -86,6 +107,17 @@ class MapResult:
         }
 
 
+@dataclass(frozen=True)
+class Outline:
+    """An obstacle of the metric map: centre, half diagonal, long-axis yaw, long side (m)."""
+
+    x: float
+    y: float
+    half: float
+    yaw: float
+    length: float
+
+
 def _no_progress(stage: str, done: int, total: int) -> None:
     return None
 
@@ -98,14 +130,23 @@ def _rooms_of(scene: Scene) -> list[tuple[str, Polygon]]:
     return [("scene", Polygon([(min(xs) - 3, min(ys) - 3), (max(xs) + 3, min(ys) - 3), (max(xs) + 3, max(ys) + 3), (min(xs) - 3, max(ys) + 3)]))]
 
 
-def route(scene: Scene) -> list[tuple[str, str]]:
-    """(room id, landmark id) in visiting order: rooms in file order, landmarks by position."""
-    cat = get_catalog()
-    marks = [o for o in scene.objects if cat.get(o.cls).is_landmark and cat.get(o.cls).role != "object" or o.cls == "TV"]
+def route(scene: Scene, grid: OccupancyGrid) -> list[tuple[str, Outline]]:
+    """(room id, obstacle outline) in visiting order: rooms in file order, outlines by
+    position. The outlines are the metric map's obstacles that are not walls."""
+    outlines = []
+    for poly in grid.obstacles[len(scene.walls):]:
+        rect = poly.minimum_rotated_rectangle
+        xs, ys = rect.exterior.coords.xy
+        e0 = math.hypot(xs[1] - xs[0], ys[1] - ys[0])
+        e1 = math.hypot(xs[2] - xs[1], ys[2] - ys[1])
+        k = 0 if e0 >= e1 else 1
+        yaw = math.atan2(ys[k + 1] - ys[k], xs[k + 1] - xs[k])
+        c = poly.centroid
+        outlines.append(Outline(c.x, c.y, 0.5 * math.hypot(e0, e1), yaw, max(e0, e1)))
     out = []
-    for rid, poly in _rooms_of(scene):
-        inside = [o for o in marks if poly.contains(Point(o.pose[0], o.pose[1]))]
-        out += [(rid, o.id) for o in sorted(inside, key=lambda o: (o.pose[0], o.pose[1]))]
+    for rid, room in _rooms_of(scene):
+        inside = [o for o in outlines if room.contains(Point(o.x, o.y))]
+        out += [(rid, o) for o in sorted(inside, key=lambda o: (round(o.x, 3), round(o.y, 3)))]
     return out
 
 
@@ -120,29 +161,27 @@ def _viewpoint(grid: OccupancyGrid, centre: tuple[float, float], reach: float, t
     return None
 
 
-def _observe_landmark(world: World, grid: OccupancyGrid, camera: Camera, detector: Detector, ctmap: CTMap,
-                      classes: ClassTable, landmark: str, room_centre: tuple[float, float], cfg: MappingConfig,
-                      t_offset: float, budget: int) -> tuple[int, float]:
-    """Drive to the landmark, sweep the head along it, feed frames to CT-Map. (frames, seconds in filter)."""
-    st = {s.id: s for s in world.object_states()}[landmark]
-    cx, cy = st.pose[0], st.pose[1]
-    half = 0.5 * math.hypot(st.size[0], st.size[1])
-    yaw = st.pose[5]
-    top = st.pose[2] + st.size[2]
+def _observe(world: World, grid: OccupancyGrid, camera: Camera, detector: Detector, ctmap: CTMap,
+             classes: ClassTable, outline: Outline, room_centre: tuple[float, float], cfg: MappingConfig,
+             t_offset: float, budget: int, on_frame: FrameHook | None = None) -> tuple[int, float]:
+    """Drive to an obstacle, sweep the head along it, feed frames to CT-Map. (frames, seconds in filter)."""
+    cx, cy = outline.x, outline.y
     base = math.atan2(room_centre[1] - cy, room_centre[0] - cx)
     frames, spent = 0, 0.0
     for side in cfg.view_sides:
         toward = (cx + math.cos(base + side), cy + math.sin(base + side))
-        vp = _viewpoint(grid, (cx, cy), half + cfg.standoff, toward)
+        vp = _viewpoint(grid, (cx, cy), outline.half + cfg.standoff, toward)
         if vp is None or not navigate_to(world, vp, grid).ok:
             continue
         n = min(cfg.frames_per_look, budget - frames)
         for k in range(n):
-            s = (k / max(n - 1, 1) - 0.5) * 0.6 * st.size[0]
-            target = (cx + s * math.cos(yaw), cy + s * math.sin(yaw), top + 0.05)
+            s = (k / max(n - 1, 1) - 0.5) * 0.6 * outline.length
+            target = (cx + s * math.cos(outline.yaw), cy + s * math.sin(outline.yaw), cfg.look_height)
             if not look_at(world, target).ok:
                 continue
             frame = camera.capture()
+            if on_frame is not None:
+                on_frame(frame, world)
             dets = detector.detect(frame, world)
             view = camera_view(frame)
             view = dataclasses.replace(view, time=view.time + t_offset)
@@ -154,64 +193,134 @@ def _observe_landmark(world: World, grid: OccupancyGrid, camera: Camera, detecto
     return frames, spent
 
 
-def name_objects(estimates: list[MapObject], scene: Scene, world_states: list[ObjectState]) -> list[str]:
-    """Scene ids for map objects: same class, nearest instance (Hungarian per class)."""
-    ids = [""] * len(estimates)
-    by_cls: dict[str, list[int]] = {}
-    for i, e in enumerate(estimates):
-        by_cls.setdefault(e.cls, []).append(i)
-    pos = {s.id: s.pose for s in world_states}
-    for cls, idx in by_cls.items():
-        cands = [o.id for o in scene.objects if o.cls == cls]
-        taken: set[int] = set()
-        if cands:
-            cost = np.array([[math.dist(estimates[i].pose[:3], pos[c][:3]) for c in cands] for i in idx])
-            rows, cols = linear_sum_assignment(cost)
-            for r, c in zip(rows, cols, strict=True):
-                ids[idx[r]] = cands[c]
-                taken.add(idx[r])
-        k = 0
-        for i in idx:
-            if i not in taken:
-                ids[i] = f"{cls.lower()}_m{k}"
-                k += 1
-    return ids
-
-
-def relation_observations(records: list[ObjectRecord], kind: str, rooms: list, when: datetime, visit: str) -> list[RelationObservation]:
-    """GOP relation observations from the scene graph of the estimated poses."""
-    states = [ObjectState(id=r.id, cls=r.cls, pose=r.pose, size=r.size) for r in records]
-    graph = compute_scene_graph(states, kind, rooms)
-    ids = {r.id for r in records}
-    out: list[RelationObservation] = []
-    pairs = {"on": ("On", "Support"), "in": ("In", "Contain"), "near": ("Proximity", "Proximity")}
-    for rel, a, b in graph.relations:
-        if a not in ids or b not in ids:
+def publish(estimates: list[MapObject], hits: list[float], cfg: MappingConfig) -> list[int]:
+    """Indices of the tracks the map publishes: detected ``min_hits`` times with an existence
+    of ``min_existence``; of two same-class tracks whose footprints overlap by more than half
+    the smaller one, the one with more detections."""
+    ok = [i for i, e in enumerate(estimates) if hits[i] >= cfg.min_hits and e.existence >= cfg.min_existence]
+    ok.sort(key=lambda i: -hits[i])
+    kept: list[int] = []
+    for i in ok:
+        e = estimates[i]
+        r = 0.5 * min(e.size[0], e.size[1])
+        if any(estimates[j].cls == e.cls and math.dist(estimates[j].pose[:3], e.pose[:3]) < max(r, 0.05) for j in kept):
             continue
-        fwd, inv = pairs[rel]
-        out.append(RelationObservation(a, b, fwd, when, visit, "ctmap"))
-        out.append(RelationObservation(b, a, inv, when, visit, "ctmap"))
+        kept.append(i)
+    return sorted(kept)
+
+
+class Names:
+    """Ids of tracks: the class in lower case, then ``_2``, ``_3``, ...; kept for a track's life."""
+
+    def __init__(self) -> None:
+        self.of_track: dict[str, str] = {}
+
+    def name(self, track: str, cls: str) -> str:
+        if track not in self.of_track:
+            used = set(self.of_track.values())
+            base, k = cls.lower(), 1
+            cand = base
+            while cand in used:
+                k += 1
+                cand = f"{base}_{k}"
+            self.of_track[track] = cand
+        return self.of_track[track]
+
+
+def _footprint(r: ObjectRecord, margin: float = 0.0) -> Polygon:
+    x, y, yaw = r.pose[0], r.pose[1], r.pose[5]
+    hx, hy = 0.5 * r.size[0] + margin, 0.5 * r.size[1] + margin
+    c, s = math.cos(yaw), math.sin(yaw)
+    return Polygon([(x + c * a - s * b, y + s * a + c * b) for a, b in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))])
+
+
+def map_relations(records: list[ObjectRecord], containers: set[str], cfg: MappingConfig, when: datetime,
+                  visit: str) -> list[RelationObservation]:
+    """GOP relation observations of the estimated map (module docstring), both orientations."""
+    prints = {r.id: _footprint(r) for r in records}
+    support: dict[str, tuple[str, str] | None] = {}
+    for a in records:
+        centre = Point(a.pose[0], a.pose[1])
+        inside = [c for c in records if c.id != a.id and c.cls in containers
+                  and _footprint(c, cfg.in_margin).contains(centre)
+                  and c.pose[2] - cfg.in_margin <= a.pose[2] <= c.pose[2] + c.size[2] - 0.5 * a.size[2]]
+        if inside:
+            c = min(inside, key=lambda c: prints[c.id].area)
+            support[a.id] = ("In", c.id)
+            continue
+        below = [b for b in records if b.id != a.id and abs(b.pose[2] + b.size[2] - a.pose[2]) <= cfg.on_tol
+                 and _footprint(b, cfg.in_margin).contains(centre)]
+        support[a.id] = ("On", max(below, key=lambda b: b.pose[2] + b.size[2]).id) if below else None
+    out: list[RelationObservation] = []
+    inverse = {"In": "Contain", "On": "Support", "Proximity": "Proximity"}
+
+    def add(a: str, rel: str, b: str) -> None:
+        out.append(RelationObservation(a, b, rel, when, visit, "ctmap"))
+        out.append(RelationObservation(b, a, inverse[rel], when, visit, "ctmap"))
+
+    for a, sup in support.items():
+        if sup is None:
+            continue
+        add(a, sup[0], sup[1])
+        above = support.get(sup[1])
+        if sup[0] == "In" and above is not None and above[0] == "On":
+            add(a, "On", above[1])  # a coke in a box on the table is on the table (5.6.3.3)
+    ids = sorted(support)
+    for i, a in enumerate(ids):
+        for b in ids[i + 1:]:
+            sa, sb = support[a], support[b]
+            if (sa[1] if sa else None) != (sb[1] if sb else None):
+                continue
+            if prints[a].distance(prints[b]) <= cfg.near_gap:
+                add(a, "Proximity", b)
     return out
 
 
+def _prior_tracks(kb: object, ctmap: CTMap, classes: ClassTable, rooms: dict[str, Polygon], names: Names) -> None:
+    """Objects earlier runs mapped in these rooms start the filter under their ids."""
+    try:
+        stored = [r for r in kb.objects() if r.source == "ctmap"]  # type: ignore[attr-defined]
+    except Exception:  # an empty or foreign KB has no map to start from
+        return
+    for r in sorted(stored, key=lambda r: r.id):
+        if r.cls not in classes.names or not any(p.contains(Point(r.pose[0], r.pose[1])) for p in rooms.values()):
+            continue
+        track = ctmap.add_object(classes.index(r.cls), torch.tensor(r.pose, dtype=torch.float32), 0.0, spread=0.02)
+        names.of_track[track] = r.id
+
+
 def map_world(kb: object, scene: Scene | str | Path, visits: int = 1, seed: int = 0,
-              progress: Progress | None = None, config: MappingConfig | None = None) -> MapResult:
-    """Map a building world over ``visits`` visits with CT-Map; store map and memories in ``kb``."""
+              progress: Progress | None = None, config: MappingConfig | None = None,
+              on_frame: FrameHook | None = None, rooms: Sequence[str] | None = None) -> MapResult:
+    """Map a building world over ``visits`` visits with CT-Map; store map and memories in ``kb``.
+
+    ``on_frame(frame, world)`` sees every frame (a scorer's hook; the mapping never reads
+    what it computes). ``rooms`` restricts the route to those room ids (``explore``)."""
     if visits < 1:
         raise InputError(f"--visits must be at least 1, got {visits}")
     cfg = config or MappingConfig()
+    try:
+        check_sensor(cfg.sensor)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
     progress = progress or _no_progress
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
     catalog = get_catalog()
     classes = ClassTable.from_catalog(catalog)
+    # phi_cat from the co-occurrences of the KB's past visits, the ontology's as the prior
+    classes = dataclasses.replace(classes, affinity=learnt_affinity(classes.names, classes.affinity, kb_co_occurrences(kb)))
     ctmap = CTMap(classes, cfg.ctmap, seed=seed)
     rng = np.random.default_rng(seed)
     now = datetime.now(UTC).replace(microsecond=0)
-    plan = route(scene)
-    if not plan:
-        raise InputError(f"scene '{scene.name}' has no landmarks (tables, counters, ...) to map around")
-    rooms = dict(_rooms_of(scene))
+    if rooms is not None:
+        unknown = sorted(set(rooms) - {r for r, _ in _rooms_of(scene)})
+        if unknown:
+            raise InputError(f"scene '{scene.name}' has no room {', '.join(unknown)}")
+    outlines = dict(_rooms_of(scene))
+    names = Names()
+    _prior_tracks(kb, ctmap, classes, outlines, names)
+    containers = {c for c in classes.names if catalog.get(c).role == "container"}
     total_frames, total_spent, recorded = 0, 0.0, 0
     records: list[ObjectRecord] = []
     for v in range(visits):
@@ -220,28 +329,33 @@ def map_world(kb: object, scene: Scene | str | Path, visits: int = 1, seed: int 
         frames_v = 0
         with World.from_scene(scene_v, seed=seed + v) as world:
             grid = OccupancyGrid.from_world(world)
-            camera = Camera(world, cfg.width, cfg.height)
-            detector = Detector(catalog=catalog, seed=seed * 1000 + v)
-            for k, (rid, mark) in enumerate(plan):
-                progress(f"visit {v + 1}/{visits}: {mark}", k, len(plan))
+            plan = [(rid, o) for rid, o in route(scene_v, grid) if rooms is None or rid in rooms]
+            if not plan:
+                raise InputError(f"scene '{scene.name}' has no furniture (tables, counters, ...) to map around")
+            camera = Camera(world, cfg.width, cfg.height, sensor=cfg.sensor, seed=seed * 1000 + v)
+            detector = Detector(DetectorConfig(sensor=cfg.sensor), catalog=catalog, seed=seed * 1000 + v)
+            for k, (rid, outline) in enumerate(plan):
+                progress(f"visit {v + 1}/{visits}: {rid} {k + 1}", k, len(plan))
                 budget = cfg.max_frames_per_visit - frames_v
                 if budget <= 0:
                     break
-                c = rooms[rid].centroid
-                n, spent = _observe_landmark(world, grid, camera, detector, ctmap, classes, mark, (c.x, c.y), cfg, offset, budget)
+                c = outlines[rid].centroid
+                n, spent = _observe(world, grid, camera, detector, ctmap, classes, outline, (c.x, c.y), cfg, offset, budget,
+                                    on_frame)
                 frames_v += n
                 total_spent += spent
-            states = world.object_states()
         total_frames += frames_v
         ctmap.end_visit()
         estimates = ctmap.estimates()
-        ids = name_objects(estimates, scene_v, states)
+        hits = [float(h) for h in ctmap.hits]
         when = now - timedelta(seconds=(visits - 1 - v) * cfg.visit_interval_s)
         records = []
-        for oid, e in zip(ids, estimates, strict=True):
-            room = next((r for r, poly in rooms.items() if poly.contains(Point(e.pose[0], e.pose[1]))), None) if scene.rooms else None
+        for i in publish(estimates, hits, cfg):
+            e = estimates[i]
+            oid = names.name(e.track, e.cls)
+            room = next((r for r, poly in outlines.items() if poly.contains(Point(e.pose[0], e.pose[1]))), None) if scene.rooms else None
             records.append(ObjectRecord(oid, e.cls, e.pose, e.size, dict(e.class_belief), room, "ctmap", e.existence))
-        obs = relation_observations(records, scene.kind, list(scene.rooms or []), when, f"{scene.name}_{now:%Y%m%dT%H%M%S}_v{v}")
+        obs = map_relations(records, containers, cfg, when, f"{scene.name}_{now:%Y%m%dT%H%M%S}_v{v}")
         with kb.transaction() as txn:  # type: ignore[attr-defined]
             kb.put_objects(records, txn=txn)  # type: ignore[attr-defined]
             recorded += kb.add_observations(obs, txn=txn)  # type: ignore[attr-defined]

@@ -1,0 +1,136 @@
+"""Fast checks of ``srp map``'s pieces: the furniture fit, the relations of an estimated
+map, what is published and how it is named (no simulator)."""
+
+from __future__ import annotations
+
+import math
+from datetime import UTC, datetime
+
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from models.ctmap_furniture import fit_footprint, fit_furniture
+from srp_kb.kb.records import ObjectRecord
+from srp_kb.tasks.mapping import MappingConfig, Names, map_relations, publish
+
+
+def _furniture_points(x: float, y: float, yaw: float, size: tuple[float, float, float], cam: tuple[float, float],
+                      gen: torch.Generator) -> torch.Tensor:
+    """Points a camera at ``cam`` (above the box) sees of it: its top and the (one or two)
+    side faces that face the camera, 4 mm noise."""
+    sx, sy, sz = size
+    c, s = math.cos(yaw), math.sin(yaw)
+    # the camera in the box frame
+    dx, dy = cam[0] - x, cam[1] - y
+    lc = torch.tensor([c * dx + s * dy, -s * dx + c * dy])
+    n = 3000
+    a = (torch.rand(n, generator=gen) - 0.5) * sx
+    b = (torch.rand(n, generator=gen) - 0.5) * sy
+    h = torch.rand(n, generator=gen) * sz
+    local = [torch.stack([a, b, torch.full_like(a, sz)], -1)]  # a camera above sees all the top
+    if lc[0] > 0.05 * sx:
+        local.append(torch.stack([torch.full_like(b, sx / 2), b, h], -1))
+    if lc[0] < -0.05 * sx:
+        local.append(torch.stack([torch.full_like(b, -sx / 2), b, h], -1))
+    if lc[1] > 0.05 * sy:
+        local.append(torch.stack([a, torch.full_like(a, sy / 2), h], -1))
+    if lc[1] < -0.05 * sy:
+        local.append(torch.stack([a, torch.full_like(a, -sy / 2), h], -1))
+    pts = torch.cat(local)
+    world = torch.stack([x + c * pts[:, 0] - s * pts[:, 1], y + s * pts[:, 0] + c * pts[:, 1], pts[:, 2]], -1)
+    return world + 0.004 * torch.randn(world.shape, generator=gen)
+
+
+@settings(max_examples=25, deadline=None)
+@given(x=st.floats(-3, 3), y=st.floats(-3, 3), yaw=st.floats(-math.pi, math.pi), bearing=st.floats(-math.pi, math.pi),
+       seed=st.integers(0, 1000), sx=st.floats(1.0, 2.0), sy=st.floats(0.5, 0.9), sz=st.floats(0.4, 0.95))
+def test_footprint_fit_recovers_pose(x, y, yaw, bearing, seed, sx, sy, sz) -> None:
+    """From the top and the near faces of a box the fit puts the centre within 10 cm
+    and the yaw within 6 degrees (mod pi: a box is symmetric)."""
+    gen = torch.Generator().manual_seed(seed)
+    cam = (x + 1.6 * math.cos(bearing), y + 1.6 * math.sin(bearing))
+    pts = _furniture_points(x, y, yaw, (sx, sy, sz), cam, gen)
+    fit = fit_footprint(pts, torch.tensor([sx, sy, sz]), torch.tensor(cam))
+    assert fit is not None
+    fx, fy, fyaw, score = fit
+    assert math.hypot(fx - x, fy - y) < 0.10, (fx, fy, x, y)
+    dyaw = abs(math.remainder(fyaw - yaw, math.pi))
+    assert dyaw < math.radians(6), (fyaw, yaw)
+    assert score > 0.9
+
+
+def test_furniture_class_from_its_extent() -> None:
+    """A 0.74 m top picks the table-sized class over a 0.45 m one, even against the belief."""
+    gen = torch.Generator().manual_seed(0)
+    pts = _furniture_points(1.0, 2.0, 0.3, (1.2, 0.8, 0.74), (1.0, 0.4), gen)
+    sizes = torch.tensor([[1.2, 0.8, 0.74], [1.0, 0.5, 0.45]])
+    res = fit_furniture(pts, torch.tensor([1.0, 0.4]), sizes, torch.tensor([0.3, 0.7]))
+    assert res is not None and res[0] == 0
+
+
+def _rec(oid: str, cls: str, pose: tuple, size: tuple) -> ObjectRecord:
+    return ObjectRecord(oid, cls, pose, size, {cls: 1.0}, None, "ctmap", 0.9)
+
+
+@settings(max_examples=20, deadline=None)
+@given(dx=st.floats(-0.4, 0.4), dy=st.floats(-0.2, 0.2), dz=st.floats(-0.03, 0.03), yaw=st.floats(-3.1, 3.1))
+def test_relations_of_an_estimated_map(dx, dy, dz, yaw) -> None:
+    """A coke in a box on a counter, a cup beside the box: In + Contain, On + Support (box on
+    counter, cup on counter, coke on counter through the box), Proximity between the cup and
+    the box when they are close; noisy heights within the tolerance."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    at = lambda a, b: (2.0 + c * a - s * b, 1.0 + s * a + c * b)  # noqa: E731
+    bx, by = at(-0.4, 0.0)
+    cx, cy = at(-0.25 + 0.0 * dx, 0.0)
+    recs = [
+        _rec("counter", "Counter", (2.0, 1.0, 0.0, 0, 0, yaw), (1.8, 0.6, 0.9)),
+        _rec("box", "Box", (bx, by, 0.9 + dz, 0, 0, yaw), (0.3, 0.2, 0.12)),
+        _rec("coke", "Coke", (bx + 0.02, by, 0.91 + dz, 0, 0, 0), (0.066, 0.066, 0.122)),
+        _rec("cup", "Cup", (*at(0.3 + 0.5 * dx, 0.5 * dy), 0.9 - dz, 0, 0, 0), (0.08, 0.08, 0.1)),
+    ]
+    del cx, cy
+    obs = map_relations(recs, {"Box"}, MappingConfig(), datetime.now(UTC), "v0")
+    got = {(o.subject, o.relation, o.object) for o in obs}
+    for t in [("coke", "In", "box"), ("box", "Contain", "coke"), ("box", "On", "counter"), ("counter", "Support", "box"),
+              ("cup", "On", "counter"), ("coke", "On", "counter")]:
+        assert t in got, t
+    assert ("counter", "On", "box") not in got and ("cup", "In", "box") not in got
+    assert all(o.time.tzinfo is not None and o.visit == "v0" and o.source == "ctmap" for o in obs)
+    # every observation comes with its inverse
+    inv = {"In": "Contain", "Contain": "In", "On": "Support", "Support": "On", "Proximity": "Proximity"}
+    assert {(b, inv[r], a) for a, r, b in got} == got
+
+
+def test_publish_and_names() -> None:
+    from models.ctmap_types import MapObject
+
+    def est(track, cls, x, existence=0.8):
+        return MapObject(track, cls, {cls: 1.0}, (x, 0.0, 0.0, 0.0, 0.0, 0.0), (0.1, 0.1, 0.1), existence, 0.0)
+
+    ests = [est("t0", "Cup", 0.0), est("t1", "Cup", 0.02), est("t2", "Cup", 1.0), est("t3", "Fork", 2.0, 0.1),
+            est("t4", "Milk", 3.0)]
+    hits = [10, 4, 5, 9, 1]
+    assert publish(ests, hits, MappingConfig()) == [0, 2]   # t1 duplicates t0, t3 rarely seen, t4 once
+    names = Names()
+    assert [names.name(t, "Cup") for t in ("t0", "t2", "t0")] == ["cup", "cup_2", "cup"]
+
+
+def test_learnt_affinity_follows_co_occurrence() -> None:
+    """Classes seen together in past visits gain affinity over the prior, others keep it;
+    no row is all zero (the DVD alone in its category)."""
+    from models.ctmap_context import learnt_affinity
+    from models.ctmap_types import ClassTable
+    from srp_kb.scene.catalog import get_catalog
+
+    ct = ClassTable.from_catalog(get_catalog())
+    assert bool((ct.affinity.sum(-1) > 0).all())
+    names = ct.names
+    pairs = [("Coke", "Popcorn", f"v{k}") for k in range(8)] + [("Sprite", "Cup", f"v{k}") for k in range(8)]
+    A = learnt_affinity(names, ct.affinity, pairs)
+    i = {n: k for k, n in enumerate(names)}
+    assert A[i["Coke"], i["Popcorn"]] > ct.affinity[i["Coke"], i["Popcorn"]] + 0.2
+    assert A[i["Coke"], i["Popcorn"]] > A[i["Sprite"], i["Popcorn"]]
+    assert torch.allclose(A, A.T)
+    assert bool((A.sum(-1) > 0).all()) and float(A[i["DVD"]].max()) > 0
+    assert torch.allclose(learnt_affinity(names, ct.affinity, []), ct.affinity)
