@@ -179,7 +179,9 @@ class CTMap:
         dt_prev = torch.as_tensor(self._t_prev) - self.last_seen
         mu = ct.mu[prev_cls]  # [N, M]
         p_move = (1 - self.p_stay(dt_now[:, None], mu) / self.p_stay(dt_prev[:, None], mu)).clamp(0, 1)
-        p_move = torch.where(was_in_view | ~has_support[:, None], torch.zeros_like(p_move), p_move)
+        # only "for a significant period of time" out of view (4.3.1): not between two glances
+        brief = (dt_now < cfg.move_after_s)[:, None]
+        p_move = torch.where(was_in_view | ~has_support[:, None] | brief, torch.zeros_like(p_move), p_move)
         support_probs = torch.where(supporters, 1.0, 0.0) + (~has_support)[:, None] * 1.0
         class_probs = self.score_sum / self.score_sum.sum(-1, keepdim=True).clamp(min=1e-9)
         class_probs = 0.98 * class_probs + 0.02 / C

@@ -29,6 +29,7 @@ class CTMapConfig:
     iterations_per_frame: int = 2
     r1: float = 0.5
     r2: float = 0.5
+    move_after_s: float = 120.0       # out of view this long before u_move is possible (4.3.1)
     w_cat: float = 0.5
     w_ins: float = 0.5
     use_context: bool = True          # False gives T-Map
