@@ -203,7 +203,8 @@ class CTMap:
 
             # classes are redrawn only for objects the detector sees now (evidence to judge them)
             cls = torch.where(redraw & seen_now[:, None], drawn, prev_cls)
-            pose = prev_pose + noise
+            # eq. 4.2 while in view; out of view u_stay keeps the pose as it is (4.3.1)
+            pose = prev_pose + noise * was_in_view[..., None]
             # u_move: onto the support region of object `target` (its top, or a container's inside)
             t_pose, t_cls = best_pose[target], best_cls[target]  # [N, M, 6], [N, M]
             t_size = ct.size[t_cls]

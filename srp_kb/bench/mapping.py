@@ -141,10 +141,18 @@ def learnt_classes(classes: ClassTable, seed: int, count: int = 20) -> ClassTabl
     sharing a support co-occur), the ontology's affinity as prior (models.ctmap_context)."""
     from models.ctmap_context import learnt_affinity
     from srp_kb.bench.sequences import make_sequence as _make
+    from srp_kb.errors import SrpError
 
     pairs = []
-    for k in range(count):
-        seq = _make(10_000 + seed * 1000 + k, 2)
+    k = 0
+    for attempt in range(3 * count):
+        if k == count:
+            break
+        try:
+            seq = _make(10_000 + seed * 1000 + attempt, 2)
+        except SrpError:  # a generated layout the loader rejects (objects interpenetrate)
+            continue
+        k += 1
         by_support: dict[str, list[str]] = {}
         cls = {o.id: o.cls for o in seq.scene.objects}
         for o in seq.scene.objects:
