@@ -71,7 +71,10 @@ def associate(pose: Tensor, cls: Tensor, logw: Tensor, classes: ClassTable, view
     part = part_iou.amax(1)
     ratio = box_area(mean_box)[:, None] / box_area(det_boxes)[None, :].clamp(min=1e-6)
     nested = (io_min(mean_box, det_boxes) > 0.7) & (ratio > 0.5) & (ratio < 2.0) & in_view[:, None]
-    explained = ok | (part > cfg.explained_iou).any(0) | nested.any(0)
+    # explained only by an object that could have fired it: a track believed to be cereal
+    # does not swallow the sofa's detections without taking them (nor stop a sofa track)
+    fits = compat > cfg.assoc_compat
+    explained = ok | ((part > cfg.explained_iou) & fits).any(0) | (nested & fits).any(0)
     return assigned, explained, in_view
 
 
