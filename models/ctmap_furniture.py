@@ -142,7 +142,11 @@ def update_furniture(m: Any, view: CameraView, det_boxes: Tensor, det_scores: Te
     fit (``m.fitted``) and re-draw ``furniture_share`` of its particles there."""
     cfg, ct = m.config, m.classes
     best_pose, best_cls = m._best()
-    big = ct.size[best_cls][:, :2].amax(-1) >= cfg.furniture_extent
+    large_cls = ct.size[:, :2].amax(-1) >= cfg.furniture_extent
+    # furniture by its MAP class, or by the share its detections give large classes (a sofa
+    # track that started from a false "cereal" box still gets its extent judged)
+    share = (m.score_sum * large_cls).sum(-1) / m.score_sum.sum(-1).clamp(min=1e-9)
+    big = large_cls[best_cls] | (share >= 0.2)
     detected = assigned.any(-1) & big
     if not bool(detected.any()):
         return
@@ -156,8 +160,14 @@ def update_furniture(m: Any, view: CameraView, det_boxes: Tensor, det_scores: Te
     height = float(ct.size[large, 2].max()) if large.numel() else 2.0
     for i in torch.nonzero(detected).flatten().tolist():
         pts = box_points(view, roi[i], height)
+        # candidate classes: the large ones the detections offer
+        probs = m.score_sum[i, large] / m.score_sum[i].sum().clamp(min=1e-9)
+        keep = (probs >= 0.05) | (large == best_cls[i])
+        cands, probs = large[keep], probs[keep]
+        if cands.numel() == 0:
+            continue
         # within reach of the current estimate: not the wall or the sofa behind
-        reach = 0.5 * float(ct.size[best_cls[i], :2].norm()) + 0.3
+        reach = 0.5 * float(ct.size[cands, :2].norm(dim=-1).max()) + 0.3
         pts = pts[(pts[:, :2] - best_pose[i, :2]).norm(dim=-1) < reach]
         if pts.shape[0]:
             rows = torch.cat([pts, cam.expand(pts.shape[0], 2)], -1)
@@ -166,11 +176,8 @@ def update_furniture(m: Any, view: CameraView, det_boxes: Tensor, det_scores: Te
                 ev = ev[torch.randperm(ev.shape[0])[: cfg.furniture_points]]
             m.evidence[i] = ev
         ev = m.evidence[i]
-        # candidate classes: the large ones the detections offer; objects standing on it
-        # (their best positions over its footprint at its height) join the points
-        probs = m.score_sum[i, large] / m.score_sum[i].sum().clamp(min=1e-9)
-        keep = (probs >= 0.05) | (large == best_cls[i])
-        cands, probs = large[keep], probs[keep]
+        # objects standing on it (their best positions over its footprint at its height)
+        # join the points
         near = (best_pose[:, :2] - best_pose[i, :2]).norm(dim=-1) < 0.6 * float(ct.size[best_cls[i], :2].norm())
         on = ((best_pose[:, 2] - float(ct.size[best_cls[i], 2])).abs() < 0.06) & near
         on[i] = False
