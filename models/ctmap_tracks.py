@@ -51,7 +51,8 @@ def associate(pose: Tensor, cls: Tensor, logw: Tensor, classes: ClassTable, view
     ct = classes
     N, M = cls.shape
     D = det_boxes.shape[0]
-    boxes, vis = project_boxes(pose.reshape(N * M, 6), ct.size[cls].reshape(N * M, 3), view, cfg.max_range)
+    boxes, vis = project_boxes(pose.reshape(N * M, 6), ct.size[cls].reshape(N * M, 3), view,
+                               ct.view_range(cls.reshape(-1), cfg.max_range))
     boxes, vis = boxes.reshape(N, M, 4), vis.reshape(N, M)
     w = torch.softmax(logw, -1) * vis
     in_view = w.sum(-1) > 0.5 * torch.softmax(logw, -1).sum(-1)
@@ -70,7 +71,10 @@ def associate(pose: Tensor, cls: Tensor, logw: Tensor, classes: ClassTable, view
     part = part_iou.amax(1)
     ratio = box_area(mean_box)[:, None] / box_area(det_boxes)[None, :].clamp(min=1e-6)
     nested = (io_min(mean_box, det_boxes) > 0.7) & (ratio > 0.5) & (ratio < 2.0) & in_view[:, None]
-    explained = ok | (part > cfg.explained_iou).any(0) | nested.any(0)
+    # explained only by an object that could have fired it: a track believed to be cereal
+    # does not swallow the sofa's detections without taking them (nor stop a sofa track)
+    fits = compat > cfg.assoc_compat
+    explained = ok | ((part > cfg.explained_iou) & fits).any(0) | (nested & fits).any(0)
     return assigned, explained, in_view
 
 

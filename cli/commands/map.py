@@ -16,6 +16,7 @@ def map_command(
     ctx: typer.Context,
     world: Annotated[str, typer.Option("--world", metavar="WORLD", help=WORLD_HELP)],
     visits: Annotated[int, typer.Option("--visits", metavar="N", help="How many visits (>= 1); objects move between them.")] = 1,
+    sensor: Annotated[str, typer.Option("--sensor", metavar="SENSOR", help="Sensor model: kinect (default) or ideal.")] = "kinect",
 ) -> None:
     """Drive the Fetch through the world, map it with CT-Map, store objects and relation memories in the KB."""
     from srp_kb.errors import InputError
@@ -23,13 +24,16 @@ def map_command(
     st = state(ctx)
     if visits < 1:
         raise InputError(f"--visits must be at least 1, got {visits}")
+    if sensor not in ("kinect", "ideal"):
+        raise InputError(f"unknown --sensor '{sensor}'; choose kinect or ideal")
     scene = load_kind(world, "building", "map")
-    from srp_kb.tasks.mapping import map_world
+    from srp_kb.tasks.mapping import MappingConfig, map_world
 
     kb = st.open_kb()
     try:
         with progress_line(not st.json, f"mapping {scene.name}") as bar:
-            result = map_world(kb, scene, visits=visits, seed=st.seed, progress=bar.update)
+            result = map_world(kb, scene, visits=visits, seed=st.seed, progress=bar.update,
+                               config=MappingConfig(sensor=sensor))
     finally:
         kb.close()
 

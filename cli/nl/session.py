@@ -288,7 +288,7 @@ class Session:
         rooms = [r.id for r in scene.rooms if r.cls == room_cls]
         if not rooms:
             raise UnknownNameError("room", label_of(room_cls), [label_of(r.cls) for r in scene.rooms])
-        res = map_world(self.kb, scene, visits=1, seed=self.state.seed)   # the route covers the world
+        res = map_world(self.kb, scene, visits=1, seed=self.state.seed, rooms=rooms)   # the route covers those rooms
         data = res.to_json()
         seen = [r for r in scene.rooms if r.id in rooms]
         names = sorted({f"the {label_of(o['class'])}" for o in data.get("objects", []) if o["id"] in _in_rooms([o], seen)})
