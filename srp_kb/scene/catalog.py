@@ -50,7 +50,7 @@ from pathlib import Path
 
 from srp_kb.errors import UnknownNameError
 from srp_kb.paths import ontology_dir
-from srp_kb.scene.shapes import Part, SupportArea, parts_for_shape, support_area
+from srp_kb.scene.shapes import Part, SupportArea, SupportSurface, parts_for_shape, support_area, support_surfaces
 
 GOP_RELATIONS = ("In", "On", "Contain", "Support", "Proximity", "Disjoint")
 INVERSE = {"In": "Contain", "Contain": "In", "On": "Support", "Support": "On",
@@ -139,6 +139,11 @@ class Catalog:
         """The primitive parts of class ``name`` at ``size`` (default size if None)."""
         info = self.get(name)
         return parts_for_shape(info.shape, size or info.size)
+
+    def support_surfaces(self, name: str, size: tuple[float, float, float] | None = None) -> list[SupportSurface]:
+        """The support model of class ``name`` at ``size`` (:func:`srp_kb.scene.shapes.support_surfaces`)."""
+        info = self.get(name)
+        return support_surfaces(info.shape, size or info.size)
 
     def support_area(self, name: str, size: tuple[float, float, float] | None, relation: str) -> SupportArea:
         """Where ``on:``/``in:`` puts an object on/in an instance of ``name`` (object frame)."""

@@ -5,8 +5,10 @@ footprint and height they have):
 
 1. a container class enclosing ``a`` (footprint of a within the container's, a's bottom
    between the container's bottom and top): the innermost (smallest footprint);
-2. otherwise the object whose top lies within 2 cm of a's bottom with overlapping
-   footprints: highest top, then largest overlap (3.4.2's arg max of overlap area);
+2. otherwise the object with a support surface (the support model of
+   :mod:`srp_kb.scene.support`: a tray's inner floor or rim tops, the top of anything else)
+   within 2 cm of a's bottom whose region overlaps a's footprint: highest surface, then
+   largest overlap (3.4.2's arg max of overlap area);
 3. building scenes: ``floor`` when a's bottom is within 2 cm of z = 0.
 
 A supporter's bottom always lies strictly below a's bottom, so support is acyclic.
@@ -28,6 +30,7 @@ from shapely.geometry import Point, Polygon
 from srp_kb.scene.catalog import CONTAINER_CLASSES
 from srp_kb.scene.geometry import footprint_of_corners, obb_corners
 from srp_kb.scene.model import Pose6, Room, Scene, Vec3
+from srp_kb.scene.support import WorldSurface, surface_under, world_surfaces
 
 SUPPORT_TOL = 0.02
 NEAR_GAP = 0.10
@@ -101,9 +104,10 @@ def compute_scene_graph(objects: Sequence[ObjectState], kind: str,
     heights = {k: (float(c[:, 2].min()), float(c[:, 2].max())) for k, c in corners.items()}
     cls = {o.id: o.cls for o in objects}
     boxes = {k: p.bounds for k, p in prints.items()}
+    surfaces = {o.id: world_surfaces(o.cls, o.pose, o.size) for o in objects}
     supporter: dict[str, str | None] = {}
     for a in ids:
-        supporter[a] = _supporter(a, ids, cls, prints, boxes, heights, kind)
+        supporter[a] = _supporter(a, ids, cls, prints, boxes, heights, surfaces, kind)
 
     g = nx.DiGraph()
     for o in objects:
@@ -147,7 +151,8 @@ def compute_scene_graph(objects: Sequence[ObjectState], kind: str,
 
 def _supporter(a: str, ids: Sequence[str], cls: dict[str, str], prints: dict[str, Polygon],
                boxes: dict[str, tuple[float, float, float, float]],
-               heights: dict[str, tuple[float, float]], kind: str) -> str | None:
+               heights: dict[str, tuple[float, float]], surfaces: dict[str, list[WorldSurface]],
+               kind: str) -> str | None:
     bottom_a = heights[a][0]
     fa = prints[a]
     ax0, ay0, ax1, ay1 = boxes[a]
@@ -167,23 +172,23 @@ def _supporter(a: str, ids: Sequence[str], cls: dict[str, str], prints: dict[str
             enclosing.append((fc.area, -bottom_c, c))
     if enclosing:
         return min(enclosing)[2]
-    # rule 2: highest top within 2 cm of a's bottom, then largest overlap
+    # rule 2: highest support surface within 2 cm of a's bottom, then largest overlap
     best: tuple[float, float, str] | None = None
     for b in ids:
         if b == a:
             continue
         bottom_b, top_b = heights[b]
-        if abs(top_b - bottom_a) > SUPPORT_TOL + _EPS or not bottom_b < bottom_a - _EPS:
+        if bottom_a - top_b > SUPPORT_TOL + _EPS or not bottom_b < bottom_a - _EPS:
             continue
         bx0, by0, bx1, by1 = boxes[b]
         if bx0 >= ax1 or ax0 >= bx1 or by0 >= ay1 or ay0 >= by1:
             continue
-        overlap = fa.intersection(prints[b]).area
-        if overlap <= 1e-8:
+        hit = surface_under(surfaces[b], bottom_a, fa, SUPPORT_TOL + _EPS)
+        if hit is None:
             continue
-        # quantised so that ties (equal tops and overlaps) do not depend on rounding noise after
-        # a rigid motion of the scene; a tie goes to the smaller id
-        key = (round(top_b, 6), round(overlap, 7), b)
+        # quantised so that ties (equal surfaces and overlaps) do not depend on rounding noise
+        # after a rigid motion of the scene; a tie goes to the smaller id
+        key = (round(hit[0], 6), round(hit[1], 7), b)
         if best is None or key[:2] > best[:2] or (key[:2] == best[:2] and b < best[2]):
             best = key
     if best is not None:

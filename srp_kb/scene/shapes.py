@@ -10,8 +10,8 @@ Shapes (all lengths in metres):
 - ``cylinder``: one cylinder, radius ``min(sx, sy) / 2``, height ``sz``, axis z.
 - ``tray``: a base slab ``sx x sy x 0.008`` (z 0..0.008) and four rims 0.01 thick along the
   edges, from the base top to ``sz``. Inner floor at z = 0.008; usable area
-  ``(sx - 0.02) x (sy - 0.02)``. Keep ``sz - 0.008 <= 0.02`` so that CONTRACT rule 2 sees
-  an object on the inner floor as resting on the tray (the default 0.02 does; a 0.015 plate on it then tops the rims).
+  ``(sx - 0.02) x (sy - 0.02)``. Any rim height: its support surfaces
+  (:func:`support_surfaces`) are the inner floor and the rim tops.
 - ``open_box``: base 0.01 thick and four walls 0.01 thick up to ``sz``; open top. Inner
   floor z = 0.01, inner area ``(sx - 0.02) x (sy - 0.02)``.
 - ``bowl``: a base disk (radius r = ``min(sx, sy) / 2``, 0.004 thick) and a wall ring
@@ -172,6 +172,41 @@ def parts_for_shape(shape: str, size: Vec3) -> list[Part]:
             parts.append(_box(-hx, hx, -hy, -hy + min(SOFA_BACK, sy), seat, sz))
         return parts
     raise ValueError(f"unknown shape '{shape}'")
+
+
+@dataclass(frozen=True)
+class SupportSurface:
+    """One surface an upright object of a shape carries things on (CONTRACT section 2,
+    rule 2), in the object frame: height ``z`` over the rectangle ``centre +- half``, less
+    the rectangle ``hole`` (centre +- hole half sizes) when given (a tray's rim tops are its
+    top face less its inner floor). ``walled``: walls stand round it (a tray's inner floor),
+    so only what lies within it rests on it."""
+
+    z: float
+    centre: tuple[float, float]
+    half: tuple[float, float]
+    hole: tuple[float, float] | None = None
+    walled: bool = False
+
+
+def support_surfaces(shape: str, size: Vec3) -> list[SupportSurface]:
+    """The support model of a shape: every surface rule 2 of the scene graph tests.
+
+    The one place that says where a class supports what rests on it; the scene graph of
+    a file, of the settled simulation and of perceived estimates all read it. A tray: its
+    inner floor (z = 0.008, inside the rims) and its rim tops (z = sz, the ring of the top
+    face outside the inner floor), whatever the rim height. Every other shape: the top of
+    its box over the whole footprint (a plate's top; containers' floors are rule 1's).
+    """
+    sx, sy, sz = (float(v) for v in size)
+    hx, hy = sx / 2, sy / 2
+    if shape == "tray":
+        inner = (max(hx - TRAY_RIM, 0.0), max(hy - TRAY_RIM, 0.0))
+        floor = min(TRAY_BASE, sz)
+        if sz - floor <= 1e-6:
+            return [SupportSurface(sz, (0.0, 0.0), (hx, hy))]
+        return [SupportSurface(floor, (0.0, 0.0), inner, walled=True), SupportSurface(sz, (0.0, 0.0), (hx, hy), inner)]
+    return [SupportSurface(sz, (0.0, 0.0), (hx, hy))]
 
 
 def support_area(shape: str, size: Vec3, relation: str) -> SupportArea:

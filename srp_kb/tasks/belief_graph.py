@@ -9,7 +9,10 @@ derives from its belief stable:
   within ``snap_angle`` of a quarter turn are snapped to it, and an object whose bottom is
   within ``drop`` above (or ``sink`` below) the highest surface under its footprint centre
   is put on that surface (a tray's inner floor, the top of anything else; objects inside a
-  container are left as they are).  Objects are settled bottom-up.
+  container are left as they are).  Surfaces are the support model's
+  (:mod:`srp_kb.scene.support`): a tray's inner floor takes only an object whose footprint
+  lies within the rims, so a fork estimated across a rim is not dropped into the tray.
+  Objects are settled bottom-up.
 - ``hysteresis_graph``: the strict graph of the belief, except that a relation the robot
   believed before (``prior``: the last graph with the effect of its own action) is kept
   while the geometry stays within a tolerance of the rule's threshold -- a supporter while
@@ -26,10 +29,13 @@ from dataclasses import dataclass, replace
 
 import networkx as nx
 
-from srp_kb.scene.catalog import CONTAINER_CLASSES, get_catalog
+from shapely.geometry import Polygon
+
+from srp_kb.scene.catalog import CONTAINER_CLASSES
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import NEAR_GAP, ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.scene.model import Room
+from srp_kb.scene.support import WALL_MARGIN, world_surfaces
 
 Relation = tuple[str, str, str]
 
@@ -45,15 +51,20 @@ class BeliefGraphConfig:
     near_tol: float = 0.03
 
 
-def _surface(o: ObjectState) -> float:
-    """World z of the surface ``on:`` puts things on (a tray's floor, else the top)."""
-    bottom, top = z_range(o.pose, o.size)
-    if abs(o.pose[3]) < 1e-3 and abs(o.pose[4]) < 1e-3:
-        try:
-            return bottom + get_catalog().support_area(o.cls, tuple(o.size), "on").height
-        except (KeyError, ValueError):
-            return top
-    return top
+def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
+    """World heights of b's support surfaces (the support model, :mod:`srp_kb.scene.support`)
+    under the centre of footprint ``fa``; a walled one (a tray's floor) only when ``fa`` lies
+    within it up to ``tol``."""
+    centre = fa.centroid
+    out = []
+    for s in world_surfaces(b.cls, b.pose, b.size):
+        region = s.region.buffer(tol) if tol > 0 else s.region
+        if not region.contains(centre):
+            continue
+        if s.walled and not s.region.buffer(max(tol, WALL_MARGIN)).contains(fa):
+            continue
+        out.append(s.z)
+    return out
 
 
 def _snap(angle: float, tol: float) -> float:
@@ -88,9 +99,9 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
                 break
             if not fb.contains(fa.centroid):
                 continue                            # it rests on what is under its centre
-            s = _surface(b)
-            if bottom - config.drop <= s <= bottom + config.sink and (best is None or s > best):
-                best = s
+            for s in _surfaces_under(b, fa, 0.0):
+                if bottom - config.drop <= s <= bottom + config.sink and (best is None or s > best):
+                    best = s
         if not inside and best is not None:
             o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + best - bottom, *o.pose[3:]))
         out[oid] = o
@@ -108,7 +119,7 @@ def _supports(a: ObjectState, b: ObjectState, rel: str, tol: float) -> bool:
         return b_bottom - tol < a_bottom < b_top + tol and fb.buffer(tol).contains(fa.centroid)
     if not fb.buffer(tol).contains(fa.centroid):   # it rests on what is under its centre
         return False                                 # (a plate knocked off a tray may still overlap it)
-    return abs(a_bottom - b_top) <= tol or abs(a_bottom - _surface(b)) <= tol
+    return any(abs(a_bottom - z) <= tol for z in _surfaces_under(b, fa, tol))
 
 
 def hysteresis_graph(objects: Sequence[ObjectState], kind: str, rooms: Sequence[Room] = (),
