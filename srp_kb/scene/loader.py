@@ -26,6 +26,7 @@ from srp_kb.scene.checks import (
 from srp_kb.scene.graph import scene_graph
 from srp_kb.scene.model import Scene, SceneObject
 from srp_kb.scene.placement import PlacementError, interpenetrations, resolve_poses
+from srp_kb.scene.robot_pose import default_robot_pose, robot_clashes
 
 
 def _read_yaml(path: Path) -> Any:
@@ -105,7 +106,27 @@ def scene_from_dict(doc: dict[str, Any], path: Path | str = "<scene>",
         objects.append(obj)
     scene = Scene(name=cast(str, name), kind=cast(Any, kind), objects=objects, rooms=rooms, walls=walls, robot=robot,
                   placements=placements, source=Path(path))
-    return _resolve(scene, catalog, None, frozenset())
+    return _robot(_resolve(scene, catalog, None, frozenset()), catalog)
+
+
+def _robot(scene: Scene, catalog: Catalog) -> Scene:
+    """Refuse a robot pose that overlaps a body; give a tabletop scene without one the
+    default stand (:mod:`srp_kb.scene.robot_pose`)."""
+    where = scene.source or Path("<scene>")
+    if scene.robot is not None:
+        clashes = robot_clashes(scene.robot, scene.objects)
+        if clashes:
+            raise SceneError([f"{where}: robot: the Fetch base at ({scene.robot[0]:g}, {scene.robot[1]:g}) "
+                              f"overlaps object '{oid}' by {d * 100:.1f} cm" for oid, d in clashes])
+        return scene
+    if scene.kind != "tabletop":
+        return scene
+    pose = default_robot_pose(scene.objects, catalog=catalog)
+    if pose is None:
+        if scene.objects and robot_clashes((0.0, 0.0, 0.0), scene.objects):
+            raise SceneError(f"{where}: robot: no free stand for the Fetch by a support surface; give 'robot: {{pose: [x, y, yaw]}}'")
+        return scene
+    return scene.model_copy(update={"robot": pose})
 
 
 def _resolve(scene: Scene, catalog: Catalog, rng: np.random.Generator | None,
