@@ -23,10 +23,10 @@ def tray_scenes(tmp_path: Path) -> dict[str, Path]:
         "goal": _scene(tmp_path, "t_goal", TABLE + TRAY + "  - {id: coke, class: Coke, on: tray, at: [0.05, 0.0]}\n"),
         "start": _scene(tmp_path, "t_start", TABLE + TRAY + "  - {id: coke, class: Coke, on: table, at: [0.3, 0.25]}\n"),
         "spoon_goal": _scene(tmp_path, "t_spoon", TABLE + TRAY + "  - {id: spoon, class: Spoon, on: tray}\n"),
-        "stacked": _scene(tmp_path, "t_stacked", "  - {id: counter, class: Counter, pose: [0, 0, 0, 0, 0, 0]}\n"
+        "stacked": _scene(tmp_path, "t_stacked", "  - {id: counter, class: Counter, pose: [1.5, 0, 0, 0, 0, 0]}\n"
                           "  - {id: table, class: Table, on: counter, size: [0.5, 0.4, 0.3]}\n"),
-        "apart": _scene(tmp_path, "t_apart", "  - {id: counter, class: Counter, pose: [0, 0, 0, 0, 0, 0]}\n"
-                        "  - {id: table, class: Table, pose: [3, 0, 0, 0, 0, 0], size: [0.5, 0.4, 0.3]}\n"),
+        "apart": _scene(tmp_path, "t_apart", "  - {id: counter, class: Counter, pose: [1.5, 0, 0, 0, 0, 0]}\n"
+                        "  - {id: table, class: Table, pose: [4, 0, 0, 0, 0, 0], size: [0.5, 0.4, 0.3]}\n"),
     }
 
 

@@ -28,11 +28,14 @@ def teach_cmd(
     goal_scene: Annotated[Path, typer.Argument(help="The demonstrated goal scene file.")],
     task: Annotated[str, typer.Option("--task", help="Name to store the task under.")],
     oracle: Annotated[bool, typer.Option("--oracle", help="Ground-truth poses instead of DIGEST.")] = False,
+    accept_settled: Annotated[bool, typer.Option(
+        "--accept-settled", help="Teach the settled scene when physics moves it off the file's graph.")] = False,
 ) -> None:
     """Observe a goal scene and store its goal scene graph as task NAME in the KB."""
     st = state(ctx)
     with st.open_kb() as kb:
-        out = teach(kb, goal_scene, task, oracle=oracle, seed=st.seed, log=_log(not st.json))
+        out = teach(kb, goal_scene, task, oracle=oracle, seed=st.seed, log=_log(not st.json),
+                    accept_settled=accept_settled)
 
     def render(con: Console) -> None:
         con.print(f"task [bold]{out['task']}[/] ({out['perception']} perception), goal:")

@@ -5,7 +5,8 @@ teach the goal, then do it from the start, each experiment in a scratch KB. Goal
 dissertation: 10 of 10. Two fault-injection runs (the first grasp slips; an object is
 knocked off the tray mid-task) must still reach the goal by replanning. The ten experiments
 run with ground-truth perception and again with DIGEST perception (``TrayBenchConfig.perceptions``);
-the fault runs with both as well (``fault_perceptions``).
+the fault runs with both as well (``fault_perceptions``). ``--generated N`` runs N generated
+tasks instead (:mod:`srp_kb.bench.tray_generated`).
 """
 
 from __future__ import annotations
@@ -83,6 +84,10 @@ def _experiment(goal: str, start: str, perception: str, cfg: TrayBenchConfig, se
 
 
 def run(options: BenchOptions, progress: Progress, config: TrayBenchConfig | None = None) -> BenchResult:
+    if options.generated > 0:   # --generated N: the generated tasks instead of the shipped ten
+        from srp_kb.bench.tray_generated import run as run_generated
+
+        return run_generated(options, progress)
     import torch
 
     cfg = config or TrayBenchConfig()

@@ -4,7 +4,10 @@ objects and the Fetch; ground truth read back from the physics.
 Tabletop scenes: the table (and everything in the file) at its world pose, the robot at
 ``scene.robot`` or (0, 0, 0). Building scenes add walls (2 m high, 0.1 m thick) along
 ``scene.walls``. Furniture (landmark classes) is static; other objects are dynamic with the
-catalog's mass. :meth:`World.settle` steps the physics until the scene is at rest.
+catalog's mass. :meth:`World.settle` steps the physics until the scene is at rest;
+:meth:`World.from_scene` then compares the settled world with the file
+(:attr:`World.settle_warnings`): every object that moved more than ``moved_tol`` and every
+relation that the settling added or removed is named.
 """
 
 from __future__ import annotations
@@ -47,6 +50,8 @@ class WorldConfig:
     #: ... for this many consecutive steps
     rest_steps: int = 12
     settle_max_steps: int = 1200
+    #: an object the settling moved further than this is named in a warning (m)
+    moved_tol: float = 0.01
 
 
 def class_colour(cls: str) -> tuple[float, float, float, float]:
@@ -79,6 +84,11 @@ class World:
         self.grasp_constraint: int | None = None
         self.primitives_done = 0
         self.grasps = 0
+        #: what the settling of :meth:`from_scene` changed (empty: the world is the file)
+        self.settle_warnings: list[str] = []
+        self.settled_moved: dict[str, float] = {}
+        self.file_graph: SceneGraph | None = None
+        self.settled_graph: SceneGraph | None = None
         self._closers: list[Callable[[], None]] = []
         try:
             self._build()
@@ -94,7 +104,30 @@ class World:
         world = cls(scene, gui=gui, seed=seed, faults=faults, config=config)
         if settle:
             world.settle()
+            world._compare_with_file()
         return world
+
+    def _compare_with_file(self) -> None:
+        """Fill :attr:`settle_warnings` (objects moved beyond ``moved_tol``, relations changed)."""
+        self.file_graph = compute_scene_graph(
+            [ObjectState(o.id, o.cls, o.pose, o.size) for o in self.scene.objects], self.scene.kind,
+            list(self.scene.rooms or []))
+        settled = self.settled_graph = self.scene_graph()
+        for st in self.object_states():
+            d = float(np.linalg.norm(np.subtract(st.pose[:3], self.scene.object(st.id).pose[:3])))
+            if d > self.config.moved_tol:
+                self.settled_moved[st.id] = d
+                self.settle_warnings.append(f"settling moved '{st.id}' by {d * 100:.1f} cm")
+        before, after = set(self.file_graph.relations), set(settled.relations)
+        for r in sorted(before - after):
+            self.settle_warnings.append(f"after settling {r[0]}({r[1]}, {r[2]}) no longer holds")
+        for r in sorted(after - before):
+            self.settle_warnings.append(f"after settling {r[0]}({r[1]}, {r[2]}) holds (not in the file)")
+
+    def settled_differs(self) -> bool:
+        """Whether the settled graph's relations differ from the file's."""
+        return (self.file_graph is not None and self.settled_graph is not None
+                and self.file_graph.relations != self.settled_graph.relations)
 
     def _build(self) -> None:
         cid, cfg = self.client.id, self.config
@@ -128,6 +161,7 @@ class World:
             if static:
                 self.static_ids.add(obj.id)
         self._uid_to_id = {uid: oid for oid, uid in self.bodies.items()}
+        # the loader gives a tabletop scene without robot: its default stand (srp_kb.scene.robot_pose)
         robot = self.scene.robot if self.scene.robot is not None else (0.0, 0.0, 0.0)
         self.robot = Fetch(self.client, tuple(float(v) for v in robot))
         # the base is kinematic: its wheels and casters need no contact with the floor

@@ -159,13 +159,28 @@ def _check_task_name(task: str) -> str:
 
 
 def teach(kb: KnowledgeBase, scene_path: str | Path, task: str, oracle: bool = True, seed: int = 0,
-          log: Log = _no_log) -> dict[str, Any]:
-    """Observe the goal scene and store its scene graph as task ``task``; CONTRACT ``teach`` JSON."""
+          log: Log = _no_log, accept_settled: bool = False) -> dict[str, Any]:
+    """Observe the goal scene and store its scene graph as task ``task``; CONTRACT ``teach`` JSON.
+
+    A goal scene whose settled world has other relations than the file's graph is refused
+    (:class:`InputError`, nothing stored) unless ``accept_settled``; the settling's warnings
+    (objects moved, relations changed) and a goal with fewer relations than the settled
+    world's are reported under ``warnings``."""
     _check_task_name(task)
     scene = load_scene(scene_path)
     with World.from_scene(scene, seed=seed) as world:
+        warnings = list(world.settle_warnings)
+        if world.settled_differs() and not accept_settled:
+            changed = [w for w in warnings if w.startswith("after settling")]
+            raise InputError([f"{scene_path}: the scene does not rest as written: {w}" for w in changed]
+                             + [f"{scene_path}: fix the file, or pass --accept-settled to teach the settled scene"])
         obs = observe(kb, world, oracle, seed, _visit("teach", task), _tracker(world, oracle, seed))
+        settled = [r for r in world.scene_graph().relations if r[0] in GOP_PAIRS]
     goal = [tuple(r) for r in obs.graph.relations if r[0] in GOP_PAIRS]
+    if len(goal) < len(settled):
+        warnings.append(f"the taught goal has {len(goal)} relations, the settled world {len(settled)}")
+    for w in warnings:
+        log(f"warning: {w}")
     objects = _records(obs.perception, obs.graph.rooms)
     record = TaskRecord(task, goal, objects, _now(), obs.perception.source, scene.name)
     kb.save_task(record)
@@ -173,7 +188,7 @@ def teach(kb: KnowledgeBase, scene_path: str | Path, task: str, oracle: bool = T
         f"({obs.perception.source} perception)")
     out = {"task": task, "goal": [list(g) for g in goal],
            "objects": [{"id": o.id, "class": o.cls, "pose": list(o.pose)} for o in objects],
-           "perception": obs.perception.source}
+           "perception": obs.perception.source, "warnings": warnings}
     if getattr(obs.perception, "comparison", None):
         out["comparison"] = _comparison_json(obs.perception.comparison)
     return out
@@ -230,6 +245,9 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
     first_plan: list[Action] = []
     history: list[dict[str, Any]] = []
     with World.from_scene(scene, seed=seed, faults=faults) as world:
+        warnings = list(world.settle_warnings)
+        for w in warnings:
+            log(f"warning: {w}")
         tracker = _tracker(world, oracle, seed, record)
         obs = observe(kb, world, oracle, seed, _visit("do", task), tracker)
         start_comparison = getattr(obs.perception, "comparison", None)
@@ -242,6 +260,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             obs = observe(kb, world, oracle, seed, _visit("do", task), tracker)
             problem, result = _plan(obs, record, None, cfg)
         full_goal = _full_goal(problem, record)
+        start_satisfied = all(obs.graph.holds(*g) for g in full_goal)
         first_plan = list(result.plan)
         log(f"plan ({result.planner}, {result.time_s:.2f} s): {len(result.plan)} actions" if result.status == "solved"
             else f"no plan: {result.reason}")
@@ -301,7 +320,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
         violated = [list(g) for g in full_goal if not truth.holds(*g)]
         sim_time = world.clock.t
         hand_empty = world.held is None
-    success = not violated and hand_empty
+    # a success without an action only where the robot saw the goal already holding at the start
+    success = not violated and hand_empty and (executed > 0 or start_satisfied)
     extra: dict[str, Any] = {}
     if tracker is not None:
         extra = {"perception_check": {"start": _comparison_json(start_comparison or {}),
@@ -310,7 +330,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
     return {**extra, "task": task, "success": success, "goal": [list(g) for g in full_goal], "satisfied": satisfied,
             "violated": violated, "plan": [a.to_json() for a in first_plan], "executed": executed,
             "replans": replans, "perception": obs.perception.source, "sim_time_s": round(sim_time, 3),
-            "actions": history, "matching": problem.matching}
+            "actions": history, "matching": problem.matching, "warnings": warnings}
 
 
 def _full_goal(problem: PlanningProblem, record: TaskRecord) -> list[tuple[str, str, str]]:
