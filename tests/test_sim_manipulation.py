@@ -175,3 +175,34 @@ def test_tray_tasks_by_direct_pick_and_place(task: str) -> None:
             held += sum(final.holds(*rel) for rel in todo)
             total += len(todo)
     assert held >= total - 1
+
+
+LONG_TABLE = """\
+srp_scene: 1
+name: long_table
+kind: tabletop
+robot: {pose: [0.0, -0.6, 0.0]}
+objects:
+  - {id: table, class: Table, pose: [0.85, 0.0, 0.0, 0.0, 0.0, 1.5707963], size: [1.8, 0.8, 0.74]}
+  - {id: cup, class: Cup, on: table, at: [0.75, 0.28]}
+  - {id: tray, class: Tray, on: table, at: [-0.6, 0.22], size: [0.4, 0.3, 0.05]}
+"""
+
+
+def test_base_drives_along_the_table_to_reach(tmp_path: Path) -> None:
+    """The cup lies 1.35 m along the table from the robot: pick drives the base to it (along
+    a path, the clock charging travel), place drives back to the tray."""
+    path = tmp_path / "long.yaml"
+    path.write_text(LONG_TABLE)
+    with _world(path) as world:
+        start = np.array(world.robot.base_pose()[:2])
+        travel0 = world.clock.spent["travel"]
+        res = manipulation.pick(world, "cup")
+        assert res.ok, res.reason
+        moved = np.array(world.robot.base_pose()[:2])
+        assert np.linalg.norm(moved - start) > 0.5
+        assert np.linalg.norm(moved - _position(world, "cup")[:2]) < 0.9
+        assert world.clock.spent["travel"] > travel0 + 0.5   # driven at 1 m/s
+        res = manipulation.place(world, "cup", "on", "tray")
+        assert res.ok, res.reason
+        assert world.scene_graph().holds("on", "cup", "tray")

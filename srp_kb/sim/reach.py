@@ -1,8 +1,13 @@
-"""Moving the kinematic base to a nearby pose from which the arm reaches a point.
+"""Moving the base to a nearby pose from which the arm reaches a point (seed 3.5.3: pick
+and place need a collision-free arm trajectory; the base stands where one exists).
 
-Candidates lie on rings around the point, facing it; the cheapest free one (travel at
-1 m/s plus turning at 1.7 rad/s, the limits of seed 5.6) for which ``feasible()`` holds is
-taken and the clock advances by its travel time. A held object rides along with the gripper.
+Candidates lie on rings around the point, facing it, cheapest first (travel at 1 m/s plus
+turning at 1.7 rad/s, the limits of seed 5.6). For each, the robot checks the stand
+kinematically (the base clear of every body, ``feasible()`` -- the arm's IK -- holding
+there) and then drives to the first that passes with the navigation primitive
+(:func:`srp_kb.sim.navigation.navigate_to`: A* on the occupancy grid, turn and drive in
+small steps, the clock advancing by the path); a stand it cannot drive to is skipped. A
+held object rides along with the gripper.
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ BASE_LINKS = ("base_link", "r_wheel_link", "l_wheel_link", "torso_fixed_link", "
 MAX_CANDIDATES = 10
 #: the base only moves this far on its own (further: navigate_to first), in a straight line
 MAX_TRAVEL = 2.5
+#: the Fetch base cylinder (fetch.urdf)
+BASE_RADIUS = 0.28
 
 
 def _straight_line_free(world: World, a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
@@ -103,6 +110,7 @@ def reposition_base(world: World, xy: np.ndarray, feasible: Callable[[], bool]) 
             cands.append((travel_time(start, pose), pose))
     cands.sort(key=lambda c: c[0])
     tried = 0
+    grid_cache: dict[str, object] = {}
     for cost, pose in cands:
         if math.hypot(pose[0] - start[0], pose[1] - start[1]) > MAX_TRAVEL or not _straight_line_free(
                 world, start, pose):
@@ -111,10 +119,32 @@ def reposition_base(world: World, xy: np.ndarray, feasible: Callable[[], bool]) 
         if not base_is_free(world):
             continue
         tried += 1
-        if feasible():
-            world.clock.advance(cost, "travel")
+        ok = feasible()
+        _set_base(world, start, rel)
+        if ok and _drive(world, pose, grid_cache):
             return True
         if tried >= MAX_CANDIDATES:
             break
     _set_base(world, start, rel)
     return False
+
+
+#: the grid the base drives on: finer than the building default and the base's own radius,
+#: so that stands a few centimetres from the table edge are reachable
+DRIVE_RESOLUTION = 0.025
+
+
+def _drive(world: World, pose: tuple[float, float, float], cache: dict[str, object]) -> bool:
+    """Drive the base from where it stands to ``pose`` (navigation primitive); False if no path."""
+    from srp_kb.sim.navigation import navigate_to
+    from srp_kb.sim.occupancy import OccupancyGrid
+
+    if "grid" not in cache:
+        cache["grid"] = OccupancyGrid.from_world(world, resolution=DRIVE_RESOLUTION, robot_radius=BASE_RADIUS)
+    res = navigate_to(world, pose, cache["grid"])  # type: ignore[arg-type]
+    if not res.ok:
+        return False
+    x, y, yaw = world.robot.base_pose()
+    if math.hypot(x - pose[0], y - pose[1]) > 0.02 or abs(math.remainder(yaw - pose[2], 2 * math.pi)) > 0.05:
+        return False
+    return True

@@ -284,7 +284,9 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                         expected.apply(step.name, step.args)
                 if not ok:
                     failed.add(step)
-                history.append({"action": step.name, "args": list(step.args), "ok": ok, "reason": reason})
+                stood = [round(float(v), 3) for v in world.robot.base_pose()]
+                history.append({"action": step.name, "args": list(step.args), "ok": ok, "reason": reason,
+                                "base": stood})
                 log(f"{'ok  ' if ok else 'FAIL'} {step.name}({', '.join(step.args)})" + ("" if ok else f": {reason}"))
             obs = observe(kb, world, oracle, seed + executed, _visit("do", task), tracker,
                           None if queue is None else (step.name, tuple(step.args), ok))
