@@ -8,8 +8,11 @@ derives from its belief stable:
 - ``settle``: objects at rest lie on a face, on the surface under them.  Roll and pitch
   within ``snap_angle`` of a quarter turn are snapped to it, and an object whose bottom is
   within ``drop`` above (or ``sink`` below) the highest surface under its footprint centre
-  is put on that surface (a tray's inner floor, the top of anything else; objects inside a
-  container are left as they are).  Surfaces are the support model's
+  is put on that surface (a tray's inner floor, the top of anything else).  An object
+  standing in a container (its footprint within the container's, its centre over the inner
+  floor, its bottom between ``sink`` below the container's bottom and its top: depth sees
+  only what rises above the wall) is raised to the inner floor when below it, else left
+  where it is.  Surfaces are the support model's
   (:mod:`srp_kb.scene.support`): a tray's inner floor takes only an object whose footprint
   lies within the rims, so a fork estimated across a rim is not dropped into the tray.
   Objects are settled bottom-up.
@@ -31,11 +34,11 @@ import networkx as nx
 
 from shapely.geometry import Polygon
 
-from srp_kb.scene.catalog import CONTAINER_CLASSES
+from srp_kb.scene.catalog import CONTAINER_CLASSES, get_catalog
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import NEAR_GAP, ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.scene.model import Room
-from srp_kb.scene.support import WALL_MARGIN, world_surfaces
+from srp_kb.scene.support import WALL_MARGIN, is_upright, world_surfaces
 
 Relation = tuple[str, str, str]
 
@@ -49,6 +52,8 @@ class BeliefGraphConfig:
     sink: float = 0.03
     support_tol: float = 0.035
     near_tol: float = 0.03
+    #: an object in a container lies within its footprint up to this margin
+    in_margin: float = 0.015
 
 
 def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
@@ -65,6 +70,34 @@ def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
             continue
         out.append(s.z)
     return out
+
+
+def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefGraphConfig) -> float | None:
+    """World z of container b's inner floor when an object of footprint ``fa`` and bottom
+    ``bottom`` stands in it: its footprint centre within the floor's area and all of it within
+    b's footprint (up to ``in_margin``), its bottom between ``sink`` below b's bottom and b's
+    top. Depth sees only the part above the wall, so an estimate may sit a little low."""
+    if b.cls not in CONTAINER_CLASSES or not is_upright(b.pose):
+        return None
+    b_bottom, b_top = z_range(b.pose, b.size)
+    if not (b_bottom - config.sink < bottom < b_top):
+        return None
+    try:
+        area = get_catalog().support_area(b.cls, tuple(b.size), "in")
+    except (KeyError, ValueError, LookupError):
+        return None
+    fb = footprint(b.pose, b.size)
+    if not fb.buffer(config.in_margin).contains(fa):
+        return None
+    c, s = math.cos(b.pose[5]), math.sin(b.pose[5])
+    dx, dy = fa.centroid.x - b.pose[0], fa.centroid.y - b.pose[1]
+    u, v = c * dx + s * dy - area.centre[0], -s * dx + c * dy - area.centre[1]
+    if area.radius is not None:
+        if math.hypot(u, v) > area.radius:
+            return None
+    elif abs(u) > area.half[0] or abs(v) > area.half[1]:
+        return None
+    return b_bottom + area.height
 
 
 def _snap(angle: float, tol: float) -> float:
@@ -92,11 +125,14 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
             if not fa.intersects(fb) or fa.intersection(fb).area <= 1e-6:
                 continue
             b_bottom, b_top = z_range(b.pose, b.size)
+            floor = _container_floor(b, fa, bottom, config)
+            if floor is not None:                   # in the container (partly hidden by its wall)
+                inside = True
+                if bottom < floor:
+                    o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + floor - bottom, *o.pose[3:]))
+                break
             if b_bottom >= bottom - 0.003:
                 continue                            # a supporter lies below (support is acyclic)
-            if b.cls in CONTAINER_CLASSES and b_bottom < bottom < b_top and fb.buffer(0.01).contains(fa.centroid):
-                inside = True
-                break
             if not fb.contains(fa.centroid):
                 continue                            # it rests on what is under its centre
             for s in _surfaces_under(b, fa, 0.0):
