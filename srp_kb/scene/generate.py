@@ -13,7 +13,7 @@ Scenes no one here wrote, in the file format of CONTRACT section 1 (documents fo
   with probability 0.7, and small objects up to ``objects`` movable ones in all;
 - the goal and the start are two arrangements of the same objects: each object draws a
   supporter among those its class can rest on (a cup on the plate: stacking; a spoon or a
-  coke in the bowl, a spoon in the mug: containers; the goal favours the tray, the plate
+  coke in the bowl: containers; the default mug is too narrow for a spoon; the goal favours the tray, the plate
   and the containers, the start the table), and a spot on it; some milk and shampoo boxes
   lie on their side; some pairs are drawn next to each other (near pairs).
 
@@ -38,7 +38,7 @@ from srp_kb.scene.catalog import get_catalog
 SUPPORTS = {
     "Plate": ("table", "tray"), "Bowl": ("table", "tray"), "Mug": ("table", "tray"),
     "Cup": ("table", "tray", "plate"), "Coke": ("table", "tray", "bowl"), "Sprite": ("table", "tray"),
-    "Spoon": ("table", "tray", "bowl", "mug"), "Fork": ("table", "tray"), "Knife": ("table", "tray"),
+    "Spoon": ("table", "tray", "bowl"), "Fork": ("table", "tray"), "Knife": ("table", "tray"),
     "TVRemote": ("table", "tray"), "Milk": ("table", "tray"), "Shampoo": ("table", "tray"),
     "Loofah": ("table", "tray"),
 }
