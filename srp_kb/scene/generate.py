@@ -13,8 +13,8 @@ Scenes no one here wrote, in the file format of CONTRACT section 1 (documents fo
   with probability 0.7, and small objects up to ``objects`` movable ones in all;
 - the goal and the start are two arrangements of the same objects: each object draws a
   supporter among those its class can rest on (a cup on the plate: stacking; a spoon or a
-  coke in the bowl: containers; the default mug is too narrow for a spoon; the goal favours the tray, the plate
-  and the containers, the start the table), and a spot on it; some milk and shampoo boxes
+  coke in the bowl: containers; the default mug is too narrow for a spoon; the goal
+  favours the tray, the plate and the containers, the start the table), and a spot on it; some milk and shampoo boxes
   lie on their side; some pairs are drawn next to each other (near pairs).
 
 Gaps between objects on one supporter are either at most ``near_max`` (near) or at least

@@ -120,7 +120,11 @@ class ArmIK:
         zero = [0.0] * len(q_all)
         lin, ang = p.calculateJacobian(self.shadow.body, self.shadow.gripper_link, local, q_all, zero, zero,
                                        physicsClientId=self.client.id)
-        return np.vstack([np.asarray(lin)[:, self._chain_pos], np.asarray(ang)[:, self._chain_pos]])
+        # pybullet gives the Jacobian of a fixed-base body in its base frame: rotate it into the
+        # world frame of the targets (else IK fails once the base yaws past a quarter turn)
+        _, orn = p.getBasePositionAndOrientation(self.shadow.body, physicsClientId=self.client.id)
+        r = np.asarray(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        return np.vstack([r @ np.asarray(lin)[:, self._chain_pos], r @ np.asarray(ang)[:, self._chain_pos]])
 
     def solve(self, pos: np.ndarray, quat: np.ndarray, base: tuple[float, float, float] | None = None,
               current: np.ndarray | None = None) -> np.ndarray | None:
