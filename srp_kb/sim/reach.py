@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pybullet as p
@@ -24,7 +24,7 @@ from srp_kb.sim.fetch import BASE_SPEED, BASE_TURN_RATE
 if TYPE_CHECKING:
     from srp_kb.sim.world import World
 
-RINGS = (0.62, 0.55, 0.70, 0.78)
+RINGS = (0.62, 0.55, 0.70, 0.78, 0.50)
 ANGLES = 16
 #: links of the base that must stay clear of furniture and walls
 BASE_LINKS = ("base_link", "r_wheel_link", "l_wheel_link", "torso_fixed_link", "torso_lift_link")
@@ -110,10 +110,12 @@ def reposition_base(world: World, xy: np.ndarray, feasible: Callable[[], bool]) 
             cands.append((travel_time(start, pose), pose))
     cands.sort(key=lambda c: c[0])
     tried = 0
-    grid_cache: dict[str, object] = {}
+    grid_cache: dict[str, Any] = {}
+    grid = _grid(world, grid_cache)
     for cost, pose in cands:
-        if math.hypot(pose[0] - start[0], pose[1] - start[1]) > MAX_TRAVEL or not _straight_line_free(
-                world, start, pose):
+        if math.hypot(pose[0] - start[0], pose[1] - start[1]) > MAX_TRAVEL or not grid.free(pose[0], pose[1]):
+            continue                                # only stands the base can drive to
+        if not _straight_line_free(world, start, pose):
             continue
         _set_base(world, pose, rel)
         if not base_is_free(world):
@@ -134,14 +136,20 @@ def reposition_base(world: World, xy: np.ndarray, feasible: Callable[[], bool]) 
 DRIVE_RESOLUTION = 0.025
 
 
-def _drive(world: World, pose: tuple[float, float, float], cache: dict[str, object]) -> bool:
-    """Drive the base from where it stands to ``pose`` (navigation primitive); False if no path."""
-    from srp_kb.sim.navigation import navigate_to
+def _grid(world: World, cache: dict[str, Any]) -> Any:
+    """The occupancy grid the base drives on (built once per reposition)."""
     from srp_kb.sim.occupancy import OccupancyGrid
 
     if "grid" not in cache:
         cache["grid"] = OccupancyGrid.from_world(world, resolution=DRIVE_RESOLUTION, robot_radius=BASE_RADIUS)
-    res = navigate_to(world, pose, cache["grid"])  # type: ignore[arg-type]
+    return cache["grid"]
+
+
+def _drive(world: World, pose: tuple[float, float, float], cache: dict[str, Any]) -> bool:
+    """Drive the base from where it stands to ``pose`` (navigation primitive); False if no path."""
+    from srp_kb.sim.navigation import navigate_to
+
+    res = navigate_to(world, pose, _grid(world, cache))
     if not res.ok:
         return False
     x, y, yaw = world.robot.base_pose()
