@@ -50,7 +50,14 @@ from pathlib import Path
 
 from srp_kb.errors import UnknownNameError
 from srp_kb.paths import ontology_dir
-from srp_kb.scene.shapes import Part, SupportArea, SupportSurface, parts_for_shape, support_area, support_surfaces
+from srp_kb.scene.shapes import (
+    Part,
+    SupportArea,
+    SupportSurface,
+    parts_for_shape,
+    support_area,
+    support_surfaces,
+)
 
 GOP_RELATIONS = ("In", "On", "Contain", "Support", "Proximity", "Disjoint")
 INVERSE = {"In": "Contain", "Contain": "In", "On": "Support", "Support": "On",

@@ -112,7 +112,7 @@ def reposition_base(world: World, xy: np.ndarray, feasible: Callable[[], bool]) 
     tried = 0
     grid_cache: dict[str, Any] = {}
     grid = _grid(world, grid_cache)
-    for cost, pose in cands:
+    for _cost, pose in cands:
         if math.hypot(pose[0] - start[0], pose[1] - start[1]) > MAX_TRAVEL or not grid.free(pose[0], pose[1]):
             continue                                # only stands the base can drive to
         if not _straight_line_free(world, start, pose):
@@ -153,6 +153,4 @@ def _drive(world: World, pose: tuple[float, float, float], cache: dict[str, Any]
     if not res.ok:
         return False
     x, y, yaw = world.robot.base_pose()
-    if math.hypot(x - pose[0], y - pose[1]) > 0.02 or abs(math.remainder(yaw - pose[2], 2 * math.pi)) > 0.05:
-        return False
-    return True
+    return math.hypot(x - pose[0], y - pose[1]) <= 0.02 and abs(math.remainder(yaw - pose[2], 2 * math.pi)) <= 0.05

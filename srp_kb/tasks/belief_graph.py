@@ -31,7 +31,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import networkx as nx
-
 from shapely.geometry import Polygon
 
 from srp_kb.scene.catalog import CONTAINER_CLASSES, get_catalog
