@@ -12,7 +12,7 @@ derives from its belief stable:
   standing in a container (its footprint within the container's, its centre over the inner
   floor, its bottom between ``sink`` below the container's bottom and its top: depth sees
   only what rises above the wall) is raised to the inner floor when below it, else left
-  where it is.  Surfaces are the support model's
+  where it is; a cylinder in it takes the container's yaw (its own is unobservable).  Surfaces are the support model's
   (:mod:`srp_kb.scene.support`): a tray's inner floor takes only an object whose footprint
   lies within the rims, so a fork estimated across a rim is not dropped into the tray.
   Objects are settled bottom-up.
@@ -69,6 +69,14 @@ def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
             continue
         out.append(s.z)
     return out
+
+
+def _round(cls: str) -> bool:
+    """Whether the class's shape is symmetric about its z axis (its yaw is unobservable)."""
+    try:
+        return get_catalog().get(cls).shape == "cylinder"
+    except (KeyError, LookupError):
+        return False
 
 
 def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefGraphConfig) -> float | None:
@@ -129,6 +137,8 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
                 inside = True
                 if bottom < floor:
                     o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + floor - bottom, *o.pose[3:]))
+                if _round(o.cls):                   # a cylinder's yaw is not seen: the container's
+                    o = replace(o, pose=(*o.pose[:5], b.pose[5]))
                 break
             if b_bottom >= bottom - 0.003:
                 continue                            # a supporter lies below (support is acyclic)
