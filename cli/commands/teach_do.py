@@ -26,6 +26,8 @@ def teach_cmd(
     task: Annotated[str, typer.Option("--task", metavar="NAME", help="The name to store the task under.")],
     oracle: Annotated[bool, typer.Option("--oracle", help="Ground-truth poses instead of DIGEST.")] = False,
     replace: Annotated[bool, typer.Option("--replace", help="Overwrite a task of the same name.")] = False,
+    accept_settled: Annotated[bool, typer.Option(
+        "--accept-settled", help="Teach the settled scene when physics moves it off the file's graph.")] = False,
 ) -> None:
     """Observe a goal scene and store its goal scene graph in the KB under --task NAME."""
     from srp_kb.errors import InputError
@@ -41,7 +43,8 @@ def teach_cmd(
 
         how = "ground truth" if oracle else "DIGEST"
         with progress_line(not st.json, f"teach '{task}': perceiving {path.stem} with {how}") as bar:
-            out = teach(kb, path, task, oracle=oracle, seed=st.seed, log=bar.log)
+            out = teach(kb, path, task, oracle=oracle, seed=st.seed, log=bar.log,
+                        accept_settled=accept_settled)
 
     def render(con: Console) -> None:
         con.print(f"task [bold]{out['task']}[/] ({out['perception']} perception), goal:")

@@ -8,8 +8,14 @@ derives from its belief stable:
 - ``settle``: objects at rest lie on a face, on the surface under them.  Roll and pitch
   within ``snap_angle`` of a quarter turn are snapped to it, and an object whose bottom is
   within ``drop`` above (or ``sink`` below) the highest surface under its footprint centre
-  is put on that surface (a tray's inner floor, the top of anything else; objects inside a
-  container are left as they are).  Objects are settled bottom-up.
+  is put on that surface (a tray's inner floor, the top of anything else).  An object
+  standing in a container (its footprint within the container's, its centre over the inner
+  floor, its bottom between ``sink`` below the container's bottom and its top: depth sees
+  only what rises above the wall) is raised to the inner floor when below it, else left
+  where it is; a cylinder in it takes the container's yaw (its own is unobservable).  Surfaces are the support model's
+  (:mod:`srp_kb.scene.support`): a tray's inner floor takes only an object whose footprint
+  lies within the rims, so a fork estimated across a rim is not dropped into the tray.
+  Objects are settled bottom-up.
 - ``hysteresis_graph``: the strict graph of the belief, except that a relation the robot
   believed before (``prior``: the last graph with the effect of its own action) is kept
   while the geometry stays within a tolerance of the rule's threshold -- a supporter while
@@ -25,11 +31,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import networkx as nx
+from shapely.geometry import Polygon
 
 from srp_kb.scene.catalog import CONTAINER_CLASSES, get_catalog
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import NEAR_GAP, ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.scene.model import Room
+from srp_kb.scene.support import WALL_MARGIN, is_upright, world_surfaces
 
 Relation = tuple[str, str, str]
 
@@ -43,17 +51,60 @@ class BeliefGraphConfig:
     sink: float = 0.03
     support_tol: float = 0.035
     near_tol: float = 0.03
+    #: an object in a container lies within its footprint up to this margin
+    in_margin: float = 0.015
 
 
-def _surface(o: ObjectState) -> float:
-    """World z of the surface ``on:`` puts things on (a tray's floor, else the top)."""
-    bottom, top = z_range(o.pose, o.size)
-    if abs(o.pose[3]) < 1e-3 and abs(o.pose[4]) < 1e-3:
-        try:
-            return bottom + get_catalog().support_area(o.cls, tuple(o.size), "on").height
-        except (KeyError, ValueError):
-            return top
-    return top
+def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
+    """World heights of b's support surfaces (the support model, :mod:`srp_kb.scene.support`)
+    under the centre of footprint ``fa``; a walled one (a tray's floor) only when ``fa`` lies
+    within it up to ``tol``."""
+    centre = fa.centroid
+    out = []
+    for s in world_surfaces(b.cls, b.pose, b.size):
+        region = s.region.buffer(tol) if tol > 0 else s.region
+        if not region.contains(centre):
+            continue
+        if s.walled and not s.region.buffer(max(tol, WALL_MARGIN)).contains(fa):
+            continue
+        out.append(s.z)
+    return out
+
+
+def _round(cls: str) -> bool:
+    """Whether the class's shape is symmetric about its z axis (its yaw is unobservable)."""
+    try:
+        return get_catalog().get(cls).shape == "cylinder"
+    except (KeyError, LookupError):
+        return False
+
+
+def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefGraphConfig) -> float | None:
+    """World z of container b's inner floor when an object of footprint ``fa`` and bottom
+    ``bottom`` stands in it: its footprint centre within the floor's area and all of it within
+    b's footprint (up to ``in_margin``), its bottom between ``sink`` below b's bottom and b's
+    top. Depth sees only the part above the wall, so an estimate may sit a little low."""
+    if b.cls not in CONTAINER_CLASSES or not is_upright(b.pose):
+        return None
+    b_bottom, b_top = z_range(b.pose, b.size)
+    if not (b_bottom - config.sink < bottom < b_top):
+        return None
+    try:
+        area = get_catalog().support_area(b.cls, tuple(b.size), "in")
+    except (KeyError, ValueError, LookupError):
+        return None
+    fb = footprint(b.pose, b.size)
+    if not fb.buffer(config.in_margin).contains(fa):
+        return None
+    c, s = math.cos(b.pose[5]), math.sin(b.pose[5])
+    dx, dy = fa.centroid.x - b.pose[0], fa.centroid.y - b.pose[1]
+    u, v = c * dx + s * dy - area.centre[0], -s * dx + c * dy - area.centre[1]
+    if area.radius is not None:
+        if math.hypot(u, v) > area.radius:
+            return None
+    elif abs(u) > area.half[0] or abs(v) > area.half[1]:
+        return None
+    return b_bottom + area.height
 
 
 def _snap(angle: float, tol: float) -> float:
@@ -81,16 +132,21 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
             if not fa.intersects(fb) or fa.intersection(fb).area <= 1e-6:
                 continue
             b_bottom, b_top = z_range(b.pose, b.size)
+            floor = _container_floor(b, fa, bottom, config)
+            if floor is not None:                   # in the container (partly hidden by its wall)
+                inside = True
+                if bottom < floor:
+                    o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + floor - bottom, *o.pose[3:]))
+                if _round(o.cls):                   # a cylinder's yaw is not seen: the container's
+                    o = replace(o, pose=(*o.pose[:5], b.pose[5]))
+                break
             if b_bottom >= bottom - 0.003:
                 continue                            # a supporter lies below (support is acyclic)
-            if b.cls in CONTAINER_CLASSES and b_bottom < bottom < b_top and fb.buffer(0.01).contains(fa.centroid):
-                inside = True
-                break
             if not fb.contains(fa.centroid):
                 continue                            # it rests on what is under its centre
-            s = _surface(b)
-            if bottom - config.drop <= s <= bottom + config.sink and (best is None or s > best):
-                best = s
+            for s in _surfaces_under(b, fa, 0.0):
+                if bottom - config.drop <= s <= bottom + config.sink and (best is None or s > best):
+                    best = s
         if not inside and best is not None:
             o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + best - bottom, *o.pose[3:]))
         out[oid] = o
@@ -108,7 +164,7 @@ def _supports(a: ObjectState, b: ObjectState, rel: str, tol: float) -> bool:
         return b_bottom - tol < a_bottom < b_top + tol and fb.buffer(tol).contains(fa.centroid)
     if not fb.buffer(tol).contains(fa.centroid):   # it rests on what is under its centre
         return False                                 # (a plate knocked off a tray may still overlap it)
-    return abs(a_bottom - b_top) <= tol or abs(a_bottom - _surface(b)) <= tol
+    return any(abs(a_bottom - z) <= tol for z in _surfaces_under(b, fa, tol))
 
 
 def hysteresis_graph(objects: Sequence[ObjectState], kind: str, rooms: Sequence[Room] = (),
