@@ -19,8 +19,9 @@ round, Proximity is a Gaussian whose spread grows with both sizes, Disjoint = 1 
 One step is a fixed sequence of batched tensor operations over all objects: no loop over
 objects or particles (only over the few detections of a frame, for the greedy association).
 The region E of eq. 5.2 comes from one depth profile per camera pose
-(:class:`models.slim_views.ViewBank`), kept for every past view, so that the view memory of the
-reinvigorated particles costs one table look-up per (view, particle).
+(:class:`models.slim_views.ViewBank`); the view memory is a per-cell raster of how many past
+views covered each cell, updated once per view, so the view memory of the reinvigorated
+particles is one gather, whatever the number of past views.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ import torch
 from models.gop import R_CONTAIN, R_DISJOINT, R_IN, R_ON, R_PROX, R_SUPPORT
 from models.search_map import SearchMap
 from models.slim_potentials import EdgeConstants, context_edges, match_detections
-from models.slim_sampling import SlimSampling
+from models.slim_sampling import Draws, SlimSampling
 from models.slim_types import SeenDetection, SlimConfig, SlimObject, SlimObservation
 from models.slim_views import ViewBank
 
@@ -126,7 +127,8 @@ class SlimFilter(SlimSampling):
         #: + (share of the belief in E) log(P_FN / P_TN) per view that covers it and sees nothing;
         #: at or below 0 the anchor is released (a false positive decays)
         self.evidence = torch.zeros(n)
-        self._views = ViewBank(smap, cfg.profile_bins)  # past camera poses and depth profiles
+        uniq, self._range_row = torch.unique(self.range, return_inverse=True)  # [U], [N]
+        self._views = ViewBank(smap, cfg.profile_bins, uniq)  # the view memory raster
         self._range_m = self.range.repeat_interleave(m)  # [N M]
         self._range_k: dict[int, torch.Tensor] = {}
         self._ctx_on = self.localised()  # [N] which neighbours the current context used
@@ -295,26 +297,34 @@ class SlimFilter(SlimSampling):
             self.apply_prior()
         prev, prev_w = self.particles, self.weights
         on = self.localised(prev, prev_w)  # the neighbours that lend context this step
+        # all the randomness of the step in one draw
+        k = int(round(cfg.reinvigorate * m))
+        n_rel = int(round(cfg.reinvigorate_related * k))
+        k_det = max(1, int(round(cfg.detection_proposals * m)))
+        n_det = len(obs.detections)
+        rnd = Draws(self.gen, n + n * k * 3 + n * n_rel * 4 + m + n_det * (m + 2 * k_det), n * m * 2 + n * n_rel * 2)
         # 1. systematic resampling, all objects at once
         cdf = torch.cumsum(prev_w, dim=1)
-        u = (self._steps + torch.rand(n, 1, generator=self.gen)) * (cdf[:, -1:] / m)
+        u = (self._steps + rnd.u(n, 1)) * (cdf[:, -1:] / m)
         idx = torch.searchsorted(cdf, u).clamp_max_(m - 1)
         parts = torch.gather(prev, 1, idx.unsqueeze(-1).expand(n, m, 2))
         # 4. phi_p: random walk; pinned landmarks do not move
-        walked = parts + torch.randn(n, m, 2, generator=self.gen) * self._move
+        walked = parts + rnd.z(n, m, 2) * self._move
         parts = torch.where((self._room_at(walked) >= 0).unsqueeze(-1), walked, parts)
         # reinvigoration (5.4.1): from rooms and around related objects, the same slots for all
-        k = int(round(cfg.reinvigorate * m))
         fresh_log = None
         if k > 0:
-            n_rel = int(round(cfg.reinvigorate_related * k))
-            rooms = self._sample_rooms(k)
-            fresh = torch.cat([self._sample_related(n_rel, on, rooms[:, :n_rel]), rooms[:, n_rel:]], dim=1)
-            slot = torch.randperm(m, generator=self.gen)[:k]
+            rooms = self._sample_rooms(k, rnd.u(n, k, 3))
+            related = self._sample_related(n_rel, on, rooms[:, :n_rel], rnd.u(n * n_rel, 4), rnd.z(n * n_rel, 2))
+            fresh = torch.cat([related, rooms[:, n_rel:]], dim=1)
+            slot = torch.argsort(rnd.u(m))[:k]  # k distinct slots, uniformly
             if self._any_pinned:
                 fresh = torch.where(self.pinned.reshape(n, 1, 1), parts[:, slot], fresh)
             parts[:, slot] = fresh
             fresh_log = self._fresh_log(fresh, slot, on)
+        else:
+            rnd.u(m)
+        u_det = rnd.u(n_det, m + 2 * k_det)
         # a detection with no particle near it also proposes particles inside it
         frame = self._frame(obs)
         pairs, match = self.associate(obs, parts, None, on, frame)
@@ -325,11 +335,14 @@ class SlimFilter(SlimSampling):
             self.evidence[hit] = (self.evidence[hit] + gain).clamp_max(cfg.evidence_cap * gain)
             frac = match.float().mean(-1).tolist()  # [D][N]
             props = [(i, d) for i, d in pairs if not bool(self.pinned[i]) and frac[d][i] < cfg.detection_proposals]
-            k_det = max(1, int(round(cfg.detection_proposals * m)))
-            for i, d in props:
-                slot_d = torch.randperm(m, generator=self.gen)[:k_det]
-                parts[i, slot_d] = self._sample_detection(obs, obs.detections[d], i, k_det)
-            if props:
+            if props:  # all proposals at once: distinct objects, k_det distinct slots each
+                pi = torch.tensor([i for i, _ in props])
+                pd = torch.tensor([d for _, d in props])
+                ud = u_det.index_select(0, pd)
+                slot_d = torch.argsort(ud[:, :m], dim=1)[:, :k_det]  # [P, k_det]
+                pts = self._sample_detections(obs, [obs.detections[d] for _, d in props], pi,
+                                              ud[:, m:].reshape(-1, k_det, 2))
+                parts[pi.unsqueeze(1), slot_d] = pts
                 match = None  # particles moved: match again
         # 5-6. weights: measurement times context; the context enters as the change of the
         # neighbours' belief since the last step, so a prior is not re-counted at every step
@@ -364,11 +377,11 @@ class SlimFilter(SlimSampling):
         cfg = self.config
         n, k, _ = fresh.shape
         log = None
-        if cfg.view_memory and self._views.cams.shape[0]:
+        if cfg.view_memory and self._views.count:
             if k not in self._range_k:
-                self._range_k[k] = self.range.repeat_interleave(k)
-            seen = self._views.seen_by_all(fresh.reshape(-1, 2), self._range_k[k])
-            count = seen.sum(0).reshape(n, k).float()  # [N, k]: views that covered each fresh particle
+                self._range_k[k] = self._range_row.repeat_interleave(k)
+            # [N, k]: views that covered each fresh particle's cell
+            count = self._views.views_at(self._cell_at(fresh.reshape(-1, 2)), self._range_k[k]).reshape(n, k)
             free = (~(on | self.pinned)).float().unsqueeze(1) * math.log(cfg.p_fn / cfg.p_tn)
             log = count * free
         if cfg.anchored_fresh_weight < 1.0:

@@ -15,21 +15,48 @@ import torch
 from models.slim_types import SeenDetection, SlimObservation
 
 
+class Draws:
+    """The randomness of one step, drawn at once: ``n_uniform`` uniforms and ``n_normal`` standard
+    normals (Box-Muller on the same draw), handed out in consecutive slices (views, no copies)."""
+
+    def __init__(self, gen: torch.Generator, n_uniform: int, n_normal: int) -> None:
+        h = (n_normal + 1) // 2
+        buf = torch.rand(n_uniform + 2 * h, generator=gen)
+        self._u, self._at = buf[:n_uniform], 0
+        r = torch.log1p(-buf[n_uniform:n_uniform + h]).mul_(-2.0).sqrt_()
+        a = buf[n_uniform + h:].mul(2 * math.pi)
+        self._z, self._zat = torch.cat([r * torch.cos(a), r * torch.sin(a)]), 0
+
+    def u(self, *shape: int) -> torch.Tensor:
+        c = math.prod(shape)
+        self._at += c
+        return self._u[self._at - c:self._at].view(shape)
+
+    def z(self, *shape: int) -> torch.Tensor:
+        c = math.prod(shape)
+        self._zat += c
+        return self._z[self._zat - c:self._zat].view(shape)
+
+
 class SlimSampling:
     """Where new particles come from: ``[N, k, 2]`` per object, all objects at once."""
 
+    def _cell_at(self, xy: torch.Tensor) -> torch.Tensor:
+        """Flat index ``[...]`` of the cell of points ``[..., 2]`` in the grid padded by one cell."""
+        cell = torch.floor((xy - self._origin) / self.map.resolution).clamp_(self._cell_lo, self._cell_max)
+        return (cell @ self._stride + self._stride0).long()
+
     def _room_at(self, xy: torch.Tensor) -> torch.Tensor:
         """Room index of points ``[..., 2]`` (-1 outside every room), one gather on the padded grid."""
-        cell = torch.floor((xy - self._origin) / self.map.resolution).clamp_(self._cell_lo, self._cell_max)
-        return self._room_pad[(cell @ self._stride + self._stride0).long()]
+        return self._room_pad[self._cell_at(xy)]
 
-    def _sample_rooms(self, k: int) -> torch.Tensor:
-        """``k`` points per object ``[N, k, 2]`` from each object's room prior."""
+    def _sample_rooms(self, k: int, u: torch.Tensor | None = None) -> torch.Tensor:
+        """``k`` points per object ``[N, k, 2]`` from each object's room prior (``u`` ``[N, k, 3]`` uniforms)."""
         n = len(self.objects)
-        u = torch.rand(n, k, generator=self.gen)
-        idx = torch.searchsorted(self._cell_cdf, u).clamp_max_(self._cell_cdf.shape[1] - 1)
+        u = torch.rand(n, k, 3, generator=self.gen) if u is None else u
+        idx = torch.searchsorted(self._cell_cdf, u[..., 0].contiguous()).clamp_max_(self._cell_cdf.shape[1] - 1)
         w = self.map.shape[1]
-        jitter = (torch.rand(n, k, 2, generator=self.gen) - 0.5) * self.map.resolution
+        jitter = (u[..., 1:] - 0.5) * self.map.resolution
         return self.map.cell_centres(idx // w, idx % w) + jitter
 
     def set_prior(self, index: int, xy: tuple[float, float], sigma: float) -> None:
@@ -43,11 +70,13 @@ class SlimSampling:
         self.anchored[index] = True
         self.evidence[index] = self._log["p_tp"] - self._log["p_fp"]
 
-    def _sample_related(self, k: int, on: torch.Tensor | None = None, fallback: torch.Tensor | None = None) -> torch.Tensor:
+    def _sample_related(self, k: int, on: torch.Tensor | None = None, fallback: torch.Tensor | None = None,
+                        u: torch.Tensor | None = None, z: torch.Tensor | None = None) -> torch.Tensor:
         """``k`` points per object ``[N, k, 2]`` near related objects: j ~ co-occurrence, r ~ B(R_ij).
 
         Objects with no related neighbour in ``on`` get ``fallback`` (default: room samples).
-        All N k draws at once by inverse CDFs: (j, r) jointly, then o_j's particle l.
+        All N k draws at once by inverse CDFs: (j, r) jointly, then o_j's particle l
+        (``u`` ``[N k, 4]`` uniforms, ``z`` ``[N k, 2]`` normals; default: drawn here).
         """
         n, m = self.weights.shape
         if k not in self._obj_k:
@@ -58,29 +87,33 @@ class SlimSampling:
         has = co.sum(1) > 0
         joint = (co + (~has).unsqueeze(1)).unsqueeze(-1) * self._rel_norm  # [N, N, 6]
         cdf = joint.reshape(n, -1).cumsum(1).index_select(0, obj)  # [K, 6 N]
-        u = torch.rand(obj.shape[0], 5, generator=self.gen)
+        u = torch.rand(obj.shape[0], 4, generator=self.gen) if u is None else u
+        z = torch.randn(obj.shape[0], 2, generator=self.gen) if z is None else z
         jr = torch.searchsorted(cdf, u[:, :1] * cdf[:, -1:]).squeeze(1).clamp_max_(6 * n - 1)
         j = torch.div(jr, 6, rounding_mode="floor")
         w_cdf = self.weights.cumsum(1).index_select(0, j)  # [K, M]
         l_idx = torch.searchsorted(w_cdf, u[:, 1:2] * w_cdf[:, -1:]).squeeze(1).clamp_max_(m - 1)
         idx = obj * (6 * n) + jr  # (i, j, r)
-        offset = (u[:, 3:5] * 2 - 1) * self._box_half.index_select(0, idx)
-        offset += torch.randn(obj.shape[0], 2, generator=self.gen) * self._gauss.index_select(0, idx)
+        offset = (u[:, 2:4] * 2 - 1) * self._box_half.index_select(0, idx)
+        offset += z * self._gauss.index_select(0, idx)
         out = (self.particles[j, l_idx] + offset).reshape(n, k, 2)
         fallback = self._sample_rooms(k) if fallback is None else fallback
         return torch.where(has.reshape(n, 1, 1), out, fallback)
 
-    def _sample_detection(self, obs: SlimObservation, det: SeenDetection, i: int, k: int) -> torch.Tensor:
-        """``k`` points ``[k, 2]`` inside a detection's bearing interval and range band."""
-        span = (det.bearing_hi - det.bearing_lo + math.pi) % (2 * math.pi) - math.pi
-        bearing = det.bearing_lo + span * torch.rand(k, generator=self.gen)
-        if det.range_m is None:
-            rng = 0.3 + (float(self.range[i]) - 0.3) * torch.rand(k, generator=self.gen)
-        else:
-            tol = self.config.range_tolerance * 0.8
-            rng = det.range_m + tol * (2 * torch.rand(k, generator=self.gen) - 1)
+    def _sample_detections(self, obs: SlimObservation, dets: Sequence[SeenDetection], objs: torch.Tensor,
+                           u: torch.Tensor) -> torch.Tensor:
+        """``k`` points per detection ``[P, k, 2]`` inside its bearing interval and range band
+        (``objs`` ``[P]`` the associated objects, ``u`` ``[P, k, 2]`` uniforms), all at once."""
+        par = torch.tensor([[d.bearing_lo, (d.bearing_hi - d.bearing_lo + math.pi) % (2 * math.pi) - math.pi,
+                             -1.0 if d.range_m is None else d.range_m] for d in dets], dtype=torch.float32)
+        lo, span, rng = par.unsqueeze(1).unbind(-1)  # [P, 1] each
+        bearing = lo + span * u[..., 0]
+        tol = self.config.range_tolerance * 0.8
+        known = rng + tol * (2 * u[..., 1] - 1)
+        unknown = 0.3 + (self.range.index_select(0, objs).unsqueeze(1) - 0.3) * u[..., 1]
+        dist = torch.where(rng >= 0, known, unknown)
         cam = torch.tensor(obs.cam_xy, dtype=torch.float32)
-        return cam + rng.unsqueeze(1) * torch.stack([torch.cos(bearing), torch.sin(bearing)], dim=1)
+        return cam + dist.unsqueeze(-1) * torch.stack([torch.cos(bearing), torch.sin(bearing)], dim=-1)
 
     def _release(self, pairs: Sequence[tuple[int, int]], on: torch.Tensor | None = None) -> None:
         """Negative evidence against anchors (Bayes on the anchor being real): an anchored, not

@@ -5,8 +5,10 @@ in the image plane (tan of the bearing, as the image columns are) across the fie
 from the ray-wall-segment intersections of the map (the wall cells' reach included, as the
 grid's ray march in :meth:`SearchMap.visible` sees them). A point is in E when it lies in front
 of the camera, within range, and closer than the wall along its column (less 0.2 m: the ray stops short of an object
-against a wall). :class:`ViewBank` keeps the profiles of every past view, so that E of all of
-them for many points is a handful of batched tensor operations, no atan2 and no ray march.
+against a wall). :class:`ViewBank` keeps the view memory as a per-cell raster: for each
+detection range in use, how many past views had each map cell (its centre) in E, updated once
+per view; the view memory of a point is then one gather (no list of past views, no atan2, no
+ray march), exact at cell centres and off by at most the views whose E boundary crosses the cell.
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ from models.search_map import SearchMap
 class ViewBank:
     """Past camera poses: positions ``[V, 2]``, rotations ``[V, 2, 2]``, padded profiles ``[V, B + 2]``."""
 
-    def __init__(self, smap: SearchMap, bins: int = 128) -> None:
+    def __init__(self, smap: SearchMap, bins: int = 128, ranges: torch.Tensor | None = None) -> None:
+        """``ranges`` ``[U]``: the distinct detection ranges the raster counts E for (none: no raster)."""
         self.map = smap
         self.bins = bins
         seg = smap.segments if smap.segments is not None else torch.zeros(0, 4)
@@ -35,10 +38,17 @@ class ViewBank:
         self._floor_e = 0.05 * elen
         self._fov: dict[float, tuple[torch.Tensor, float]] = {}
         self._pad = torch.tensor([-1.0])
-        self.cams = torch.zeros(0, 2)
-        self.rots = torch.zeros(0, 2, 2)
-        self.profiles = torch.zeros(0, bins + 2)
-        self.hfov = 0.0
+        self.count = 0  # views added
+        # the raster covers the grid padded by one cell (the layout of SlimFilter's room look-up)
+        h, w = smap.shape
+        rows = torch.arange(-1, h + 1).unsqueeze(1).expand(h + 2, w + 2)
+        cols = torch.arange(-1, w + 1).unsqueeze(0).expand(h + 2, w + 2)
+        self._centres = smap.cell_centres(rows, cols)  # [H + 2, W + 2, 2]
+        self.ranges = torch.zeros(0) if ranges is None else ranges.to(torch.float32)
+        self.raster = torch.zeros(self.ranges.shape[0], h + 2, w + 2)  # [U, H + 2, W + 2] views with the cell in E
+        self._cut = (self.ranges - 0.2).reshape(-1, 1, 1)  # [U, 1, 1]
+        # a view touches only the cells within its longest range (+ a cell) of the camera
+        self._reach = int(math.ceil(float(self.ranges.max()) / smap.resolution)) + 2 if self.ranges.numel() else 0
 
     def _angles(self, hfov: float) -> tuple[torch.Tensor, float]:
         """Bearings of the bin centres relative to the optical axis ``[B]`` and tan(hfov / 2)."""
@@ -73,10 +83,21 @@ class ViewBank:
         return cam, rot, torch.cat([pad, free, pad])
 
     def add(self, cam: torch.Tensor, rot: torch.Tensor, profile: torch.Tensor, hfov: float) -> None:
-        self.cams = torch.cat([self.cams, cam.unsqueeze(0)])
-        self.rots = torch.cat([self.rots, rot.unsqueeze(0)])
-        self.profiles = torch.cat([self.profiles, profile.unsqueeze(0)])
-        self.hfov = hfov
+        """Count one view into the raster: +1 at every cell whose centre is in its E, per range."""
+        self.count += 1
+        if self.raster.shape[0]:
+            res, org = self.map.resolution, self.map.origin
+            c0 = int((float(cam[0]) - org[0]) / res) + 1  # the camera's padded cell
+            r0 = int((float(cam[1]) - org[1]) / res) + 1
+            rs = slice(max(r0 - self._reach, 0), max(r0 + self._reach + 1, 0))
+            cs = slice(max(c0 - self._reach, 0), max(c0 + self._reach + 1, 0))
+            free, dist = self._free_dist(torch.matmul(self._centres[rs, cs] - cam, rot), profile, hfov)
+            self.raster[:, rs, cs] += torch.minimum(free, self._cut) > dist - 0.2
+
+    def views_at(self, cells: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
+        """Past views that covered padded cells ``cells`` ``[K]`` at ranges ``rows`` ``[K]`` (indices into
+        ``ranges``) -> ``[K]`` float, one gather."""
+        return self.raster.reshape(-1).index_select(0, rows * self._centres[..., 0].numel() + cells)
 
     def local(self, cams: torch.Tensor, rots: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
         """Points ``[P, 2]`` in each camera's frame ``[V, P, 2]`` (x along the optical axis)."""
@@ -85,13 +106,15 @@ class ViewBank:
     def seen(self, loc: torch.Tensor, profiles: torch.Tensor, hfov: float, ranges: torch.Tensor) -> torch.Tensor:
         """E for points in camera frames ``loc`` ``[V, P, 2]``, ``profiles`` ``[V, B + 2]``,
         ``ranges`` ``[P]`` -> bool ``[V, P]``."""
+        free, dist = self._free_dist(loc, profiles, hfov)
+        return torch.minimum(free, ranges - 0.2) > dist - 0.2
+
+    def _free_dist(self, loc: torch.Tensor, profiles: torch.Tensor, hfov: float) -> tuple[torch.Tensor, torch.Tensor]:
+        """The profile's free distance along each point's column and the point's distance, ``[..., P]``
+        each (``profiles`` ``[B + 2]`` for any ``loc`` ``[..., 2]``, or ``[V, B + 2]`` for ``loc`` ``[V, P, 2]``)."""
         x, y = loc[..., 0], loc[..., 1]
         _, tan_h = self._angles(hfov)
         col = (y / x.clamp_min(1e-6)).mul_(self.bins / (2 * tan_h)).add_(self.bins / 2 + 1).clamp_(0, self.bins + 1)
         col = col.long().mul_(x > 0)  # behind the camera: the padding bin
-        free = torch.gather(profiles, 1, col)
-        return torch.minimum(free, ranges - 0.2) > torch.linalg.vector_norm(loc, dim=-1) - 0.2
-
-    def seen_by_all(self, points: torch.Tensor, ranges: torch.Tensor) -> torch.Tensor:
-        """E of every stored view for points ``[P, 2]`` -> bool ``[V, P]``."""
-        return self.seen(self.local(self.cams, self.rots, points), self.profiles, self.hfov, ranges)
+        free = profiles[col] if profiles.dim() == 1 else torch.take_along_dim(profiles, col, dim=-1)
+        return free, torch.linalg.vector_norm(loc, dim=-1)

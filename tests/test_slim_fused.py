@@ -5,10 +5,13 @@ from __future__ import annotations
 import math
 
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from models.gop import R_CONTAIN, R_DISJOINT, R_IN, R_ON, R_PROX, R_SUPPORT
 from models.search_map import MapRoom, SearchMap
 from models.slim import SeenDetection, SlimConfig, SlimFilter, SlimObject, SlimObservation
+from models.slim_sampling import Draws
 from models.slim_views import ViewBank
 
 ROOMS = [MapRoom("a", "Kitchen", ((0, 0), (5, 0), (5, 5), (0, 5))),
@@ -96,3 +99,59 @@ def test_step_is_reproducible_and_keeps_landmarks_in_place() -> None:
     assert torch.equal(runs[0].particles, runs[1].particles) and torch.equal(runs[0].weights, runs[1].weights)
     # an anchored landmark's belief stays where its prior put it (fresh particles are a small kidnap hypothesis)
     assert (runs[0].mean(2) - torch.tensor([8.0, 2.5])).norm() < 0.8
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.tuples(st.floats(0.3, 9.7), st.floats(0.3, 4.7), st.floats(-math.pi, math.pi)), min_size=1, max_size=6),
+       st.integers(0, 10_000))
+def test_view_memory_raster_counts_the_views_of_eq_5_2(poses: list, seed: int) -> None:
+    """The raster (one update per view) equals the plain count over the list of past views of
+    points in E (eq. 5.2): exactly at cell centres, and within the cells its E boundary crosses
+    (at most 8% of random points off, by at most one view per view) elsewhere."""
+    ranges = torch.tensor([2.5, 4.0])
+    bank = ViewBank(SMAP, 128, ranges)
+    hfov = math.radians(60)
+    frames = [bank.frame((x, y), yaw, hfov) for x, y, yaw in poses]
+    for fr in frames:
+        bank.add(*fr, hfov)
+    g = torch.Generator().manual_seed(seed)
+    h, w = SMAP.shape
+    rows, cols = torch.randint(0, h, (300,), generator=g), torch.randint(0, w, (300,), generator=g)
+    centres = SMAP.cell_centres(rows, cols)
+    anywhere = torch.rand(300, 2, generator=g) * torch.tensor([10.0, 5.0])
+    cells = (rows + 1) * (w + 2) + cols + 1  # the padded layout
+    for u in range(2):
+        rng = torch.full((300,), float(ranges[u]))
+        plain = sum(bank.seen(bank.local(c.unsqueeze(0), r.unsqueeze(0), centres), p.unsqueeze(0), hfov, rng)[0].float()
+                    for c, r, p in frames)
+        assert torch.equal(bank.views_at(cells, torch.full((300,), u)), plain)
+        plain_any = sum(bank.seen(bank.local(c.unsqueeze(0), r.unsqueeze(0), anywhere), p.unsqueeze(0), hfov, rng)[0].float()
+                        for c, r, p in frames)
+        f = _filter()
+        got = bank.views_at(f._cell_at(anywhere), torch.full((300,), u))
+        assert float((got != plain_any).float().mean()) <= 0.08
+        assert float((got - plain_any).abs().max()) <= len(frames)
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 10_000))
+def test_one_draw_per_step_is_uniform_and_normal(seed: int) -> None:
+    a = Draws(torch.Generator().manual_seed(seed), 4000, 4001)
+    b = Draws(torch.Generator().manual_seed(seed), 4000, 4001)
+    ua, za = a.u(40, 100), a.z(4001)
+    assert torch.equal(ua, b.u(40, 100)) and torch.equal(za, b.z(4001))
+    assert 0.0 <= float(ua.min()) and float(ua.max()) < 1.0 and abs(float(ua.mean()) - 0.5) < 0.03
+    assert abs(float(za.mean())) < 0.1 and abs(float(za.std()) - 1.0) < 0.07
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.floats(-3.0, 3.0), st.floats(0.05, 0.6), st.one_of(st.none(), st.floats(0.8, 2.4)), st.integers(0, 10_000))
+def test_detection_proposals_lie_in_the_detection(lo: float, width: float, rng: float | None, seed: int) -> None:
+    """The batched proposals are inside z (the matching of eq. 5.2, ``pi(o) in z``)."""
+    f = _filter(seed)
+    det = SeenDetection("Cup", lo, lo + width, rng)
+    obs = SlimObservation((2.5, 2.5), lo + width / 2, math.radians(60), (det, det))
+    u = torch.rand(2, 30, 2, generator=torch.Generator().manual_seed(seed))
+    pts = f._sample_detections(obs, [det, det], torch.tensor([0, 1]), u)
+    assert pts.shape == (2, 30, 2)
+    assert bool(f._match(obs, pts.reshape(-1, 2)).all())
