@@ -86,11 +86,21 @@ class ViewBank:
         """Count one view into the raster: +1 at every cell whose centre is in its E, per range."""
         self.count += 1
         if self.raster.shape[0]:
+            # the cells of the field-of-view wedge's bounding box (its arc sampled every <= 12 deg,
+            # so the arc bulges less than 0.03 range past the box; one cell of margin more)
             res, org = self.map.resolution, self.map.origin
-            c0 = int((float(cam[0]) - org[0]) / res) + 1  # the camera's padded cell
-            r0 = int((float(cam[1]) - org[1]) / res) + 1
-            rs = slice(max(r0 - self._reach, 0), max(r0 + self._reach + 1, 0))
-            cs = slice(max(c0 - self._reach, 0), max(c0 + self._reach + 1, 0))
+            cx, cy, rmax = float(cam[0]), float(cam[1]), self._reach * res
+            yaw, half = math.atan2(float(rot[1, 0]), float(rot[0, 0])), hfov / 2
+            steps = max(2, int(math.ceil(hfov / math.radians(12))))
+            xs, ys = [cx], [cy]
+            for q in range(steps + 1):
+                a = yaw - half + hfov * q / steps
+                xs.append(cx + rmax * math.cos(a))
+                ys.append(cy + rmax * math.sin(a))
+            c_lo, c_hi = (int((v - org[0]) / res) + 1 for v in (min(xs), max(xs)))
+            r_lo, r_hi = (int((v - org[1]) / res) + 1 for v in (min(ys), max(ys)))
+            rs = slice(max(r_lo - 1, 0), max(r_hi + 2, 0))
+            cs = slice(max(c_lo - 1, 0), max(c_hi + 2, 0))
             free, dist = self._free_dist(torch.matmul(self._centres[rs, cs] - cam, rot), profile, hfov)
             self.raster[:, rs, cs] += torch.minimum(free, self._cut) > dist - 0.2
 

@@ -159,7 +159,11 @@ def _case_doc(base: dict[str, Any], case: str, rng: np.random.Generator) -> dict
 
 
 def belief_rate(steps: int = 200) -> float:
-    """SLiM belief updates per second for 5 objects x 100 particles on the apartment map."""
+    """SLiM belief updates per second (CPU time) for 5 objects x 100 particles on the apartment map.
+
+    The camera moves through a cycle of 8 poses in the living room (a new view every step, as in a
+    search: each step computes its depth profile and adds it to the view memory), one detection.
+    """
     from models.slim import SeenDetection, SlimFilter, SlimObservation
     from srp_kb.scene.catalog import get_catalog
     from srp_kb.scene.loader import scene_from_dict
@@ -170,13 +174,36 @@ def belief_rate(steps: int = 200) -> float:
     objs = setup.objects[:5]
     rel = setup.beliefs.matrix()[:5, :5]
     filt = SlimFilter(objs, setup.map, rel, setup.room_weights[:5], seed=0)
-    obs = SlimObservation((6.5, 1.5), 1.57, math.radians(60), (SeenDetection("Sofa", 1.4, 1.7, 3.9),))
-    for _ in range(5):
-        filt.step(obs)
+    det = (SeenDetection("Sofa", 1.4, 1.7, 3.9),)
+    poses = [SlimObservation((6.5 + 0.1 * k, 1.5), 1.57 + 0.4 * (k - 4), math.radians(60), det if k % 2 else ())
+             for k in range(8)]
+    for k in range(5):
+        filt.step(poses[k % 8])
     tic = time.process_time()  # CPU time: the machine is shared, wall time would measure the others
-    for _ in range(steps):
-        filt.step(obs)
+    for k in range(steps):
+        filt.step(poses[k % 8])
     return steps / max(time.process_time() - tic, 1e-9)
+
+
+def speed(seeds: tuple[int, ...] = (0, 1), steps: int = 300, budget_s: float = 60.0) -> dict[str, float]:
+    """The speed rows alone, quickly: belief updates/s (:func:`belief_rate`) and the view
+    selection CPU ms (mean, p95) of short searches (lounge, coke, IHS, geometric env, ``budget_s``
+    each), in one torch thread."""
+    from srp_kb.scene.loader import scene_from_dict
+    from srp_kb.tasks.search import find
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        rate = belief_rate(steps)
+        scene = scene_from_dict(_scene_doc("lounge"))
+        select = [ms for s in seeds
+                  for ms in find(None, scene, "coke", "ihs", "unknown", s, env="geometric", budget_s=budget_s,
+                                 now=NOW).select_ms]
+    finally:
+        torch.set_num_threads(threads)
+    return {"updates_per_s": rate, "select_ms_mean": float(np.mean(select)),
+            "select_ms_p95": float(np.percentile(select, 95)), "views": float(len(select))}
 
 
 def run(options: BenchOptions, progress: Progress) -> BenchResult:
