@@ -363,38 +363,6 @@ class SlimFilter(SlimSampling):
         self.particles = parts
         self.weights = w / w.sum(dim=1, keepdim=True)
 
-    def _fresh_log(self, fresh: torch.Tensor, slot: torch.Tensor, on: torch.Tensor) -> torch.Tensor | None:
-        """log weights ``[N, M]`` of the fresh particles ``[N, k, 2]`` placed at ``slot`` ``[k]`` (0 elsewhere).
-
-        ``on`` ``[N]``: the objects localised by evidence of their own (a detection, a prior).
-
-        - view memory: prod over past views of P_FN / P_TN at each fresh particle, for objects
-          not localised (for one localised by a detection, the views that saw it would make
-          their negative evidence wrong there; a refuted false positive no longer counts);
-        - an object localised by its own evidence: ``anchored_fresh_weight`` (a small kidnap
-          hypothesis); once its belief has spread again, its fresh particles count in full.
-        """
-        cfg = self.config
-        n, k, _ = fresh.shape
-        log = None
-        if cfg.view_memory and self._views.count:
-            if k not in self._range_k:
-                self._range_k[k] = self._range_row.repeat_interleave(k)
-            # [N, k]: views that covered each fresh particle's cell
-            count = self._views.views_at(self._cell_at(fresh.reshape(-1, 2)), self._range_k[k]).reshape(n, k)
-            free = (~(on | self.pinned)).float().unsqueeze(1) * math.log(cfg.p_fn / cfg.p_tn)
-            log = count * free
-        if cfg.anchored_fresh_weight < 1.0:
-            # an object localised by evidence of its own moves away only rarely: its fresh
-            # particles are a small kidnap hypothesis, not an equal share of the belief
-            low = ((on & ~self.pinned).float() * math.log(cfg.anchored_fresh_weight)).unsqueeze(1)
-            log = low.expand(n, k) if log is None else log + low
-        if log is None:
-            return None
-        out = torch.zeros(n, cfg.num_particles)
-        out[:, slot] = log
-        return out
-
     def apply_prior(self) -> None:
         """Weight the initial particles by the context of eq. 5.3 (the prior from B(R_ij)).
 

@@ -140,7 +140,7 @@ def test_one_draw_per_step_is_uniform_and_normal(seed: int) -> None:
     b = Draws(torch.Generator().manual_seed(seed), 4000, 4001)
     ua, za = a.u(40, 100), a.z(4001)
     assert torch.equal(ua, b.u(40, 100)) and torch.equal(za, b.z(4001))
-    assert 0.0 <= float(ua.min()) and float(ua.max()) < 1.0 and abs(float(ua.mean()) - 0.5) < 0.03
+    assert float(ua.min()) >= 0.0 and float(ua.max()) < 1.0 and abs(float(ua.mean()) - 0.5) < 0.03
     assert abs(float(za.mean())) < 0.1 and abs(float(za.std()) - 1.0) < 0.07
 
 
