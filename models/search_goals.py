@@ -114,6 +114,12 @@ class LookAlikes:
         self.classes = {b for a, b, _ in confusions if a == target_cls} | {a for a, b, _ in confusions if b == target_cls}
         self.radius = radius
         self._seen: list[tuple[float, float]] = []
+        #: look-alike sightings still to be checked from another viewpoint: (x, y, bearing from
+        #: the sighting to the camera, range). A detector is wrong about the same object from the
+        #: same viewpoint again and again (persistent confusions), so a sprite seen where the coke
+        #: may stand is looked at once more from elsewhere before that place counts as searched.
+        self._pending: list[tuple[float, float, float, float]] = []
+        self._targets: list[tuple[float, float]] = []
 
     @staticmethod
     def _xy(obs: SlimObservation, det: SeenDetection) -> tuple[float, float] | None:
@@ -125,11 +131,18 @@ class LookAlikes:
 
     def filter(self, obs: SlimObservation) -> SlimObservation:
         """``obs`` without the target-class detections explained by a look-alike."""
-        if not self.classes:
-            return obs
         for d in obs.detections:
             if d.cls in self.classes and (p := self._xy(obs, d)) is not None:
+                if not any(math.hypot(p[0] - q[0], p[1] - q[1]) <= self.radius for q in self._seen):
+                    bearing = math.atan2(obs.cam_xy[1] - p[1], obs.cam_xy[0] - p[0])
+                    self._pending.append((p[0], p[1], bearing, float(d.range_m or 0.0)))
                 self._seen.append(p)
+        for d in obs.detections:  # a target sighting is also looked at again from elsewhere
+            if d.cls == self.target and (p := self._xy(obs, d)) is not None:
+                if not any(math.hypot(p[0] - q[0], p[1] - q[1]) <= self.radius for q in self._targets):
+                    bearing = math.atan2(obs.cam_xy[1] - p[1], obs.cam_xy[0] - p[0])
+                    self._pending.append((p[0], p[1], bearing, float(d.range_m or 0.0)))
+                self._targets.append(p)
         keep = []
         for d in obs.detections:
             p = self._xy(obs, d) if d.cls == self.target else None
@@ -137,3 +150,31 @@ class LookAlikes:
                 continue
             keep.append(d)
         return SlimObservation(obs.cam_xy, obs.cam_yaw, obs.hfov, tuple(keep))
+
+    def next_check(self) -> tuple[float, float, float, float] | None:
+        """The oldest look-alike sighting not yet checked from a second viewpoint (then dropped)."""
+        return self._pending.pop(0) if self._pending else None
+
+
+#: bearings (relative to the first view's) tried for a second look at a look-alike sighting:
+#: at least 60 degrees away, so the detector's viewpoint bin changes
+CHECK_OFFSETS = (math.pi / 2, -math.pi / 2, math.pi, 3 * math.pi / 4, -3 * math.pi / 4)
+
+
+def check_pose(smap: SearchMap, start_xy: tuple[float, float], sighting: tuple[float, float, float, float],
+               range_m: float, hfov: float, failed: FailedGoals | None = None) -> tuple[tuple[float, float], float] | None:
+    """A reachable pose that sees a look-alike sighting from a bearing at least 60 degrees off
+    the first view's (a different viewpoint of the detector), or None."""
+    x, y, bearing, dist = sighting
+    r = min(max(dist, 1.0), 0.8 * range_m)
+    for off in CHECK_OFFSETS:
+        b = bearing + off
+        goal = (x + r * math.cos(b), y + r * math.sin(b))
+        snapped = snap_goal(smap, start_xy, goal, (x, y), range_m, hfov, failed, max_dist=0.8)
+        if snapped is None:
+            continue
+        (sx, sy), _ = snapped
+        got = math.atan2(sy - y, sx - x)
+        if abs((got - bearing + math.pi) % (2 * math.pi) - math.pi) >= math.radians(60):
+            return snapped
+    return None

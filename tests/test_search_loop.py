@@ -171,3 +171,36 @@ def test_an_unseen_building_box_on_a_table_is_found_in_nine_of_ten_seeds() -> No
     scene = scene_from_dict(_world((2.0, 2.2), 2.0, box=True))
     found = sum(find(None, scene, "coke", "ihs", "unknown", seed=s, env="sim").found for s in range(10))
     assert found >= 9
+
+
+def test_a_second_look_comes_from_another_viewpoint() -> None:
+    """check_pose: reachable (free on the navigator's grid) and >= 60 degrees off the first bearing."""
+    import math as _m
+
+    import torch as _t
+
+    from models.search_goals import LookAlikes, check_pose
+    from models.slim_types import SlimObservation
+    from srp_kb.paths import scenes_dir
+    from srp_kb.scene import load_scene
+    from srp_kb.scene.catalog import get_catalog
+    from srp_kb.tasks.search_setup import build_map, free_space_grid, free_space_of
+
+    scene = load_scene(scenes_dir() / "building" / "lounge.yaml")
+    catalog = get_catalog()
+    smap = build_map(scene, catalog).with_free_space(free_space_of(free_space_grid(scene, catalog)))
+    start = smap.nearest_free((2.0, 2.0))
+    checked = 0
+    for bearing in (0.0, 1.0, 2.5, -2.0):
+        sighting = (start[0] + 1.5 * _m.cos(bearing + _m.pi), start[1] + 1.5 * _m.sin(bearing + _m.pi), bearing, 1.5)
+        got = check_pose(smap, start, sighting, 2.5, _m.radians(60))
+        if got is None:
+            continue
+        (x, y), _ = got
+        assert bool(smap.free(_t.tensor([[x, y]], dtype=_t.float32))[0])
+        b = _m.atan2(y - sighting[1], x - sighting[0])
+        assert abs((b - bearing + _m.pi) % (2 * _m.pi) - _m.pi) >= _m.radians(60) - 1e-6
+        checked += 1
+    assert checked >= 2
+    assert LookAlikes("Coke", ()).next_check() is None
+    del SlimObservation

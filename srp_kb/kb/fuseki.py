@@ -19,15 +19,13 @@ import secrets
 import shutil
 import subprocess
 import tempfile
-import time
 import urllib.error
 import urllib.parse
 import urllib.request
 from pathlib import Path
-from types import TracebackType
 
 from srp_kb.errors import KBError
-from srp_kb.kb.server import free_port
+from srp_kb.kb.server import ServerProcess, free_port
 
 VERSION = "5.6.0"
 ARTIFACT = f"org.apache.jena:jena-fuseki-server:{VERSION}"
@@ -89,12 +87,16 @@ def _answers(url: str, auth: str) -> bool:
         return False
 
 
-class FusekiServer:
+class FusekiServer(ServerProcess):
     """A running Fuseki with one in-memory dataset ``/ds`` behind HTTP basic auth."""
+
+    name = "Fuseki"
+    stop_timeout_s = 15.0
 
     def __init__(self, folder: str | Path | None = None, *, user: str = "srp", password: str | None = None,
                  start_timeout_s: float = 120.0, heap: str = "1g",
                  jvm_flags: tuple[str, ...] = ("-XX:+UseSerialGC", "-XX:TieredStopAtLevel=1")) -> None:
+        super().__init__()
         self.folder = Path(folder) if folder else Path(tempfile.mkdtemp(prefix="srp-fuseki-"))
         self.user = user
         self.password = password or secrets.token_urlsafe(12)
@@ -102,8 +104,6 @@ class FusekiServer:
         self.heap = heap
         #: the default starts fastest (tests); benchmarks pass () for the JVM's own tuning
         self.jvm_flags = jvm_flags
-        self.port = 0
-        self.proc: subprocess.Popen[bytes] | None = None
 
     @property
     def query_url(self) -> str:
@@ -129,40 +129,12 @@ class FusekiServer:
         passwd.write_text(f"{self.user}: {self.password}\n")
         passwd.chmod(0o600)
         self.port = free_port()
-        log = open(self.folder / "fuseki.log", "wb")  # noqa: SIM115
-        self.proc = subprocess.Popen(
+        self._launch(
             ["java", f"-Xmx{self.heap}", *self.jvm_flags, "-jar", str(jar),
              "--mem", "--update", "--localhost", "--port", str(self.port),
              f"--passwd={passwd}", "--auth=basic", "/ds"],
-            stdout=log, stderr=subprocess.STDOUT, cwd=self.folder,
-        )
-        log.close()
-        deadline = time.monotonic() + self.start_timeout_s
-        while not _answers(self.query_url, self.auth_header):
-            if self.proc.poll() is not None:
-                raise KBError(f"Fuseki exited with {self.proc.returncode} (log: {self.folder / 'fuseki.log'})")
-            if time.monotonic() > deadline:
-                self.stop()
-                raise KBError(f"Fuseki did not answer within {self.start_timeout_s:.0f} s")
-            time.sleep(0.2)
+            self.folder / "fuseki.log", lambda: _answers(self.query_url, self.auth_header), cwd=self.folder)
         return self.query_url
-
-    def stop(self) -> None:
-        if self.proc is None:
-            return
-        self.proc.terminate()
-        try:
-            self.proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-        self.proc = None
-
-    def __enter__(self) -> str:
-        return self.start()
-
-    def __exit__(self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
-        self.stop()
 
 
 def bulk_post_ntriples(data_url: str, text: str, auth: str) -> None:

@@ -49,14 +49,62 @@ def answers(query_url: str) -> bool:
         return False
 
 
-class OxigraphServer:
-    """A running ``oxigraph serve --location FOLDER --bind 127.0.0.1:PORT``."""
+class ServerProcess:
+    """A SPARQL server child process: launched on a free loopback port, polled until it
+    answers, stopped on exit (``with Server(...) as query_url:``). Subclasses give the command."""
 
-    def __init__(self, location: str | Path, *, start_timeout_s: float = 30.0) -> None:
-        self.location = Path(location)
-        self.start_timeout_s = start_timeout_s
+    name = "server"
+    start_timeout_s: float = 30.0
+    stop_timeout_s: float = 10.0
+
+    def __init__(self) -> None:
         self.port = 0
         self.proc: subprocess.Popen[bytes] | None = None
+
+    def _launch(self, argv: list[str], log_path: Path, ready, cwd: Path | None = None) -> None:  # noqa: ANN001
+        """Start ``argv`` with its output in ``log_path`` and wait until ``ready()`` is true."""
+        log = open(log_path, "wb")  # noqa: SIM115
+        self.proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, cwd=cwd)
+        log.close()  # the child keeps its own descriptor
+        deadline = time.monotonic() + self.start_timeout_s
+        while not ready():
+            if self.proc.poll() is not None:
+                raise KBError(f"{self.name} exited with {self.proc.returncode} (log: {log_path})")
+            if time.monotonic() > deadline:
+                self.stop()
+                raise KBError(f"{self.name} did not answer within {self.start_timeout_s:.0f} s")
+            time.sleep(0.1)
+
+    def start(self) -> str:
+        raise NotImplementedError
+
+    def stop(self) -> None:
+        if self.proc is None:
+            return
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=self.stop_timeout_s)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self.proc = None
+
+    def __enter__(self) -> str:
+        return self.start()
+
+    def __exit__(self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
+        self.stop()
+
+
+class OxigraphServer(ServerProcess):
+    """A running ``oxigraph serve --location FOLDER --bind 127.0.0.1:PORT``."""
+
+    name = "oxigraph serve"
+
+    def __init__(self, location: str | Path, *, start_timeout_s: float = 30.0) -> None:
+        super().__init__()
+        self.location = Path(location)
+        self.start_timeout_s = start_timeout_s
 
     @property
     def query_url(self) -> str:
@@ -69,38 +117,9 @@ class OxigraphServer:
     def start(self) -> str:
         self.location.mkdir(parents=True, exist_ok=True)
         self.port = free_port()
-        log = open(self.location.parent / f"{self.location.name}-oxigraph.log", "wb")  # noqa: SIM115
-        self.proc = subprocess.Popen(
-            [oxigraph_binary(), "serve", "--location", str(self.location), "--bind", f"127.0.0.1:{self.port}"],
-            stdout=log, stderr=subprocess.STDOUT,
-        )
-        log.close()  # the child keeps its own descriptor
-        deadline = time.monotonic() + self.start_timeout_s
-        while not answers(self.query_url):
-            if self.proc.poll() is not None:
-                raise KBError(f"oxigraph serve exited with {self.proc.returncode} (log beside {self.location})")
-            if time.monotonic() > deadline:
-                self.stop()
-                raise KBError(f"oxigraph serve did not answer within {self.start_timeout_s:.0f} s")
-            time.sleep(0.1)
+        self._launch([oxigraph_binary(), "serve", "--location", str(self.location), "--bind", f"127.0.0.1:{self.port}"],
+                     self.location.parent / f"{self.location.name}-oxigraph.log", lambda: answers(self.query_url))
         return self.query_url
-
-    def stop(self) -> None:
-        if self.proc is None:
-            return
-        self.proc.terminate()
-        try:
-            self.proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-        self.proc = None
-
-    def __enter__(self) -> str:
-        return self.start()
-
-    def __exit__(self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
-        self.stop()
 
 
 def bulk_post_ntriples(store_url: str, text: str, *, transactional: bool = False) -> None:

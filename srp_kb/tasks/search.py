@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from models.gop import GopConfig
-from models.search_goals import FailedGoals, LookAlikes, snap_goal
+from models.search_goals import FailedGoals, LookAlikes, check_pose, snap_goal
 from models.search_views import (
     SearchConfig,
     fit_gmms,
@@ -235,12 +235,21 @@ def find_in(
         x, y, _ = env.robot_pose()
         tic = time.process_time()  # CPU time (a shared machine)
         field_ = setup.map.distance_field((x, y))
-        choice = select_view(setup, filt, strategy, field_, cfg, failed, p_det)
-        select_ms.append((time.process_time() - tic) * 1000)
-        if choice is None:
-            stop = "no-view"
-            break
-        xy, yaw, aim = choice.xy, choice.yaw, choice.aim
+        second = None
+        while second is None and (sighting := lookalikes.next_check()) is not None:
+            second = check_pose(setup.map, (x, y), sighting, rng_t, cfg.hfov, failed)
+            aim_xy = (sighting[0], sighting[1])
+        if second is not None:  # a second look at a look-alike, from another viewpoint
+            (sx, sy), yaw = second
+            xy, aim = torch.tensor([sx, sy]), torch.tensor(aim_xy)
+            select_ms.append((time.process_time() - tic) * 1000)
+        else:
+            choice = select_view(setup, filt, strategy, field_, cfg, failed, p_det)
+            select_ms.append((time.process_time() - tic) * 1000)
+            if choice is None:
+                stop = "no-view"
+                break
+            xy, yaw, aim = choice.xy, choice.yaw, choice.aim
         d_nav = float(setup.map.lookup(field_, xy.reshape(1, 2))[0])
         moved = env.move_to(float(xy[0]), float(xy[1]), yaw, d_nav)
         if not moved:
