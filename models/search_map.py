@@ -27,6 +27,17 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 
+def grid_cells(xy: torch.Tensor, origin: tuple[float, float], resolution: float,
+               shape: tuple[int, int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Row, column (clamped) and an in-bounds mask of points ``xy`` ``[..., 2]`` on a grid whose
+    cell (0, 0) has its lower-left corner at ``origin``."""
+    h, w = shape
+    c = torch.floor((xy[..., 0] - origin[0]) / resolution).long()
+    r = torch.floor((xy[..., 1] - origin[1]) / resolution).long()
+    ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+    return r.clamp(0, h - 1), c.clamp(0, w - 1), ok
+
+
 @dataclass(frozen=True)
 class MapRoom:
     id: str
@@ -82,11 +93,8 @@ class FreeSpace:
         return tuple(self.free.shape)  # type: ignore[return-value]
 
     def cells(self, xy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        h, w = self.shape
-        c = torch.floor((xy[..., 0] - self.origin[0]) / self.resolution).long()
-        r = torch.floor((xy[..., 1] - self.origin[1]) / self.resolution).long()
-        ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-        return r.clamp(0, h - 1), c.clamp(0, w - 1), ok
+        """Row, column and an in-bounds mask of points ``xy`` ``[..., 2]``."""
+        return grid_cells(xy, self.origin, self.resolution, self.shape)
 
     def centres(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         return np.stack([self.origin[0] + self.resolution * (cols + 0.5),
@@ -183,11 +191,7 @@ class SearchMap:
 
     def cells(self, xy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Row, column and an in-bounds mask of points ``xy`` ``[..., 2]``."""
-        h, w = self.shape
-        c = torch.floor((xy[..., 0] - self.origin[0]) / self.resolution).long()
-        r = torch.floor((xy[..., 1] - self.origin[1]) / self.resolution).long()
-        ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-        return r.clamp(0, h - 1), c.clamp(0, w - 1), ok
+        return grid_cells(xy, self.origin, self.resolution, self.shape)
 
     def cell_centres(self, rows: torch.Tensor, cols: torch.Tensor) -> torch.Tensor:
         x = self.origin[0] + self.resolution * (cols.to(torch.float32) + 0.5)
