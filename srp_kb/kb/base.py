@@ -17,6 +17,7 @@ import pyoxigraph as ox
 from rdflib import Graph
 
 from srp_kb.errors import InputError, KBError, UnknownNameError
+from srp_kb.kb import memory as M
 from srp_kb.kb import queries as Q
 from srp_kb.kb import records as R
 from srp_kb.kb import terms as T
@@ -31,10 +32,14 @@ class Txn:
     def __init__(self) -> None:
         self.deletes: list[str] = []
         self.lines: list[str] = []
+        self.after: list[str] = []
 
-    def add(self, lines: list[str], deletes: Sequence[str] = ()) -> None:
-        self.deletes.extend(deletes)
+    def add(self, lines: list[str], deletes: Sequence[str] = (), after: Sequence[str] = ()) -> None:
+        for op in deletes:
+            if op not in self.deletes:
+                self.deletes.append(op)
         self.lines.extend(lines)
+        self.after.extend(op for op in after if op not in self.after)
 
 
 def _rel_name(iri: str) -> str:
@@ -47,6 +52,8 @@ class KnowledgeBase:
     def __init__(self, backend: EmbeddedBackend | RemoteBackend) -> None:
         self.backend = backend
         self._txn: Txn | None = None
+        #: an observation was written through this handle (the memory-index marker op was sent)
+        self._marked = False
 
     @classmethod
     def embedded(cls, path: str | Path) -> KnowledgeBase:
@@ -91,14 +98,15 @@ class KnowledgeBase:
             yield txn
         finally:
             self._txn = None
-        self.backend.write(txn.deletes, txn.lines)
+        self.backend.write(txn.deletes, txn.lines, txn.after)
 
-    def _submit(self, txn: Txn | None, lines: list[str], deletes: Sequence[str] = ()) -> None:
+    def _submit(self, txn: Txn | None, lines: list[str], deletes: Sequence[str] = (),
+                after: Sequence[str] = ()) -> None:
         target = txn or self._txn
         if target is not None:
-            target.add(lines, deletes)
+            target.add(lines, deletes, after)
         else:
-            self.backend.write(list(deletes), lines)
+            self.backend.write(list(deletes), lines, list(after))
 
     # -- objects ----------------------------------------------------------------------
     def put_objects(self, objects: list[R.ObjectRecord], *, txn: Txn | None = None) -> None:
@@ -140,37 +148,61 @@ class KnowledgeBase:
 
     # -- observations and memories ----------------------------------------------------
     def add_observations(self, obs: list[R.RelationObservation], *, txn: Txn | None = None) -> int:
-        """Record relation observations; returns how many were written (or buffered)."""
-        self._submit(txn, R.observation_lines(obs))
+        """Record relation observations and their memory-index entries (one write); returns how many."""
+        lines = R.observation_lines(obs)
+        if not lines:
+            return 0
+        first = () if self._marked else (M.MARK_IF_EMPTY,)
+        self._submit(txn, lines, first)
+        self._marked = True
         return len(obs)
 
     def relation_counts(self, subj: str, obj: str) -> dict[str, int]:
         """LT memory: observations of (subj, obj) per GOP relation (observed ones only)."""
-        rows = self.backend.select_raw(Q.counts_query(subj, obj))
-        return {_rel_name(rel): int(n or 0) for rel, n in rows if rel is not None}
+        return dict(self.pair_memory([(subj, obj)])[(str(subj), str(obj))].counts)
 
     def last_seen(self, subj: str, obj: str) -> dict[str, datetime]:
         """ST memory: the latest observation time (aware UTC) of (subj, obj) per relation."""
-        rows = self.backend.select_raw(Q.last_seen_query(subj, obj))
-        return {_rel_name(rel): T.parse_time(t) for rel, t in rows if rel is not None and t}
+        return dict(self.pair_memory([(subj, obj)])[(str(subj), str(obj))].last_seen)
 
     def pair_memory(self, pairs: Sequence[tuple[str, str]]) -> dict[tuple[str, str], R.PairMemory]:
-        """LT and ST of many ordered pairs in one query (one round trip); every pair asked is in the result."""
+        """LT and ST of many ordered pairs in one query (one round trip); every pair asked is in the result.
+
+        Read from the memory index (:mod:`srp_kb.kb.memory`). A KB whose index is not
+        complete (no marker: an older store) is answered from the raw observations, and
+        its index is rebuilt first when the KB is writable.
+        """
         pairs = list(dict.fromkeys((str(s), str(o)) for s, o in pairs))
-        out = {p: R.PairMemory() for p in pairs}
         if not pairs:
-            return out
-        by_iri = {T.pair_iri(s, o): (s, o) for s, o in pairs}
-        query = Q.pair_memory_query(pairs, lateral=self.kind == "embedded")
-        for pair, rel, n, last in self.backend.select_raw(query):
-            if rel is None or pair is None:
-                continue
-            mem = out[by_iri[pair]]
-            name = _rel_name(rel)
-            mem.counts[name] = int(n or 0)
-            if last:
-                mem.last_seen[name] = T.parse_time(last)
-        return out
+            return {}
+        rows = self.backend.select_raw(M.index_query(pairs))
+        if not any(r[0] is None for r in rows):  # no marker row: the index does not cover every observation
+            if self._rebuild_if_writable():
+                rows = self.backend.select_raw(M.index_query(pairs))
+            else:
+                rows = self.backend.select_raw(Q.pair_memory_query(pairs, lateral=self.kind == "embedded"))
+        return _memories(pairs, rows)
+
+    def pair_memory_from_observations(self, pairs: Sequence[tuple[str, str]]) -> dict[tuple[str, str], R.PairMemory]:
+        """The same answer as :meth:`pair_memory`, aggregated over the raw observations (tests, checks)."""
+        pairs = list(dict.fromkeys((str(s), str(o)) for s, o in pairs))
+        if not pairs:
+            return {}
+        return _memories(pairs, self.backend.select_raw(Q.pair_memory_query(pairs, lateral=self.kind == "embedded")))
+
+    def rebuild_memory_index(self) -> None:
+        """Rebuild the memory index from the observations, in one transaction."""
+        self.backend.write(M.rebuild_ops(), [])
+        self._marked = True
+
+    def _rebuild_if_writable(self) -> bool:
+        if getattr(self.backend, "read_only", False):
+            return False
+        try:
+            self.rebuild_memory_index()
+        except KBError:  # e.g. a server that lets these credentials read only: answer from the observations
+            return False
+        return True
 
     # -- tasks ------------------------------------------------------------------------
     def save_task(self, task: R.TaskRecord, *, txn: Txn | None = None) -> None:
@@ -269,7 +301,8 @@ class KnowledgeBase:
         The file is parsed completely before anything is written: a bad file raises
         :class:`InputError` with the parser's message and leaves the KB unchanged. Blank
         nodes are skolemised from their content (:mod:`srp_kb.kb.skolem`), so importing
-        the same file again changes nothing.
+        the same file again changes nothing. The memory index is rebuilt in the same
+        transaction (its entries are canonical: a round trip of an export is unchanged).
         """
         path = Path(path)
         if not path.is_file():
@@ -285,16 +318,32 @@ class KnowledgeBase:
 
         triples = skolemize([ox.Triple(q.subject, q.predicate, q.object) for q in triples])
         lines = [f"{_ox_nt(t.subject)} {_ox_nt(t.predicate)} {_ox_nt(t.object)} ." for t in triples]
-        self._submit(None, lines)
+        self._submit(None, lines, after=M.rebuild_ops())  # the memory index covers what came in
         return len(lines)
 
     def clear(self) -> None:
         """Remove everything (tests and benchmarks)."""
         self.backend.clear()
+        self._marked = False
 
     def graph(self) -> Graph:
         """The KB as an rdflib Graph: the live store (embedded, oxrdflib) or a copy (server)."""
         return self.backend.graph()
+
+
+def _memories(pairs: list[tuple[str, str]], rows: list[list[str | None]]) -> dict[tuple[str, str], R.PairMemory]:
+    """PairMemory per asked pair from rows (pair IRI, relation, count, latest time)."""
+    out = {p: R.PairMemory() for p in pairs}
+    by_iri = {T.pair_iri(s, o): (s, o) for s, o in pairs}
+    for pair, rel, n, last in rows:
+        if rel is None or pair is None or pair not in by_iri:
+            continue
+        mem = out[by_iri[pair]]
+        name = _rel_name(rel)
+        mem.counts[name] = int(n or 0)
+        if last:
+            mem.last_seen[name] = T.parse_time(last)
+    return out
 
 
 def _ox_nt(term: object) -> str:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
+from collections.abc import Sequence
 from pathlib import Path
 
 import pyoxigraph as ox
@@ -149,18 +150,19 @@ class EmbeddedBackend:
         return len(self.store)
 
     # -- writes -----------------------------------------------------------------------
-    def write(self, deletes: list[str], lines: list[str]) -> None:
-        """Apply ``deletes`` (SPARQL update operations) then add ``lines`` (N-Triples), atomically."""
+    def write(self, deletes: list[str], lines: list[str], after: Sequence[str] = ()) -> None:
+        """Apply ``deletes`` (update operations), add ``lines`` (N-Triples), then run ``after``, atomically."""
         self._check_writable()
-        if not deletes and not lines:
+        if not deletes and not lines and not after:
             return
         try:
-            if not deletes:
+            if not deletes and not after:
                 self.store.load("\n".join(lines), format=ox.RdfFormat.N_TRIPLES, to_graph=ox.DefaultGraph())
             else:
                 ops = list(deletes)
                 if lines:
                     ops.append("INSERT DATA {\n" + "\n".join(lines) + "\n}")
+                ops.extend(after)
                 self.store.update(" ;\n".join(ops), prefixes=PREFIXES)
         except (SyntaxError, ValueError, OSError) as exc:
             raise KBError(f"the KB at {self.path} refused the write: {exc}") from exc

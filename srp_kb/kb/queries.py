@@ -1,9 +1,11 @@
 """The SPARQL the knowledge base runs, query results, and the read-only guard.
 
 The memories of GOP (seed 5.4.2) are two aggregates over the relation observations of
-one ordered pair. Each observation carries ``srp:pair kb:pair/<s>/<o>`` besides
-``srp:subjectObject``/``srp:objectObject``, so both queries start from one index lookup
-that returns only that pair's observations and stay fast at 10^6 stored:
+one ordered pair. They are read from the memory index (:mod:`srp_kb.kb.memory`); the
+aggregate over the raw observations below is the reference and the fallback for a KB
+whose index is incomplete. Each observation carries ``srp:pair kb:pair/<s>/<o>`` besides
+``srp:subjectObject``/``srp:objectObject``, so both aggregates start from one index lookup
+that returns only that pair's observations:
 
 - LT (long-term): ``COUNT`` of observations grouped by ``srp:relation``;
 - ST (short-term): ``MAX(sosa:phenomenonTime)`` grouped by ``srp:relation``, the time
@@ -92,23 +94,6 @@ _PAIR_PATTERN = "?x srp:pair {p} ; srp:relation ?rel ; sosa:phenomenonTime ?t ."
 
 def _pair(subj: str, obj: str) -> str:
     return T.nt(T.pair_iri(subj, obj))
-
-
-def pair_query(subj: str, obj: str) -> str:
-    """LT and ST of one pair: rows (relation IRI, count, latest time)."""
-    pattern = _PAIR_PATTERN.format(p=_pair(subj, obj))
-    return f"SELECT ?rel (COUNT(?x) AS ?n) (MAX(?t) AS ?last) WHERE {{ {pattern} }} GROUP BY ?rel"
-
-
-def counts_query(subj: str, obj: str) -> str:
-    """LT only: rows (relation IRI, count)."""
-    return f"SELECT ?rel (COUNT(?x) AS ?n) WHERE {{ ?x srp:pair {_pair(subj, obj)} ; srp:relation ?rel }} GROUP BY ?rel"
-
-
-def last_seen_query(subj: str, obj: str) -> str:
-    """ST only: rows (relation IRI, latest time)."""
-    pattern = _PAIR_PATTERN.format(p=_pair(subj, obj))
-    return f"SELECT ?rel (MAX(?t) AS ?last) WHERE {{ {pattern} }} GROUP BY ?rel"
 
 
 def pair_memory_query(pairs: Sequence[tuple[str, str]], *, lateral: bool = False) -> str:

@@ -15,7 +15,12 @@ A relation observation (the memories of GOP, seed 5.4.2)::
         srp:subjectObject kb:object/coke ; srp:objectObject kb:object/box_1 ;
         srp:relation srp:In ; srp:pair kb:pair/coke/box_1 ; sosa:phenomenonTime "2026-01-01T10:00:00Z"^^xsd:dateTime ;
         prov:wasGeneratedBy kb:visit/visit_3 ; srp:source "ctmap" .
+    kb:pair/coke/box_1 srp:memory "In 2026-01-01T10:00:00Z https://srp.dev/kb/obs/<uuid>" .
     kb:visit/visit_3 a srp:Visit ; skos:prefLabel "visit_3" .
+
+The ``srp:memory`` literal is the observation's entry in its pair's memory index
+(:mod:`srp_kb.kb.memory`): written in the same transaction, read with one index range
+scan per pair.
 
 A task: ``kb:task/<name> a srp:Task`` with ``skos:prefLabel``, ``srp:sceneName``,
 ``srp:perception``, ``dcterms:created``, ``srp:goalRelation`` nodes
@@ -162,13 +167,18 @@ class _ObsTerms:
         self.source = T.nt(T.srp_term("source"))
         self.visit = T.nt(T.srp_term("Visit"))
         self.label = T.nt(str(T.SKOS.prefLabel))
+        self.memory = T.nt(T.srp_term("memory"))
 
 
 _OBS: _ObsTerms | None = None
 
 
 def observation_lines(obs: list[RelationObservation]) -> list[str]:
-    """N-Triples lines of relation observations (9 per observation, 2 per new visit)."""
+    """N-Triples lines of relation observations (10 per observation, 2 per new visit).
+
+    The tenth line is the observation's entry in its pair's memory index
+    (:func:`memory_text`), so a visit's observations and their index entries are one write.
+    """
     global _OBS
     if _OBS is None:
         _OBS = _ObsTerms()
@@ -187,16 +197,20 @@ def observation_lines(obs: list[RelationObservation]) -> list[str]:
                 f"observation {o.relation}({o.subject}, {o.object}): time must be a datetime, "
                 f"got {type(o.time).__name__} {o.time!r} (offset sim seconds from an aware epoch)"
             )
-        s = f"<{T.KB_IRI}obs/{uuid.uuid4().hex}>"
+        iri = f"{T.KB_IRI}obs/{uuid.uuid4().hex}"
+        s = f"<{iri}>"
         v = T.nt(T.visit_iri(o.visit))
+        pair = T.nt(T.pair_iri(o.subject, o.object))
+        when = T.time_text(o.time)
         lines += [
             f"{s} {c.type} {c.sosa_obs} .",
             f"{s} {c.type} {c.rel_obs} .",
             f"{s} {c.subj} {T.nt(T.object_iri(o.subject))} .",
             f"{s} {c.obj} {T.nt(T.object_iri(o.object))} .",
             f"{s} {c.rel} {T.nt(T.relation_iri(o.relation))} .",
-            f"{s} {c.pair} {T.nt(T.pair_iri(o.subject, o.object))} .",
-            f"{s} {c.time} {T.lit_time(o.time)} .",
+            f"{s} {c.pair} {pair} .",
+            f'{s} {c.time} "{when}"^^<{T.XSD}dateTime> .',
+            f"{pair} {c.memory} {T.lit(memory_text(o.relation, when, iri))} .",
             f"{s} {c.gen} {v} .",
             f"{s} {c.source} {T.lit(o.source)} .",
         ]
@@ -204,6 +218,15 @@ def observation_lines(obs: list[RelationObservation]) -> list[str]:
             visits.add(o.visit)
             lines += [f"{v} {c.type} {c.visit} .", f"{v} {c.label} {T.lit(o.visit)} ."]
     return lines
+
+
+def memory_text(relation: str, when: str, obs_iri: str) -> str:
+    """One memory-index entry: ``"<relation> <xsd:dateTime lexical> <observation IRI>"``.
+
+    Canonical (a function of the observation alone), so rebuilding the index from the
+    observations (:func:`srp_kb.kb.memory.rebuild_ops`) writes exactly these literals.
+    """
+    return f"{relation} {when} {obs_iri}"
 
 
 def task_lines(task: TaskRecord) -> list[str]:

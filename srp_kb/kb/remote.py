@@ -18,6 +18,7 @@ import re
 import ssl
 import urllib.error
 import urllib.request
+from collections.abc import Sequence
 from pathlib import Path
 from urllib.parse import urlsplit, urlunsplit
 
@@ -234,11 +235,12 @@ class RemoteBackend:
         return int(rows[0][0] or 0)
 
     # -- writes -----------------------------------------------------------------------
-    def write(self, deletes: list[str], lines: list[str]) -> None:
-        """All of ``deletes`` and one INSERT DATA of ``lines`` in a single update request."""
+    def write(self, deletes: list[str], lines: list[str], after: Sequence[str] = ()) -> None:
+        """All of ``deletes``, one INSERT DATA of ``lines`` and ``after`` in a single update request."""
         ops = list(deletes)
         if lines:
             ops.append("INSERT DATA {\n" + "\n".join(lines) + "\n}")
+        ops.extend(after)
         if ops:
             self.update(" ;\n".join(ops))
 

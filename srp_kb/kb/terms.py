@@ -11,7 +11,9 @@ plain :class:`rdflib.Namespace` with the same IRI. Instances live under
 ``kb:room/<id>``               a room named by ``srp:inRoom``
 ``kb:obs/<uuid>``              one relation observation (``sosa:Observation``)
 ``kb:pair/<s>/<o>``            the ordered pair of an observation (``srp:pair``): the
-                               index key that keeps the GOP memories fast at 10^6
+                               index key that keeps the GOP memories fast at 10^6;
+                               subject of the pair's memory index (``srp:memory``)
+``kb:meta/memory-index``       ``srp:memoryIndex "1"`` while that index is complete
 ``kb:visit/<name>``            a visit (``srp:Visit``) that generated observations
 ``kb:task/<name>``             a taught task (``srp:Task``)
 ``kb:task/<name>/goal/<i>``    its i-th goal relation (``srp:goalRelation`` node)
@@ -50,13 +52,16 @@ KB = Namespace(KB_IRI)
 __all__ = [
     "DCTERMS", "KB", "KB_IRI", "PREFIXES", "PROV", "RDF", "SKOS", "SOSA", "SRP", "SRP_IRI", "XSD",
     "belief_iri", "class_iri", "curie", "from_iri", "lit", "lit_double", "lit_time", "nt", "object_iri",
-    "obs_iri", "pair_iri", "parse_time", "relation_iri", "room_iri", "srp_term", "task_iri", "to_utc",
-    "visit_iri",
+    "obs_iri", "pair_iri", "parse_time", "relation_iri", "room_iri", "srp_term", "task_iri", "time_text", "to_utc",
+    "visit_iri", "MEMORY_INDEX_IRI",
 ]
 
 
-#: KB terms the ontology may not declare yet (srp:pair); used unchecked
-KB_EXTRA_TERMS = ("pair",)
+#: KB terms the ontology may not declare yet (srp:pair, the memory index); used unchecked
+KB_EXTRA_TERMS = ("pair", "memory", "memoryIndex")
+
+#: the node that says the memory index covers every observation (:mod:`srp_kb.kb.memory`)
+MEMORY_INDEX_IRI = f"{KB_IRI}meta/memory-index"
 
 
 def srp_term(name: str) -> str:
@@ -168,10 +173,20 @@ def to_utc(t: datetime) -> datetime:
     return t.replace(tzinfo=UTC) if t.tzinfo is None else t.astimezone(UTC)
 
 
+def time_text(t: datetime) -> str:
+    """The canonical lexical form of an ``xsd:dateTime`` in UTC: ``Z`` suffix, fractional
+    seconds without trailing zeros (what Oxigraph's ``STR`` gives back, so the memory index
+    rebuilt on the server matches the one written by the client)."""
+    u = to_utc(t)
+    text = u.replace(microsecond=0, tzinfo=None).isoformat()
+    if u.microsecond:
+        text += f".{u.microsecond:06d}".rstrip("0")
+    return text + "Z"
+
+
 def lit_time(t: datetime) -> str:
     """An ``xsd:dateTime`` literal in UTC with a ``Z`` suffix."""
-    text = to_utc(t).isoformat().replace("+00:00", "Z")
-    return f'"{text}"^^<{XSD}dateTime>'
+    return f'"{time_text(t)}"^^<{XSD}dateTime>'
 
 
 def parse_time(text: str) -> datetime:
