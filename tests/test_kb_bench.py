@@ -16,6 +16,7 @@ def test_bench_kb_tiny(tmp_path: Path) -> None:
         ("embedded", 300), ("embedded", 900), ("server", 300), ("server", 900)]
     for r in result.rows:
         assert r["insert_obs_per_s"] > 0 and r["lt_median_ms"] > 0 and r["st_median_ms"] > 0
+        assert r["pair_memory_100_ms"] > 0 and r["aggregate_100_ms"] > 0
     assert result.rows[0]["bulk_obs_per_s"] is not None  # 300 = 100 bulk + 200 measured
     assert all(p.is_file() for p in result.plots)
 
@@ -38,11 +39,12 @@ def test_bench_kb_concurrency_tiny(tmp_path: Path) -> None:
     from srp_kb.bench.kb_load import run as run_load
     from srp_kb.kb import fuseki
 
-    cfg = LoadConfig(writers=2, readers=2, quick_duration_s=1.5, quick_preload=400, visit_obs=5)
+    cfg = LoadConfig(mixes=((2, 2),), quick_duration_s=1.5, quick_preload=400, visit_obs=5)
     result = run_load(BenchOptions(quick=True, seed=2, out_dir=tmp_path, concurrency=True), no_progress, cfg)
     names = [r["backend"] for r in result.rows]
     assert names == (["oxigraph"] if fuseki.tools_missing() else ["oxigraph", "fuseki"])
     for r in result.rows:
         assert r["stored_before"] == 400 and r["errors"] == 0, r["first_error"]
+        assert r["index_ok"] and (r["writers"], r["readers"]) == (2, 2)
         assert r["written_obs"] > 0 and r["lost"] == 0 and r["read_back_obs"] == r["written_obs"]
         assert r["lt_p50_ms"] > 0 and r["lt_p95_ms"] >= r["lt_p50_ms"] and r["lt_queries_per_s"] > 0

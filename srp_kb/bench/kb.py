@@ -12,7 +12,10 @@ records and their N-Triples text is excluded from both rates.
 At each level the long-term (``relation_counts``, LT) and last-seen
 (``last_seen``, ST) queries of seed 5.4.2 are timed for ``n_queries`` pairs that have
 observations (median and 95th percentile), and one batched ``pair_memory`` call for 100
-pairs. Goal (issue 2): both medians under 50 ms at 10^6 on the embedded store.
+pairs from the memory index (``pair_memory``), beside the same 100 pairs aggregated over
+the raw observations (``pair_memory_from_observations``, the pre-index query) and checked
+equal. Goals: LT and ST medians under 50 ms at 10^6 on the embedded store (issue 2);
+pair_memory(100) under 50 ms embedded and under 100 ms on a loopback server (issue 16).
 
 Data: ``n_objects`` objects of which ``n_landmarks`` are landmarks; each observation's
 object is a landmark with probability ``landmark_share`` (else any object), the subject
@@ -39,6 +42,7 @@ from srp_kb.bench.base import BenchOptions, BenchResult, Progress
 from srp_kb.kb import GOP_RELATIONS, KnowledgeBase, RelationObservation, fuseki
 from srp_kb.kb.auth import credentials_for
 from srp_kb.kb.embedded import EmbeddedBackend
+from srp_kb.kb.memory import MARKER_LINE
 from srp_kb.kb.records import observation_lines
 from srp_kb.kb.remote import RemoteBackend
 from srp_kb.kb.server import OxigraphServer, bulk_post_ntriples
@@ -95,6 +99,7 @@ def _bench_backend(
     rows = []
     stored = 0
     sample: list[tuple[str, str]] = []
+    bulk(MARKER_LINE)  # the store starts empty and every bulk line carries its index entry: the index is complete
     for level in levels:
         to_bulk = max(level - stored - cfg.batch, 0)
         bulk_s = 0.0
@@ -120,14 +125,16 @@ def _bench_backend(
         st = [_timed(partial(kb.last_seen, *p)) * 1e3 for p in pairs]
         hundred = [sample[i] for i in rng.choice(len(sample), size=min(100, len(sample)), replace=False)]
         mem_ms = _timed(partial(kb.pair_memory, hundred)) * 1e3
+        agg_ms = _timed(partial(kb.pair_memory_from_observations, hundred)) * 1e3
         assert kb.relation_counts(*pairs[0]), "a sampled pair has no observations"
+        assert kb.pair_memory(hundred) == kb.pair_memory_from_observations(hundred), "index != observations"
         rows.append({
             "backend": name, "stored": level,
             "insert_obs_per_s": n / insert_s,
             "bulk_obs_per_s": (to_bulk / bulk_s) if bulk_s else None,
             "lt_median_ms": statistics.median(lt), "lt_p95_ms": _percentile(lt, 95),
             "st_median_ms": statistics.median(st), "st_p95_ms": _percentile(st, 95),
-            "pair_memory_100_ms": mem_ms,
+            "pair_memory_100_ms": mem_ms, "aggregate_100_ms": agg_ms,
         })
     return rows
 
@@ -217,7 +224,8 @@ def run(options: BenchOptions, progress: Progress, config: KBBenchConfig | None 
         "pyoxigraph bulk_load (embedded) / POST /store?default&no_transaction (server), N-Triples",
         f"data: {cfg.n_objects} objects ({cfg.n_landmarks} landmarks, object a landmark with p="
         f"{cfg.landmark_share}), 6 relations, {cfg.days} days, {cfg.n_visits} visits, seed {options.seed}",
-        f"queries: {cfg.n_queries} observed pairs per level; pair_memory: one query (one round trip) for 100 pairs",
+        f"queries: {cfg.n_queries} observed pairs per level; pair_memory: one query (one round trip) for 100 pairs "
+        "from the memory index; aggregate: the same 100 pairs aggregated over the raw observations (checked equal)",
         f"goal at {top:.0e} embedded: LT {emb['lt_median_ms']:.2f} ms, last seen {emb['st_median_ms']:.2f} ms "
         f"(< {cfg.target_ms:.0f} ms: {'met' if met else 'NOT met'})",
         f"machine: {os.cpu_count()} CPU cores, 1-min load average {load:.1f} at the end (shared)",

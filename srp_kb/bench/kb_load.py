@@ -35,14 +35,17 @@ from srp_kb.bench.base import BenchOptions, BenchResult, Progress
 from srp_kb.bench.kb import KBBenchConfig, synthetic_observations
 from srp_kb.kb import KnowledgeBase, RelationObservation, fuseki
 from srp_kb.kb.auth import credentials_for
+from srp_kb.kb.memory import MARKER_LINE
 from srp_kb.kb.records import observation_lines
 from srp_kb.kb.server import OxigraphServer, bulk_post_ntriples
 
 
 @dataclass(frozen=True)
 class LoadConfig:
-    writers: int = 8
-    readers: int = 8
+    #: (writers, readers) mixes run one after the other on each server: the issue's 8 + 8,
+    #: then 2 + 2 and one lone reader, so the share of the latency due to the 2 shared
+    #: cores (not the query) is visible
+    mixes: tuple[tuple[int, int], ...] = ((8, 8), (2, 2), (0, 1))
     duration_s: float = 60.0
     quick_duration_s: float = 10.0
     preload: int = 10**5
@@ -60,11 +63,13 @@ def _pct(xs: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(xs), q)) if xs else float("nan")
 
 
-def _load_server(name: str, url: str, bulk: Callable[[str], None], cfg: LoadConfig, preload: int,
-                 duration: float, seed: int, progress: Progress) -> dict:
+def _preload(name: str, bulk: Callable[[str], None], cfg: LoadConfig, preload: int, seed: int,
+             progress: Progress) -> list[tuple[str, str]]:
+    """Bulk-load ``preload`` observations (with their memory-index entries); returns sampled pairs."""
     rng = np.random.default_rng(seed)
     data = KBBenchConfig()
     sample: list[tuple[str, str]] = []
+    bulk(MARKER_LINE)  # an empty store, every bulk line with its index entry: the index is complete
     done = 0
     while done < preload:
         n = min(cfg.bulk_chunk, preload - done)
@@ -73,11 +78,16 @@ def _load_server(name: str, url: str, bulk: Callable[[str], None], cfg: LoadConf
         bulk("\n".join(observation_lines(obs)))
         done += n
         progress(f"kb --concurrency {name}: preload", done, preload)
+    return sample
+
+
+def _load_server(name: str, url: str, sample: list[tuple[str, str]], writers: int, readers: int,
+                 cfg: LoadConfig, duration: float, seed: int, progress: Progress) -> dict:
     base = KnowledgeBase.remote(url)
     stored0 = int(base.backend.select_raw(COUNT_OBS)[0][0] or 0)
     stop = threading.Event()
     lock = threading.Lock()
-    written = [0] * cfg.writers
+    written = [0] * writers
     write_ms: list[float] = []
     read_ms: list[float] = []
     errors: list[str] = []
@@ -120,13 +130,13 @@ def _load_server(name: str, url: str, bulk: Callable[[str], None], cfg: LoadConf
             with lock:
                 read_ms.append((time.perf_counter() - a) * 1e3)
 
-    threads = [threading.Thread(target=writer, args=(k,)) for k in range(cfg.writers)]
-    threads += [threading.Thread(target=reader, args=(k,)) for k in range(cfg.readers)]
+    threads = [threading.Thread(target=writer, args=(k,)) for k in range(writers)]
+    threads += [threading.Thread(target=reader, args=(k,)) for k in range(readers)]
     start = time.perf_counter()
     for t in threads:
         t.start()
     while (elapsed := time.perf_counter() - start) < duration:
-        progress(f"kb --concurrency {name}: {cfg.writers} writers + {cfg.readers} readers", int(elapsed), int(duration))
+        progress(f"kb --concurrency {name}: {writers} writers + {readers} readers", int(elapsed), int(duration))
         time.sleep(min(1.0, duration - elapsed))
     stop.set()
     for t in threads:
@@ -134,10 +144,12 @@ def _load_server(name: str, url: str, bulk: Callable[[str], None], cfg: LoadConf
     wall = time.perf_counter() - start
     read_back = int(base.backend.select_raw(COUNT_OBS)[0][0] or 0) - stored0
     total = sum(written)
+    check = [sample[i] for i in np.random.default_rng(seed).integers(0, len(sample), 100)]
+    index_ok = base.pair_memory(check) == base.pair_memory_from_observations(check)
     return {
-        "backend": name, "stored_before": stored0, "writers": cfg.writers, "readers": cfg.readers,
+        "backend": name, "stored_before": stored0, "writers": writers, "readers": readers,
         "duration_s": round(wall, 1), "written_obs": total, "read_back_obs": read_back, "lost": total - read_back,
-        "errors": len(errors),
+        "errors": len(errors), "index_ok": index_ok,
         "write_p50_ms": _pct(write_ms, 50), "write_p95_ms": _pct(write_ms, 95),
         "lt_p50_ms": _pct(read_ms, 50), "lt_p95_ms": _pct(read_ms, 95),
         "write_obs_per_s": total / wall, "lt_queries_per_s": len(read_ms) / wall,
@@ -156,8 +168,10 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
         ox_server = OxigraphServer(work / "oxigraph")
         url = ox_server.start()
         try:
-            rows.append(_load_server("oxigraph", url, lambda t: bulk_post_ntriples(ox_server.store_url, t), cfg,
-                                     preload, duration, options.seed, progress))
+            sample = _preload("oxigraph", lambda t: bulk_post_ntriples(ox_server.store_url, t), cfg, preload,
+                              options.seed, progress)
+            rows += [_load_server("oxigraph", url, sample, w, r, cfg, duration, options.seed, progress)
+                     for w, r in cfg.mixes]
         finally:
             ox_server.stop()
         if cfg.fuseki and fuseki.tools_missing() is None:
@@ -166,22 +180,27 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
             try:
                 url = fu.query_url.replace("://", f"://{fu.user}:{fu.password}@")
                 auth = credentials_for(url)[1].header or ""
-                rows.append(_load_server("fuseki", url, lambda t: fuseki.bulk_post_ntriples(fu.data_url, t, auth),
-                                         cfg, preload, duration, options.seed, progress))
+                sample = _preload("fuseki", lambda t: fuseki.bulk_post_ntriples(fu.data_url, t, auth), cfg, preload,
+                                  options.seed, progress)
+                rows += [_load_server("fuseki", url, sample, w, r, cfg, duration, options.seed, progress)
+                         for w, r in cfg.mixes]
             finally:
                 fu.stop()
     finally:
         shutil.rmtree(work, ignore_errors=True)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    mixes = ", ".join(f"{w} writers + {r} readers" for w, r in cfg.mixes)
     notes = [
-        f"{cfg.writers} writer + {cfg.readers} reader threads per server for {duration:.0f} s after a bulk preload "
-        f"of {preload} observations; a write = one visit of {cfg.visit_obs} observations, one update request; "
-        "a read = the long-term frequency query (relation_counts) of a random observed pair",
+        f"per server, after a bulk preload of {preload} observations, {mixes} (threads), {duration:.0f} s each, "
+        f"in that order; a write = one visit of {cfg.visit_obs} observations, one update request; "
+        "a read = the long-term frequency query (relation_counts, from the memory index) of a random observed pair; "
+        "index_ok: pair_memory of 100 sampled pairs from the index == aggregated over the observations afterwards",
     ]
     for r in rows:
-        ok = r["lost"] == 0 and r["errors"] == 0
+        ok = r["lost"] == 0 and r["errors"] == 0 and r["index_ok"]
         notes.append(
-            f"{r['backend']}: written {r['written_obs']}, read back {r['read_back_obs']} ({'0 lost' if ok else 'LOST / ERRORS'}); "
+            f"{r['backend']} {r['writers']}+{r['readers']}: written {r['written_obs']}, read back {r['read_back_obs']} "
+            f"({'0 lost' if ok else 'LOST / ERRORS'}); "
             f"LT p95 {r['lt_p95_ms']:.1f} ms (< {cfg.target_p95_ms:.0f} ms: "
             f"{'met' if r['lt_p95_ms'] < cfg.target_p95_ms else 'NOT met'})"
         )
