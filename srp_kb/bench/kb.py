@@ -239,3 +239,60 @@ def run(options: BenchOptions, progress: Progress, config: KBBenchConfig | None 
         title="Knowledge base: insert rate and GOP memory queries", rows=rows,
         plots=[plot] if plot else [], notes=notes,
     )
+
+
+def pair_memory_at(level: int, folder: Path, *, repeats: int = 8, seed: int = 0,
+                   cfg: KBBenchConfig | None = None, progress: Progress | None = None) -> list[dict]:
+    """pair_memory of 100 random observed pairs at ``level`` stored observations (embedded,
+    then ``oxigraph serve`` on the same store folder): median and max wall and CPU ms of
+    ``repeats`` calls, each on a fresh sample, index vs the raw aggregate (checked equal).
+
+    The store in ``folder`` is grown with the bulk path of :func:`run` (kept for reuse: a
+    second call with the same folder and level skips the load).
+    """
+    cfg = cfg or KBBenchConfig()
+    rng = np.random.default_rng(seed)
+    kb = KnowledgeBase.embedded(folder)
+    backend = kb.backend
+    assert isinstance(backend, EmbeddedBackend)
+    sample: list[tuple[str, str]] = []
+    fresh = kb.counts()["observations"] == 0
+    if fresh:
+        backend.bulk_load_ntriples(MARKER_LINE)
+    done = 0
+    while done < level:
+        n = min(cfg.bulk_chunk, level - done)
+        obs = synthetic_observations(rng, n, cfg)
+        sample.extend((o.subject, o.object) for o in obs[:: max(n // 500, 1)])
+        if fresh:
+            backend.bulk_load_ntriples("\n".join(observation_lines(obs)))
+        done += n
+        if progress:
+            progress(f"kb: bulk load to {level:.0e}", done, level)
+    stored = kb.counts()["observations"]
+    rows = []
+
+    def measure(name: str, base: KnowledgeBase) -> None:
+        base.pair_memory(sample[:100])  # warm up
+        for label, fn in (("index", base.pair_memory), ("aggregate", base.pair_memory_from_observations)):
+            wall, cpu = [], []
+            for _ in range(repeats):
+                hundred = [sample[i] for i in rng.choice(len(sample), size=100, replace=False)]
+                c, t = time.process_time(), time.perf_counter()
+                fn(hundred)
+                wall.append((time.perf_counter() - t) * 1e3)
+                cpu.append((time.process_time() - c) * 1e3)
+            rows.append({"backend": name, "stored": stored, "query": label, "wall_median_ms": statistics.median(wall),
+                         "wall_max_ms": max(wall), "cpu_median_ms": statistics.median(cpu)})
+        check = [sample[i] for i in rng.choice(len(sample), size=100, replace=False)]
+        assert base.pair_memory(check) == base.pair_memory_from_observations(check), "index != observations"
+
+    measure("embedded", kb)
+    kb.close()
+    server = OxigraphServer(folder)
+    url = server.start()
+    try:
+        measure("server", KnowledgeBase.remote(url))
+    finally:
+        server.stop()
+    return rows

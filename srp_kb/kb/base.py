@@ -176,12 +176,11 @@ class KnowledgeBase:
         if not pairs:
             return {}
         rows = self.backend.select_raw(M.index_query(pairs))
-        if not any(r[0] is None for r in rows):  # no marker row: the index does not cover every observation
-            if self._rebuild_if_writable():
-                rows = self.backend.select_raw(M.index_query(pairs))
-            else:
-                rows = self.backend.select_raw(Q.pair_memory_query(pairs, lateral=self.kind == "embedded"))
-        return _memories(pairs, rows)
+        if M.complete(rows):
+            return M.memories(pairs, rows)
+        if self._rebuild_if_writable():  # an older KB: its index covers only part of the observations
+            return M.memories(pairs, self.backend.select_raw(M.index_query(pairs)))
+        return self.pair_memory_from_observations(pairs)
 
     def pair_memory_from_observations(self, pairs: Sequence[tuple[str, str]]) -> dict[tuple[str, str], R.PairMemory]:
         """The same answer as :meth:`pair_memory`, aggregated over the raw observations (tests, checks)."""

@@ -10,7 +10,7 @@ node, one literal per observation::
 
 written in the same transaction as the observation (:func:`srp_kb.kb.records.observation_lines`),
 so a killed visit leaves neither. One SPO range scan per pair then yields both memories
-(``COUNT`` and ``MAX`` grouped by the relation prefix). The index is append-only: writers
+(count and latest time per relation prefix). The index is append-only: writers
 never read-modify-write a shared counter, so it stays exact under concurrent writers on
 a server with snapshot isolation only (``oxigraph serve`` loses read-modify-write counter
 updates under 8 concurrent writers; docs/benchmarks.md). Its literals are a function of
@@ -28,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from srp_kb.kb import terms as T
+from srp_kb.kb.records import PairMemory
 
 _MARK = T.nt(T.MEMORY_INDEX_IRI)
 _MEM = T.nt(T.srp_term("memory"))
@@ -43,25 +44,42 @@ MARK_IF_EMPTY = (
 
 
 def index_query(pairs: Sequence[tuple[str, str]]) -> str:
-    """LT and ST of many pairs from the index: rows (pair IRI, relation, count, latest).
+    """The index entries of many pairs in one query: rows (pair IRI, entry literal).
 
-    One ``UNION`` branch per pair with the pair as a constant, so every SPARQL engine
-    answers it with one bound range scan per pair (no join order to get wrong); a last
-    branch reads the marker, another is true in a KB without observations (a row with
-    no pair: the index is complete).
+    ``VALUES`` over the pairs joined with ``?pair srp:memory ?v``: one bound range scan
+    per pair (Oxigraph and Jena both run it as a nested loop; a ``UNION`` of one branch per
+    pair was 5x slower on Oxigraph). Two more branches give a row with no pair when the
+    index is complete: the marker, or a KB without observations. Counting and the
+    latest time are taken by :func:`memories` (a few rows per pair; the server's string
+    functions and ``GROUP BY`` cost more than they save).
     """
-    branches = []
-    for s, o in pairs:
-        p = T.nt(T.pair_iri(s, o))
-        branches.append(f"{{ {p} {_MEM} ?v BIND({p} AS ?pair) }}")
-    branches.append(f"{{ {_MARK} {_INDEX} ?ok }}")
-    branches.append("{ FILTER NOT EXISTS { ?x srp:pair ?p } }")
+    values = " ".join(T.nt(T.pair_iri(s, o)) for s, o in pairs)
     return (
-        "SELECT ?pair ?rel (COUNT(?v) AS ?n) (MAX(?t) AS ?last) WHERE { "
-        + " UNION ".join(branches)
-        + ' BIND(STRBEFORE(?v, " ") AS ?rel) BIND(xsd:dateTime(STRBEFORE(STRAFTER(?v, " "), " ")) AS ?t) }'
-        " GROUP BY ?pair ?rel"
+        f"SELECT ?pair ?v WHERE {{ {{ VALUES ?pair {{ {values} }} ?pair {_MEM} ?v }} "
+        f"UNION {{ {_MARK} {_INDEX} ?ok }} UNION {{ FILTER NOT EXISTS {{ ?x srp:pair ?p }} }} }}"
     )
+
+
+def complete(rows: Sequence[Sequence[str | None]]) -> bool:
+    """True when the answer of :func:`index_query` says the index covers every observation."""
+    return any(r[0] is None for r in rows)
+
+
+def memories(pairs: Sequence[tuple[str, str]], rows: Sequence[Sequence[str | None]]) -> dict[tuple[str, str], PairMemory]:
+    """PairMemory of every asked pair from index rows: count and latest time per relation."""
+    out = {p: PairMemory() for p in pairs}
+    by_iri = {T.pair_iri(s, o): out[(s, o)] for s, o in pairs}
+    for pair, v in rows:
+        mem = by_iri.get(pair) if pair is not None else None
+        if mem is None or not v:
+            continue
+        rel, when, _ = v.split(" ", 2)
+        rel = rel[len(T.SRP_IRI):] if rel.startswith(T.SRP_IRI) else rel
+        mem.counts[rel] = mem.counts.get(rel, 0) + 1
+        t = T.parse_time(when)
+        if rel not in mem.last_seen or t > mem.last_seen[rel]:
+            mem.last_seen[rel] = t
+    return out
 
 
 def rebuild_ops() -> list[str]:
