@@ -1,6 +1,7 @@
 """The server back end: any SPARQL 1.1 server over the SPARQL 1.1 Protocol (HTTP).
 
-Queries POST ``application/sparql-query`` to the query URL and read SPARQL JSON results
+Requests go over one kept-alive HTTP/1.1 connection per thread and server. Queries POST
+``application/sparql-query`` to the query URL and read SPARQL JSON results
 (SELECT/ASK) or N-Triples (CONSTRUCT/DESCRIBE). Writes POST one
 ``application/sparql-update`` request holding every operation of the transaction
 (``DELETE WHERE ...; INSERT DATA {...}``): a SPARQL 1.1 server applies one update
@@ -13,11 +14,12 @@ from __future__ import annotations
 
 import html
 import http.client
+import io
 import json
 import re
 import ssl
+import threading
 import urllib.error
-import urllib.request
 from collections.abc import Sequence
 from pathlib import Path
 from urllib.parse import urlsplit, urlunsplit
@@ -116,19 +118,44 @@ class RemoteBackend:
                 credentials_for(update_url) if user is not None else (clean, self.creds)
             )
         https = self.query_url.startswith("https:") or self.update_url.startswith("https:")
-        handlers: list[urllib.request.BaseHandler] = []
-        if https:
-            handlers.append(urllib.request.HTTPSHandler(context=ssl_context()))
-        self._opener = urllib.request.build_opener(*handlers)
+        self._tls = ssl_context() if https else None
+        self._local = threading.local()  # per thread: {(scheme, host, port): HTTPConnection}
 
     @property
     def location(self) -> str:
         return redact_url(self.query_url)
 
     def close(self) -> None:
-        return None
+        """Close this thread's kept-alive connections (other threads' close with their thread)."""
+        for conn in self._local.__dict__.pop("conns", {}).values():
+            conn.close()
+
+    def _connection(self, url: str) -> tuple[http.client.HTTPConnection, bool]:
+        """This thread's kept-alive connection to ``url``'s host (new when none); (conn, reused)."""
+        parts = urlsplit(url)
+        key = (parts.scheme, parts.hostname or "", parts.port)
+        pool: dict = self._local.__dict__.setdefault("conns", {})
+        conn = pool.get(key)
+        if conn is not None:
+            return conn, True
+        if parts.scheme == "https":
+            conn = http.client.HTTPSConnection(key[1], parts.port, timeout=self.timeout_s, context=self._tls)
+        else:
+            conn = http.client.HTTPConnection(key[1], parts.port, timeout=self.timeout_s)
+        pool[key] = conn
+        return conn, False
+
+    def _drop(self, url: str) -> None:
+        parts = urlsplit(url)
+        conn = self._local.__dict__.get("conns", {}).pop((parts.scheme, parts.hostname or "", parts.port), None)
+        if conn is not None:
+            conn.close()
 
     def _post(self, url: str, body: str, content_type: str, accept: str | None = None) -> tuple[str, bytes]:
+        """POST over this thread's kept-alive HTTP/1.1 connection (one TCP connect per thread
+        and server, not per request). A kept-alive connection the server has closed since
+        is reopened once: every request srp sends is idempotent (a write's triples carry
+        fixed IRIs), so a retry cannot write twice."""
         shown = redact_url(url)
         creds = self.update_creds if url == self.update_url else self.creds
         headers = {"Content-Type": f"{content_type}; charset=utf-8"}
@@ -136,30 +163,45 @@ class RemoteBackend:
             headers["Accept"] = accept
         if creds.header:
             headers["Authorization"] = creds.header
-        req = urllib.request.Request(url, data=body.encode("utf-8"), headers=headers, method="POST")
-        try:
-            with self._opener.open(req, timeout=self.timeout_s) as resp:
-                return resp.headers.get("Content-Type", ""), resp.read()
-        except urllib.error.HTTPError as exc:
-            raise _http_error(exc, shown, body, creds) from None
-        except http.client.HTTPException as exc:  # IncompleteRead, BadStatusLine, RemoteDisconnected
-            raise KBError(
-                f"the SPARQL server at {shown} closed the connection in the middle of its answer "
-                f"({type(exc).__name__}); nothing was read"
-            ) from None
-        except (urllib.error.URLError, OSError) as exc:
-            reason = getattr(exc, "reason", exc)
-            if isinstance(reason, ssl.SSLCertVerificationError):
-                raise KBError(
-                    f"the TLS certificate of {shown} is not trusted: "
-                    f"{redact(reason.verify_message or str(reason))} (name a CA bundle in SRP_SPARQL_CA)"
-                ) from None
-            if isinstance(reason, (http.client.HTTPException, ConnectionResetError)):
+        parts = urlsplit(url)
+        target = (parts.path or "/") + (f"?{parts.query}" if parts.query else "")
+        data = body.encode("utf-8")
+        for attempt in (0, 1):
+            conn, reused = self._connection(url)
+            try:
+                conn.request("POST", target, body=data, headers=headers)
+                resp = conn.getresponse()
+                payload = resp.read()
+            except (http.client.RemoteDisconnected, BrokenPipeError, ConnectionResetError) as exc:
+                self._drop(url)
+                if reused and attempt == 0:
+                    continue  # the server closed the idle connection: reopen once
                 raise KBError(
                     f"the SPARQL server at {shown} closed the connection in the middle of its answer "
-                    f"({type(reason).__name__}); nothing was read"
+                    f"({type(exc).__name__}); nothing was read"
                 ) from None
-            raise KBError(f"cannot reach the SPARQL server at {shown}: {redact(str(reason))}") from None
+            except http.client.HTTPException as exc:  # IncompleteRead, BadStatusLine
+                self._drop(url)
+                raise KBError(
+                    f"the SPARQL server at {shown} closed the connection in the middle of its answer "
+                    f"({type(exc).__name__}); nothing was read"
+                ) from None
+            except ssl.SSLCertVerificationError as exc:
+                self._drop(url)
+                raise KBError(
+                    f"the TLS certificate of {shown} is not trusted: "
+                    f"{redact(exc.verify_message or str(exc))} (name a CA bundle in SRP_SPARQL_CA)"
+                ) from None
+            except OSError as exc:
+                self._drop(url)
+                raise KBError(f"cannot reach the SPARQL server at {shown}: {redact(str(exc))}") from None
+            if resp.will_close:
+                self._drop(url)
+            if not 200 <= resp.status < 300:
+                err = urllib.error.HTTPError(url, resp.status, resp.reason, resp.headers, io.BytesIO(payload))
+                raise _http_error(err, shown, body, creds) from None
+            return resp.headers.get("Content-Type", ""), payload
+        raise AssertionError("unreachable")  # pragma: no cover
 
     # -- reads ------------------------------------------------------------------------
     def _query(self, sparql: str) -> tuple[str, bytes]:
