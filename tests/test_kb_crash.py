@@ -4,7 +4,8 @@ A writer process stores visits as the mapping task does (``srp_kb.tasks.mapping`
 objects and relation observations of one visit in one ``kb.transaction()``; on a server
 that is one SPARQL update request), printing each visit's name once it is stored. It is
 killed with SIGKILL at a random moment, mostly in the middle of a write. Afterwards every
-visit in the KB has all of its observations and objects, and every visit the writer
+visit in the KB has all of its observations and objects, the memory index has exactly
+one entry per observation (written in the same transaction), and every visit the writer
 reported stored is there. The default suite kills once per back end; the slow test 20
 times per back end (the issue's 20-of-20 target).
 """
@@ -81,9 +82,16 @@ def _kill_mid_visit(where: str, tag: str, rng: random.Random) -> list[str]:
     return [d for d in done if d]
 
 
+#: observations with a pair vs memory-index entries, in one snapshot
+INDEX_VS_OBS = """SELECT (SUM(?a) AS ?obs) (SUM(?b) AS ?mem) WHERE {
+  { ?x srp:pair ?p BIND(1 AS ?a) BIND(0 AS ?b) } UNION { ?p srp:memory ?v BIND(0 AS ?a) BIND(1 AS ?b) } }"""
+
+
 def _check_whole(kb: KnowledgeBase, reported: list[str]) -> int:
     found = {str(r["label"]): (int(str(r["obs"])), int(str(r["objects"])), int(str(r["visit"])))
              for r in kb.query(BY_VISIT).rows}
+    both = kb.query(INDEX_VS_OBS).rows[0]
+    assert str(both["obs"]) == str(both["mem"]), f"memory index entries {both['mem']} != observations {both['obs']}"
     assert set(reported) <= set(found), "a visit reported stored is missing"
     for label, got in found.items():
         assert got == (PER_VISIT, OBJECTS, 1), f"visit {label}: (observations, objects, visit node) = {got}"
