@@ -46,5 +46,6 @@ def test_bench_kb_concurrency_tiny(tmp_path: Path) -> None:
     for r in result.rows:
         assert r["stored_before"] == 400 and r["errors"] == 0, r["first_error"]
         assert r["index_ok"] and (r["writers"], r["readers"]) == (2, 2)
+        assert r["client_cpu_ms_per_op"] > 0 and r["server_cpu_ms_per_op"] >= 0
         assert r["written_obs"] > 0 and r["lost"] == 0 and r["read_back_obs"] == r["written_obs"]
         assert r["lt_p50_ms"] > 0 and r["lt_p95_ms"] >= r["lt_p50_ms"] and r["lt_queries_per_s"] > 0

@@ -81,8 +81,17 @@ def _preload(name: str, bulk: Callable[[str], None], cfg: LoadConfig, preload: i
     return sample
 
 
+def _cpu_s(pid: int | None) -> float:
+    """User + system CPU seconds of process ``pid`` so far (Linux /proc; nan elsewhere)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+
+
 def _load_server(name: str, url: str, sample: list[tuple[str, str]], writers: int, readers: int,
-                 cfg: LoadConfig, duration: float, seed: int, progress: Progress) -> dict:
+                 cfg: LoadConfig, duration: float, seed: int, progress: Progress, server_pid: int | None = None) -> dict:
     base = KnowledgeBase.remote(url)
     stored0 = int(base.backend.select_raw(COUNT_OBS)[0][0] or 0)
     stop = threading.Event()
@@ -133,6 +142,7 @@ def _load_server(name: str, url: str, sample: list[tuple[str, str]], writers: in
     threads = [threading.Thread(target=writer, args=(k,)) for k in range(writers)]
     threads += [threading.Thread(target=reader, args=(k,)) for k in range(readers)]
     start = time.perf_counter()
+    cpu0, server0 = time.process_time(), _cpu_s(server_pid)
     for t in threads:
         t.start()
     while (elapsed := time.perf_counter() - start) < duration:
@@ -142,6 +152,8 @@ def _load_server(name: str, url: str, sample: list[tuple[str, str]], writers: in
     for t in threads:
         t.join()
     wall = time.perf_counter() - start
+    ops = max(len(write_ms) + len(read_ms), 1)
+    client_cpu, server_cpu = (time.process_time() - cpu0) / ops * 1e3, (_cpu_s(server_pid) - server0) / ops * 1e3
     read_back = int(base.backend.select_raw(COUNT_OBS)[0][0] or 0) - stored0
     total = sum(written)
     check = [sample[i] for i in np.random.default_rng(seed).integers(0, len(sample), 100)]
@@ -153,6 +165,7 @@ def _load_server(name: str, url: str, sample: list[tuple[str, str]], writers: in
         "write_p50_ms": _pct(write_ms, 50), "write_p95_ms": _pct(write_ms, 95),
         "lt_p50_ms": _pct(read_ms, 50), "lt_p95_ms": _pct(read_ms, 95),
         "write_obs_per_s": total / wall, "lt_queries_per_s": len(read_ms) / wall,
+        "client_cpu_ms_per_op": client_cpu, "server_cpu_ms_per_op": server_cpu,
         "first_error": errors[0][:200] if errors else "",
     }
 
@@ -170,7 +183,8 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
         try:
             sample = _preload("oxigraph", lambda t: bulk_post_ntriples(ox_server.store_url, t), cfg, preload,
                               options.seed, progress)
-            rows += [_load_server("oxigraph", url, sample, w, r, cfg, duration, options.seed, progress)
+            pid = ox_server.proc.pid if ox_server.proc else None
+            rows += [_load_server("oxigraph", url, sample, w, r, cfg, duration, options.seed, progress, pid)
                      for w, r in cfg.mixes]
         finally:
             ox_server.stop()
@@ -182,7 +196,8 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
                 auth = credentials_for(url)[1].header or ""
                 sample = _preload("fuseki", lambda t: fuseki.bulk_post_ntriples(fu.data_url, t, auth), cfg, preload,
                                   options.seed, progress)
-                rows += [_load_server("fuseki", url, sample, w, r, cfg, duration, options.seed, progress)
+                pid = fu.proc.pid if fu.proc else None
+                rows += [_load_server("fuseki", url, sample, w, r, cfg, duration, options.seed, progress, pid)
                          for w, r in cfg.mixes]
             finally:
                 fu.stop()
@@ -194,7 +209,9 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
         f"per server, after a bulk preload of {preload} observations, {mixes} (threads), {duration:.0f} s each, "
         f"in that order; a write = one visit of {cfg.visit_obs} observations, one update request; "
         "a read = the long-term frequency query (relation_counts, from the memory index) of a random observed pair; "
-        "index_ok: pair_memory of 100 sampled pairs from the index == aggregated over the observations afterwards",
+        "index_ok: pair_memory of 100 sampled pairs from the index == aggregated over the observations afterwards; "
+        "client/server CPU ms per op: CPU time of this process / of the server process over the mix, per request "
+        "(write or read): the work a request costs, beside its wall latency, which includes waiting for a core",
     ]
     for r in rows:
         ok = r["lost"] == 0 and r["errors"] == 0 and r["index_ok"]
