@@ -84,7 +84,8 @@ def _kill_mid_visit(where: str, tag: str, rng: random.Random) -> list[str]:
 
 #: observations with a pair vs memory-index entries, in one snapshot
 INDEX_VS_OBS = """SELECT (SUM(?a) AS ?obs) (SUM(?b) AS ?mem) WHERE {
-  { ?x srp:pair ?p BIND(1 AS ?a) BIND(0 AS ?b) } UNION { ?p srp:memory ?v BIND(0 AS ?a) BIND(1 AS ?b) } }"""
+  { ?x srp:pair ?p BIND(1 AS ?a) BIND(0 AS ?b) }
+  UNION { ?p ?seen ?x FILTER(STRSTARTS(STR(?seen), STR(srp:seen))) BIND(0 AS ?a) BIND(1 AS ?b) } }"""
 
 
 def _check_whole(kb: KnowledgeBase, reported: list[str]) -> int:

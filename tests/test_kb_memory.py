@@ -40,7 +40,8 @@ writes = st.lists(st.lists(one_obs, min_size=1, max_size=8), min_size=1, max_siz
 ALL_PAIRS = [(s, o) for s in NAMES for o in NAMES]
 
 COUNT_BOTH = """SELECT (SUM(?a) AS ?obs) (SUM(?b) AS ?mem) WHERE {
-  { ?x srp:pair ?p BIND(1 AS ?a) BIND(0 AS ?b) } UNION { ?p srp:memory ?v BIND(0 AS ?a) BIND(1 AS ?b) } }"""
+  { ?x srp:pair ?p BIND(1 AS ?a) BIND(0 AS ?b) }
+  UNION { ?p ?seen ?x FILTER(STRSTARTS(STR(?seen), STR(srp:seen))) BIND(0 AS ?a) BIND(1 AS ?b) } }"""
 
 
 def reference(obs: list[RelationObservation]) -> dict[tuple[str, str], PairMemory]:
@@ -59,7 +60,7 @@ def index_and_observations_agree(kb: KnowledgeBase) -> bool:
 
 def write_old_style(kb: KnowledgeBase, obs: list[RelationObservation]) -> None:
     """Observations as an older srp wrote them: no index entries, no marker."""
-    lines = [ln for ln in observation_lines(obs) if "ontology#memory>" not in ln]
+    lines = [ln for ln in observation_lines(obs) if not any(f"<{p}>" in ln for p in M.PREDICATES)]
     kb.backend.write([], lines)
 
 

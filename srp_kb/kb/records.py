@@ -15,10 +15,10 @@ A relation observation (the memories of GOP, seed 5.4.2)::
         srp:subjectObject kb:object/coke ; srp:objectObject kb:object/box_1 ;
         srp:relation srp:In ; srp:pair kb:pair/coke/box_1 ; sosa:phenomenonTime "2026-01-01T10:00:00Z"^^xsd:dateTime ;
         prov:wasGeneratedBy kb:visit/visit_3 ; srp:source "ctmap" .
-    kb:pair/coke/box_1 srp:memory "In 2026-01-01T10:00:00Z https://srp.dev/kb/obs/<uuid>" .
+    kb:pair/coke/box_1 srp:seenIn kb:obs/<uuid> ; srp:lastIn "2026-01-01T10:00:00Z"^^xsd:dateTime .
     kb:visit/visit_3 a srp:Visit ; skos:prefLabel "visit_3" .
 
-The ``srp:memory`` literal is the observation's entry in its pair's memory index
+The two ``kb:pair`` triples are the observation's entries in its pair's memory index
 (:mod:`srp_kb.kb.memory`): written in the same transaction, read with one index range
 scan per pair.
 
@@ -167,17 +167,19 @@ class _ObsTerms:
         self.source = T.nt(T.srp_term("source"))
         self.visit = T.nt(T.srp_term("Visit"))
         self.label = T.nt(str(T.SKOS.prefLabel))
-        self.memory = T.nt(T.srp_term("memory"))
+        self.seen = {r: T.nt(f"{T.SRP_IRI}seen{r}") for r in GOP_RELATIONS}
+        self.last = {r: T.nt(f"{T.SRP_IRI}last{r}") for r in GOP_RELATIONS}
 
 
 _OBS: _ObsTerms | None = None
 
 
 def observation_lines(obs: list[RelationObservation]) -> list[str]:
-    """N-Triples lines of relation observations (10 per observation, 2 per new visit).
+    """N-Triples lines of relation observations (11 per observation, 2 per new visit).
 
-    The tenth line is the observation's entry in its pair's memory index
-    (:func:`memory_text`), so a visit's observations and their index entries are one write.
+    The last two of each are the observation's entries in its pair's memory index
+    (``srp:seen<Rel>`` the observation, ``srp:last<Rel>`` its time; :mod:`srp_kb.kb.memory`),
+    so a visit's observations and their index entries are one write.
     """
     global _OBS
     if _OBS is None:
@@ -197,11 +199,10 @@ def observation_lines(obs: list[RelationObservation]) -> list[str]:
                 f"observation {o.relation}({o.subject}, {o.object}): time must be a datetime, "
                 f"got {type(o.time).__name__} {o.time!r} (offset sim seconds from an aware epoch)"
             )
-        iri = f"{T.KB_IRI}obs/{uuid.uuid4().hex}"
-        s = f"<{iri}>"
+        s = f"<{T.KB_IRI}obs/{uuid.uuid4().hex}>"
         v = T.nt(T.visit_iri(o.visit))
         pair = T.nt(T.pair_iri(o.subject, o.object))
-        when = T.time_text(o.time)
+        when = f'"{T.time_text(o.time)}"^^<{T.XSD}dateTime>'
         lines += [
             f"{s} {c.type} {c.sosa_obs} .",
             f"{s} {c.type} {c.rel_obs} .",
@@ -209,8 +210,9 @@ def observation_lines(obs: list[RelationObservation]) -> list[str]:
             f"{s} {c.obj} {T.nt(T.object_iri(o.object))} .",
             f"{s} {c.rel} {T.nt(T.relation_iri(o.relation))} .",
             f"{s} {c.pair} {pair} .",
-            f'{s} {c.time} "{when}"^^<{T.XSD}dateTime> .',
-            f"{pair} {c.memory} {T.lit(memory_text(o.relation, when, iri))} .",
+            f"{s} {c.time} {when} .",
+            f"{pair} {c.seen[o.relation]} {s} .",
+            f"{pair} {c.last[o.relation]} {when} .",
             f"{s} {c.gen} {v} .",
             f"{s} {c.source} {T.lit(o.source)} .",
         ]
@@ -218,15 +220,6 @@ def observation_lines(obs: list[RelationObservation]) -> list[str]:
             visits.add(o.visit)
             lines += [f"{v} {c.type} {c.visit} .", f"{v} {c.label} {T.lit(o.visit)} ."]
     return lines
-
-
-def memory_text(relation: str, when: str, obs_iri: str) -> str:
-    """One memory-index entry: ``"<relation> <xsd:dateTime lexical> <observation IRI>"``.
-
-    Canonical (a function of the observation alone), so rebuilding the index from the
-    observations (:func:`srp_kb.kb.memory.rebuild_ops`) writes exactly these literals.
-    """
-    return f"{relation} {when} {obs_iri}"
 
 
 def task_lines(task: TaskRecord) -> list[str]:

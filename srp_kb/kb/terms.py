@@ -12,7 +12,8 @@ plain :class:`rdflib.Namespace` with the same IRI. Instances live under
 ``kb:obs/<uuid>``              one relation observation (``sosa:Observation``)
 ``kb:pair/<s>/<o>``            the ordered pair of an observation (``srp:pair``): the
                                index key that keeps the GOP memories fast at 10^6;
-                               subject of the pair's memory index (``srp:memory``)
+                               subject of the pair's memory index (``srp:seen<R>``,
+                               ``srp:last<R>``; :mod:`srp_kb.kb.memory`)
 ``kb:meta/memory-index``       ``srp:memoryIndex "1"`` while that index is complete
 ``kb:visit/<name>``            a visit (``srp:Visit``) that generated observations
 ``kb:task/<name>``             a taught task (``srp:Task``)
@@ -58,7 +59,7 @@ __all__ = [
 
 
 #: KB terms the ontology may not declare yet (srp:pair, the memory index); used unchecked
-KB_EXTRA_TERMS = ("pair", "memory", "memoryIndex")
+KB_EXTRA_TERMS = ("pair", "memoryIndex")
 
 #: the node that says the memory index covers every observation (:mod:`srp_kb.kb.memory`)
 MEMORY_INDEX_IRI = f"{KB_IRI}meta/memory-index"
