@@ -260,7 +260,7 @@ def pair_memory_at(level: int, folder: Path, *, repeats: int = 8, seed: int = 0,
     if fresh:
         backend.bulk_load_ntriples(MARKER_LINE)
     done = 0
-    while done < level:
+    while done < level and (fresh or len(sample) < 1000):  # a kept store: the first chunks give the sample
         n = min(cfg.bulk_chunk, level - done)
         obs = synthetic_observations(rng, n, cfg)
         sample.extend((o.subject, o.object) for o in obs[:: max(n // 500, 1)])
