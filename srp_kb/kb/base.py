@@ -33,13 +33,17 @@ class Txn:
         self.deletes: list[str] = []
         self.lines: list[str] = []
         self.after: list[str] = []
+        self._ops: set[str] = set()
 
     def add(self, lines: list[str], deletes: Sequence[str] = (), after: Sequence[str] = ()) -> None:
-        for op in deletes:
-            if op not in self.deletes:
-                self.deletes.append(op)
+        """Buffer ``deletes`` (run first), ``lines`` (inserted) and ``after`` (run last); an
+        operation already buffered (the memory-index marker, a rebuild) is not repeated."""
+        for ops, target in ((deletes, self.deletes), (after, self.after)):
+            for op in ops:
+                if op not in self._ops:
+                    self._ops.add(op)
+                    target.append(op)
         self.lines.extend(lines)
-        self.after.extend(op for op in after if op not in self.after)
 
 
 def _rel_name(iri: str) -> str:
