@@ -16,9 +16,11 @@ The seed gives the weights (w_CS = 50, w_LT = 50, w_ST = 150, 5.6.3) but not how
 unary factors combine; here they combine as a weighted sum, i.e. the weights are pseudo-counts
 of trust in each source: ``phi(R_ij = r) = eps + w_CS F_CS(r) + w_LT F_LT(r) + w_ST F_ST(r)``.
 
-Marginals ``B(R_ij)`` come from vectorised loopy belief propagation in torch (all messages of
-a kind updated at once, damped, in the log domain); :func:`exact_marginals` computes the same
-marginals exactly with Pyro's parallel enumeration, for small graphs and for the tests.
+The joint distribution is one Pyro program, :func:`models.gop_model.gop_model` (a
+``pyro.sample`` per pair relation, ``pyro.factor`` for CS, LT, ST and each LC triplet).
+Marginals ``B(R_ij)`` come from vectorised loopy belief propagation over the factors traced
+from it (:mod:`models.gop_bp`); :func:`exact_marginals` computes them exactly by Pyro's parallel
+enumeration of the same model, for small graphs and for the tests.
 """
 
 from __future__ import annotations
@@ -30,6 +32,10 @@ from dataclasses import dataclass, field
 from datetime import datetime
 
 import torch
+
+from models.gop_bp import exact_marginals as enum_marginals
+from models.gop_bp import loopy_bp as bp_on_factors
+from models.gop_model import GopData, trace_factors
 
 RELATIONS: tuple[str, ...] = ("In", "On", "Contain", "Support", "Proximity", "Disjoint")
 R_IN, R_ON, R_CONTAIN, R_SUPPORT, R_PROX, R_DISJOINT = range(6)
@@ -51,7 +57,7 @@ class GopConfig:
     lc_floor: float = 1e-6  # the LC factor's value for an inconsistent triplet (0 in the seed)
     iterations: int = 50
     damping: float = 0.5
-    tol: float = 1e-5
+    tol: float = 1e-3  # max change of any BP message (probabilities) that stops the iterations
 
 
 @dataclass(frozen=True)
@@ -117,65 +123,80 @@ _LC = consistency_table()
 
 @dataclass
 class GopGraph:
-    """The factor graph: variables = pairs, unary log potentials, triplets of variables.
+    """One GOP graph: its objects, pair variables, triplets and the tables of :func:`gop_model`.
 
     :param pairs: ``[(i, j)]`` with i < j, one per variable, V of them
-    :param log_unary: shape ``[V, 6]``
     :param triplets: shape ``[T, 3]``, the variable indices of (R_ij, R_jk, R_ik)
+    :param data: the model's tables (:class:`models.gop_model.GopData`)
     """
 
     objects: list[GopObject]
     pairs: list[tuple[int, int]]
-    log_unary: torch.Tensor
     triplets: torch.Tensor
-    log_lc: torch.Tensor
+    data: GopData
 
     def index(self, i: int, j: int) -> tuple[int, bool]:
         """Variable index of the pair (i, j) and whether it is stored inverted (i > j)."""
         a, b = (i, j) if i < j else (j, i)
-        n = len(self.objects)
-        v = a * n - a * (a + 1) // 2 + (b - a - 1)
-        return v, i > j
+        return _pair_index(a, b, len(self.objects)), i > j
 
 
-def unary_potentials(
+def _pair_index(a: torch.Tensor | int, b: torch.Tensor | int, n: int) -> torch.Tensor | int:
+    """Index of the pair (a, b), a < b, in ``itertools.combinations(range(n), 2)`` order."""
+    return a * n - a * (a + 1) // 2 + (b - a - 1)
+
+
+def source_tables(
     objects: Sequence[GopObject],
     commonsense: callable,
     memory: Mapping[tuple[str, str], PairMemory],
     now: datetime,
     config: GopConfig,
-) -> tuple[list[tuple[int, int]], torch.Tensor]:
-    """CS + LT + ST unary potentials for every pair; returns (pairs, phi ``[V, 6]``).
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """F_CS, F_LT, F_ST of every pair as the source mixture of :mod:`models.gop_model`.
 
-    ``commonsense(ci, rel, cj) -> float`` is F_CS (``Catalog.commonsense``); ``memory`` maps an
-    ordered id pair to its :class:`PairMemory`; a pair remembered the other way round is read
-    through the inverse relations.
+    Returns (source_logits ``[V, 4]``, source_log ``[V, 3, 6]``). ``commonsense(ci, rel, cj)``
+    is F_CS (``Catalog.commonsense``), asked once per class pair; ``memory`` maps an ordered id
+    pair to its :class:`PairMemory` (a pair remembered the other way round is read through the
+    inverse relations); F_ST = exp(-dt / mu) (eq. 5.4), the latest sighting of each relation.
     """
-    pairs = list(itertools.combinations(range(len(objects)), 2))
-    phi = torch.full((len(pairs), 6), config.eps, dtype=torch.float64)
-    for v, (i, j) in enumerate(pairs):
-        oi, oj = objects[i], objects[j]
-        cs = torch.tensor([float(commonsense(oi.cls, r, oj.cls)) for r in RELATIONS], dtype=torch.float64)
-        if cs.sum() > 0:
-            phi[v] += config.w_cs * cs / cs.sum()
-        counts = torch.zeros(6, dtype=torch.float64)
-        recent = torch.zeros(6, dtype=torch.float64)
-        for key, flip in (((oi.id, oj.id), False), ((oj.id, oi.id), True)):
-            mem = memory.get(key)
-            if mem is None:
-                continue
-            for rel, n in mem.counts.items():
-                r = RELATIONS.index(rel)
-                counts[INVERSE_INDEX[r] if flip else r] += n
-            for rel, when in mem.last_seen.items():
-                r = RELATIONS.index(rel)
-                r = INVERSE_INDEX[r] if flip else r
-                dt_min = max((now - when).total_seconds(), 0.0) / 60.0
-                recent[r] = max(recent[r].item(), math.exp(-dt_min / config.mu))  # eq. 5.4
-        if counts.sum() > 0:
-            phi[v] += config.w_lt * counts / counts.sum()
-        phi[v] += config.w_st * recent
-    return pairs, phi
+    n = len(objects)
+    pairs = torch.combinations(torch.arange(n), 2).reshape(-1, 2)
+    v = pairs.shape[0]
+    f64 = torch.float64
+    # F_CS per class pair, then gathered for every object pair
+    names = sorted({o.cls for o in objects})
+    code = torch.tensor([names.index(o.cls) for o in objects], dtype=torch.long)
+    key = code[pairs[:, 0]] * len(names) + code[pairs[:, 1]]
+    uniq, inv = torch.unique(key, return_inverse=True)
+    cs_u = torch.tensor([[float(commonsense(names[int(k) // len(names)], r, names[int(k) % len(names)]))
+                          for r in RELATIONS] for k in uniq.tolist()], dtype=f64).reshape(-1, 6)
+    cs = cs_u[inv] if v else torch.zeros(0, 6, dtype=f64)
+    counts = torch.zeros(v, 6, dtype=f64)
+    recent = torch.zeros(v, 6, dtype=f64)
+    where = {o.id: k for k, o in enumerate(objects)}
+    inverse = list(INVERSE_INDEX)
+    for (a, b), mem in memory.items():  # the KB's sparse memories, not the pairs
+        if a not in where or b not in where or a == b:
+            continue
+        i, j = where[a], where[b]
+        flip = i > j
+        var = _pair_index(min(i, j), max(i, j), n)
+        for rel, c in mem.counts.items():
+            r = RELATIONS.index(rel)
+            counts[var, inverse[r] if flip else r] += c
+        for rel, when in mem.last_seen.items():
+            r = RELATIONS.index(rel)
+            r = inverse[r] if flip else r
+            dt_min = max((now - when).total_seconds(), 0.0) / 60.0
+            recent[var, r] = max(float(recent[var, r]), math.exp(-dt_min / config.mu))  # eq. 5.4
+    weights = torch.stack([torch.full((v,), 6.0 * config.eps, dtype=f64),
+                           config.w_cs * (cs.sum(-1) > 0).to(f64),
+                           config.w_lt * (counts.sum(-1) > 0).to(f64),
+                           config.w_st * recent.sum(-1)], dim=-1)
+    tiny = 1e-300
+    dists = torch.stack([src / src.sum(-1, keepdim=True).clamp_min(tiny) for src in (cs, counts, recent)], dim=1)
+    return weights.clamp_min(tiny).log(), (6.0 * dists).clamp_min(tiny).log()
 
 
 def build_graph(
@@ -186,86 +207,34 @@ def build_graph(
     config: GopConfig | None = None,
     triplets: Sequence[tuple[int, int, int]] | None = None,
 ) -> GopGraph:
-    """The GOP factor graph of ``objects``; ``triplets`` (object index triples) default to all."""
+    """The GOP graph of ``objects``; ``triplets`` (object index triples) default to all."""
     config = config or GopConfig()
-    pairs, phi = unary_potentials(objects, commonsense, memory or {}, now or datetime.now(), config)
-    graph = GopGraph(list(objects), pairs, phi.log(), torch.zeros(0, 3, dtype=torch.long), torch.empty(0))
-    trip = triplets if triplets is not None else list(itertools.combinations(range(len(objects)), 3))
-    rows = []
-    for i, j, k in trip:
-        i, j, k = sorted((i, j, k))
-        rows.append([graph.index(i, j)[0], graph.index(j, k)[0], graph.index(i, k)[0]])
-    graph.triplets = torch.tensor(rows, dtype=torch.long).reshape(-1, 3)
-    graph.log_lc = _LC.to(torch.float64).clamp_min(config.lc_floor).log()
-    return graph
-
-
-def _normalise(log_m: torch.Tensor) -> torch.Tensor:
-    return log_m - torch.logsumexp(log_m, dim=-1, keepdim=True)
+    n = len(objects)
+    logits, source_log = source_tables(objects, commonsense, memory or {}, now or datetime.now(), config)
+    if triplets is None:
+        trip = torch.combinations(torch.arange(n), 3).reshape(-1, 3)
+    else:
+        trip = torch.tensor([sorted(t) for t in triplets], dtype=torch.long).reshape(-1, 3)
+    i, j, k = trip.unbind(-1)
+    rows = torch.stack([_pair_index(i, j, n), _pair_index(j, k, n), _pair_index(i, k, n)], dim=-1)
+    pairs = torch.combinations(torch.arange(n), 2).reshape(-1, 2)
+    log_lc = _LC.to(torch.float64).clamp_min(config.lc_floor).log()
+    data = GopData(pairs, rows, logits, source_log, log_lc)
+    return GopGraph(list(objects), [tuple(p) for p in pairs.tolist()], rows, data)
 
 
 def loopy_bp(graph: GopGraph, config: GopConfig | None = None) -> torch.Tensor:
-    """Marginals ``B(R_ij)`` ``[V, 6]`` by damped loopy sum-product BP, vectorised over all factors.
-
-    Messages factor -> variable ``[T, 3, 6]``; variable -> factor messages are the variable's
-    belief divided by the incoming message (log domain). Exact on tree-shaped graphs.
-    """
+    """Marginals ``B(R_ij)`` ``[V, 6]`` by damped loopy BP over the factors traced from the model."""
     config = config or GopConfig()
-    v_count = graph.log_unary.shape[0]
-    t = graph.triplets
-    if t.shape[0] == 0:
-        return _normalise(graph.log_unary).exp()
-    lc = graph.log_lc.exp()  # [6, 6, 6]
-    log_m = torch.zeros(t.shape[0], 3, 6, dtype=torch.float64)  # factor -> var
-    flat = t.reshape(-1)
-    for _ in range(config.iterations):
-        log_b = graph.log_unary.clone().index_add_(0, flat, log_m.reshape(-1, 6))
-        log_n = _normalise(log_b[t] - log_m)  # var -> factor, [T, 3, 6]
-        n = log_n.exp()
-        new = torch.stack(
-            [
-                torch.einsum("abc,tb,tc->ta", lc, n[:, 1], n[:, 2]),
-                torch.einsum("abc,ta,tc->tb", lc, n[:, 0], n[:, 2]),
-                torch.einsum("abc,ta,tb->tc", lc, n[:, 0], n[:, 1]),
-            ],
-            dim=1,
-        )
-        new = _normalise(new.clamp_min(1e-300).log())
-        upd = _normalise(torch.logaddexp(new + math.log(1 - config.damping), log_m + math.log(config.damping)))
-        delta = (upd.exp() - log_m.exp()).abs().max().item()
-        log_m = upd
-        if delta < config.tol:
-            break
-    log_b = graph.log_unary.clone().index_add_(0, flat, log_m.reshape(-1, 6))
-    assert log_b.shape == (v_count, 6)
-    return _normalise(log_b).exp()
+    if graph.data.num_pairs == 0:
+        return torch.zeros(0, 6, dtype=torch.float64)
+    traced = trace_factors(graph.data)
+    return bp_on_factors(traced, config.iterations, config.damping, config.tol)["R"]
 
 
 def exact_marginals(graph: GopGraph) -> torch.Tensor:
-    """Exact ``B(R_ij)`` ``[V, 6]`` from Pyro's parallel enumeration (small graphs only)."""
-    import pyro
-    import pyro.distributions as dist
-    from pyro.infer import TraceEnum_ELBO, config_enumerate
-
-    v_count = graph.log_unary.shape[0]
-    if v_count > 20:
-        raise ValueError(f"exact enumeration over {v_count} pair variables is too large")
-    log_unary = graph.log_unary.to(torch.float64)
-    log_lc = graph.log_lc.to(torch.float64)
-
-    @config_enumerate
-    def model() -> None:
-        r = [pyro.sample(f"R_{v}", dist.Categorical(logits=log_unary[v])) for v in range(v_count)]
-        for n, (a, b, c) in enumerate(graph.triplets.tolist()):
-            pyro.factor(f"LC_{n}", log_lc[r[a], r[b], r[c]])
-
-    def guide() -> None:
-        return None
-
-    elbo = TraceEnum_ELBO(max_plate_nesting=0)
-    marg = elbo.compute_marginals(model, guide)
-    out = torch.stack([marg[f"R_{v}"].probs.reshape(6) for v in range(v_count)])
-    return out / out.sum(-1, keepdim=True)
+    """Exact ``B(R_ij)`` ``[V, 6]`` from Pyro's parallel enumeration of the model (small graphs)."""
+    return enum_marginals(graph.data)
 
 
 @dataclass(frozen=True)
@@ -290,9 +259,10 @@ class GopBeliefs:
         n = len(self.ids)
         out = torch.zeros(n, n, 6, dtype=self.beliefs.dtype)
         out[..., R_DISJOINT] = 1.0
-        for v, (i, j) in enumerate(self.pairs):
-            out[i, j] = self.beliefs[v]
-            out[j, i] = self.beliefs[v][list(INVERSE_INDEX)]
+        if self.pairs:
+            i, j = torch.tensor(self.pairs, dtype=torch.long).unbind(-1)
+            out[i, j] = self.beliefs
+            out[j, i] = self.beliefs[:, list(INVERSE_INDEX)]
         return out
 
 

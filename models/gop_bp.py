@@ -1,0 +1,172 @@
+"""Inference on the GOP model (:mod:`models.gop_model`): loopy BP on its traced factors, and exact
+marginals by Pyro's enumeration of the same model.
+
+Loopy belief propagation (sum-product, seed 5.4.2 "inference on the factor graph"): for a factor
+f and a variable x in its scope,
+
+    m_{f->x}(x) ∝ sum_{x_f \\ x} F(x_f) prod_{y in f, y != x} n_{y->f}(y),
+    n_{y->f}(y) ∝ prior(y) prod_{g ∋ y, g != f} m_{g->y}(y),     B(x) ∝ prior(x) prod_f m_{f->x}(x),
+
+vectorised over all factors of a kind (one batched contraction per kind and scope slot), all
+messages updated at once (flooding), damped. Exact on tree-shaped graphs.
+"""
+
+from __future__ import annotations
+
+import string
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import torch
+
+from models.gop_model import FactorSpec, GopData, TracedFactors, gop_model
+
+
+def _normalise(log_m: torch.Tensor) -> torch.Tensor:
+    return log_m - torch.logsumexp(log_m, dim=-1, keepdim=True)
+
+
+def _message(table: torch.Tensor, shared: bool, slot: int, incoming: list[torch.Tensor]) -> torch.Tensor:
+    """sum over the other slots of ``exp(table) * prod incoming``: ``[F, card_slot]`` (probabilities).
+
+    ``table`` holds potentials (not logs); ``incoming`` the normalised messages ``[F, card]`` of
+    the other slots, in slot order.
+    """
+    arity = len(incoming) + 1
+    letters = string.ascii_lowercase[:arity]
+    others = [c for k, c in enumerate(letters) if k != slot]
+    if shared and arity <= 3:
+        # the shared table against the other slots' messages, one matrix product at a time
+        others_k = [k for k in range(arity) if k != slot]
+        if arity == 2:
+            return incoming[0] @ table.permute(others_k[0], slot)
+        o1, o2 = others_k
+        mat = table.permute(o2, slot, o1).reshape(table.shape[o2], -1)  # [c_o2, c_slot * c_o1]
+        part = (incoming[1] @ mat).view(-1, table.shape[slot], table.shape[o1])
+        return torch.bmm(part, incoming[0].unsqueeze(-1)).squeeze(-1)
+    if shared:
+        table = table.expand(incoming[0].shape[0], *table.shape)
+    spec = "z" + letters + "," + ",".join("z" + c for c in others) + "->z" + letters[slot]
+    return torch.einsum(spec, table, *incoming)
+
+
+@contextmanager
+def _one_thread() -> Iterator[None]:
+    """Small batched ops: intra-op threads only add overhead (and contend on a shared machine)."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def loopy_bp(traced: TracedFactors, iterations: int = 50, damping: float = 0.5,
+             tol: float = 1e-3, dtype: torch.dtype = torch.float32) -> dict[str, torch.Tensor]:
+    """Marginals ``{variable kind: [n, card]}`` of the traced model by damped loopy BP.
+
+    Beliefs are kept in the log domain (a variable may sit in hundreds of factors); the
+    messages themselves are normalised probabilities, damped as ``(1 - d) new + d old``.
+    """
+    with _one_thread():
+        return _loopy_bp(traced, iterations, damping, tol, dtype)
+
+
+def _loopy_bp(traced: TracedFactors, iterations: int, damping: float, tol: float,
+              dtype: torch.dtype) -> dict[str, torch.Tensor]:
+    tiny = torch.finfo(dtype).tiny
+    floor = torch.finfo(dtype).eps ** 2  # no message is exactly 0 (each belief / message ratio stays finite)
+    prior = {name: lp.to(dtype) for name, lp in traced.variables.items()}
+    loops: list[FactorSpec] = []
+    for f in traced.factors:
+        if len(f.scope) == 1:  # a unary factor is its own message, fixed
+            name, idx = f.scope[0]
+            tab = f.table.expand(f.count, -1) if f.shared else f.table
+            prior[name].index_add_(0, idx, tab.to(dtype))
+        else:
+            loops.append(f)
+    tables = [f.table.to(dtype).exp() for f in loops]
+    msgs = [[torch.full((f.count, prior[name].shape[1]), 1.0 / prior[name].shape[1], dtype=dtype)
+             for name, _ in f.scope] for f in loops]  # m_{f->x}, normalised
+    log_msgs = [[m.log() for m in ms] for ms in msgs]
+
+    def beliefs() -> dict[str, torch.Tensor]:
+        log_b = {name: lp.to(dtype) for name, lp in prior.items()}
+        for f, lms in zip(loops, log_msgs, strict=True):
+            for (name, idx), lm in zip(f.scope, lms, strict=True):
+                log_b[name].index_add_(0, idx, lm)
+        return log_b
+
+    for _ in range(iterations):
+        b = {name: torch.softmax(lb, dim=-1).clamp_min(tiny) for name, lb in beliefs().items()}
+        delta = 0.0
+        for k, (f, tab) in enumerate(zip(loops, tables, strict=True)):
+            # variable -> factor: the belief without this factor's own message
+            n = []
+            for (name, idx), m in zip(f.scope, msgs[k], strict=True):
+                q = b[name][idx] / m
+                n.append(q / q.sum(-1, keepdim=True))
+            for s in range(len(f.scope)):
+                new = _message(tab, f.shared, s, n[:s] + n[s + 1:])
+                new = new / new.sum(-1, keepdim=True).clamp_min(tiny)
+                new = ((1.0 - damping) * new + damping * msgs[k][s]).clamp_min(floor)
+                delta = max(delta, float((new - msgs[k][s]).abs().max()))
+                msgs[k][s] = new
+                log_msgs[k][s] = new.log()
+        if delta < tol:
+            break
+    return {name: torch.softmax(lb, dim=-1) for name, lb in beliefs().items()}
+
+
+def contract_marginals(traced: TracedFactors) -> dict[str, torch.Tensor]:
+    """Exact marginals of the traced model by variable elimination: one ``torch.einsum`` (path
+    from opt_einsum) per variable over every traced table. Small graphs only (one einsum
+    symbol per variable, 52 at most)."""
+    symbols: dict[tuple[str, int], str] = {}
+    letters = iter(string.ascii_letters)
+
+    def sym(name: str, k: int) -> str:
+        if (name, k) not in symbols:
+            try:
+                symbols[(name, k)] = next(letters)
+            except StopIteration:
+                raise ValueError("too many variables for exact contraction") from None
+        return symbols[(name, k)]
+
+    terms, operands = [], []
+    for name, lp in traced.variables.items():
+        for k in range(lp.shape[0]):
+            terms.append(sym(name, k))
+            operands.append(torch.softmax(lp[k], -1))  # a constant factor: does not change marginals
+    for f in traced.factors:
+        idx = torch.stack([i for _, i in f.scope], dim=-1).tolist()
+        pot = f.table.exp()
+        for e, row in enumerate(idx):
+            terms.append("".join(sym(name, k) for (name, _), k in zip(f.scope, row, strict=True)))
+            operands.append(pot if f.shared else pot[e])
+    result: dict[str, list[torch.Tensor]] = {}
+    with _one_thread():
+        for (name, _k), out in symbols.items():
+            m = torch.einsum(",".join(terms) + "->" + out, *operands)
+            result.setdefault(name, []).append(m / m.sum())
+    return {name: torch.stack(v) for name, v in result.items()}
+
+
+def exact_marginals(data: GopData, max_pairs: int = 10) -> torch.Tensor:
+    """Exact ``B(R_ij)`` ``[V, 6]``: Pyro's parallel enumeration of the sequential model
+    (``TraceEnum_ELBO.compute_marginals``; small graphs only, one tensor dimension per site)."""
+    from pyro.infer import TraceEnum_ELBO
+
+    v = data.num_pairs
+    if v > max_pairs:
+        raise ValueError(f"exact enumeration over {v} pair variables is too large (at most {max_pairs})")
+
+    def model() -> None:
+        gop_model(data, vectorised=False)
+
+    def guide() -> None:
+        return None
+
+    marg = TraceEnum_ELBO(max_plate_nesting=0).compute_marginals(model, guide)
+    out = torch.stack([marg[f"R_{k}"].probs.reshape(6) for k in range(v)])
+    return out / out.sum(-1, keepdim=True)
