@@ -50,6 +50,28 @@ def _message(table: torch.Tensor, shared: bool, slot: int, incoming: list[torch.
     return torch.einsum(spec, table, *incoming)
 
 
+def _same_scope(a: FactorSpec, b: FactorSpec) -> bool:
+    return len(a.scope) == len(b.scope) and all(
+        na == nb and ia.shape == ib.shape and bool(torch.equal(ia, ib))
+        for (na, ia), (nb, ib) in zip(a.scope, b.scope, strict=True))
+
+
+def _merge_same_scope(factors: tuple[FactorSpec, ...]) -> list[FactorSpec]:
+    """Factor kinds over the very same variables, multiplied into one (exact): CS, LT and ST all
+    sit on (S_ij, R_ij), and three parallel factors between two variables would be a loop."""
+    out: list[FactorSpec] = []
+    for f in factors:
+        for k, g in enumerate(out):
+            if _same_scope(f, g):
+                shape = (f.count, *f.table.shape[-len(f.scope):])
+                table = g.table.expand(shape) + f.table.expand(shape)
+                out[k] = FactorSpec(f"{g.name}*{f.name}", table, g.scope)
+                break
+        else:
+            out.append(f)
+    return out
+
+
 @contextmanager
 def _one_thread() -> Iterator[None]:
     """Small batched ops: intra-op threads only add overhead (and contend on a shared machine)."""
@@ -76,9 +98,9 @@ def _loopy_bp(traced: TracedFactors, iterations: int, damping: float, tol: float
               dtype: torch.dtype) -> dict[str, torch.Tensor]:
     tiny = torch.finfo(dtype).tiny
     floor = torch.finfo(dtype).eps ** 2  # no message is exactly 0 (each belief / message ratio stays finite)
-    prior = {name: lp.to(dtype) for name, lp in traced.variables.items()}
+    prior = {name: lp.to(dtype, copy=True) for name, lp in traced.variables.items()}
     loops: list[FactorSpec] = []
-    for f in traced.factors:
+    for f in _merge_same_scope(traced.factors):
         if len(f.scope) == 1:  # a unary factor is its own message, fixed
             name, idx = f.scope[0]
             tab = f.table.expand(f.count, -1) if f.shared else f.table
@@ -91,7 +113,7 @@ def _loopy_bp(traced: TracedFactors, iterations: int, damping: float, tol: float
     log_msgs = [[m.log() for m in ms] for ms in msgs]
 
     def beliefs() -> dict[str, torch.Tensor]:
-        log_b = {name: lp.to(dtype) for name, lp in prior.items()}
+        log_b = {name: lp.clone() for name, lp in prior.items()}
         for f, lms in zip(loops, log_msgs, strict=True):
             for (name, idx), lm in zip(f.scope, lms, strict=True):
                 log_b[name].index_add_(0, idx, lm)

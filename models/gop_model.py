@@ -101,7 +101,7 @@ def factor_specs(data: GopData) -> tuple[FactorSpec, ...]:
         out.append(FactorSpec(name, table, (("S", every), ("R", every))))
     t = data.triplets
     out.append(FactorSpec("LC", data.log_lc, (("R", t[:, 0]), ("R", t[:, 1]), ("R", t[:, 2]))))
-    return tuple(out)
+    return tuple(f for f in out if f.count > 0)  # a plate cannot be empty
 
 
 def _lookup(spec: FactorSpec, values: tuple[torch.Tensor, ...], rows: torch.Tensor | slice) -> torch.Tensor:
