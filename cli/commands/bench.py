@@ -1,4 +1,4 @@
-"""``srp bench kb|digest|mapping|search|planning|tray|sim|cli [--quick] [--docs]``.
+"""``srp bench kb|digest|mapping|search|planning|tray|sim|cli|language|gop [--quick] [--docs]``.
 
 Figures go into ``runs/benchmarks.md`` (with the plots in runs/); ``--docs`` writes them into
 the checkout's docs/benchmarks.md instead, and is refused outside a source checkout.
@@ -24,6 +24,7 @@ BENCHMARKS = {
     "sim": "camera frame, detection pass and pick-and-place timings",
     "cli": "start-up of srp commands as ratios to a bare `python -c 'import typer, rich'`",
     "language": "the language front end: paraphrase and hand-written request accuracy, parse time",
+    "gop": "GOP as one Pyro program: loopy BP against exact marginals, time for 20/50/100 objects",
 }
 
 

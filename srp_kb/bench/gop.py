@@ -1,0 +1,211 @@
+"""``srp bench gop``: GOP as one Pyro program (seed 5.4.2, issue 15).
+
+1. Loopy BP over the factors traced from :func:`models.gop_model.gop_model` against exact
+   marginals of the same model (variable elimination over every traced table; the tests check
+   it equals Pyro's ``TraceEnum_ELBO.compute_marginals``) on small random graphs: complete
+   graphs (every triplet) of 3-5 objects of random ontology classes with F_CS from the
+   ontology, alone or with the memories (LT counts, ST times) of visits to random worlds;
+   and two harder families: random memories that may contradict each other, and
+   uniform-random F_CS tables (every relation plausible for every pair, which the ontology
+   never gives). Target: max marginal error <= 0.05.
+2. GOP time (the path ``srp where`` / ``srp find`` run, :func:`models.gop.gop_marginals`) for
+   20, 50 and 100 objects: tables, trace, BP; wall and CPU seconds, and the growth exponent.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import time
+from dataclasses import dataclass
+from datetime import datetime, timedelta
+
+from srp_kb.bench.base import BenchOptions, BenchResult, Progress
+
+
+FAMILIES = ("ontology F_CS", "ontology F_CS + memories of random worlds",
+            "ontology F_CS + random memories", "uniform-random F_CS")
+
+
+@dataclass(frozen=True)
+class GopBenchConfig:
+    small: tuple[tuple[int, int], ...] = ((3, 20), (4, 20), (5, 6))  # (objects, graphs)
+    sizes: tuple[int, ...] = (20, 50, 100)
+    memories: int = 4  # remembered pairs per graph of the random-memory family
+    visits: int = 3  # past visits per graph of the world-memory family
+    target_error: float = 0.05
+
+
+def _objects(rng: random.Random, n: int, classes: list[str]):
+    from models.gop import GopObject
+
+    return [GopObject(f"o{i}", rng.choice(classes)) for i in range(n)]
+
+
+def _random_memory(rng: random.Random, objs, count: int, now: datetime):
+    """``count`` remembered pairs with a random relation each (may contradict each other)."""
+    from models.gop import RELATIONS, PairMemory
+
+    memory = {}
+    for _ in range(count):
+        a, b = rng.sample(range(len(objs)), 2)
+        rel = rng.choice(RELATIONS)
+        memory[(objs[a].id, objs[b].id)] = PairMemory({rel: rng.randint(1, 20)},
+                                                      {rel: now - timedelta(minutes=rng.uniform(0, 600))})
+    return memory
+
+
+def world_memory(rng: random.Random, objs, visits: int, now: datetime, p_held: float = 0.6,
+                 p_near: float = 0.3):
+    """What ``visits`` looks at random worlds leave: each visit a random support forest (an object
+    in / on an earlier one with ``p_held``), every pair's relation read as
+    :func:`srp_kb.tasks.memories.pair_relations` reads a scene (In / On through the chain, the
+    link into that ancestor deciding which), Proximity with ``p_near`` otherwise, else Disjoint."""
+    from models.gop import PairMemory
+
+    n = len(objs)
+    counts: dict[tuple[str, str], dict[str, int]] = {}
+    seen: dict[tuple[str, str], dict[str, datetime]] = {}
+    for _ in range(visits):
+        order = rng.sample(range(n), n)
+        parent, kind = {}, {}
+        for k, i in enumerate(order):
+            if k and rng.random() < p_held:
+                parent[i], kind[i] = rng.choice(order[:k]), rng.choice(("In", "On"))
+        when = now - timedelta(minutes=rng.uniform(0, 600))
+        for a in range(n):
+            above, c = {}, a
+            while c in parent:
+                above[parent[c]] = kind[c]
+                c = parent[c]
+            for b in range(n):
+                if b == a:
+                    continue
+                rel = above.get(b)
+                if rel is None:
+                    c, held = b, False
+                    while c in parent and not held:
+                        held, c = parent[c] == a, parent[c]
+                    if held:
+                        continue  # recorded from b's side
+                    rel = "Proximity" if rng.random() < p_near else "Disjoint"
+                key = (objs[a].id, objs[b].id)
+                counts.setdefault(key, {})[rel] = counts.get(key, {}).get(rel, 0) + 1
+                last = seen.setdefault(key, {})
+                last[rel] = max(last.get(rel, when), when)
+    return {k: PairMemory(counts[k], seen[k]) for k in counts}
+
+
+def _uniform_cs(rng: random.Random):
+    cache: dict[tuple[str, str, str], float] = {}
+
+    def commonsense(a: str, r: str, b: str) -> float:
+        return cache.setdefault((a, r, b), rng.random() ** 2)
+
+    return commonsense
+
+
+def _accuracy(cfg: GopBenchConfig, seed: int, progress: Progress, total: int) -> list[dict[str, object]]:
+    from models.gop import build_graph, loopy_bp
+    from models.gop_bp import contract_marginals
+    from models.gop_model import trace_factors
+    from srp_kb.scene.catalog import get_catalog
+
+    catalog = get_catalog()
+    classes = list(catalog.object_classes)
+    now = datetime(2026, 11, 1, 12, 0)
+    rows = []
+    done = 0
+    for family in FAMILIES:
+        for n, graphs in cfg.small:
+            rng = random.Random(seed * 1000 + n)
+            errors, argmax_agree, bp_s = [], 0, 0.0
+            for _ in range(graphs):
+                objs = _objects(rng, n, classes)
+                memory = {}
+                if family == FAMILIES[1]:
+                    memory = world_memory(rng, objs, cfg.visits, now)
+                elif family == FAMILIES[2]:
+                    memory = _random_memory(rng, objs, cfg.memories, now)
+                cs = _uniform_cs(rng) if family == FAMILIES[3] else catalog.commonsense
+                g = build_graph(objs, cs, memory, now)
+                t0 = time.process_time()
+                bp = loopy_bp(g).double()
+                bp_s += time.process_time() - t0
+                ex = contract_marginals(trace_factors(g.data))["R"]
+                errors.append(float((bp - ex).abs().max()))
+                argmax_agree += int(bool((bp.argmax(-1) == ex.argmax(-1)).all()))
+            done += 1
+            progress(f"BP vs exact: {family}, {n} objects", done, total)
+            rows.append({"graphs": family, "objects": n, "pair_variables": n * (n - 1) // 2,
+                         "triplets": math.comb(n, 3), "samples": graphs,
+                         "max_error": round(max(errors), 4), "mean_max_error": round(sum(errors) / len(errors), 4),
+                         "same_argmax": f"{argmax_agree}/{graphs}", "bp_cpu_ms": round(1000 * bp_s / graphs, 1),
+                         "target_met": max(errors) <= cfg.target_error})
+    return rows
+
+
+def _timing(cfg: GopBenchConfig, seed: int, progress: Progress, done: int, total: int) -> list[dict[str, object]]:
+    from models.gop import GopConfig, build_graph, gop_marginals, loopy_bp
+    from models.gop_model import trace_factors
+    from srp_kb.scene.catalog import get_catalog
+
+    catalog = get_catalog()
+    classes = list(catalog.object_classes)
+    now = datetime(2026, 11, 1, 12, 0)
+    rows = []
+    for n in cfg.sizes:
+        rng = random.Random(seed + n)
+        objs = _objects(rng, n, classes)
+        memory = world_memory(rng, objs, 3, now)
+        w0, c0 = time.perf_counter(), time.process_time()
+        g = build_graph(objs, catalog.commonsense, memory, now)
+        w1, c1 = time.perf_counter(), time.process_time()
+        traced = trace_factors(g.data)
+        w2, c2 = time.perf_counter(), time.process_time()
+        loopy_bp(g, GopConfig())
+        w3, c3 = time.perf_counter(), time.process_time()
+        gop_marginals(objs, catalog.commonsense, memory, now)  # the whole public call, once more
+        w4, c4 = time.perf_counter(), time.process_time()
+        done += 1
+        progress(f"GOP time: {n} objects", done, total)
+        rows.append({"objects": n, "pair_variables": g.data.num_pairs, "triplets": int(traced.factors[-1].count),
+                     "tables_s": round(w1 - w0, 3), "trace_s": round(w2 - w1, 3),
+                     "trace_and_bp_s": round(w3 - w2, 3), "gop_marginals_s": round(w4 - w3, 3),
+                     "gop_marginals_cpu_s": round(c4 - c3, 3), "tables_cpu_s": round(c1 - c0, 3),
+                     "trace_cpu_s": round(c2 - c1, 3)})
+    return rows
+
+
+def run(options: BenchOptions, progress: Progress) -> BenchResult:
+    cfg = GopBenchConfig()
+    if options.quick:
+        cfg = GopBenchConfig(small=((3, 5), (4, 8), (5, 2)))
+    total = len(FAMILIES) * len(cfg.small) + len(cfg.sizes)
+    acc = _accuracy(cfg, options.seed, progress, total)
+    timing = _timing(cfg, options.seed, progress, len(FAMILIES) * len(cfg.small), total)
+    progress("done", total, total)
+    notes = []
+    use = [r for r in acc if r["graphs"] in FAMILIES[:2]]
+    worst = max(float(r["max_error"]) for r in use)
+    notes.append(f"target: BP against exact max marginal error <= {cfg.target_error} on small random graphs: "
+                 f"{'met' if worst <= cfg.target_error else 'NOT met'} for ontology F_CS with or without memories "
+                 f"of random worlds (what GOP is given in use; worst {worst:.4f} over "
+                 f"{sum(int(r['samples']) for r in use)} graphs)")
+    for fam in FAMILIES[2:]:
+        rows_f = [r for r in acc if r["graphs"] == fam]
+        w = max(float(r["max_error"]) for r in rows_f)
+        notes.append(f"{fam}: worst {w:.4f} ({'met' if w <= cfg.target_error else 'NOT met'})")
+    notes.append("the error left is that of loopy BP's (Bethe) fixed point on a complete triplet graph with hard LC "
+                 "constraints: more iterations or other damping do not change it; it grows when the unary "
+                 "factors contradict each other or the LC constraints (random memories, random F_CS)")
+    t = {int(r["objects"]): float(r["gop_marginals_cpu_s"]) for r in timing}
+    lo, hi = min(t), max(t)
+    if t[lo] > 0:
+        growth = math.log(t[hi] / t[lo]) / math.log(hi / lo)
+        notes.append(f"GOP CPU time grows as objects^{growth:.2f} from {lo} to {hi} objects (triplets grow as "
+                     "objects^3); BP is vectorised over all factors of a kind and runs single-threaded")
+    notes.append("exact = variable elimination over every factor traced from the model (torch.einsum, "
+                 "opt_einsum path); tests/test_gop.py checks it equals Pyro's TraceEnum_ELBO.compute_marginals "
+                 "on the sequential form of the same model; *_s wall-clock, *_cpu_s process CPU time")
+    return BenchResult("GOP: one Pyro program (issue 15)", acc + timing, [], notes)
