@@ -22,7 +22,6 @@ from datetime import datetime, timedelta
 
 from srp_kb.bench.base import BenchOptions, BenchResult, Progress
 
-
 FAMILIES = ("ontology F_CS", "ontology F_CS + memories of random worlds",
             "ontology F_CS + random memories", "uniform-random F_CS")
 
