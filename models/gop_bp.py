@@ -108,36 +108,50 @@ def _loopy_bp(traced: TracedFactors, iterations: int, damping: float, tol: float
         else:
             loops.append(f)
     tables = [f.table.to(dtype).exp() for f in loops]
-    msgs = [[torch.full((f.count, prior[name].shape[1]), 1.0 / prior[name].shape[1], dtype=dtype)
-             for name, _ in f.scope] for f in loops]  # m_{f->x}, normalised
+    # the slots of a factor over one variable kind (LC: three R) are stacked, [F, slots, card]:
+    # one gather, one division, one normalisation for all of them
+    groups = [_slot_groups(f) for f in loops]
+    msgs = [[torch.full((f.count, len(g), prior[f.scope[g[0]][0]].shape[1]), 1.0 / prior[f.scope[g[0]][0]].shape[1],
+                        dtype=dtype) for g in gs] for f, gs in zip(loops, groups, strict=True)]
+    index = [[torch.stack([f.scope[s][1] for s in g], dim=-1) for g in gs] for f, gs in zip(loops, groups, strict=True)]
     log_msgs = [[m.log() for m in ms] for ms in msgs]
 
     def beliefs() -> dict[str, torch.Tensor]:
         log_b = {name: lp.clone() for name, lp in prior.items()}
-        for f, lms in zip(loops, log_msgs, strict=True):
-            for (name, idx), lm in zip(f.scope, lms, strict=True):
-                log_b[name].index_add_(0, idx, lm)
+        for f, gs, idx, lms in zip(loops, groups, index, log_msgs, strict=True):
+            for g, ix, lm in zip(gs, idx, lms, strict=True):
+                log_b[f.scope[g[0]][0]].index_add_(0, ix.reshape(-1), lm.reshape(-1, lm.shape[-1]))
         return log_b
 
     for _ in range(iterations):
         b = {name: torch.softmax(lb, dim=-1).clamp_min(tiny) for name, lb in beliefs().items()}
         delta = 0.0
-        for k, (f, tab) in enumerate(zip(loops, tables, strict=True)):
+        for k, (f, tab, gs) in enumerate(zip(loops, tables, groups, strict=True)):
             # variable -> factor: the belief without this factor's own message
-            n = []
-            for (name, idx), m in zip(f.scope, msgs[k], strict=True):
-                q = b[name][idx] / m
-                n.append(q / q.sum(-1, keepdim=True))
-            for s in range(len(f.scope)):
-                new = _message(tab, f.shared, s, n[:s] + n[s + 1:])
+            n: list[torch.Tensor] = [torch.empty(0)] * len(f.scope)
+            for g, ix, m in zip(gs, index[k], msgs[k], strict=True):
+                q = b[f.scope[g[0]][0]][ix] / m
+                q = q / q.sum(-1, keepdim=True)
+                for pos, slot in enumerate(g):
+                    n[slot] = q[:, pos]
+            for gi, g in enumerate(gs):
+                new = torch.stack([_message(tab, f.shared, s, n[:s] + n[s + 1:]) for s in g], dim=1)
                 new = new / new.sum(-1, keepdim=True).clamp_min(tiny)
-                new = ((1.0 - damping) * new + damping * msgs[k][s]).clamp_min(floor)
-                delta = max(delta, float((new - msgs[k][s]).abs().max()))
-                msgs[k][s] = new
-                log_msgs[k][s] = new.log()
+                new = ((1.0 - damping) * new + damping * msgs[k][gi]).clamp_min(floor)
+                delta = max(delta, float((new - msgs[k][gi]).abs().max()))
+                msgs[k][gi] = new
+                log_msgs[k][gi] = new.log()
         if delta < tol:
             break
     return {name: torch.softmax(lb, dim=-1) for name, lb in beliefs().items()}
+
+
+def _slot_groups(f: FactorSpec) -> list[list[int]]:
+    """The factor's slots, those over the same variable kind together (in slot order)."""
+    out: dict[str, list[int]] = {}
+    for s, (name, _idx) in enumerate(f.scope):
+        out.setdefault(name, []).append(s)
+    return list(out.values())
 
 
 def contract_marginals(traced: TracedFactors) -> dict[str, torch.Tensor]:
