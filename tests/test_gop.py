@@ -189,3 +189,23 @@ def test_memories_and_short_term_decay() -> None:
     # the exact path of the public API agrees with BP here
     ex = gop_marginals(objs, cs, lt, now, exact=True)
     assert float((ex.beliefs - with_lt.beliefs).abs().max()) <= 0.05
+
+
+@settings(max_examples=30, deadline=None)
+@given(rnd=st.randoms(use_true_random=False), n=st.integers(3, 6))
+def test_one_visit_to_a_world_is_logically_consistent(rnd, n) -> None:
+    """The bench's world memories (one visit) satisfy F_LC on every triplet: two codes, one rule."""
+    from srp_kb.bench.gop import world_memory
+
+    objs = [GopObject(f"o{i}", "Cup") for i in range(n)]
+    mem = world_memory(rnd, objs, 1, NOW)
+    rel: dict[tuple[int, int], int] = {}
+    for (a, b), m in mem.items():
+        (r,) = m.counts
+        i, j = int(a[1:]), int(b[1:])
+        assert rel.setdefault((i, j), RELATIONS.index(r)) == RELATIONS.index(r)
+        assert rel.setdefault((j, i), INVERSE_INDEX[RELATIONS.index(r)]) == INVERSE_INDEX[RELATIONS.index(r)]
+    assert len(rel) == n * (n - 1)
+    lc = consistency_table()
+    for i, j, k in itertools.combinations(range(n), 3):
+        assert lc[rel[(i, j)], rel[(j, k)], rel[(i, k)]] == 1

@@ -71,6 +71,7 @@ def world_memory(rng: random.Random, objs, visits: int, now: datetime, p_held: f
         for k, i in enumerate(order):
             if k and rng.random() < p_held:
                 parent[i], kind[i] = rng.choice(order[:k]), rng.choice(("In", "On"))
+        near = {(a, b) for a in range(n) for b in range(a + 1, n) if rng.random() < p_near}
         when = now - timedelta(minutes=rng.uniform(0, 600))
         for a in range(n):
             above, c = {}, a
@@ -87,7 +88,7 @@ def world_memory(rng: random.Random, objs, visits: int, now: datetime, p_held: f
                         held, c = parent[c] == a, parent[c]
                     if held:
                         continue  # recorded from b's side
-                    rel = "Proximity" if rng.random() < p_near else "Disjoint"
+                    rel = "Proximity" if (min(a, b), max(a, b)) in near else "Disjoint"
                 key = (objs[a].id, objs[b].id)
                 counts.setdefault(key, {})[rel] = counts.get(key, {}).get(rel, 0) + 1
                 last = seen.setdefault(key, {})
