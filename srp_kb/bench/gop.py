@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import math
+import os
 import random
 import time
 from dataclasses import dataclass
@@ -205,6 +206,9 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         growth = math.log(t[hi] / t[lo]) / math.log(hi / lo)
         notes.append(f"GOP CPU time grows as objects^{growth:.2f} from {lo} to {hi} objects (triplets grow as "
                      "objects^3); BP is vectorised over all factors of a kind and runs single-threaded")
+    load = os.getloadavg()
+    notes.append(f"machine load (1/5/15 min) at the end: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on "
+                 f"{os.cpu_count()} cores (a shared machine: wall times inflate with it, CPU times less)")
     notes.append("exact = variable elimination over every factor traced from the model (torch.einsum, "
                  "opt_einsum path); tests/test_gop.py checks it equals Pyro's TraceEnum_ELBO.compute_marginals "
                  "on the sequential form of the same model; *_s wall-clock, *_cpu_s process CPU time")
