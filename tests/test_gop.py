@@ -209,3 +209,10 @@ def test_one_visit_to_a_world_is_logically_consistent(rnd, n) -> None:
     lc = consistency_table()
     for i, j, k in itertools.combinations(range(n), 3):
         assert lc[rel[(i, j)], rel[(j, k)], rel[(i, k)]] == 1
+
+
+def test_graphs_without_pairs_or_triplets() -> None:
+    for n in (0, 1, 2):
+        b = gop_marginals([GopObject(f"o{i}", "Cup") for i in range(n)], _cs({}), {}, NOW)
+        assert b.beliefs.shape == (n * (n - 1) // 2, 6) and b.matrix().shape == (n, n, 6)
+    assert torch.allclose(b.beliefs.sum(-1), torch.ones(1))
