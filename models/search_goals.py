@@ -106,7 +106,7 @@ class LookAlikes:
     The detector labels a look-alike (a sprite for a coke) as the target at a known rate. A
     target-class detection within ``radius`` of where a look-alike has been detected (this frame
     or earlier) is taken as that confusion and not given to the filter (eq. 5.2's z_t^i keeps
-    only detections that may come from o^i); the scorer's check of a find is separate.
+    only detections that may come from o^i); target sightings are confirmed by :class:`models.search_confirm.Sightings`.
     """
 
     def __init__(self, target_cls: str, confusions: tuple[tuple[str, str, float], ...], radius: float = 0.4) -> None:
@@ -119,7 +119,6 @@ class LookAlikes:
         #: same viewpoint again and again (persistent confusions), so a sprite seen where the coke
         #: may stand is looked at once more from elsewhere before that place counts as searched.
         self._pending: list[tuple[float, float, float, float]] = []
-        self._targets: list[tuple[float, float]] = []
 
     @staticmethod
     def _xy(obs: SlimObservation, det: SeenDetection) -> tuple[float, float] | None:
@@ -137,12 +136,6 @@ class LookAlikes:
                     bearing = math.atan2(obs.cam_xy[1] - p[1], obs.cam_xy[0] - p[0])
                     self._pending.append((p[0], p[1], bearing, float(d.range_m or 0.0)))
                 self._seen.append(p)
-        for d in obs.detections:  # a target sighting is also looked at again from elsewhere
-            if d.cls == self.target and (p := self._xy(obs, d)) is not None:
-                if not any(math.hypot(p[0] - q[0], p[1] - q[1]) <= self.radius for q in self._targets):
-                    bearing = math.atan2(obs.cam_xy[1] - p[1], obs.cam_xy[0] - p[0])
-                    self._pending.append((p[0], p[1], bearing, float(d.range_m or 0.0)))
-                self._targets.append(p)
         keep = []
         for d in obs.detections:
             p = self._xy(obs, d) if d.cls == self.target else None
@@ -161,20 +154,78 @@ class LookAlikes:
 CHECK_OFFSETS = (math.pi / 2, -math.pi / 2, math.pi, 3 * math.pi / 4, -3 * math.pi / 4)
 
 
-def check_pose(smap: SearchMap, start_xy: tuple[float, float], sighting: tuple[float, float, float, float],
-               range_m: float, hfov: float, failed: FailedGoals | None = None) -> tuple[tuple[float, float], float] | None:
-    """A reachable pose that sees a look-alike sighting from a bearing at least 60 degrees off
-    the first view's (a different viewpoint of the detector), or None."""
-    x, y, bearing, dist = sighting
+def check_pose(smap: SearchMap, start_xy: tuple[float, float],
+               sighting: tuple[float, float, float | tuple[float, ...], float],
+               range_m: float, hfov: float, failed: FailedGoals | None = None,
+               min_separation_fallback_deg: float = 30.0) -> tuple[tuple[float, float], float] | None:
+    """A reachable pose that sees a sighting ``(x, y, bearing(s), range)`` from a bearing at
+    least 60 degrees off every bearing it was already seen from (surely another azimuth
+    sector of the detector's viewpoint bins), else at least ``min_separation_fallback_deg``
+    off (furniture against a wall leaves only its front: likely another sector), or None.
+    Candidates: the first bearing plus CHECK_OFFSETS, then every 15 degrees, the nearest
+    reachable pose on each (:func:`snap_goal`)."""
+    x, y, bearings, dist = sighting
+    seen = (bearings,) if isinstance(bearings, (int, float)) else tuple(bearings)
+    if not seen:
+        seen = (0.0,)
     r = min(max(dist, 1.0), 0.8 * range_m)
-    for off in CHECK_OFFSETS:
-        b = bearing + off
-        goal = (x + r * math.cos(b), y + r * math.sin(b))
-        snapped = snap_goal(smap, start_xy, goal, (x, y), range_m, hfov, failed, max_dist=0.8)
-        if snapped is None:
-            continue
-        (sx, sy), _ = snapped
-        got = math.atan2(sy - y, sx - x)
-        if abs((got - bearing + math.pi) % (2 * math.pi) - math.pi) >= math.radians(60):
-            return snapped
+    offs = list(CHECK_OFFSETS) + [math.radians(15.0 * k) for k in range(24)]
+    for sep in (math.radians(60.0), math.radians(min_separation_fallback_deg)):
+        for off in offs:
+            b = seen[0] + off
+            if any(abs(_wrap(b - s)) < sep for s in seen):
+                continue
+            goal = (x + r * math.cos(b), y + r * math.sin(b))
+            snapped = snap_goal(smap, start_xy, goal, (x, y), range_m, hfov, failed, max_dist=0.8)
+            if snapped is None:
+                continue
+            (sx, sy), _ = snapped
+            got = math.atan2(sy - y, sx - x)
+            if all(abs(_wrap(got - s)) >= sep for s in seen):
+                return snapped
     return None
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def fresh_view_pose(smap: SearchMap, start_xy: tuple[float, float], aim_xy: tuple[float, float],
+                    looked: set[tuple[int, int]], range_m: float, hfov: float, failed: FailedGoals | None = None,
+                    near_m: float = 1.5) -> tuple[tuple[float, float], float] | None:
+    """The reachable pose nearest the robot that sees ``aim_xy`` (0.4 m .. ``range_m``, in
+    view, no wall between) from a detector viewpoint bin (:func:`models.search_confirm.viewpoint_bin`)
+    not in ``looked``; poses farther than ``near_m`` from the aim point (a lower detection
+    rate) count 1 m of extra travel. One vectorised pass over the navigator's reachable
+    cells. Returns ((x, y), yaw) or None."""
+    from models.search_confirm import CHECK_MARGIN, bin_codes, code_of
+
+    cells = torch.from_numpy(smap.reachable_cells(start_xy)).to(torch.float32)
+    if cells.shape[0] == 0:
+        return None
+    aim = torch.tensor(aim_xy, dtype=torch.float32)
+    d = cells - aim
+    dist = torch.linalg.vector_norm(d, dim=1)
+    keep = (dist >= 0.4) & (dist <= range_m)
+    if failed is not None:
+        keep &= ~failed.near(cells)
+    idx = torch.nonzero(keep).squeeze(1)
+    if idx.numel() == 0:
+        return None
+    bearing = torch.atan2(d[idx, 1], d[idx, 0])
+    codes = bin_codes(bearing, dist[idx], *CHECK_MARGIN)
+    old = torch.tensor([code_of(b) for b in looked] + [-1], dtype=torch.long)
+    idx = idx[~torch.isin(codes, old)]
+    if idx.numel() == 0:
+        return None
+    start = torch.tensor(start_xy, dtype=torch.float32)
+    cost = torch.linalg.vector_norm(cells[idx] - start, dim=1) + (dist[idx] > near_m).float()
+    idx = idx[torch.argsort(cost)][:600]
+    c = cells[idx]
+    yaw = torch.atan2(aim[1] - c[:, 1], aim[0] - c[:, 0])
+    seen = visible_pairs(smap, c, yaw, hfov, aim.expand_as(c), torch.full((c.shape[0],), float(range_m)),
+                         diagonal=True)
+    if not bool(seen.any()):
+        return None
+    k = int(torch.nonzero(seen)[0, 0])
+    return (float(c[k, 0]), float(c[k, 1])), float(yaw[k])

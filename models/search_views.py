@@ -36,6 +36,8 @@ class SearchConfig:
     #: m, the widest component a view can cover (the GMM resolution constraint)
     max_std: float = 1.2
     radii: tuple[float, ...] = (0.9, 1.5, 2.2, 3.0)
+    #: circles at these shares of the object's range are added to ``radii``
+    range_shares: tuple[float, ...] = (0.5, 0.75, 0.9)
     angles: int = 12
     #: "mass": omega_n is the target's belief mass inside the view's effective region;
     #: "component": the GMM component's weight, as eq. 5.6 writes it
@@ -49,7 +51,7 @@ class SearchConfig:
     #: the detection probability per second of travel and observation (a greedy search that
     #: empties nearby places before long trips: the seed's additive term barely separates 3 m
     #: from 30 m once omega is a belief mass)
-    utility: str = "seed"
+    utility: str = "rate"
     view_s: float = 4.0
     speed: float = 1.0
 
@@ -157,7 +159,10 @@ def view_candidates(
     means = mixture.means[obj]
     omega = mixture.weights[obj]
     comps = torch.nonzero(omega > 1e-4, as_tuple=True)[0]
-    radii = torch.tensor([r for r in config.radii if r <= range_m * 0.95] or [range_m * 0.8])
+    # the configured circles inside the range, plus circles at fixed shares of it: a small
+    # object's E (1.5 m deep) would otherwise leave one circle of 12 poses around a component
+    radii = torch.tensor(sorted({r for r in config.radii if r <= range_m * 0.95}
+                                | {round(range_m * f, 3) for f in config.range_shares}))
     ang = torch.arange(config.angles) * (2 * math.pi / config.angles)
     ring = torch.stack(
         [radii.reshape(-1, 1) * torch.cos(ang), radii.reshape(-1, 1) * torch.sin(ang)], dim=-1

@@ -2,9 +2,11 @@
 
 ``find`` iterates belief update (Algorithm 2) and view selection (5.5: GMMs over the target's
 particles, view poses around each component, U_DS or U_HS) on the navigator's own free space
-until the target is detected (and the detection really came from it: ``Detection.truth``, the
-scorer's check), the 300 s budget is spent, no reachable view has a detection probability
-above EPSILON, or the base keeps failing to reach its goals. A converged belief is no reason
+until the target is found (a target-class sighting confirmed from a second viewpoint >= 60
+degrees away: :class:`models.search_confirm.Sightings`, the robot's own evidence), the 300 s
+budget is spent, no reachable view has a detection probability above EPSILON, or the base
+keeps failing to reach its goals. Ground truth is read only by :func:`score`, after the
+search (``correct``, ``spl``). A converged belief is no reason
 to stop while budget remains: its views apply negative evidence (eq. 5.2), the filter releases
 an anchor that later views do not confirm, and the search moves on.
 
@@ -27,7 +29,8 @@ import numpy as np
 import torch
 
 from models.gop import GopConfig
-from models.search_goals import FailedGoals, LookAlikes, check_pose, snap_goal
+from models.search_confirm import Confirmed, Sightings
+from models.search_goals import FailedGoals, LookAlikes, check_pose, fresh_view_pose, snap_goal
 from models.search_views import (
     SearchConfig,
     fit_gmms,
@@ -59,6 +62,11 @@ MAX_MOVE_FAILURES = 8  # goals in a row the base fails to reach (each snapped on
 #: a view is worth taking while its detection probability (P_TP x belief mass in E) exceeds this
 EPSILON = 0.01
 STOPS = ("found", "budget", "no-view", "unreachable")
+#: m, how far from a target instance a confirmed find may lie and still be right (the scorer)
+SCORE_RADIUS = 0.5
+#: m, the farthest a check view of a sighting stands from it (inside a small object's 2.5 m
+#: detection range; beyond 1.5 m the range band, and with it the detector's confusion, changes)
+CHECK_RANGE = 2.2
 
 
 @dataclass
@@ -86,6 +94,18 @@ class FindResult:
     room: str | None = None
     #: the goals the base failed to reach (x, y)
     failed_goals: list[tuple[float, float]] = field(default_factory=list)
+    #: where the robot's confirmed sighting puts the target (x, y), else None
+    position: tuple[float, float] | None = None
+    #: where the search started (x, y)
+    start: tuple[float, float] | None = None
+    #: the scorer's check (:func:`score`, ground truth, after the search): a target stands
+    #: within SCORE_RADIUS of ``position``; None when not scored
+    correct: bool | None = None
+
+    @property
+    def success(self) -> bool:
+        """Found and, by the scorer, right (what benchmarks count)."""
+        return bool(self.found and self.correct)
 
     def to_json(self) -> dict[str, Any]:
         belief, self.belief = self.belief, None
@@ -93,7 +113,7 @@ class FindResult:
             out = asdict(self)
         finally:
             self.belief = belief
-        for key in ("trace", "select_ms", "env", "belief", "room", "failed_goals"):
+        for key in ("trace", "select_ms", "env", "belief", "room", "failed_goals", "position", "start", "correct"):
             out.pop(key)
         return out
 
@@ -231,15 +251,25 @@ def find_in(
     stop = "budget"
     rng_t = setup.objects[0].range_m
     lookalikes = LookAlikes(setup.target_cls, env.detector.config.confusions)
+    sightings = Sightings(setup.target_cls, lookalikes.classes)
+    confirmed: Confirmed | None = None
     while env.t - t0 < budget_s and (max_views is None or len(trace) < max_views):
         x, y, _ = env.robot_pose()
         tic = time.process_time()  # CPU time (a shared machine)
         field_ = setup.map.distance_field((x, y))
         second = None
+        checking = False
+        while second is None and (place := sightings.next_check()) is not None:
+            second = fresh_view_pose(setup.map, (x, y), (place.x, place.y), place.looked, CHECK_RANGE, cfg.hfov,
+                                     failed)
+            aim_xy = (place.x, place.y)
+            if second is None:
+                sightings.skip(drop=True)  # no reachable pose sees it from a new viewpoint bin
+            checking = second is not None
         while second is None and (sighting := lookalikes.next_check()) is not None:
             second = check_pose(setup.map, (x, y), sighting, rng_t, cfg.hfov, failed)
             aim_xy = (sighting[0], sighting[1])
-        if second is not None:  # a second look at a look-alike, from another viewpoint
+        if second is not None:  # a second look at a sighting, from another viewpoint
             (sx, sy), yaw = second
             xy, aim = torch.tensor([sx, sy]), torch.tensor(aim_xy)
             select_ms.append((time.process_time() - tic) * 1000)
@@ -263,6 +293,8 @@ def find_in(
                 if not moved:
                     failed.add(xy)
         if not moved:
+            if checking:
+                sightings.skip(drop=False)  # that check is spent; another side may be tried
             failures += 1
             if failures >= MAX_MOVE_FAILURES:
                 stop = "unreachable"
@@ -273,38 +305,82 @@ def find_in(
         trace.append((float(xy[0]), float(xy[1]), yaw))
         if env.t - t0 > budget_s:
             break  # the view ended past the budget: what it shows comes too late
-        hit = [d for d in report.detections if d.label == setup.target_cls and d.truth in setup.target_ids]
-        if hit:
-            found, object_id, stop = True, hit[0].truth, "found"
+        confirmed = sightings.add(report.observation)  # the raw detections: the robot's evidence
+        if confirmed is not None:
+            found, stop = True, "found"
+            object_id = name_found(setup, (confirmed.x, confirmed.y))
             break
         filt.step(lookalikes.filter(report.observation))
     elapsed = min(env.t - t0, budget_s)
-    spl = 0.0
-    if found and object_id is not None:
-        best = oracle_path(setup, (start[0], start[1]), object_id)
-        if math.isfinite(best):
-            spl = best / max(env.path_m, best, 1e-9) if best > 0 else 1.0
     belief = (filt.particles[0].detach().cpu().numpy().copy(), filt.weights[0].detach().cpu().numpy().copy())
-    room = room_name(setup.scene, object_id) if object_id else None
+    room = None
+    if confirmed is not None:
+        room = room_at(setup.scene, (confirmed.x, confirmed.y))
     return FindResult(setup.target_cls, found, object_id, len(trace), round(elapsed, 2), round(env.path_m, 2),
-                      strategy, prior, seed, round(spl, 3), trace, select_ms, stop=stop, belief=belief,
-                      room=room, failed_goals=[tuple(map(float, g)) for g in failed.goals.tolist()])
+                      strategy, prior, seed, 0.0, trace, select_ms, stop=stop, belief=belief,
+                      room=room, failed_goals=[tuple(map(float, g)) for g in failed.goals.tolist()],
+                      position=(confirmed.x, confirmed.y) if confirmed is not None else None,
+                      start=(float(start[0]), float(start[1])))
 
 
-def room_name(scene: Scene, object_id: str | None) -> str | None:
-    """The room an object stands in, as people name it ("the lounge", "conference room 2")."""
-    if object_id is None or object_id not in scene.ids():
-        return None
+def name_found(setup: SearchSetup, xy: tuple[float, float]) -> str | None:
+    """The scene id of a confirmed find, from what the robot is told, not where things are:
+    the one instance of the class the scene lists, else the listed instance with a given
+    (not hidden) pose within SCORE_RADIUS of ``xy``, else the first hidden one."""
+    ids = setup.target_ids
+    if len(ids) <= 1:
+        return ids[0] if ids else None
+    hidden = [i for i in ids if i in setup.scene.placements]
+    fixed = [i for i in ids if i not in setup.scene.placements]
+    for i in fixed:
+        p = setup.scene.object(i).pose
+        if math.hypot(p[0] - xy[0], p[1] - xy[1]) <= SCORE_RADIUS:
+            return i
+    return hidden[0] if hidden else None
+
+
+def score(result: FindResult, setup: SearchSetup) -> FindResult:
+    """The scorer (benchmarks, tests, the ``spl`` figure): reads the world's ground truth
+    after the search, which never does. ``correct``: a target instance stands within
+    SCORE_RADIUS of the confirmed position; ``spl`` (success weighted by path length) from
+    the shortest travel to a pose seeing that instance."""
+    result.correct = False
+    result.spl = 0.0
+    if not result.found or result.position is None:
+        return result
+    px, py = result.position
+    near = [(math.hypot(setup.truth[i][0] - px, setup.truth[i][1] - py), i) for i in setup.target_ids]
+    near = [n for n in near if n[0] <= SCORE_RADIUS]
+    if not near:
+        return result
+    result.correct = True
+    true_id = min(near)[1]
+    start = result.start if result.start is not None else (px, py)
+    best = oracle_path(setup, start, true_id)
+    if math.isfinite(best):
+        result.spl = round(best / max(result.path_m, best, 1e-9) if best > 0 else 1.0, 3)
+    return result
+
+
+def room_at(scene: Scene, xy: tuple[float, float]) -> str | None:
+    """The room a point lies in, as people name it ("the lounge", "conference room 2")."""
     from shapely.geometry import Point, Polygon
 
-    o = scene.object(object_id)
-    here = next((r for r in scene.rooms if Polygon(r.polygon).contains(Point(o.pose[0], o.pose[1]))), None)
+    here = next((r for r in scene.rooms if Polygon(r.polygon).contains(Point(xy[0], xy[1]))), None)
     if here is None:
         return None
     cat = get_catalog()
     label = cat.get(here.cls).labels[0] if here.cls in cat.classes and cat.get(here.cls).labels else here.cls.lower()
     same = [r.id for r in scene.rooms if r.cls == here.cls]
     return f"the {label}" if len(same) == 1 else f"{label} {same.index(here.id) + 1}"
+
+
+def room_name(scene: Scene, object_id: str | None) -> str | None:
+    """The room an object of the scene stands in (by its pose in ``scene``), as people name it."""
+    if object_id is None or object_id not in scene.ids():
+        return None
+    o = scene.object(object_id)
+    return room_at(scene, (o.pose[0], o.pose[1]))
 
 
 def find(
@@ -355,7 +431,7 @@ def find(
         torch.set_num_threads(threads)
         environment.close()
     result.env = env
-    return result
+    return score(result, setup)  # after the search: the scorer's fields (correct, spl) only
 
 
 def _kb_poses(kb: Any, setup: SearchSetup) -> dict[str, tuple[float, float]]:
