@@ -39,7 +39,8 @@ class FailedGoals:
         """bool ``[C]``: which poses ``xy`` ``[C, 2]`` lie within ``radius`` of a failed goal."""
         if self._xy.shape[0] == 0 or xy.shape[0] == 0:
             return torch.zeros(xy.shape[0], dtype=torch.bool)
-        return (torch.cdist(xy.to(torch.float32), self._xy) <= self.radius).any(1)
+        # a hair beyond the radius: float32 distances must not let a goal at the edge back in
+        return (torch.cdist(xy.to(torch.float32), self._xy) <= self.radius + 1e-3).any(1)
 
     @property
     def goals(self) -> torch.Tensor:

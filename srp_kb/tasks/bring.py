@@ -112,7 +112,9 @@ def bring(
             out.reason = f"I could not find the {target_cls}"
             return _finish(out, world, env, t_start)
         obj = found.object_id
-        nav = _approach(world, env.grid, np.asarray(world.pose_of(obj)[:2]))
+        # drive up to where the robot's own confirmed sighting puts it (not the world's pose)
+        assert found.position is not None
+        nav = _approach(world, env.grid, np.asarray(found.position))
         if nav is None or not nav.ok:
             out.reason = f"I cannot get close to the {obj}"
             return _finish(out, world, env, t_start)
