@@ -182,3 +182,27 @@ def test_unseen_generated_buildings_found_in_nine_of_ten_seeds() -> None:
     ok = [find(None, scene_from_dict(two_room_building(s)), "coke", "ihs", "unknown", seed=s, env="sim").success
           for s in range(10)]
     assert sum(ok) >= 9, ok
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), split=st.booleans())
+def test_the_room_prior_gives_each_room_class_its_affinity_whatever_its_number_of_rooms(seed: int,
+                                                                                        split: bool) -> None:
+    """Without memories the target's room prior follows the ontology's In(cls, room class):
+    a class's total mass is (F_CS / max)^2 of the others' scale, shared by its rooms by area,
+    so a building with two rooms of one class does not double that class."""
+    from srp_kb.tasks.search_setup import build_map, room_prior
+
+    cat = get_catalog()
+    doc = two_room_building(seed)
+    if split:  # both rooms of one class
+        doc["rooms"][1]["class"] = doc["rooms"][0]["class"]
+    smap = build_map(scene_from_dict(doc), cat)
+    w = room_prior(cat, "Coke", smap, True)
+    area = torch.bincount(smap.room[smap.room >= 0].reshape(-1), minlength=2).float()
+    cs = torch.tensor([cat.commonsense("Coke", "In", r.cls) for r in smap.rooms])
+    if split or float(cs.max() - cs.min()) < 1e-9:
+        assert torch.allclose(w / w.sum(), area / area.sum(), atol=1e-5)
+    else:
+        want = (cs / cs.max()).clamp_min(0.05) ** 2
+        assert torch.allclose(w / w.sum(), want / want.sum(), atol=1e-5)

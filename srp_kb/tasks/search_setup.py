@@ -126,14 +126,20 @@ def memory_of(kb: object | None, ids: list[str]) -> Mapping[tuple[str, str], Pai
 
 
 def room_prior(catalog: Catalog, cls: str, smap: SearchMap, informed: bool) -> torch.Tensor:
-    """Per-room mass for reinvigoration ``[R]``: area-proportional, times F_CS(In(cls, room)) if informed."""
+    """Per-room mass for reinvigoration ``[R]``: area-proportional; if informed, each room
+    class gets (F_CS(In(cls, class)) / max)^2 of the mass and its rooms share it by area (the
+    ontology's affinity is one of a room class, not of each room: two conference rooms do not
+    make a coke twice as likely to be in a conference room)."""
     area = torch.bincount(smap.room[smap.room >= 0].reshape(-1), minlength=len(smap.rooms)).float()
     if not informed:
         return area
     cs = torch.tensor([catalog.commonsense(cls, "In", r.cls) if r.cls in catalog else 0.0 for r in smap.rooms])
     if float(cs.sum()) <= 0 or float(cs.max() - cs.min()) < 1e-9:
         return area
-    return area * (cs / cs.max()).clamp_min(0.05) ** 2
+    kinds = [r.cls for r in smap.rooms]
+    same = torch.tensor([[float(a == b) for b in kinds] for a in kinds])  # [R, R]
+    class_area = same @ area  # the area of all rooms of each room's class
+    return (cs / cs.max()).clamp_min(0.05) ** 2 * area / class_area.clamp_min(1.0) * area.sum()
 
 
 def prepare(
