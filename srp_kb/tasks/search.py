@@ -375,14 +375,6 @@ def room_at(scene: Scene, xy: tuple[float, float]) -> str | None:
     return f"the {label}" if len(same) == 1 else f"{label} {same.index(here.id) + 1}"
 
 
-def room_name(scene: Scene, object_id: str | None) -> str | None:
-    """The room an object of the scene stands in (by its pose in ``scene``), as people name it."""
-    if object_id is None or object_id not in scene.ids():
-        return None
-    o = scene.object(object_id)
-    return room_at(scene, (o.pose[0], o.pose[1]))
-
-
 def find(
     kb: Any,
     scene: Scene,
