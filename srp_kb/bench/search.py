@@ -24,7 +24,8 @@ import math
 import os
 import tempfile
 import time
-from datetime import UTC, datetime, timedelta
+from dataclasses import dataclass
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -60,24 +61,29 @@ def _scene_doc(name: str) -> dict[str, Any]:
 
 
 def _trial(args: tuple) -> dict[str, Any]:
-    """One search (a picklable job): returns the result's numbers."""
+    """One search (a picklable job): returns the result's numbers.
+
+    ``alias`` (search id -> KB id) reads a KB that ``srp map`` wrote (:mod:`srp_kb.bench.search_familiar`).
+    """
+    from models.gop import GopConfig
+    from srp_kb.bench.search_envs import run_find
+    from srp_kb.bench.search_familiar import AliasKB
     from srp_kb.kb import KnowledgeBase
     from srp_kb.scene.loader import scene_from_dict
-    from srp_kb.tasks.search import find
 
-    doc, target, strategy, prior, seed, kb_path, gop_kw, resolve, env = args
+    doc, target, strategy, prior, seed, kb_path, gop_kw, resolve, env, *rest = args
+    alias, now = (rest + [None, None])[:2]
     scene = scene_from_dict(doc)
     kb = KnowledgeBase.embedded(kb_path) if kb_path else None
-    from models.gop import GopConfig
-
+    if kb is not None and alias is not None:
+        kb = AliasKB(kb, alias)
     try:
-        r = find(kb, scene, target, strategy, prior, seed, env=env, now=NOW,
-                 gop=GopConfig(**gop_kw), resolve=resolve)
+        r = run_find(kb, scene, target, strategy, prior, seed, env, now or NOW, GopConfig(**gop_kw), resolve)
     finally:
         if kb is not None and hasattr(kb, "close"):
             kb.close()
     return {"found": r.found, "views": r.views, "time": r.search_time_s, "path": r.path_m, "spl": r.spl,
-            "select_ms": r.select_ms}
+            "select_ms": r.select_ms, "stop": r.stop}
 
 
 def _run_jobs(jobs: list[tuple], progress: Progress, stage: str) -> list[dict[str, Any]]:
@@ -113,31 +119,6 @@ def _summary(results: list[dict[str, Any]], **keys: Any) -> dict[str, Any]:
         "views_ci95": round(_ci([float(r["views"]) for r in ok]), 2) if ok else None,
     })
     return row
-
-
-def _memory_kb(folder: Path, doc: dict[str, Any], seed: int, recent: list[tuple[str, str, str]]) -> str:
-    """An embedded KB holding 20 past visits of the lounge (+ ``recent`` relations 5 min ago)."""
-    from srp_kb.kb import KnowledgeBase
-    from srp_kb.kb.records import RelationObservation
-    from srp_kb.scene.catalog import get_catalog
-    from srp_kb.scene.loader import scene_from_dict
-    from srp_kb.tasks.memories import generate_visits
-    from srp_kb.tasks.search_setup import tracked_ids
-
-    scene = scene_from_dict(doc)
-    movers = sorted(scene.placements)
-    _, landmarks = tracked_ids(scene, get_catalog(), "Coke")
-    obs = generate_visits(scene, movers, [lm for lm in landmarks if lm not in movers], 20, seed,
-                          end=NOW - timedelta(days=1))
-    obs += [RelationObservation(s, o, r, NOW - timedelta(minutes=5), "visit_recent", "bench-memory")
-            for r, s, o in recent]
-    path = folder / f"kb_{len(recent)}_{abs(hash(tuple(recent))) % 10**6}"
-    kb = KnowledgeBase.embedded(path)
-    with kb.transaction() as txn:
-        kb.add_observations(obs, txn=txn)
-    if hasattr(kb, "close"):
-        kb.close()
-    return str(path)
 
 
 def _case_doc(base: dict[str, Any], case: str, rng: np.random.Generator) -> dict[str, Any]:
@@ -210,91 +191,159 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        return _run(options, progress)
+        env = options.env if options.env in ("sim", "geometric") else "sim"
+        if options.quick:
+            sizes = Sizes({"sim": 1, "geometric": 2} if env == "sim" else {"geometric": 2},
+                          {env: 1}, visits=1, familiar_all=False)
+        else:
+            sizes = Sizes({"sim": 10, "geometric": 10} if env == "sim" else {"geometric": 10},
+                          {"sim": 10, "geometric": 10} if env == "sim" else {"geometric": 10}, visits=20)
+        return measure(options, progress, sizes)
     finally:
         torch.set_num_threads(threads)
 
 
-def _run(options: BenchOptions, progress: Progress) -> BenchResult:
-    trials_a = 2 if options.quick else 6
-    trials_b = 2 if options.quick else 10
-    seed0 = options.seed
+@dataclass(frozen=True)
+class Sizes:
+    """Trials per cell of Table 5.1 and of the familiar-building rows, per env (0 or absent: not run);
+    ``visits``: ``srp map`` visits that make the lounge's memories; ``familiar_all`` False: fig. 5.11 only."""
+
+    table51: dict[str, int]
+    familiar: dict[str, int]
+    visits: int = 20
+    familiar_all: bool = True
+
+
+def _table51(apt: dict[str, Any], envs: dict[str, int], seed0: int, progress: Progress) -> tuple[list, dict, list]:
     rows: list[dict[str, Any]] = []
-    apt = _scene_doc("apartment")
-    gop_full: dict[str, float] = {}
-    env = options.env if options.env in ("sim", "geometric") else "sim"
-    jobs = [(apt, t, s, p, seed0 + k, None, gop_full, True, env)
-            for t in APARTMENT_TARGETS for _, s, p in METHODS for k in range(trials_a)]
-    res = _run_jobs(jobs, progress, "Table 5.1 (apartment)")
-    select = [ms for r in res for ms in r["select_ms"]]
-    i = 0
-    table51: dict[tuple[str, str], dict[str, Any]] = {}
-    for t in APARTMENT_TARGETS:
-        for name, _, _ in METHODS:
-            row = _summary(res[i:i + trials_a], experiment="5.1 apartment", target=t, method=name)
-            table51[(t, name)] = row
-            rows.append(row)
-            i += trials_a
+    table: dict[tuple[str, str, str], dict[str, Any]] = {}
+    select: list[float] = []
+    for env, n in envs.items():
+        if n <= 0:
+            continue
+        jobs = [(apt, t, s, p, seed0 + k, None, {}, True, env)
+                for t in APARTMENT_TARGETS for _, s, p in METHODS for k in range(n)]
+        res = _run_jobs(jobs, progress, f"Table 5.1 (apartment, {env})")
+        select += [ms for r in res for ms in r["select_ms"]]
+        i = 0
+        for t in APARTMENT_TARGETS:
+            for name, _, _ in METHODS:
+                row = _summary(res[i:i + n], experiment="5.1 apartment", env=env, target=t, method=name)
+                table[(env, t, name)] = row
+                rows.append(row)
+                i += n
+    if "sim" in [e for e, n in envs.items() if n > 0] and envs.get("geometric", 0) > 0:
+        for t in APARTMENT_TARGETS:
+            for name, _, _ in METHODS:
+                rows.append(_ratio(table[("sim", t, name)], table[("geometric", t, name)],
+                                   experiment="5.1 apartment", env="sim / geometric", target=t, method=name))
+    return rows, table, select
+
+
+def _ratio(a: dict[str, Any], b: dict[str, Any], **keys: Any) -> dict[str, Any]:
+    """sim / geometric of the summary numbers (None where either is missing or zero)."""
+    row = dict(keys)
+    for k in ("success", "views", "time_s", "path_m", "time_all_s"):
+        x, y = a.get(k), b.get(k)
+        row[k] = round(x / y, 2) if x is not None and y else None
+    row["trials"] = f"{a['trials']} / {b['trials']}"
+    return row
+
+
+def measure(options: BenchOptions, progress: Progress, sizes: Sizes) -> BenchResult:
+    """Table 5.1 (per env in ``sizes.table51``, side by side with their ratio), the familiar
+    building with memories from ``srp map`` (per env in ``sizes.familiar``) and the speed rows."""
+    from srp_kb.bench.search_familiar import mapped_memory, with_recent
+
+    seed0 = options.seed
+    rows, table51, select = _table51(_scene_doc("apartment"), sizes.table51, seed0, progress)
     lounge = _scene_doc("lounge")
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        kb_lt = _memory_kb(folder, lounge, seed0, [])
-        fam_jobs, labels = [], []
-        for t in LOUNGE_TARGETS:
-            for name, gkw, strat in (("GOP-informed", {}, "ids"), ("uninformed", {"w_lt": 0.0, "w_st": 0.0}, "ids")):
-                labels.append(("5.11 lounge", t, name))
-                fam_jobs += [(lounge, t, strat, "known-dynamic", seed0 + k, kb_lt, gkw, True, env)
-                         for k in range(trials_b)]
-        for name, strat in (("GOP-informed", "ids"), ("direct", "direct")):
-            labels.append(("5.6.3.4 lounge", "Coke", name))
-            fam_jobs += [(lounge, "Coke", strat, "known-dynamic", seed0 + 100 + k, kb_lt, {}, True, env)
-                         for k in range(trials_b)]
-        rng = np.random.default_rng(seed0)
-        for case, recent in (("A", [("On", "coke", "counter")]), ("B", [("On", "box_table", "counter")])):
-            kb_st = _memory_kb(folder, lounge, seed0, recent)
-            docs = [_case_doc(lounge, case, rng) for _ in range(trials_b)]
-            for name, gkw in (("with ST", {}), ("without ST", {"w_st": 0.0})):
-                labels.append((f"5.12 case {case}", "Coke", name))
-                fam_jobs += [(docs[k], "Coke", "ids", "known-dynamic", seed0 + 200 + k, kb_st, gkw, True, env)
-                             for k in range(trials_b)]
-        fres = _run_jobs(fam_jobs, progress, "familiar building (lounge)")
-    select += [ms for r in fres for ms in r["select_ms"]]
-    fam_rows = []
-    for k, (exp, t, name) in enumerate(labels):
-        row = _summary(fres[k * trials_b:(k + 1) * trials_b], experiment=exp, target=t, method=name)
-        fam_rows.append(row)
-        rows.append(row)
+    fam_rows: list[dict[str, Any]] = []
+    memory: dict[str, Any] = {}
+    fam_envs = {e: n for e, n in sizes.familiar.items() if n > 0}
+    if fam_envs:
+        with tempfile.TemporaryDirectory(prefix="srp-bench-search-") as tmp:
+            folder = Path(tmp)
+            progress("srp map (lounge memories)", 0, sizes.visits)
+            memory = mapped_memory(folder, lounge, sizes.visits, seed0, progress)
+            kb_lt, alias, now = memory["path"], memory["alias"], memory["now"]
+            kb_st = {}
+            if sizes.familiar_all:
+                for case, recent in (("A", [("On", "coke", "counter")]), ("B", [("On", "box_table", "counter")])):
+                    kb_st[case] = (recent, with_recent(memory, folder, recent, f"kb_case_{case}"))
+            for env, n in fam_envs.items():
+                fam_jobs, labels = [], []
+                for t in LOUNGE_TARGETS:
+                    for name, gkw in (("GOP-informed", {}), ("uninformed", {"w_lt": 0.0, "w_st": 0.0})):
+                        labels.append(("5.11 lounge", t, name))
+                        fam_jobs += [(lounge, t, "ids", "known-dynamic", seed0 + k, kb_lt, gkw, True, env, alias, now)
+                                     for k in range(n)]
+                if sizes.familiar_all:
+                    for name, strat in (("GOP-informed", "ids"), ("direct", "direct")):
+                        labels.append(("5.6.3.4 lounge", "Coke", name))
+                        fam_jobs += [(lounge, "Coke", strat, "known-dynamic", seed0 + 100 + k, kb_lt, {}, True, env,
+                                      alias, now) for k in range(n)]
+                    rng = np.random.default_rng(seed0)
+                    for case, (_, path) in kb_st.items():
+                        docs = [_case_doc(lounge, case, rng) for _ in range(n)]
+                        for name, gkw in (("with ST", {}), ("without ST", {"w_st": 0.0})):
+                            labels.append((f"5.12 case {case}", "Coke", name))
+                            fam_jobs += [(docs[k], "Coke", "ids", "known-dynamic", seed0 + 200 + k, path, gkw, True,
+                                          env, alias, now) for k in range(n)]
+                fres = _run_jobs(fam_jobs, progress, f"familiar building (lounge, {env})")
+                select += [ms for r in fres for ms in r["select_ms"]]
+                for k, (exp, t, name) in enumerate(labels):
+                    row = _summary(fres[k * n:(k + 1) * n], experiment=exp, env=env, target=t, method=name)
+                    fam_rows.append(row)
+                    rows.append(row)
     progress("belief update rate", 0, 1)
     rate = belief_rate(100 if options.quick else 300)
     rows.append({"experiment": "speed", "target": "-", "method": "belief update (5 objects x 100 particles)",
                  "value": round(rate, 1), "unit": "updates/s (CPU time)", "target_value": ">= 2000"})
-    rows.append({"experiment": "speed", "target": "-", "method": "view selection",
-                 "value": round(float(np.mean(select)), 1), "unit": "ms CPU (mean)",
-                 "p95": round(float(np.percentile(select, 95)), 1), "target_value": "<= 20"})
+    if select:
+        rows.append({"experiment": "speed", "target": "-", "method": "view selection",
+                     "value": round(float(np.mean(select)), 1), "unit": "ms CPU (mean)",
+                     "p95": round(float(np.percentile(select, 95)), 1), "target_value": "<= 20"})
     plots = _plots(options.out_dir, table51, fam_rows)
-    notes = _notes(table51, fam_rows, rate, select, env)
+    notes = _notes(table51, fam_rows, rate, select, memory, sizes)
     return BenchResult("Object search (seed 5.6)", rows, plots, notes)
 
 
-def _notes(table51: dict, fam_rows: list[dict], rate: float, select: list[float], env: str = "sim") -> list[str]:
-    where = ("the pybullet Fetch (navigate_to, look_at, rendered camera, simulated detector)" if env == "sim" else
-             "the geometric environment: the detector's noise model over scene geometry, 1 m/s and 1.7 rad/s "
-             "over the navigator's grid shortest paths (a goal off it fails), 0.5 s per frame")
-    notes = [f"searches run in {where} (--env {env}; srp_kb/tasks/search_env.py)",
-             "lounge memories: 20 generated past visits (srp_kb/tasks/memories.py), not srp map"]
-    for t in APARTMENT_TARGETS:
-        ihs, uds = table51[(t, "IHS unknown")], table51[(t, "UDS")]
-        ok = ihs["success"] == 1.0 and ihs["views"] is not None and (uds["views"] is None or ihs["views"] < uds["views"])
-        notes.append(f"{t}: IHS unknown success {ihs['success']}, views {ihs['views']} vs UDS {uds['views']} "
-                     f"(target: 100% and fewer) -> {'met' if ok else 'NOT met'}")
-    by = {(r["experiment"], r["target"], r["method"]): r for r in fam_rows}
-    for t in LOUNGE_TARGETS:
-        g, u = by[("5.11 lounge", t, "GOP-informed")], by[("5.11 lounge", t, "uninformed")]
-        notes.append(f"{t}: GOP-informed {g['time_all_s']} s vs uninformed {u['time_all_s']} s "
-                     f"-> {'faster' if g['time_all_s'] < u['time_all_s'] else 'NOT faster'}")
-    notes.append(f"belief update {rate:.0f}/s (target >= 2000); view selection mean {np.mean(select):.0f} ms, "
-                 f"p95 {np.percentile(select, 95):.0f} ms (target <= 20); both in CPU time (time.process_time, "
-                 "one torch thread): the machine is shared, wall time would also count the others' load")
+def _notes(table51: dict, fam_rows: list[dict], rate: float, select: list[float], memory: dict[str, Any],
+           sizes: Sizes) -> list[str]:
+    notes = ["sim: the pybullet Fetch as `srp find` runs it (navigate_to, look_at, rendered kinect camera, "
+             "simulated detector); geometric: the stand-in (srp_kb/bench/search_envs.py: the detector's noise "
+             "model over scene geometry, the navigator's grid (a goal off it or unconnected fails), walls and "
+             "furniture occlude); 'sim / geometric' rows: the stand-in's error as a ratio",
+             f"trials per cell: Table 5.1 {sizes.table51}, familiar {sizes.familiar}; search time is simulated "
+             "seconds, a failed trial counts 300 s in time_all_s"]
+    if memory:
+        notes.append(f"lounge memories: `srp map` ({sizes.visits} visit(s), kinect) into a temporary KB: "
+                     f"{memory['frames']} frames, {memory['relations']} relation observations, "
+                     f"{memory['objects']} mapped objects, {memory['wall_s']} s wall; not found by the map: "
+                     f"{', '.join(memory['unmatched']) or 'none'}")
+    for env in sizes.table51:
+        for t in APARTMENT_TARGETS:
+            if (env, t, "IHS unknown") not in table51:
+                continue
+            ihs, uds = table51[(env, t, "IHS unknown")], table51[(env, t, "UDS")]
+            ok = (ihs["success"] == 1.0 and ihs["views"] is not None
+                  and (uds["views"] is None or ihs["views"] < uds["views"]))
+            notes.append(f"{env} {t}: IHS unknown success {ihs['success']}, views {ihs['views']} vs UDS "
+                         f"{uds['views']} (target: 100% and fewer) -> {'met' if ok else 'NOT met'}")
+    by = {(r["env"], r["experiment"], r["target"], r["method"]): r for r in fam_rows}
+    for env in sizes.familiar:
+        for t in LOUNGE_TARGETS:
+            if (env, "5.11 lounge", t, "GOP-informed") not in by:
+                continue
+            g, u = by[(env, "5.11 lounge", t, "GOP-informed")], by[(env, "5.11 lounge", t, "uninformed")]
+            notes.append(f"{env} {t}: GOP-informed {g['time_all_s']} s vs uninformed {u['time_all_s']} s "
+                         f"-> {'faster' if g['time_all_s'] < u['time_all_s'] else 'NOT faster'}")
+    sel = (f"view selection mean {np.mean(select):.0f} ms, p95 {np.percentile(select, 95):.0f} ms"
+           if select else "view selection not run")
+    notes.append(f"belief update {rate:.0f}/s (target >= 2000); {sel} (target <= 20); both in CPU time "
+                 "(time.process_time, one torch thread): the machine is shared, wall time would also count the "
+                 "others' load")
     return notes
 
 
@@ -305,13 +354,17 @@ def _plots(out_dir: Path, table51: dict, fam_rows: list[dict]) -> list[Path]:
     import matplotlib.pyplot as plt
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
+    paths: list[Path] = []
+    envs = [e for e in ("sim", "geometric") if (e, APARTMENT_TARGETS[0], METHODS[0][0]) in table51]
+    if not envs:
+        return paths
+    env = envs[0]
     fig, axes = plt.subplots(1, 2, figsize=(12, 4))
     names = [m[0] for m in METHODS]
     width = 0.16
     for j, name in enumerate(names):
         xs = np.arange(len(APARTMENT_TARGETS)) + (j - 2) * width
-        rows = [table51[(t, name)] for t in APARTMENT_TARGETS]
+        rows = [table51[(env, t, name)] for t in APARTMENT_TARGETS]
         axes[0].bar(xs, [r["views"] or 0 for r in rows], width, yerr=[r["views_ci95"] or 0 for r in rows],
                     label=name, capsize=2)
         axes[1].bar(xs, [r["time_all_s"] for r in rows], width, yerr=[r["time_ci95"] for r in rows], capsize=2)
@@ -319,14 +372,14 @@ def _plots(out_dir: Path, table51: dict, fam_rows: list[dict]) -> list[Path]:
         ax.set_xticks(np.arange(len(APARTMENT_TARGETS)), APARTMENT_TARGETS)
         ax.set_ylabel(lab)
     axes[0].legend(fontsize=7)
-    fig.suptitle("Table 5.1: apartment, 95% intervals")
+    fig.suptitle(f"Table 5.1: apartment ({env}), 95% intervals")
     fig.tight_layout()
     p = out_dir / "search_table51.png"
     fig.savefig(p, dpi=100)
     plt.close(fig)
     paths.append(p)
     fig, ax = plt.subplots(figsize=(12, 4))
-    labels = [f"{r['experiment']}\n{r['target']}\n{r['method']}" for r in fam_rows]
+    labels = [f"{r['experiment']} ({r['env']})\n{r['target']}\n{r['method']}" for r in fam_rows]
     ax.bar(range(len(fam_rows)), [r["time_all_s"] for r in fam_rows], yerr=[r["time_ci95"] for r in fam_rows],
            capsize=3, color=["tab:blue" if i % 2 == 0 else "tab:orange" for i in range(len(fam_rows))])
     ax.set_xticks(range(len(fam_rows)), labels, fontsize=6)

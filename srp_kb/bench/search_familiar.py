@@ -1,0 +1,123 @@
+"""The familiar building's memories from ``srp map`` (seed 5.6.3): map -> KB -> GOP -> find.
+
+:func:`mapped_memory` runs the mapping task (:func:`srp_kb.tasks.mapping.map_world`, what
+``srp map --visits V`` runs: CT-Map over the pybullet Fetch's kinect frames, the placements
+resampled per visit) into a temporary embedded KB; the search then reads that KB's relation
+memories (LT counts, ST times) through GOP exactly as ``srp find`` would.
+
+The map names what it finds itself (``table``, ``counter_2``, ``box``, ...); the search tracks
+the world file's ids. :func:`aliases` pairs them without ground truth: a landmark (furniture
+the world file places, known to the search as its map) with the nearest mapped object of its
+class within ``max_m``; a target (a hidden mover, one instance per class) with the map's first
+track of its class (the class name in lower case). :class:`AliasKB` then answers
+``pair_memory`` and ``objects`` in the search's ids. Nothing here reads where a mover is.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+from typing import Any
+
+from srp_kb.bench.base import Progress
+
+
+def aliases(scene: Any, records: list[Any], max_m: float = 1.0) -> dict[str, str]:
+    """Scene id -> mapped id (see the module docstring); ids the map did not find are absent."""
+    movers = set(scene.placements)
+    by_cls: dict[str, list[Any]] = {}
+    for r in records:
+        by_cls.setdefault(r.cls, []).append(r)
+    out: dict[str, str] = {}
+    taken: set[str] = set()
+    for o in scene.objects:
+        cands = [r for r in by_cls.get(o.cls, []) if r.id not in taken]
+        if not cands:
+            continue
+        if o.id in movers:
+            first = next((r for r in cands if r.id == o.cls.lower()), None)
+            if first is not None:
+                out[o.id] = first.id
+                taken.add(first.id)
+            continue
+        best = min(cands, key=lambda r: math.dist(r.pose[:2], o.pose[:2]))
+        if math.dist(best.pose[:2], o.pose[:2]) <= max_m:
+            out[o.id] = best.id
+            taken.add(best.id)
+    return out
+
+
+class AliasKB:
+    """A read-only view of a KB in the search's ids (``alias``: search id -> KB id)."""
+
+    def __init__(self, kb: Any, alias: dict[str, str]) -> None:
+        self.kb = kb
+        self.alias = dict(alias)
+        self.back = {v: k for k, v in alias.items()}
+
+    def pair_memory(self, pairs: list[tuple[str, str]]) -> dict[tuple[str, str], Any]:
+        asked = {(self.alias.get(a, a), self.alias.get(b, b)): (a, b) for a, b in pairs}
+        raw = self.kb.pair_memory(list(asked))
+        return {asked[k]: v for k, v in raw.items() if k in asked}
+
+    def objects(self) -> list[Any]:
+        import dataclasses
+
+        return [dataclasses.replace(r, id=self.back[r.id]) for r in self.kb.objects() if r.id in self.back]
+
+    def close(self) -> None:
+        self.kb.close()
+
+
+def mapped_memory(folder: Path, doc: dict[str, Any], visits: int, seed: int,
+                  progress: Progress) -> dict[str, Any]:
+    """Map the world ``doc`` ``visits`` times into ``folder / "kb_map"``.
+
+    Returns the KB path, the aliases, ``now`` (a day after the last visit: the time the
+    searches run at, so the map's short-term memories have decayed and the long-term counts
+    remain), and what the mapping recorded (frames, relations, objects, CPU-free wall seconds).
+    """
+    import time
+
+    from srp_kb.kb import KnowledgeBase
+    from srp_kb.scene.loader import scene_from_dict
+    from srp_kb.tasks.mapping import map_world
+
+    scene = scene_from_dict(doc)
+    path = folder / "kb_map"
+    kb = KnowledgeBase.embedded(path)
+    start = datetime.now(UTC).replace(microsecond=0)
+    tic = time.perf_counter()
+    try:
+        res = map_world(kb, scene, visits=visits, seed=seed, progress=progress)
+        records = kb.objects()
+    finally:
+        kb.close()
+    alias = aliases(scene, records)
+    return {"path": str(path), "alias": alias, "now": start + timedelta(days=1),
+            "frames": res.frames, "relations": res.relations_recorded, "objects": len(records),
+            "wall_s": round(time.perf_counter() - tic, 1),
+            "unmatched": sorted(o.id for o in scene.objects if o.id not in alias)}
+
+
+def with_recent(memory: dict[str, Any], folder: Path, recent: list[tuple[str, str, str]], name: str) -> str:
+    """A copy of the mapped KB plus ``recent`` relations (rel, subject, object in the search's
+    ids) observed 5 minutes before ``memory["now"]`` (the ST memory of fig. 5.12)."""
+    from srp_kb.kb import KnowledgeBase
+    from srp_kb.kb.records import RelationObservation
+
+    dest = folder / name
+    shutil.copytree(memory["path"], dest)
+    alias = memory["alias"]
+    when = memory["now"] - timedelta(minutes=5)
+    obs = [RelationObservation(alias.get(s, s), alias.get(o, o), r, when, "visit_recent", "bench-memory")
+           for r, s, o in recent]
+    kb = KnowledgeBase.embedded(dest)
+    try:
+        with kb.transaction() as txn:
+            kb.add_observations(obs, txn=txn)
+    finally:
+        kb.close()
+    return str(dest)
