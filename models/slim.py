@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 
 from models.gop import R_CONTAIN, R_DISJOINT, R_IN, R_ON, R_PROX, R_SUPPORT
@@ -89,6 +90,9 @@ class SlimFilter(SlimSampling):
         self._cell_max = torch.tensor([w, h], dtype=torch.float32)
         self._stride = torch.tensor([1.0, float(w + 2)])
         self._stride0 = float(w + 2 + 1)
+        self._origin_np = self._origin.numpy()
+        self._cell_lo_np, self._cell_max_np = self._cell_lo.numpy(), self._cell_max.numpy()
+        self._stride_np = np.float32(w + 2)
         # reinvigoration from rooms: a cumulative distribution over cells per object [N, C]
         assert room_weights.shape == (n, len(smap.rooms)), room_weights.shape
         flat_room = smap.room.reshape(-1)

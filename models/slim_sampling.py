@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 
 from models.slim_types import SeenDetection, SlimObservation
@@ -43,8 +44,11 @@ class SlimSampling:
 
     def _cell_at(self, xy: torch.Tensor) -> torch.Tensor:
         """Flat index ``[...]`` of the cell of points ``[..., 2]`` in the grid padded by one cell."""
-        cell = torch.floor((xy - self._origin) / self.map.resolution).clamp_(self._cell_lo, self._cell_max)
-        return (cell @ self._stride + self._stride0).long()
+        # numpy (float32, the same IEEE operations as torch): a handful of ops on a few hundred points
+        a = xy.numpy() if not xy.requires_grad else xy.detach().numpy()
+        cell = np.floor((a - self._origin_np) / np.float32(self.map.resolution))
+        cell = np.clip(cell, self._cell_lo_np, self._cell_max_np)
+        return torch.from_numpy((cell[..., 0] + cell[..., 1] * self._stride_np + self._stride0).astype(np.int64))
 
     def _room_at(self, xy: torch.Tensor) -> torch.Tensor:
         """Room index of points ``[..., 2]`` (-1 outside every room), one gather on the padded grid."""
