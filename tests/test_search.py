@@ -108,3 +108,96 @@ def test_memories_follow_the_support_chain() -> None:
     obs = generate_visits(scene, ["cup"], ["box", "table", "sofa"], visits=5, seed=1)
     assert obs and {o.relation for o in obs} <= {"In", "On", "Disjoint", "Proximity"}
     assert len({o.visit for o in obs}) <= 5
+
+
+# ----------------------------------------------------------------- srp bench search's own parts
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_coord = st.floats(-3.0, 3.0, allow_nan=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.tuples(_coord, _coord, _coord), st.lists(st.tuples(_coord, _coord, _coord), min_size=1, max_size=4),
+       st.lists(st.tuples(_coord, _coord, _coord, st.floats(0.05, 1.5), st.floats(0.05, 1.5), st.floats(0.05, 1.5)),
+                min_size=1, max_size=3))
+def test_slab_test_equals_points_along_the_segment(start, ends, boxes) -> None:
+    """The geometric stand-in's furniture occlusion: the slab test says a segment crosses a box
+    exactly when some point along it lies inside (dense sampling; near-tangent cases skipped)."""
+    import numpy as np
+
+    from srp_kb.bench.search_envs import segment_hits_boxes
+
+    s = np.array(start)
+    e = np.array(ends)
+    c = np.array([b[:3] for b in boxes])
+    h = np.array([b[3:] for b in boxes])
+    got = segment_hits_boxes(s, e, c - h, c + h)
+    ts = np.linspace(0.0, 1.0, 4001)
+    for p in range(e.shape[0]):
+        pts = s + ts[:, None] * (e[p] - s)  # [T, 3]
+        for f in range(c.shape[0]):
+            margin = np.abs(pts - c[f]) - h[f]  # <= 0 on every axis: inside
+            depth = margin.max(1).min()
+            if abs(depth) < 2e-3 * (1 + np.linalg.norm(e[p] - s)):
+                continue  # grazing: sampling cannot decide
+            assert bool(got[p, f]) == bool(depth < 0)
+
+
+def test_furniture_occludes_in_the_stand_in_and_walls_still_do(small_world: Path) -> None:
+    """A cup behind the sofa, low, is hidden by the sofa from a low camera line; the same cup on
+    the table in the open is not; the wall between the rooms still hides what is behind it."""
+    import numpy as np
+
+    from srp_kb.bench.search_envs import OccludingGeometricEnv
+    from srp_kb.scene.catalog import get_catalog
+    from srp_kb.scene.loader import load_scene, resolve_placements
+    from srp_kb.tasks.search_setup import build_map
+
+    cat = get_catalog()
+    scene = resolve_placements(load_scene(small_world), np.random.default_rng(0))
+    env = OccludingGeometricEnv(scene, cat, build_map(scene, cat), seed=0)
+    sofa = env.ids.index("sofa")
+    lo, hi = env._lo[list(env._occ).index(sofa)], env._hi[list(env._occ).index(sofa)]
+    from srp_kb.bench.search_envs import segment_hits_boxes
+
+    cam = np.array([6.5, 1.0, 1.43])
+    behind = np.array([[6.5, 3.9, 0.1]])  # behind the sofa's back, near the floor
+    assert segment_hits_boxes(cam, behind, lo[None], hi[None])[0, 0]
+    # the env's own test: the objects it asks about, as observe() does
+    near = np.nonzero(np.linalg.norm(env.centre - cam, axis=1) < 6.0)[0]
+    blocked = env._blocked(cam[:2], env.centre[near, :2])
+    assert not blocked[list(near).index(sofa)]  # never hidden by itself
+    table = env.ids.index("table")
+    cam2 = np.array([7.5, 0.5, 1.43])  # in the living room: the wall at x = 4 is between (door at y 1.4-2.8)
+    near2 = np.nonzero(np.linalg.norm(env.centre - cam2, axis=1) < 6.0)[0]
+    assert table in near2 and env._blocked(cam2[:2], env.centre[near2, :2])[list(near2).index(table)]
+
+
+def test_aliases_pair_mapped_names_with_the_worlds_ids(small_world: Path) -> None:
+    """Landmarks pair with the nearest mapped object of their class (within 1 m), movers with the
+    map's first track of their class; AliasKB answers in the world's ids."""
+    from srp_kb.bench.search_familiar import AliasKB, aliases
+    from srp_kb.kb.records import ObjectRecord, PairMemory
+    from srp_kb.scene.loader import load_scene
+
+    scene = load_scene(small_world)
+    size = (0.1, 0.1, 0.1)
+    rec = [ObjectRecord("table_2", "Table", (2.3, 2.1, 0, 0, 0, 0), size),
+           ObjectRecord("table", "Table", (6.0, 0.5, 0, 0, 0, 0), size),
+           ObjectRecord("cup", "Cup", (6.4, 3.3, 0.5, 0, 0, 0), size),
+           ObjectRecord("cup_2", "Cup", (2.0, 2.0, 0.8, 0, 0, 0), size)]
+    alias = aliases(scene, rec)
+    assert alias == {"table": "table_2", "cup": "cup"}  # the sofa was not mapped
+
+    class Fake:
+        def pair_memory(self, pairs):
+            return {p: PairMemory({"On": 3}) if p == ("cup", "table_2") else PairMemory() for p in pairs}
+
+        def objects(self):
+            return rec
+
+    view = AliasKB(Fake(), alias)
+    mem = view.pair_memory([("cup", "table"), ("table", "cup")])
+    assert mem[("cup", "table")].counts == {"On": 3} and mem[("table", "cup")].counts == {}
+    assert [r.id for r in view.objects()] == ["table", "cup"]

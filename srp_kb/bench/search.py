@@ -253,49 +253,20 @@ def _ratio(a: dict[str, Any], b: dict[str, Any], **keys: Any) -> dict[str, Any]:
 def measure(options: BenchOptions, progress: Progress, sizes: Sizes) -> BenchResult:
     """Table 5.1 (per env in ``sizes.table51``, side by side with their ratio), the familiar
     building with memories from ``srp map`` (per env in ``sizes.familiar``) and the speed rows."""
-    from srp_kb.bench.search_familiar import mapped_memory, with_recent
+    from srp_kb.bench.search_familiar import mapped_memory
 
     seed0 = options.seed
     rows, table51, select = _table51(_scene_doc("apartment"), sizes.table51, seed0, progress)
     lounge = _scene_doc("lounge")
     fam_rows: list[dict[str, Any]] = []
     memory: dict[str, Any] = {}
-    fam_envs = {e: n for e, n in sizes.familiar.items() if n > 0}
-    if fam_envs:
+    if any(n > 0 for n in sizes.familiar.values()):
         with tempfile.TemporaryDirectory(prefix="srp-bench-search-") as tmp:
-            folder = Path(tmp)
             progress("srp map (lounge memories)", 0, sizes.visits)
-            memory = mapped_memory(folder, lounge, sizes.visits, seed0, progress)
-            kb_lt, alias, now = memory["path"], memory["alias"], memory["now"]
-            kb_st = {}
-            if sizes.familiar_all:
-                for case, recent in (("A", [("On", "coke", "counter")]), ("B", [("On", "box_table", "counter")])):
-                    kb_st[case] = (recent, with_recent(memory, folder, recent, f"kb_case_{case}"))
-            for env, n in fam_envs.items():
-                fam_jobs, labels = [], []
-                for t in LOUNGE_TARGETS:
-                    for name, gkw in (("GOP-informed", {}), ("uninformed", {"w_lt": 0.0, "w_st": 0.0})):
-                        labels.append(("5.11 lounge", t, name))
-                        fam_jobs += [(lounge, t, "ids", "known-dynamic", seed0 + k, kb_lt, gkw, True, env, alias, now)
-                                     for k in range(n)]
-                if sizes.familiar_all:
-                    for name, strat in (("GOP-informed", "ids"), ("direct", "direct")):
-                        labels.append(("5.6.3.4 lounge", "Coke", name))
-                        fam_jobs += [(lounge, "Coke", strat, "known-dynamic", seed0 + 100 + k, kb_lt, {}, True, env,
-                                      alias, now) for k in range(n)]
-                    rng = np.random.default_rng(seed0)
-                    for case, (_, path) in kb_st.items():
-                        docs = [_case_doc(lounge, case, rng) for _ in range(n)]
-                        for name, gkw in (("with ST", {}), ("without ST", {"w_st": 0.0})):
-                            labels.append((f"5.12 case {case}", "Coke", name))
-                            fam_jobs += [(docs[k], "Coke", "ids", "known-dynamic", seed0 + 200 + k, path, gkw, True,
-                                          env, alias, now) for k in range(n)]
-                fres = _run_jobs(fam_jobs, progress, f"familiar building (lounge, {env})")
-                select += [ms for r in fres for ms in r["select_ms"]]
-                for k, (exp, t, name) in enumerate(labels):
-                    row = _summary(fres[k * n:(k + 1) * n], experiment=exp, env=env, target=t, method=name)
-                    fam_rows.append(row)
-                    rows.append(row)
+            memory = mapped_memory(Path(tmp), lounge, sizes.visits, seed0, progress)
+            fam_rows, fam_select = familiar(Path(tmp), memory, lounge, sizes, seed0, progress)
+        rows += fam_rows
+        select += fam_select
     progress("belief update rate", 0, 1)
     rate = belief_rate(100 if options.quick else 300)
     rows.append({"experiment": "speed", "target": "-", "method": "belief update (5 objects x 100 particles)",
@@ -307,6 +278,48 @@ def measure(options: BenchOptions, progress: Progress, sizes: Sizes) -> BenchRes
     plots = _plots(options.out_dir, table51, fam_rows)
     notes = _notes(table51, fam_rows, rate, select, memory, sizes)
     return BenchResult("Object search (seed 5.6)", rows, plots, notes)
+
+
+def familiar(folder: Path, memory: dict[str, Any], lounge: dict[str, Any], sizes: Sizes, seed0: int,
+             progress: Progress) -> tuple[list[dict[str, Any]], list[float]]:
+    """The familiar-building rows (fig. 5.11; with ``sizes.familiar_all`` also 5.6.3.4 and fig. 5.12)
+    per env, the searches reading the KB ``memory`` that ``srp map`` wrote
+    (:func:`srp_kb.bench.search_familiar.mapped_memory` / ``read_memory``)."""
+    from srp_kb.bench.search_familiar import with_recent
+
+    kb_lt, alias, now = memory["path"], memory["alias"], memory["now"]
+    kb_st = {}
+    if sizes.familiar_all:
+        for case, recent in (("A", [("On", "coke", "counter")]), ("B", [("On", "box_table", "counter")])):
+            kb_st[case] = with_recent(memory, folder, recent, f"kb_case_{case}")
+    rows: list[dict[str, Any]] = []
+    select: list[float] = []
+    for env, n in sizes.familiar.items():
+        if n <= 0:
+            continue
+        jobs, labels = [], []
+        for t in LOUNGE_TARGETS:
+            for name, gkw in (("GOP-informed", {}), ("uninformed", {"w_lt": 0.0, "w_st": 0.0})):
+                labels.append(("5.11 lounge", t, name))
+                jobs += [(lounge, t, "ids", "known-dynamic", seed0 + k, kb_lt, gkw, True, env, alias, now)
+                         for k in range(n)]
+        if sizes.familiar_all:
+            for name, strat in (("GOP-informed", "ids"), ("direct", "direct")):
+                labels.append(("5.6.3.4 lounge", "Coke", name))
+                jobs += [(lounge, "Coke", strat, "known-dynamic", seed0 + 100 + k, kb_lt, {}, True, env, alias, now)
+                         for k in range(n)]
+            rng = np.random.default_rng(seed0)
+            for case, path in kb_st.items():
+                docs = [_case_doc(lounge, case, rng) for _ in range(n)]
+                for name, gkw in (("with ST", {}), ("without ST", {"w_st": 0.0})):
+                    labels.append((f"5.12 case {case}", "Coke", name))
+                    jobs += [(docs[k], "Coke", "ids", "known-dynamic", seed0 + 200 + k, path, gkw, True, env, alias,
+                              now) for k in range(n)]
+        res = _run_jobs(jobs, progress, f"familiar building (lounge, {env})")
+        select += [ms for r in res for ms in r["select_ms"]]
+        for k, (exp, t, name) in enumerate(labels):
+            rows.append(_summary(res[k * n:(k + 1) * n], experiment=exp, env=env, target=t, method=name))
+    return rows, select
 
 
 def _notes(table51: dict, fam_rows: list[dict], rate: float, select: list[float], memory: dict[str, Any],

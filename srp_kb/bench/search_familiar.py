@@ -88,17 +88,35 @@ def mapped_memory(folder: Path, doc: dict[str, Any], visits: int, seed: int,
     scene = scene_from_dict(doc)
     path = folder / "kb_map"
     kb = KnowledgeBase.embedded(path)
-    start = datetime.now(UTC).replace(microsecond=0)
     tic = time.perf_counter()
     try:
         res = map_world(kb, scene, visits=visits, seed=seed, progress=progress)
-        records = kb.objects()
     finally:
         kb.close()
+    out = read_memory(path, doc)
+    out.update({"frames": res.frames, "relations": res.relations_recorded, "wall_s": round(time.perf_counter() - tic, 1)})
+    return out
+
+
+def read_memory(path: Path | str, doc: dict[str, Any]) -> dict[str, Any]:
+    """The aliases of a KB that ``srp map`` wrote, and ``now``: a day after its latest relation
+    observation (so the same KB gives the same searches, whenever they run)."""
+    from srp_kb.kb import KnowledgeBase
+    from srp_kb.scene.loader import scene_from_dict
+
+    scene = scene_from_dict(doc)
+    kb = KnowledgeBase.embedded(path)
+    try:
+        records = kb.objects()
+        ids = [r.id for r in records]
+        mem = kb.pair_memory([(a, b) for a in ids for b in ids if a != b])
+    finally:
+        kb.close()
+    times = [t for m in mem.values() for t in m.last_seen.values()]
+    latest = max(times) if times else datetime(2026, 11, 1, tzinfo=UTC)
     alias = aliases(scene, records)
-    return {"path": str(path), "alias": alias, "now": start + timedelta(days=1),
-            "frames": res.frames, "relations": res.relations_recorded, "objects": len(records),
-            "wall_s": round(time.perf_counter() - tic, 1),
+    return {"path": str(path), "alias": alias, "now": latest + timedelta(days=1), "objects": len(records),
+            "frames": None, "relations": sum(m.total for m in mem.values()), "wall_s": None,
             "unmatched": sorted(o.id for o in scene.objects if o.id not in alias)}
 
 
