@@ -201,3 +201,32 @@ def test_aliases_pair_mapped_names_with_the_worlds_ids(small_world: Path) -> Non
     mem = view.pair_memory([("cup", "table"), ("table", "cup")])
     assert mem[("cup", "table")].counts == {"On": 3} and mem[("table", "cup")].counts == {}
     assert [r.id for r in view.objects()] == ["table", "cup"]
+
+
+def test_bench_glue_rows_ratio_and_notes(tmp_path: Path, monkeypatch) -> None:
+    """``measure``: Table 5.1 per env with the sim / geometric ratio rows, the familiar rows over
+    the mapped KB, the verdict notes (the searches themselves replaced by a fixed job runner)."""
+    import srp_kb.bench.search as bench
+    import srp_kb.bench.search_familiar as fam
+    from srp_kb.bench.base import BenchOptions
+
+    def jobs(jobs, progress, stage):
+        # geometric: found in 10 views; sim: found in 5 (the trial's env is its 9th field)
+        return [{"found": True, "views": 5 if j[8] == "sim" else 10, "time": 20.0, "path": 5.0, "spl": 0.5,
+                 "select_ms": [10.0], "stop": "found"} for j in jobs]
+
+    monkeypatch.setattr(bench, "_run_jobs", jobs)
+    monkeypatch.setattr(bench, "belief_rate", lambda steps: 123.0)
+    monkeypatch.setattr(fam, "mapped_memory", lambda folder, doc, visits, seed, progress: {
+        "path": str(folder / "kb"), "alias": {}, "now": bench.NOW, "frames": 3, "relations": 4, "objects": 2,
+        "wall_s": 1.0, "unmatched": ["dvd"]})
+    sizes = bench.Sizes({"sim": 1, "geometric": 2}, {"geometric": 1}, visits=1, familiar_all=False)
+    res = bench.measure(BenchOptions(quick=True, out_dir=tmp_path), lambda *a: None, sizes)
+    ratio = [r for r in res.rows if r.get("env") == "sim / geometric"]
+    assert len(ratio) == 15 and all(r["views"] == 0.5 and r["success"] == 1.0 for r in ratio)
+    fam_rows = [r for r in res.rows if r["experiment"] == "5.11 lounge"]
+    assert len(fam_rows) == 10 and {r["env"] for r in fam_rows} == {"geometric"}
+    text = "\n".join(res.notes)
+    assert "srp map` (1 visit(s)" in text and "not found by the map: dvd" in text
+    assert "geometric Cup: IHS unknown success 1.0, views 10.0 vs UDS 10.0" in text and "NOT met" in text
+    assert all(p.exists() for p in res.plots)
