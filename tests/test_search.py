@@ -188,18 +188,20 @@ def test_aliases_pair_mapped_names_with_the_worlds_ids(small_world: Path) -> Non
            ObjectRecord("cup", "Cup", (6.4, 3.3, 0.5, 0, 0, 0), size),
            ObjectRecord("cup_2", "Cup", (2.0, 2.0, 0.8, 0, 0, 0), size)]
     alias = aliases(scene, rec)
-    assert alias == {"table": "table_2", "cup": "cup"}  # the sofa was not mapped
+    # the table 4 m away is not this table; both cup tracks are the one cup; the sofa was not mapped
+    assert alias == {"table": ["table_2"], "cup": ["cup", "cup_2"]}
 
     class Fake:
         def pair_memory(self, pairs):
-            return {p: PairMemory({"On": 3}) if p == ("cup", "table_2") else PairMemory() for p in pairs}
+            table = {("cup", "table_2"): PairMemory({"On": 3}), ("cup_2", "table_2"): PairMemory({"On": 1, "In": 1})}
+            return {p: table.get(p, PairMemory()) for p in pairs}
 
         def objects(self):
             return rec
 
     view = AliasKB(Fake(), alias)
     mem = view.pair_memory([("cup", "table"), ("table", "cup")])
-    assert mem[("cup", "table")].counts == {"On": 3} and mem[("table", "cup")].counts == {}
+    assert mem[("cup", "table")].counts == {"On": 4, "In": 1} and mem[("table", "cup")].counts == {}
     assert [r.id for r in view.objects()] == ["table", "cup"]
 
 

@@ -24,43 +24,64 @@ from typing import Any
 from srp_kb.bench.base import Progress
 
 
-def aliases(scene: Any, records: list[Any], max_m: float = 1.0) -> dict[str, str]:
-    """Scene id -> mapped id (see the module docstring); ids the map did not find are absent."""
+def aliases(scene: Any, records: list[Any], max_m: float = 1.0) -> dict[str, list[str]]:
+    """Scene id -> the mapped ids that are that object (see the module docstring); ids the map did
+    not find are absent.
+
+    A new visit may find an object again under a new track (``popcorn_2``); all of them are the
+    same object for the memory: a landmark takes every mapped object of its class within
+    ``max_m`` that no other landmark of the class is nearer to, a target that is its class's
+    only instance in the world takes every track of its class (else the one named after it).
+    """
     movers = set(scene.placements)
     by_cls: dict[str, list[Any]] = {}
     for r in records:
         by_cls.setdefault(r.cls, []).append(r)
-    out: dict[str, str] = {}
-    taken: set[str] = set()
+    out: dict[str, list[str]] = {}
     for o in scene.objects:
-        cands = [r for r in by_cls.get(o.cls, []) if r.id not in taken]
-        if not cands:
-            continue
+        cands = by_cls.get(o.cls, [])
+        same = [p for p in scene.objects if p.cls == o.cls]
         if o.id in movers:
-            first = next((r for r in cands if r.id == o.cls.lower()), None)
-            if first is not None:
-                out[o.id] = first.id
-                taken.add(first.id)
-            continue
-        best = min(cands, key=lambda r: math.dist(r.pose[:2], o.pose[:2]))
-        if math.dist(best.pose[:2], o.pose[:2]) <= max_m:
-            out[o.id] = best.id
-            taken.add(best.id)
+            ids = [r.id for r in cands] if len(same) == 1 else [r.id for r in cands if r.id == o.cls.lower()]
+        else:
+            fixed = [p for p in same if p.id not in movers]
+            ids = [r.id for r in cands if math.dist(r.pose[:2], o.pose[:2]) <= max_m
+                   and min(fixed, key=lambda p: math.dist(r.pose[:2], p.pose[:2])).id == o.id]
+        if ids:
+            out[o.id] = sorted(ids)
     return out
 
 
 class AliasKB:
-    """A read-only view of a KB in the search's ids (``alias``: search id -> KB id)."""
+    """A read-only view of a KB in the search's ids (``alias``: search id -> the KB ids that are it).
 
-    def __init__(self, kb: Any, alias: dict[str, str]) -> None:
+    ``pair_memory`` merges the memories of every pair of aliases (LT counts add up, ST takes
+    the latest time); ``objects`` gives each aliased object's first record under the search id.
+    """
+
+    def __init__(self, kb: Any, alias: dict[str, list[str]]) -> None:
         self.kb = kb
-        self.alias = dict(alias)
-        self.back = {v: k for k, v in alias.items()}
+        self.alias = {k: list(v) for k, v in alias.items()}
+        self.back = {v[0]: k for k, v in self.alias.items() if v}
 
     def pair_memory(self, pairs: list[tuple[str, str]]) -> dict[tuple[str, str], Any]:
-        asked = {(self.alias.get(a, a), self.alias.get(b, b)): (a, b) for a, b in pairs}
-        raw = self.kb.pair_memory(list(asked))
-        return {asked[k]: v for k, v in raw.items() if k in asked}
+        from srp_kb.kb.records import PairMemory
+
+        expand = {(a, b): [(x, y) for x in self.alias.get(a, [a]) for y in self.alias.get(b, [b])] for a, b in pairs}
+        raw = self.kb.pair_memory(sorted({q for qs in expand.values() for q in qs}))
+        out: dict[tuple[str, str], Any] = {}
+        for pair, qs in expand.items():
+            mem = PairMemory()
+            for q in qs:
+                got = raw.get(q)
+                if got is None:
+                    continue
+                for rel, n in got.counts.items():
+                    mem.counts[rel] = mem.counts.get(rel, 0) + n
+                for rel, t in got.last_seen.items():
+                    mem.last_seen[rel] = max(t, mem.last_seen.get(rel, t))
+            out[pair] = mem
+        return out
 
     def objects(self) -> list[Any]:
         import dataclasses
@@ -130,7 +151,7 @@ def with_recent(memory: dict[str, Any], folder: Path, recent: list[tuple[str, st
     shutil.copytree(memory["path"], dest)
     alias = memory["alias"]
     when = memory["now"] - timedelta(minutes=5)
-    obs = [RelationObservation(alias.get(s, s), alias.get(o, o), r, when, "visit_recent", "bench-memory")
+    obs = [RelationObservation(alias.get(s, [s])[0], alias.get(o, [o])[0], r, when, "visit_recent", "bench-memory")
            for r, s, o in recent]
     kb = KnowledgeBase.embedded(dest)
     try:
