@@ -82,7 +82,7 @@ def _trial(args: tuple) -> dict[str, Any]:
     finally:
         if kb is not None and hasattr(kb, "close"):
             kb.close()
-    return {"found": r.found, "views": r.views, "time": r.search_time_s, "path": r.path_m, "spl": r.spl,
+    return {"found": r.success, "views": r.views, "time": r.search_time_s, "path": r.path_m, "spl": r.spl,
             "select_ms": r.select_ms, "stop": r.stop}
 
 

@@ -92,7 +92,7 @@ def run_find(kb: Any, scene: Any, target: str, strategy: str, prior: str, seed: 
 
     from srp_kb.scene.catalog import get_catalog
     from srp_kb.scene.loader import resolve_placements
-    from srp_kb.tasks.search import _kb_poses, find_in, ground_target
+    from srp_kb.tasks.search import _kb_poses, find_in, ground_target, score
     from srp_kb.tasks.search_setup import attach_free_space, prepare
 
     catalog = get_catalog()
@@ -111,4 +111,4 @@ def run_find(kb: Any, scene: Any, target: str, strategy: str, prior: str, seed: 
         torch.set_num_threads(threads)
         environment.close()
     result.env = "geometric"
-    return result
+    return score(result, setup)  # scoring (ground truth) after the loop, as `find` does
