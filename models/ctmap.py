@@ -2,10 +2,11 @@
 
 A Pyro program over per-object particle sets ``o_t^{i(k)} = (class, 6-DoF pose)``:
 ``cls`` is a long tensor [N, M], ``pose`` a tensor [N, M, 6] (x y z roll pitch yaw, frame at
-the bottom centre of the class's bounding box) and ``logw`` [N, M] the importance weights.
-Each filter iteration is Algorithm 1: resample, sample ``o_t ~ phi_p`` (the ``pyro.sample``
-sites of :meth:`CTMap._model`), weight by ``phi_m * prod_j phi_c`` (its ``pyro.factor``
-sites). The importance weights are read from the factor sites of a ``poutine.trace``.
+the bottom centre of the class's bounding box) and ``logw`` [N, M] the importance weights,
+all views of the state of one ``pyro.infer.SMCFilter`` (``models.ctmap_filter``). Each filter
+iteration is Algorithm 1, one ``SMCFilter.step``: sample ``o_t ~ phi_p`` (the guide's
+``pyro.sample`` sites, replayed in the model), weight by ``phi_m * e * prod_j phi_c`` (the
+model's ``pyro.factor`` sites), resample per object.
 
 - prediction (4.3.1): Gaussian jitter with covariance ``Sigma`` while in view (eq. 4.2);
   out of view stay or move with ``p_stay = r1 + r2 exp(-dt / mu)`` (eq. 4.3, 4.4), ``mu``
@@ -35,10 +36,11 @@ sites). The importance weights are read from the factor sites of a ``poutine.tra
   drawn from the mean score vector and its poses around the 3-D points at the centre of the
   box, orientation (yaw) uniform.
 
-The settings and the per-class table live in ``models.ctmap_types``, the data association
-and the track management in ``models.ctmap_tracks``, the potentials in
-``models.ctmap_potentials`` and the ray casting in ``models.ctmap_render``; this module is
-the filter.
+The settings and the per-class table live in ``models.ctmap_types``, the Pyro model, guide
+and SMCFilter in ``models.ctmap_filter``, the data association and the track management in
+``models.ctmap_tracks``, the potentials in ``models.ctmap_potentials``, the extent evidence in
+``models.ctmap_extent`` and the ray casting in ``models.ctmap_render``; this module is the
+map: tracks, bookkeeping, visits and estimates.
 
 Beyond the seed: a small share of particles redraws its class from the object's accumulated
 score vector at each step (``class_jitter``), so that a class the first frames underrated can
@@ -47,33 +49,23 @@ come back when the context or the geometry favour it.
 
 from __future__ import annotations
 
-import math
-
 import pyro
-import pyro.distributions as dist
 import torch
-from pyro import poutine
 from torch import Tensor
 
+from models.ctmap_extent import ExtentConfig, apparent_extent, extent_log_likelihood
+from models.ctmap_filter import (
+    CTMapModel,
+    FrameInputs,
+    ObjectsSMC,
+    PredictionGuide,
+    Proposal,
+    neighbours,
+)
 from models.ctmap_furniture import update_furniture
 from models.ctmap_io import camera_view, detections_tensors
-from models.ctmap_potentials import (
-    CameraView,
-    box_area,
-    context_log_potential,
-    depth_log_similarity,
-    io_min,
-    physical_log_potential,
-    project_boxes,
-)
-from models.ctmap_render import floor_at, render_box_depth, render_parts_depth
-from models.ctmap_tracks import (
-    Tentative,
-    associate,
-    detection_roi,
-    initial_particles,
-    update_tentative,
-)
+from models.ctmap_potentials import CameraView, project_boxes
+from models.ctmap_tracks import Tentative, associate, initial_particles, update_tentative
 from models.ctmap_types import ClassTable, CTMapConfig, MapObject
 
 __all__ = ["CTMap", "CTMapConfig", "ClassTable", "MapObject", "camera_view", "detections_tensors"]
@@ -93,10 +85,12 @@ class CTMap:
         M = self.config.num_particles
         C = len(self.classes.names)
         pyro.set_rng_seed(self.seed)
-        self.cls = torch.zeros(0, M, dtype=torch.long)
-        self.pose = torch.zeros(0, M, 6)
-        self.logw = torch.zeros(0, M)
+        self.smc = ObjectsSMC(CTMapModel(self), PredictionGuide(), M, self.config.ess_threshold)
+        self.smc.state["pose"] = torch.zeros(M, 0, 6)
+        self.smc.state["cls"] = torch.zeros(M, 0, dtype=torch.long)
         self.score_sum = torch.zeros(0, C)
+        #: [N, C] summed log e(s | c) of the associated detections' extents (models.ctmap_extent)
+        self.extent_ll = torch.zeros(0, C)
         self.last_seen = torch.zeros(0)
         self.hits = torch.zeros(0)
         self.in_view_frames = torch.zeros(0)
@@ -117,53 +111,55 @@ class CTMap:
     def num_objects(self) -> int:
         return int(self.cls.shape[0])
 
+    # ----------------------------------------------------------------- the particle state
+    @property
+    def pose(self) -> Tensor:
+        """[N, M, 6] particle poses (a view of the SMC state, [M, N, 6])."""
+        return self.smc.state["pose"].transpose(0, 1)
+
+    @property
+    def cls(self) -> Tensor:
+        """[N, M] particle classes (a view of the SMC state)."""
+        return self.smc.state["cls"].T
+
+    @property
+    def logw(self) -> Tensor:
+        """[N, M] importance weights since the last resampling (a view of the SMC state)."""
+        return self.smc.state._log_weights.T
+
+    def _set_particles(self, pose: Tensor, cls: Tensor, logw: Tensor) -> None:
+        self.smc.state["pose"] = pose.transpose(0, 1).contiguous()
+        self.smc.state["cls"] = cls.T.contiguous()
+        self.smc.state._log_weights = logw.T.contiguous()
+        self.smc.fitness = logw.T.clone()
+
     # ----------------------------------------------------------------- Algorithm 1
     def step(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor) -> None:
-        """One frame: ``iterations_per_frame`` rounds of Algorithm 1, then track bookkeeping.
+        """One frame: ``iterations_per_frame`` rounds of Algorithm 1 (``SMCFilter.step``), then
+        track bookkeeping.
 
         :param Tensor det_boxes: shape [D, 4] (u0, v0, u1, v1) pixels
         :param Tensor det_scores: shape [D, C] class score vectors (detector class order)
         """
         det_boxes = det_boxes.reshape(-1, 4).float()
         det_scores = det_scores.reshape(-1, len(self.classes.names)).float()
-        if self._t_prev is None:
-            self._t_prev = view.time
         if self.num_objects:
-            for _ in range(self.config.iterations_per_frame):
-                self._resample()
-                trace = poutine.trace(self._model).get_trace(view, det_boxes, det_scores)
-                pose, cls = trace.nodes["_RETURN"]["value"]
-                logw = torch.zeros_like(self.logw)
-                for name in ("measurement", "context"):
-                    if name in trace.nodes:
-                        site = trace.nodes[name]
-                        logw = logw + site["fn"].log_prob(site["value"])
-                self.pose, self.cls, self.logw = pose, cls, logw
+            for k in range(self.config.iterations_per_frame):
+                # u_move covers the interval since the last frame once, in the first iteration
+                t_prev = self._t_prev if k == 0 else view.time
+                prop = self._proposal(view, det_boxes, det_scores, t_prev)
+                self.smc.step(FrameInputs(view, det_boxes, det_scores, prop))
         self._bookkeeping(view, det_boxes, det_scores)
         self._t_prev = view.time
         self._frame += 1
-
-    def _resample(self) -> None:
-        """Systematic resampling of every object's particles at once (Algorithm 1, line 1)."""
-        N, M = self.cls.shape
-        w = torch.softmax(self.logw, -1)
-        cdf = w.cumsum(-1)
-        cdf[:, -1] = 1.0
-        u = (torch.rand(N, 1) + torch.arange(M)[None]) / M
-        idx = torch.searchsorted(cdf, u).clamp(max=M - 1)
-        self.pose = torch.gather(self.pose, 1, idx[..., None].expand(N, M, 6))
-        self.cls = torch.gather(self.cls, 1, idx)
-        self.logw = torch.zeros(N, M)
 
     def p_stay(self, dt: Tensor, mu: Tensor) -> Tensor:
         """``p(u_stay, dt) = r1 + r2 exp(-dt / mu)`` (eq. 4.3). Shapes broadcast."""
         return self.config.r1 + self.config.r2 * torch.exp(-dt / mu)
 
-    def _model(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor) -> tuple[Tensor, Tensor]:
-        """Prediction ``phi_p`` as sample sites, measurement and context as factor sites.
-
-        :returns: the new particles, pose [N, M, 6] and class [N, M]
-        """
+    def _proposal(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor, t_prev: float | None) -> Proposal:
+        """The parameters of ``phi_p`` from the particles before this iteration (4.3.1);
+        ``t_prev`` the time up to which moves were applied (None: since each object was last seen)."""
         cfg, ct = self.config, self.classes
         N, M = self.cls.shape
         C = len(ct.names)
@@ -176,132 +172,29 @@ class CTMap:
         supporters = ct.support[best_cls][None, :] & ~torch.eye(N, dtype=torch.bool)  # [N, N]
         has_support = supporters.any(-1)
         dt_now = torch.as_tensor(view.time) - self.last_seen
-        dt_prev = torch.as_tensor(self._t_prev) - self.last_seen
+        dt_prev = (torch.as_tensor(t_prev) - self.last_seen).clamp(min=0) if t_prev is not None else torch.zeros_like(dt_now)
         mu = ct.mu[prev_cls]  # [N, M]
         p_move = (1 - self.p_stay(dt_now[:, None], mu) / self.p_stay(dt_prev[:, None], mu)).clamp(0, 1)
         # only "for a significant period of time" out of view (4.3.1): not between two glances
         brief = (dt_now < cfg.move_after_s)[:, None]
         p_move = torch.where(was_in_view | ~has_support[:, None] | brief, torch.zeros_like(p_move), p_move)
         support_probs = torch.where(supporters, 1.0, 0.0) + (~has_support)[:, None] * 1.0
-        class_probs = self.score_sum / self.score_sum.sum(-1, keepdim=True).clamp(min=1e-9)
+        extent = self.extent_ll - self.extent_ll.amax(-1, keepdim=True)  # [N, C], best class 0
+        class_probs = self.score_sum / self.score_sum.sum(-1, keepdim=True).clamp(min=1e-9) * extent.exp()
+        class_probs = class_probs / class_probs.sum(-1, keepdim=True).clamp(min=1e-12)
         class_probs = 0.98 * class_probs + 0.02 / C
         sigma = torch.tensor([cfg.sigma_pos] * 3 + [cfg.sigma_rot * 0.1] * 2 + [cfg.sigma_rot])
         # Sigma of eq. 4.2 grows with the object: a table drifts in decimetres, a cup in cm
         grow = (ct.size[prev_cls][..., :2].amax(-1) / cfg.sigma_ref_size).clamp(1.0, cfg.sigma_max_growth)
         scale = sigma.expand(N, M, 6).clone()
         scale[..., :2] *= grow[..., None]
-        assigned, _, _ = associate(self.pose, self.cls, self.logw, self.classes, view, det_boxes, det_scores, self.config)
-        seen_now = assigned.any(-1)
-
-        with pyro.plate("objects", N, dim=-2), pyro.plate("particles", M, dim=-1):
-            move = pyro.sample("move", dist.Bernoulli(p_move)).bool()
-            target = pyro.sample("support", dist.Categorical(support_probs[:, None, :].expand(N, M, N)))
-            spot = pyro.sample("spot", dist.Uniform(-0.45, 0.45).expand([N, M, 2]).to_event(1))
-            noise = pyro.sample("noise", dist.Normal(torch.zeros(6), scale).to_event(1))
-            redraw = pyro.sample("redraw", dist.Bernoulli(torch.full((N, M), cfg.class_jitter))).bool()
-            drawn = pyro.sample("class", dist.Categorical(class_probs[:, None, :].expand(N, M, C)))
-
-            # classes are redrawn only for objects the detector sees now (evidence to judge them)
-            cls = torch.where(redraw & seen_now[:, None], drawn, prev_cls)
-            # eq. 4.2 while in view; out of view u_stay keeps the pose as it is (4.3.1)
-            pose = prev_pose + noise * was_in_view[..., None]
-            # u_move: onto the support region of object `target` (its top, or a container's inside)
-            t_pose, t_cls = best_pose[target], best_cls[target]  # [N, M, 6], [N, M]
-            t_size = ct.size[t_cls]
-            cy, sy = t_pose[..., 5].cos(), t_pose[..., 5].sin()
-            ox, oy = spot[..., 0] * t_size[..., 0], spot[..., 1] * t_size[..., 1]
-            moved = torch.stack(
-                [
-                    t_pose[..., 0] + cy * ox - sy * oy,
-                    t_pose[..., 1] + sy * ox + cy * oy,
-                    torch.where(ct.container[t_cls], t_pose[..., 2] + 0.01, t_pose[..., 2] + t_size[..., 2]),
-                    torch.zeros_like(ox),
-                    torch.zeros_like(ox),
-                    prev_pose[..., 5] + noise[..., 5] * 50,
-                ],
-                -1,
-            )
-            pose = torch.where(move[..., None], moved, pose)
-            # nothing sinks through the floor (z = 0); angles wrapped to [-pi, pi)
-            pose = torch.cat([pose[..., :2], pose[..., 2:3].clamp(min=0.0),
-                              torch.remainder(pose[..., 3:] + math.pi, 2 * math.pi) - math.pi], -1)
-
-            log_m = self._measurement(view, pose, cls, det_boxes, det_scores, assigned)
-            pyro.factor("measurement", log_m)
-            if cfg.use_context and N > 1:
-                pyro.factor("context", self._context(pose, cls, best_pose, best_cls, seen_now))
-        return pose, cls
-
-    def _measurement(self, view: CameraView, pose: Tensor, cls: Tensor, det_boxes: Tensor, det_scores: Tensor,
-                     assigned: Tensor) -> Tensor:
-        """``log phi_m``: ``log delta`` out of view, ``log(f * sum_k h l)`` over the detections
-        associated with the object, ``log f`` when none is (occluded or missed). Returns [N, M]."""
-        cfg, ct = self.config, self.classes
-        N, M = cls.shape
-        flat_pose, flat_size = pose.reshape(N * M, 6), ct.size[cls].reshape(N * M, 3)
-        boxes, in_view = project_boxes(flat_pose, flat_size, view, ct.view_range(cls.reshape(-1), cfg.max_range))
-        detected = assigned.any(-1)  # [N]
-        # the rays: over the associated detection's box for a detected object, the same rays for
-        # all its particles (a hypothesis is judged by how much of the detected region it
-        # explains, so a smaller class nested in the object gains nothing); over the
-        # particle's own box otherwise
-        roi = detection_roi(det_boxes, assigned)  # [N, 4]
-        roi = torch.where(detected[:, None, None], roi[:, None, :], boxes.reshape(N, M, 4)).reshape(N * M, 4)
-        rendered, observed, hit = render_box_depth(flat_pose, flat_size, roi, view, cfg.ray_grid)
-        if ct.parts is not None:
-            # classes whose shape is more than its bounding box (tables, bowls, ...): their parts
-            flat_cls = cls.reshape(-1)
-            sub = torch.nonzero(ct.parts.complex[flat_cls]).flatten()
-            if sub.numel():
-                r_sub, _, h_sub = render_parts_depth(flat_pose[sub], flat_cls[sub], roi[sub], view, cfg.ray_grid, ct.parts)
-                rendered, hit = rendered.clone(), hit.clone()
-                rendered[sub], hit[sub] = r_sub, h_sub
-        occ_score = torch.where(detected, -3.0, 0.0)[:, None].expand(N, M).reshape(-1)
-        floor = floor_at(roi, view, cfg.ray_grid)
-        log_f = depth_log_similarity(rendered, observed, hit, cfg.depth_lambda, cfg.depth_sigma, occ_score, floor).reshape(N, M)
-        if det_boxes.shape[0]:
-            ratio = box_area(boxes)[:, None] / box_area(det_boxes)[None, :].clamp(min=1e-6)
-            agree = torch.minimum(ratio, 1 / ratio.clamp(min=1e-6)) ** cfg.box_agree_power
-            l_ = (io_min(boxes, det_boxes) * agree).reshape(N, M, -1)
-            h = det_scores.T[cls]  # [N, M, D]
-            hl = (h * l_ * assigned[:, None, :]).sum(-1)
-        else:
-            hl = torch.zeros(N, M)
-        log_g = torch.where(detected[:, None], log_f + torch.log(hl + cfg.hl_floor), log_f)
-        return torch.where(in_view.reshape(N, M), log_g, torch.full_like(log_g, cfg.log_delta))
-
-    def _neighbours(self, best_pose: Tensor, best_cls: Tensor) -> Tensor:
-        """``Gamma(i)``: objects whose footprint lies within ``neighbour_gap`` of i's. [N, N] bool."""
-        size = self.classes.size[best_cls]
-        radius = 0.5 * size[:, :2].norm(dim=-1)
-        d = torch.cdist(best_pose[:, :2], best_pose[:, :2]) - radius[:, None] - radius[None, :]
-        N = best_pose.shape[0]
-        mature = self.hits >= self.config.mature_hits  # a fresh track is no reliable context yet
-        return (d < self.config.neighbour_gap) & ~torch.eye(N, dtype=torch.bool) & mature[None, :]
-
-    def _context(self, pose: Tensor, cls: Tensor, best_pose: Tensor, best_cls: Tensor, seen_now: Tensor) -> Tensor:
-        """``log prod_j phi_c(o_i^(k), o_j*)`` (eq. 4.5), physical terms included. [N, M].
-
-        The co-occurrence part weighs in only for objects detected in this frame: it arbitrates
-        between the classes the detector offers; applied in frames without a detection it would
-        compound, iteration after iteration, into a verdict of its own."""
-        cfg, ct = self.config, self.classes
-        mask = self._neighbours(best_pose, best_cls)
-        ins_known = self.ins_prec > 0
-        ins_var = cfg.ins_obs_sigma**2 + 1.0 / self.ins_prec.clamp(min=1e-6)
-        log_ctx = context_log_potential(
-            cls, pose, best_cls, best_pose, mask, ct.affinity, self.ins_mean, ins_var, ins_known,
-            cfg.w_cat, cfg.w_ins, cfg.sigma_cat, cfg.floor_cat,
-        )
-        log_phys = physical_log_potential(
-            pose, ct.size[cls], best_pose, ct.size[best_cls], mask, ct.container[best_cls],
-            cfg.sigma_float, cfg.cap_float, cfg.kappa_penetration, own_container=ct.container[cls],
-        )
-        return log_ctx * seen_now[:, None] + log_phys
+        assigned, _, _ = associate(prev_pose, prev_cls, self.logw, ct, view, det_boxes, det_scores, cfg)
+        return Proposal(p_move, support_probs, class_probs, scale, cfg.class_jitter, was_in_view, assigned.any(-1),
+                        assigned, best_pose, best_cls, extent)
 
     def _best(self) -> tuple[Tensor, Tensor]:
         """Each object's most likely particle: pose [N, 6], class [N]."""
-        k = self.logw.argmax(-1)
+        k = self.smc.fitness.argmax(0)
         ar = torch.arange(self.num_objects)
         return self.pose[ar, k], self.cls[ar, k]
 
@@ -319,6 +212,8 @@ class CTMap:
                 owner = assigned.float().argmax(0)
                 take = assigned.any(0)
                 self.score_sum.index_add_(0, owner[take], det_scores[take])
+                ll = extent_log_likelihood(apparent_extent(view, det_boxes[take]), self.classes.size, ExtentConfig())
+                self.extent_ll.index_add_(0, owner[take], ll)
             self.in_view_frames += in_view.float()
             self.hits += (detected & in_view).float()
             seen = detected & in_view
@@ -362,10 +257,10 @@ class CTMap:
 
     def _append(self, cls: Tensor, pose: Tensor, scores: Tensor, time: float, frames: float) -> None:
         n, M = self.num_objects, self.config.num_particles
-        self.cls = torch.cat([self.cls, cls[None]])
-        self.pose = torch.cat([self.pose, pose[None]])
-        self.logw = torch.cat([self.logw, torch.zeros(1, M)])
+        self._set_particles(torch.cat([self.pose, pose[None]]), torch.cat([self.cls, cls[None]]),
+                            torch.cat([self.logw, torch.zeros(1, M)]))
         self.score_sum = torch.cat([self.score_sum, scores[None]])
+        self.extent_ll = torch.cat([self.extent_ll, torch.zeros(1, self.extent_ll.shape[1])])
         self.last_seen = torch.cat([self.last_seen, torch.tensor([time])])
         self.hits = torch.cat([self.hits, torch.tensor([frames])])
         self.in_view_frames = torch.cat([self.in_view_frames, torch.tensor([frames])])
@@ -384,7 +279,7 @@ class CTMap:
         if self.num_objects < 2:
             return
         best_pose, best_cls = self._best()
-        mask = self._neighbours(best_pose, best_cls).float()
+        mask = neighbours(self.config, self.classes, best_pose, best_cls, self.hits).float()
         offset = best_pose[:, None, :3] - best_pose[None, :, :3]
         obs_prec = 1.0 / self.config.ins_obs_sigma**2
         new_prec = self.ins_prec + mask * obs_prec

@@ -198,3 +198,4 @@ def update_furniture(m: Any, view: CameraView, det_boxes: Tensor, det_scores: Te
         m.pose[i, idx] = new
         m.cls[i, idx] = c
         m.logw[i] = torch.zeros(M)
+        m.smc.fitness[:, i] = 0.0

@@ -268,7 +268,7 @@ def context_log_potential(
 
     ``phi_cat`` is a Gaussian in the horizontal distance whose height is the category
     affinity of the two classes (plus a floor); ``phi_ins`` a Gaussian over the learnt offset
-    between the two instances (Bayesian updates across visits), 0.5 while not learnt yet.
+    between the two instances (Bayesian updates across visits), ``phi_cat`` while not learnt yet.
 
     :param Tensor cls: shape [N, M] long
     :param Tensor pose: shape [N, M, 6]
@@ -286,9 +286,9 @@ def context_log_potential(
     A = affinity[cls[:, :, None], nb_cls[None, None, :]]  # [N, M, N]
     phi_cat = floor_cat + (1 - floor_cat) * A * torch.exp(-0.5 * dxy2 / sigma_cat**2)
     d2 = ((offset - ins_mean[:, None]) ** 2).sum(-1)
-    phi_ins = torch.where(
-        ins_known[:, None], torch.exp(-0.5 * d2 / ins_var[:, None].clamp(min=1e-4)), torch.full_like(d2, 0.5)
-    )
+    # an instance pair without history is expected to behave as its categories do: phi_ins
+    # falls back to phi_cat (a constant there would only halve the context's say)
+    phi_ins = torch.where(ins_known[:, None], torch.exp(-0.5 * d2 / ins_var[:, None].clamp(min=1e-4)), phi_cat)
     log_phi = torch.log(w_cat * phi_cat + w_ins * phi_ins)
     # mean over the neighbours (a geometric mean of the potentials): clutter does not let the
     # context outvote the detector by sheer number of neighbours

@@ -27,6 +27,8 @@ class CTMapConfig:
 
     num_particles: int = 100
     iterations_per_frame: int = 2
+    #: an object's particles are resampled when their ESS falls below this share of M (1: always)
+    ess_threshold: float = 1.0
     r1: float = 0.5
     r2: float = 0.5
     move_after_s: float = 120.0       # out of view this long before u_move is possible (4.3.1)

@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from models.ctmap import ClassTable, CTMap, CTMapConfig
+from models.ctmap_filter import measurement
 from models.ctmap_io import centre_point
 from models.ctmap_potentials import CameraView, project_boxes
 from models.ctmap_tracks import Tentative, detection_roi, update_tentative
@@ -80,6 +81,6 @@ def test_depth_rays_over_the_detection_favour_the_class_that_fills_it(classes: C
     m = CTMap(classes, CTMapConfig(num_particles=20), seed=0)
     m.add_object(cereal, pose, 0.0, spread=0.0)
     m.cls[0, 10:] = cracker
-    log_m = m._measurement(view, m.pose, m.cls, det, scores, torch.ones(1, 1, dtype=torch.bool))
+    log_m = measurement(m.config, m.classes, view, m.pose, m.cls, det, scores, torch.ones(1, 1, dtype=torch.bool))
     assert float(log_m[0, :10].mean()) > float(log_m[0, 10:].mean()) + 0.5
     assert math.isfinite(float(log_m.min()))
