@@ -4,9 +4,13 @@ a box. Scored against the simulator's ground truth here, in the test, only."""
 from __future__ import annotations
 
 import math
+import tempfile
 from pathlib import Path
 
+import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 HOUSE = """\
 srp_scene: 1
@@ -34,8 +38,30 @@ objects:
 """
 
 
-@pytest.mark.slow
-def test_map_an_unseen_building(tmp_path: Path) -> None:
+def random_house(seed: int) -> str:
+    """A two-room building this project does not ship, its layout drawn from ``seed``: a
+    counter against the kitchen wall with a box (a coke inside) and a cup on it, a table at a
+    random place and yaw in the living room with a small object on it, a sofa by the wall."""
+    rng = np.random.default_rng(seed)
+    cx, cy = rng.uniform(1.2, 3.8), rng.uniform(0.4, 0.5)
+    tx, ty, tyaw = rng.uniform(6.3, 8.7), rng.uniform(1.5, 2.0), rng.uniform(-0.6, 0.6)
+    sx = rng.uniform(6.2, 8.8)
+    a, b, c = rng.uniform(-0.6, -0.2), rng.uniform(0.2, 0.7), rng.uniform(-0.1, 0.1)
+    small = ["Sprite", "Bowl", "Mug"][int(rng.integers(3))]
+    ox, oy = rng.uniform(-0.35, 0.35), rng.uniform(-0.2, 0.2)
+    head = HOUSE.split("objects:")[0]
+    return head + f"""objects:
+  - {{id: counter, class: Counter, pose: [{cx:.3f}, {cy:.3f}, 0.0, 0.0, 0.0, 0.0]}}
+  - {{id: box, class: Box, on: counter, at: [{a:.3f}, 0.0]}}
+  - {{id: coke, class: Coke, in: box}}
+  - {{id: cup, class: Cup, on: counter, at: [{b:.3f}, {c:.3f}]}}
+  - {{id: table, class: Table, pose: [{tx:.3f}, {ty:.3f}, 0.0, 0.0, 0.0, {tyaw:.3f}]}}
+  - {{id: small, class: {small}, on: table, at: [{ox:.3f}, {oy:.3f}]}}
+  - {{id: sofa, class: Sofa, pose: [{sx:.3f}, 3.5, 0.0, 0.0, 0.0, 0.0]}}
+"""
+
+
+def _map_and_score(text: str, tmp: Path, required: set[str]) -> None:
     """Every object seen well (>= 30 % of it, 30 pixels, in >= 3 frames) is mapped within
     0.3 m with its class; every mapped object is a real one of its class within 0.3 m; at
     least 3 relation observations go into the KB, among them the box on the counter."""
@@ -44,8 +70,8 @@ def test_map_an_unseen_building(tmp_path: Path) -> None:
     from srp_kb.sim.detector import Detector
     from srp_kb.tasks.mapping import map_world
 
-    path = tmp_path / "house.yaml"
-    path.write_text(HOUSE)
+    path = tmp / "house.yaml"
+    path.write_text(text)
     scene = load_scene(path)
     oracle = Detector(seed=0)
     seen: dict[str, int] = {}
@@ -58,11 +84,11 @@ def test_map_an_unseen_building(tmp_path: Path) -> None:
         if not truth:
             truth.update({s.id: (s.cls, s.pose) for s in world.object_states()})
 
-    kb = KnowledgeBase.embedded(tmp_path / "kb")
+    kb = KnowledgeBase.embedded(tmp / "kb")
     try:
         res = map_world(kb, scene, seed=0, on_frame=score)
         visible = sorted(k for k, n in seen.items() if n >= 3)
-        assert {"counter", "table", "sofa", "cup", "sprite", "box"} <= set(visible)
+        assert required <= set(visible), visible
         for oid in visible:
             cls, pose = truth[oid]
             near = [o for o in res.objects if o.cls == cls and math.dist(o.pose[:3], pose[:3]) <= 0.3]
@@ -76,3 +102,18 @@ def test_map_an_unseen_building(tmp_path: Path) -> None:
         assert kb.relation_counts(box, counter).get("On", 0) >= 1
     finally:
         kb.close()
+
+
+@pytest.mark.slow
+def test_map_an_unseen_building(tmp_path: Path) -> None:
+    """The hand-written house (a coke in a box on the counter, a sprite on the table, a sofa)."""
+    _map_and_score(HOUSE, tmp_path, {"counter", "table", "sofa", "cup", "sprite", "box"})
+
+
+@pytest.mark.slow
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31 - 1))
+def test_map_generated_buildings(seed: int) -> None:
+    """Random two-room layouts (:func:`random_house`): the same targets as the house above."""
+    with tempfile.TemporaryDirectory(prefix="srp-house-") as tmp:
+        _map_and_score(random_house(seed), Path(tmp), {"counter", "table", "sofa"})

@@ -116,6 +116,21 @@ def test_publish_and_names() -> None:
     assert [names.name(t, "Cup") for t in ("t0", "t2", "t0")] == ["cup", "cup_2", "cup"]
 
 
+def test_an_object_inside_a_published_container_needs_fewer_detections() -> None:
+    """A coke seen twice over the walls of a published box is published; the same coke beside
+    the box, or in a box that is not published, is not."""
+    from models.ctmap_types import MapObject
+
+    def est(track, cls, x, size, z=0.9):
+        return MapObject(track, cls, {cls: 1.0}, (x, 0.0, z, 0.0, 0.0, 0.0), size, 0.6, 0.0)
+
+    box, can = (0.3, 0.2, 0.12), (0.066, 0.066, 0.122)
+    ests = [est("b", "Box", 0.0, box), est("in", "Coke", 0.05, can, 0.91), est("out", "Coke", 0.6, can)]
+    assert publish(ests, [8, 2, 2], MappingConfig(), frozenset({"Box"})) == [0, 1]
+    assert publish(ests, [2, 2, 2], MappingConfig(), frozenset({"Box"})) == []
+    assert publish(ests, [8, 2, 2], MappingConfig()) == [0]
+
+
 def test_learnt_affinity_follows_co_occurrence() -> None:
     """Classes seen together in past visits gain affinity over the prior, others keep it;
     no row is all zero (the DVD alone in its category)."""

@@ -81,6 +81,7 @@ class MappingConfig:
     sensor: str = "kinect"             # "kinect" or "ideal" (camera and detector)
     min_hits: int = 3                  # detections before a track is published
     min_existence: float = 0.3         # detected / in-view frames (smoothed) of a published track
+    min_hits_inside: int = 2           # ... of a track inside a published container (seen over its walls)
     on_tol: float = 0.06               # |bottom - top| of On, metres (the estimates' noise)
     in_margin: float = 0.03            # footprint margin of In, metres
     near_gap: float = 0.25             # footprint gap of Proximity, metres
@@ -193,11 +194,30 @@ def _observe(world: World, grid: OccupancyGrid, camera: Camera, detector: Detect
     return frames, spent
 
 
-def publish(estimates: list[MapObject], hits: list[float], cfg: MappingConfig) -> list[int]:
+def _inside(e: MapObject, c: MapObject, margin: float) -> bool:
+    """``e``'s position lies within container ``c``'s footprint and height."""
+    dx, dy = e.pose[0] - c.pose[0], e.pose[1] - c.pose[1]
+    cy, sy = math.cos(c.pose[5]), math.sin(c.pose[5])
+    a, b = cy * dx + sy * dy, -sy * dx + cy * dy
+    return (abs(a) <= 0.5 * c.size[0] + margin and abs(b) <= 0.5 * c.size[1] + margin
+            and c.pose[2] - margin <= e.pose[2] <= c.pose[2] + c.size[2])
+
+
+def publish(estimates: list[MapObject], hits: list[float], cfg: MappingConfig,
+            containers: frozenset[str] = frozenset()) -> list[int]:
     """Indices of the tracks the map publishes: detected ``min_hits`` times with an existence
     of ``min_existence``; of two same-class tracks whose footprints overlap by more than half
-    the smaller one, the one with more detections."""
-    ok = [i for i, e in enumerate(estimates) if hits[i] >= cfg.min_hits and e.existence >= cfg.min_existence]
+    the smaller one, the one with more detections. An object inside a container (a class of
+    ``containers``, itself published) shows only its top over the walls and is rarely
+    detected: ``min_hits_inside`` detections publish it."""
+    def enough(i: int) -> bool:
+        e = estimates[i]
+        return e.existence >= cfg.min_existence and hits[i] >= cfg.min_hits
+    ok = [i for i in range(len(estimates)) if enough(i)]
+    held = [estimates[j] for j in ok if estimates[j].cls in containers]
+    ok += [i for i, e in enumerate(estimates) if i not in ok and e.cls not in containers
+           and e.existence >= cfg.min_existence and hits[i] >= cfg.min_hits_inside
+           and any(_inside(e, c, cfg.in_margin) for c in held)]
     ok.sort(key=lambda i: -hits[i])
     kept: list[int] = []
     for i in ok:
@@ -350,7 +370,7 @@ def map_world(kb: object, scene: Scene | str | Path, visits: int = 1, seed: int 
         hits = [float(h) for h in ctmap.hits]
         when = now - timedelta(seconds=(visits - 1 - v) * cfg.visit_interval_s)
         records = []
-        for i in publish(estimates, hits, cfg):
+        for i in publish(estimates, hits, cfg, frozenset(containers)):
             e = estimates[i]
             oid = names.name(e.track, e.cls)
             room = next((r for r, poly in outlines.items() if poly.contains(Point(e.pose[0], e.pose[1]))), None) if scene.rooms else None
