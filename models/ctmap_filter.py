@@ -12,7 +12,8 @@ iteration of Algorithm 1:
   :func:`sample_prediction`, with the parameters of :class:`Proposal` (computed from the
   particles before the step);
 - the model (:class:`CTMapModel`) replays them through the same sites (a bootstrap proposal:
-  ``log p - log q = 0``), turns them into the new particles (:func:`predict`) and weighs them
+  the same distributions, sites marked ``bootstrap``, so ``log p - log q = 0`` is skipped),
+  turns them into the new particles (:func:`predict`) and weighs them
   with ``pyro.factor`` sites: ``measurement`` (``log phi_m``, eq. 4.6), ``extent``
   (``models.ctmap_extent``) and ``context`` (``log prod_j phi_c``, eq. 4.5);
 - :meth:`ObjectsSMC._update_weights` adds those log-probabilities per object (pyro's own
@@ -28,7 +29,7 @@ bookkeeping (tracks, furniture, estimates) stays in ``models.ctmap``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import pyro
@@ -70,6 +71,8 @@ class Proposal:
     best_pose: Tensor       # [N, 6] each object's most likely particle (the neighbours)
     best_cls: Tensor        # [N]
     extent: Tensor          # [N, C] log e(s | c), best class 0
+    #: the prediction's distributions, built once and shared by guide and model
+    dists: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -82,17 +85,30 @@ class FrameInputs:
     proposal: Proposal
 
 
+
+
+
 def sample_prediction(prop: Proposal) -> dict[str, Tensor]:
     """The sample sites of ``phi_p`` (batch [M, N]: called inside the particle plate and the
-    ``objects`` plate). Returns the draws in the filter's [N, M, ...] layout."""
+    ``objects`` plate), marked ``bootstrap``. Returns the draws in the filter's [N, M, ...] layout."""
     N, M = prop.p_move.shape
     C = prop.class_probs.shape[-1]
-    move = pyro.sample("move", dist.Bernoulli(prop.p_move.T, validate_args=False))
-    target = pyro.sample("support", dist.Categorical(prop.support_probs.expand(M, N, N), validate_args=False))
-    spot = pyro.sample("spot", dist.Uniform(-0.45, 0.45, validate_args=False).expand([M, N, 2]).to_event(1))
-    noise = pyro.sample("noise", dist.Normal(torch.zeros(6), prop.scale.transpose(0, 1), validate_args=False).to_event(1))
-    redraw = pyro.sample("redraw", dist.Bernoulli(torch.full((M, N), prop.jitter), validate_args=False))
-    drawn = pyro.sample("class", dist.Categorical(prop.class_probs.expand(M, N, C), validate_args=False))
+    if not prop.dists:
+        prop.dists.update(
+            move=dist.Bernoulli(prop.p_move.T, validate_args=False),
+            support=dist.Categorical(prop.support_probs.expand(M, N, N), validate_args=False),
+            spot=dist.Uniform(-0.45, 0.45, validate_args=False).expand([M, N, 2]).to_event(1),
+            noise=dist.Normal(torch.zeros(6), prop.scale.transpose(0, 1), validate_args=False).to_event(1),
+            redraw=dist.Bernoulli(torch.full((M, N), prop.jitter), validate_args=False),
+            cls=dist.Categorical(prop.class_probs.expand(M, N, C), validate_args=False),
+        )
+    d = prop.dists
+    move = pyro.sample("move", d["move"], infer={"bootstrap": True})
+    target = pyro.sample("support", d["support"], infer={"bootstrap": True})
+    spot = pyro.sample("spot", d["spot"], infer={"bootstrap": True})
+    noise = pyro.sample("noise", d["noise"], infer={"bootstrap": True})
+    redraw = pyro.sample("redraw", d["redraw"], infer={"bootstrap": True})
+    drawn = pyro.sample("class", d["cls"], infer={"bootstrap": True})
     return {"move": move.T.bool(), "support": target.T, "spot": spot.transpose(0, 1), "noise": noise.transpose(0, 1),
             "redraw": redraw.T.bool(), "class": drawn.T}
 
@@ -255,11 +271,19 @@ class ObjectsSMC(SMCFilter):
         """``w_t = w_{t-1} p(y_t | z_t) p(z_t | z_{t-1}) / q(z_t)``, per object (not summed over it)."""
         model_trace = prune_subsample_sites(model_trace)
         guide_trace = prune_subsample_sites(guide_trace)
-        model_trace.compute_log_prob()
-        guide_trace.compute_log_prob()
+
+        def shared(name: str) -> bool:
+            # the bootstrap proposal: the model's site replays the guide's value under the very
+            # same distribution object, so log p - log q is exactly 0 and is not computed
+            g, m = guide_trace.nodes.get(name), model_trace.nodes.get(name)
+            return (g is not None and m is not None and g["type"] == "sample" and m["value"] is g["value"]
+                    and bool(g["infer"].get("bootstrap")) and bool(m["infer"].get("bootstrap")))
+
+        model_trace.compute_log_prob(lambda name, site: not shared(name))
+        guide_trace.compute_log_prob(lambda name, site: not shared(name))
         logw = self.state._log_weights
         for name, guide_site in guide_trace.nodes.items():
-            if guide_site["type"] == "sample":
+            if guide_site["type"] == "sample" and not shared(name):
                 logw = logw + model_trace.nodes[name]["log_prob"] - guide_site["log_prob"]
         for site in model_trace.nodes.values():
             if site["type"] == "sample" and site["is_observed"]:
