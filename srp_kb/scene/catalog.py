@@ -25,6 +25,9 @@ sphere: round things such as the loofah are cylinders.
 - ``sink``: a base block up to sz - 0.2 and a basin of four 0.02 walls above it.
 - ``table`` (Table, CoffeeTable, Desk): top slab 0.04 + four 0.05 legs inset 0.03.
 - ``sofa``: seat box up to 0.45 + back box 0.2 deep on the -y edge (faces +y).
+- ``shelf`` (Shelf): open-front bookcase facing +y: back and side panels 0.02 thick and
+  boards at known heights (bottom, top, and about every 0.34 m between), each a support
+  surface.
 
 :func:`shape_parts` / :meth:`Catalog.shape_parts` give the parts of a class at a size, the
 same for pybullet bodies and for the DIGEST depth renderer.

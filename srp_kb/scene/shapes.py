@@ -29,6 +29,11 @@ Shapes (all lengths in metres):
   0.03 from the edges (Table, CoffeeTable, Desk).
 - ``sofa``: a seat box over the whole footprint up to 0.45 (or ``sz`` when lower) and a
   back box 0.2 deep along the -y edge up to ``sz``. The sofa faces +y.
+- ``shelf``: an open-front bookcase facing +y: a back panel along the -y edge and two side
+  panels, all 0.02 thick and ``sz`` high, and ``shelf_boards(sz)`` boards 0.02 thick
+  between the sides (the bottom board on the ground, the top one the shelf's top, the rest
+  evenly spaced: compartments of about ``SHELF_PITCH``). Every board's top is a support
+  surface (:func:`support_surfaces`).
 """
 
 from __future__ import annotations
@@ -50,8 +55,11 @@ TABLE_LEG = 0.05
 TABLE_INSET = 0.03
 SOFA_SEAT = 0.45
 SOFA_BACK = 0.2
+SHELF_WALL = 0.02
+#: the clear height a shelf compartment aims at (m): boards at known heights
+SHELF_PITCH = 0.32
 
-SHAPES = ("box", "cylinder", "tray", "open_box", "bowl", "mug", "cabinet", "sink", "table", "sofa")
+SHAPES = ("box", "cylinder", "tray", "open_box", "bowl", "mug", "cabinet", "sink", "table", "sofa", "shelf")
 
 
 @dataclass(frozen=True)
@@ -171,7 +179,31 @@ def parts_for_shape(shape: str, size: Vec3) -> list[Part]:
         if sz > seat:
             parts.append(_box(-hx, hx, -hy, -hy + min(SOFA_BACK, sy), seat, sz))
         return parts
+    if shape == "shelf":
+        t = min(SHELF_WALL, sz / 2)
+        parts = [_box(-hx, hx, -hy, -hy + t, 0.0, sz), _box(-hx, -hx + t, -hy + t, hy, 0.0, sz),
+                 _box(hx - t, hx, -hy + t, hy, 0.0, sz)]
+        return parts + [_box(-hx + t, hx - t, -hy + t, hy, z - t, z) for z in shelf_board_tops(sz)]
     raise ValueError(f"unknown shape '{shape}'")
+
+
+def shelf_boards(sz: float) -> int:
+    """How many boards a shelf of height ``sz`` has: bottom and top, and one more per
+    ``SHELF_PITCH`` of height between them (at least 1; 2 once the shelf is 4 board
+    thicknesses high)."""
+    if sz < 4 * SHELF_WALL:
+        return 1
+    return max(2, round((sz - SHELF_WALL) / (SHELF_PITCH + SHELF_WALL)) + 1)
+
+
+def shelf_board_tops(sz: float) -> list[float]:
+    """Heights (object frame) of the top faces of a shelf's boards, lowest first; the last
+    is ``sz`` (the shelf's top), the rest evenly spaced down to the bottom board's top."""
+    n = shelf_boards(sz)
+    t = min(SHELF_WALL, sz / 2)
+    if n == 1:
+        return [sz]
+    return [t + k * (sz - t) / (n - 1) for k in range(n)]
 
 
 @dataclass(frozen=True)
@@ -196,10 +228,18 @@ def support_surfaces(shape: str, size: Vec3) -> list[SupportSurface]:
     a file, of the settled simulation and of perceived estimates all read it. A tray: its
     inner floor (z = 0.008, inside the rims) and its rim tops (z = sz, the ring of the top
     face outside the inner floor), whatever the rim height. Every other shape: the top of
-    its box over the whole footprint (a plate's top; containers' floors are rule 1's).
+    its box over the whole footprint (a plate's top; containers' floors are rule 1's). A
+    shelf: its top over the whole footprint and each lower board's top between the side
+    panels, in front of the back panel (:func:`shelf_board_tops`).
     """
     sx, sy, sz = (float(v) for v in size)
     hx, hy = sx / 2, sy / 2
+    if shape == "shelf":
+        t = min(SHELF_WALL, sz / 2)
+        tops = shelf_board_tops(sz)
+        # the lower boards, between the side panels and in front of the back panel
+        boards = [SupportSurface(z, (0.0, t / 2), (max(hx - t, 0.0), max(hy - t / 2, 0.0))) for z in tops[:-1]]
+        return [SupportSurface(sz, (0.0, 0.0), (hx, hy)), *reversed(boards)]
     if shape == "tray":
         inner = (max(hx - TRAY_RIM, 0.0), max(hy - TRAY_RIM, 0.0))
         floor = min(TRAY_BASE, sz)
