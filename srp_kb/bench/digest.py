@@ -33,8 +33,9 @@ METHODS = ("digest", "icp", "fpfh")
 PAPER_SECONDS = 30.0
 
 
-def _observe(seed: int) -> tuple[Any, list[Any], list[Any], Any, Any]:
-    """Build, settle and photograph one clutter scene: (frame, detections, truth objects, table, catalog)."""
+def _observe(seed: int, sensor: str = "kinect") -> tuple[Any, list[Any], list[Any], Any, Any]:
+    """Build, settle and photograph one clutter scene with the ``sensor`` depth model
+    (``--sensor``): (frame, detections, truth objects, table, catalog)."""
     from srp_kb.scene.catalog import get_catalog
     from srp_kb.sim.camera import Camera
     from srp_kb.sim.detector import Detector, DetectorConfig
@@ -44,7 +45,7 @@ def _observe(seed: int) -> tuple[Any, list[Any], list[Any], Any, Any]:
     cat = get_catalog()
     with World.from_scene(clutter_scene(seed), seed=seed) as world:
         look_at(world, LOOK_AT)
-        frame = Camera(world).capture()
+        frame = Camera(world, sensor=sensor).capture()
         detections = Detector(DetectorConfig(), cat, seed=seed).detect(frame, world)
         states = world.object_states()
     table = next(s for s in states if s.id == "table")
@@ -67,7 +68,7 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
     for k in range(n_scenes):
         seed = options.seed * 1000 + k
         progress(f"scene {k + 1}/{n_scenes}", k, n_scenes)
-        frame, dets, truth, table, cat = _observe(seed)
+        frame, dets, truth, table, cat = _observe(seed, options.sensor)
         by_id = {s.id: s for s in truth}
         total += len(truth)
         # DIGEST on the whole frame
@@ -123,7 +124,8 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         rows.append({"method": method, "seconds_per_object": round(float(np.mean(seconds[method] or [math.nan])), 4)})
     plot = _plot(errors, total, options.out_dir)
     notes = [
-        f"{n_scenes} scenes, {total} objects on the table (N_c per scene), detector noise as srp_kb.sim.detector;"
+        f"{n_scenes} scenes, {total} objects on the table (N_c per scene), the {options.sensor} depth sensor"
+        " (srp_kb.sim.camera), detector noise as srp_kb.sim.detector;"
         " undetected objects count as wrong for every method.",
         f"DIGEST: {config.num_particles} particles x {config.iterations} iterations per hypothesis,"
         f" {config.roi_grid[0]}x{config.roi_grid[1]} rays per box, at most {config.max_hypotheses} hypotheses,"
