@@ -8,6 +8,9 @@ true-positive detection's box, with its argmax label.  An object counts as corre
 localised when its estimate is within delta-t and delta-theta (figure 3.7), rotation about a
 symmetry axis ignored (``models.pose_metrics``); objects never detected count as wrong for
 every method.  Rows: accuracy per (method, dt_m, dtheta_deg); then timing rows.
+
+``--generated N`` measures DIGEST on the teach path instead: teach on N generated tabletop
+goal scenes, the taught goal graph against the settled world's (:mod:`srp_kb.bench.tray_digest`).
 """
 
 from __future__ import annotations
@@ -54,6 +57,10 @@ def _observe(seed: int, sensor: str = "kinect") -> tuple[Any, list[Any], list[An
 
 
 def run(options: BenchOptions, progress: Progress) -> BenchResult:
+    if options.generated > 0:   # --generated N: DIGEST teach on generated tabletop scenes
+        from srp_kb.bench.tray_digest import run as run_generated
+
+        return run_generated(options, progress)
     torch.set_num_threads(1)  # the machine is shared; one thread avoids OpenMP oversubscription
     n_scenes = 4 if options.quick else 16
     config = DigestConfig(max_hypotheses=4, compiled=not options.quick)

@@ -7,8 +7,9 @@ scratch KB and compare the stored goal relations (on, in, near) with the settled
 scene graph (ground truth, for scoring only: nothing teach computes reads it). A row is
 ``exact`` when both sets are equal; ``extra`` / ``missing`` list the relations only in the
 taught / only in the true graph, so that failures name the case (a coke in a bowl, a fork
-by a rim, a cup on a plate, a lying box). Reached by ``srp bench tray --generated N
---perception digest`` style runs through :func:`run` (``GeneratedDigestConfig.teach_only``).
+by a rim, a cup on a plate, a lying box). ``srp bench digest --generated N`` runs it (the
+teach half of ``srp bench tray --generated N``'s DIGEST rows, on more tasks, with the
+relations that differ named).
 """
 
 from __future__ import annotations
@@ -56,14 +57,19 @@ def teach_row(goal: Path, seed: int) -> dict[str, Any]:
             return {**row, "exact": False, "file_exact": False, "extra": "", "missing": "",
                     "error": f"teach: {exc.lines[0]}"}
     cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+    return {**row, **compare_taught(taught, file_goal), "teach_cpu_s": round(cpu, 1),
+            "teach_wall_s": round(wall, 1), "error": ""}
+
+
+def compare_taught(taught: dict[str, Any], file_goal: set[tuple[str, str, str]]) -> dict[str, Any]:
+    """The comparison columns of a row from teach's JSON: the taught goal against the settled
+    world's relations (teach's ``comparison``: matched + missing) and the goal file's."""
     comparison = taught.get("comparison") or {}
     truth = {tuple(r) for k in ("matched", "missing") for r in comparison.get(k, []) if r[0] in GOAL_RELATIONS}
     got = {tuple(r) for r in taught["goal"]}
-    return {**row, "exact": got == truth, "file_exact": got == file_goal,
-            "settled_ok": truth == file_goal, "taught_relations": len(got),
-            "extra": _short(sorted(got - truth)), "missing": _short(sorted(truth - got)),
-            "missed_objects": ", ".join(comparison.get("missed", [])),
-            "teach_cpu_s": round(cpu, 1), "teach_wall_s": round(wall, 1), "error": ""}
+    return {"exact": got == truth, "file_exact": got == file_goal, "settled_ok": truth == file_goal,
+            "taught_relations": len(got), "extra": _short(sorted(got - truth)),
+            "missing": _short(sorted(truth - got)), "missed_objects": ", ".join(comparison.get("missed", []))}
 
 
 def run(options: BenchOptions, progress: Progress, config: GeneratedDigestConfig | None = None) -> BenchResult:
