@@ -52,3 +52,27 @@ def test_object_just_outside_a_rim_is_on_the_table(rim: float, gap: float, dz: f
                        (0.066, 0.066, 0.122))
     g = compute_scene_graph(settle([TABLE, bowl, coke], {"coke"}), "tabletop")
     assert ("on", "coke", "table") in g.relations and ("near", "bowl", "coke") in g.relations, g.relations
+
+
+@given(st.floats(0.36, 0.5), st.floats(0.28, 0.36), st.floats(0.02, 0.06), st.floats(-math.pi, math.pi),
+       st.sampled_from([("Cup", (0.08, 0.08, 0.1)), ("Coke", (0.066, 0.066, 0.122)), ("Fork", (0.18, 0.025, 0.015)),
+                        ("Milk", (0.095, 0.065, 0.2))]),
+       st.floats(-1, 1), st.floats(-1, 1), st.floats(-0.015, 0.015), st.floats(-0.015, 0.015),
+       st.floats(-0.012, 0.015), st.floats(-0.1, 0.1), st.floats(-0.1, 0.1))
+@settings(max_examples=80, deadline=None)
+def test_object_inside_a_rimmed_tray_is_on_it(sx: float, sy: float, rim: float, yaw: float, case, fu: float,
+                                              fv: float, du: float, dv: float, dz: float, tilt: float,
+                                              dyaw: float) -> None:
+    """An object standing on a tray's inner floor anywhere up to 5 mm from the rims, estimated
+    1.5 cm off sideways (through a rim), sunk into the base or a little high, tilted: after
+    the resting-pose projection it is on the tray (not on the table near it)."""
+    cls, size = case
+    tray = ObjectState("tray", "Tray", (0.0, 0.0, 0.74, 0.0, 0.0, yaw), (sx, sy, rim))
+    hu, hv = sx / 2 - 0.015 - size[0] / 2, sy / 2 - 0.015 - size[1] / 2
+    u, v = fu * hu + du, fv * hv + dv
+    c, s = math.cos(yaw), math.sin(yaw)
+    est = ObjectState("o", cls, (c * u - s * v, s * u + c * v, 0.748 + dz, tilt, 0.0, yaw + dyaw), size)
+    snapped = settle([TABLE, tray, est], {"o"})
+    g = compute_scene_graph(snapped, "tabletop")
+    assert ("on", "o", "tray") in g.relations, (g.relations, snapped[-1].pose)
+    assert abs(snapped[-1].pose[2] - 0.748) < 1e-6

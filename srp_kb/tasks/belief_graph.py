@@ -14,8 +14,11 @@ derives from its belief stable:
   only what rises above the wall) is raised to the inner floor when below it, else left
   where it is; a cylinder in it takes the container's yaw (its own is unobservable).  Surfaces are the support model's
   (:mod:`srp_kb.scene.support`): a tray's inner floor takes only an object whose footprint
-  lies within the rims, so a fork estimated across a rim is not dropped into the tray.
-  Objects are settled bottom-up.
+  lies within the rims, so a fork estimated across a rim is not dropped into the tray.  An
+  object standing inside a tray's rims (footprint centre over the inner floor, bottom below
+  the rim tops; depth sees only what rises above the rim, so the estimate may sink up to
+  ``hidden_sink`` into the base and poke through a rim) is pushed back within the rims by
+  at most ``wall_push`` and put on the inner floor.  Objects are settled bottom-up.
 - ``hysteresis_graph``: the strict graph of the belief, except that a relation the robot
   believed before (``prior``: the last graph with the effect of its own action) is kept
   while the geometry stays within a tolerance of the rule's threshold -- a supporter while
@@ -31,6 +34,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import networkx as nx
+import numpy as np
 from shapely.geometry import Polygon
 
 from srp_kb.scene.catalog import CONTAINER_CLASSES, get_catalog
@@ -53,6 +57,12 @@ class BeliefGraphConfig:
     near_tol: float = 0.03
     #: an object in a container lies within its footprint up to this margin
     in_margin: float = 0.015
+    #: an estimate whose lower part is hidden behind a rim may sink this far below its
+    #: supporter's bottom (into a tray's base) and still rest on it
+    hidden_sink: float = 0.012
+    #: an object standing within a walled surface (a tray's floor) whose estimate pokes through
+    #: a wall is pushed back inside by up to this much (it cannot stand in the wall)
+    wall_push: float = 0.03
 
 
 def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
@@ -107,6 +117,41 @@ def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefG
     return b_bottom + area.height
 
 
+def _into_walls(o: ObjectState, b: ObjectState, bottom: float, config: BeliefGraphConfig) -> ObjectState | None:
+    """``o`` moved within b's walled surface (a tray's inner floor, the support model) when
+    it stands inside b's walls: its footprint centre over the walled floor, its bottom below
+    b's top (the rims). Depth sees only what rises above a rim, so an estimate may poke a
+    centimetre through it; the object is shifted (at most ``wall_push``) so that its
+    footprint lies within the floor. None when b has no walled surface there, or no shift
+    is needed or possible."""
+    if not is_upright(b.pose):
+        return None
+    b_top = z_range(b.pose, b.size)[1]
+    if bottom >= b_top:
+        return None                                 # above the rims: it may lie across one
+    try:
+        surfaces = get_catalog().support_surfaces(b.cls, tuple(b.size))
+    except (KeyError, ValueError, LookupError):
+        return None
+    c, s = math.cos(b.pose[5]), math.sin(b.pose[5])
+    corners = np.asarray(footprint(o.pose, o.size).exterior.coords)[:-1] - np.asarray(b.pose[:2])
+    local = corners @ np.array([[c, -s], [s, c]])   # (u, v) in b's frame
+    centre = local.mean(axis=0)
+    for w in (x for x in surfaces if x.walled and x.hole is None):
+        lo = np.asarray(w.centre) - np.asarray(w.half)
+        hi = np.asarray(w.centre) + np.asarray(w.half)
+        if np.any(centre < lo) or np.any(centre > hi):
+            continue
+        f_lo, f_hi = local.min(axis=0), local.max(axis=0)
+        shift = np.where(f_hi - f_lo >= hi - lo, (lo + hi) / 2 - (f_lo + f_hi) / 2,
+                         np.maximum(lo - f_lo, 0.0) - np.maximum(f_hi - hi, 0.0))
+        if not np.any(np.abs(shift) > 1e-9) or np.abs(shift).max() > config.wall_push:
+            return None
+        dx, dy = c * shift[0] - s * shift[1], s * shift[0] + c * shift[1]
+        return replace(o, pose=(o.pose[0] + dx, o.pose[1] + dy, *o.pose[2:]))
+    return None
+
+
 def _snap(angle: float, tol: float) -> float:
     k = round(angle / (math.pi / 2))
     return k * math.pi / 2 if abs(angle - k * math.pi / 2) <= tol else angle
@@ -140,10 +185,14 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
                 if _round(o.cls):                   # a cylinder's yaw is not seen: the container's
                     o = replace(o, pose=(*o.pose[:5], b.pose[5]))
                 break
-            if b_bottom >= bottom - 0.003:
+            if b_bottom >= bottom + config.hidden_sink:
                 continue                            # a supporter lies below (support is acyclic)
             if not fb.contains(fa.centroid):
                 continue                            # it rests on what is under its centre
+            pushed = _into_walls(o, b, bottom, config)
+            if pushed is not None:                  # standing inside a tray's rims
+                o = pushed
+                fa = footprint(o.pose, o.size)
             for s in _surfaces_under(b, fa, 0.0):
                 if bottom - config.drop <= s <= bottom + config.sink and (best is None or s > best):
                     best = s
