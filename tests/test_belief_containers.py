@@ -76,3 +76,24 @@ def test_object_inside_a_rimmed_tray_is_on_it(sx: float, sy: float, rim: float, 
     g = compute_scene_graph(snapped, "tabletop")
     assert ("on", "o", "tray") in g.relations, (g.relations, snapped[-1].pose)
     assert abs(snapped[-1].pose[2] - 0.748) < 1e-6
+
+
+@given(st.sampled_from([("Bowl", "Spoon", (0.075, 0.02, 0.012)), ("Bowl", "Coke", (0.066, 0.066, 0.122))]),
+       st.booleans(), st.floats(-math.pi, math.pi), st.floats(-0.008, 0.03), st.floats(-0.006, 0.006),
+       st.floats(-0.006, 0.006), st.floats(-0.01, 0.02), st.floats(-math.pi, math.pi))
+@settings(max_examples=60, deadline=None)
+def test_a_container_never_rests_on_what_stands_in_it(case, on_tray: bool, yaw: float, dz: float, dx: float,
+                                                      dy: float, odz: float, oyaw: float) -> None:
+    """A bowl (on the table or a tray) with a spoon or coke in it, both estimated together a
+    little high or low: the bowl rests on its supporter, not on its own content, and the
+    content is in the bowl (the generated-scene failure: a bowl lifted onto its spoon)."""
+    ccls, ocls, osize = case
+    tray = ObjectState("tray", "Tray", (0.0, 0.0, 0.74, 0.0, 0.0, yaw), (0.45, 0.35, 0.03))
+    floor = 0.748 if on_tray else 0.74
+    x, y = (0.0, 0.0) if on_tray else (0.5, 0.2)
+    bowl = ObjectState("bowl", ccls, (x, y, floor + dz, 0.0, 0.0, yaw), (0.095, 0.095, 0.055))
+    obj = ObjectState("o", ocls, (x + dx, y + dy, floor + 0.004 + dz + odz, 0.0, 0.0, oyaw), osize)
+    snapped = settle([TABLE, tray, bowl, obj], {"bowl", "o"})
+    g = compute_scene_graph(snapped, "tabletop")
+    assert ("on", "bowl", "tray" if on_tray else "table") in g.relations, (g.relations, snapped)
+    assert ("in", "o", "bowl") in g.relations, (g.relations, snapped)

@@ -57,8 +57,8 @@ class BeliefGraphConfig:
     near_tol: float = 0.03
     #: an object in a container lies within its footprint up to this margin
     in_margin: float = 0.015
-    #: an estimate whose lower part is hidden behind a rim may sink this far below its
-    #: supporter's bottom (into a tray's base) and still rest on it
+    #: an estimate whose lower part is hidden (behind a tray's rim, on a plate) may sink this
+    #: far below a surface-class supporter's bottom (into a tray's base) and still rest on it
     hidden_sink: float = 0.012
     #: an object standing within a walled surface (a tray's floor) whose estimate pokes through
     #: a wall is pushed back inside by up to this much (it cannot stand in the wall)
@@ -115,6 +115,14 @@ def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefG
     elif abs(u) > area.half[0] or abs(v) > area.half[1]:
         return None
     return b_bottom + area.height
+
+
+def _carrier(b: ObjectState) -> bool:
+    """Whether b is of a surface class (CONTRACT section 2: things are put on it)."""
+    try:
+        return get_catalog().is_surface(b.cls)
+    except (KeyError, LookupError):
+        return False
 
 
 def _into_walls(o: ObjectState, b: ObjectState, bottom: float, config: BeliefGraphConfig) -> ObjectState | None:
@@ -185,8 +193,12 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
                 if _round(o.cls):                   # a cylinder's yaw is not seen: the container's
                     o = replace(o, pose=(*o.pose[:5], b.pose[5]))
                 break
-            if b_bottom >= bottom + config.hidden_sink:
-                continue                            # a supporter lies below (support is acyclic)
+            # a supporter lies below (support is acyclic); only on a surface class (a tray, whose
+            # rims hide an object's lower part; a plate under a cup) may the estimate have sunk
+            # below the supporter's bottom -- never onto an object (a spoon in a bowl does not
+            # carry the bowl)
+            if b_bottom >= bottom + (config.hidden_sink if _carrier(b) else -0.003):
+                continue
             if not fb.contains(fa.centroid):
                 continue                            # it rests on what is under its centre
             pushed = _into_walls(o, b, bottom, config)
