@@ -54,7 +54,7 @@ def test_shelf_parts_and_boards() -> None:
     for p in parts_for_shape("shelf", info.size):
         assert abs(p.centre[0]) + p.half_extents[0] <= hx + 1e-9
         assert abs(p.centre[1]) + p.half_extents[1] <= hy + 1e-9
-        assert 0 <= p.centre[2] - p.half_extents[2] and p.centre[2] + p.half_extents[2] <= sz + 1e-9
+        assert p.centre[2] - p.half_extents[2] >= 0 and p.centre[2] + p.half_extents[2] <= sz + 1e-9
 
 
 @given(on_a_board(), st.floats(-0.012, 0.025), st.floats(-0.006, 0.006), st.floats(-0.006, 0.006),
