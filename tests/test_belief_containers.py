@@ -97,3 +97,17 @@ def test_a_container_never_rests_on_what_stands_in_it(case, on_tray: bool, yaw: 
     g = compute_scene_graph(snapped, "tabletop")
     assert ("on", "bowl", "tray" if on_tray else "table") in g.relations, (g.relations, snapped)
     assert ("in", "o", "bowl") in g.relations, (g.relations, snapped)
+
+
+@given(st.floats(0.02, 0.06), st.floats(-math.pi, math.pi), st.floats(-0.008, 0.008), st.floats(-0.012, 0.01),
+       st.floats(-0.05, 0.05), st.floats(-0.05, 0.05))
+@settings(max_examples=60, deadline=None)
+def test_a_tray_never_rests_on_the_plate_it_holds(rim: float, yaw: float, tdz: float, pdz: float, u: float,
+                                                  v: float) -> None:
+    """A tray and the plate on it estimated together, the plate sunk into the tray's base:
+    the tray is on the table and the plate on the tray (a generated-scene failure: on(tray, plate))."""
+    tray = ObjectState("tray", "Tray", (0.0, 0.0, 0.74 + max(tdz, 0.0), 0.0, 0.0, yaw), (0.45, 0.35, rim))
+    c, s = math.cos(yaw), math.sin(yaw)
+    plate = ObjectState("plate", "Plate", (c * u - s * v, s * u + c * v, 0.748 + pdz, 0.0, 0.0, yaw), (0.2, 0.09, 0.015))
+    g = compute_scene_graph(settle([TABLE, tray, plate], {"tray", "plate"}), "tabletop")
+    assert ("on", "tray", "table") in g.relations and ("on", "plate", "tray") in g.relations, g.relations

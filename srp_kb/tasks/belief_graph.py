@@ -57,8 +57,8 @@ class BeliefGraphConfig:
     near_tol: float = 0.03
     #: an object in a container lies within its footprint up to this margin
     in_margin: float = 0.015
-    #: an estimate whose lower part is hidden (behind a tray's rim, on a plate) may sink this
-    #: far below a surface-class supporter's bottom (into a tray's base) and still rest on it
+    #: an estimate whose lower part is hidden behind a rim may sink this far below a walled
+    #: supporter's bottom (into a tray's base) and still rest on it
     hidden_sink: float = 0.012
     #: an object standing within a walled surface (a tray's floor) whose estimate pokes through
     #: a wall is pushed back inside by up to this much (it cannot stand in the wall)
@@ -117,11 +117,13 @@ def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefG
     return b_bottom + area.height
 
 
-def _carrier(b: ObjectState) -> bool:
-    """Whether b is of a surface class (CONTRACT section 2: things are put on it)."""
+def _walled(b: ObjectState) -> bool:
+    """Whether upright b has a walled support surface (a tray's inner floor)."""
+    if not is_upright(b.pose):
+        return False
     try:
-        return get_catalog().is_surface(b.cls)
-    except (KeyError, LookupError):
+        return any(w.walled for w in get_catalog().support_surfaces(b.cls, tuple(b.size)))
+    except (KeyError, ValueError, LookupError):
         return False
 
 
@@ -170,7 +172,9 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
     """The resting-pose projection of the module docstring, for the ids in ``movable``."""
     out = {o.id: o for o in objects}
     order = sorted(movable & set(out), key=lambda i: z_range(out[i].pose, out[i].size)[0])
-    for oid in order:
+    # two passes: what stands in a container but was estimated below the container's bottom
+    # comes first bottom-up, and is raised to the floor the container settled to on the second
+    for oid in order + order:
         o = out[oid]
         r, p = _snap(o.pose[3], config.snap_angle), _snap(o.pose[4], config.snap_angle)
         o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2], r, p, o.pose[5]))
@@ -193,11 +197,10 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
                 if _round(o.cls):                   # a cylinder's yaw is not seen: the container's
                     o = replace(o, pose=(*o.pose[:5], b.pose[5]))
                 break
-            # a supporter lies below (support is acyclic); only on a surface class (a tray, whose
-            # rims hide an object's lower part; a plate under a cup) may the estimate have sunk
-            # below the supporter's bottom -- never onto an object (a spoon in a bowl does not
-            # carry the bowl)
-            if b_bottom >= bottom + (config.hidden_sink if _carrier(b) else -0.003):
+            # a supporter lies below (support is acyclic); only behind a rim (a walled surface:
+            # a tray's floor) may the estimate have sunk below the supporter's bottom -- a bowl
+            # never rests on the spoon in it, nor a tray on the plate it holds
+            if b_bottom >= bottom + (config.hidden_sink if _walled(b) else -0.003):
                 continue
             if not fb.contains(fa.centroid):
                 continue                            # it rests on what is under its centre
