@@ -52,3 +52,62 @@ def test_object_just_outside_a_rim_is_on_the_table(rim: float, gap: float, dz: f
                        (0.066, 0.066, 0.122))
     g = compute_scene_graph(settle([TABLE, bowl, coke], {"coke"}), "tabletop")
     assert ("on", "coke", "table") in g.relations and ("near", "bowl", "coke") in g.relations, g.relations
+
+
+@given(st.floats(0.36, 0.5), st.floats(0.28, 0.36), st.floats(0.02, 0.06), st.floats(-math.pi, math.pi),
+       st.sampled_from([("Cup", (0.08, 0.08, 0.1)), ("Coke", (0.066, 0.066, 0.122)), ("Fork", (0.18, 0.025, 0.015)),
+                        ("Milk", (0.095, 0.065, 0.2))]),
+       st.floats(-1, 1), st.floats(-1, 1), st.floats(-0.015, 0.015), st.floats(-0.015, 0.015),
+       st.floats(-0.012, 0.015), st.floats(-0.1, 0.1), st.floats(-0.1, 0.1))
+@settings(max_examples=80, deadline=None)
+def test_object_inside_a_rimmed_tray_is_on_it(sx: float, sy: float, rim: float, yaw: float, case, fu: float,
+                                              fv: float, du: float, dv: float, dz: float, tilt: float,
+                                              dyaw: float) -> None:
+    """An object standing on a tray's inner floor anywhere up to 5 mm from the rims, estimated
+    1.5 cm off sideways (through a rim), sunk into the base or a little high, tilted: after
+    the resting-pose projection it is on the tray (not on the table near it)."""
+    cls, size = case
+    tray = ObjectState("tray", "Tray", (0.0, 0.0, 0.74, 0.0, 0.0, yaw), (sx, sy, rim))
+    hu, hv = sx / 2 - 0.015 - size[0] / 2, sy / 2 - 0.015 - size[1] / 2
+    u, v = fu * hu + du, fv * hv + dv
+    c, s = math.cos(yaw), math.sin(yaw)
+    est = ObjectState("o", cls, (c * u - s * v, s * u + c * v, 0.748 + dz, tilt, 0.0, yaw + dyaw), size)
+    snapped = settle([TABLE, tray, est], {"o"})
+    g = compute_scene_graph(snapped, "tabletop")
+    assert ("on", "o", "tray") in g.relations, (g.relations, snapped[-1].pose)
+    assert abs(snapped[-1].pose[2] - 0.748) < 1e-6
+
+
+@given(st.sampled_from([("Bowl", "Spoon", (0.075, 0.02, 0.012)), ("Bowl", "Coke", (0.066, 0.066, 0.122))]),
+       st.booleans(), st.floats(-math.pi, math.pi), st.floats(-0.008, 0.03), st.floats(-0.006, 0.006),
+       st.floats(-0.006, 0.006), st.floats(-0.01, 0.02), st.floats(-math.pi, math.pi))
+@settings(max_examples=60, deadline=None)
+def test_a_container_never_rests_on_what_stands_in_it(case, on_tray: bool, yaw: float, dz: float, dx: float,
+                                                      dy: float, odz: float, oyaw: float) -> None:
+    """A bowl (on the table or a tray) with a spoon or coke in it, both estimated together a
+    little high or low: the bowl rests on its supporter, not on its own content, and the
+    content is in the bowl (the generated-scene failure: a bowl lifted onto its spoon)."""
+    ccls, ocls, osize = case
+    tray = ObjectState("tray", "Tray", (0.0, 0.0, 0.74, 0.0, 0.0, yaw), (0.45, 0.35, 0.03))
+    floor = 0.748 if on_tray else 0.74
+    x, y = (0.0, 0.0) if on_tray else (0.5, 0.2)
+    bowl = ObjectState("bowl", ccls, (x, y, floor + dz, 0.0, 0.0, yaw), (0.095, 0.095, 0.055))
+    obj = ObjectState("o", ocls, (x + dx, y + dy, floor + 0.004 + dz + odz, 0.0, 0.0, oyaw), osize)
+    snapped = settle([TABLE, tray, bowl, obj], {"bowl", "o"})
+    g = compute_scene_graph(snapped, "tabletop")
+    assert ("on", "bowl", "tray" if on_tray else "table") in g.relations, (g.relations, snapped)
+    assert ("in", "o", "bowl") in g.relations, (g.relations, snapped)
+
+
+@given(st.floats(0.02, 0.06), st.floats(-math.pi, math.pi), st.floats(-0.008, 0.008), st.floats(-0.012, 0.01),
+       st.floats(-0.05, 0.05), st.floats(-0.05, 0.05))
+@settings(max_examples=60, deadline=None)
+def test_a_tray_never_rests_on_the_plate_it_holds(rim: float, yaw: float, tdz: float, pdz: float, u: float,
+                                                  v: float) -> None:
+    """A tray and the plate on it estimated together, the plate sunk into the tray's base:
+    the tray is on the table and the plate on the tray (a generated-scene failure: on(tray, plate))."""
+    tray = ObjectState("tray", "Tray", (0.0, 0.0, 0.74 + max(tdz, 0.0), 0.0, 0.0, yaw), (0.45, 0.35, rim))
+    c, s = math.cos(yaw), math.sin(yaw)
+    plate = ObjectState("plate", "Plate", (c * u - s * v, s * u + c * v, 0.748 + pdz, 0.0, 0.0, yaw), (0.2, 0.09, 0.015))
+    g = compute_scene_graph(settle([TABLE, tray, plate], {"tray", "plate"}), "tabletop")
+    assert ("on", "tray", "table") in g.relations and ("on", "plate", "tray") in g.relations, g.relations
