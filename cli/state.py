@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import typer
 
-from srp_kb.paths import default_kb_path
+from srp_kb.paths import default_kb_path, expand_user
 
 if TYPE_CHECKING:
     from srp_kb.kb import KnowledgeBase
@@ -31,7 +31,7 @@ class AppState:
 
         if self.endpoint:
             return KnowledgeBase.remote(self.endpoint, self.update_endpoint)
-        path = Path(self.kb_path or default_kb_path()).expanduser()
+        path = expand_user(self.kb_path or default_kb_path())
         fresh = not path.exists()
         kb = KnowledgeBase.embedded(path)
         if fresh:

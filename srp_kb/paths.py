@@ -68,6 +68,16 @@ def shipped_scenes(kind: str | None = None) -> dict[str, Path]:
     return out
 
 
+def expand_user(path: str | Path) -> Path:
+    """``~`` and ``~user`` expanded; a ``~name`` of no known user (or no home at all) is kept
+    as the literal name, as a shell leaves it, instead of raising."""
+    path = Path(path)
+    try:
+        return path.expanduser()
+    except RuntimeError:
+        return path
+
+
 def resolve_scene(arg: str | Path, kind: str | None = None, what: str = "scene") -> Path:
     """A scene argument -> its file: a path (relative to the current folder first, then to the
     data root, so ``scenes/tabletop/goal_breakfast.yaml`` works from any folder) or a shipped
@@ -80,7 +90,7 @@ def resolve_scene(arg: str | Path, kind: str | None = None, what: str = "scene")
     text = str(arg).strip()
     if not text:
         raise UnknownNameError(what, text, shipped_scenes(kind))
-    path = Path(text).expanduser()
+    path = expand_user(text)
     candidates = [path]
     if not path.is_absolute():
         candidates.append(data_root() / path)

@@ -28,6 +28,7 @@ from pathlib import Path
 from urllib.parse import unquote, urlsplit, urlunsplit
 
 from srp_kb.errors import KBError
+from srp_kb.paths import expand_user
 
 _USERINFO = re.compile(r"(?P<scheme>[A-Za-z][A-Za-z0-9+.-]*://)[^/@\s]*@")
 
@@ -120,7 +121,7 @@ def ssl_context(env: dict[str, str] | None = None) -> ssl.SSLContext:
     ca = env.get("SRP_SPARQL_CA", "").strip()
     if not ca:
         return ssl.create_default_context()
-    path = Path(ca).expanduser()
+    path = expand_user(ca)
     if not path.is_file():
         raise KBError(f"SRP_SPARQL_CA names {path}, which is not a file (a PEM CA bundle is expected)")
     try:

@@ -24,6 +24,7 @@ from rdflib import BNode, Graph, Literal, URIRef
 from srp_kb.errors import KBError
 from srp_kb.kb.queries import QueryResult, Term
 from srp_kb.kb.terms import PREFIXES
+from srp_kb.paths import expand_user
 
 _LOCK = threading.Lock()
 _OPEN: dict[Path, list] = {}  # path -> [store, handles, read_only]
@@ -86,7 +87,7 @@ class EmbeddedBackend:
 
     def __init__(self, path: str | Path) -> None:
         self._closed = True
-        self.path = Path(path).expanduser().resolve()
+        self.path = expand_user(path).resolve()
         self.store, self.read_only = _open_store(self.path)
         self._closed = False
 
