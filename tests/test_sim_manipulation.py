@@ -12,6 +12,7 @@ from srp_kb.paths import scenes_dir
 from srp_kb.scene.loader import load_scene
 from srp_kb.sim import arm, manipulation
 from srp_kb.sim.faults import FaultInjection, after_primitive, should_slip
+from srp_kb.sim.grasps import grasp_frame
 from srp_kb.sim.world import World
 
 BREAKFAST = scenes_dir() / "tabletop" / "start_breakfast_a.yaml"
@@ -68,11 +69,11 @@ def test_object_does_not_move_with_the_gripper_before_the_grasp() -> None:
     """The gripper goes down around the cup and up again without closing: the cup stays."""
     with _world() as world:
         cup0 = _position(world, "cup")
-        centre, width, yaws = manipulation._grasp_frame(world, "cup")
+        frame = grasp_frame(world, "cup")
         arm.unstow(world)
         cfg = manipulation.GraspConfig()
         top = cup0[2] + world.sizes["cup"][2]
-        plan = manipulation._plan_grasp(world, centre, top - cfg.below_top, yaws, cfg, obj_id="cup")
+        plan = manipulation._plan_grasp(world, frame, top - cfg.below_top, cfg, obj_id="cup")
         assert plan is not None
         path, quat, opening = plan
         arm.move_gripper(world, opening)

@@ -47,10 +47,12 @@ class ArmConfig:
     settle_time: float = 0.5    # s of extra steps to converge
 
 
-def top_down(yaw: float) -> np.ndarray:
+def top_down(yaw: float, tilt: float = 0.0) -> np.ndarray:
     """Quaternion (xyzw) of gripper_link with its x (approach) axis pointing down, rotated ``yaw``
-    about the world z axis (the fingers close along the rotated y axis)."""
-    return Rotation.from_euler("ZY", [yaw, math.pi / 2]).as_quat()
+    about the world z axis (the fingers close along the rotated y axis, (-sin yaw, cos yaw)).
+    With ``tilt`` (rad) the approach leans about the closing axis: it points along
+    (sin tilt cos yaw, sin tilt sin yaw, -cos tilt), so the wrist above leans the other way."""
+    return Rotation.from_euler("ZY", [yaw, math.pi / 2 - tilt]).as_quat()
 
 
 def quat_angle(a: np.ndarray, b: np.ndarray) -> float:

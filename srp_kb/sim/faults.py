@@ -88,6 +88,7 @@ def knock_off(world: World) -> str | None:
             best, d = score, w
     cid = world.client.id
     uid = world.bodies[victim]
+    world.wake(victim)
     tray_fp = footprint(world.pose_of(tray), world.sizes[tray])
     # a hop straight up until it clears the rim, then a sustained sideways shove (no spin) until
     # it is clear of the tray; then it is let go where it is

@@ -173,7 +173,7 @@ class Fetch:
 
     def clamp(self, name: str, value: float) -> float:
         j = self.joints[name]
-        return float(np.clip(value, j.lower, j.upper)) if j.bounded else float(value)
+        return min(max(float(value), j.lower), j.upper) if j.bounded else float(value)
 
     def reset_joints(self, values: dict[str, float]) -> None:
         """Set joint positions instantly (scene set-up only) and hold them with the motors."""

@@ -31,6 +31,7 @@ from srp_kb.sim.arm import (
 )
 from srp_kb.sim.faults import after_primitive, should_slip
 from srp_kb.sim.fetch import MAX_OPENING
+from srp_kb.sim.grasps import GraspFrame, fingers_cut, grasp_candidates, grasp_frame
 from srp_kb.sim.place_poses import Hand, PlaceConfig, sample_place_poses, yaw_options
 from srp_kb.sim.primitive import PrimitiveResult
 from srp_kb.sim.reach import reposition_base
@@ -56,6 +57,7 @@ class GraspConfig:
     below_top: float = 0.028      # grasp point below the object's top (pads span +-0.03)
     above_bottom: float = 0.034   # ... and at least this far above its bottom
     line_step: float = 0.04       # Cartesian waypoint spacing of approach and lift
+    tilt_raise: float = 0.004     # a tilted approach's lower fingertip: grasp this much higher
     release_drop: float = 0.012   # object bottom above the surface at release
     place_tries: int = 3
     settle_time: float = 1.0
@@ -68,27 +70,6 @@ def _fail(world: World, t0: float, reason: str) -> PrimitiveResult:
 def _check_object(world: World, obj_id: str) -> None:
     if obj_id not in world.bodies:
         raise UnknownNameError("object", obj_id, world.bodies)
-
-
-def _grasp_frame(world: World, obj_id: str) -> tuple[np.ndarray, float, list[tuple[float, float]]]:
-    """Grasp centre (world xyz at the object's middle), the narrowest width, and the gripper
-    yaws to try with the object's width across the fingers at each."""
-    pose, size = world.pose_of(obj_id), world.sizes[obj_id]
-    theta = pose[5]
-    cx = 0.0
-    if world.catalog.get(world.classes[obj_id]).shape == "mug":  # grasp the body, not the handle
-        cx = -size[0] / 2 + size[1] / 2
-    rot = p.getMatrixFromQuaternion(p.getQuaternionFromEuler(pose[3:6]))
-    r = np.array(rot).reshape(3, 3)
-    centre = np.asarray(pose[:3]) + r @ np.array([cx, 0.0, size[2] / 2])
-    body = size[1] if cx else min(size[0], size[1])
-    # fingers close along the gripper's y axis = (-sin yaw, cos yaw): across the narrow side
-    yaw = theta if cx or size[1] <= size[0] else theta - math.pi / 2  # close across the narrow side
-    wide = size[0] if body == size[1] else size[1]
-    yaws = [(yaw, body), (yaw + math.pi, body)]
-    if wide < MAX_OPENING - 0.01 and not cx:  # fits both ways: quarter turns too
-        yaws += [(yaw + math.pi / 2, wide), (yaw - math.pi / 2, wide)]
-    return centre, float(body), [(math.remainder(y, 2 * math.pi), float(w)) for y, w in yaws]
 
 
 def _line(world: World, start: np.ndarray, end: np.ndarray, quat: np.ndarray, q0: np.ndarray,
@@ -154,44 +135,33 @@ def _above(world: World, xy: np.ndarray, z_low: float, z_high: float, quat: np.n
     return None
 
 
-def _grasp_candidates(world: World, obj_id: str | None, centre: np.ndarray,
-                      yaws: list[tuple[float, float]]) -> list[tuple[np.ndarray, float, float]]:
-    """(grasp centre, yaw, width) to try: the middle first, then for a long object points
-    off the middle along its long axis (away from a neighbour the palm would hit)."""
-    out = [(centre, yaw, width) for yaw, width in yaws]
-    if obj_id is None:
-        return out
-    pose, size = world.pose_of(obj_id), world.sizes[obj_id]
-    long_x = size[0] >= size[1]
-    half_long = max(size[0], size[1]) / 2
-    if half_long < 0.03 or world.catalog.get(world.classes[obj_id]).shape == "mug":
-        return out
-    axis = np.array([math.cos(pose[5]), math.sin(pose[5]), 0.0]) if long_x else \
-        np.array([-math.sin(pose[5]), math.cos(pose[5]), 0.0])
-    shift = min(0.025, half_long - 0.015)
-    for sign in (1.0, -1.0):
-        out += [(centre + sign * shift * axis, yaw, width) for yaw, width in yaws[:2]]
-    return out
-
-
-def _plan_grasp(world: World, centre: np.ndarray, z: float, yaws: list[tuple[float, float]],
-                cfg: GraspConfig, z_transit: float | None = None, obj_id: str | None = None,
-                clearance: float | None = None) -> tuple[list[np.ndarray], np.ndarray, float] | None:
+def _plan_grasp(world: World, frame: GraspFrame, z: float, cfg: GraspConfig, z_transit: float | None = None,
+                obj_id: str | None = None, clearance: float | None = None,
+                ) -> tuple[list[np.ndarray], np.ndarray, float] | None:
     """Joint path: above the grasp point at the transit height, then straight down to it; the
-    grasp configuration must leave the hand clear of everything but the object."""
+    hand must stay clear of everything but the object on the way down (checked every other
+    waypoint and at the grasp), and the open fingers must not cut into the object itself."""
     cur = world.robot.joint_positions(CHAIN)
-    ignore = {world.bodies[obj_id]} if obj_id else set()
+    uid = world.bodies[obj_id] if obj_id else None
+    ignore = {uid} if uid is not None else set()
     z_hi = max(z + cfg.pregrasp, z_transit or 0.0)
-    for point, yaw, width in _grasp_candidates(world, obj_id, centre, yaws):
+    cands = grasp_candidates(world, obj_id, frame) if obj_id else [(frame.centre, y, w, 0.0) for y, w in frame.yaws]
+    for point, yaw, width, tilt in cands:
         opening = min(MAX_OPENING, width + (cfg.clearance if clearance is None else clearance))
-        quat = top_down(yaw)
-        found = _above(world, point[:2], z + cfg.pregrasp, z_hi, quat, cur)
+        quat = top_down(yaw, tilt)
+        grasp = np.array([point[0], point[1], z + (cfg.tilt_raise if tilt else 0.0)])
+        # straight down, or for a tilted approach along it: the pre-grasp point lies back
+        # along the approach axis, the line from above it comes in on the slant
+        back = -np.array([math.sin(tilt) * math.cos(yaw), math.sin(tilt) * math.sin(yaw), -math.cos(tilt)])
+        pre = grasp + back * cfg.pregrasp
+        found = _above(world, pre[:2], pre[2], max(pre[2], z_hi), quat, cur)
         if found is None:
             continue
         q_pre, z_pre = found
-        down = _line(world, np.array([point[0], point[1], z_pre]), np.array([point[0], point[1], z]),
-                     quat, q_pre, cfg.line_step)
-        if down is not None and not collides(world, down[-1], ignore, opening):
+        down = _line(world, np.array([pre[0], pre[1], z_pre]), grasp, quat, q_pre, cfg.line_step)
+        if down is None or (uid is not None and fingers_cut(world, down[-1], uid, opening)):
+            continue
+        if not any(collides(world, q, ignore, opening) for q in [*down[-1:], *down[-3::-2]]):
             return [q_pre, *down], quat, opening
     return None
 
@@ -211,9 +181,9 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
         return _fail(world, t0, f"already holding '{world.held}'")
     if obj_id in world.static_ids:
         return _fail(world, t0, f"'{obj_id}' is furniture and cannot be picked")
-    centre, width, yaws = _grasp_frame(world, obj_id)
-    if width > MAX_OPENING - 0.002:
-        return _fail(world, t0, f"'{obj_id}' is {width:.3f} m across, wider than the gripper opens")
+    frame = grasp_frame(world, obj_id)
+    if frame.width > MAX_OPENING - 0.002:
+        return _fail(world, t0, f"'{obj_id}' is {frame.width:.3f} m across, wider than the gripper opens")
     bottom, top = z_range(world.pose_of(obj_id), world.sizes[obj_id])
     z = max(top - cfg.below_top, bottom + cfg.above_bottom)
     unstow(world)
@@ -223,12 +193,12 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
     z_t = _transit_z(world, FINGER_HANG, {obj_id})
 
     def plan_now(z_transit: float | None) -> tuple[list[np.ndarray], np.ndarray, float] | None:
-        return _plan_grasp(world, centre, z, yaws, cfg, z_transit, obj_id, clearance)
+        return _plan_grasp(world, frame, z, cfg, z_transit, obj_id, clearance)
 
     plan = plan_now(z_t)
     if plan is None:
-        moved = reposition_base(world, centre[:2], lambda: plan_now(None) is not None)
-        plan = plan_now(z_t) if moved else None
+        moved = reposition_base(world, frame.centre[:2], lambda: plan_now(None) is not None)
+        plan = (plan_now(z_t) or plan_now(None)) if moved else None
         if plan is None:
             return _fail(world, t0, f"'{obj_id}' is out of reach (no collision-free IK solution for a grasp"
                          " from above)")

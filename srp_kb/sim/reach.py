@@ -1,8 +1,9 @@
 """Moving the base to a nearby pose from which the arm reaches a point (seed 3.5.3: pick
 and place need a collision-free arm trajectory; the base stands where one exists).
 
-Candidates lie on rings around the point, facing it, cheapest first (travel at 1 m/s plus
-turning at 1.7 rad/s, the limits of seed 5.6). For each, the robot checks the stand
+Candidates lie on rays around the point, facing it: on each ray the closest spot the base
+fits (so anywhere along a table's edge), spread over approach directions and cheapest first
+(travel at 1 m/s plus turning at 1.7 rad/s, the limits of seed 5.6). For each, the robot checks the stand
 kinematically (the base clear of every body, ``feasible()`` -- the arm's IK -- holding
 there) and then drives to the first that passes with the navigation primitive
 (:func:`srp_kb.sim.navigation.navigate_to`: A* on the occupancy grid, turn and drive in
@@ -24,33 +25,19 @@ from srp_kb.sim.fetch import BASE_SPEED, BASE_TURN_RATE
 if TYPE_CHECKING:
     from srp_kb.sim.world import World
 
-RINGS = (0.62, 0.55, 0.70, 0.78, 0.50)
-ANGLES = 16
+#: distances (m) from the point to the base centre tried on each approach ray: the Fetch's
+#: top-down IK reaches about 0.80 m from the base centre at table height
+RADII = np.arange(0.42, 0.821, 0.04)
+ANGLES = 48
+#: first pass: approach directions at least this far apart (rad)
+SPREAD = math.radians(20.0)
 #: links of the base that must stay clear of furniture and walls
 BASE_LINKS = ("base_link", "r_wheel_link", "l_wheel_link", "torso_fixed_link", "torso_lift_link")
-MAX_CANDIDATES = 10
+MAX_CANDIDATES = 12
 #: the base only moves this far on its own (further: navigate_to first), in a straight line
 MAX_TRAVEL = 2.5
 #: the Fetch base cylinder (fetch.urdf)
 BASE_RADIUS = 0.28
-
-
-def _straight_line_free(world: World, a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
-    """No wall or furniture on the straight drive from a to b (rays at three heights, both sides)."""
-    cid = world.client.id
-    d = np.array([b[0] - a[0], b[1] - a[1]])
-    n = np.linalg.norm(d)
-    if n < 1e-6:
-        return True
-    side = np.array([-d[1], d[0]]) / n * 0.25
-    ignore = {world.robot.body} | ({world.bodies[world.held]} if world.held else set())
-    starts, ends = [], []
-    for off in (-side, np.zeros(2), side):
-        for z in (0.1, 0.4):
-            starts.append([a[0] + off[0], a[1] + off[1], z])
-            ends.append([b[0] + off[0], b[1] + off[1], z])
-    hits = p.rayTestBatch(starts, ends, physicsClientId=cid)
-    return all(h[0] < 0 or h[0] in ignore for h in hits)
 
 
 def _held_rel(world: World) -> tuple | None:
@@ -71,6 +58,7 @@ def _set_base(world: World, pose: tuple[float, float, float], rel: tuple | None)
     g = world.robot.link_pose("gripper_link")
     pos, orn = p.multiplyTransforms(g[0].tolist(), g[1].tolist(), *rel)
     uid = world.bodies[world.held]
+    world.wake(world.held)
     p.resetBasePositionAndOrientation(uid, pos, orn, physicsClientId=cid)
     p.resetBaseVelocity(uid, (0, 0, 0), (0, 0, 0), physicsClientId=cid)
 
@@ -97,26 +85,48 @@ def travel_time(a: tuple[float, float, float], b: tuple[float, float, float]) ->
     return d / BASE_SPEED + turn / BASE_TURN_RATE
 
 
+def stand_candidates(world: World, xy: np.ndarray, start: tuple[float, float, float],
+                     grid: Any) -> list[tuple[float, float, float]]:
+    """Stands facing ``xy`` that the base can stand on, one per approach direction (the
+    closest free one of :data:`RADII` on each of :data:`ANGLES` rays: the most reach to
+    spare), cheapest to drive to first; all within :data:`MAX_TRAVEL` of ``start``.
+
+    Vectorised over the [ANGLES, RADII] grid of candidates (one free-space lookup)."""
+    ang = 2 * np.pi * np.arange(ANGLES) / ANGLES                      # [A]
+    xs = float(xy[0]) - np.cos(ang)[:, None] * RADII[None, :]        # [A, R]
+    ys = float(xy[1]) - np.sin(ang)[:, None] * RADII[None, :]
+    free = grid.free_xy(np.stack([xs.ravel(), ys.ravel()], axis=1)).reshape(xs.shape)
+    free &= np.hypot(xs - start[0], ys - start[1]) <= MAX_TRAVEL
+    rows = np.flatnonzero(free.any(axis=1))
+    first = free[rows].argmax(axis=1)                                 # the closest free radius
+    poses = [(float(xs[i, j]), float(ys[i, j]), float(ang[i])) for i, j in zip(rows, first, strict=True)]
+    return sorted(poses, key=lambda pose: travel_time(start, pose))
+
+
+def _spread(poses: list[tuple[float, float, float]], min_turn: float) -> list[tuple[float, float, float]]:
+    """The poses reordered so that, cheapest first, each approach direction differs from those
+    before it by at least ``min_turn`` (rad); the rest follow in their order."""
+    first, rest = [], []
+    for pose in poses:
+        if all(abs(math.remainder(pose[2] - q[2], 2 * math.pi)) >= min_turn for q in first):
+            first.append(pose)
+        else:
+            rest.append(pose)
+    return first + rest
+
+
 def reposition_base(world: World, xy: np.ndarray, feasible: Callable[[], bool]) -> bool:
-    """Move the base near ``xy`` so that ``feasible()`` holds; False (base restored) if none."""
+    """Move the base near ``xy`` so that ``feasible()`` holds; False (base restored) if none.
+
+    Stands come from :func:`stand_candidates` (anywhere around the point the base fits, so
+    along the whole table edge), spread over approach directions so that a neighbour that
+    blocks the hand from one side is passed from another."""
     start = world.robot.base_pose()
     rel = _held_rel(world)
-    cands = []
-    for r in RINGS:
-        for k in range(ANGLES):
-            a = 2 * math.pi * k / ANGLES
-            x, y = float(xy[0] - r * math.cos(a)), float(xy[1] - r * math.sin(a))
-            pose = (x, y, a)
-            cands.append((travel_time(start, pose), pose))
-    cands.sort(key=lambda c: c[0])
-    tried = 0
     grid_cache: dict[str, Any] = {}
     grid = _grid(world, grid_cache)
-    for _cost, pose in cands:
-        if math.hypot(pose[0] - start[0], pose[1] - start[1]) > MAX_TRAVEL or not grid.free(pose[0], pose[1]):
-            continue                                # only stands the base can drive to
-        if not _straight_line_free(world, start, pose):
-            continue
+    tried = 0
+    for pose in _spread(stand_candidates(world, xy, start, grid), SPREAD):
         _set_base(world, pose, rel)
         if not base_is_free(world):
             continue

@@ -52,6 +52,9 @@ class WorldConfig:
     settle_max_steps: int = 1200
     #: an object the settling moved further than this is named in a warning (m)
     moved_tol: float = 0.01
+    #: objects at rest sleep (Bullet deactivation: no contact solving until something active
+    #: touches them); a table of resting objects steps about 4x faster
+    sleeping: bool = True
 
 
 def class_colour(cls: str) -> tuple[float, float, float, float]:
@@ -160,6 +163,8 @@ class World:
             self.classes[obj.id] = obj.cls
             if static:
                 self.static_ids.add(obj.id)
+            elif cfg.sleeping:
+                p.changeDynamics(uid, -1, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING, physicsClientId=cid)
         self._uid_to_id = {uid: oid for oid, uid in self.bodies.items()}
         # the loader gives a tabletop scene without robot: its default stand (srp_kb.scene.robot_pose)
         robot = self.scene.robot if self.scene.robot is not None else (0.0, 0.0, 0.0)
@@ -190,6 +195,11 @@ class World:
     def id_of_body(self, uid: int) -> str | None:
         """Scene object id of a pybullet body (None for the robot, floor, walls)."""
         return self._uid_to_id.get(int(uid))
+
+    def wake(self, obj_id: str) -> None:
+        """Wake a resting (sleeping) object before moving it other than by contact."""
+        p.changeDynamics(self.bodies[obj_id], -1, activationState=p.ACTIVATION_STATE_WAKE_UP,
+                         physicsClientId=self.client.id)
 
     def dynamic_ids(self) -> list[str]:
         return [oid for oid in self.bodies if oid not in self.static_ids]
