@@ -53,11 +53,13 @@ class GraspConfig:
     lift: float = 0.15
     clearance: float = 0.035      # opening beyond the object's width
     inner_clearance: float = 0.016  # ... when the object lies in a container (fingers inside)
+    tight_clearance: float = 0.008  # ... the last resort beside a rim or a neighbour
     force: float = 40.0           # finger effort while grasping
     below_top: float = 0.028      # grasp point below the object's top (pads span +-0.03)
     above_bottom: float = 0.034   # ... and at least this far above its bottom
     line_step: float = 0.04       # Cartesian waypoint spacing of approach and lift
     tilt_raise: float = 0.004     # a tilted approach's lower fingertip: grasp this much higher
+    tip_clearance: float = 0.004  # fingertips above the supporting surface (flat objects' retry)
     release_drop: float = 0.012   # object bottom above the surface at release
     place_tries: int = 3
     settle_time: float = 1.0
@@ -146,8 +148,9 @@ def _plan_grasp(world: World, frame: GraspFrame, z: float, cfg: GraspConfig, z_t
     ignore = {uid} if uid is not None else set()
     z_hi = max(z + cfg.pregrasp, z_transit or 0.0)
     cands = grasp_candidates(world, obj_id, frame) if obj_id else [(frame.centre, y, w, 0.0) for y, w in frame.yaws]
+    room = cfg.clearance if clearance is None else clearance
     for point, yaw, width, tilt in cands:
-        opening = min(MAX_OPENING, width + (cfg.clearance if clearance is None else clearance))
+        opening = min(MAX_OPENING, width + room)
         quat = top_down(yaw, tilt)
         grasp = np.array([point[0], point[1], z + (cfg.tilt_raise if tilt else 0.0)])
         # straight down, or for a tilted approach along it: the pre-grasp point lies back
@@ -159,10 +162,14 @@ def _plan_grasp(world: World, frame: GraspFrame, z: float, cfg: GraspConfig, z_t
             continue
         q_pre, z_pre = found
         down = _line(world, np.array([pre[0], pre[1], z_pre]), grasp, quat, q_pre, cfg.line_step)
-        if down is None or (uid is not None and fingers_cut(world, down[-1], uid, opening)):
+        if down is None:
             continue
-        if not any(collides(world, q, ignore, opening) for q in [*down[-1:], *down[-3::-2]]):
-            return [q_pre, *down], quat, opening
+        # the fingers opened wide first; beside a rim or a neighbour, opened just enough
+        for gap in dict.fromkeys(min(opening, width + c) for c in (room, cfg.inner_clearance, cfg.tight_clearance)):
+            if uid is not None and fingers_cut(world, down[-1], uid, gap):
+                continue
+            if not any(collides(world, q, ignore, gap) for q in [*down[-1:], *down[-3::-2]]):
+                return [q_pre, *down], quat, gap
     return None
 
 
@@ -193,7 +200,13 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
     z_t = _transit_z(world, FINGER_HANG, {obj_id})
 
     def plan_now(z_transit: float | None) -> tuple[list[np.ndarray], np.ndarray, float] | None:
-        return _plan_grasp(world, frame, z, cfg, z_transit, obj_id, clearance)
+        # the fingertips hang FINGER_HANG below the grasp point: for a flat object, a grasp a
+        # little higher keeps them off the surface it rests on (a tray floor, the table)
+        for z_grasp in dict.fromkeys((z, max(z, bottom + FINGER_HANG + cfg.tip_clearance))):
+            found = _plan_grasp(world, frame, z_grasp, cfg, z_transit, obj_id, clearance)
+            if found is not None:
+                return found
+        return None
 
     plan = plan_now(z_t)
     if plan is None:
