@@ -175,13 +175,19 @@ class ArmIK:
                 for _pass in range(3):  # active set: joints pushed past a limit drop out
                     jf = jac * free
                     z = pull * free
-                    sol = np.linalg.solve(jf @ jf.T + lam2 * eye6, np.stack([e, jf @ z], axis=1))
+                    try:
+                        sol = np.linalg.solve(jf @ jf.T + lam2 * eye6, np.stack([e, jf @ z], axis=1))
+                    except np.linalg.LinAlgError:   # a degenerate Jacobian: this seed is given up
+                        sol = None
+                        break
                     dq = jf.T @ sol[:, 0] + z - jf.T @ sol[:, 1]  # task step + null-space pull
                     nxt = q + dq
                     over = self._bounded & ((nxt < self._lower) | (nxt > self._upper))
                     if not over.any():
                         break
                     free &= ~over
+                if sol is None or not np.all(np.isfinite(dq)):
+                    break
                 step = float(np.abs(dq).max())
                 if step > 0.4:
                     dq *= 0.4 / step
