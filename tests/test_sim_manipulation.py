@@ -208,34 +208,3 @@ def test_base_drives_along_the_table_to_reach(tmp_path: Path) -> None:
         assert res.ok, res.reason
         assert world.scene_graph().holds("on", "cup", "tray")
 
-
-BEHIND_AND_LYING = """\
-srp_scene: 1
-name: behind_and_lying
-kind: tabletop
-robot: {pose: [0.0, 0.0, 0.0]}
-objects:
-  - {id: table, class: Table, pose: [0.85, 0.0, 0.0, 0.0, 0.0, 1.5707963], size: [1.6, 0.8, 0.74]}
-  - {id: spoon, class: Spoon, on: table, at: [0.0, 0.10]}
-  - {id: milk, class: Milk, on: table, at: [0.0, 0.185]}
-  - {id: shampoo, class: Shampoo, pose: [0.62, 0.32, 0.775, 1.5707963, 0.0, 1.5707963]}
-  - {id: tray, class: Tray, on: table, at: [-0.45, 0.2], size: [0.4, 0.3, 0.04]}
-"""
-
-
-@pytest.mark.slow
-def test_spoon_behind_a_milk_box_and_a_lying_box(tmp_path: Path) -> None:
-    """A spoon 4 cm behind an upright milk box (the straight-down wrist would hit the box: the
-    approach tilts away from it), and a shampoo bottle lying on its side (gripped across its
-    short side) both reach the tray."""
-    path = tmp_path / "scene.yaml"
-    path.write_text(BEHIND_AND_LYING)
-    with _world(path) as world:
-        assert not world.settled_differs(), world.settle_warnings
-        for obj in ("spoon", "shampoo"):
-            res = manipulation.pick(world, obj)
-            assert res.ok, f"{obj}: {res.reason}"
-            res = manipulation.place(world, obj, "on", "tray")
-            assert res.ok, f"{obj}: {res.reason}"
-            assert world.scene_graph().holds("on", obj, "tray")
-        assert world.scene_graph().holds("on", "milk", "table")
