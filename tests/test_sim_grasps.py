@@ -95,7 +95,8 @@ def test_tilted_top_down_leans_about_the_closing_axis(yaw: float, tilt: float) -
 def test_tilted_approaches_lean_the_wrist_away_from_a_taller_neighbour(box: tuple, bearing: float,
                                                                        dist: float, tall: float) -> None:
     pose, size = box
-    nx, ny = pose[0] + dist * math.cos(bearing), pose[1] + dist * math.sin(bearing)
+    centre = grasp_frame(_Objects({"box": ("Milk", pose, size)}), "box").centre   # the box's middle
+    nx, ny = centre[0] + dist * math.cos(bearing), centre[1] + dist * math.sin(bearing)
     world = _Objects({"box": ("Milk", pose, size),
                       "tall": ("Milk", (nx, ny, 0.74, 0.0, 0.0, 0.0), (0.07, 0.07, tall))})
     frame = grasp_frame(world, "box")
