@@ -47,10 +47,12 @@ class ArmConfig:
     settle_time: float = 0.5    # s of extra steps to converge
 
 
-def top_down(yaw: float) -> np.ndarray:
+def top_down(yaw: float, tilt: float = 0.0) -> np.ndarray:
     """Quaternion (xyzw) of gripper_link with its x (approach) axis pointing down, rotated ``yaw``
-    about the world z axis (the fingers close along the rotated y axis)."""
-    return Rotation.from_euler("ZY", [yaw, math.pi / 2]).as_quat()
+    about the world z axis (the fingers close along the rotated y axis, (-sin yaw, cos yaw)).
+    With ``tilt`` (rad) the approach leans about the closing axis: it points along
+    (sin tilt cos yaw, sin tilt sin yaw, -cos tilt), so the wrist above leans the other way."""
+    return Rotation.from_euler("ZY", [yaw, math.pi / 2 - tilt]).as_quat()
 
 
 def quat_angle(a: np.ndarray, b: np.ndarray) -> float:
@@ -173,13 +175,19 @@ class ArmIK:
                 for _pass in range(3):  # active set: joints pushed past a limit drop out
                     jf = jac * free
                     z = pull * free
-                    sol = np.linalg.solve(jf @ jf.T + lam2 * eye6, np.stack([e, jf @ z], axis=1))
+                    try:
+                        sol = np.linalg.solve(jf @ jf.T + lam2 * eye6, np.stack([e, jf @ z], axis=1))
+                    except np.linalg.LinAlgError:   # a degenerate Jacobian: this seed is given up
+                        sol = None
+                        break
                     dq = jf.T @ sol[:, 0] + z - jf.T @ sol[:, 1]  # task step + null-space pull
                     nxt = q + dq
                     over = self._bounded & ((nxt < self._lower) | (nxt > self._upper))
                     if not over.any():
                         break
                     free &= ~over
+                if sol is None or not np.all(np.isfinite(dq)):
+                    break
                 step = float(np.abs(dq).max())
                 if step > 0.4:
                     dq *= 0.4 / step
