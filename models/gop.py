@@ -57,7 +57,7 @@ class GopConfig:
     lc_floor: float = 1e-6  # the LC factor's value for an inconsistent triplet (0 in the seed)
     iterations: int = 50
     damping: float = 0.5
-    tol: float = 1e-3  # max change of any BP message (probabilities) that stops the iterations
+    tol: float = 1e-5  # max change of any BP message (probabilities) that stops the iterations
 
 
 @dataclass(frozen=True)
