@@ -164,14 +164,14 @@ def test_furniture_occludes_in_the_stand_in_and_walls_still_do(small_world: Path
     cam = np.array([6.5, 1.0, 1.43])
     behind = np.array([[6.5, 3.9, 0.1]])  # behind the sofa's back, near the floor
     assert segment_hits_boxes(cam, behind, lo[None], hi[None])[0, 0]
-    # the env's own test: the objects it asks about, as observe() does
+    # the objects observe() asks about: those within 6 m
     near = np.nonzero(np.linalg.norm(env.centre - cam, axis=1) < 6.0)[0]
-    blocked = env._blocked(cam[:2], env.centre[near, :2])
+    blocked = env._blocked(cam, near)
     assert not blocked[list(near).index(sofa)]  # never hidden by itself
     table = env.ids.index("table")
     cam2 = np.array([7.5, 0.5, 1.43])  # in the living room: the wall at x = 4 is between (door at y 1.4-2.8)
     near2 = np.nonzero(np.linalg.norm(env.centre - cam2, axis=1) < 6.0)[0]
-    assert table in near2 and env._blocked(cam2[:2], env.centre[near2, :2])[list(near2).index(table)]
+    assert table in near2 and env._blocked(cam2, near2)[list(near2).index(table)]
 
 
 def test_aliases_pair_mapped_names_with_the_worlds_ids(small_world: Path) -> None:

@@ -125,15 +125,16 @@ def test_a_find_needs_two_viewpoint_bins_and_a_majority(px: float, py: float, be
     got = None
     for b, d, lab in zip(bearings, dists, labels, strict=False):
         cam = (px + d * math.cos(b), py + d * math.sin(b))
-        got = s.add(_obs(cam, [(lab, (px, py))])) or got
+        now = s.add(_obs(cam, [(lab, (px, py))]))
         code = int(bin_codes(torch.tensor([b]), torch.tensor([d]), 8.0, 0.12)[0])
         if code >= 0 and lab in ("Coke", "Sprite", "Pringles"):
             vb = (code // 1000, code % 1000)
             per_bin.setdefault(vb, [0, 0])[0 if lab == "Coke" else 1] += 1
-    pro = sum(1 for t, a in per_bin.values() if t > a)
-    con = sum(1 for t, a in per_bin.values() if a > t)
-    if pro < 2 or pro <= con:
-        assert got is None, (per_bin, got)
+        if now is not None and got is None:   # the votes as they stood when it confirmed (the search stops there)
+            got = now
+            pro = sum(1 for t, a in per_bin.values() if t > a)
+            con = sum(1 for t, a in per_bin.values() if a > t)
+            assert pro >= 2 and pro > con, (per_bin, got)
     if got is not None:
         assert math.hypot(got.x - px, got.y - py) < 0.5
     del bins_t, bins_a

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from srp_kb.tasks.search_env import CAMERA_HEIGHT, GeometricSearchEnv
+from srp_kb.tasks.search_env import GeometricSearchEnv
 
 
 def segment_hits_boxes(start: np.ndarray, ends: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -68,16 +68,11 @@ class OccludingGeometricEnv(GeometricSearchEnv):
                 if j == k or (o.in_ is not None and ids.get(o.in_) == j):
                     self._may[k, f] = False
 
-    def _blocked(self, cam_xy: np.ndarray, pts: np.ndarray) -> np.ndarray:
-        walls = super()._blocked(cam_xy, pts)
-        if self._occ.size == 0 or pts.shape[0] == 0:
+    def _blocked(self, cam: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        walls = super()._blocked(cam, idx)
+        if self._occ.size == 0 or idx.shape[0] == 0:
             return walls
-        cam = np.array([cam_xy[0], cam_xy[1], CAMERA_HEIGHT])
-        # the objects the caller asks about, as observe() chose them (same test, same order)
-        near = np.nonzero(np.linalg.norm(self.centre - cam, axis=1) < 6.0)[0]
-        if near.shape[0] != pts.shape[0] or not np.allclose(self.centre[near, :2], pts):
-            return walls
-        hit = segment_hits_boxes(cam, self.centre[near], self._lo, self._hi) & self._may[near]
+        hit = segment_hits_boxes(np.asarray(cam, dtype=float), self.centre[idx], self._lo, self._hi) & self._may[idx]
         return walls | hit.any(1)
 
 

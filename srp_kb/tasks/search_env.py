@@ -145,7 +145,7 @@ class GeometricSearchEnv:
         d_all = np.linalg.norm(self.centre - cam, axis=1)
         near = np.nonzero(d_all < 6.0)[0]
         if near.size:
-            blocked = self._blocked(cam[:2], self.centre[near, :2])
+            blocked = self._blocked(cam, near)
             for k, i in enumerate(near.tolist()):
                 if blocked[k]:
                     continue
@@ -185,9 +185,11 @@ class GeometricSearchEnv:
         base = self.centre[i] - np.array([0, 0, sz / 2])
         return np.stack([base[0] + c * xs - s * ys, base[1] + s * xs + c * ys, base[2] + zs], axis=1)
 
-    def _blocked(self, cam_xy: np.ndarray, pts: np.ndarray) -> np.ndarray:
-        p = torch.from_numpy(pts).float()
-        c = torch.from_numpy(cam_xy).float()
+    def _blocked(self, cam: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """Whether the sight line from ``cam`` [3] to each object ``idx`` [K] is cut (by the
+        walls here; a subclass may add occluders) -> bool [K]."""
+        p = torch.from_numpy(self.centre[idx, :2]).float()
+        c = torch.from_numpy(np.asarray(cam[:2])).float()
         vis = self.map.visible(c, 0.0, 2 * math.pi + 0.1, p, torch.full((p.shape[0],), 1e3))
         return (~vis).numpy()
 
