@@ -6,11 +6,16 @@ objects the KB saw together (On / In / Support / Contain / Proximity between the
 visit) counts as one co-occurrence of their classes. The affinity of classes a and b is
 the smoothed conditional co-occurrence
 
-    A_ab = (n_ab + k * A0_ab) / (sqrt(n_a n_b) + k)
+    A_ab = (n_ab + k * A0_ab) / sqrt((n_a + k) (n_b + k))
 
 (``n_ab`` the visits in which a and b co-occurred, ``n_a`` the visits in which a occurred
 with anything, ``A0`` the ontology's affinity, ``k`` the pseudo-count of the ontology prior),
-clipped to [0, 1]. With no memories it is the ontology's. No row is all zero: every class
+clipped to [0, 1]. With no memories it is the ontology's; for classes seen equally often it
+is ``(n_ab + k A0) / (n + k)``. A class the visits never showed (``n_a = 0``) keeps only
+``k A0 / sqrt(k (n_b + k))`` of its prior with a class seen ``n_b`` times: the memories are
+evidence that it is rare there. (With ``sqrt(n_a n_b) + k`` in the denominator an unseen
+class kept its full prior and out-scored the classes the visits did show, e.g. the Spoon,
+never seen, beat the Fork beside a Knife.) No row is all zero: every class
 keeps ``floor`` with itself and ``floor / 2`` with every other class (the DVD, alone in
 its category, has some affinity with everything).
 """
@@ -55,8 +60,8 @@ def learnt_affinity(names: Sequence[str], prior: Tensor, pairs: Iterable[tuple[s
     n_a = torch.zeros(C)
     for i, _ in seen_cls:
         n_a[i] += 1
-    norm = (n_a[:, None] * n_a[None, :]).sqrt()
-    A = ((n_ab + k * prior) / (norm + k)).clamp(0.0, 1.0)
+    norm = ((n_a[:, None] + k) * (n_a[None, :] + k)).sqrt()
+    A = ((n_ab + k * prior) / norm).clamp(0.0, 1.0)
     return ensure_rows(A, floor)
 
 

@@ -204,15 +204,17 @@ def context(cfg: Any, ct: Any, pose: Tensor, cls: Tensor, prop: Proposal, hits: 
     compound, iteration after iteration, into a verdict of its own."""
     best_pose, best_cls = prop.best_pose, prop.best_cls
     mask = neighbours(cfg, ct, best_pose, best_cls, hits)
+    log_phys = physical_log_potential(
+        pose, ct.size[cls], best_pose, ct.size[best_cls], mask, ct.container[best_cls],
+        cfg.sigma_float, cfg.cap_float, cfg.kappa_penetration, own_container=ct.container[cls],
+    )
+    if not cfg.use_cooccurrence:
+        return log_phys
     ins_known = ins_prec > 0
     ins_var = cfg.ins_obs_sigma**2 + 1.0 / ins_prec.clamp(min=1e-6)
     log_ctx = context_log_potential(
         cls, pose, best_cls, best_pose, mask, ct.affinity, ins_mean, ins_var, ins_known,
         cfg.w_cat, cfg.w_ins, cfg.sigma_cat, cfg.floor_cat,
-    )
-    log_phys = physical_log_potential(
-        pose, ct.size[cls], best_pose, ct.size[best_cls], mask, ct.container[best_cls],
-        cfg.sigma_float, cfg.cap_float, cfg.kappa_penetration, own_container=ct.container[cls],
     )
     return log_ctx * prop.seen_now[:, None] + log_phys
 

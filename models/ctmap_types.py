@@ -35,6 +35,9 @@ class CTMapConfig:
     w_cat: float = 0.5
     w_ins: float = 0.5
     use_context: bool = True          # False gives T-Map
+    #: False keeps only the physical part of phi_c (no interpenetration, no floating): the
+    #: ablation that tells the co-occurrence's share of the lift from the physics'
+    use_cooccurrence: bool = True
     sigma_pos: float = 0.015          # Sigma of eq. 4.2, metres
     sigma_rot: float = 0.06           # radians (yaw); roll/pitch get a tenth
     sigma_ref_size: float = 0.15      # objects larger than this (m) get a proportionally larger Sigma

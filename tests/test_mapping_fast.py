@@ -149,3 +149,36 @@ def test_learnt_affinity_follows_co_occurrence() -> None:
     assert torch.allclose(A, A.T)
     assert bool((A.sum(-1) > 0).all()) and float(A[i["DVD"]].max()) > 0
     assert torch.allclose(learnt_affinity(names, ct.affinity, []), ct.affinity)
+
+
+def test_learnt_affinity_unseen_class_loses_to_seen_ones() -> None:
+    """Hypothesis: over random co-occurrence histories, a class no visit showed never gets
+    more affinity with a seen class than the prior gave it, and ends below a pair that
+    co-occurred in every visit (the Spoon, never seen, must not out-score the Fork beside a
+    Knife); with equal counts the rule is (n_ab + k A0) / (n + k)."""
+    from models.ctmap_context import learnt_affinity
+    from models.ctmap_types import ClassTable
+    from srp_kb.scene.catalog import get_catalog
+
+    ct = ClassTable.from_catalog(get_catalog())
+    names = ct.names
+    i = {n: k for k, n in enumerate(names)}
+    seen = [n for n in names if n != "Spoon"]
+
+    @settings(max_examples=25, deadline=None)
+    @given(st.lists(st.tuples(st.sampled_from(seen), st.sampled_from(seen)), min_size=1, max_size=40),
+           st.integers(1, 12))
+    def check(extra: list[tuple[str, str]], n: int) -> None:
+        pairs = [("Fork", "Knife", f"v{k}") for k in range(n)]
+        pairs += [(a, b, f"w{k}") for k, (a, b) in enumerate(extra)]
+        A = learnt_affinity(names, ct.affinity, pairs)
+        assert torch.allclose(A, A.T)
+        for c in seen:
+            assert float(A[i["Spoon"], i[c]]) <= float(ct.affinity[i["Spoon"], i[c]]) + 1e-6 or \
+                float(A[i["Spoon"], i[c]]) <= 0.05 + 1e-6  # the floor of ensure_rows
+        if not any("Fork" in p or "Knife" in p for p in extra):
+            expect = (n + 3.0 * float(ct.affinity[i["Fork"], i["Knife"]])) / (n + 3.0)
+            assert abs(float(A[i["Fork"], i["Knife"]]) - min(1.0, expect)) < 1e-5
+            assert float(A[i["Fork"], i["Knife"]]) > float(A[i["Spoon"], i["Knife"]])
+
+    check()
