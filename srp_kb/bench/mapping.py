@@ -17,12 +17,24 @@ detector of ``srp_kb.sim.detector`` with its default noise), plus the three case
   (``models.baselines``); correct within (dt, dtheta), symmetry ignored.
 - Speed: frames per second of the CT-Map filter alone, 2 iterations per frame, 10 mapped
   objects of 100 particles each, one torch thread.
+- Ablations (same recorded frames, same detections): T-Map (no context potential), CT-Map
+  with only the physical part of phi_c (no co-occurrence, no phi_ins), CT-Map without the
+  past visit (no persistence), CT-Map with the ontology's phi_cat; per-class AP and the kinds
+  of error (``srp_kb.bench.mapping_eval``) say where the lift comes from.
+
+Cost: each sequence (and each case) is one task: rendered and detected once, then every
+method runs on the same frames. The tasks run in up to two worker processes (spawned), each
+with one torch thread: on a shared 2-core machine torch's intra-op threads spin against
+each other and cost 5x the CPU time for the same result.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import time
+from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -30,11 +42,9 @@ import numpy as np
 import torch
 
 from models.ctmap import ClassTable, CTMap, CTMapConfig, MapObject
-from models.ctmap_potentials import project_boxes
-from models.ctmap_render import render_parts_depth
 from srp_kb.bench.base import BenchOptions, BenchResult, Progress
+from srp_kb.bench.mapping_eval import APAccumulator, error_kinds, map_boxes
 from srp_kb.bench.sequences import CASES, MappingSequence, benchmark_sequences, make_sequence
-from srp_kb.sim.detector import box_iou
 
 DT = (0.02, 0.05, 0.10)
 DTHETA = (15.0, 30.0)
@@ -166,72 +176,6 @@ def learnt_classes(classes: ClassTable, seed: int, count: int = 20) -> ClassTabl
     return replace(classes, affinity=learnt_affinity(classes.names, classes.affinity, pairs))
 
 
-def map_boxes(estimates: list[MapObject], classes: ClassTable, r: Recorded, grid: int = 24) -> list[tuple[str, float, tuple]]:
-    """(label, score, box) of every map object visible in a frame (fig. 4.4 b, c): its shape
-    ray-cast on its projected box; the box of the rays that hit it and are not occluded."""
-    if not estimates:
-        return []
-    pose = torch.tensor([e.pose for e in estimates])
-    cls = torch.tensor([classes.index(e.cls) for e in estimates])
-    boxes, in_view = project_boxes(pose, classes.size[cls], r.view)
-    assert classes.parts is not None
-    rendered, observed, hit = render_parts_depth(pose, cls, boxes, r.view, grid, classes.parts)
-    seen = hit & (observed > rendered - 0.05)
-    steps = (torch.arange(grid) + 0.5) / grid
-    su, sv = torch.meshgrid(steps, steps, indexing="xy")
-    out = []
-    for i, e in enumerate(estimates):
-        if not bool(in_view[i]) or int(seen[i].sum()) < 3 or float(seen[i].sum()) < 0.2 * float(hit[i].sum()):
-            continue
-        b = boxes[i]
-        cw, ch = float(b[2] - b[0]) / grid, float(b[3] - b[1]) / grid
-        u = b[0] + su.reshape(-1)[seen[i]] * (b[2] - b[0])
-        v = b[1] + sv.reshape(-1)[seen[i]] * (b[3] - b[1])
-        box = (float(u.min()) - cw / 2, float(v.min()) - ch / 2, float(u.max()) + cw / 2, float(v.max()) + ch / 2)
-        out.append((e.cls, float(e.class_belief.get(e.cls, 0.0)) * e.existence, box))
-    return out
-
-
-class APAccumulator:
-    """VOC average precision per class (all-point interpolation), IoU >= 0.5."""
-
-    def __init__(self) -> None:
-        self.scored: dict[str, list[tuple[float, bool]]] = {}
-        self.positives: dict[str, int] = {}
-
-    def add_frame(self, preds: list[tuple[str, float, tuple]], truth: list[tuple[str, tuple]]) -> None:
-        for cls, _ in truth:
-            self.positives[cls] = self.positives.get(cls, 0) + 1
-        used = [False] * len(truth)
-        for cls, score, box in sorted(preds, key=lambda p: -p[1]):
-            best, j = 0.0, -1
-            for k, (tc, tb) in enumerate(truth):
-                if tc == cls and not used[k]:
-                    o = box_iou(box, tb)
-                    if o > best:
-                        best, j = o, k
-            hit = best >= 0.5
-            if hit:
-                used[j] = True
-            self.scored.setdefault(cls, []).append((score, hit))
-
-    def mean_ap(self) -> float:
-        aps = []
-        for cls, n in self.positives.items():
-            pts = sorted(self.scored.get(cls, []), key=lambda p: -p[0])
-            tp = np.cumsum([h for _, h in pts]) if pts else np.zeros(0)
-            fp = np.cumsum([not h for _, h in pts]) if pts else np.zeros(0)
-            rec = tp / n if len(pts) else np.zeros(0)
-            prec = tp / np.maximum(tp + fp, 1e-9) if len(pts) else np.zeros(0)
-            mrec = np.concatenate([[0.0], rec, [1.0]])
-            mpre = np.concatenate([[0.0], prec, [0.0]])
-            for i in range(len(mpre) - 2, -1, -1):
-                mpre[i] = max(mpre[i], mpre[i + 1])
-            idx = np.nonzero(mrec[1:] != mrec[:-1])[0]
-            aps.append(float(np.sum((mrec[idx + 1] - mrec[idx]) * mpre[idx + 1])))
-        return float(np.mean(aps)) if aps else 0.0
-
-
 def _nearest(estimates: list[MapObject], cls: str, pose: tuple, radius: float = 0.5) -> MapObject | None:
     cands = [e for e in estimates if e.cls == cls and math.dist(e.pose[:2], pose[:2]) < radius]
     return min(cands, key=lambda e: math.dist(e.pose[:3], pose[:3])) if cands else None
@@ -287,44 +231,104 @@ def _speed(classes: ClassTable, seed: int, frames: int) -> float:
     return (len(rec) - 1) / dt
 
 
-def run(options: BenchOptions, progress: Progress) -> BenchResult:
-    from srp_kb.scene.catalog import get_catalog
+def methods(classes: ClassTable, prior: ClassTable) -> dict[str, tuple[CTMapConfig, bool, ClassTable]]:
+    """(config, past visit?, class table) per method: T-Map = CT-Map without the context potential."""
+    return {
+        "T-Map": (CTMapConfig(use_context=False), True, classes),
+        "CT-Map": (CTMapConfig(), True, classes),
+        "CT-Map physical context only": (CTMapConfig(use_cooccurrence=False), True, classes),
+        "CT-Map w/o persistence": (CTMapConfig(), False, classes),
+        "CT-Map ontology phi_cat": (CTMapConfig(), True, prior),
+    }
 
-    prior = ClassTable.from_catalog(get_catalog())
-    classes = learnt_classes(prior, options.seed)
+
+_TABLES: dict[int, tuple[ClassTable, ClassTable]] = {}
+
+
+def _tables(seed: int) -> tuple[ClassTable, ClassTable]:
+    """(ontology prior, learnt) class tables, once per process."""
+    if seed not in _TABLES:
+        from srp_kb.scene.catalog import get_catalog
+
+        prior = ClassTable.from_catalog(get_catalog())
+        _TABLES[seed] = (prior, learnt_classes(prior, seed))
+    return _TABLES[seed]
+
+
+def sequence_task(n: int, seq: MappingSequence, seed: int, sensor: str, quick: bool) -> dict[str, Any]:
+    """One scored sequence: record it (and its past visit) once, run every method on those
+    frames. Returns per frame the truth and each method's boxes, and the pose errors."""
+    torch.set_num_threads(1)
+    from models.pose_metrics import object_model, pose_errors
+
+    prior, classes = _tables(seed)
+    rec, states = record(seq, classes, seed + n, sensor=sensor)
+    past, _ = record(past_visit(seq), classes, seed + n + 7919, sensor=sensor)
+    preds: dict[str, list[Any]] = {"detector": [[(d.label, d.score, d.box) for d in r.dets] for r in rec]}
+    pose_err: dict[str, list[tuple[float, float] | None]] = {"CT-Map": []}
+    for name, (cfg, with_past, table) in methods(classes, prior).items():
+        est = run_filter(rec, table, cfg, seed + n, past if with_past else None)[0].estimates()
+        preds[name] = [map_boxes(est, classes, r.view) for r in rec]
+        if name == "CT-Map":
+            for s in states:
+                e = _nearest(est, s.cls, s.pose)
+                pose_err[name].append(pose_errors(e.pose, s.pose, object_model(s.cls, tuple(s.size))) if e else None)
+    pose_err.update(_baseline_errors(rec, states, quick, seed + n))
+    return {"truth": [[(v.cls, v.box) for v in r.truth] for r in rec], "preds": preds, "pose": pose_err}
+
+
+def _in_workers(fn: Callable[..., Any], tasks: list[tuple], progress: Callable[[int], None]) -> list[Any]:
+    """``fn(*task)`` for every task, in up to two spawned worker processes (one torch thread
+    each); results in task order. One task, or one core: in this process."""
+    workers = min(2, os.cpu_count() or 1, len(tasks))
+    if workers <= 1:
+        out = []
+        for k, t in enumerate(tasks):
+            out.append(fn(*t))
+            progress(k + 1)
+        return out
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    results: list[Any] = [None] * len(tasks)
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(fn, *t): k for k, t in enumerate(tasks)}
+        for done, f in enumerate(as_completed(futures), 1):
+            results[futures[f]] = f.result()
+            progress(done)
+    return results
+
+
+def run(options: BenchOptions, progress: Progress) -> BenchResult:
     quick = options.quick
     frames = 12 if quick else 24
     count = options.generated or (6 if quick else 20)
     sensor = options.sensor
     seqs = benchmark_sequences(count, options.seed, frames)
-    # (config, past visit?, class table): T-Map = CT-Map without the context potential
-    methods = {
-        "T-Map": (CTMapConfig(use_context=False), True, classes),
-        "CT-Map": (CTMapConfig(), True, classes),
-        "CT-Map w/o persistence": (CTMapConfig(), False, classes),
-        "CT-Map ontology phi_cat": (CTMapConfig(), True, prior),
-    }
-    acc = {name: APAccumulator() for name in ["detector", *methods]}
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        prior, classes = _tables(options.seed)
+        names = ["detector", *methods(classes, prior)]
+        total = len(seqs) + len(CASES) + 1
+        tasks = [(sequence_task, (n, seq, options.seed, sensor, quick)) for n, seq in enumerate(seqs)]
+        tasks += [(case_task, (name, frames, options.seed, sensor)) for name in CASES]
+        progress(f"{len(seqs)} sequences, {len(CASES)} cases", 0, total)
+        out = _in_workers(_call, tasks, lambda k: progress(f"{k} of {len(tasks)} sequences and cases", k, total))
+        progress("speed", total - 1, total)
+        fps = _speed(classes, options.seed, frames)
+    finally:
+        torch.set_num_threads(threads)
+    acc = {name: APAccumulator() for name in names}
+    kinds: dict[str, Counter] = {name: Counter() for name in names}
     pose_err: dict[str, list[tuple[float, float] | None]] = {"CT-Map": [], "ICP": [], "FPFH": []}
-    from models.pose_metrics import object_model, pose_errors
-
-    total = len(seqs) + len(CASES) + 1
-    for n, seq in enumerate(seqs):
-        progress(f"sequence {seq.name}", n, total)
-        rec, states = record(seq, classes, options.seed + n, sensor=sensor)
-        past, _ = record(past_visit(seq), classes, options.seed + n + 7919, sensor=sensor)
-        maps = {name: run_filter(rec, table, cfg, options.seed + n, past if with_past else None)[0].estimates()
-                for name, (cfg, with_past, table) in methods.items()}
-        for r in rec:
-            truth = [(v.cls, v.box) for v in r.truth]
-            acc["detector"].add_frame([(d.label, d.score, d.box) for d in r.dets], truth)
-            for name, est in maps.items():
-                acc[name].add_frame(map_boxes(est, classes, r), truth)
-        for s in states:
-            e = _nearest(maps["CT-Map"], s.cls, s.pose)
-            pose_err["CT-Map"].append(pose_errors(e.pose, s.pose, object_model(s.cls, tuple(s.size))) if e else None)
-        for name, errs in _baseline_errors(rec, states, quick, options.seed + n).items():
-            pose_err[name] += errs
+    for res in out[:len(seqs)]:
+        for k, truth in enumerate(res["truth"]):
+            for name in names:
+                acc[name].add_frame(res["preds"][name][k], truth)
+                kinds[name] += error_kinds(res["preds"][name][k], truth)
+        for name in pose_err:
+            pose_err[name] += res["pose"][name]
     rows: list[dict[str, Any]] = [{"method": m, "mAP": round(a.mean_ap(), 4), "paper": PAPER.get(m), "sensor": sensor}
                                   for m, a in acc.items()]
     for name, errs in pose_err.items():
@@ -334,42 +338,61 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
                 ok = sum(1 for e in errs if e is not None and e[0] <= dt and e[1] <= dth)
                 row[f"pose acc {dt * 100:.0f}cm/{dth:.0f}deg"] = round(ok / max(len(errs), 1), 3)
         rows.append(row)
-    rows += _cases(classes, frames, options.seed, progress, len(seqs), total, sensor)
-    progress("speed", total - 1, total)
-    rows.append({"method": "CT-Map", "fps": round(_speed(classes, options.seed, 12 if quick else 24), 2),
-                 "objects": 10, "particles": 100, "iterations_per_frame": 2})
+    rows += _where_from(acc, kinds)
+    for case_rows in out[len(seqs):]:
+        rows += case_rows
+    rows.append({"method": "CT-Map", "fps": round(fps, 2), "objects": 10, "particles": 100, "iterations_per_frame": 2})
     progress("done", total, total)
     notes = [f"{len(seqs)} sequences of {frames} frames (320 x 240), sensor {sensor}, seed {options.seed}; "
              "each scored visit follows a past visit from the mirrored side (w/o persistence: no past visit)",
-             "phi_cat learnt from 20 past visits of other generated scenes (ontology phi_cat: the prior alone)",
+             "phi_cat learnt from 20 past visits of other generated scenes (ontology phi_cat: the prior alone); "
+             "physical context only: phi_c without co-occurrence and phi_ins (no interpenetration, no floating)",
+             "error kinds per ground-truth box in a frame (right, wrong class, mislocated, missed) and per "
+             "predicted box that is no true positive (FP ...); AP per class for T-Map and CT-Map",
              "paper Table 4.1: Faster R-CNN 0.607, T-Map 0.715, CT-Map 0.871; paper speed 1 FPS on a GTX 980M"]
     return BenchResult("CT-Map semantic mapping (Table 4.1, fig. 4.3, fig. 4.4)", rows, [], notes)
 
 
-def _cases(classes: ClassTable, frames: int, seed: int, progress: Progress, done: int, total: int,
-           sensor: str = "kinect") -> list[dict[str, Any]]:
-    """Figure 4.4's confusions, one row per (case, method): the object's label or presence."""
+def _call(fn: Callable[..., Any], args: tuple) -> Any:
+    return fn(*args)
+
+
+def _where_from(acc: dict[str, APAccumulator], kinds: dict[str, Counter]) -> list[dict[str, Any]]:
+    """Rows: error kinds per method, then AP per class (detector, T-Map, CT-Map, the lift)."""
+    keys = ("right", "wrong class", "mislocated", "missed", "FP wrong class", "FP mislocated", "FP phantom")
+    rows: list[dict[str, Any]] = [{"errors of": m, **{k: int(c.get(k, 0)) for k in keys}} for m, c in kinds.items()]
+    per = {m: acc[m].per_class() for m in ("detector", "T-Map", "CT-Map", "CT-Map physical context only")}
+    for cls in sorted(per["detector"]):
+        ap = {m: round(p.get(cls, 0.0), 3) for m, p in per.items()}
+        rows.append({"class": cls, "positives": acc["detector"].positives[cls], **{f"AP {m}": v for m, v in ap.items()},
+                     "CT-Map - T-Map": round(ap["CT-Map"] - ap["T-Map"], 3)})
+    return rows
+
+
+def case_task(name: str, frames: int, seed: int, sensor: str = "kinect") -> list[dict[str, Any]]:
+    """Figure 4.4's confusion ``name``, one row per method: the object's label or presence."""
+    torch.set_num_threads(1)
+    _, classes = _tables(seed)
     rows: list[dict[str, Any]] = []
-    for k, (name, make) in enumerate(CASES.items()):
-        progress(f"case {name}", done + k, total)
-        n = max(frames, 24)  # the cases are short: always at full length
-        seq = make(n if name != "table" else 2 * n)
-        rec, states = record(seq, classes, seed, sensor=sensor)
-        target = next(s for s in states if s.id == seq.params["object"])
-        labels = [d.label for r in rec for d in r.dets if d.truth == target.id]
-        late = [d for r in rec[len(rec) // 2:] for d in r.dets if d.truth == target.id]
-        det_label = max(set(labels), key=labels.count) if labels else None
-        rows.append({"case": name, "method": "detector", "truth": target.cls,
-                     "label": det_label if name != "table" else (target.cls if late else None),
-                     "correct": (det_label == target.cls) if name != "table" else bool(late)})
-        for mname, cfg in (("T-Map", CTMapConfig(use_context=False)), ("CT-Map", CTMapConfig())):
-            est = run_filter(rec, classes, cfg, seed)[0].estimates()
-            # the map object standing for the target: within a radius that grows with its size
-            reach = max(0.15, 0.4 * max(target.size[0], target.size[1]))
-            cands = [e for e in est if math.dist(e.pose[:2], target.pose[:2]) < reach]
-            if name == "table":  # the question is whether the table is still in the map
-                cands = [e for e in cands if e.size[2] > 0.3] or cands
-            near = min(cands, key=lambda e: math.dist(e.pose[:2], target.pose[:2]), default=None)
-            label = near.cls if near is not None else None
-            rows.append({"case": name, "method": mname, "truth": target.cls, "label": label, "correct": label == target.cls})
+    make = CASES[name]
+    n = max(frames, 24)  # the cases are short: always at full length
+    seq = make(n if name != "table" else 2 * n)
+    rec, states = record(seq, classes, seed, sensor=sensor)
+    target = next(s for s in states if s.id == seq.params["object"])
+    labels = [d.label for r in rec for d in r.dets if d.truth == target.id]
+    late = [d for r in rec[len(rec) // 2:] for d in r.dets if d.truth == target.id]
+    det_label = max(set(labels), key=labels.count) if labels else None
+    rows.append({"case": name, "method": "detector", "truth": target.cls,
+                 "label": det_label if name != "table" else (target.cls if late else None),
+                 "correct": (det_label == target.cls) if name != "table" else bool(late)})
+    for mname, cfg in (("T-Map", CTMapConfig(use_context=False)), ("CT-Map", CTMapConfig())):
+        est = run_filter(rec, classes, cfg, seed)[0].estimates()
+        # the map object standing for the target: within a radius that grows with its size
+        reach = max(0.15, 0.4 * max(target.size[0], target.size[1]))
+        cands = [e for e in est if math.dist(e.pose[:2], target.pose[:2]) < reach]
+        if name == "table":  # the question is whether the table is still in the map
+            cands = [e for e in cands if e.size[2] > 0.3] or cands
+        near = min(cands, key=lambda e: math.dist(e.pose[:2], target.pose[:2]), default=None)
+        label = near.cls if near is not None else None
+        rows.append({"case": name, "method": mname, "truth": target.cls, "label": label, "correct": label == target.cls})
     return rows
