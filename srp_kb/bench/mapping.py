@@ -208,8 +208,9 @@ def _baseline_errors(frames: list[Recorded], states: list[Any], quick: bool, see
     return out
 
 
-def _speed(classes: ClassTable, seed: int, frames: int) -> float:
-    """FPS of the filter with 10 mapped objects x 100 particles, 2 iterations per frame."""
+def _speed(classes: ClassTable, seed: int, frames: int) -> tuple[float, float]:
+    """FPS of the filter with 10 mapped objects x 100 particles, 2 iterations per frame:
+    (per CPU second of this process, per wall-clock second; one torch thread)."""
     seq = make_sequence(seed)
     rec, states = record(replace(seq, path=seq.path[:frames]), classes, seed)
     m = CTMap(classes, CTMapConfig(num_particles=100, iterations_per_frame=2), seed=seed)
@@ -222,13 +223,13 @@ def _speed(classes: ClassTable, seed: int, frames: int) -> float:
     torch.set_num_threads(1)
     try:
         m.step(rec[0].view, rec[0].boxes, rec[0].scores)  # warm-up
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for r in rec[1:]:
             m.step(r.view, r.boxes, r.scores)
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
     finally:
         torch.set_num_threads(threads)
-    return (len(rec) - 1) / dt
+    return (len(rec) - 1) / max(dc, 1e-9), (len(rec) - 1) / dt
 
 
 def methods(classes: ClassTable, prior: ClassTable) -> dict[str, tuple[CTMapConfig, bool, ClassTable]]:
@@ -316,7 +317,7 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         progress(f"{len(seqs)} sequences, {len(CASES)} cases", 0, total)
         out = _in_workers(_call, tasks, lambda k: progress(f"{k} of {len(tasks)} sequences and cases", k, total))
         progress("speed", total - 1, total)
-        fps = _speed(classes, options.seed, frames)
+        fps, fps_wall = _speed(classes, options.seed, frames)
     finally:
         torch.set_num_threads(threads)
     acc = {name: APAccumulator() for name in names}
@@ -341,7 +342,8 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
     rows += _where_from(acc, kinds)
     for case_rows in out[len(seqs):]:
         rows += case_rows
-    rows.append({"method": "CT-Map", "fps": round(fps, 2), "objects": 10, "particles": 100, "iterations_per_frame": 2})
+    rows.append({"method": "CT-Map", "fps (CPU time)": round(fps, 2), "fps (wall clock)": round(fps_wall, 2),
+                 "objects": 10, "particles": 100, "iterations_per_frame": 2})
     progress("done", total, total)
     notes = [f"{len(seqs)} sequences of {frames} frames (320 x 240), sensor {sensor}, seed {options.seed}; "
              "each scored visit follows a past visit from the mirrored side (w/o persistence: no past visit)",
