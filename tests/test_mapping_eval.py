@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -51,3 +52,19 @@ def test_wrong_labels_and_phantoms_are_told_apart(frames: list) -> None:
         assert kinds["FP wrong class"] == len(truth) and kinds["FP phantom"] == 1
         acc.add_frame(wrong, truth)
     assert acc.mean_ap() == 0.0
+
+
+@pytest.mark.slow
+def test_bench_tasks_give_the_same_maps_in_workers_and_in_process() -> None:
+    """A sequence's method boxes do not depend on where it runs (spawned worker or here):
+    every filter is seeded by the sequence alone. (ICP/FPFH are not compared: open3d's
+    multi-threaded RANSAC is not reproducible.)"""
+    from srp_kb.bench import mapping as bm
+    from srp_kb.bench.sequences import benchmark_sequences
+
+    seqs = benchmark_sequences(2, 0, 3)
+    tasks = [(bm.sequence_task, (n, s, 0, "kinect", True)) for n, s in enumerate(seqs)]
+    pooled = bm._in_workers(bm._call, tasks, lambda k: None)
+    here = bm.sequence_task(1, seqs[1], 0, "kinect", True)
+    assert pooled[1]["preds"] == here["preds"] and pooled[1]["truth"] == here["truth"]
+    assert pooled[1]["pose"]["CT-Map"] == here["pose"]["CT-Map"]
