@@ -136,8 +136,11 @@ class Sightings:
     """Target sightings and their confirmation by distinct viewpoints (see the module docstring)."""
 
     def __init__(self, target_cls: str, lookalikes: frozenset[str] | set[str] = frozenset(), radius: float = 0.5,
-                 views_needed: int = 2, max_checks: int = 6) -> None:
+                 views_needed: int = 2, max_checks: int = 6, refute_margin: int = 2,
+                 lookalike_checks: int = 1) -> None:
         self.target = target_cls
+        self.refute_margin = refute_margin
+        self.lookalike_checks = lookalike_checks
         self.lookalikes = frozenset(lookalikes) - {target_cls}
         self.radius = radius
         self.views_needed = views_needed
@@ -198,17 +201,31 @@ class Sightings:
         return None
 
     def open(self) -> list[Sighting]:
-        """Target sightings still waiting for confirmation (not out of checks)."""
-        return [s for s in self.items if s.hits and not s.confirmed(self.views_needed)
-                and s.checks < self.max_checks]
+        """Target sightings still waiting for confirmation: not out of checks, and not refuted
+        (look-alike bins outnumber target bins by ``refute_margin``: each bin's label is ~4x
+        likelier under its own object, so the odds for the target are down 16-fold; or check
+        views that saw nothing there outnumber its target labels by as many: a check sees a
+        real target with P_TP ~0.6-0.8, a false positive ~never again). A new target label
+        at a dropped place reopens it. A place with one look-alike bin and no target label is
+        weak evidence for the target (the detector's confusions persist per viewpoint bin, so
+        a target seen only from a confused bin is labelled a look-alike there): it gets
+        ``lookalike_checks`` checks from a fresh bin."""
+        return [s for s in self.items if not s.confirmed(self.views_needed) and self._worth_checking(s)]
+
+    def _worth_checking(self, s: Sighting) -> bool:
+        pro, con = s.tally()
+        if not s.hits:  # look-alike labels only: weak evidence for a confused target
+            return con <= 1 and s.checks < self.lookalike_checks
+        return s.checks < self.max_checks and con - pro < self.refute_margin and s.misses - s.hits < self.refute_margin
 
     def next_check(self) -> Sighting | None:
-        """The open target sighting with the best tally; the next :meth:`add` tells whether
+        """The open sighting with the best tally (target sightings before look-alike-only
+        ones); the next :meth:`add` tells whether
         that check saw it (pose it with :func:`models.search_goals.fresh_view_pose`)."""
         cands = self.open()
         if not cands:
             return None
-        s = max(cands, key=lambda c: (c.tally()[0] - c.tally()[1], c.hits - c.misses))
+        s = max(cands, key=lambda c: (c.hits > 0, c.tally()[0] - c.tally()[1], c.hits - c.misses))
         s.checks += 1
         self._checking = s
         return s

@@ -46,6 +46,7 @@ from models.slim import SlimConfig, SlimObservation
 from srp_kb.scene.catalog import Catalog, get_catalog
 from srp_kb.scene.model import Scene
 from srp_kb.tasks.search_setup import (
+    CONTAINER_E,
     PRIORS,
     STRATEGIES,
     SearchSetup,
@@ -65,7 +66,8 @@ STOPS = ("found", "budget", "no-view", "unreachable")
 #: m, how far from a target instance a confirmed find may lie and still be right (the scorer)
 SCORE_RADIUS = 0.5
 #: m, the farthest a check view of a sighting stands from it (inside a small object's 2.5 m
-#: detection range; beyond 1.5 m the range band, and with it the detector's confusion, changes)
+#: detection range; beyond 1.5 m the range band, and with it the detector's confusion, changes);
+#: a target that may lie in an open box is checked from inside its E (CONTAINER_E), from above
 CHECK_RANGE = 2.2
 
 
@@ -250,6 +252,7 @@ def find_in(
     failures = 0
     stop = "budget"
     rng_t = setup.objects[0].range_m
+    check_range = CONTAINER_E if setup.boxed else CHECK_RANGE
     lookalikes = LookAlikes(setup.target_cls, env.detector.config.confusions)
     sightings = Sightings(setup.target_cls, lookalikes.classes)
     confirmed: Confirmed | None = None
@@ -260,7 +263,7 @@ def find_in(
         second = None
         checking = False
         while second is None and (place := sightings.next_check()) is not None:
-            second = fresh_view_pose(setup.map, (x, y), (place.x, place.y), place.looked, CHECK_RANGE, cfg.hfov,
+            second = fresh_view_pose(setup.map, (x, y), (place.x, place.y), place.looked, check_range, cfg.hfov,
                                      failed)
             aim_xy = (place.x, place.y)
             if second is None:

@@ -35,6 +35,13 @@ PRIOR_SIGMA = 0.4
 #: the effective observation region's depth as a share of the detector's range: beyond it the
 #: detector's true-positive rate has fallen below ~0.6 (srp_kb.sim.detector)
 EFFECTIVE_SHARE = 0.6  # m, spread of known-dynamic landmark particles around the prior
+#: A small target that an open container among the landmarks may hold is seen into the box
+#: only from close by. Measured on the pybullet Fetch (search posture, head camera 1.43 m; a
+#: coke in the box on the lounge's counter and on its table, twelve bearings): its visible
+#: fraction falls from 0.6-1.0 at 0.7 m to 0.4-0.5 at 1.1 m and 0.3-0.4 at 1.5 m, so the
+#: detector's P_TP (tp_max x range factor x occlusion factor) from ~0.8 to ~0.55 and ~0.3.
+#: CONTAINER_E (m) is the depth inside which a check view sees into the box (P_TP >= ~0.55).
+CONTAINER_E = 1.15
 
 
 def check_choice(kind: str, value: str, choices: tuple[str, ...]) -> str:
@@ -100,6 +107,8 @@ class SearchSetup:
     beliefs: GopBeliefs | None
     room_weights: torch.Tensor  # [N, R]
     truth: dict[str, tuple[float, float]]
+    #: the target is small and may lie in an open container (checked from within CONTAINER_E)
+    boxed: bool = False
 
 
 def tracked_ids(scene: Scene, catalog: Catalog, target_cls: str) -> tuple[list[str], list[str]]:
@@ -154,13 +163,15 @@ def prepare(
     """Tracked objects, map, GOP beliefs and room priors of one search (``scene`` already resolved)."""
     smap = build_map(scene, catalog)
     targets, landmarks = tracked_ids(scene, catalog, target_cls)
+    # the map's landmarks include an open container (a box): a small target may lie in one
+    in_boxes = any(catalog.get(scene.object(i).cls).shape == "open_box" for i in landmarks)
     if strategy == "uds":
         landmarks = []
     target_id = targets[0] if targets else target_cls.lower()
     ids = [target_id] + landmarks
     classes = [target_cls] + [scene.object(i).cls for i in landmarks]
     objects = []
-    for oid, cls in zip(ids, classes, strict=True):
+    for k, (oid, cls) in enumerate(zip(ids, classes, strict=True)):
         info = catalog.get(cls)
         size = scene.object(oid).size if oid in scene.ids() else info.size
         rng = float(info.detection_range) * EFFECTIVE_SHARE
@@ -173,7 +184,8 @@ def prepare(
     informed = strategy != "uds"
     weights = torch.stack([room_prior(catalog, c, smap, informed) for c in classes])
     truth = {o.id: (float(o.pose[0]), float(o.pose[1])) for o in scene.objects}
-    return SearchSetup(scene, smap, objects, target_cls, targets, beliefs, weights, truth)
+    small_boxed = in_boxes and catalog.get(target_cls).size_class == "small"
+    return SearchSetup(scene, smap, objects, target_cls, targets, beliefs, weights, truth, small_boxed)
 
 
 def make_filter(
