@@ -137,7 +137,7 @@ class Sightings:
 
     def __init__(self, target_cls: str, lookalikes: frozenset[str] | set[str] = frozenset(), radius: float = 0.5,
                  views_needed: int = 2, max_checks: int = 6, refute_margin: int = 2,
-                 lookalike_checks: int = 1) -> None:
+                 lookalike_checks: int = 0) -> None:
         self.target = target_cls
         self.refute_margin = refute_margin
         self.lookalike_checks = lookalike_checks
@@ -208,8 +208,10 @@ class Sightings:
         real target with P_TP ~0.6-0.8, a false positive ~never again). A new target label
         at a dropped place reopens it. A place with one look-alike bin and no target label is
         weak evidence for the target (the detector's confusions persist per viewpoint bin, so
-        a target seen only from a confused bin is labelled a look-alike there): it gets
-        ``lookalike_checks`` checks from a fresh bin."""
+        a target seen only from a confused bin is labelled a look-alike there): it may get
+        ``lookalike_checks`` checks from a fresh bin (0 in the search loop: one such check
+        per place cost the lounge's seed 0 its find, and the loop's own look-alike check,
+        :meth:`models.search_goals.LookAlikes.next_check`, already takes one)."""
         return [s for s in self.items if not s.confirmed(self.views_needed) and self._worth_checking(s)]
 
     def _worth_checking(self, s: Sighting) -> bool:

@@ -30,12 +30,13 @@ def _obs(cam: tuple[float, float], labels_at: list[tuple[str, tuple[float, float
 @settings(max_examples=30, deadline=None)
 @given(px=st.floats(-3, 3), py=st.floats(-3, 3),
        views=st.lists(st.tuples(st.floats(-math.pi, math.pi), st.floats(0.5, 2.3),
-                                st.sampled_from(["Coke", "Sprite", "Pringles", "Cup"])), min_size=1, max_size=10))
-def test_a_refuted_sighting_is_never_checked_again(px: float, py: float, views: list) -> None:
+                                st.sampled_from(["Coke", "Sprite", "Pringles", "Cup"])), min_size=1, max_size=10),
+       lookalike=st.integers(0, 2))
+def test_a_refuted_sighting_is_never_checked_again(px: float, py: float, views: list, lookalike: int) -> None:
     """Whatever the views, a check is asked for only at a sighting whose look-alike bins do not
     outnumber its target bins by the refute margin (or at a place with one look-alike bin and no
     target label, when no target sighting is open), and every refuted one is out of the open list."""
-    s = Sightings("Coke", {"Sprite", "Pringles"})
+    s = Sightings("Coke", {"Sprite", "Pringles"}, lookalike_checks=lookalike)
     for b, d, lab in views:
         cam = (px + d * math.cos(b), py + d * math.sin(b))
         if s.add(_obs(cam, [(lab, (px, py))])) is not None:
