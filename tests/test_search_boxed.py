@@ -100,9 +100,7 @@ def test_boxed_only_when_the_map_holds_an_open_container(seed: int, boxed: bool)
     assert _prepare(doc).boxed is boxed
     cat = get_catalog()
     big = next(c for c in cat.object_classes if cat.get(c).size_class != "small" and not cat.get(c).is_landmark)
-    doc["objects"].append({"id": "big", "class": big})
-    doc["placements"]["big"] = [{"p": 1.0, "on": "table"}]
-    assert _prepare(doc, big).boxed is False
+    assert _prepare(doc, big).boxed is False  # a class the world does not list: its catalog size
 
 
 @settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
