@@ -289,12 +289,21 @@ class SlimFilter(SlimSampling):
         """One belief update (Algorithm 2) given observation z_t at camera pose x_t.
 
         Runs in inference mode (no autograd bookkeeping): the particles and weights it leaves
-        are read-only outside it.
+        are read-only outside it. ``SlimConfig.fused`` (default): one compiled kernel
+        (:mod:`models.slim_step`), else the torch reference below.
         """
         with torch.inference_mode():
-            self._step(obs)
+            if self.config.fused:
+                from models import slim_step
 
-    def _step(self, obs: SlimObservation) -> None:
+                if slim_step.supported(self, obs):
+                    slim_step.step(self, obs)
+                    return
+            self._step_reference(obs)
+
+    def _step_reference(self, obs: SlimObservation) -> None:
+        """The step as batched torch operations: the reference the compiled step
+        (:mod:`models.slim_fused`, ``SlimConfig.fused``) equals, draw for draw."""
         cfg = self.config
         n, m = self.weights.shape
         if not self._prior_done:

@@ -44,6 +44,9 @@ class SlimConfig:
     evidence_cap: float = 2.0
     #: bearing bins of the depth profile of each camera pose (E of eq. 5.2)
     profile_bins: int = 128
+    #: run the step as one compiled kernel (models/slim_fused.py, numba); False: the batched
+    #: torch reference (the same model and draws; 15-35 us of dispatch on each of ~300 ops)
+    fused: bool = True
 
 
 @dataclass(frozen=True)

@@ -155,3 +155,60 @@ def test_detection_proposals_lie_in_the_detection(lo: float, width: float, rng: 
     pts = f._sample_detections(obs, [det, det], torch.tensor([0, 1]), u)
     assert pts.shape == (2, 30, 2)
     assert bool(f._match(obs, pts.reshape(-1, 2)).all())
+
+
+def _copy_state(src: SlimFilter, dst: SlimFilter) -> None:
+    """Put ``dst`` in ``src``'s state: belief, anchors, context memory, view memory, generator."""
+    dst.particles, dst.weights = src.particles.clone(), src.weights.clone()
+    dst.anchored, dst.evidence = src.anchored.clone(), src.evidence.clone()
+    dst._ctx_reps = (src._ctx_reps[0].clone(), src._ctx_reps[1].clone())
+    dst._ctx_on, dst._prior_done = src._ctx_on.clone(), src._prior_done
+    dst._views._raster_np[:] = src._views._raster_np
+    dst._views.count = src._views.count
+    dst.gen.set_state(src.gen.get_state())
+
+
+_POSE = st.tuples(st.floats(0.4, 9.6), st.floats(0.4, 4.6), st.floats(-math.pi, math.pi))
+_DET = st.tuples(st.sampled_from(["Cup", "Table", "Sofa", "Chair"]), st.floats(-math.pi, math.pi), st.floats(0.05, 0.5),
+                 st.one_of(st.none(), st.floats(0.5, 3.5)))
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.lists(st.tuples(_POSE, st.lists(_DET, max_size=3), st.booleans()), min_size=2, max_size=6),
+       st.integers(0, 10_000), st.booleans())
+def test_the_compiled_step_equals_the_torch_reference(steps: list, seed: int, prior: bool) -> None:
+    """The compiled step (models/slim_fused.py) is the reference step (eq. 5.2, 5.3, Algorithm 2)
+    draw for draw: from the same state and generator, the same particles, weights, anchors,
+    evidence and view memory (float32 rounding aside: a particle may sit on a cell boundary)."""
+    ref = _filter(seed)
+    fused = SlimFilter(ref.objects, SMAP, ref.relations, torch.ones(3, 2), SlimConfig(fused=True), seed=seed)
+    ref = SlimFilter(ref.objects, SMAP, ref.relations, torch.ones(3, 2), SlimConfig(fused=False), seed=seed)
+    if prior:
+        ref.set_prior(2, (8.0, 2.5), 0.4)
+    for (x, y, yaw), dets, blind in steps:
+        obs = SlimObservation((x, y), yaw, 0.0 if blind else math.radians(60),
+                              tuple(SeenDetection(c, lo, lo + wd, r) for c, lo, wd, r in dets))
+        _copy_state(ref, fused)
+        ref.step(obs)
+        fused.step(obs)
+        same = (ref.particles - fused.particles).abs().amax(-1) <= 1e-4
+        assert float(same.float().mean()) >= 0.97
+        assert torch.equal(ref.anchored, fused.anchored) and torch.equal(ref._ctx_on, fused._ctx_on)
+        assert torch.allclose(ref.evidence, fused.evidence, atol=1e-5)
+        if bool(same.all()):
+            assert torch.allclose(ref.weights, fused.weights, atol=2e-4, rtol=1e-3)
+        assert float((ref._views.raster - fused._views.raster).abs().sum()) <= 2  # a cell centre on E's edge
+        assert fused._views.count == ref._views.count
+
+
+def test_a_seed_gives_the_same_compiled_belief() -> None:
+    obs = [SlimObservation((2.0 + 0.5 * k, 2.0), 0.3 * k, math.radians(60),
+                           (SeenDetection("Cup", 0.3 * k - 0.1, 0.3 * k + 0.1, 1.5),) if k % 2 else ()) for k in range(8)]
+    runs = []
+    for _ in range(2):
+        f = _filter(seed=11)
+        assert f.config.fused
+        for o in obs:
+            f.step(o)
+        runs.append((f.particles.clone(), f.weights.clone(), f._views.raster.clone()))
+    assert all(torch.equal(a, b) for a, b in zip(*runs, strict=True))

@@ -1,0 +1,478 @@
+"""The SLiM belief update (seed 5.4, Algorithm 2) as one compiled kernel (numba), for :mod:`models.slim`.
+
+The same model as :meth:`models.slim.SlimFilter._step_reference` (the batched torch step), with
+the same draws in the same order (one ``torch.rand`` per step, :class:`models.slim_sampling.Draws`'
+layout), so a seed gives the same belief: systematic resampling, the random walk phi_p, the
+reinvigoration from rooms and related objects (5.4.1), the greedy association, the proposals
+inside unexplained detections, the measurement potential of eq. 5.2 (P_TP / P_FP inside an
+associated detection, P_FN / P_TN inside / outside E, E from the pose's depth profile), the
+context potential of eq. 5.3 as the change since the last step, the release of refuted anchors
+and the view memory raster. Eager torch spends 15-35 us of dispatch on each of the ~300 small
+operations of a step; here a step is one kernel call over the same arrays (float32 state,
+float64 arithmetic, cumulative sums accumulated in float64 as torch's CPU cumsum does).
+
+``cache=True``: the machine code is kept beside this file (or in ``NUMBA_CACHE_DIR``), so only
+the first process after an install pays the compilation (some 10-30 s on a loaded 2-core machine).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def _ss(cdf, x):  # noqa: ANN001, ANN202
+    """torch.searchsorted (left): the first i with cdf[i] >= x (len(cdf) when none)."""
+    lo, hi = 0, cdf.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if cdf[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def _cumsum(row, out):  # noqa: ANN001, ANN202
+    acc = 0.0
+    for i in range(row.shape[0]):
+        acc += row[i]
+        out[i] = np.float32(acc)
+
+
+@njit(cache=True)
+def _cell(x, y, org_x, org_y, res, w, h):  # noqa: ANN001, ANN202
+    """Flat index of the cell of (x, y) in the grid padded by one cell (clipped to the padding)."""
+    cx = min(max(math.floor((x - org_x) / res), -1.0), float(w))
+    cy = min(max(math.floor((y - org_y) / res), -1.0), float(h))
+    return int(cx) + int(cy) * (w + 2) + (w + 3)
+
+
+@njit(cache=True)
+def _wrap(a):  # noqa: ANN001, ANN202
+    """a into [-pi, pi) (remainder(a + pi, 2 pi) - pi)."""
+    r = (a + math.pi) % TWO_PI
+    return r - math.pi
+
+
+@njit(cache=True)
+def localised_kernel(parts, w, pinned, anchored, held, spread2):  # noqa: ANN001, ANN201
+    """:meth:`SlimFilter.localised`: pinned, or anchored with one mode (the weight within the spread
+    of a particle) of at least 0.6 (0.3 while ``held``) -> bool ``[N]``; only the anchored, not
+    pinned objects need the modes, and a mode of 0.6 settles it."""
+    n, m = w.shape
+    on = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        if pinned[i]:
+            on[i] = True
+            continue
+        if not anchored[i]:
+            continue
+        best = 0.0
+        for a in range(m):
+            s = 0.0
+            ax, ay = parts[i, a, 0], parts[i, a, 1]
+            for b in range(m):
+                dx, dy = parts[i, b, 0] - ax, parts[i, b, 1] - ay
+                if dx * dx + dy * dy <= spread2:
+                    s += w[i, b]
+            best = max(best, s)
+            if best >= 0.6:
+                break
+        on[i] = best >= 0.6 or (held[i] and best >= 0.3)
+    return on
+
+
+@njit(cache=True)
+def normals(buf, n_uniform, n_normal):  # noqa: ANN001, ANN201
+    """The step's standard normals from the tail of its one draw (Box-Muller, as :class:`Draws`)."""
+    half = (n_normal + 1) // 2
+    z = np.empty(2 * half, dtype=np.float32)
+    for q in range(half):
+        r = math.sqrt(-2.0 * math.log1p(-buf[n_uniform + q]))
+        a = buf[n_uniform + half + q] * np.float32(2 * math.pi)
+        z[q], z[half + q] = r * math.cos(a), r * math.sin(a)
+    return z
+
+
+@njit(cache=True)
+def view_box(cx, cy, yaw, hfov, rmax, org_x, org_y, res, w, h):  # noqa: ANN001, ANN201
+    """The padded rows / columns ``(r0, r1, c0, c1)`` a view may touch (:meth:`ViewBank.add`): the
+    bounding box of its field-of-view wedge, the arc sampled every <= 12 deg, plus a cell."""
+    steps = max(2, int(math.ceil(hfov / math.radians(12))))
+    x0 = x1 = cx
+    y0 = y1 = cy
+    for q in range(steps + 1):
+        a = yaw - hfov / 2 + hfov * q / steps
+        x, y = cx + rmax * math.cos(a), cy + rmax * math.sin(a)
+        x0, x1, y0, y1 = min(x0, x), max(x1, x), min(y0, y), max(y1, y)
+    c_lo, c_hi = int((x0 - org_x) / res) + 1, int((x1 - org_x) / res) + 1
+    r_lo, r_hi = int((y0 - org_y) / res) + 1, int((y1 - org_y) / res) + 1
+    return max(r_lo - 1, 0), min(max(r_hi + 2, 0), h + 2), max(c_lo - 1, 0), min(max(c_hi + 2, 0), w + 2)
+
+
+@njit(cache=True)
+def profile_kernel(cx, cy, ang, wall_a, eperp, reach, floor):  # noqa: ANN001, ANN201
+    """The padded depth profile ``[B + 2]`` of a pose (:meth:`ViewBank.frame`): the free distance
+    along each bin's ray to the first wall segment, less the wall cells' reach; -1 in the padding."""
+    b = ang.shape[0]
+    prof = np.empty(b + 2, dtype=np.float32)
+    prof[0] = -1.0
+    prof[b + 1] = -1.0
+    for q in range(b):
+        ux, uy = math.cos(ang[q]), math.sin(ang[q])
+        best = np.inf
+        for s in range(wall_a.shape[0]):
+            ax, ay = wall_a[s, 0] - cx, wall_a[s, 1] - cy
+            ex, ey = eperp[0, s], eperp[1, s]
+            denom = ux * ex + uy * ey
+            if denom == 0.0:
+                continue
+            t = (ax * ex + ay * ey) / denom
+            sg = (-ux * ay + uy * ax) / denom
+            if t >= 0.0 and abs(sg - 0.5) <= 0.5:
+                t -= reach[s] / max(abs(denom), floor[s])
+                best = min(best, t)
+        prof[q + 1] = max(best, 0.0)
+    return prof
+
+
+@njit(cache=True)
+def _seen(lx, ly, prof, scale, bins, lim):  # noqa: ANN001, ANN202
+    """E of eq. 5.2 for a point in the camera frame (:meth:`ViewBank.seen`); ``lim`` = range - 0.2."""
+    col = 0
+    if lx > 0.0:
+        c = (ly / max(lx, 1e-6)) * scale + (bins / 2 + 1)
+        col = int(min(max(c, 0.0), float(bins + 1)))
+    return min(prof[col], lim) > math.sqrt(lx * lx + ly * ly) - 0.2
+
+
+@njit(cache=True)
+def raster_add_kernel(raster, cut, box, cx, cy, c, s, prof, scale, bins, org_x, org_y, res):  # noqa: ANN001, ANN201
+    """:meth:`ViewBank.add`: +1 at each cell (centre) of the box ``(r0, r1, c0, c1)`` in E, per range
+    (``cut`` ``[U]`` = range - 0.2; the test of :func:`_seen`, the column and distance once per cell)."""
+    r0, r1, c0, c1 = box
+    far = cut.max() + 0.2
+    for r in range(r0, r1):
+        y = org_y + res * (r - 1 + 0.5)
+        for q in range(c0, c1):
+            x = org_x + res * (q - 1 + 0.5)
+            dx, dy = x - cx, y - cy
+            lx, ly = dx * c + dy * s, -dx * s + dy * c
+            if lx <= 0.0:
+                continue  # behind the camera: the padding bin (-1), never in E
+            dist = math.sqrt(lx * lx + ly * ly) - 0.2
+            if dist >= far - 0.2:
+                continue
+            col = int(min(max((ly / max(lx, 1e-6)) * scale + (bins / 2 + 1), 0.0), float(bins + 1)))
+            free = prof[col]
+            for u in range(raster.shape[0]):
+                if min(free, cut[u]) > dist:
+                    raster[u, r, q] += 1.0
+
+
+@njit(cache=True)
+def _phi_log(px, py, reps, rep_w, tab):  # noqa: ANN001, ANN202
+    """log phi_c(o_i | o_j) of eq. 5.3 at one particle against o_j's representatives."""
+    hjx, hjy, hix, hiy, c_in, c_con, c_prox, g, c_dis = tab[0], tab[1], tab[2], tab[3], tab[4], tab[5], tab[6], tab[7], tab[8]
+    acc = 0.0
+    for q in range(reps.shape[0]):
+        dx, dy = abs(px - reps[q, 0]), abs(py - reps[q, 1])
+        k = 0.0
+        e = (dx * dx + dy * dy) * g
+        if c_prox > 0.0 and e > -40.0:  # below, e^e * c_prox (< 1e-17) is far under the 1e-9 floor
+            k = math.exp(e) * c_prox
+        if dx <= hjx and dy <= hjy:
+            k += c_in
+        if dx <= hix and dy <= hiy:
+            k += c_con
+        acc += k * rep_w[q]
+    return math.log(max(acc + c_dis, 1e-9))
+
+
+@njit(cache=True)
+def _representatives(parts, w, c):  # noqa: ANN001, ANN202
+    n, m, _ = parts.shape
+    if c >= m:
+        return parts.copy(), w.copy()
+    reps = np.empty((n, c, 2), dtype=np.float32)
+    rw = np.full((n, c), np.float32(1.0 / c), dtype=np.float32)
+    cdf = np.empty(m, dtype=np.float32)
+    for i in range(n):
+        _cumsum(w[i], cdf)
+        for q in range(c):
+            x = np.float32((q + 0.5) / c) * cdf[m - 1]
+            idx = min(_ss(cdf, x), m - 1)
+            reps[i, q, 0], reps[i, q, 1] = parts[i, idx, 0], parts[i, idx, 1]
+    return reps, rw
+
+
+@njit(cache=True)
+def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored, evidence, move,  # noqa: ANN001, ANN201, C901, PLR0912, PLR0913, PLR0915
+                room_pad, grid, cell_cdf, cooccur, edges, rel_norm, box_half, gauss, ei, ej, table,
+                ctx_reps, ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, prof, det_cls, det, raster, range_row,
+                view_count, par):
+    """One step from ``prev`` ``[N, M, 2]`` / ``prev_w`` ``[N, M]`` with the step's uniforms ``u`` and
+    normals ``z`` (consumed as the reference does). ``grid`` = (origin x, y, resolution, W, H);
+    ``cam`` = (x, y, yaw, hfov, scale); ``det`` ``[D, 3]`` (lo, hi, range or -1), ``det_cls`` ``[D]``
+    (-1: untracked class); ``par`` the config's numbers (see :func:`models.slim_step.params`).
+
+    Returns particles, weights, anchored, evidence, the new representatives and their weights,
+    the share of each belief in E, and the number of associated pairs.
+    """
+    n, m = prev_w.shape
+    log_tp, log_fp, log_fn, log_tn = par[0], par[1], par[2], par[3]
+    gain, cap, margin, rtol, det_prop = par[4], par[5], par[6], par[7], par[8]
+    free_log, low_log, view_memory, use_low = par[9], par[10], par[11] > 0.5, par[12] > 0.5
+    org_x, org_y, res, w, h = grid[0], grid[1], grid[2], int(grid[3]), int(grid[4])
+    cx, cy, yaw, scale = cam[0], cam[1], cam[2], cam[4]
+    cs, sn = math.cos(yaw), math.sin(yaw)
+    bins = prof.shape[0] - 2
+    # 1. systematic resampling, 4. the random walk (a step off the rooms stays put)
+    parts = np.empty((n, m, 2), dtype=np.float32)
+    cdf = np.empty(m, dtype=np.float32)
+    for i in range(n):
+        _cumsum(prev_w[i], cdf)
+        step = np.float32(cdf[m - 1] / np.float32(m))
+        for a in range(m):
+            idx = min(_ss(cdf, (np.float32(a) + u[i]) * step), m - 1)
+            px, py = prev[i, idx, 0], prev[i, idx, 1]
+            wx = px + z[2 * (i * m + a)] * move[i]
+            wy = py + z[2 * (i * m + a) + 1] * move[i]
+            if room_pad[_cell(wx, wy, org_x, org_y, res, w, h)] >= 0:
+                px, py = wx, wy
+            parts[i, a, 0], parts[i, a, 1] = px, py
+    at = n
+    fresh_log = np.zeros((n, m), dtype=np.float32)
+    if k > 0:
+        # reinvigoration (5.4.1): room samples [N, k], the first n_rel replaced around related objects
+        fresh = np.empty((n, k, 2), dtype=np.float32)
+        nc = cell_cdf.shape[1]
+        for i in range(n):
+            for q in range(k):
+                b = at + (i * k + q) * 3
+                idx = min(_ss(cell_cdf[i], u[b]), nc - 1)
+                fresh[i, q, 0] = org_x + res * ((idx % w) + 0.5) + (u[b + 1] - 0.5) * res
+                fresh[i, q, 1] = org_y + res * ((idx // w) + 0.5) + (u[b + 2] - 0.5) * res
+        at += n * k * 3
+        zr = 2 * n * m
+        joint = np.empty(6 * n, dtype=np.float32)
+        wcdf = np.empty(m, dtype=np.float32)
+        for i in range(n):
+            has = False
+            for j in range(n):
+                if edges[i, j] and on[j] and cooccur[i, j] != 0.0:
+                    has = True
+            acc = 0.0
+            for j in range(n):
+                co = cooccur[i, j] if (edges[i, j] and on[j]) else 0.0
+                base = co if has else co + 1.0
+                for r in range(6):
+                    acc += np.float32(base * rel_norm[i, j, r])
+                    joint[j * 6 + r] = np.float32(acc)
+            if not has:
+                continue
+            for q in range(n_rel):
+                b = at + (i * n_rel + q) * 4
+                jr = min(_ss(joint, u[b] * joint[6 * n - 1]), 6 * n - 1)
+                j = jr // 6
+                _cumsum(prev_w[j], wcdf)
+                li = min(_ss(wcdf, u[b + 1] * wcdf[m - 1]), m - 1)
+                e = i * 6 * n + jr
+                zq = zr + 2 * (i * n_rel + q)
+                fresh[i, q, 0] = prev[j, li, 0] + (u[b + 2] * 2 - 1) * box_half[e, 0] + z[zq] * gauss[e]
+                fresh[i, q, 1] = prev[j, li, 1] + (u[b + 3] * 2 - 1) * box_half[e, 1] + z[zq + 1] * gauss[e]
+        at += n * n_rel * 4
+        slot = np.argsort(u[at:at + m])[:k]
+        at += m
+        for i in range(n):
+            for q in range(k):
+                if pinned[i]:
+                    fresh[i, q, 0], fresh[i, q, 1] = parts[i, slot[q], 0], parts[i, slot[q], 1]
+                parts[i, slot[q], 0], parts[i, slot[q], 1] = fresh[i, q, 0], fresh[i, q, 1]
+                lg = 0.0
+                if view_memory and view_count > 0 and not (on[i] or pinned[i]):
+                    cell = _cell(fresh[i, q, 0], fresh[i, q, 1], org_x, org_y, res, w, h)
+                    lg = raster[range_row[i]].ravel()[cell] * free_log
+                if use_low and on[i] and not pinned[i]:
+                    lg += low_log
+                fresh_log[i, slot[q]] = lg
+    else:
+        at += m
+    # association (greedy by the mass inside each box); the match table [D, N, M]
+    nd = det.shape[0]
+    match = np.zeros((nd, n, m), dtype=np.bool_)
+    pairs_i = np.full(nd, -1, dtype=np.int64)
+    pairs_d = np.full(nd, -1, dtype=np.int64)
+    n_pairs = _associate(parts, det, det_cls, cls_index, cx, cy, yaw, frame, margin, rtol, match, pairs_i, pairs_d)
+    if n_pairs > 0:
+        moved = False
+        for p in range(n_pairs):
+            i, d = pairs_i[p], pairs_d[p]
+            anchored[i] = True
+            evidence[i] = min(evidence[i] + gain, cap * gain)
+            frac = match[d, i].sum() / m
+            if pinned[i] or frac >= det_prop:
+                continue
+            ud = u[at + d * (m + 2 * k_det):at + (d + 1) * (m + 2 * k_det)]
+            slot_d = np.argsort(ud[:m])[:k_det]
+            lo, rng = det[d, 0], det[d, 2]
+            span = _wrap(det[d, 1] - lo)
+            for q in range(k_det):
+                u0, u1 = ud[m + 2 * q], ud[m + 2 * q + 1]
+                bear = lo + span * u0
+                dist = rng + rtol * 0.8 * (2 * u1 - 1) if rng >= 0 else 0.3 + (obj_range[i] - 0.3) * u1
+                parts[i, slot_d[q], 0] = cx + dist * math.cos(bear)
+                parts[i, slot_d[q], 1] = cy + dist * math.sin(bear)
+            moved = True
+        if moved:
+            _match_all(parts, det, cx, cy, yaw, frame, margin, rtol, match)
+    # 5-6. weights: context (eq. 5.3) as the change since the last step, measurement (eq. 5.2)
+    reps, rep_w = _representatives(prev, prev_w, n_ctx)
+    logw = fresh_log
+    for e in range(ei.shape[0]):
+        i, j = ei[e], ej[e]
+        if on[j]:
+            for a in range(m):
+                logw[i, a] += _phi_log(parts[i, a, 0], parts[i, a, 1], reps[j], rep_w[j], table[e])
+        if held[j]:
+            for a in range(m):
+                logw[i, a] -= _phi_log(parts[i, a, 0], parts[i, a, 1], ctx_reps[j], ctx_rep_w[j], table[e])
+    in_view = np.zeros(n, dtype=np.float32)
+    paired = np.full(n, -1, dtype=np.int64)
+    for p in range(n_pairs):
+        paired[pairs_i[p]] = pairs_d[p]
+    for i in range(n):
+        seen = 0
+        for a in range(m):
+            px, py = parts[i, a, 0], parts[i, a, 1]
+            vis = False
+            if frame:
+                dx, dy = px - cx, py - cy
+                vis = _seen(dx * cs + dy * sn, -dx * sn + dy * cs, prof, scale, bins, obj_range[i] - np.float32(0.2))
+                seen += vis
+            if paired[i] >= 0:
+                lg = log_tp if match[paired[i], i, a] else log_fp
+            else:
+                lg = log_fn if vis else log_tn
+            if room_pad[_cell(px, py, org_x, org_y, res, w, h)] < 0:
+                lg -= 20.0  # objects are inside rooms
+            logw[i, a] += lg
+        in_view[i] = seen / m
+    if frame:  # negative evidence against anchors no detection confirmed
+        for i in range(n):
+            if not anchored[i] or paired[i] >= 0 or pinned[i]:
+                continue
+            if in_view[i] >= 0.5:
+                evidence[i] = evidence[i] + in_view[i] * (log_fn - log_tn)
+                if evidence[i] <= 0:
+                    anchored[i] = False
+            if not on[i]:
+                anchored[i] = False
+                evidence[i] = 0.0
+    weights = np.empty((n, m), dtype=np.float32)
+    for i in range(n):
+        top = logw[i].max()
+        tot = 0.0
+        for a in range(m):
+            v = math.exp(max(logw[i, a] - top, -80.0))
+            weights[i, a] = v
+            tot += v
+        for a in range(m):
+            weights[i, a] = weights[i, a] / tot
+    return parts, weights, anchored, evidence, reps, rep_w, in_view, n_pairs
+
+
+@njit(cache=True)
+def _match_all(parts, det, cx, cy, yaw, frame, margin, rtol, match):  # noqa: ANN001, ANN202
+    """``pi(o) in z`` of eq. 5.2 for every particle and detection -> ``match`` ``[D, N, M]``
+    (bearings in the camera frame with a frame, in the world frame without)."""
+    n, m, _ = parts.shape
+    rot = yaw if frame else 0.0
+    cs, sn = math.cos(rot), math.sin(rot)
+    for d in range(det.shape[0]):
+        lo, rng = det[d, 0], det[d, 2]
+        span = _wrap(det[d, 1] - lo)
+        mid = _wrap(lo + span / 2 - rot)
+        half = abs(span) / 2 + margin
+        for i in range(n):
+            for a in range(m):
+                dx, dy = parts[i, a, 0] - cx, parts[i, a, 1] - cy
+                lx, ly = dx * cs + dy * sn, -dx * sn + dy * cs
+                ok = abs(_wrap(math.atan2(ly, lx) - mid)) <= half
+                if ok and rng >= 0:
+                    ok = abs(math.sqrt(lx * lx + ly * ly) - rng) <= rtol
+                match[d, i, a] = ok
+
+
+@njit(cache=True)
+def _associate(parts, det, det_cls, cls_index, cx, cy, yaw, frame, margin, rtol, match, pairs_i, pairs_d):  # noqa: ANN001, ANN202
+    """Greedy data association (:meth:`SlimFilter.associate`, equal weights, no gate): the detection
+    with the highest score first takes its best free object of its class; returns the pair count."""
+    nd, n, m = match.shape
+    if nd == 0 or det_cls.max() < 0:
+        return 0
+    _match_all(parts, det, cx, cy, yaw, frame, margin, rtol, match)
+    score = np.zeros((nd, n))
+    for d in range(nd):
+        for i in range(n):
+            if det_cls[d] == cls_index[i]:
+                score[d, i] = match[d, i].sum() / m + 1e-3
+    best = np.zeros(nd)
+    for d in range(nd):
+        best[d] = score[d].max()
+    order = np.argsort(-best, kind="mergesort")  # stable: ties keep the detections' order
+    taken = np.zeros(n, dtype=np.bool_)
+    np_ = 0
+    for d in order:
+        pick, top = -1, -1.0
+        for i in range(n):
+            if det_cls[d] == cls_index[i] and not taken[i] and score[d, i] > top:
+                pick, top = i, score[d, i]
+        if pick >= 0:
+            taken[pick] = True
+            pairs_i[np_], pairs_d[np_] = pick, d
+            np_ += 1
+    return np_
+
+
+@njit(cache=True)
+def full_step(prev, prev_w, buf, n_uniform, n_normal, k, n_rel, k_det, held, pinned, anchored, evidence,  # noqa: ANN001, ANN201, PLR0913
+              spread2, move, room_pad, grid, cell_cdf, cooccur, edges, rel_norm, box_half, gauss, ei, ej, table,
+              ctx_reps, ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, ang, wall_a, eperp, reach, floor, det_cls,
+              det, raster, cut, rmax, range_row, view_count, par, out_parts, out_w, out_reps, out_rep_w, out_in_view,
+              out_on):
+    """The whole step in one call: localisation, normals, the pose's depth profile, :func:`step_kernel`
+    and the view raster update. ``ang`` the bins' bearings off the optical axis. Writes
+    :func:`step_kernel`'s arrays into the ``out_*`` arrays (boxing returned arrays costs more than
+    the caller's ``np.empty``); ``anchored`` and ``evidence`` are updated in place."""
+    on = localised_kernel(prev, prev_w, pinned, anchored, held, spread2)
+    z = normals(buf, n_uniform, n_normal)
+    cx, cy, yaw, hfov = cam[0], cam[1], cam[2], cam[3]
+    bins = ang.shape[0]
+    prof = np.full(bins + 2, -1.0, dtype=np.float32)
+    if frame:
+        if wall_a.shape[0]:
+            prof = profile_kernel(cx, cy, ang + yaw, wall_a, eperp, reach, floor)
+        else:
+            prof[1:bins + 1] = np.inf
+    out = step_kernel(prev, prev_w, buf[:n_uniform], z, k, n_rel, k_det, on, held, pinned, anchored, evidence, move,
+                      room_pad, grid, cell_cdf, cooccur, edges, rel_norm, box_half, gauss, ei, ej, table, ctx_reps,
+                      ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, prof, det_cls, det, raster, range_row,
+                      view_count, par)
+    if frame and raster.shape[0]:
+        box = view_box(cx, cy, yaw, hfov, rmax, grid[0], grid[1], grid[2], int(grid[3]), int(grid[4]))
+        raster_add_kernel(raster, cut, box, cx, cy, math.cos(yaw), math.sin(yaw), prof, cam[4], bins,
+                          grid[0], grid[1], grid[2])
+    out_parts[:] = out[0]
+    out_w[:] = out[1]
+    out_reps[:] = out[4]
+    out_rep_w[:] = out[5]
+    out_in_view[:] = out[6]
+    out_on[:] = on

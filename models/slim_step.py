@@ -1,0 +1,144 @@
+"""The glue of the compiled SLiM step (:mod:`models.slim_fused`): the filter's tables as arrays, once
+per filter, and one step (Algorithm 2, seed 5.4) as one kernel call.
+
+Per step: one ``torch.rand`` (the step's randomness, :class:`models.slim_sampling.Draws`' layout)
+and one kernel call (:func:`models.slim_fused.full_step`: the localisation test, the pose's depth
+profile (E of eq. 5.2), the fused update, the view raster).
+The filter's state stays torch tensors (views of the kernels' numpy arrays, no copies).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from models.slim_types import SlimObservation
+
+
+@dataclass(frozen=True)
+class Tables:
+    """The filter's constant arrays (numpy views or copies of its tensors, built once)."""
+
+    pinned: np.ndarray
+    move: np.ndarray
+    room_pad: np.ndarray
+    grid: np.ndarray
+    cell_cdf: np.ndarray
+    cooccur: np.ndarray
+    rel_norm: np.ndarray
+    box_half: np.ndarray
+    gauss: np.ndarray
+    ei: np.ndarray
+    ej: np.ndarray
+    table: np.ndarray
+    obj_range: np.ndarray
+    cls_index: np.ndarray
+    range_row: np.ndarray
+    par: np.ndarray
+    wall_a: np.ndarray
+    eperp: np.ndarray
+    reach: np.ndarray
+    floor: np.ndarray
+    spread2: float
+    cut: np.ndarray
+    rmax: float
+    no_angles: np.ndarray
+    no_cls: np.ndarray
+    no_det: np.ndarray
+    angles: dict
+
+
+def params(cfg: Any) -> np.ndarray:
+    """The config's numbers in the kernel's order (log potentials of eq. 5.2, then the rest)."""
+    lg = [math.log(cfg.p_tp), math.log(cfg.p_fp), math.log(cfg.p_fn), math.log(cfg.p_tn)]
+    gain = lg[0] - lg[1]
+    return np.array(lg + [gain, cfg.evidence_cap, cfg.bearing_margin, cfg.range_tolerance, cfg.detection_proposals,
+                          math.log(cfg.p_fn / cfg.p_tn), math.log(cfg.anchored_fresh_weight),
+                          float(cfg.view_memory), float(cfg.anchored_fresh_weight < 1.0)], dtype=np.float64)
+
+
+def tables(f: Any) -> Tables:
+    n = len(f.objects)
+    h, w = f.map.shape
+    bank = f._views
+    return Tables(
+        pinned=f.pinned.numpy(), move=f._move.reshape(n).numpy(), room_pad=f._room_pad.numpy(),
+        grid=np.array([f.map.origin[0], f.map.origin[1], f.map.resolution, w, h], dtype=np.float64),
+        cell_cdf=f._cell_cdf.contiguous().numpy(), cooccur=f.cooccur.numpy(), rel_norm=f._rel_norm.contiguous().numpy(),
+        box_half=f._box_half.contiguous().numpy(), gauss=f._gauss.reshape(-1).contiguous().numpy(),
+        ei=f._consts.ei.numpy(), ej=f._consts.ej.numpy(), table=f._consts.table.contiguous().numpy().astype(np.float64),
+        obj_range=f.range.to(torch.float32).numpy(), cls_index=f.cls_index.numpy(), range_row=f._range_row.numpy(),
+        par=params(f.config), wall_a=np.ascontiguousarray(bank._a_np), eperp=np.ascontiguousarray(bank._eperp_np),
+        reach=np.ascontiguousarray(bank._reach_np), floor=np.ascontiguousarray(bank._floor_np),
+        spread2=float(f.config.localised_spread) ** 2, cut=bank._cut.reshape(-1).astype(np.float32),
+        rmax=float(bank._reach * f.map.resolution), no_angles=np.zeros(bank.bins), no_cls=np.zeros(0, dtype=np.int64),
+        no_det=np.zeros((0, 3)), angles={})
+
+
+def supported(f: Any, obs: SlimObservation) -> bool:
+    """What the kernel covers: everything but an association gate (then the torch step runs)."""
+    return f.config.association_gate <= 0
+
+
+def step(f: Any, obs: SlimObservation) -> None:
+    """One belief update of filter ``f`` (:class:`models.slim.SlimFilter`) given z_t at x_t."""
+    from models.slim_fused import full_step
+
+    cfg = f.config
+    if getattr(f, "_tables", None) is None:
+        f._tables = tables(f)
+    tb: Tables = f._tables
+    n, m = f.weights.shape
+    if not f._prior_done:
+        f.apply_prior()
+    k = int(round(cfg.reinvigorate * m))
+    n_rel = int(round(cfg.reinvigorate_related * k))
+    k_det = max(1, int(round(cfg.detection_proposals * m)))
+    dets = obs.detections
+    n_det = len(dets)
+    n_uniform = n + n * k * 3 + n * n_rel * 4 + m + n_det * (m + 2 * k_det)
+    n_normal = n * m * 2 + n * n_rel * 2
+    buf = torch.rand(n_uniform + 2 * ((n_normal + 1) // 2), generator=f.gen).numpy()
+    cx, cy = float(np.float32(obs.cam_xy[0])), float(np.float32(obs.cam_xy[1]))
+    frame = obs.hfov > 0
+    bank = f._views
+    ang, scale = _angles(f, obs.hfov) if frame else (tb.no_angles, 1.0)
+    if n_det:
+        cls = np.array([f.classes.index(d.cls) if d.cls in f.classes else -1 for d in dets], dtype=np.int64)
+        det = np.array([[d.bearing_lo, d.bearing_hi, -1.0 if d.range_m is None else d.range_m] for d in dets],
+                       dtype=np.float64)
+    else:
+        cls, det = tb.no_cls, tb.no_det
+    reps, rep_w = f._ctx_reps
+    c = min(cfg.context_points, m)
+    anchored, evidence = f.anchored.numpy().copy(), f.evidence.numpy().copy()
+    parts, weights = np.empty((n, m, 2), dtype=np.float32), np.empty((n, m), dtype=np.float32)
+    new_reps, new_w = np.empty((n, c, 2), dtype=np.float32), np.empty((n, c), dtype=np.float32)
+    in_view, on = np.empty(n, dtype=np.float32), np.empty(n, dtype=np.bool_)
+    full_step(
+        f.particles.contiguous().numpy(), f.weights.contiguous().numpy(), buf, n_uniform, n_normal, k, n_rel, k_det,
+        f._ctx_on.numpy(), tb.pinned, anchored, evidence, tb.spread2, tb.move,
+        tb.room_pad, tb.grid, tb.cell_cdf, tb.cooccur, f.edges.numpy(), tb.rel_norm, tb.box_half, tb.gauss, tb.ei,
+        tb.ej, tb.table, reps.contiguous().numpy(), rep_w.contiguous().numpy(), cfg.context_points, tb.obj_range,
+        tb.cls_index, np.array([cx, cy, obs.cam_yaw, obs.hfov, scale]), frame, ang, tb.wall_a, tb.eperp, tb.reach,
+        tb.floor, cls, det, bank._raster_np, tb.cut, tb.rmax, tb.range_row, bank.count, tb.par, parts, weights,
+        new_reps, new_w, in_view, on)
+    f.particles, f.weights = torch.from_numpy(parts), torch.from_numpy(weights)
+    f.anchored, f.evidence = torch.from_numpy(anchored), torch.from_numpy(evidence)
+    f._ctx_reps, f._ctx_on = (torch.from_numpy(new_reps), torch.from_numpy(new_w)), torch.from_numpy(on)
+    if frame:
+        f._in_view = torch.from_numpy(in_view)
+        bank.count += 1
+
+
+def _angles(f: Any, hfov: float) -> tuple[np.ndarray, float]:
+    """The profile bins' bearings off the optical axis (float64) and the column scale, per hfov."""
+    cache = f._tables.angles
+    if hfov not in cache:
+        ang_t, tan_h = f._views._angles(hfov)
+        cache[hfov] = (ang_t.double().numpy(), f._views.bins / (2 * tan_h))
+    return cache[hfov]
