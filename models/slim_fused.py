@@ -179,7 +179,8 @@ def raster_add_kernel(raster, cut, box, cx, cy, c, s, prof, scale, bins, org_x, 
 
 @njit(cache=True)
 def _phi_log(px, py, reps, rep_w, tab):  # noqa: ANN001, ANN202
-    """log phi_c(o_i | o_j) of eq. 5.3 at one particle against o_j's representatives."""
+    """log phi_c(o_i | o_j) of eq. 5.3 at one particle against o_j's representatives (float32
+    differences and exponent, as the torch step computes them; float64 sum)."""
     hjx, hjy, hix, hiy, c_in, c_con, c_prox, g, c_dis = tab[0], tab[1], tab[2], tab[3], tab[4], tab[5], tab[6], tab[7], tab[8]
     acc = 0.0
     for q in range(reps.shape[0]):

@@ -70,7 +70,7 @@ def tables(f: Any) -> Tables:
         grid=np.array([f.map.origin[0], f.map.origin[1], f.map.resolution, w, h], dtype=np.float64),
         cell_cdf=f._cell_cdf.contiguous().numpy(), cooccur=f.cooccur.numpy(), rel_norm=f._rel_norm.contiguous().numpy(),
         box_half=f._box_half.contiguous().numpy(), gauss=f._gauss.reshape(-1).contiguous().numpy(),
-        ei=f._consts.ei.numpy(), ej=f._consts.ej.numpy(), table=f._consts.table.contiguous().numpy().astype(np.float64),
+        ei=f._consts.ei.numpy(), ej=f._consts.ej.numpy(), table=f._consts.table.contiguous().numpy(),
         obj_range=f.range.to(torch.float32).numpy(), cls_index=f.cls_index.numpy(), range_row=f._range_row.numpy(),
         par=params(f.config), wall_a=np.ascontiguousarray(bank._a_np), eperp=np.ascontiguousarray(bank._eperp_np),
         reach=np.ascontiguousarray(bank._reach_np), floor=np.ascontiguousarray(bank._floor_np),

@@ -139,13 +139,14 @@ def _case_doc(base: dict[str, Any], case: str, rng: np.random.Generator) -> dict
     return doc
 
 
-def belief_rate(steps: int = 200) -> float:
+def belief_rate(steps: int = 200, fused: bool = True) -> float:
     """SLiM belief updates per second (CPU time) for 5 objects x 100 particles on the apartment map.
 
     The camera moves through a cycle of 8 poses in the living room (a new view every step, as in a
     search: each step computes its depth profile and adds it to the view memory), one detection.
+    ``fused`` False: the torch reference step (``SlimConfig.fused``), for A/B in one window.
     """
-    from models.slim import SeenDetection, SlimFilter, SlimObservation
+    from models.slim import SeenDetection, SlimConfig, SlimFilter, SlimObservation
     from srp_kb.scene.catalog import get_catalog
     from srp_kb.scene.loader import scene_from_dict
     from srp_kb.tasks.search_setup import prepare
@@ -154,7 +155,7 @@ def belief_rate(steps: int = 200) -> float:
     setup = prepare(scene_from_dict(_scene_doc("apartment")), cat, "Cup", "ihs", None, NOW)
     objs = setup.objects[:5]
     rel = setup.beliefs.matrix()[:5, :5]
-    filt = SlimFilter(objs, setup.map, rel, setup.room_weights[:5], seed=0)
+    filt = SlimFilter(objs, setup.map, rel, setup.room_weights[:5], SlimConfig(fused=fused), seed=0)
     det = (SeenDetection("Sofa", 1.4, 1.7, 3.9),)
     poses = [SlimObservation((6.5 + 0.1 * k, 1.5), 1.57 + 0.4 * (k - 4), math.radians(60), det if k % 2 else ())
              for k in range(8)]
