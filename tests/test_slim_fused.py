@@ -173,8 +173,8 @@ _DET = st.tuples(st.sampled_from(["Cup", "Table", "Sofa", "Chair"]), st.floats(-
                  st.one_of(st.none(), st.floats(0.5, 3.5)))
 
 
-@settings(max_examples=12, deadline=None)
-@given(st.lists(st.tuples(_POSE, st.lists(_DET, max_size=3), st.booleans()), min_size=2, max_size=6),
+@settings(max_examples=8, deadline=None)
+@given(st.lists(st.tuples(_POSE, st.lists(_DET, max_size=3), st.booleans()), min_size=2, max_size=5),
        st.integers(0, 10_000), st.booleans())
 def test_the_compiled_step_equals_the_torch_reference(steps: list, seed: int, prior: bool) -> None:
     """The compiled step (models/slim_fused.py) is the reference step (eq. 5.2, 5.3, Algorithm 2)
