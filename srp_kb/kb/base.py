@@ -172,18 +172,20 @@ class KnowledgeBase:
     def pair_memory(self, pairs: Sequence[tuple[str, str]]) -> dict[tuple[str, str], R.PairMemory]:
         """LT and ST of many ordered pairs in one query (one round trip); every pair asked is in the result.
 
-        Read from the memory index (:mod:`srp_kb.kb.memory`). A KB whose index is not
-        complete (no marker: an older store) is answered from the raw observations, and
-        its index is rebuilt first when the KB is writable.
+        Read from the memory index (:mod:`srp_kb.kb.memory`) in the query form of the
+        back end's engine (``backend.dialect``). A KB whose index is not complete (no
+        marker, yet observations: an older store) is answered from the raw observations,
+        and its index is rebuilt first when the KB is writable.
         """
         pairs = list(dict.fromkeys((str(s), str(o)) for s, o in pairs))
         if not pairs:
             return {}
-        rows = self.backend.select_raw(M.index_query(pairs))
-        if M.complete(rows):
-            return M.memories(pairs, rows)
+        dialect = self.backend.dialect
+        rows = self.backend.select_raw(M.index_query(pairs, dialect))
+        if M.complete(rows) or not self.backend.ask(M.HAS_OBSERVATIONS):  # no observations: nothing to index
+            return M.memories(pairs, rows, dialect)
         if self._rebuild_if_writable():  # an older KB: its index covers only part of the observations
-            return M.memories(pairs, self.backend.select_raw(M.index_query(pairs)))
+            return M.memories(pairs, self.backend.select_raw(M.index_query(pairs, dialect)), dialect)
         return self.pair_memory_from_observations(pairs)
 
     def pair_memory_from_observations(self, pairs: Sequence[tuple[str, str]]) -> dict[tuple[str, str], R.PairMemory]:

@@ -84,6 +84,8 @@ class EmbeddedBackend:
     """An on-disk Oxigraph store (see the module docstring)."""
 
     kind = "embedded"
+    #: the query form of the memory index (:func:`srp_kb.kb.memory.index_query`)
+    dialect = "oxigraph"
 
     def __init__(self, path: str | Path) -> None:
         self._closed = True
@@ -132,6 +134,10 @@ class EmbeddedBackend:
         res = self.store.query(sparql, prefixes=PREFIXES)
         assert isinstance(res, ox.QuerySolutions)
         return [[None if v is None else v.value for v in sol] for sol in res]
+
+    def ask(self, sparql: str) -> bool:
+        """The answer of an ASK query."""
+        return bool(self.store.query(sparql, prefixes=PREFIXES))
 
     def query(self, sparql: str) -> QueryResult:
         """Any read query, parsed and run by Oxigraph (SyntaxError passes through)."""

@@ -54,40 +54,74 @@ MARK_IF_EMPTY = (
 HAS_MARKER = f"ASK {{ {_MARK} {_INDEX} ?ok }}"
 
 
-def index_query(pairs: Sequence[tuple[str, str]]) -> str:
-    """LT and ST of many pairs from the index: rows (pair IRI, predicate, count, latest time).
+#: ASK: the KB holds at least one observation (an index without a marker is complete when none)
+HAS_OBSERVATIONS = f"ASK {{ ?x {T.nt(T.srp_term('pair'))} ?p }}"
 
-    ``VALUES`` over the pairs joined with ``?pair ?p ?o`` (the pair node holds only index
-    triples): one subject range scan per pair, ``GROUP BY ?pair ?p``. Two more branches
-    give a row with no pair when the index is complete: the marker, or a KB without
-    observations.
+#: the query dialects of :func:`index_query`: Oxigraph (embedded and ``oxigraph serve``),
+#: Apache Jena (Fuseki), any other SPARQL 1.1 server
+DIALECTS = ("oxigraph", "jena", "sparql")
+
+
+def index_query(pairs: Sequence[tuple[str, str]], dialect: str = "sparql") -> str:
+    """LT and ST of many pairs from the index, one query, shaped for the server's engine.
+
+    Every form reads the pair nodes' own triples (``?pair ?p ?o``: the pair node holds only
+    index triples), one bound subject lookup per pair, and adds one branch that answers a
+    row without a pair when the index marker is set (:func:`complete`). Forms, measured
+    at 10^5 and 10^6 observations (docs/benchmarks.md, issue 16):
+
+    - ``oxigraph``: ``VALUES ?pair`` joined with the pattern, ``GROUP BY ?pair ?p``, the
+      count and latest time computed by the engine: rows (pair, predicate, count, latest);
+    - ``jena`` and ``sparql``: ``VALUES ?pair`` and the plain pattern without ``GROUP BY``
+      (Jena's grouping cost more server CPU than the rows it saves): rows (pair,
+      predicate, object), aggregated by :func:`memories`.
+
+    (A ``FILTER NOT EXISTS`` observation branch beside the marker, the first form, cost
+    Oxigraph 17 ms more for 100 pairs at 10^6: a KB without a marker is now checked with
+    :data:`HAS_OBSERVATIONS` in a second request, only then.)
     """
+    if dialect not in DIALECTS:
+        raise ValueError(f"unknown SPARQL dialect {dialect!r}; expected one of {', '.join(DIALECTS)}")
     values = " ".join(T.nt(T.pair_iri(s, o)) for s, o in pairs)
-    return (
-        "SELECT ?pair ?p (COUNT(?o) AS ?n) (MAX(?t) AS ?last) WHERE { "
-        f"{{ VALUES ?pair {{ {values} }} ?pair ?p ?o BIND(IF(isLiteral(?o), ?o, ?none) AS ?t) }} "
-        f"UNION {{ {_MARK} {_INDEX} ?ok }} UNION {{ FILTER NOT EXISTS {{ ?x srp:pair ?q }} }} "
-        "} GROUP BY ?pair ?p"
-    )
+    marker = f"{{ {_MARK} {_INDEX} ?ok }}"
+    if dialect == "oxigraph":
+        return (
+            "SELECT ?pair ?p (COUNT(?o) AS ?n) (MAX(?t) AS ?last) WHERE { "
+            f"{{ VALUES ?pair {{ {values} }} ?pair ?p ?o BIND(IF(isLiteral(?o), ?o, ?none) AS ?t) }} "
+            f"UNION {marker} }} GROUP BY ?pair ?p"
+        )
+    return f"SELECT ?pair ?p ?o WHERE {{ {{ VALUES ?pair {{ {values} }} ?pair ?p ?o }} UNION {marker} }}"
 
 
 def complete(rows: Sequence[Sequence[str | None]]) -> bool:
-    """True when the answer of :func:`index_query` says the index covers every observation."""
+    """True when the answer of :func:`index_query` holds the marker's row (no pair)."""
     return any(r[0] is None for r in rows)
 
 
-def memories(pairs: Sequence[tuple[str, str]], rows: Sequence[Sequence[str | None]]) -> dict[tuple[str, str], PairMemory]:
-    """PairMemory of every asked pair from the rows of :func:`index_query`."""
+def memories(pairs: Sequence[tuple[str, str]], rows: Sequence[Sequence[str | None]],
+             dialect: str = "sparql") -> dict[tuple[str, str], PairMemory]:
+    """PairMemory of every asked pair from the rows of :func:`index_query` in ``dialect``.
+
+    Grouped rows (``oxigraph``) carry the count and the latest time; plain rows carry one
+    index entry each: a ``seen`` entry counts one observation, a ``last`` entry is one
+    observation time (the maximum is taken over parsed times, so any time zone compares).
+    """
     out = {p: PairMemory() for p in pairs}
     by_iri = {T.pair_iri(s, o): out[(s, o)] for s, o in pairs}
-    for pair, pred, n, last in rows:
+    grouped = dialect == "oxigraph"
+    for row in rows:
+        pair, pred = row[0], row[1]
         mem = by_iri.get(pair) if pair is not None else None
         if mem is None or pred is None:
             continue
         if pred.startswith(SEEN):
-            mem.counts[pred[len(SEEN):]] = int(n or 0)
-        elif pred.startswith(LAST) and last:
-            mem.last_seen[pred[len(LAST):]] = T.parse_time(last)
+            rel = pred[len(SEEN):]
+            mem.counts[rel] = int(row[2] or 0) if grouped else mem.counts.get(rel, 0) + 1
+        elif pred.startswith(LAST) and row[-1 if grouped else 2]:
+            rel, when = pred[len(LAST):], T.parse_time(row[-1 if grouped else 2])  # type: ignore[arg-type]
+            seen = mem.last_seen.get(rel)
+            if seen is None or when > seen:
+                mem.last_seen[rel] = when
     return out
 
 

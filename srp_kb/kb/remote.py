@@ -120,6 +120,8 @@ class RemoteBackend:
         https = self.query_url.startswith("https:") or self.update_url.startswith("https:")
         self._tls = ssl_context() if https else None
         self._local = threading.local()  # per thread: {(scheme, host, port): HTTPConnection}
+        #: the query form of the memory index, from the server's answers (:meth:`_note_server`)
+        self.dialect = "sparql"
 
     @property
     def location(self) -> str:
@@ -197,11 +199,21 @@ class RemoteBackend:
                 raise KBError(f"cannot reach the SPARQL server at {shown}: {redact(str(exc))}") from None
             if resp.will_close:
                 self._drop(url)
+            self._note_server(resp.headers)
             if not 200 <= resp.status < 300:
                 err = urllib.error.HTTPError(url, resp.status, resp.reason, resp.headers, io.BytesIO(payload))
                 raise _http_error(err, shown, body, creds) from None
             return resp.headers.get("Content-Type", ""), payload
         raise AssertionError("unreachable")  # pragma: no cover
+
+    def _note_server(self, headers: http.client.HTTPMessage) -> None:
+        """Pick the memory index's query form for this server's engine from its answer headers:
+        ``Server: Oxigraph/...``, or Fuseki's ``Fuseki-Request-Id`` (Apache Jena)."""
+        if self.dialect == "sparql":
+            if "oxigraph" in headers.get("Server", "").lower():
+                self.dialect = "oxigraph"
+            elif headers.get("Fuseki-Request-Id") is not None:
+                self.dialect = "jena"
 
     # -- reads ------------------------------------------------------------------------
     def _query(self, sparql: str) -> tuple[str, bytes]:
@@ -245,6 +257,12 @@ class RemoteBackend:
             return [{k: _from_json(v) for k, v in b.items()} for b in data["results"]["bindings"]]
         except (KeyError, TypeError, AttributeError) as exc:
             raise KBError(f"the SPARQL server at {self.location} sent malformed bindings: {exc}") from None
+
+    def ask(self, sparql: str) -> bool:
+        data = self._internal(sparql)
+        if not isinstance(data.get("boolean"), bool):
+            raise KBError(f"the SPARQL server at {self.location} answered an ASK query without a boolean")
+        return data["boolean"]
 
     def select_raw(self, sparql: str) -> list[list[str | None]]:
         data = self._internal(sparql)
