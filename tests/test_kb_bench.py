@@ -39,13 +39,27 @@ def test_bench_kb_concurrency_tiny(tmp_path: Path) -> None:
     from srp_kb.bench.kb_load import run as run_load
     from srp_kb.kb import fuseki
 
-    cfg = LoadConfig(mixes=((2, 2),), quick_duration_s=1.5, quick_preload=400, visit_obs=5)
+    cfg = LoadConfig(mixes=((2, 2),), quick_duration_s=1.5, quick_preload=400, visit_obs=5, quick_warmup_s=0.5)
     result = run_load(BenchOptions(quick=True, seed=2, out_dir=tmp_path, concurrency=True), no_progress, cfg)
     names = [r["backend"] for r in result.rows]
     assert names == (["oxigraph"] if fuseki.tools_missing() else ["oxigraph", "fuseki"])
     for r in result.rows:
-        assert r["stored_before"] == 400 and r["errors"] == 0, r["first_error"]
+        assert r["stored_before"] >= 400 and r["errors"] == 0, r["first_error"]  # preload + warm-up
         assert r["index_ok"] and (r["writers"], r["readers"]) == (2, 2)
         assert r["client_cpu_ms_per_op"] > 0 and r["server_cpu_ms_per_op"] >= 0
         assert r["written_obs"] > 0 and r["lost"] == 0 and r["read_back_obs"] == r["written_obs"]
         assert r["lt_p50_ms"] > 0 and r["lt_p95_ms"] >= r["lt_p50_ms"] and r["lt_queries_per_s"] > 0
+
+
+def test_pair_memory_at_tiny(tmp_path: Path) -> None:
+    """The 10^6 measurement's path (one file, one bulk load, optimize; embedded and oxigraph
+    serve on one folder) on a tiny store, twice: the second call reuses the kept store."""
+    from srp_kb.bench.kb import pair_memory_at
+
+    cfg = KBBenchConfig(n_objects=40, n_landmarks=5, bulk_chunk=1000)
+    for _ in range(2):
+        rows = pair_memory_at(2500, tmp_path / "pm", repeats=2, cfg=cfg)  # checks index == aggregate itself
+        assert [(r["backend"], r["query"]) for r in rows] == [
+            ("embedded", "index"), ("embedded", "aggregate"), ("oxigraph serve", "index"), ("oxigraph serve", "aggregate")]
+        assert all(r["stored"] == 2500 and r["wall_median_ms"] > 0 for r in rows)
+        assert rows[2]["server_cpu_mean_ms"] >= 0 and rows[0]["server_cpu_mean_ms"] is None

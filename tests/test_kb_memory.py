@@ -76,6 +76,27 @@ def test_index_equals_aggregate(kb: KnowledgeBase, batches: list[list[RelationOb
     assert index_and_observations_agree(kb)
     s, o = obs[0].subject, obs[0].object
     assert kb.relation_counts(s, o) == got[(s, o)].counts and kb.last_seen(s, o) == got[(s, o)].last_seen
+    for dialect in M.DIALECTS:  # every query form gives the same memories on every back end
+        asked = ALL_PAIRS[::-1] + ALL_PAIRS[:3]  # another order, and repeated pairs
+        rows = kb.backend.select_raw(M.index_query(asked, dialect))
+        assert M.complete(rows)
+        assert M.memories(asked, rows, dialect) == {p: reference(obs)[p] for p in asked}
+
+
+def test_dialect_is_learnt_from_the_server(kb: KnowledgeBase) -> None:
+    kb.clear()
+    kb.pair_memory([("a", "b")])
+    name = kb.location
+    expected = "oxigraph" if kb.kind == "embedded" or "/ds/" not in name else "jena"
+    assert kb.backend.dialect == expected
+
+
+def test_empty_kb_without_marker_needs_no_rebuild(kb: KnowledgeBase) -> None:
+    """No observation and no marker: every pair has empty memories and nothing is written."""
+    kb.clear()
+    before = kb.show()["triples"]
+    assert kb.pair_memory([("coke", "box_1"), ("a b", "ü/ä")]) == {("coke", "box_1"): PairMemory(), ("a b", "ü/ä"): PairMemory()}
+    assert kb.show()["triples"] == before == 0 and not kb.query(M.HAS_MARKER).boolean
 
 
 @SETTINGS

@@ -4,9 +4,10 @@ For each back end (the embedded Oxigraph store, and a local ``oxigraph serve`` r
 over HTTP) the store is grown to each level N of stored relation observations. The
 last ``batch`` observations of every level are written through the public API
 (``KnowledgeBase.add_observations``, one all-or-nothing transaction) and give the
-*insert rate*; the rest of the growth goes through the bulk path (embedded:
-``pyoxigraph.Store.bulk_load`` of N-Triples; server: the graph store endpoint
-``POST /store?default&no_transaction``), reported as the *bulk rate*. Generating the
+*insert rate*; the rest of the growth goes through the bulk path, one N-Triples file per
+level (embedded: ``pyoxigraph.Store.bulk_load`` of the file, then ``optimize``; servers:
+the graph store endpoint, ``POST /store?default&no_transaction`` on Oxigraph), reported
+as the *bulk rate*. Generating the
 records and their N-Triples text is excluded from both rates.
 
 At each level the long-term (``relation_counts``, LT) and last-seen
@@ -82,6 +83,15 @@ def synthetic_observations(rng: np.random.Generator, n: int, cfg: KBBenchConfig)
     ]
 
 
+def process_cpu_s(pid: int | None) -> float:
+    """User + system CPU seconds of process ``pid`` so far (Linux /proc; nan elsewhere or without a pid)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+
+
 def _timed(fn: Callable[[], object]) -> float:
     t = time.perf_counter()
     fn()
@@ -93,25 +103,29 @@ def _percentile(xs: list[float], q: float) -> float:
 
 
 def _bench_backend(
-    name: str, kb: KnowledgeBase, bulk: Callable[[str], None], levels: tuple[int, ...], cfg: KBBenchConfig,
-    rng: np.random.Generator, progress: Progress,
+    name: str, kb: KnowledgeBase, bulk: Callable[[Path], None], levels: tuple[int, ...], cfg: KBBenchConfig,
+    rng: np.random.Generator, progress: Progress, work: Path,
 ) -> list[dict]:
     rows = []
     stored = 0
     sample: list[tuple[str, str]] = []
-    bulk(MARKER_LINE)  # the store starts empty and every bulk line carries its index entry: the index is complete
     for level in levels:
         to_bulk = max(level - stored - cfg.batch, 0)
         bulk_s = 0.0
-        done = 0
-        while done < to_bulk:
-            n = min(cfg.bulk_chunk, to_bulk - done)
-            obs = synthetic_observations(rng, n, cfg)
-            sample.extend((o.subject, o.object) for o in obs[:: max(n // 20, 1)])
-            text = "\n".join(observation_lines(obs))
-            bulk_s += _timed(partial(bulk, text))
-            done += n
-            progress(f"kb {name}: bulk load to {level:.0e}", stored + done, level)
+        path = work / f"bulk-{name}.nt"
+        with open(path, "w", encoding="utf-8") as f:
+            if stored == 0:  # the store starts empty and every bulk line carries its index entry: the index is complete
+                f.write(MARKER_LINE + "\n")
+            done = 0
+            while done < to_bulk:
+                n = min(cfg.bulk_chunk, to_bulk - done)
+                obs = synthetic_observations(rng, n, cfg)
+                sample.extend((o.subject, o.object) for o in obs[:: max(n // 20, 1)])
+                f.write("\n".join(observation_lines(obs)) + "\n")
+                done += n
+                progress(f"kb {name}: N-Triples to {level:.0e}", stored + done, level)
+        bulk_s = _timed(partial(bulk, path))  # one bulk load of the level's file
+        path.unlink()
         stored += to_bulk
         n = level - stored
         obs = synthetic_observations(rng, n, cfg)
@@ -142,15 +156,15 @@ def _bench_backend(
 def _bench_fuseki(work: Path, levels: tuple[int, ...], cfg: KBBenchConfig, rng: np.random.Generator,
                   progress: Progress) -> list[dict]:
     """The same levels against Fuseki (in-memory dataset, basic auth; credentials in the URL)."""
-    server = fuseki.FusekiServer(work / "fuseki")
+    server = fuseki.FusekiServer(work / "fuseki", heap="4g", jvm_flags=())  # the JVM's own tuning (C2)
     server.start()
     try:
         url = server.query_url.replace("://", f"://{server.user}:{server.password}@")
         kb = KnowledgeBase(RemoteBackend(url, timeout_s=900.0))  # 10^4-observation inserts: minutes here
         auth = credentials_for(url)[1].header or ""
         return _bench_backend(
-            "fuseki", kb, lambda text: fuseki.bulk_post_ntriples(server.data_url, text, auth), levels, cfg, rng,
-            progress,
+            "fuseki", kb, lambda path: _post_file(path, lambda t: fuseki.bulk_post_ntriples(server.data_url, t, auth)),
+            levels, cfg, rng, progress, work,
         )
     finally:
         server.stop()
@@ -199,7 +213,7 @@ def run(options: BenchOptions, progress: Progress, config: KBBenchConfig | None 
         backend = kb.backend
         assert isinstance(backend, EmbeddedBackend)
         try:
-            rows += _bench_backend("embedded", kb, backend.bulk_load_ntriples, levels, cfg, rng, progress)
+            rows += _bench_backend("embedded", kb, backend.bulk_load_file, levels, cfg, rng, progress, work)
         finally:
             kb.close()
         server = OxigraphServer(work / "server")
@@ -207,7 +221,8 @@ def run(options: BenchOptions, progress: Progress, config: KBBenchConfig | None 
         try:
             kb = KnowledgeBase.remote(url)
             rows += _bench_backend(
-                "server", kb, lambda text: bulk_post_ntriples(server.store_url, text), levels, cfg, rng, progress
+                "server", kb, lambda path: _post_file(path, lambda t: bulk_post_ntriples(server.store_url, t)), levels,
+                cfg, rng, progress, work
             )
         finally:
             server.stop()
@@ -221,7 +236,8 @@ def run(options: BenchOptions, progress: Progress, config: KBBenchConfig | None 
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     notes = [
         f"insert: one add_observations transaction of {cfg.batch} observations per level; bulk: "
-        "pyoxigraph bulk_load (embedded) / POST /store?default&no_transaction (server), N-Triples",
+        "one N-Triples file per level: pyoxigraph bulk_load of the file + optimize (embedded), POSTs of 500 000 lines "
+        "(server: /store?default&no_transaction; Fuseki: /ds/data?default)",
         f"data: {cfg.n_objects} objects ({cfg.n_landmarks} landmarks, object a landmark with p="
         f"{cfg.landmark_share}), 6 relations, {cfg.days} days, {cfg.n_visits} visits, seed {options.seed}",
         f"queries: {cfg.n_queries} observed pairs per level; pair_memory: one query (one round trip) for 100 pairs "
@@ -241,58 +257,109 @@ def run(options: BenchOptions, progress: Progress, config: KBBenchConfig | None 
     )
 
 
-def pair_memory_at(level: int, folder: Path, *, repeats: int = 8, seed: int = 0,
-                   cfg: KBBenchConfig | None = None, progress: Progress | None = None) -> list[dict]:
-    """pair_memory of 100 random observed pairs at ``level`` stored observations (embedded,
-    then ``oxigraph serve`` on the same store folder): median and max wall and CPU ms of
-    ``repeats`` calls, each on a fresh sample, index vs the raw aggregate (checked equal).
+def write_ntriples_file(path: Path, level: int, cfg: KBBenchConfig, rng: np.random.Generator,
+                        progress: Progress | None = None) -> list[tuple[str, str]]:
+    """Write ``level`` synthetic observations (with their index entries and the index marker)
+    as one N-Triples file for a bulk load; returns sampled observed pairs."""
+    sample: list[tuple[str, str]] = []
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(MARKER_LINE + "\n")  # an empty store and every line with its index entry: the index is complete
+        done = 0
+        while done < level:
+            n = min(cfg.bulk_chunk, level - done)
+            obs = synthetic_observations(rng, n, cfg)
+            sample.extend((o.subject, o.object) for o in obs[:: max(n // 500, 1)])
+            f.write("\n".join(observation_lines(obs)) + "\n")
+            done += n
+            if progress:
+                progress(f"kb: N-Triples for {level:.0e}", done, level)
+    return sample
 
-    The store in ``folder`` is grown with the bulk path of :func:`run` (kept for reuse: a
-    second call with the same folder and level skips the load).
+
+def bulk_load_file(folder: Path, path: Path) -> None:
+    """Load an N-Triples file into a new embedded store with pyoxigraph's bulk loader (one
+    pass, not transactional), then compact it (``Store.optimize``): 10^6 observations in
+    ~10 min at load 15 here, where 20 chunked ``bulk_load`` calls took 37 min at load 25
+    and left many uncompacted files (range scans 3x slower until optimised)."""
+    import pyoxigraph as ox
+
+    store = ox.Store(str(folder))
+    store.bulk_load(path=str(path), format=ox.RdfFormat.N_TRIPLES, to_graph=ox.DefaultGraph(), lenient=True)
+    store.optimize()
+    del store
+
+
+def _post_file(path: Path, post: Callable[[str], None], lines_per_post: int = 500_000) -> None:
+    buf: list[str] = []
+    with open(path, encoding="utf-8") as f:
+        for line in f:
+            buf.append(line)
+            if len(buf) >= lines_per_post:
+                post("".join(buf))
+                buf = []
+    if buf:
+        post("".join(buf))
+
+
+def pair_memory_at(level: int, folder: Path, *, repeats: int = 20, seed: int = 0, fuseki_heap: str | None = None,
+                   cfg: KBBenchConfig | None = None, progress: Progress | None = None) -> list[dict]:
+    """pair_memory of 100 random observed pairs at ``level`` stored observations: on the
+    embedded store, on ``oxigraph serve`` on the same store folder, and (``fuseki_heap``
+    given, e.g. ``"8g"``, and java here) on Fuseki loaded with the same triples: median and
+    max wall ms and mean client and server CPU ms (/proc: 10 ms ticks) of ``repeats`` calls, each on a fresh sample,
+    index vs the raw aggregate (checked equal).
+
+    The store is built by :func:`bulk_load_file` from ``folder/obs.nt`` (both kept: a second
+    call with the same folder and level reuses them).
     """
     cfg = cfg or KBBenchConfig()
     rng = np.random.default_rng(seed)
-    kb = KnowledgeBase.embedded(folder)
-    backend = kb.backend
-    assert isinstance(backend, EmbeddedBackend)
-    sample: list[tuple[str, str]] = []
-    fresh = kb.counts()["observations"] == 0
-    if fresh:
-        backend.bulk_load_ntriples(MARKER_LINE)
-    done = 0
-    while done < level and (fresh or len(sample) < 1000):  # a kept store: the first chunks give the sample
-        n = min(cfg.bulk_chunk, level - done)
-        obs = synthetic_observations(rng, n, cfg)
-        sample.extend((o.subject, o.object) for o in obs[:: max(n // 500, 1)])
-        if fresh:
-            backend.bulk_load_ntriples("\n".join(observation_lines(obs)))
-        done += n
-        if progress:
-            progress(f"kb: bulk load to {level:.0e}", done, level)
-    stored = kb.counts()["observations"]
+    folder.mkdir(parents=True, exist_ok=True)
+    nt, store_dir = folder / "obs.nt", folder / "store"
+    if not nt.is_file() or not store_dir.is_dir():
+        sample = write_ntriples_file(nt, level, cfg, rng, progress)
+        shutil.rmtree(store_dir, ignore_errors=True)
+        bulk_load_file(store_dir, nt)
+    else:  # the same seed gives the same first observations: the sample of the kept store
+        n = min(cfg.bulk_chunk, level)
+        sample = [(o.subject, o.object) for o in synthetic_observations(rng, n, cfg)[:: max(n // 500, 1)]]
     rows = []
 
-    def measure(name: str, base: KnowledgeBase) -> None:
-        base.pair_memory(sample[:100])  # warm up
+    def measure(name: str, base: KnowledgeBase, pid: int | None) -> None:
+        base.pair_memory(sample[:100])  # warm up (and learn the server's dialect)
         for label, fn in (("index", base.pair_memory), ("aggregate", base.pair_memory_from_observations)):
-            wall, cpu = [], []
+            wall = []
+            c, s = time.process_time(), process_cpu_s(pid)
             for _ in range(repeats):
                 hundred = [sample[i] for i in rng.choice(len(sample), size=100, replace=False)]
-                c, t = time.process_time(), time.perf_counter()
+                t = time.perf_counter()
                 fn(hundred)
                 wall.append((time.perf_counter() - t) * 1e3)
-                cpu.append((time.process_time() - c) * 1e3)
+            cpu, server = (time.process_time() - c) / repeats * 1e3, (process_cpu_s(pid) - s) / repeats * 1e3
             rows.append({"backend": name, "stored": stored, "query": label, "wall_median_ms": statistics.median(wall),
-                         "wall_max_ms": max(wall), "cpu_median_ms": statistics.median(cpu)})
+                         "wall_max_ms": max(wall), "client_cpu_mean_ms": cpu,
+                         "server_cpu_mean_ms": server if pid else None})
         check = [sample[i] for i in rng.choice(len(sample), size=100, replace=False)]
         assert base.pair_memory(check) == base.pair_memory_from_observations(check), "index != observations"
 
-    measure("embedded", kb)
+    kb = KnowledgeBase.embedded(store_dir)
+    stored = int(kb.backend.select_raw("SELECT (COUNT(*) AS ?n) WHERE { ?x a srp:RelationObservation }")[0][0] or 0)
+    measure("embedded", kb, None)
     kb.close()
-    server = OxigraphServer(folder)
+    server = OxigraphServer(store_dir)
     url = server.start()
     try:
-        measure("server", KnowledgeBase.remote(url))
+        measure("oxigraph serve", KnowledgeBase.remote(url), server.proc.pid if server.proc else None)
     finally:
         server.stop()
+    if fuseki_heap and fuseki.tools_missing() is None:
+        fu = fuseki.FusekiServer(folder / "fuseki", heap=fuseki_heap, jvm_flags=())
+        fu.start()
+        try:
+            url = fu.query_url.replace("://", f"://{fu.user}:{fu.password}@")
+            auth = credentials_for(url)[1].header or ""
+            _post_file(nt, lambda text: fuseki.bulk_post_ntriples(fu.data_url, text, auth))
+            measure("fuseki", KnowledgeBase(RemoteBackend(url, timeout_s=900.0)), fu.proc.pid if fu.proc else None)
+        finally:
+            fu.stop()
     return rows

@@ -2,7 +2,8 @@
 
 For each server (``oxigraph serve``, and Apache Jena Fuseki with basic auth where java and
 mvn are here) the store is first bulk-loaded with ``preload`` relation observations (10^5;
-``--quick`` 10^4), then ``writers`` writer threads and ``readers`` reader threads run for
+``--quick`` 10^4) and warmed up (``warmup_s`` of 2 writers + 2 readers, not measured: a
+long-running server's steady state), then ``writers`` writer threads and ``readers`` reader threads run for
 ``duration_s`` seconds (60 s; ``--quick`` 10 s), each with its own
 :class:`~srp_kb.kb.KnowledgeBase` (its own HTTP connections):
 
@@ -32,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from srp_kb.bench.base import BenchOptions, BenchResult, Progress
-from srp_kb.bench.kb import KBBenchConfig, synthetic_observations
+from srp_kb.bench.kb import KBBenchConfig, process_cpu_s, synthetic_observations
 from srp_kb.kb import KnowledgeBase, RelationObservation, fuseki
 from srp_kb.kb.auth import credentials_for
 from srp_kb.kb.memory import MARKER_LINE
@@ -51,6 +52,13 @@ class LoadConfig:
     preload: int = 10**5
     quick_preload: int = 10**4
     visit_obs: int = 20
+    #: unmeasured 2 writers + 2 readers before the first mix: a long-running server's steady
+    #: state (the JVM compiles Fuseki's hot paths in the first thousands of requests)
+    warmup_s: float = 20.0
+    quick_warmup_s: float = 5.0
+    #: Fuseki's JVM: heap, and the JVM's own tuning (C2 JIT; the test fixture's quick-start
+    #: flags, C1 only, cost several times more server CPU per request)
+    fuseki_heap: str = "2g"
     bulk_chunk: int = 50_000
     target_p95_ms: float = 50.0
     fuseki: bool = True
@@ -79,15 +87,6 @@ def _preload(name: str, bulk: Callable[[str], None], cfg: LoadConfig, preload: i
         done += n
         progress(f"kb --concurrency {name}: preload", done, preload)
     return sample
-
-
-def _cpu_s(pid: int | None) -> float:
-    """User + system CPU seconds of process ``pid`` so far (Linux /proc; nan elsewhere)."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-    except (OSError, ValueError, IndexError):
-        return float("nan")
 
 
 def _load_server(name: str, url: str, sample: list[tuple[str, str]], writers: int, readers: int,
@@ -142,7 +141,7 @@ def _load_server(name: str, url: str, sample: list[tuple[str, str]], writers: in
     threads = [threading.Thread(target=writer, args=(k,)) for k in range(writers)]
     threads += [threading.Thread(target=reader, args=(k,)) for k in range(readers)]
     start = time.perf_counter()
-    cpu0, server0 = time.process_time(), _cpu_s(server_pid)
+    cpu0, server0 = time.process_time(), process_cpu_s(server_pid)
     for t in threads:
         t.start()
     while (elapsed := time.perf_counter() - start) < duration:
@@ -153,7 +152,7 @@ def _load_server(name: str, url: str, sample: list[tuple[str, str]], writers: in
         t.join()
     wall = time.perf_counter() - start
     ops = max(len(write_ms) + len(read_ms), 1)
-    client_cpu, server_cpu = (time.process_time() - cpu0) / ops * 1e3, (_cpu_s(server_pid) - server0) / ops * 1e3
+    client_cpu, server_cpu = (time.process_time() - cpu0) / ops * 1e3, (process_cpu_s(server_pid) - server0) / ops * 1e3
     read_back = int(base.backend.select_raw(COUNT_OBS)[0][0] or 0) - stored0
     total = sum(written)
     check = [sample[i] for i in np.random.default_rng(seed).integers(0, len(sample), 100)]
@@ -175,6 +174,7 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
     cfg = config or LoadConfig()
     preload = cfg.quick_preload if options.quick else cfg.preload
     duration = cfg.quick_duration_s if options.quick else cfg.duration_s
+    warmup = cfg.quick_warmup_s if options.quick else cfg.warmup_s
     work = Path(tempfile.mkdtemp(prefix="srp-bench-kb-load-"))
     rows = []
     try:
@@ -184,12 +184,13 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
             sample = _preload("oxigraph", lambda t: bulk_post_ntriples(ox_server.store_url, t), cfg, preload,
                               options.seed, progress)
             pid = ox_server.proc.pid if ox_server.proc else None
+            _load_server("oxigraph", url, sample, 2, 2, cfg, warmup, options.seed + 7, progress, pid)
             rows += [_load_server("oxigraph", url, sample, w, r, cfg, duration, options.seed, progress, pid)
                      for w, r in cfg.mixes]
         finally:
             ox_server.stop()
         if cfg.fuseki and fuseki.tools_missing() is None:
-            fu = fuseki.FusekiServer(work / "fuseki")
+            fu = fuseki.FusekiServer(work / "fuseki", heap=cfg.fuseki_heap, jvm_flags=())
             fu.start()
             try:
                 url = fu.query_url.replace("://", f"://{fu.user}:{fu.password}@")
@@ -197,6 +198,7 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
                 sample = _preload("fuseki", lambda t: fuseki.bulk_post_ntriples(fu.data_url, t, auth), cfg, preload,
                                   options.seed, progress)
                 pid = fu.proc.pid if fu.proc else None
+                _load_server("fuseki", url, sample, 2, 2, cfg, warmup, options.seed + 7, progress, pid)
                 rows += [_load_server("fuseki", url, sample, w, r, cfg, duration, options.seed, progress, pid)
                          for w, r in cfg.mixes]
             finally:
@@ -206,8 +208,9 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     mixes = ", ".join(f"{w} writers + {r} readers" for w, r in cfg.mixes)
     notes = [
-        f"per server, after a bulk preload of {preload} observations, {mixes} (threads), {duration:.0f} s each, "
-        f"in that order; a write = one visit of {cfg.visit_obs} observations, one update request; "
+        f"per server, after a bulk preload of {preload} observations and {warmup:.0f} s of unmeasured warm-up "
+        f"(2 writers + 2 readers), {mixes} (threads), {duration:.0f} s each, in that order; Fuseki: in-memory "
+        f"dataset, basic auth, JVM -Xmx{cfg.fuseki_heap} with its default JIT; a write = one visit of {cfg.visit_obs} observations, one update request; "
         "a read = the long-term frequency query (relation_counts, from the memory index) of a random observed pair; "
         "index_ok: pair_memory of 100 sampled pairs from the index == aggregated over the observations afterwards; "
         "client/server CPU ms per op: CPU time of this process / of the server process over the mix, per request "

@@ -184,6 +184,14 @@ class EmbeddedBackend:
         self._check_writable()
         self.store.bulk_load(text, format=ox.RdfFormat.N_TRIPLES, to_graph=ox.DefaultGraph())
 
+    def bulk_load_file(self, path: Path) -> None:
+        """Fast non-transactional load of an N-Triples file, then a compaction (benchmarks only):
+        one pass of the bulk loader; ``optimize`` merges its files, without which range scans
+        (the memory index) ran 3x slower at 10^6 observations."""
+        self._check_writable()
+        self.store.bulk_load(path=str(path), format=ox.RdfFormat.N_TRIPLES, to_graph=ox.DefaultGraph(), lenient=True)
+        self.store.optimize()
+
     def clear(self) -> None:
         self._check_writable()
         self.store.clear()

@@ -57,6 +57,16 @@ HAS_MARKER = f"ASK {{ {_MARK} {_INDEX} ?ok }}"
 #: ASK: the KB holds at least one observation (an index without a marker is complete when none)
 HAS_OBSERVATIONS = f"ASK {{ ?x {T.nt(T.srp_term('pair'))} ?p }}"
 
+def _predicate_code() -> str:
+    code = "-1"
+    for k, p in reversed(list(enumerate(PREDICATES))):
+        code = f"IF(?p = <{p}>, {k}, {code})"
+    return code
+
+
+#: the index predicate as its position in PREDICATES, by term equality (no string looked up)
+_PREDICATE_CODE = _predicate_code()
+
 #: the query dialects of :func:`index_query`: Oxigraph (embedded and ``oxigraph serve``),
 #: Apache Jena (Fuseki), any other SPARQL 1.1 server
 DIALECTS = ("oxigraph", "jena", "sparql")
@@ -70,8 +80,11 @@ def index_query(pairs: Sequence[tuple[str, str]], dialect: str = "sparql") -> st
     row without a pair when the index marker is set (:func:`complete`). Forms, measured
     at 10^5 and 10^6 observations (docs/benchmarks.md, issue 16):
 
-    - ``oxigraph``: ``VALUES ?pair`` joined with the pattern, ``GROUP BY ?pair ?p``, the
-      count and latest time computed by the engine: rows (pair, predicate, count, latest);
+    - ``oxigraph``: ``VALUES (?pair ?i)`` joined with the pattern, ``GROUP BY ?i ?k``, the
+      count and latest time computed by the engine: rows (pair number ``i``, predicate
+      number ``k`` in :data:`PREDICATES`, count, latest). Numbers instead of the pair and
+      predicate IRIs, because Oxigraph looks up an IRI's string for every row it returns
+      (1.3 lookups per observation here): 19 instead of 33 ms CPU for 100 pairs at 10^6;
     - ``jena`` and ``sparql``: ``VALUES ?pair`` and the plain pattern without ``GROUP BY``
       (Jena's grouping cost more server CPU than the rows it saves): rows (pair,
       predicate, object), aggregated by :func:`memories`.
@@ -82,13 +95,14 @@ def index_query(pairs: Sequence[tuple[str, str]], dialect: str = "sparql") -> st
     """
     if dialect not in DIALECTS:
         raise ValueError(f"unknown SPARQL dialect {dialect!r}; expected one of {', '.join(DIALECTS)}")
-    values = " ".join(T.nt(T.pair_iri(s, o)) for s, o in pairs)
+    values = " ".join(T.nt(T.pair_iri(s, o)) for s, o in dict.fromkeys(pairs))  # a repeated pair would count twice
     marker = f"{{ {_MARK} {_INDEX} ?ok }}"
     if dialect == "oxigraph":
+        coded = " ".join(f"({T.nt(T.pair_iri(s, o))} {i})" for i, (s, o) in enumerate(pairs))
         return (
-            "SELECT ?pair ?p (COUNT(?o) AS ?n) (MAX(?t) AS ?last) WHERE { "
-            f"{{ VALUES ?pair {{ {values} }} ?pair ?p ?o BIND(IF(isLiteral(?o), ?o, ?none) AS ?t) }} "
-            f"UNION {marker} }} GROUP BY ?pair ?p"
+            "SELECT ?i ?k (COUNT(?o) AS ?n) (MAX(?t) AS ?last) WHERE { "
+            f"{{ VALUES (?pair ?i) {{ {coded} }} ?pair ?p ?o BIND({_PREDICATE_CODE} AS ?k) "
+            f"BIND(IF(isLiteral(?o), ?o, ?none) AS ?t) }} UNION {marker} }} GROUP BY ?i ?k"
         )
     return f"SELECT ?pair ?p ?o WHERE {{ {{ VALUES ?pair {{ {values} }} ?pair ?p ?o }} UNION {marker} }}"
 
@@ -102,23 +116,32 @@ def memories(pairs: Sequence[tuple[str, str]], rows: Sequence[Sequence[str | Non
              dialect: str = "sparql") -> dict[tuple[str, str], PairMemory]:
     """PairMemory of every asked pair from the rows of :func:`index_query` in ``dialect``.
 
-    Grouped rows (``oxigraph``) carry the count and the latest time; plain rows carry one
-    index entry each: a ``seen`` entry counts one observation, a ``last`` entry is one
+    Grouped rows (``oxigraph``) carry the pair's and predicate's numbers, the count and the
+    latest time; plain rows carry one index entry each: a ``seen`` entry counts one observation, a ``last`` entry is one
     observation time (the maximum is taken over parsed times, so any time zone compares).
     """
     out = {p: PairMemory() for p in pairs}
+    if dialect == "oxigraph":  # rows (i, k, count, latest): numbers of the pair and the predicate
+        mems = [out[p] for p in pairs]
+        for i, k, n, last in rows:
+            if i is None or k is None or not 0 <= int(k) < len(PREDICATES):
+                continue
+            mem, pred = mems[int(i)], PREDICATES[int(k)]
+            if pred.startswith(SEEN):
+                mem.counts[pred[len(SEEN):]] = int(n or 0)
+            elif last:
+                mem.last_seen[pred[len(LAST):]] = T.parse_time(last)
+        return out
     by_iri = {T.pair_iri(s, o): out[(s, o)] for s, o in pairs}
-    grouped = dialect == "oxigraph"
-    for row in rows:
-        pair, pred = row[0], row[1]
+    for pair, pred, obj in rows:
         mem = by_iri.get(pair) if pair is not None else None
         if mem is None or pred is None:
             continue
         if pred.startswith(SEEN):
             rel = pred[len(SEEN):]
-            mem.counts[rel] = int(row[2] or 0) if grouped else mem.counts.get(rel, 0) + 1
-        elif pred.startswith(LAST) and row[-1 if grouped else 2]:
-            rel, when = pred[len(LAST):], T.parse_time(row[-1 if grouped else 2])  # type: ignore[arg-type]
+            mem.counts[rel] = mem.counts.get(rel, 0) + 1
+        elif pred.startswith(LAST) and obj:
+            rel, when = pred[len(LAST):], T.parse_time(obj)
             seen = mem.last_seen.get(rel)
             if seen is None or when > seen:
                 mem.last_seen[rel] = when
