@@ -84,6 +84,8 @@ class EmbeddedBackend:
     """An on-disk Oxigraph store (see the module docstring)."""
 
     kind = "embedded"
+    #: the query form of the memory index (:func:`srp_kb.kb.memory.index_query`)
+    dialect = "oxigraph"
 
     def __init__(self, path: str | Path) -> None:
         self._closed = True
@@ -133,6 +135,10 @@ class EmbeddedBackend:
         assert isinstance(res, ox.QuerySolutions)
         return [[None if v is None else v.value for v in sol] for sol in res]
 
+    def ask(self, sparql: str) -> bool:
+        """The answer of an ASK query."""
+        return bool(self.store.query(sparql, prefixes=PREFIXES))
+
     def query(self, sparql: str) -> QueryResult:
         """Any read query, parsed and run by Oxigraph (SyntaxError passes through)."""
         res = self.store.query(sparql, prefixes=PREFIXES)
@@ -177,6 +183,14 @@ class EmbeddedBackend:
         """Fast non-transactional load of many triples (benchmarks only)."""
         self._check_writable()
         self.store.bulk_load(text, format=ox.RdfFormat.N_TRIPLES, to_graph=ox.DefaultGraph())
+
+    def bulk_load_file(self, path: Path) -> None:
+        """Fast non-transactional load of an N-Triples file, then a compaction (benchmarks only):
+        one pass of the bulk loader; ``optimize`` merges its files, without which range scans
+        (the memory index) ran 3x slower at 10^6 observations."""
+        self._check_writable()
+        self.store.bulk_load(path=str(path), format=ox.RdfFormat.N_TRIPLES, to_graph=ox.DefaultGraph(), lenient=True)
+        self.store.optimize()
 
     def clear(self) -> None:
         self._check_writable()
