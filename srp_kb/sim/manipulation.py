@@ -11,6 +11,7 @@ Expected failures return ``PrimitiveResult(ok=False, reason)``; they never raise
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +30,15 @@ from srp_kb.sim.arm import (
     top_down,
     unstow,
 )
+from srp_kb.sim.carry import (
+    CarryConfig,
+    approach_path,
+    carry_route,
+    held_rel_at,
+    joint_path_clear,
+    rise_path,
+)
+from srp_kb.sim.carry import obstacles as carry_obstacles
 from srp_kb.sim.faults import after_primitive, should_slip
 from srp_kb.sim.fetch import MAX_OPENING
 from srp_kb.sim.grasps import GraspFrame, fingers_cut, grasp_candidates, grasp_frame
@@ -42,7 +52,7 @@ RELATIONS = ("on", "in", "near")
 FINGER_HANG = 0.035
 #: clearance above the highest object in reach when moving across, and the highest transit
 TRANSIT_MARGIN = 0.04
-TRANSIT_MAX = 1.15
+TRANSIT_MAX = 1.30
 
 
 @dataclass(frozen=True)
@@ -218,7 +228,8 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
     path, quat, opening = plan
     uid = world.bodies[obj_id]
     move_gripper(world, opening)
-    if not _run(world, path[:1]) or not _run(world, path[1:]):
+    # to the pre-grasp pose without sweeping through the neighbours (srp_kb.sim.carry)
+    if not _run(world, approach_path(world, path[0], quat, opening)) or not _run(world, path[1:]):
         _retreat(world, quat, z_t)
         return _fail(world, t0, f"arm blocked on the way to '{obj_id}'")
     touched, _ = move_gripper(world, 0.0, force=cfg.force, contact_body=uid)
@@ -265,8 +276,10 @@ def _retreat(world: World, quat: np.ndarray, z_to: float, slip: bool = False, mi
 
 
 def place(world: World, obj_id: str, relation: str, target_id: str,
-          config: GraspConfig | None = None, place_config: PlaceConfig | None = None) -> PrimitiveResult:
-    """Put the held ``obj_id`` ``relation`` ("on" | "in" | "near") ``target_id``."""
+          config: GraspConfig | None = None, place_config: PlaceConfig | None = None,
+          prefer_near: Sequence[str] = ()) -> PrimitiveResult:
+    """Put the held ``obj_id`` ``relation`` ("on" | "in" | "near") ``target_id``; places that
+    also leave it near the objects of ``prefer_near`` are tried first."""
     _check_object(world, obj_id)
     _check_object(world, target_id)
     if relation not in RELATIONS:
@@ -288,12 +301,13 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
             if not regrasp.ok:
                 return _fail(world, t0, f"'{obj_id}' did not end {relation} '{target_id}' and the regrasp failed:"
                              f" {regrasp.reason}")
-        plan = _plan_place(world, obj_id, relation, target_id, cfg, place_config)
+        def plan_now() -> tuple[list[np.ndarray], np.ndarray, float] | None:
+            return _plan_place(world, obj_id, relation, target_id, cfg, place_config, prefer_near)
+
+        plan = plan_now()
         if plan is None:
-            moved = reposition_base(world, np.array(world.pose_of(target_id)[:2]),
-                                    lambda: _plan_place(world, obj_id, relation, target_id, cfg, place_config)
-                                    is not None)
-            plan = _plan_place(world, obj_id, relation, target_id, cfg, place_config) if moved else None
+            moved = reposition_base(world, np.array(world.pose_of(target_id)[:2]), lambda: plan_now() is not None)
+            plan = plan_now() if moved else None
         if plan is None:
             return _fail(world, t0, f"no reachable free place {relation} '{target_id}' for '{obj_id}'")
         path, quat, z_t = plan
@@ -303,7 +317,7 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
         move_gripper(world, min(MAX_OPENING, _held_width(world) + cfg.clearance), max_time=0.6)
         _detach(world)
         _retreat(world, quat, _transit_z(world, FINGER_HANG, set()))
-        stow(world)
+        _stow(world)
         _settle(world, cfg.settle_time)
         if world.scene_graph().holds(relation, obj_id, target_id):
             after_primitive(world)
@@ -311,12 +325,25 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
     return _fail(world, t0, f"'{obj_id}' did not end {relation} '{target_id}' after {cfg.place_tries} tries")
 
 
+def _stow(world: World) -> bool:
+    """Stow the arm; a hand low over the table rises straight up first when the joint move
+    to :data:`~srp_kb.sim.arm.HIGH` would sweep it through something."""
+    from srp_kb.sim.arm import HIGH
+
+    if not joint_path_clear(world, [np.array(HIGH)], opening=world.robot.gripper_opening()):
+        up = rise_path(world)
+        if up:
+            _run(world, up)
+    return stow(world)
+
+
 def _held_width(world: World) -> float:
     return world.robot.gripper_opening()
 
 
 def _plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspConfig,
-                place_config: PlaceConfig | None) -> tuple[list[np.ndarray], np.ndarray, float] | None:
+                place_config: PlaceConfig | None, prefer_near: Sequence[str] = (),
+                ) -> tuple[list[np.ndarray], np.ndarray, float] | None:
     """Joint path to the first reachable sampled pose: across at the transit height (a straight
     line), then straight down to the release height; and the transit height."""
     robot, cid, uid = world.robot, world.client.id, world.bodies[obj_id]
@@ -336,8 +363,10 @@ def _plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: G
     closing = np.array(p.getMatrixFromQuaternion(rel_inv[1])).reshape(3, 3)[:, 1]  # fingers' axis, object frame
     hand = Hand(float(rel_inv[0][0]), float(rel_inv[0][1]), math.atan2(closing[1], closing[0]))
     poses = sample_place_poses(world, obj_id, relation, target_id, yaw_options(world.pose_of(obj_id)[5]),
-                               place_config, hand)
+                               place_config, hand, prefer_near)
     cur = robot.joint_positions(CHAIN)
+    base_xy = np.asarray(robot.base_pose()[:2])
+    obs_at: dict[float, list] = {}
     for pose in poses:
         bottom = pose[2] + drop
         if relation == "in":
@@ -350,14 +379,28 @@ def _plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: G
             continue
         q_pre, z_pre = found
         start = np.array([g_pos[0], g_pos[1], z_pre])
+        # carried across at z_pre: around whatever stands taller than the carried bottom
+        low = round(min(z_pre - hang, z_pre - FINGER_HANG), 3)
+        if low not in obs_at:
+            obs_at[low] = carry_obstacles(world, low, {obj_id})
+        rel_fp = held_rel_at((pose[0], pose[1], bottom, 0.0, 0.0, pose[5]), size, target[:2])
+        route = carry_route(start[:2], target[:2], rel_fp, obs_at[low], base_xy, CarryConfig())
+        if route is None:
+            continue
         across = _line(world, np.asarray(g_pos), start, quat, cur, 0.05) if abs(g_pos[2] - z_pre) > 0.01 else []
         if across is None:
             continue
-        over = _line(world, start, np.array([target[0], target[1], z_pre]), quat,
-                     across[-1] if across else cur, 0.06)
-        q_top = over[-1] if over else q_pre
-        down = _line(world, np.array([target[0], target[1], z_pre]), target, quat, q_top, cfg.line_step)
-        if down is None or collides(world, down[-1], {uid}):
-            continue
-        return [*across, *(over if over is not None else [q_pre]), *down], quat, z_t
+        over, here, q = [], start, across[-1] if across else cur
+        for xy in route:
+            nxt = np.array([xy[0], xy[1], z_pre])
+            leg = _line(world, here, nxt, quat, q, 0.06)
+            if leg is None:
+                break
+            over += leg
+            here, q = nxt, leg[-1]
+        else:
+            down = _line(world, here, target, quat, q, cfg.line_step)
+            if down is None or collides(world, down[-1], {uid}):
+                continue
+            return [*across, *over, *down], quat, z_t
     return None

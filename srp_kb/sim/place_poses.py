@@ -1,10 +1,13 @@
 """Place poses that make a relation hold: sampled (seeded by the world's rng) inside the
-target's support area for ``on`` / ``in``, or on the target's supporter within the near gap
-for ``near``; free of other objects' footprints (CONTRACT section 2 relations)."""
+target's support area for ``on`` / ``in``, or on the target's supporter anywhere in the
+ring around the target that the near rule admits (CONTRACT section 2: a footprint gap of at
+most 0.10 m, kept inside by a margin); free of other objects' footprints. Poses that also
+make the placed object near the other objects it should end near come first."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -23,16 +26,21 @@ Pose6 = tuple[float, float, float, float, float, float]
 
 @dataclass(frozen=True)
 class PlaceConfig:
-    """Sampling settings: ``near_gap`` is the wanted footprint gap (m, < the 0.10 of near)."""
+    """Sampling settings: ``near_gap`` is the wanted footprint gap (m, inside the 0.10 of
+    near by a margin for the release's drift); ``near_draws`` candidates are drawn for
+    ``near`` (the admissible ring is a small part of the area drawn from)."""
 
     samples: int = 16
     raw_draws: int = 600
+    near_draws: int = 3000
     margin: float = 0.008
     #: in a container the object is dropped from above the rim, so it may nearly fill it
     in_margin: float = 0.001
     #: ``on`` a surface other than a tray: the share of the footprint that must rest on it
     min_overlap: float = 0.6
-    near_gap: tuple[float, float] = (0.03, 0.08)
+    near_gap: tuple[float, float] = (0.015, 0.085)
+    #: a pose near one of ``prefer_near`` counts when the footprint gap is at most this
+    prefer_gap: float = 0.08
     #: kept free around the object for the opening fingers
     clearance: float = 0.02
     #: ... and beside objects taller than the placed one (palm and wrist tube, 0.063 / 0.052)
@@ -101,7 +109,8 @@ def _obstacles(world: World, obj_id: str, z0: float, z1: float, skip: set[str],
 
 
 def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str, yaws: list[float],
-                       config: PlaceConfig | None = None, hand: Hand | None = None) -> list[Pose6]:
+                       config: PlaceConfig | None = None, hand: Hand | None = None,
+                       prefer_near: Sequence[str] = ()) -> list[Pose6]:
     """Up to ``config.samples`` poses (bottom-face centre, upright, one of ``yaws``) for ``obj_id``
     at which ``relation(obj_id, target_id)`` holds and no other object is in the way.
 
@@ -110,7 +119,8 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     once (vectorised shapely); the area's centre comes first for ``on`` / ``in``. With
     ``hand`` (how the gripper holds the object) the palm's own footprint at each candidate
     must clear the objects taller than the placed one; without it those are kept
-    ``config.palm_clearance`` from the whole object.
+    ``config.palm_clearance`` from the whole object. Poses near more of ``prefer_near``
+    (objects on the same supporter: the other near goals of the placed object) come first.
     """
     cfg = config or PlaceConfig()
     rng = world.rng
@@ -153,9 +163,10 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         minx, miny, maxx, maxy = inner.bounds
     if maxx <= minx or maxy <= miny:
         return []
-    xs = rng.uniform(minx, maxx, cfg.raw_draws)
-    ys = rng.uniform(miny, maxy, cfg.raw_draws)
-    ks = rng.integers(len(yaws), size=cfg.raw_draws)
+    draws = cfg.raw_draws if anchor is None else cfg.near_draws
+    xs = rng.uniform(minx, maxx, draws)
+    ys = rng.uniform(miny, maxy, draws)
+    ks = rng.integers(len(yaws), size=draws)
     if anchor is None:  # the centre of the area first: the only pose when it barely fits
         c = inner.centroid
         xs = np.concatenate([[c.x] * len(yaws), xs])
@@ -176,7 +187,14 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         palms = _palm_footprints(xs, ys, np.asarray(yaws, dtype=float)[ks], hand, cfg)
         for o in tall:
             ok &= ~shapely.intersects(palms, o)
-    keep = np.flatnonzero(ok)[: cfg.samples]
+    keep = np.flatnonzero(ok)
+    base = target_id if anchor is None else graph.supporter.get(target_id)
+    partners = [footprint(world.pose_of(o), world.sizes[o]) for o in prefer_near
+                if o in world.bodies and o not in (obj_id, target_id) and graph.supporter.get(o) == base]
+    if partners and len(keep):
+        near_count = sum((shapely.distance(fps[keep], q) <= cfg.prefer_gap).astype(int) for q in partners)
+        keep = keep[np.argsort(-near_count, kind="stable")]
+    keep = keep[: cfg.samples]
     return [(float(xs[i]), float(ys[i]), z, 0.0, 0.0, float(yaws[ks[i]])) for i in keep]
 
 
@@ -207,6 +225,11 @@ def _palm_footprints(xs: np.ndarray, ys: np.ndarray, yaws: np.ndarray, hand: Han
                        cfg.palm_half[0] + cfg.palm_margin, cfg.palm_half[1] + cfg.palm_margin)
 
 
-def yaw_options(current_yaw: float) -> list[float]:
-    """Object yaws a top-down regrasp-free place can reach: the current one and quarter turns."""
-    return [math.remainder(current_yaw + k * math.pi / 2, 2 * math.pi) for k in range(4)]
+#: small turns (rad) of the placed object about each quarter turn (a tight gap may fit turned)
+YAW_JITTER = (0.0, 0.26, -0.26)
+
+
+def yaw_options(current_yaw: float, jitter: Sequence[float] = YAW_JITTER) -> list[float]:
+    """Object yaws a top-down regrasp-free place can reach: the current one and quarter
+    turns, each also turned a little by ``jitter``."""
+    return [math.remainder(current_yaw + k * math.pi / 2 + j, 2 * math.pi) for j in jitter for k in range(4)]

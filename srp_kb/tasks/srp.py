@@ -224,12 +224,18 @@ def _perceived_id(p: Perception, world_id: str | None) -> str | None:
     return back.get(world_id, world_id)
 
 
-def _execute(world: World, step: Action, to_world: Callable[[str], str]) -> tuple[bool, str]:
+def _execute(world: World, step: Action, to_world: Callable[[str], str],
+             goal: list[tuple[str, str, str]] = ()) -> tuple[bool, str]:
+    """Run one plan step; a place prefers spots that also make the object's other near
+    goals hold (a cycle of near goals is planned edge by edge, seed 3.5.3)."""
     obj = to_world(step.args[0])
     if step.name == "pick":
         res = manipulation.pick(world, obj)
     else:
-        res = manipulation.place(world, obj, PLACE_RELATION[step.name], to_world(step.args[1]))
+        partners = [to_world(b if a == step.args[0] else a) for r, a, b in goal
+                    if r == "near" and step.args[0] in (a, b)]
+        res = manipulation.place(world, obj, PLACE_RELATION[step.name], to_world(step.args[1]),
+                                 prefer_near=partners)
     return res.ok, res.reason
 
 
@@ -277,7 +283,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 ok, reason = True, f"goal not yet reached: {_fmt(truth_unmet)}"
             else:
                 step = queue.pop(0)
-                ok, reason = _execute(world, step, obs.perception.world_id)
+                ok, reason = _execute(world, step, obs.perception.world_id, full_goal)
                 executed += 1
                 if ok:
                     with contextlib.suppress(PlanningError):
