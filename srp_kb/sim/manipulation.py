@@ -23,36 +23,24 @@ from srp_kb.sim.arm import (
     CHAIN,
     ArmConfig,
     collides,
-    ik_of,
     move_gripper,
     move_path,
     stow,
     top_down,
     unstow,
 )
-from srp_kb.sim.carry import (
-    CarryConfig,
-    approach_path,
-    carry_route,
-    held_rel_at,
-    joint_path_clear,
-    rise_path,
-)
-from srp_kb.sim.carry import obstacles as carry_obstacles
+from srp_kb.sim.carry import approach_path, joint_path_clear, rise_path
 from srp_kb.sim.faults import after_primitive, should_slip
 from srp_kb.sim.fetch import MAX_OPENING
 from srp_kb.sim.grasps import GraspFrame, fingers_cut, grasp_candidates, grasp_frame
-from srp_kb.sim.place_poses import Hand, PlaceConfig, sample_place_poses, yaw_options
+from srp_kb.sim.place_motion import FINGER_HANG, ik_above, line_ik, transit_z
+from srp_kb.sim.place_motion import plan_place as _plan_place
+from srp_kb.sim.place_poses import PlaceConfig
 from srp_kb.sim.primitive import PrimitiveResult
 from srp_kb.sim.reach import reposition_base
 from srp_kb.sim.world import World
 
 RELATIONS = ("on", "in", "near")
-#: the open fingers reach this far below gripper_link's origin
-FINGER_HANG = 0.035
-#: clearance above the highest object in reach when moving across, and the highest transit
-TRANSIT_MARGIN = 0.04
-TRANSIT_MAX = 1.30
 
 
 @dataclass(frozen=True)
@@ -84,20 +72,6 @@ def _check_object(world: World, obj_id: str) -> None:
         raise UnknownNameError("object", obj_id, world.bodies)
 
 
-def _line(world: World, start: np.ndarray, end: np.ndarray, quat: np.ndarray, q0: np.ndarray,
-          step: float) -> list[np.ndarray] | None:
-    """IK along a straight gripper path (each waypoint seeded by the last); None if one fails."""
-    ik = ik_of(world)
-    n = max(1, math.ceil(float(np.linalg.norm(end - start)) / step))
-    out, q = [], q0
-    for k in range(1, n + 1):
-        q = ik.solve(start + (end - start) * k / n, quat, current=q)
-        if q is None:
-            return None
-        out.append(q)
-    return out
-
-
 def _run(world: World, path: list[np.ndarray]) -> bool:
     return move_path(world, path, ArmConfig())[0]
 
@@ -127,26 +101,6 @@ def _settle(world: World, seconds: float) -> None:
     world.clock.advance(steps * world.client.time_step, "settle")
 
 
-def _transit_z(world: World, hang: float, exclude: set[str]) -> float:
-    """Gripper height for moving over the table: ``hang`` (what hangs below the gripper: the
-    fingers, or the held object) above the highest object within reach, capped by the arm."""
-    x, y, _ = world.robot.base_pose()
-    tops = [z_range(s.pose, s.size)[1] for s in world.object_states()
-            if s.id not in exclude and math.hypot(s.pose[0] - x, s.pose[1] - y) < 1.6]
-    return min(max(tops, default=0.0) + hang + TRANSIT_MARGIN, TRANSIT_MAX)
-
-
-def _above(world: World, xy: np.ndarray, z_low: float, z_high: float, quat: np.ndarray,
-           cur: np.ndarray) -> tuple[np.ndarray, float] | None:
-    """IK at (x, y, z) for the highest reachable z from ``z_high`` down to ``z_low``."""
-    ik = ik_of(world)
-    for z in np.linspace(z_high, z_low, 4) if z_high > z_low else [z_low]:
-        q = ik.solve(np.array([xy[0], xy[1], z]), quat, current=cur)
-        if q is not None:
-            return q, float(z)
-    return None
-
-
 def _plan_grasp(world: World, frame: GraspFrame, z: float, cfg: GraspConfig, z_transit: float | None = None,
                 obj_id: str | None = None, clearance: float | None = None,
                 ) -> tuple[list[np.ndarray], np.ndarray, float] | None:
@@ -167,11 +121,11 @@ def _plan_grasp(world: World, frame: GraspFrame, z: float, cfg: GraspConfig, z_t
         # along the approach axis, the line from above it comes in on the slant
         back = -np.array([math.sin(tilt) * math.cos(yaw), math.sin(tilt) * math.sin(yaw), -math.cos(tilt)])
         pre = grasp + back * cfg.pregrasp
-        found = _above(world, pre[:2], pre[2], max(pre[2], z_hi), quat, cur)
+        found = ik_above(world, pre[:2], pre[2], max(pre[2], z_hi), quat, cur)
         if found is None:
             continue
         q_pre, z_pre = found
-        down = _line(world, np.array([pre[0], pre[1], z_pre]), grasp, quat, q_pre, cfg.line_step)
+        down = line_ik(world, np.array([pre[0], pre[1], z_pre]), grasp, quat, q_pre, cfg.line_step)
         if down is None:
             continue
         # the fingers opened wide first; beside a rim or a neighbour, opened just enough
@@ -207,7 +161,7 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
     support = world.scene_graph().supporter.get(obj_id)
     inside = support is not None and support in world.classes and world.catalog.is_container(world.classes[support])
     clearance = cfg.inner_clearance if inside else cfg.clearance
-    z_t = _transit_z(world, FINGER_HANG, {obj_id})
+    z_t = transit_z(world, FINGER_HANG, {obj_id})
 
     def plan_now(z_transit: float | None) -> tuple[list[np.ndarray], np.ndarray, float] | None:
         # the fingertips hang FINGER_HANG below the grasp point: for a flat object, a grasp a
@@ -241,7 +195,7 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
     world.grasps += 1
     z0 = world.pose_of(obj_id)[2]
     grip_z = float(world.robot.link_pose("gripper_link")[0][2])
-    z_lift = max(grip_z + cfg.lift, _transit_z(world, grip_z - bottom + 0.01, {obj_id}))
+    z_lift = max(grip_z + cfg.lift, transit_z(world, grip_z - bottom + 0.01, {obj_id}))
     lifted = _retreat(world, quat, z_lift, slip=should_slip(world), min_rise=cfg.lift)
     rise = world.pose_of(obj_id)[2] - z0
     if world.held != obj_id or not lifted or rise < 0.5 * cfg.lift:
@@ -259,8 +213,9 @@ def _retreat(world: World, quat: np.ndarray, z_to: float, slip: bool = False, mi
     start, _ = world.robot.link_pose("gripper_link")
     cur = world.robot.joint_positions(CHAIN)
     path = None
-    for z in np.linspace(max(z_to, start[2] + min_rise), start[2] + min_rise, 3):
-        path = _line(world, start, np.array([start[0], start[1], z]), quat, cur, GraspConfig().line_step)
+    # at the edge of the reach a full rise may be out of IK reach: a shorter one still lifts it clear
+    for z in [*np.linspace(max(z_to, start[2] + min_rise), start[2] + min_rise, 3), start[2] + 0.6 * min_rise]:
+        path = line_ik(world, start, np.array([start[0], start[1], z]), quat, cur, GraspConfig().line_step)
         if path is not None:
             break
     if path is None:
@@ -316,7 +271,7 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
             continue
         move_gripper(world, min(MAX_OPENING, _held_width(world) + cfg.clearance), max_time=0.6)
         _detach(world)
-        _retreat(world, quat, _transit_z(world, FINGER_HANG, set()))
+        _retreat(world, quat, transit_z(world, FINGER_HANG, set()))
         _stow(world)
         _settle(world, cfg.settle_time)
         if world.scene_graph().holds(relation, obj_id, target_id):
@@ -339,68 +294,3 @@ def _stow(world: World) -> bool:
 
 def _held_width(world: World) -> float:
     return world.robot.gripper_opening()
-
-
-def _plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspConfig,
-                place_config: PlaceConfig | None, prefer_near: Sequence[str] = (),
-                ) -> tuple[list[np.ndarray], np.ndarray, float] | None:
-    """Joint path to the first reachable sampled pose: across at the transit height (a straight
-    line), then straight down to the release height; and the transit height."""
-    robot, cid, uid = world.robot, world.client.id, world.bodies[obj_id]
-    g_pos, g_orn = robot.link_pose("gripper_link")
-    o_pos, o_orn = p.getBasePositionAndOrientation(uid, physicsClientId=cid)
-    inv = p.invertTransform(g_pos.tolist(), g_orn.tolist())
-    rel = p.multiplyTransforms(inv[0], inv[1], o_pos, o_orn)  # object in the gripper frame
-    rel_inv = p.invertTransform(*rel)
-    size = world.sizes[obj_id]
-    held_bottom = z_range(world.pose_of(obj_id), size)[0]
-    hang = float(g_pos[2]) - held_bottom
-    z_t = max(_transit_z(world, hang + 0.01, {obj_id}), float(g_pos[2]))
-    drop = cfg.release_drop
-    if relation == "in":  # release with the fingers above the rim: the object drops in
-        rim = z_range(world.pose_of(target_id), world.sizes[target_id])[1]
-        drop_rim = rim + 0.01 + FINGER_HANG - hang  # object bottom height that keeps fingers clear
-    closing = np.array(p.getMatrixFromQuaternion(rel_inv[1])).reshape(3, 3)[:, 1]  # fingers' axis, object frame
-    hand = Hand(float(rel_inv[0][0]), float(rel_inv[0][1]), math.atan2(closing[1], closing[0]))
-    poses = sample_place_poses(world, obj_id, relation, target_id, yaw_options(world.pose_of(obj_id)[5]),
-                               place_config, hand, prefer_near)
-    cur = robot.joint_positions(CHAIN)
-    base_xy = np.asarray(robot.base_pose()[:2])
-    obs_at: dict[float, list] = {}
-    for pose in poses:
-        bottom = pose[2] + drop
-        if relation == "in":
-            bottom = max(bottom, drop_rim)
-        orn = p.getQuaternionFromEuler((0.0, 0.0, pose[5]))
-        grip_pos, grip_orn = p.multiplyTransforms((pose[0], pose[1], bottom + size[2] / 2), orn, *rel_inv)
-        target, quat = np.asarray(grip_pos), np.asarray(grip_orn)
-        found = _above(world, target[:2], target[2] + 0.05, max(z_t, target[2] + 0.05), quat, cur)
-        if found is None:
-            continue
-        q_pre, z_pre = found
-        start = np.array([g_pos[0], g_pos[1], z_pre])
-        # carried across at z_pre: around whatever stands taller than the carried bottom
-        low = round(min(z_pre - hang, z_pre - FINGER_HANG), 3)
-        if low not in obs_at:
-            obs_at[low] = carry_obstacles(world, low, {obj_id})
-        rel_fp = held_rel_at((pose[0], pose[1], bottom, 0.0, 0.0, pose[5]), size, target[:2])
-        route = carry_route(start[:2], target[:2], rel_fp, obs_at[low], base_xy, CarryConfig())
-        if route is None:
-            continue
-        across = _line(world, np.asarray(g_pos), start, quat, cur, 0.05) if abs(g_pos[2] - z_pre) > 0.01 else []
-        if across is None:
-            continue
-        over, here, q = [], start, across[-1] if across else cur
-        for xy in route:
-            nxt = np.array([xy[0], xy[1], z_pre])
-            leg = _line(world, here, nxt, quat, q, 0.06)
-            if leg is None:
-                break
-            over += leg
-            here, q = nxt, leg[-1]
-        else:
-            down = _line(world, here, target, quat, q, cfg.line_step)
-            if down is None or collides(world, down[-1], {uid}):
-                continue
-            return [*across, *over, *down], quat, z_t
-    return None

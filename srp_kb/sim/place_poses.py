@@ -110,7 +110,8 @@ def _obstacles(world: World, obj_id: str, z0: float, z1: float, skip: set[str],
 
 def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str, yaws: list[float],
                        config: PlaceConfig | None = None, hand: Hand | None = None,
-                       prefer_near: Sequence[str] = ()) -> list[Pose6]:
+                       prefer_near: Sequence[str] = (), half: tuple[float, float] | None = None,
+                       ) -> list[Pose6]:
     """Up to ``config.samples`` poses (bottom-face centre, upright, one of ``yaws``) for ``obj_id``
     at which ``relation(obj_id, target_id)`` holds and no other object is in the way.
 
@@ -121,11 +122,12 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     must clear the objects taller than the placed one; without it those are kept
     ``config.palm_clearance`` from the whole object. Poses near more of ``prefer_near``
     (objects on the same supporter: the other near goals of the placed object) come first.
+    ``half`` overrides the footprint's half extents (an object held tilted).
     """
     cfg = config or PlaceConfig()
     rng = world.rng
     size = world.sizes[obj_id]
-    hx, hy = size[0] / 2, size[1] / 2
+    hx, hy = (size[0] / 2, size[1] / 2) if half is None else half
     graph = world.scene_graph()
     if relation in ("on", "in"):
         region, z = _area_polygon(world, target_id, relation)
