@@ -35,7 +35,7 @@ from srp_kb.sim.fetch import MAX_OPENING
 from srp_kb.sim.grasps import GraspFrame, fingers_cut, grasp_candidates, grasp_frame
 from srp_kb.sim.place_motion import FINGER_HANG, ik_above, line_ik, transit_z
 from srp_kb.sim.place_motion import plan_place as _plan_place
-from srp_kb.sim.place_poses import PlaceConfig
+from srp_kb.sim.place_poses import PlaceConfig, tight
 from srp_kb.sim.primitive import PrimitiveResult
 from srp_kb.sim.reach import reposition_base
 from srp_kb.sim.world import World
@@ -256,13 +256,18 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
             if not regrasp.ok:
                 return _fail(world, t0, f"'{obj_id}' did not end {relation} '{target_id}' and the regrasp failed:"
                              f" {regrasp.reason}")
-        def plan_now() -> tuple[list[np.ndarray], np.ndarray, float] | None:
-            return _plan_place(world, obj_id, relation, target_id, cfg, place_config, prefer_near)
+        plan = None
+        # a crowded spot: the tight clearances last (PlaceConfig.tight), from here, then other stands
+        for pc in (place_config, tight(place_config)):
+            def plan_now(pc: PlaceConfig | None = pc) -> tuple[list[np.ndarray], np.ndarray, float] | None:
+                return _plan_place(world, obj_id, relation, target_id, cfg, pc, prefer_near)
 
-        plan = plan_now()
-        if plan is None:
-            moved = reposition_base(world, np.array(world.pose_of(target_id)[:2]), lambda: plan_now() is not None)
-            plan = plan_now() if moved else None
+            plan = plan_now()
+            if plan is None:
+                moved = reposition_base(world, np.array(world.pose_of(target_id)[:2]), lambda: plan_now() is not None)
+                plan = plan_now() if moved else None
+            if plan is not None:
+                break
         if plan is None:
             return _fail(world, t0, f"no reachable free place {relation} '{target_id}' for '{obj_id}'")
         path, quat, z_t = plan

@@ -87,17 +87,17 @@ def plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: Gr
     closing = np.array(p.getMatrixFromQuaternion(rel_inv[1])).reshape(3, 3)[:, 1]  # fingers' axis, object frame
     hand = Hand(float(rel_inv[0][0]), float(rel_inv[0][1]), math.atan2(closing[1], closing[0]))
     # an object held askew (picked where it lay tilted or on its side): placed with the hand's
-    # present tilt, its footprint taken as the square its tilted box fits in
+    # present tilt, its footprint the outline of its tilted box turned with the candidate yaw
     now = world.pose_of(obj_id)
     yaw_now = now[5]
     tilted = float(np.array(p.getMatrixFromQuaternion(o_orn)).reshape(3, 3)[2, 2]) < math.cos(0.1)
-    half = None
+    shape = None
     if tilted:
-        rect = footprint(now, size).minimum_rotated_rectangle
-        side = max(math.dist(a, b) for a, b in zip(rect.exterior.coords[:-1], rect.exterior.coords[1:], strict=True))
-        half = (side / 2, side / 2)
+        c, s_ = math.cos(-yaw_now), math.sin(-yaw_now)
+        rel_xy = np.asarray(footprint(now, size).exterior.coords)[:-1] - np.asarray(o_pos[:2])
+        shape = rel_xy @ np.array([[c, s_], [-s_, c]])       # [K, 2] outline at yaw 0
     poses = sample_place_poses(world, obj_id, relation, target_id, yaw_options(yaw_now),
-                               place_config, hand, prefer_near, half)
+                               place_config, hand, prefer_near, shape)
     cur = robot.joint_positions(CHAIN)
     base_xy = np.asarray(robot.base_pose()[:2])
     obs_at: dict[float, list] = {}
@@ -124,8 +124,11 @@ def plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: Gr
         low = round(min(z_pre - hang, z_pre - FINGER_HANG), 3)
         if low not in obs_at:
             obs_at[low] = carry_obstacles(world, low, {obj_id})
-        fp_size = size if half is None else (2 * half[0], 2 * half[1], size[2])
-        rel_fp = held_rel_at((pose[0], pose[1], bottom, 0.0, 0.0, pose[5]), fp_size, target[:2])
+        if shape is None:
+            rel_fp = held_rel_at((pose[0], pose[1], bottom, 0.0, 0.0, pose[5]), size, target[:2])
+        else:
+            c, s_ = math.cos(pose[5]), math.sin(pose[5])
+            rel_fp = shape @ np.array([[c, s_], [-s_, c]]) + np.array(pose[:2]) - target[:2]
         route = carry_route(start[:2], target[:2], rel_fp, obs_at[low], base_xy, CarryConfig())
         if route is None:
             continue

@@ -6,6 +6,7 @@ make the placed object near the other objects it should end near come first."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -50,6 +51,14 @@ class PlaceConfig:
     #: fingers' closing axis, 0.080 across it) and the room kept around it
     palm_half: tuple[float, float] = (0.063, 0.040)
     palm_margin: float = 0.01
+
+
+def tight(config: PlaceConfig | None = None) -> PlaceConfig:
+    """The last-resort settings for a crowded spot: half the clearances, twice the draws."""
+    c = config or PlaceConfig()
+    return dataclasses.replace(c, clearance=c.clearance / 2, margin=c.margin / 2, palm_margin=c.palm_margin / 2,
+                               palm_clearance=c.palm_clearance / 2, near_draws=2 * c.near_draws,
+                               raw_draws=2 * c.raw_draws)
 
 
 @dataclass(frozen=True)
@@ -110,7 +119,7 @@ def _obstacles(world: World, obj_id: str, z0: float, z1: float, skip: set[str],
 
 def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str, yaws: list[float],
                        config: PlaceConfig | None = None, hand: Hand | None = None,
-                       prefer_near: Sequence[str] = (), half: tuple[float, float] | None = None,
+                       prefer_near: Sequence[str] = (), shape: np.ndarray | None = None,
                        ) -> list[Pose6]:
     """Up to ``config.samples`` poses (bottom-face centre, upright, one of ``yaws``) for ``obj_id``
     at which ``relation(obj_id, target_id)`` holds and no other object is in the way.
@@ -122,12 +131,15 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     must clear the objects taller than the placed one; without it those are kept
     ``config.palm_clearance`` from the whole object. Poses near more of ``prefer_near``
     (objects on the same supporter: the other near goals of the placed object) come first.
-    ``half`` overrides the footprint's half extents (an object held tilted).
+    ``shape`` [K, 2] is the footprint's outline relative to its centre at yaw 0 (an object
+    held tilted: its tilted box's outline, turned with the candidate yaw); default the upright box.
     """
     cfg = config or PlaceConfig()
     rng = world.rng
     size = world.sizes[obj_id]
-    hx, hy = (size[0] / 2, size[1] / 2) if half is None else half
+    hx, hy = size[0] / 2, size[1] / 2
+    if shape is not None:
+        hx = hy = float(np.abs(shape).max())
     graph = world.scene_graph()
     if relation in ("on", "in"):
         region, z = _area_polygon(world, target_id, relation)
@@ -174,7 +186,7 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         xs = np.concatenate([[c.x] * len(yaws), xs])
         ys = np.concatenate([[c.y] * len(yaws), ys])
         ks = np.concatenate([np.arange(len(yaws)), ks])
-    fps = _footprints(xs, ys, np.asarray(yaws, dtype=float)[ks], hx, hy)
+    fps = _footprints(xs, ys, np.asarray(yaws, dtype=float)[ks], hx, hy, shape)
     if contain:
         ok = shapely.within(fps, inner)
     else:
@@ -200,13 +212,18 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     return [(float(xs[i]), float(ys[i]), z, 0.0, 0.0, float(yaws[ks[i]])) for i in keep]
 
 
-def _footprints(xs: np.ndarray, ys: np.ndarray, yaws: np.ndarray, hx: float, hy: float) -> np.ndarray:
-    """Upright footprint rectangles of N candidate poses as a shapely array [N].
+def _footprints(xs: np.ndarray, ys: np.ndarray, yaws: np.ndarray, hx: float, hy: float,
+                shape: np.ndarray | None = None) -> np.ndarray:
+    """Upright footprint rectangles (or the outline ``shape`` [K, 2] at yaw 0) of N candidate
+    poses as a shapely array [N].
 
     :param xs, ys, yaws: shape [N] candidate centres and headings.
     """
     assert xs.shape == ys.shape == yaws.shape
-    local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy], [-hx, -hy]])  # [5, 2] closed ring
+    if shape is None:
+        local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy], [-hx, -hy]])  # [5, 2] closed ring
+    else:
+        local = np.concatenate([shape, shape[:1]])                                    # [K + 1, 2]
     c, s_ = np.cos(yaws)[:, None], np.sin(yaws)[:, None]  # [N, 1]
     px = xs[:, None] + c * local[None, :, 0] - s_ * local[None, :, 1]  # [N, 5]
     py = ys[:, None] + s_ * local[None, :, 0] + c * local[None, :, 1]
