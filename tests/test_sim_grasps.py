@@ -140,7 +140,13 @@ def test_stands_face_the_point_on_free_ground_closest_first(table: tuple, sx: fl
     grid = OccupancyGrid(occupied, (-n * res / 2, -n * res / 2), res, 0.28)
     start = (sx, sy, syaw)
     poses = stand_candidates(None, np.array([px, py]), start, grid)
-    assert poses, "a point within 0.45 m of a table edge has a stand"
+    # the brute-force reference: some approach ray has a free spot within the base's own
+    # travel from the start (MAX_TRAVEL; a stand further away needs navigate_to first)
+    def usable(x: float, y: float) -> bool:
+        return grid.free(x, y) and math.hypot(x - sx, y - sy) <= MAX_TRAVEL - 1e-6
+    rays = 2 * math.pi * np.arange(48) / 48
+    if any(usable(px - r * math.cos(a), py - r * math.sin(a)) for r in RADII for a in rays):
+        assert poses, "a point within 0.45 m of a table edge has a stand within travel"
     costs = [travel_time(start, q) for q in poses]
     assert costs == sorted(costs)
     for x, y, a in poses:
@@ -151,5 +157,6 @@ def test_stands_face_the_point_on_free_ground_closest_first(table: tuple, sx: fl
         assert abs(math.remainder(math.atan2(py - y, px - x) - a, 2 * math.pi)) < 1e-6   # faces the point
         # the closest free spot on its ray: every shorter radius is blocked
         for r in RADII[RADII < d - 1e-6]:
-            assert not grid.free(px - r * math.cos(a), py - r * math.sin(a))
+            x2, y2 = px - r * math.cos(a), py - r * math.sin(a)
+            assert not grid.free(x2, y2) or math.hypot(x2 - sx, y2 - sy) > MAX_TRAVEL - 1e-6
     assert len({round(q[2], 6) for q in poses}) == len(poses)       # one per approach direction
