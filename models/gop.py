@@ -19,7 +19,8 @@ of trust in each source: ``phi(R_ij = r) = eps + w_CS F_CS(r) + w_LT F_LT(r) + w
 The joint distribution is one Pyro program, :func:`models.gop_model.gop_model` (a
 ``pyro.sample`` per pair relation, ``pyro.factor`` for CS, LT, ST and each LC triplet).
 Marginals ``B(R_ij)`` come from vectorised loopy belief propagation over the factors traced
-from it (:mod:`models.gop_bp`); :func:`exact_marginals` computes them exactly by Pyro's parallel
+from it (:mod:`models.gop_bp`; fractional BP with ``GopConfig.rho < 1``, conditioned on
+``GopConfig.clamp`` pair variables by :mod:`models.gop_clamp`); :func:`exact_marginals` computes them exactly by Pyro's parallel
 enumeration of the same model, for small graphs and for the tests.
 """
 
@@ -34,7 +35,7 @@ from datetime import datetime
 import torch
 
 from models.gop_bp import exact_marginals as enum_marginals
-from models.gop_bp import loopy_bp as bp_on_factors
+from models.gop_bp import BpRun, run_bp
 from models.gop_model import GopData, trace_factors
 
 RELATIONS: tuple[str, ...] = ("In", "On", "Contain", "Support", "Proximity", "Disjoint")
@@ -58,6 +59,8 @@ class GopConfig:
     iterations: int = 50
     damping: float = 0.5
     tol: float = 1e-5  # max change of any BP message (probabilities) that stops the iterations
+    rho: float = 1.0  # counting number of every LC triplet in fractional BP (1: loopy BP, the Bethe free energy)
+    clamp: int = 0  # pair variables BP is conditioned on (models.gop_clamp; 6^clamp BP runs in one): 0 = plain BP
 
 
 @dataclass(frozen=True)
@@ -225,11 +228,20 @@ def build_graph(
 
 def loopy_bp(graph: GopGraph, config: GopConfig | None = None) -> torch.Tensor:
     """Marginals ``B(R_ij)`` ``[V, 6]`` by damped loopy BP over the factors traced from the model."""
+    return bp_run(graph, config).marginals["R"]
+
+
+def bp_run(graph: GopGraph, config: GopConfig | None = None) -> BpRun:
+    """The BP run of :func:`loopy_bp` (marginals of every variable kind, iterations, last change)."""
     config = config or GopConfig()
     if graph.data.num_pairs == 0:
-        return torch.zeros(0, 6, dtype=torch.float64)
+        return BpRun({"R": torch.zeros(0, 6, dtype=torch.float64)}, 0, 0.0, True)
     traced = trace_factors(graph.data)
-    return bp_on_factors(traced, config.iterations, config.damping, config.tol)["R"]
+    if config.clamp > 0:
+        from models.gop_clamp import clamped_bp
+
+        return clamped_bp(traced, config.clamp, "R", config.iterations, config.damping, config.tol, rho=config.rho)
+    return run_bp(traced, config.iterations, config.damping, config.tol, rho=config.rho)
 
 
 def exact_marginals(graph: GopGraph) -> torch.Tensor:

@@ -9,11 +9,23 @@ f and a variable x in its scope,
 
 vectorised over all factors of a kind (one batched contraction per kind and scope slot), all
 messages updated at once (flooding), damped. Exact on tree-shaped graphs.
+
+Fractional BP (Wiegerinck & Heskes 2003): every factor f of two or more variables gets a
+counting number ``rho`` in the free energy, ``F = sum_f rho (<E_f> - H_f) + sum_i (1 - rho d_i) H_i``
+(``rho = 1``: the Bethe free energy above). Its fixed points are those of
+
+    m_{f->x}(x) ∝ sum_{x_f \\ x} F(x_f)^{1/rho} prod_{y in f, y != x} B(y) / m_{f->y}(y),
+    B(x) ∝ prior(x) prod_f m_{f->x}(x)^rho.
+
+On GOP's complete triplet graphs the Bethe entropy counts each pair variable's evidence too often
+(each pair sits in n - 2 short loops of LC triplets) and BP is overconfident; ``rho < 1`` weighs
+each triplet's entropy less (measured in ``srp bench gop``).
 """
 
 from __future__ import annotations
 
 import string
+from dataclasses import dataclass
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -83,19 +95,54 @@ def _one_thread() -> Iterator[None]:
         torch.set_num_threads(before)
 
 
+@dataclass(frozen=True)
+class BpRun:
+    """What a BP run gives: ``marginals`` ``{variable kind: [n, card]}``, the ``iterations`` run,
+    the last max message change ``delta`` and whether it fell below ``tol`` (``converged``)."""
+
+    marginals: dict[str, torch.Tensor]
+    iterations: int
+    delta: float
+    converged: bool
+    state: BpState | None = None
+
+
+@dataclass(frozen=True)
+class BpState:
+    """The messages at the end of a BP run, for its (fractional) Bethe free energy
+    (:func:`models.gop_clamp.bethe_log_z`): the log ``prior`` of each variable kind, the factors of
+    two or more variables (``loops``), their slot ``groups``, the variables each group reads
+    (``index`` ``[F, slots]``), the messages ``msgs`` ``[F, slots, card]`` and each factor's ``rhos``."""
+
+    prior: dict[str, torch.Tensor]
+    loops: list[FactorSpec]
+    groups: list[list[list[int]]]
+    index: list[list[torch.Tensor]]
+    msgs: list[list[torch.Tensor]]
+    rhos: list[float]
+
+
 def loopy_bp(traced: TracedFactors, iterations: int = 50, damping: float = 0.5,
-             tol: float = 1e-3, dtype: torch.dtype = torch.float32) -> dict[str, torch.Tensor]:
-    """Marginals ``{variable kind: [n, card]}`` of the traced model by damped loopy BP.
+             tol: float = 1e-3, dtype: torch.dtype = torch.float32, rho: float = 1.0) -> dict[str, torch.Tensor]:
+    """Marginals ``{variable kind: [n, card]}`` of the traced model by damped (fractional) loopy BP."""
+    return run_bp(traced, iterations, damping, tol, dtype, rho).marginals
+
+
+def run_bp(traced: TracedFactors, iterations: int = 50, damping: float = 0.5, tol: float = 1e-3,
+           dtype: torch.dtype = torch.float32, rho: float = 1.0) -> BpRun:
+    """Damped (fractional, counting number ``rho``) loopy BP on the traced factors.
 
     Beliefs are kept in the log domain (a variable may sit in hundreds of factors); the
     messages themselves are normalised probabilities, damped as ``(1 - d) new + d old``.
     """
+    if not rho > 0.0:
+        raise ValueError(f"the counting number rho must be positive, not {rho}")
     with _one_thread():
-        return _loopy_bp(traced, iterations, damping, tol, dtype)
+        return _loopy_bp(traced, iterations, damping, tol, dtype, rho)
 
 
 def _loopy_bp(traced: TracedFactors, iterations: int, damping: float, tol: float,
-              dtype: torch.dtype) -> dict[str, torch.Tensor]:
+              dtype: torch.dtype, rho: float) -> BpRun:
     tiny = torch.finfo(dtype).tiny
     floor = torch.finfo(dtype).eps ** 2  # no message is exactly 0 (each belief / message ratio stays finite)
     prior = {name: lp.to(dtype, copy=True) for name, lp in traced.variables.items()}
@@ -107,14 +154,16 @@ def _loopy_bp(traced: TracedFactors, iterations: int, damping: float, tol: float
             prior[name].index_add_(0, idx, tab.to(dtype))
         else:
             loops.append(f)
-    tables = [f.table.to(dtype).exp() for f in loops]
+    rhos = _counting_numbers(loops, {name: lp.shape[0] for name, lp in prior.items()}, rho)
+    tables = [f.table.to(dtype).exp() if r == 1.0 else (f.table.to(torch.float64) / r).exp().to(dtype)
+              for f, r in zip(loops, rhos, strict=True)]  # F^(1/rho)
     # the slots of a factor over one variable kind (LC: three R) are stacked, [F, slots, card]:
     # one gather, one division, one normalisation for all of them
     groups = [_slot_groups(f) for f in loops]
     msgs = [[torch.full((f.count, len(g), prior[f.scope[g[0]][0]].shape[1]), 1.0 / prior[f.scope[g[0]][0]].shape[1],
                         dtype=dtype) for g in gs] for f, gs in zip(loops, groups, strict=True)]
     index = [[torch.stack([f.scope[s][1] for s in g], dim=-1) for g in gs] for f, gs in zip(loops, groups, strict=True)]
-    log_msgs = [[m.log() for m in ms] for ms in msgs]
+    log_msgs = [[r * m.log() for m in ms] for ms, r in zip(msgs, rhos, strict=True)]  # rho log m: a belief's share
 
     def beliefs() -> dict[str, torch.Tensor]:
         log_b = {name: lp.clone() for name, lp in prior.items()}
@@ -123,6 +172,7 @@ def _loopy_bp(traced: TracedFactors, iterations: int, damping: float, tol: float
                 log_b[f.scope[g[0]][0]].index_add_(0, ix.reshape(-1), lm.reshape(-1, lm.shape[-1]))
         return log_b
 
+    done, delta = 0, float("inf")
     for _ in range(iterations):
         b = {name: torch.softmax(lb, dim=-1).clamp_min(tiny) for name, lb in beliefs().items()}
         delta = 0.0
@@ -130,7 +180,7 @@ def _loopy_bp(traced: TracedFactors, iterations: int, damping: float, tol: float
             # variable -> factor: the belief without this factor's own message
             n: list[torch.Tensor] = [torch.empty(0)] * len(f.scope)
             for g, ix, m in zip(gs, index[k], msgs[k], strict=True):
-                q = b[f.scope[g[0]][0]][ix] / m
+                q = b[f.scope[g[0]][0]][ix] / m  # n = B / m (fractional BP too: not B / m^rho)
                 q = q / q.sum(-1, keepdim=True)
                 for pos, slot in enumerate(g):
                     n[slot] = q[:, pos]
@@ -140,10 +190,55 @@ def _loopy_bp(traced: TracedFactors, iterations: int, damping: float, tol: float
                 new = ((1.0 - damping) * new + damping * msgs[k][gi]).clamp_min(floor)
                 delta = max(delta, float((new - msgs[k][gi]).abs().max()))
                 msgs[k][gi] = new
-                log_msgs[k][gi] = new.log()
+                log_msgs[k][gi] = rhos[k] * new.log()
+        done += 1
         if delta < tol:
             break
-    return {name: torch.softmax(lb, dim=-1) for name, lb in beliefs().items()}
+    state = BpState(prior, loops, groups, index, msgs, rhos)
+    return BpRun({name: torch.softmax(lb, dim=-1) for name, lb in beliefs().items()}, done, delta, delta < tol, state)
+
+
+def _counting_numbers(loops: list[FactorSpec], sizes: dict[str, int], rho: float) -> list[float]:
+    """Each factor kind's counting number: ``rho``, except 1 (exact) on a tree-shaped factor graph
+    and for a pendant kind (every factor with at most one variable that any other factor reads:
+    the CS, LT, ST factors on a source variable S_ij, which nothing else touches)."""
+    if rho == 1.0 or _is_forest(loops, sizes):
+        return [1.0] * len(loops)
+    uses = {name: torch.zeros(n, dtype=torch.long) for name, n in sizes.items()}
+    for f in loops:
+        for name, idx in f.scope:
+            uses[name].index_add_(0, idx, torch.ones_like(idx))
+    out = []
+    for f in loops:
+        shared = sum((uses[name][idx] > 1).long() for name, idx in f.scope)
+        out.append(1.0 if bool((shared <= 1).all()) else rho)
+    return out
+
+
+def _is_forest(factors: list[FactorSpec], sizes: dict[str, int]) -> bool:
+    """Whether the factor graph (variables and the factors of two or more of them) has no cycle:
+    a graph is a forest iff edges = nodes - connected components."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    offset, start = {}, 0
+    for name, n in sizes.items():
+        offset[name], start = start, start + n
+    rows, cols = [], []
+    for f in factors:
+        node = torch.arange(f.count) + start
+        start += f.count
+        for name, idx in f.scope:
+            rows.append(node)
+            cols.append(idx + offset[name])
+    if not rows:
+        return True
+    r, c = torch.cat(rows).numpy(), torch.cat(cols).numpy()
+    graph = coo_matrix((torch.ones(r.shape[0]).numpy(), (r, c)), shape=(start, start)).tocsr()
+    if graph.nnz != r.shape[0]:  # a factor over one variable twice: two parallel edges, a cycle
+        return False
+    comps, _ = connected_components(graph, directed=False)
+    return r.shape[0] == start - comps
 
 
 def _slot_groups(f: FactorSpec) -> list[list[int]]:

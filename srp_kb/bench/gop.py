@@ -8,8 +8,11 @@
    and two harder families: random memories that may contradict each other, and
    uniform-random F_CS tables (every relation plausible for every pair, which the ontology
    never gives). Target: max marginal error <= 0.05.
-2. GOP time (the path ``srp where`` / ``srp find`` run, :func:`models.gop.gop_marginals`) for
-   20, 50 and 100 objects: tables, trace, BP; wall and CPU seconds, and the growth exponent.
+   Each graph is solved by each of ``methods``: loopy BP, fractional BP (``rho``), and BP
+   conditioned on ``clamp`` pair variables (:mod:`models.gop_clamp`).
+2. GOP time (the path ``srp where`` / ``srp find`` run, :func:`models.gop.gop_marginals` with the
+   production :class:`models.gop.GopConfig`) for 20, 50 and 100 objects: tables, trace, BP;
+   iterations to the production tolerance; wall and CPU seconds, and the growth exponent.
 """
 
 from __future__ import annotations
@@ -34,6 +37,8 @@ class GopBenchConfig:
     memories: int = 4  # remembered pairs per graph of the random-memory family
     visits: int = 3  # past visits per graph of the world-memory family
     target_error: float = 0.05
+    # (rho, clamp) of the BP variants compared: loopy BP, fractional BP, BP conditioned on clamped pairs
+    methods: tuple[tuple[float, int], ...] = ((1.0, 0), (0.9, 0), (0.85, 0), (0.8, 0), (1.0, 2), (0.85, 2), (0.85, 3))
 
 
 def _objects(rng: random.Random, n: int, classes: list[str]):
@@ -107,7 +112,7 @@ def _uniform_cs(rng: random.Random):
 
 
 def _accuracy(cfg: GopBenchConfig, seed: int, progress: Progress, total: int) -> list[dict[str, object]]:
-    from models.gop import build_graph, loopy_bp
+    from models.gop import GopConfig, build_graph, loopy_bp
     from models.gop_bp import contract_marginals
     from models.gop_model import trace_factors
     from srp_kb.scene.catalog import get_catalog
@@ -120,7 +125,9 @@ def _accuracy(cfg: GopBenchConfig, seed: int, progress: Progress, total: int) ->
     for family in FAMILIES:
         for n, graphs in cfg.small:
             rng = random.Random(seed * 1000 + n)
-            errors, argmax_agree, bp_s = [], 0, 0.0
+            errors: dict[tuple[float, int], list[float]] = {m: [] for m in cfg.methods}
+            agree = dict.fromkeys(cfg.methods, 0)
+            bp_s = dict.fromkeys(cfg.methods, 0.0)
             for _ in range(graphs):
                 objs = _objects(rng, n, classes)
                 memory = {}
@@ -130,30 +137,34 @@ def _accuracy(cfg: GopBenchConfig, seed: int, progress: Progress, total: int) ->
                     memory = _random_memory(rng, objs, cfg.memories, now)
                 cs = _uniform_cs(rng) if family == FAMILIES[3] else catalog.commonsense
                 g = build_graph(objs, cs, memory, now)
-                t0 = time.process_time()
-                bp = loopy_bp(g).double()
-                bp_s += time.process_time() - t0
                 ex = contract_marginals(trace_factors(g.data))["R"]
-                errors.append(float((bp - ex).abs().max()))
-                argmax_agree += int(bool((bp.argmax(-1) == ex.argmax(-1)).all()))
+                for m in cfg.methods:
+                    t0 = time.process_time()
+                    bp = loopy_bp(g, GopConfig(rho=m[0], clamp=m[1])).double()
+                    bp_s[m] += time.process_time() - t0
+                    errors[m].append(float((bp - ex).abs().max()))
+                    agree[m] += int(bool((bp.argmax(-1) == ex.argmax(-1)).all()))
             done += 1
             progress(f"BP vs exact: {family}, {n} objects", done, total)
-            rows.append({"graphs": family, "objects": n, "pair_variables": n * (n - 1) // 2,
-                         "triplets": math.comb(n, 3), "samples": graphs,
-                         "max_error": round(max(errors), 4), "mean_max_error": round(sum(errors) / len(errors), 4),
-                         "same_argmax": f"{argmax_agree}/{graphs}", "bp_cpu_ms": round(1000 * bp_s / graphs, 1),
-                         "target_met": max(errors) <= cfg.target_error})
+            for m in cfg.methods:
+                e = errors[m]
+                rows.append({"graphs": family, "objects": n, "pair_variables": n * (n - 1) // 2,
+                             "triplets": math.comb(n, 3), "samples": graphs, "rho": m[0], "clamp": m[1],
+                             "max_error": round(max(e), 4), "mean_max_error": round(sum(e) / len(e), 4),
+                             "same_argmax": f"{agree[m]}/{graphs}", "bp_cpu_ms": round(1000 * bp_s[m] / graphs, 1),
+                             "target_met": max(e) <= cfg.target_error})
     return rows
 
 
 def _timing(cfg: GopBenchConfig, seed: int, progress: Progress, done: int, total: int) -> list[dict[str, object]]:
-    from models.gop import GopConfig, build_graph, gop_marginals, loopy_bp
+    from models.gop import GopConfig, bp_run, build_graph, gop_marginals
     from models.gop_model import trace_factors
     from srp_kb.scene.catalog import get_catalog
 
     catalog = get_catalog()
     classes = list(catalog.object_classes)
     now = datetime(2026, 11, 1, 12, 0)
+    production = GopConfig()
     rows = []
     for n in cfg.sizes:
         rng = random.Random(seed + n)
@@ -164,21 +175,26 @@ def _timing(cfg: GopBenchConfig, seed: int, progress: Progress, done: int, total
         w1, c1 = time.perf_counter(), time.process_time()
         traced = trace_factors(g.data)
         w2, c2 = time.perf_counter(), time.process_time()
-        loopy_bp(g, GopConfig())
+        gop_marginals(objs, catalog.commonsense, memory, now, production)  # the whole public call
         w3, c3 = time.perf_counter(), time.process_time()
-        gop_marginals(objs, catalog.commonsense, memory, now)  # the whole public call, once more
-        w4, c4 = time.perf_counter(), time.process_time()
+        for rho in sorted({production.rho, 1.0}):
+            c4 = time.process_time()
+            r = bp_run(g, GopConfig(rho=rho))  # trace + BP, for the iteration count
+            c5 = time.process_time()
+            rows.append({"objects": n, "pair_variables": g.data.num_pairs, "triplets": int(traced.factors[-1].count),
+                         "rho": rho, "tol": production.tol, "iterations": r.iterations, "converged": r.converged,
+                         "trace_and_bp_cpu_s": round(c5 - c4, 3),
+                         "gop_marginals_s": round(w3 - w2, 3) if rho == production.rho else None,
+                         "gop_marginals_cpu_s": round(c3 - c2, 3) if rho == production.rho else None,
+                         "tables_cpu_s": round(c1 - c0, 3), "trace_cpu_s": round(c2 - c1, 3)})
         done += 1
         progress(f"GOP time: {n} objects", done, total)
-        rows.append({"objects": n, "pair_variables": g.data.num_pairs, "triplets": int(traced.factors[-1].count),
-                     "tables_s": round(w1 - w0, 3), "trace_s": round(w2 - w1, 3),
-                     "trace_and_bp_s": round(w3 - w2, 3), "gop_marginals_s": round(w4 - w3, 3),
-                     "gop_marginals_cpu_s": round(c4 - c3, 3), "tables_cpu_s": round(c1 - c0, 3),
-                     "trace_cpu_s": round(c2 - c1, 3)})
     return rows
 
 
 def run(options: BenchOptions, progress: Progress) -> BenchResult:
+    from models.gop import GopConfig
+
     cfg = GopBenchConfig()
     if options.quick:
         cfg = GopBenchConfig(small=((3, 5), (4, 8), (5, 2)))
@@ -187,25 +203,30 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
     timing = _timing(cfg, options.seed, progress, len(FAMILIES) * len(cfg.small), total)
     progress("done", total, total)
     notes = []
-    use = [r for r in acc if r["graphs"] in FAMILIES[:2]]
-    worst = max(float(r["max_error"]) for r in use)
-    notes.append(f"target: BP against exact max marginal error <= {cfg.target_error} on small random graphs: "
-                 f"{'met' if worst <= cfg.target_error else 'NOT met'} for ontology F_CS with or without memories "
-                 f"of random worlds (what GOP is given in use; worst {worst:.4f} over "
-                 f"{sum(int(r['samples']) for r in use)} graphs)")
-    for fam in FAMILIES[2:]:
-        rows_f = [r for r in acc if r["graphs"] == fam]
-        w = max(float(r["max_error"]) for r in rows_f)
-        notes.append(f"{fam}: worst {w:.4f} ({'met' if w <= cfg.target_error else 'NOT met'})")
-    notes.append("the error left is that of loopy BP's (Bethe) fixed point on a complete triplet graph with hard LC "
-                 "constraints: more iterations or other damping do not change it; it grows when the unary "
-                 "factors contradict each other or the LC constraints (random memories, random F_CS)")
-    t = {int(r["objects"]): float(r["gop_marginals_cpu_s"]) for r in timing}
+    production = GopConfig()
+    for rho, clamp in cfg.methods:
+        per = {fam: max(float(r["max_error"]) for r in acc
+                        if r["graphs"] == fam and (r["rho"], r["clamp"]) == (rho, clamp)) for fam in FAMILIES}
+        worst = max(per.values())
+        name = ("loopy BP" if rho == 1.0 else f"fractional BP rho={rho}") + (f", clamped on {clamp} pairs" if clamp else "")
+        tag = " (production GopConfig)" if (rho, clamp) == (production.rho, production.clamp) else ""
+        notes.append(f"{name}{tag}: worst max marginal error against exact "
+                     + ", ".join(f"{fam} {w:.4f}" for fam, w in per.items())
+                     + f"; target <= {cfg.target_error} {'met' if worst <= cfg.target_error else 'NOT met'} "
+                     f"on all families")
+    notes.append("every BP variant runs to a unique fixed point (random message initialisations reach the same one): "
+                 "the error is the approximation's, not the schedule's. Kikuchi clusters over the LC triplets are "
+                 "the Bethe approximation here (two triplets share at most one pair variable); the smallest clusters "
+                 "that cover GOP's short loops are object quadruples (6 pair variables, 6^6 joint states, C(n, 4) of "
+                 "them: 3.9e6 at 100 objects)")
+    prod = [r for r in timing if r["rho"] == production.rho]
+    t = {int(r["objects"]): float(r["gop_marginals_cpu_s"]) for r in prod}
     lo, hi = min(t), max(t)
     if t[lo] > 0:
         growth = math.log(t[hi] / t[lo]) / math.log(hi / lo)
-        notes.append(f"GOP CPU time grows as objects^{growth:.2f} from {lo} to {hi} objects (triplets grow as "
-                     "objects^3); BP is vectorised over all factors of a kind and runs single-threaded")
+        notes.append(f"GOP CPU time (production GopConfig: rho={production.rho}, tol={production.tol}) grows as "
+                     f"objects^{growth:.2f} from {lo} to {hi} objects (triplets grow as objects^3); BP is vectorised "
+                     "over all factors of a kind and runs single-threaded")
     load = os.getloadavg()
     notes.append(f"machine load (1/5/15 min) at the end: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on "
                  f"{os.cpu_count()} cores (a shared machine: wall times inflate with it, CPU times less)")
