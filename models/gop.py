@@ -34,8 +34,8 @@ from datetime import datetime
 
 import torch
 
-from models.gop_bp import exact_marginals as enum_marginals
 from models.gop_bp import BpRun, run_bp
+from models.gop_bp import exact_marginals as enum_marginals
 from models.gop_model import GopData, trace_factors
 
 RELATIONS: tuple[str, ...] = ("In", "On", "Contain", "Support", "Proximity", "Disjoint")

@@ -25,9 +25,9 @@ each triplet's entropy less (measured in ``srp bench gop``).
 from __future__ import annotations
 
 import string
-from dataclasses import dataclass
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 
 import torch
 

@@ -39,6 +39,7 @@ class GopBenchConfig:
     target_error: float = 0.05
     # (rho, clamp) of the BP variants compared: loopy BP, fractional BP, BP conditioned on clamped pairs
     methods: tuple[tuple[float, int], ...] = ((1.0, 0), (0.9, 0), (0.85, 0), (0.8, 0), (1.0, 2), (0.85, 2), (0.85, 3))
+    timed_clamps: tuple[tuple[float, int], ...] = ((0.85, 2),)  # conditioned variants timed at the smallest size
 
 
 def _objects(rng: random.Random, n: int, classes: list[str]):
@@ -170,23 +171,32 @@ def _timing(cfg: GopBenchConfig, seed: int, progress: Progress, done: int, total
         rng = random.Random(seed + n)
         objs = _objects(rng, n, classes)
         memory = world_memory(rng, objs, 3, now)
-        w0, c0 = time.perf_counter(), time.process_time()
+        c0 = time.process_time()
         g = build_graph(objs, catalog.commonsense, memory, now)
-        w1, c1 = time.perf_counter(), time.process_time()
+        c1 = time.process_time()
         traced = trace_factors(g.data)
-        w2, c2 = time.perf_counter(), time.process_time()
+        c2 = time.process_time()
+        run = bp_run(g, production)  # trace + BP, for the iteration count
+        c3 = time.process_time()
+        w4, c4 = time.perf_counter(), time.process_time()
         gop_marginals(objs, catalog.commonsense, memory, now, production)  # the whole public call
-        w3, c3 = time.perf_counter(), time.process_time()
-        for rho in sorted({production.rho, 1.0}):
-            c4 = time.process_time()
-            r = bp_run(g, GopConfig(rho=rho))  # trace + BP, for the iteration count
-            c5 = time.process_time()
-            rows.append({"objects": n, "pair_variables": g.data.num_pairs, "triplets": int(traced.factors[-1].count),
-                         "rho": rho, "tol": production.tol, "iterations": r.iterations, "converged": r.converged,
-                         "trace_and_bp_cpu_s": round(c5 - c4, 3),
-                         "gop_marginals_s": round(w3 - w2, 3) if rho == production.rho else None,
-                         "gop_marginals_cpu_s": round(c3 - c2, 3) if rho == production.rho else None,
-                         "tables_cpu_s": round(c1 - c0, 3), "trace_cpu_s": round(c2 - c1, 3)})
+        w5, c5 = time.perf_counter(), time.process_time()
+        rows.append({"objects": n, "pair_variables": g.data.num_pairs, "triplets": int(traced.factors[-1].count),
+                     "tol": production.tol, "iterations": run.iterations, "converged": run.converged,
+                     "tables_cpu_s": round(c1 - c0, 3), "trace_cpu_s": round(c2 - c1, 3),
+                     "trace_and_bp_cpu_s": round(c3 - c2, 3), "gop_marginals_s": round(w5 - w4, 3),
+                     "gop_marginals_cpu_s": round(c5 - c4, 3), "variant": "production"})
+        if n == min(cfg.sizes):  # the cost of conditioning: 6^clamp BP runs in one
+            for rho, clamp in cfg.timed_clamps:
+                w6, c6 = time.perf_counter(), time.process_time()
+                run = bp_run(g, GopConfig(rho=rho, clamp=clamp))
+                w7, c7 = time.perf_counter(), time.process_time()
+                rows.append({"objects": n, "pair_variables": g.data.num_pairs,
+                             "triplets": int(traced.factors[-1].count), "tol": production.tol,
+                             "iterations": run.iterations, "converged": run.converged,
+                             "tables_cpu_s": None, "trace_cpu_s": None,
+                             "trace_and_bp_cpu_s": round(c7 - c6, 3), "gop_marginals_s": round(w7 - w6, 3),
+                             "gop_marginals_cpu_s": None, "variant": f"rho={rho}, clamp={clamp}"})
         done += 1
         progress(f"GOP time: {n} objects", done, total)
     return rows
@@ -214,17 +224,17 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
                      + ", ".join(f"{fam} {w:.4f}" for fam, w in per.items())
                      + f"; target <= {cfg.target_error} {'met' if worst <= cfg.target_error else 'NOT met'} "
                      f"on all families")
-    notes.append("every BP variant runs to a unique fixed point (random message initialisations reach the same one): "
-                 "the error is the approximation's, not the schedule's. Kikuchi clusters over the LC triplets are "
+    notes.append("loopy BP reaches the same fixed point from random message initialisations (checked on the "
+                 "uniform-random 5-object graphs): the error is the Bethe approximation's, not the schedule's. Kikuchi clusters over the LC triplets are "
                  "the Bethe approximation here (two triplets share at most one pair variable); the smallest clusters "
                  "that cover GOP's short loops are object quadruples (6 pair variables, 6^6 joint states, C(n, 4) of "
                  "them: 3.9e6 at 100 objects)")
-    prod = [r for r in timing if r["rho"] == production.rho]
-    t = {int(r["objects"]): float(r["gop_marginals_cpu_s"]) for r in prod}
+    t = {int(r["objects"]): float(r["gop_marginals_cpu_s"]) for r in timing if r["variant"] == "production"}
     lo, hi = min(t), max(t)
     if t[lo] > 0:
         growth = math.log(t[hi] / t[lo]) / math.log(hi / lo)
-        notes.append(f"GOP CPU time (production GopConfig: rho={production.rho}, tol={production.tol}) grows as "
+        notes.append(f"GOP CPU time (production GopConfig: rho={production.rho}, clamp={production.clamp}, "
+                     f"tol={production.tol}) grows as "
                      f"objects^{growth:.2f} from {lo} to {hi} objects (triplets grow as objects^3); BP is vectorised "
                      "over all factors of a kind and runs single-threaded")
     load = os.getloadavg()
