@@ -111,3 +111,57 @@ def test_a_tray_never_rests_on_the_plate_it_holds(rim: float, yaw: float, tdz: f
     plate = ObjectState("plate", "Plate", (c * u - s * v, s * u + c * v, 0.748 + pdz, 0.0, 0.0, yaw), (0.2, 0.09, 0.015))
     g = compute_scene_graph(settle([TABLE, tray, plate], {"tray", "plate"}), "tabletop")
     assert ("on", "tray", "table") in g.relations and ("on", "plate", "tray") in g.relations, g.relations
+
+
+@given(st.sampled_from([("Bowl", (0.095, 0.095, 0.055)), ("Mug", (0.12, 0.085, 0.095))]),
+       st.floats(-0.5, 0.5), st.floats(-math.pi, math.pi), st.floats(0.0, 2 * math.pi), st.floats(0.0, 1.0),
+       st.floats(-math.pi, math.pi), st.floats(-0.02, 0.008))
+@settings(max_examples=80, deadline=None)
+def test_a_spoon_estimated_centimetres_off_in_a_bowl_is_still_in_it(case, x: float, yaw: float, direction: float,
+                                                                    frac: float, oyaw: float, dz: float) -> None:
+    """The spoon of generated task 2: its estimate (the wall hides most of it) 2-3 cm off the
+    bowl's centre, its end poking out of the bowl's footprint; its centre still over the inner
+    floor, so it is in the bowl (moved back within it), not on the tray beside it."""
+    from srp_kb.scene.catalog import get_catalog
+
+    ccls, csize = case
+    cont = ObjectState("c", ccls, (x, 0.1, 0.74, 0.0, 0.0, yaw), csize)
+    area = get_catalog().support_area(ccls, csize, "in")
+    r = 0.97 * frac * area.radius                      # anywhere over the inner floor
+    lu, lv = area.centre[0] + r * math.cos(direction), area.centre[1] + r * math.sin(direction)
+    cx, cy = x + math.cos(yaw) * lu - math.sin(yaw) * lv, 0.1 + math.sin(yaw) * lu + math.cos(yaw) * lv
+    spoon = ObjectState("o", "Spoon", (cx, cy, 0.744 + dz, 0.0, 0.0, oyaw), (0.075, 0.02, 0.012))
+    snapped = settle([TABLE, cont, spoon], {"o"})
+    g = compute_scene_graph(snapped, "tabletop")
+    assert ("in", "o", "c") in g.relations, (g.relations, snapped[-1].pose)
+    moved = math.hypot(snapped[-1].pose[0] - cx, snapped[-1].pose[1] - cy)
+    assert moved <= 0.04 + 1e-9
+
+
+@given(st.floats(0.36, 0.5), st.floats(0.28, 0.36), st.floats(0.025, 0.06), st.floats(-math.pi, math.pi),
+       st.floats(-0.035, 0.035), st.floats(-0.035, 0.035), st.floats(-1, 1), st.floats(-1, 1), st.booleans(),
+       st.floats(-0.008, 0.004))
+@settings(max_examples=80, deadline=None)
+def test_a_tray_estimated_off_under_its_plate_and_cup_still_holds_them(sx: float, sy: float, rim: float, yaw: float,
+                                                                        tu: float, tv: float, fu: float, fv: float,
+                                                                        turned: bool, dz: float) -> None:
+    """Generated task 5: a tray mostly hidden under a plate with a cup on it is estimated up
+    to 3.5 cm off, so that the well-seen plate pokes through its rim and sits on the table;
+    the support model moves the tray under what stands inside its walls: the plate is on the
+    tray and the cup on the plate."""
+    tray_true = (0.0, 0.0)
+    plate_size, cup_size = (0.2, 0.09, 0.015), (0.08, 0.08, 0.1)
+    pyaw = yaw + (math.pi / 2 if turned else 0.0)
+    pu, pv = (0.09, 0.045) if not turned else (0.045, 0.09)
+    hu, hv = sx / 2 - 0.012 - pu, sy / 2 - 0.012 - pv      # the true plate within the walls
+    u, v = fu * max(hu, 0.0), fv * max(hv, 0.0)
+    c, s = math.cos(yaw), math.sin(yaw)
+    px, py = tray_true[0] + c * u - s * v, tray_true[1] + s * u + c * v
+    tray = ObjectState("tray", "Tray", (c * tu - s * tv, s * tu + c * tv, 0.74, 0.0, 0.0, yaw), (sx, sy, rim))
+    plate = ObjectState("plate", "Plate", (px, py, 0.748 + dz, 0.0, 0.0, pyaw), plate_size)
+    cup = ObjectState("cup", "Cup", (px, py, 0.763 + dz, 0.0, 0.0, 0.0), cup_size)
+    snapped = settle([TABLE, tray, plate, cup], {"tray", "plate", "cup"})
+    g = compute_scene_graph(snapped, "tabletop")
+    assert ("on", "plate", "tray") in g.relations and ("on", "cup", "plate") in g.relations, (g.relations, snapped)
+    t = snapped[1]
+    assert math.hypot(t.pose[0] - tray.pose[0], t.pose[1] - tray.pose[1]) <= 0.04 * math.sqrt(2) + 1e-9

@@ -12,13 +12,17 @@ derives from its belief stable:
   standing in a container (its footprint within the container's, its centre over the inner
   floor, its bottom between ``sink`` below the container's bottom and its top: depth sees
   only what rises above the wall) is raised to the inner floor when below it, else left
-  where it is; a cylinder in it takes the container's yaw (its own is unobservable).  Surfaces are the support model's
+  where it is, and moved back within the container's footprint (at most ``in_push``) when
+  its estimate pokes out; a cylinder in it takes the container's yaw (its own is unobservable).  Surfaces are the support model's
   (:mod:`srp_kb.scene.support`): a tray's inner floor takes only an object whose footprint
   lies within the rims, so a fork estimated across a rim is not dropped into the tray.  An
   object standing inside a tray's rims (footprint centre over the inner floor, bottom below
   the rim tops; depth sees only what rises above the rim, so the estimate may sink up to
   ``hidden_sink`` into the base and poke through a rim) is pushed back within the rims by
-  at most ``wall_push`` and put on the inner floor.  Objects are settled bottom-up.
+  at most ``wall_push`` and put on the inner floor.  Before that, a tray itself (mostly
+  hidden under what it holds, so its estimate is the least certain) is moved in its plane by
+  at most ``tray_push`` so that what stands inside its walls fits within them (the support
+  model says where it must be).  Objects are settled bottom-up.
 - ``hysteresis_graph``: the strict graph of the belief, except that a relation the robot
   believed before (``prior``: the last graph with the effect of its own action) is kept
   while the geometry stays within a tolerance of the rule's threshold -- a supporter while
@@ -35,6 +39,7 @@ from dataclasses import dataclass, replace
 
 import networkx as nx
 import numpy as np
+import shapely
 from shapely.geometry import Polygon
 
 from srp_kb.scene.catalog import CONTAINER_CLASSES, get_catalog
@@ -55,14 +60,18 @@ class BeliefGraphConfig:
     sink: float = 0.03
     support_tol: float = 0.035
     near_tol: float = 0.03
-    #: an object in a container lies within its footprint up to this margin
-    in_margin: float = 0.015
+    #: an estimate over a container's inner floor whose footprint pokes out of the container
+    #: (its lower part hidden by the wall) is moved back within it by up to this much
+    in_push: float = 0.04
     #: an estimate whose lower part is hidden behind a rim may sink this far below a walled
     #: supporter's bottom (into a tray's base) and still rest on it
     hidden_sink: float = 0.012
     #: an object standing within a walled surface (a tray's floor) whose estimate pokes through
     #: a wall is pushed back inside by up to this much (it cannot stand in the wall)
     wall_push: float = 0.03
+    #: a walled supporter (a tray, mostly hidden under what it holds) is moved in its plane by
+    #: up to this much per axis so that what stands within its walls fits inside them
+    tray_push: float = 0.04
 
 
 def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
@@ -89,11 +98,14 @@ def _round(cls: str) -> bool:
         return False
 
 
-def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefGraphConfig) -> float | None:
-    """World z of container b's inner floor when an object of footprint ``fa`` and bottom
-    ``bottom`` stands in it: its footprint centre within the floor's area and all of it within
-    b's footprint (up to ``in_margin``), its bottom between ``sink`` below b's bottom and b's
-    top. Depth sees only the part above the wall, so an estimate may sit a little low."""
+def _container_floor(b: ObjectState, o: ObjectState, bottom: float, config: BeliefGraphConfig,
+                     ) -> tuple[float, tuple[float, float]] | None:
+    """(world z of container b's inner floor, xy shift) when object ``o`` (bottom ``bottom``;
+    a cylinder with b's yaw, its own being unobservable) stands in b: its footprint centre over the inner floor's area, its
+    bottom between ``sink`` below b's bottom and b's top. Depth sees only the part above the
+    wall, so an estimate may sit low and a little off; a physical object in b lies within b's
+    footprint, so the shift (at most ``in_push``, towards the floor's centre) is the least
+    that puts ``fa`` within b's footprint (zero when it already lies there)."""
     if b.cls not in CONTAINER_CLASSES or not is_upright(b.pose):
         return None
     b_bottom, b_top = z_range(b.pose, b.size)
@@ -103,9 +115,9 @@ def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefG
         area = get_catalog().support_area(b.cls, tuple(b.size), "in")
     except (KeyError, ValueError, LookupError):
         return None
-    fb = footprint(b.pose, b.size)
-    if not fb.buffer(config.in_margin).contains(fa):
-        return None
+    if _round(o.cls):
+        o = replace(o, pose=(*o.pose[:5], b.pose[5]))
+    fa = footprint(o.pose, o.size)
     c, s = math.cos(b.pose[5]), math.sin(b.pose[5])
     dx, dy = fa.centroid.x - b.pose[0], fa.centroid.y - b.pose[1]
     u, v = c * dx + s * dy - area.centre[0], -s * dx + c * dy - area.centre[1]
@@ -114,7 +126,24 @@ def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefG
             return None
     elif abs(u) > area.half[0] or abs(v) > area.half[1]:
         return None
-    return b_bottom + area.height
+    fb = footprint(b.pose, b.size).buffer(-0.002)
+    if fb.contains(fa):
+        return b_bottom + area.height, (0.0, 0.0)
+    # towards the inner floor's centre (world xy), the least step of a fine grid that fits
+    centre = np.array([b.pose[0] + c * area.centre[0] - s * area.centre[1],
+                       b.pose[1] + s * area.centre[0] + c * area.centre[1]])
+    towards = centre - np.array([fa.centroid.x, fa.centroid.y])
+    dist = float(np.linalg.norm(towards))
+    if dist < 1e-9:
+        return None                                 # centred, yet too big to lie within b
+    steps = np.linspace(0.0, min(dist, config.in_push), 13)[1:]
+    corners = np.asarray(fa.exterior.coords)[:-1]
+    moved = corners[None, :, :] + (steps[:, None] * towards / dist)[:, None, :]      # [S, K, 2]
+    inside = shapely.contains_xy(fb, moved[..., 0], moved[..., 1]).all(axis=1)       # convex: corners suffice
+    if not inside.any():
+        return None
+    t = float(steps[int(np.argmax(inside))])
+    return b_bottom + area.height, (float(towards[0] / dist * t), float(towards[1] / dist * t))
 
 
 def _walled(b: ObjectState) -> bool:
@@ -162,6 +191,55 @@ def _into_walls(o: ObjectState, b: ObjectState, bottom: float, config: BeliefGra
     return None
 
 
+def _fit_walls(out: dict[str, ObjectState], tid: str, config: BeliefGraphConfig) -> ObjectState:
+    """Walled supporter ``tid`` (a tray) moved in its plane so that what stands inside its
+    walls lies within them: a tray under what it holds is mostly hidden, so its estimate is
+    the least certain one, and the support model says where it must be -- every object whose
+    footprint centre is over the walled floor and whose bottom is below the rims stands on
+    that floor, within the walls.  The shift (tray frame, per axis at most ``tray_push``) is
+    the smallest that fits all of them (the middle of the conflicting bounds when none does);
+    objects wider than the floor do not constrain it."""
+    t = out[tid]
+    if not is_upright(t.pose):
+        return t
+    try:
+        walls = [w for w in get_catalog().support_surfaces(t.cls, tuple(t.size)) if w.walled and w.hole is None]
+    except (KeyError, ValueError, LookupError):
+        return t
+    if not walls:
+        return t
+    w = walls[0]
+    lo, hi = np.asarray(w.centre) - np.asarray(w.half), np.asarray(w.centre) + np.asarray(w.half)
+    t_bottom, t_top = z_range(t.pose, t.size)
+    c, s = math.cos(t.pose[5]), math.sin(t.pose[5])
+    rot = np.array([[c, -s], [s, c]])
+    inside = []
+    for o in out.values():
+        if o.id == tid:
+            continue
+        bottom = z_range(o.pose, o.size)[0]
+        if not (t_bottom - config.sink <= bottom < t_top):
+            continue
+        local = (np.asarray(footprint(o.pose, o.size).exterior.coords)[:-1] - np.asarray(t.pose[:2])) @ rot
+        centre = local.mean(axis=0)
+        if np.all(centre >= lo) and np.all(centre <= hi):
+            inside.append(local)
+    if not inside:
+        return t
+    f_lo = np.array([x.min(axis=0) for x in inside])            # [N, 2] extents in the tray frame
+    f_hi = np.array([x.max(axis=0) for x in inside])
+    fits = np.all(f_hi - f_lo < hi - lo, axis=1)
+    if not fits.any():
+        return t
+    s_min, s_max = (f_hi[fits] - hi).max(axis=0), (f_lo[fits] - lo).min(axis=0)
+    shift = np.where(s_min <= s_max, np.clip(0.0, s_min, s_max), (s_min + s_max) / 2)
+    shift = np.clip(shift, -config.tray_push, config.tray_push)
+    if not np.any(np.abs(shift) > 1e-9):
+        return t
+    dx, dy = rot @ shift
+    return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
+
+
 def _snap(angle: float, tol: float) -> float:
     k = round(angle / (math.pi / 2))
     return k * math.pi / 2 if abs(angle - k * math.pi / 2) <= tol else angle
@@ -172,6 +250,9 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
     """The resting-pose projection of the module docstring, for the ids in ``movable``."""
     out = {o.id: o for o in objects}
     order = sorted(movable & set(out), key=lambda i: z_range(out[i].pose, out[i].size)[0])
+    for tid in order:                               # trays first: where what they hold says
+        if _walled(out[tid]):
+            out[tid] = _fit_walls(out, tid, config)
     # two passes: what stands in a container but was estimated below the container's bottom
     # comes first bottom-up, and is raised to the floor the container settled to on the second
     for oid in order + order:
@@ -189,9 +270,11 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
             if not fa.intersects(fb) or fa.intersection(fb).area <= 1e-6:
                 continue
             b_bottom, b_top = z_range(b.pose, b.size)
-            floor = _container_floor(b, fa, bottom, config)
-            if floor is not None:                   # in the container (partly hidden by its wall)
+            found = _container_floor(b, o, bottom, config)
+            if found is not None:                   # in the container (partly hidden by its wall)
                 inside = True
+                floor, (sx, sy) = found
+                o = replace(o, pose=(o.pose[0] + sx, o.pose[1] + sy, *o.pose[2:]))
                 if bottom < floor:
                     o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + floor - bottom, *o.pose[3:]))
                 if _round(o.cls):                   # a cylinder's yaw is not seen: the container's

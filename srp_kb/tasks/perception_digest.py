@@ -2,8 +2,14 @@
 
 ``perceive_digest(world, seed, config)`` points the Fetch head at the table (a few views
 along its long side, so that the whole top is seen), captures RGB-D, runs the simulated
-detector and DIGEST on each view, merges the views' estimates (the same or a look-alike
-class within ``merge_distance``: the more likely one is kept, the class beliefs averaged),
+detector and DIGEST on each view, merges the views' estimates (one object seen twice: the
+same class within ``merge_distance``, or look-alike classes whose volumes overlap; the more
+likely estimate is kept, the class beliefs averaged and the label the class of most
+averaged belief).  While fewer than N_c objects are named (N_c, the number of objects, is
+known, seed 3.4.1) the base drives along the table to further stands (``ViewPlan.stands``)
+and looks again from there: another viewpoint sees what occluders hid from the first and
+gets another label where a look-alike label persists for one viewpoint (the ``kinect``
+detector's confusions do); the robot drives back to where it stood at the end.
 relabels them by the most joint class belief when the expected classes are given
 (``class_counts``: a task's objects), and names each estimate after the scene
 object of the same class nearest to it (a one-to-one assignment with a distance gate), as
@@ -33,6 +39,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from models.digest import DigestConfig, EstimatedObject, estimate_scene, floor_object
+from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.perception import Perception
 
@@ -51,7 +58,11 @@ class ViewPlan:
     views: int = 3
     #: keep the view points this far inside the table's ends (m)
     margin: float = 0.2
-    #: further rounds over the view points while fewer than N_c objects are estimated
+    #: further stands (m along the robot's left, facing as it stands) the base drives to, in
+    #: order, while fewer than N_c objects are named: other viewpoints see what the first
+    #: one's occluders hide and get other labels where a look-alike label persists
+    stands: tuple[float, ...] = (0.45, -0.45)
+    #: then further rounds over the view points at the first stand while objects are missing
     extra_rounds: int = 1
     merge_distance: float = 0.06
     match_distance: float = 0.2
@@ -88,31 +99,77 @@ def _view_points(table: ObjectState, plan: ViewPlan) -> list[np.ndarray]:
     return [centre + long_axis * s for s in np.linspace(-half, half, plan.views)]
 
 
-def _confusable(a: EstimatedObject, b: EstimatedObject, floor: float = 0.05) -> bool:
-    """Whether each estimate's class belief gives the other's class some mass (look-alikes)."""
-    return a.class_belief.get(b.cls, 0.0) >= floor and b.class_belief.get(a.cls, 0.0) >= floor
+def _overlap3d(a: EstimatedObject, b: EstimatedObject) -> float:
+    """Intersection of two estimates' volumes (footprint overlap times height overlap) over
+    the smaller volume: one object seen twice (even with look-alike models of different
+    sizes) overlaps itself, two objects side by side or stacked do not."""
+    fa, fb = footprint(a.pose, a.size), footprint(b.pose, b.size)
+    za, zb = z_range(a.pose, a.size), z_range(b.pose, b.size)
+    dz = min(za[1], zb[1]) - max(za[0], zb[0])
+    if dz <= 0 or not fa.intersects(fb):
+        return 0.0
+    inter = fa.intersection(fb).area * dz
+    smaller = min(fa.area * (za[1] - za[0]), fb.area * (zb[1] - zb[0]))
+    return float(inter / smaller) if smaller > 0 else 0.0
 
 
-def _merge(estimates: list[EstimatedObject], distance: float) -> list[EstimatedObject]:
-    """One estimate per object seen in several views: the most likely of those of one class
-    (or of look-alike classes) within ``distance`` or half the object's largest extent of each
-    other; the class beliefs of the merged views are averaged."""
+def _same_object(a: EstimatedObject, b: EstimatedObject, distance: float, min_overlap: float) -> bool:
+    """Whether two views' estimates show one object: of one class with centres within
+    ``distance`` or volumes overlapping by ``min_overlap`` (:func:`_overlap3d`), or of
+    look-alike classes (one's belief gives the other's class some mass) overlapping so."""
+    if a.cls == b.cls and np.linalg.norm(np.asarray(a.pose[:3]) - np.asarray(b.pose[:3])) < distance:
+        return True
+    lookalike = a.cls == b.cls or a.class_belief.get(b.cls, 0.0) >= 0.02 or b.class_belief.get(a.cls, 0.0) >= 0.02
+    return lookalike and _overlap3d(a, b) >= min_overlap
+
+
+def _merge(estimates: list[EstimatedObject], distance: float, min_overlap: float = 0.5) -> list[EstimatedObject]:
+    """One estimate per object seen in several views (:func:`_same_object`, most likely
+    first); the class beliefs of the merged views are averaged and the label is the class of
+    most averaged belief (a persistent look-alike label of one viewpoint is outvoted by the
+    others' views)."""
     kept: list[EstimatedObject] = []
-    seen: list[list[dict[str, float]]] = []
+    seen: list[list[EstimatedObject]] = []
     for est in sorted(estimates, key=lambda e: -e.likelihood):
-        c = np.asarray(est.pose[:3])
-        gate = max(distance, 0.5 * max(est.size))
-        j = next((j for j, k in enumerate(kept) if (k.cls == est.cls or _confusable(k, est))
-                  and np.linalg.norm(np.asarray(k.pose[:3]) - c) < gate), None)
+        j = next((j for j, k in enumerate(kept) if _same_object(k, est, distance, min_overlap)), None)
         if j is None:
-            kept.append(copy.copy(est))
-            seen.append([dict(est.class_belief)])
+            kept.append(est)
+            seen.append([est])
         else:
-            seen[j].append(dict(est.class_belief))
-    for k, beliefs in zip(kept, seen, strict=True):
-        classes = {c for b in beliefs for c in b}
-        k.class_belief = {c: sum(b.get(c, 0.0) for b in beliefs) / len(beliefs) for c in classes}
-    return kept
+            seen[j].append(est)
+    out = []
+    for views in seen:
+        classes = sorted({c for e in views for c in e.class_belief})
+        belief = {c: sum(e.class_belief.get(c, 0.0) for e in views) / len(views) for c in classes}
+        label = max(classes, key=lambda c: belief[c], default=views[0].cls)
+        # the most likely view estimated with the winning label's model, else the most likely
+        # one relabelled (its pose, the label's model size)
+        best = next((e for e in views if e.cls == label), None)
+        if best is None and label not in _model_classes():
+            best = views[0]
+            label = best.cls
+        merged = copy.copy(best or views[0])
+        if best is None:
+            merged.cls, merged.size = label, _model_size(label, merged.size)
+        merged.class_belief = belief
+        out.append(merged)
+    return out
+
+
+def _model_classes() -> set[str]:
+    from srp_kb.scene.catalog import get_catalog
+
+    return set(get_catalog().object_classes)
+
+
+def _model_size(cls: str, default: tuple[float, ...]) -> tuple[float, float, float]:
+    """The size of class ``cls``'s model (what DIGEST would have estimated with that label)."""
+    from models.pose_metrics import object_model
+
+    try:
+        return tuple(float(v) for v in object_model(cls).size)
+    except (KeyError, LookupError, ValueError):
+        return tuple(default)
 
 
 def relabel(estimates: list[EstimatedObject], counts: dict[str, int]) -> list[EstimatedObject]:
@@ -154,6 +211,20 @@ def _assign(estimates: list[EstimatedObject], truth: list[ObjectState], gate: fl
     return out
 
 
+def _drive(world: Any, goal: tuple[float, float, float]) -> bool:
+    """Drive the base to ``goal`` (the navigation primitive on the grid the base drives on at
+    a table); False when there is no free path (the robot stays where it is)."""
+    from srp_kb.sim.navigation import navigate_to
+    from srp_kb.sim.occupancy import OccupancyGrid
+    from srp_kb.sim.reach import BASE_RADIUS, DRIVE_RESOLUTION
+
+    x, y, yaw = (float(v) for v in world.robot.base_pose())
+    if math.hypot(goal[0] - x, goal[1] - y) < 0.01 and abs(math.remainder(goal[2] - yaw, 2 * math.pi)) < 0.01:
+        return True
+    grid = OccupancyGrid.from_world(world, resolution=DRIVE_RESOLUTION, robot_radius=BASE_RADIUS)
+    return bool(navigate_to(world, goal, grid).ok)
+
+
 def compare_graphs(perceived: Any, truth: Any) -> dict[str, Any]:
     """Relations in both graphs, only in the perceived one, only in the true one."""
     p, t = set(map(tuple, perceived.relations)), set(map(tuple, truth.relations))
@@ -193,9 +264,17 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         world.clock.advance(abs(top - torso0) / plan.torso_speed, "torso")
     merged: list[EstimatedObject] = []
     looks = 0
-    for rnd in range(1 + plan.extra_rounds):
-        if rnd > 0 and len(merged) >= len(movable):   # N_c is known: stop once all are seen
-            break
+    start = tuple(float(v) for v in robot.base_pose())
+    moved = False
+    for rnd, offset in enumerate((0.0, *plan.stands, *([0.0] * plan.extra_rounds))):
+        if rnd > 0:
+            # N_c is known: stop once every object is named
+            if len(_assign(relabel(merged, class_counts or {}), movable, plan.match_distance)) >= len(movable):
+                break
+            goal = (start[0] - math.sin(start[2]) * offset, start[1] + math.cos(start[2]) * offset, start[2])
+            if not _drive(world, goal):
+                continue                              # no free stand there: the next one
+            moved = moved or offset != 0.0
         for point in points:
             look_at(world, point)
             frame = camera.capture()
@@ -210,6 +289,8 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
             if math.isfinite(res.likelihood):
                 log_liks.append(res.likelihood)
         merged = _merge(estimates, plan.merge_distance)
+    if moved:
+        _drive(world, start)
     if plan.raise_torso:
         top = float(robot.joint_positions(["torso_lift_joint"])[0])
         robot.reset_joints({"torso_lift_joint": torso0})
