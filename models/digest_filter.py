@@ -114,6 +114,37 @@ class _Best:
             self.pose = poses[i].detach().clone()
 
 
+class Diffusion(dist.TorchDistribution):
+    """The filter's Gaussian diffusion N(loc, scale) over a pose [P, 6] (batch [P], event
+    [6]), drawn exactly as ``Normal(loc, scale).to_event(1)`` draws it (``loc + eps * scale``).
+
+    The model and the guide propose with the same diffusion (a bootstrap filter), so the
+    importance weight p(x_k | x_k-1) / q(x_k) is exactly 1 and SMCFilter's weight is the
+    ``pyro.factor`` of eq. 3.5 alone: ``log_prob`` is that cancelled term, 0, instead of two
+    Gaussian densities computed per step only to be subtracted from each other."""
+
+    arg_constraints: dict = {}
+    support = dist.constraints.real_vector
+    has_rsample = True
+
+    def __init__(self, loc: torch.Tensor, scale: torch.Tensor | float) -> None:
+        self.loc = loc
+        self.scale = torch.as_tensor(scale, dtype=loc.dtype, device=loc.device).expand(loc.shape)
+        super().__init__(loc.shape[:-1], loc.shape[-1:], validate_args=False)
+
+    def expand(self, batch_shape: Any, _instance: Any = None) -> Diffusion:
+        shape = torch.Size(batch_shape) + self.event_shape
+        return Diffusion(self.loc.expand(shape), self.scale.expand(shape))
+
+    def rsample(self, sample_shape: Any = torch.Size()) -> torch.Tensor:
+        shape = self._extended_shape(sample_shape)
+        eps = torch.empty(shape, dtype=self.loc.dtype, device=self.loc.device).normal_()
+        return self.loc + eps * self.scale
+
+    def log_prob(self, value: torch.Tensor) -> torch.Tensor:
+        return value.new_zeros(value.shape[: value.dim() - 1])
+
+
 class PoseFilterModel:
     """Model of one object's pose filter, the ``init``/``step`` contract of SMCFilter.
 
@@ -134,12 +165,12 @@ class PoseFilterModel:
         pyro.factor("depth_likelihood", log_w)
 
     def init(self, state: Any) -> None:
-        pose = pyro.sample("pose_init", dist.Normal(self.init_loc, 1e-3, validate_args=False).to_event(1))
+        pose = pyro.sample("pose_init", Diffusion(self.init_loc, 1e-3))
         state["pose"] = pose
         self._weigh(pose)
 
     def step(self, state: Any, k: int) -> None:
-        pose = pyro.sample("pose", dist.Normal(state["pose"], self.sigmas[k], validate_args=False).to_event(1))
+        pose = pyro.sample("pose", Diffusion(state["pose"], self.sigmas[k]))
         state["pose"] = pose
         self._weigh(pose)
 
@@ -151,10 +182,10 @@ class PoseFilterGuide:
         self.model = model
 
     def init(self, state: Any) -> None:
-        pyro.sample("pose_init", dist.Normal(self.model.init_loc, 1e-3, validate_args=False).to_event(1))
+        pyro.sample("pose_init", Diffusion(self.model.init_loc, 1e-3))
 
     def step(self, state: Any, k: int) -> None:
-        pyro.sample("pose", dist.Normal(state["pose"], self.model.sigmas[k], validate_args=False).to_event(1))
+        pyro.sample("pose", Diffusion(state["pose"], self.model.sigmas[k]))
 
 
 def initial_particles(model: ObjectModel, rays: RaySet, observed: torch.Tensor, background: torch.Tensor,

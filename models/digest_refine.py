@@ -137,11 +137,12 @@ def refine_object(frames: Any, cls: str, size: Sequence[float] | None, pose: Seq
 
     best = _Best()
     fmodel = PoseFilterModel(log_lik, init.to(r.device), _schedule(config.iterations, config).to(init), best)
-    smc = SMCFilter(fmodel, PoseFilterGuide(fmodel), num_particles=n, max_plate_nesting=0,
-                    ess_threshold=config.ess_threshold)
-    smc.init()
-    for k in range(config.iterations - 1):
-        smc.step(k)
+    with pyro.validation_enabled(False):           # as in models.digest: no per-step NaN scans
+        smc = SMCFilter(fmodel, PoseFilterGuide(fmodel), num_particles=n, max_plate_nesting=0,
+                        ess_threshold=config.ess_threshold)
+        smc.init()
+        for k in range(config.iterations - 1):
+            smc.step(k)
     est = centre_to_scene_pose(best.pose.cpu().numpy().astype(float), model.size)
     # the believed pose itself competes: refinement never makes the estimate less likely
     start = torch.tensor(centre_pose(pose, model.size), dtype=r.dtype)[None, :]

@@ -56,6 +56,18 @@ def _observe(seed: int, sensor: str = "kinect") -> tuple[Any, list[Any], list[An
     return frame, detections, truth, table, cat
 
 
+def _warm_up(options: BenchOptions, config: DigestConfig) -> float:
+    """CPU seconds of the one-off torch.compile of the renderer: DIGEST with one filter step
+    per object on the first scene (the same shapes as the timed runs), 0 when not compiled."""
+    if not config.compiled:
+        return 0.0
+    c0 = time.process_time()
+    frame, dets, truth, table, cat = _observe(options.seed * 1000, options.sensor)
+    estimate_scene(frame, dets, len(truth), replace(config, iterations=len(truth), max_hypotheses=1),
+                   seed=options.seed, classes=cat.object_classes, fixed=[table, floor_object()])
+    return time.process_time() - c0
+
+
 def run(options: BenchOptions, progress: Progress) -> BenchResult:
     if options.generated > 0:   # --generated N: DIGEST teach on generated tabletop scenes
         from srp_kb.bench.tray_digest import run as run_generated
@@ -72,6 +84,7 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
     hyp_cpu: list[float] = []
     n_objs: list[int] = []
     total = 0
+    compile_cpu = _warm_up(options, config)
     for k in range(n_scenes):
         seed = options.seed * 1000 + k
         progress(f"scene {k + 1}/{n_scenes}", k, n_scenes)
@@ -126,7 +139,8 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
                  "hypotheses": len(hyp_seconds), "num_particles": config.num_particles,
                  "iterations": config.iterations, "rays_per_box": config.roi_grid[0] * config.roi_grid[1],
                  "paper_s_per_hypothesis": PAPER_SECONDS, "speedup_vs_paper": round(PAPER_SECONDS / per_hyp, 2),
-                 "cpu_speedup_vs_paper": round(PAPER_SECONDS / cpu_hyp, 2)})
+                 "cpu_speedup_vs_paper": round(PAPER_SECONDS / cpu_hyp, 2),
+                 "compile_cpu_s": round(compile_cpu, 1)})
     for method in ("icp", "fpfh"):
         rows.append({"method": method, "seconds_per_object": round(float(np.mean(seconds[method] or [math.nan])), 4)})
     plot = _plot(errors, total, options.out_dir)
@@ -138,7 +152,9 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
         f" {config.roi_grid[0]}x{config.roi_grid[1]} rays per box, at most {config.max_hypotheses} hypotheses,"
         f" torch {'compiled' if config.compiled else 'eager'} on CPU, 1 thread; paper: about 30 s per"
         " hypothesis on a GTX 980M. The machine may be shared: seconds_per_hypothesis is"
-        " wall time, cpu_seconds_per_hypothesis this process's CPU time (what a free core gives).",
+        " wall time, cpu_seconds_per_hypothesis this process's CPU time (what a free core gives);"
+        " the one-off torch.compile of the renderer before the first scene (a call of one filter"
+        " step per object on it) is compile_cpu_s, not part of the per-hypothesis figures.",
     ]
     if options.quick:
         notes.append("--quick: a smaller filter budget than the paper's 625 x 400.")
