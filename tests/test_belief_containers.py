@@ -5,6 +5,7 @@ is not."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -165,3 +166,33 @@ def test_a_tray_estimated_off_under_its_plate_and_cup_still_holds_them(sx: float
     assert ("on", "plate", "tray") in g.relations and ("on", "cup", "plate") in g.relations, (g.relations, snapped)
     t = snapped[1]
     assert math.hypot(t.pose[0] - tray.pose[0], t.pose[1] - tray.pose[1]) <= 0.04 * math.sqrt(2) + 1e-9
+
+
+@given(st.floats(-math.pi, math.pi), st.floats(-0.04, 0.04), st.floats(-0.07, 0.07), st.floats(-0.05, 0.05),
+       st.floats(-0.004, 0.004), st.floats(0.0, 0.03), st.booleans())
+@settings(max_examples=80, deadline=None)
+def test_a_plate_estimated_off_under_its_cup_still_holds_it(yaw: float, pu: float, pv: float, cu: float,
+                                                           dz: float, gap: float, on_tray: bool) -> None:
+    """The shipped breakfast: a cup on a plate hides most of the plate, whose estimate is up
+    to 7 cm off across its width, so that the cup's centre is beside it; the cup stands at the plate's top
+    height, so it is on the plate.  A cup standing beside the plate (at the plate's bottom
+    height, ``gap`` from it) stays beside it."""
+    base = 0.748 if on_tray else 0.74
+    objs = [TABLE]
+    if on_tray:
+        objs.append(ObjectState("tray", "Tray", (0.0, 0.0, 0.74, 0.0, 0.0, yaw), (0.45, 0.35, 0.02)))
+    c, s = math.cos(yaw), math.sin(yaw)
+    cu = max(-0.05, min(0.05, cu))
+    cup_xy = (c * cu, s * cu)                                   # the true cup, over the true plate's middle
+    plate = ObjectState("plate", "Plate", (c * pu - s * pv, s * pu + c * pv, base + dz, 0.0, 0.0, yaw),
+                        (0.2, 0.09, 0.015))
+    cup = ObjectState("cup", "Cup", (*cup_xy, base + 0.015, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
+    movable = {"plate", "cup"} | ({"tray"} if on_tray else set())
+    g = compute_scene_graph(settle([*objs, plate, cup], movable), "tabletop")
+    assert ("on", "cup", "plate") in g.relations, g.relations
+    # beside it on what holds the plate: not moved onto it
+    v = 0.045 + 0.04 + gap + 0.005
+    beside = ObjectState("cup", "Cup", (-s * v, c * v, base, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
+    plate0 = replace(plate, pose=(0.0, 0.0, base, 0.0, 0.0, yaw))
+    g = compute_scene_graph(settle([*objs, plate0, beside], movable), "tabletop")
+    assert ("on", "cup", "tray" if on_tray else "table") in g.relations, g.relations

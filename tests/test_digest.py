@@ -115,7 +115,13 @@ def test_perceive_digest_names_estimates_after_scene_objects():
     scene = load_scene("scenes/tabletop/goal_breakfast.yaml")
     cfg = DigestConfig(num_particles=48, iterations=60, roi_grid=(8, 8), max_hypotheses=1)
     with World.from_scene(scene, seed=0) as world:
-        p = perceive_digest(world, seed=1, config=cfg, plan=ViewPlan(views=2, extra_rounds=0, width=320, height=240))
+        start = world.robot.base_pose()
+        p = perceive_digest(world, seed=1, config=cfg,
+                            plan=ViewPlan(views=2, extra_rounds=0, stands=(0.45,), width=320, height=240))
+        end = world.robot.base_pose()
+    # the robot is back where it stood, whether it looked from a further stand or not
+    assert np.allclose(start[:2], end[:2], atol=0.02) and abs(math.remainder(start[2] - end[2], 2 * math.pi)) < 0.05
+    assert p.views in (2, 4)
     truth = {s.id: s for s in p.ground_truth}
     movable = [s for s in p.ground_truth if s.cls != "Table"]
     assert p.source == "digest" and p.likelihood is not None and math.isfinite(p.likelihood)
@@ -126,3 +132,26 @@ def test_perceive_digest_names_estimates_after_scene_objects():
         assert o.cls == truth[o.id].cls
         assert np.linalg.norm(np.subtract(o.pose[:3], truth[o.id].pose[:3])) < 0.1
     assert set(p.comparison) >= {"matched", "extra", "missing", "equal", "missed"}
+
+
+def test_the_base_drives_to_a_further_stand_along_the_table_and_back():
+    """The stands of ``ViewPlan.stands``: the base drives (the navigation primitive, the clock
+    advancing), facing as it stood, and back; a stand inside the table is refused."""
+    from srp_kb.scene.loader import load_scene
+    from srp_kb.sim.world import World
+    from srp_kb.tasks.perception_digest import _drive
+
+    scene = load_scene("scenes/tabletop/goal_dinner.yaml")
+    with World.from_scene(scene, seed=0) as world:
+        x, y, yaw = world.robot.base_pose()
+        t0 = world.clock.t
+        goal = (x - math.sin(yaw) * 0.45, y + math.cos(yaw) * 0.45, yaw)
+        assert _drive(world, goal)
+        got = world.robot.base_pose()
+        assert np.allclose(got[:2], goal[:2], atol=0.02) and abs(math.remainder(got[2] - yaw, 2 * math.pi)) < 0.05
+        assert world.clock.t > t0
+        assert _drive(world, (x, y, yaw))
+        assert np.allclose(world.robot.base_pose()[:2], (x, y), atol=0.02)
+        table = next(s for s in world.object_states() if s.cls == "Table")
+        assert not _drive(world, (table.pose[0], table.pose[1], yaw))
+        assert np.allclose(world.robot.base_pose()[:2], (x, y), atol=0.02)

@@ -129,3 +129,4 @@ def test_look_alikes_merge_across_views_and_take_the_labels_of_most_joint_belief
     assert labels == {True: "Coke", False: "Sprite"}
     assert [m.cls for m in relabel(merged, {})] == [m.cls for m in merged]
     assert views[0].class_belief == {"Sprite": 0.7, "Coke": 0.2}        # inputs are not changed
+

@@ -22,7 +22,9 @@ derives from its belief stable:
   at most ``wall_push`` and put on the inner floor.  Before that, a tray itself (mostly
   hidden under what it holds, so its estimate is the least certain) is moved in its plane by
   at most ``tray_push`` so that what stands inside its walls fits within them (the support
-  model says where it must be).  Objects are settled bottom-up.
+  model says where it must be), and a plate under an object standing at the plate's top
+  height is moved (at most ``plate_push``) so that the object's centre is over it.  Objects
+  are settled bottom-up.
 - ``hysteresis_graph``: the strict graph of the belief, except that a relation the robot
   believed before (``prior``: the last graph with the effect of its own action) is kept
   while the geometry stays within a tolerance of the rule's threshold -- a supporter while
@@ -72,6 +74,10 @@ class BeliefGraphConfig:
     #: a walled supporter (a tray, mostly hidden under what it holds) is moved in its plane by
     #: up to this much per axis so that what stands within its walls fits inside them
     tray_push: float = 0.04
+    #: a thin surface (a plate) under an object standing at its top height is moved by up to
+    #: this much per axis so that the object's centre lies ``plate_margin`` inside it
+    plate_push: float = 0.04
+    plate_margin: float = 0.01
 
 
 def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
@@ -240,6 +246,52 @@ def _fit_walls(out: dict[str, ObjectState], tid: str, config: BeliefGraphConfig)
     return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
 
 
+def _flat(b: ObjectState) -> bool:
+    """Whether upright b is a thin surface without walls (a plate): what stands on it hides it."""
+    if not is_upright(b.pose) or b.size[2] > 0.03:
+        return False
+    try:
+        return get_catalog().is_surface(b.cls) and not _walled(b)
+    except (KeyError, ValueError, LookupError):
+        return False
+
+
+def _fit_under(out: dict[str, ObjectState], pid: str, config: BeliefGraphConfig) -> ObjectState:
+    """Thin surface ``pid`` (a plate) moved in its plane under what stands on it: an object
+    whose bottom is nearer the plate's top than its bottom (within ``drop`` above it) and
+    whose footprint centre is within ``plate_push`` of the plate's footprint rests on the
+    plate -- nothing else holds it at that height -- and the plate, hidden under it, is the
+    less certain estimate.  The shift (plate frame, per axis at most ``plate_push``) is the
+    smallest that puts every such centre ``plate_margin`` inside the plate's footprint (the
+    middle of the conflicting bounds when none does)."""
+    t = out[pid]
+    bottom_t, top_t = z_range(t.pose, t.size)
+    c, s = math.cos(t.pose[5]), math.sin(t.pose[5])
+    rot = np.array([[c, -s], [s, c]])
+    half = np.maximum(np.asarray(t.size[:2]) / 2 - config.plate_margin, 0.0)
+    centres = []
+    for o in out.values():
+        if o.id == pid:
+            continue
+        bottom = z_range(o.pose, o.size)[0]
+        if not ((bottom_t + top_t) / 2 < bottom <= top_t + config.drop):
+            continue
+        fa = footprint(o.pose, o.size)
+        local = (np.array([fa.centroid.x, fa.centroid.y]) - np.asarray(t.pose[:2])) @ rot
+        if np.all(np.abs(local) <= half + config.plate_push) and fa.area < 0.8 * t.size[0] * t.size[1]:
+            centres.append(local)
+    if not centres:
+        return t
+    pts = np.array(centres)
+    s_min, s_max = (pts - half).max(axis=0), (pts + half).min(axis=0)
+    shift = np.where(s_min <= s_max, np.clip(0.0, s_min, s_max), (s_min + s_max) / 2)
+    shift = np.clip(shift, -config.plate_push, config.plate_push)
+    if not np.any(np.abs(shift) > 1e-9):
+        return t
+    dx, dy = rot @ shift
+    return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
+
+
 def _snap(angle: float, tol: float) -> float:
     k = round(angle / (math.pi / 2))
     return k * math.pi / 2 if abs(angle - k * math.pi / 2) <= tol else angle
@@ -250,9 +302,11 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
     """The resting-pose projection of the module docstring, for the ids in ``movable``."""
     out = {o.id: o for o in objects}
     order = sorted(movable & set(out), key=lambda i: z_range(out[i].pose, out[i].size)[0])
-    for tid in order:                               # trays first: where what they hold says
+    for tid in order:                               # trays and plates first: where what they hold says
         if _walled(out[tid]):
             out[tid] = _fit_walls(out, tid, config)
+        elif _flat(out[tid]):
+            out[tid] = _fit_under(out, tid, config)
     # two passes: what stands in a container but was estimated below the container's bottom
     # comes first bottom-up, and is raised to the floor the container settled to on the second
     for oid in order + order:
