@@ -57,14 +57,33 @@ def _observe(seed: int, sensor: str = "kinect") -> tuple[Any, list[Any], list[An
 
 
 def _warm_up(options: BenchOptions, config: DigestConfig) -> float:
-    """CPU seconds of the one-off torch.compile of the renderer: DIGEST with one filter step
-    per object on the first scene (the same shapes as the timed runs), 0 when not compiled."""
+    """CPU seconds of the one-off torch.compile of the renderer, 0 when not compiled: DIGEST
+    with one filter step per object on the first scene, then the log weight of every object
+    class's model once (torch.compile specialises on whether a model has none, one or more
+    boxes, cylinders, spheres: each such variant compiles once per process)."""
+    from models.digest_filter import _centred, log_weight
+    from models.render import _FIELDS, DepthRenderer
+
     if not config.compiled:
         return 0.0
     c0 = time.process_time()
     frame, dets, truth, table, cat = _observe(options.seed * 1000, options.sensor)
     estimate_scene(frame, dets, len(truth), replace(config, iterations=len(truth), max_hypotheses=1),
                    seed=options.seed, classes=cat.object_classes, fixed=[table, floor_object()])
+    r = DepthRenderer(frame.intrinsics, frame.T_world_cam, compiled=True)
+    rays = r.rays(None, config.roi_grid)
+    obs = r.observed(frame.depth, rays)
+    params = torch.tensor([config.lambda_r, config.truncation, config.far, config.support_penalty, 0.74])
+    poses = torch.zeros(config.num_particles, 6)
+    poses[:, :3] = torch.tensor([1.0, 0.0, 0.8])
+    for cls in cat.object_classes:
+        if cat.get(cls).is_landmark:
+            continue
+        model = object_model(cls)
+        prim = r.primitives(_centred(model))
+        const = (rays.origin, rays.dirs, torch.full_like(obs, math.inf), *(getattr(prim, f) for f in _FIELDS), obs,
+                 rays.point_scale(), torch.tensor(model.size, dtype=torch.float32) / 2.0, params)
+        log_weight(poses, const, True)
     return time.process_time() - c0
 
 
