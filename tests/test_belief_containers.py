@@ -196,3 +196,20 @@ def test_a_plate_estimated_off_under_its_cup_still_holds_it(yaw: float, pu: floa
     plate0 = replace(plate, pose=(0.0, 0.0, base, 0.0, 0.0, yaw))
     g = compute_scene_graph(settle([*objs, plate0, beside], movable), "tabletop")
     assert ("on", "cup", "tray" if on_tray else "table") in g.relations, g.relations
+
+
+@given(st.floats(0.025, 0.06), st.floats(-math.pi, math.pi), st.floats(-0.005, 0.01), st.floats(-1, 1),
+       st.floats(-1, 1))
+@settings(max_examples=60, deadline=None)
+def test_a_tray_fitted_to_rims_higher_than_its_model_still_stands_on_the_table(rim: float, yaw: float, dz: float,
+                                                                               fu: float, fv: float) -> None:
+    """Generated task 4: DIGEST fits the Tray model (2 cm rims) to a tray with rims up to 6 cm
+    high, so the estimate sits up to 4 cm above the table; it rests on the table, and what
+    stands on its inner floor is on it, not on the table under it."""
+    model = (0.45, 0.35, 0.02)
+    tray = ObjectState("tray", "Tray", (0.0, 0.0, 0.74 + (rim - model[2]) + dz, 0.0, 0.0, yaw), model)
+    c, s = math.cos(yaw), math.sin(yaw)
+    u, v = fu * 0.12, fv * 0.08
+    cup = ObjectState("cup", "Cup", (c * u - s * v, s * u + c * v, 0.748, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
+    g = compute_scene_graph(settle([TABLE, tray, cup], {"tray", "cup"}), "tabletop")
+    assert ("on", "tray", "table") in g.relations and ("on", "cup", "tray") in g.relations, g.relations

@@ -77,6 +77,9 @@ class BeliefGraphConfig:
     #: a thin surface (a plate) under an object standing at its top height is moved by up to
     #: this much per axis so that the object's centre lies ``plate_margin`` inside it
     plate_push: float = 0.04
+    #: a walled supporter may be estimated this much higher still above the surface under it
+    #: and be dropped onto it (its rims may be up to 4 cm higher than its class model's)
+    rim_slack: float = 0.04
     plate_margin: float = 0.01
 
 
@@ -317,6 +320,8 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
         bottom = z_range(o.pose, o.size)[0]
         inside = False
         best = None
+        # a tray's rims are 2-6 cm high, its model's 2 cm: fitted to the rims it sits high
+        drop = config.drop + (config.rim_slack if _walled(o) else 0.0)
         for b in out.values():
             if b.id == oid:
                 continue
@@ -346,7 +351,7 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
                 o = pushed
                 fa = footprint(o.pose, o.size)
             for s in _surfaces_under(b, fa, 0.0):
-                if bottom - config.drop <= s <= bottom + config.sink and (best is None or s > best):
+                if bottom - drop <= s <= bottom + config.sink and (best is None or s > best):
                     best = s
         if not inside and best is not None:
             o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + best - bottom, *o.pose[3:]))
