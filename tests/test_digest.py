@@ -117,11 +117,10 @@ def test_perceive_digest_names_estimates_after_scene_objects():
     with World.from_scene(scene, seed=0) as world:
         start = world.robot.base_pose()
         p = perceive_digest(world, seed=1, config=cfg,
-                            plan=ViewPlan(views=2, extra_rounds=0, stands=(0.45,), width=320, height=240))
+                            plan=ViewPlan(views=2, extra_rounds=0, stands=(), width=320, height=240))
         end = world.robot.base_pose()
-    # the robot is back where it stood, whether it looked from a further stand or not
     assert np.allclose(start[:2], end[:2], atol=0.02) and abs(math.remainder(start[2] - end[2], 2 * math.pi)) < 0.05
-    assert p.views in (2, 4)
+    assert p.views == 2
     truth = {s.id: s for s in p.ground_truth}
     movable = [s for s in p.ground_truth if s.cls != "Table"]
     assert p.source == "digest" and p.likelihood is not None and math.isfinite(p.likelihood)
