@@ -238,15 +238,15 @@ def _estimate_hypothesis(view: _View, candidates: Sequence[Candidate], chosen: t
 
         best = _Best()
         fmodel = PoseFilterModel(log_lik, init, _schedule(per_object, config).to(init), best)
-        with torch.device(config.device) if config.device != "cpu" else contextlib.nullcontext():
-            # the program is fixed and checked by the tests: Pyro's per-site validation (NaN/inf
-            # scans of every log-prob, every step) is off in the filter's loop
-            with pyro.validation_enabled(False):
-                smc = SMCFilter(fmodel, PoseFilterGuide(fmodel), num_particles=config.num_particles,
-                                max_plate_nesting=0, ess_threshold=config.ess_threshold)
-                smc.init()
-                for k in range(per_object - 1):
-                    smc.step(k)
+        # the program is fixed and checked by the tests: Pyro's per-site validation (NaN/inf
+        # scans of every log-prob, every step) is off in the filter's loop
+        with torch.device(config.device) if config.device != "cpu" else contextlib.nullcontext(), \
+                pyro.validation_enabled(False):
+            smc = SMCFilter(fmodel, PoseFilterGuide(fmodel), num_particles=config.num_particles,
+                            max_plate_nesting=0, ess_threshold=config.ess_threshold)
+            smc.init()
+            for k in range(per_object - 1):
+                smc.step(k)
         pose = centre_to_scene_pose(best.pose.cpu().numpy().astype(float), model.size)
         objects.append(EstimatedObject(
             id=f"{cand.label.lower()}_{len(objects) + 1}", cls=cand.label, pose=pose, size=model.size,

@@ -49,6 +49,7 @@ from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import NEAR_GAP, ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.scene.model import Room
 from srp_kb.scene.support import WALL_MARGIN, is_upright, world_surfaces
+from srp_kb.tasks.belief_support import fit_under, fit_walls, flat, walled
 
 Relation = tuple[str, str, str]
 
@@ -155,16 +156,6 @@ def _container_floor(b: ObjectState, o: ObjectState, bottom: float, config: Beli
     return b_bottom + area.height, (float(towards[0] / dist * t), float(towards[1] / dist * t))
 
 
-def _walled(b: ObjectState) -> bool:
-    """Whether upright b has a walled support surface (a tray's inner floor)."""
-    if not is_upright(b.pose):
-        return False
-    try:
-        return any(w.walled for w in get_catalog().support_surfaces(b.cls, tuple(b.size)))
-    except (KeyError, ValueError, LookupError):
-        return False
-
-
 def _into_walls(o: ObjectState, b: ObjectState, bottom: float, config: BeliefGraphConfig) -> ObjectState | None:
     """``o`` moved within b's walled surface (a tray's inner floor, the support model) when
     it stands inside b's walls: its footprint centre over the walled floor, its bottom below
@@ -200,101 +191,6 @@ def _into_walls(o: ObjectState, b: ObjectState, bottom: float, config: BeliefGra
     return None
 
 
-def _fit_walls(out: dict[str, ObjectState], tid: str, config: BeliefGraphConfig) -> ObjectState:
-    """Walled supporter ``tid`` (a tray) moved in its plane so that what stands inside its
-    walls lies within them: a tray under what it holds is mostly hidden, so its estimate is
-    the least certain one, and the support model says where it must be -- every object whose
-    footprint centre is over the walled floor and whose bottom is below the rims stands on
-    that floor, within the walls.  The shift (tray frame, per axis at most ``tray_push``) is
-    the smallest that fits all of them (the middle of the conflicting bounds when none does);
-    objects wider than the floor do not constrain it."""
-    t = out[tid]
-    if not is_upright(t.pose):
-        return t
-    try:
-        walls = [w for w in get_catalog().support_surfaces(t.cls, tuple(t.size)) if w.walled and w.hole is None]
-    except (KeyError, ValueError, LookupError):
-        return t
-    if not walls:
-        return t
-    w = walls[0]
-    lo, hi = np.asarray(w.centre) - np.asarray(w.half), np.asarray(w.centre) + np.asarray(w.half)
-    t_bottom, t_top = z_range(t.pose, t.size)
-    c, s = math.cos(t.pose[5]), math.sin(t.pose[5])
-    rot = np.array([[c, -s], [s, c]])
-    inside = []
-    for o in out.values():
-        if o.id == tid:
-            continue
-        bottom = z_range(o.pose, o.size)[0]
-        if not (t_bottom - config.sink <= bottom < t_top):
-            continue
-        local = (np.asarray(footprint(o.pose, o.size).exterior.coords)[:-1] - np.asarray(t.pose[:2])) @ rot
-        centre = local.mean(axis=0)
-        if np.all(centre >= lo) and np.all(centre <= hi):
-            inside.append(local)
-    if not inside:
-        return t
-    f_lo = np.array([x.min(axis=0) for x in inside])            # [N, 2] extents in the tray frame
-    f_hi = np.array([x.max(axis=0) for x in inside])
-    fits = np.all(f_hi - f_lo < hi - lo, axis=1)
-    if not fits.any():
-        return t
-    s_min, s_max = (f_hi[fits] - hi).max(axis=0), (f_lo[fits] - lo).min(axis=0)
-    shift = np.where(s_min <= s_max, np.clip(0.0, s_min, s_max), (s_min + s_max) / 2)
-    shift = np.clip(shift, -config.tray_push, config.tray_push)
-    if not np.any(np.abs(shift) > 1e-9):
-        return t
-    dx, dy = rot @ shift
-    return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
-
-
-def _flat(b: ObjectState) -> bool:
-    """Whether upright b is a thin surface without walls (a plate): what stands on it hides it."""
-    if not is_upright(b.pose) or b.size[2] > 0.03:
-        return False
-    try:
-        return get_catalog().is_surface(b.cls) and not _walled(b)
-    except (KeyError, ValueError, LookupError):
-        return False
-
-
-def _fit_under(out: dict[str, ObjectState], pid: str, config: BeliefGraphConfig) -> ObjectState:
-    """Thin surface ``pid`` (a plate) moved in its plane under what stands on it: an object
-    whose bottom is nearer the plate's top than its bottom (within ``drop`` above it) and
-    whose footprint centre is within ``plate_push`` of the plate's footprint rests on the
-    plate -- nothing else holds it at that height -- and the plate, hidden under it, is the
-    less certain estimate.  The shift (plate frame, per axis at most ``plate_push``) is the
-    smallest that puts every such centre ``plate_margin`` inside the plate's footprint (the
-    middle of the conflicting bounds when none does)."""
-    t = out[pid]
-    bottom_t, top_t = z_range(t.pose, t.size)
-    c, s = math.cos(t.pose[5]), math.sin(t.pose[5])
-    rot = np.array([[c, -s], [s, c]])
-    half = np.maximum(np.asarray(t.size[:2]) / 2 - config.plate_margin, 0.0)
-    centres = []
-    for o in out.values():
-        if o.id == pid:
-            continue
-        bottom = z_range(o.pose, o.size)[0]
-        if not ((bottom_t + top_t) / 2 < bottom <= top_t + config.drop):
-            continue
-        fa = footprint(o.pose, o.size)
-        local = (np.array([fa.centroid.x, fa.centroid.y]) - np.asarray(t.pose[:2])) @ rot
-        if np.all(np.abs(local) <= half + config.plate_push) and fa.area < 0.8 * t.size[0] * t.size[1]:
-            centres.append(local)
-    if not centres:
-        return t
-    pts = np.array(centres)
-    s_min, s_max = (pts - half).max(axis=0), (pts + half).min(axis=0)
-    shift = np.where(s_min <= s_max, np.clip(0.0, s_min, s_max), (s_min + s_max) / 2)
-    shift = np.clip(shift, -config.plate_push, config.plate_push)
-    if not np.any(np.abs(shift) > 1e-9):
-        return t
-    dx, dy = rot @ shift
-    return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
-
-
 def _snap(angle: float, tol: float) -> float:
     k = round(angle / (math.pi / 2))
     return k * math.pi / 2 if abs(angle - k * math.pi / 2) <= tol else angle
@@ -306,10 +202,10 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
     out = {o.id: o for o in objects}
     order = sorted(movable & set(out), key=lambda i: z_range(out[i].pose, out[i].size)[0])
     for tid in order:                               # trays and plates first: where what they hold says
-        if _walled(out[tid]):
-            out[tid] = _fit_walls(out, tid, config)
-        elif _flat(out[tid]):
-            out[tid] = _fit_under(out, tid, config)
+        if walled(out[tid]):
+            out[tid] = fit_walls(out, tid, config)
+        elif flat(out[tid]):
+            out[tid] = fit_under(out, tid, config)
     # two passes: what stands in a container but was estimated below the container's bottom
     # comes first bottom-up, and is raised to the floor the container settled to on the second
     for oid in order + order:
@@ -321,7 +217,7 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
         inside = False
         best = None
         # a tray's rims are 2-6 cm high, its model's 2 cm: fitted to the rims it sits high
-        drop = config.drop + (config.rim_slack if _walled(o) else 0.0)
+        drop = config.drop + (config.rim_slack if walled(o) else 0.0)
         for b in out.values():
             if b.id == oid:
                 continue
@@ -342,7 +238,7 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
             # a supporter lies below (support is acyclic); only behind a rim (a walled surface:
             # a tray's floor) may the estimate have sunk below the supporter's bottom -- a bowl
             # never rests on the spoon in it, nor a tray on the plate it holds
-            if b_bottom >= bottom + (config.hidden_sink if _walled(b) else -0.003):
+            if b_bottom >= bottom + (config.hidden_sink if walled(b) else -0.003):
                 continue
             if not fb.contains(fa.centroid):
                 continue                            # it rests on what is under its centre

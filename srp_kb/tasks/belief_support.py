@@ -1,0 +1,130 @@
+"""Hidden supporters from the support model (used by :func:`srp_kb.tasks.belief_graph.settle`).
+
+A tray or a plate under what it holds is mostly hidden from the head camera, so its DIGEST
+estimate is the least certain one; where it must be follows from what stands on it
+(:mod:`srp_kb.scene.support`): every object standing within a tray's walls lies inside them
+(``fit_walls``), and an object standing at a plate's top height rests on the plate
+(``fit_under``).  Both move the supporter in its plane by the least shift that explains
+what it holds, within a bound of the ``BeliefGraphConfig``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from srp_kb.scene.catalog import get_catalog
+from srp_kb.scene.geometry import footprint, z_range
+from srp_kb.scene.graph import ObjectState
+from srp_kb.scene.support import is_upright
+
+if TYPE_CHECKING:
+    from srp_kb.tasks.belief_graph import BeliefGraphConfig
+
+
+def walled(b: ObjectState) -> bool:
+    """Whether upright b has a walled support surface (a tray's inner floor)."""
+    if not is_upright(b.pose):
+        return False
+    try:
+        return any(w.walled for w in get_catalog().support_surfaces(b.cls, tuple(b.size)))
+    except (KeyError, ValueError, LookupError):
+        return False
+
+
+def fit_walls(out: dict[str, ObjectState], tid: str, config: BeliefGraphConfig) -> ObjectState:
+    """Walled supporter ``tid`` (a tray) moved in its plane so that what stands inside its
+    walls lies within them: a tray under what it holds is mostly hidden, so its estimate is
+    the least certain one, and the support model says where it must be -- every object whose
+    footprint centre is over the walled floor and whose bottom is below the rims stands on
+    that floor, within the walls.  The shift (tray frame, per axis at most ``tray_push``) is
+    the smallest that fits all of them (the middle of the conflicting bounds when none does);
+    objects wider than the floor do not constrain it."""
+    t = out[tid]
+    if not is_upright(t.pose):
+        return t
+    try:
+        walls = [w for w in get_catalog().support_surfaces(t.cls, tuple(t.size)) if w.walled and w.hole is None]
+    except (KeyError, ValueError, LookupError):
+        return t
+    if not walls:
+        return t
+    w = walls[0]
+    lo, hi = np.asarray(w.centre) - np.asarray(w.half), np.asarray(w.centre) + np.asarray(w.half)
+    t_bottom, t_top = z_range(t.pose, t.size)
+    c, s = math.cos(t.pose[5]), math.sin(t.pose[5])
+    rot = np.array([[c, -s], [s, c]])
+    inside = []
+    for o in out.values():
+        if o.id == tid:
+            continue
+        bottom = z_range(o.pose, o.size)[0]
+        if not (t_bottom - config.sink <= bottom < t_top):
+            continue
+        local = (np.asarray(footprint(o.pose, o.size).exterior.coords)[:-1] - np.asarray(t.pose[:2])) @ rot
+        centre = local.mean(axis=0)
+        if np.all(centre >= lo) and np.all(centre <= hi):
+            inside.append(local)
+    if not inside:
+        return t
+    f_lo = np.array([x.min(axis=0) for x in inside])            # [N, 2] extents in the tray frame
+    f_hi = np.array([x.max(axis=0) for x in inside])
+    fits = np.all(f_hi - f_lo < hi - lo, axis=1)
+    if not fits.any():
+        return t
+    s_min, s_max = (f_hi[fits] - hi).max(axis=0), (f_lo[fits] - lo).min(axis=0)
+    shift = np.where(s_min <= s_max, np.clip(0.0, s_min, s_max), (s_min + s_max) / 2)
+    shift = np.clip(shift, -config.tray_push, config.tray_push)
+    if not np.any(np.abs(shift) > 1e-9):
+        return t
+    dx, dy = rot @ shift
+    return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
+
+
+def flat(b: ObjectState) -> bool:
+    """Whether upright b is a thin surface without walls (a plate): what stands on it hides it."""
+    if not is_upright(b.pose) or b.size[2] > 0.03:
+        return False
+    try:
+        return get_catalog().is_surface(b.cls) and not walled(b)
+    except (KeyError, ValueError, LookupError):
+        return False
+
+
+def fit_under(out: dict[str, ObjectState], pid: str, config: BeliefGraphConfig) -> ObjectState:
+    """Thin surface ``pid`` (a plate) moved in its plane under what stands on it: an object
+    whose bottom is nearer the plate's top than its bottom (within ``drop`` above it) and
+    whose footprint centre is within ``plate_push`` of the plate's footprint rests on the
+    plate -- nothing else holds it at that height -- and the plate, hidden under it, is the
+    less certain estimate.  The shift (plate frame, per axis at most ``plate_push``) is the
+    smallest that puts every such centre ``plate_margin`` inside the plate's footprint (the
+    middle of the conflicting bounds when none does)."""
+    t = out[pid]
+    bottom_t, top_t = z_range(t.pose, t.size)
+    c, s = math.cos(t.pose[5]), math.sin(t.pose[5])
+    rot = np.array([[c, -s], [s, c]])
+    half = np.maximum(np.asarray(t.size[:2]) / 2 - config.plate_margin, 0.0)
+    centres = []
+    for o in out.values():
+        if o.id == pid:
+            continue
+        bottom = z_range(o.pose, o.size)[0]
+        if not ((bottom_t + top_t) / 2 < bottom <= top_t + config.drop):
+            continue
+        fa = footprint(o.pose, o.size)
+        local = (np.array([fa.centroid.x, fa.centroid.y]) - np.asarray(t.pose[:2])) @ rot
+        if np.all(np.abs(local) <= half + config.plate_push) and fa.area < 0.8 * t.size[0] * t.size[1]:
+            centres.append(local)
+    if not centres:
+        return t
+    pts = np.array(centres)
+    s_min, s_max = (pts - half).max(axis=0), (pts + half).min(axis=0)
+    shift = np.where(s_min <= s_max, np.clip(0.0, s_min, s_max), (s_min + s_max) / 2)
+    shift = np.clip(shift, -config.plate_push, config.plate_push)
+    if not np.any(np.abs(shift) > 1e-9):
+        return t
+    dx, dy = rot @ shift
+    return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
