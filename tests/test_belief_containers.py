@@ -5,6 +5,7 @@ is not."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -111,3 +112,104 @@ def test_a_tray_never_rests_on_the_plate_it_holds(rim: float, yaw: float, tdz: f
     plate = ObjectState("plate", "Plate", (c * u - s * v, s * u + c * v, 0.748 + pdz, 0.0, 0.0, yaw), (0.2, 0.09, 0.015))
     g = compute_scene_graph(settle([TABLE, tray, plate], {"tray", "plate"}), "tabletop")
     assert ("on", "tray", "table") in g.relations and ("on", "plate", "tray") in g.relations, g.relations
+
+
+@given(st.sampled_from([("Bowl", (0.095, 0.095, 0.055)), ("Mug", (0.12, 0.085, 0.095))]),
+       st.floats(-0.5, 0.5), st.floats(-math.pi, math.pi), st.floats(0.0, 2 * math.pi), st.floats(0.0, 1.0),
+       st.floats(-math.pi, math.pi), st.floats(-0.02, 0.008))
+@settings(max_examples=80, deadline=None)
+def test_a_spoon_estimated_centimetres_off_in_a_bowl_is_still_in_it(case, x: float, yaw: float, direction: float,
+                                                                    frac: float, oyaw: float, dz: float) -> None:
+    """The spoon of generated task 2: its estimate (the wall hides most of it) 2-3 cm off the
+    bowl's centre, its end poking out of the bowl's footprint; its centre still over the inner
+    floor, so it is in the bowl (moved back within it), not on the tray beside it."""
+    from srp_kb.scene.catalog import get_catalog
+
+    ccls, csize = case
+    cont = ObjectState("c", ccls, (x, 0.1, 0.74, 0.0, 0.0, yaw), csize)
+    area = get_catalog().support_area(ccls, csize, "in")
+    r = 0.97 * frac * area.radius                      # anywhere over the inner floor
+    lu, lv = area.centre[0] + r * math.cos(direction), area.centre[1] + r * math.sin(direction)
+    cx, cy = x + math.cos(yaw) * lu - math.sin(yaw) * lv, 0.1 + math.sin(yaw) * lu + math.cos(yaw) * lv
+    spoon = ObjectState("o", "Spoon", (cx, cy, 0.744 + dz, 0.0, 0.0, oyaw), (0.075, 0.02, 0.012))
+    snapped = settle([TABLE, cont, spoon], {"o"})
+    g = compute_scene_graph(snapped, "tabletop")
+    assert ("in", "o", "c") in g.relations, (g.relations, snapped[-1].pose)
+    moved = math.hypot(snapped[-1].pose[0] - cx, snapped[-1].pose[1] - cy)
+    assert moved <= 0.04 + 1e-9
+
+
+@given(st.floats(0.36, 0.5), st.floats(0.28, 0.36), st.floats(0.025, 0.06), st.floats(-math.pi, math.pi),
+       st.floats(-0.035, 0.035), st.floats(-0.035, 0.035), st.floats(-1, 1), st.floats(-1, 1), st.booleans(),
+       st.floats(-0.008, 0.004))
+@settings(max_examples=80, deadline=None)
+def test_a_tray_estimated_off_under_its_plate_and_cup_still_holds_them(sx: float, sy: float, rim: float, yaw: float,
+                                                                        tu: float, tv: float, fu: float, fv: float,
+                                                                        turned: bool, dz: float) -> None:
+    """Generated task 5: a tray mostly hidden under a plate with a cup on it is estimated up
+    to 3.5 cm off, so that the well-seen plate pokes through its rim and sits on the table;
+    the support model moves the tray under what stands inside its walls: the plate is on the
+    tray and the cup on the plate."""
+    tray_true = (0.0, 0.0)
+    plate_size, cup_size = (0.2, 0.09, 0.015), (0.08, 0.08, 0.1)
+    pyaw = yaw + (math.pi / 2 if turned else 0.0)
+    pu, pv = (0.09, 0.045) if not turned else (0.045, 0.09)
+    hu, hv = sx / 2 - 0.012 - pu, sy / 2 - 0.012 - pv      # the true plate within the walls
+    u, v = fu * max(hu, 0.0), fv * max(hv, 0.0)
+    c, s = math.cos(yaw), math.sin(yaw)
+    px, py = tray_true[0] + c * u - s * v, tray_true[1] + s * u + c * v
+    tray = ObjectState("tray", "Tray", (c * tu - s * tv, s * tu + c * tv, 0.74, 0.0, 0.0, yaw), (sx, sy, rim))
+    plate = ObjectState("plate", "Plate", (px, py, 0.748 + dz, 0.0, 0.0, pyaw), plate_size)
+    cup = ObjectState("cup", "Cup", (px, py, 0.763 + dz, 0.0, 0.0, 0.0), cup_size)
+    snapped = settle([TABLE, tray, plate, cup], {"tray", "plate", "cup"})
+    g = compute_scene_graph(snapped, "tabletop")
+    assert ("on", "plate", "tray") in g.relations and ("on", "cup", "plate") in g.relations, (g.relations, snapped)
+    t = snapped[1]
+    assert math.hypot(t.pose[0] - tray.pose[0], t.pose[1] - tray.pose[1]) <= 0.04 * math.sqrt(2) + 1e-9
+
+
+@given(st.floats(-math.pi, math.pi), st.floats(-0.04, 0.04), st.floats(-0.07, 0.07), st.floats(-0.05, 0.05),
+       st.floats(-0.004, 0.004), st.floats(0.0, 0.03), st.booleans())
+@settings(max_examples=80, deadline=None)
+def test_a_plate_estimated_off_under_its_cup_still_holds_it(yaw: float, pu: float, pv: float, cu: float,
+                                                           dz: float, gap: float, on_tray: bool) -> None:
+    """The shipped breakfast: a cup on a plate hides most of the plate, whose estimate is up
+    to 7 cm off across its width, so that the cup's centre is beside it; the cup stands at the plate's top
+    height, so it is on the plate.  A cup standing beside the plate (at the plate's bottom
+    height, ``gap`` from it) stays beside it."""
+    base = 0.748 if on_tray else 0.74
+    objs = [TABLE]
+    if on_tray:
+        objs.append(ObjectState("tray", "Tray", (0.0, 0.0, 0.74, 0.0, 0.0, yaw), (0.45, 0.35, 0.02)))
+    c, s = math.cos(yaw), math.sin(yaw)
+    cu = max(-0.05, min(0.05, cu))
+    cup_xy = (c * cu, s * cu)                                   # the true cup, over the true plate's middle
+    plate = ObjectState("plate", "Plate", (c * pu - s * pv, s * pu + c * pv, base + dz, 0.0, 0.0, yaw),
+                        (0.2, 0.09, 0.015))
+    cup = ObjectState("cup", "Cup", (*cup_xy, base + 0.015, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
+    movable = {"plate", "cup"} | ({"tray"} if on_tray else set())
+    g = compute_scene_graph(settle([*objs, plate, cup], movable), "tabletop")
+    assert ("on", "cup", "plate") in g.relations, g.relations
+    # beside it on what holds the plate: not moved onto it
+    v = 0.045 + 0.04 + gap + 0.005
+    beside = ObjectState("cup", "Cup", (-s * v, c * v, base, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
+    plate0 = replace(plate, pose=(0.0, 0.0, base, 0.0, 0.0, yaw))
+    g = compute_scene_graph(settle([*objs, plate0, beside], movable), "tabletop")
+    assert ("on", "cup", "tray" if on_tray else "table") in g.relations, g.relations
+
+
+@given(st.floats(0.025, 0.06), st.floats(-math.pi, math.pi), st.floats(-0.005, 0.01), st.floats(-1, 1),
+       st.floats(-1, 1))
+@settings(max_examples=60, deadline=None)
+def test_a_tray_fitted_to_rims_higher_than_its_model_still_stands_on_the_table(rim: float, yaw: float, dz: float,
+                                                                               fu: float, fv: float) -> None:
+    """Generated task 4: DIGEST fits the Tray model (2 cm rims) to a tray with rims up to 6 cm
+    high, so the estimate sits up to 4 cm above the table; it rests on the table, and what
+    stands on its inner floor is on it, not on the table under it."""
+    model = (0.45, 0.35, 0.02)
+    tray = ObjectState("tray", "Tray", (0.0, 0.0, 0.74 + (rim - model[2]) + dz, 0.0, 0.0, yaw), model)
+    c, s = math.cos(yaw), math.sin(yaw)
+    u, v = fu * 0.12, fv * 0.08
+    cup = ObjectState("cup", "Cup", (c * u - s * v, s * u + c * v, 0.748, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
+    g = compute_scene_graph(settle([TABLE, tray, cup], {"tray", "cup"}), "tabletop")
+    assert ("on", "tray", "table") in g.relations and ("on", "cup", "tray") in g.relations, g.relations

@@ -12,13 +12,19 @@ derives from its belief stable:
   standing in a container (its footprint within the container's, its centre over the inner
   floor, its bottom between ``sink`` below the container's bottom and its top: depth sees
   only what rises above the wall) is raised to the inner floor when below it, else left
-  where it is; a cylinder in it takes the container's yaw (its own is unobservable).  Surfaces are the support model's
+  where it is, and moved back within the container's footprint (at most ``in_push``) when
+  its estimate pokes out; a cylinder in it takes the container's yaw (its own is unobservable).  Surfaces are the support model's
   (:mod:`srp_kb.scene.support`): a tray's inner floor takes only an object whose footprint
   lies within the rims, so a fork estimated across a rim is not dropped into the tray.  An
   object standing inside a tray's rims (footprint centre over the inner floor, bottom below
   the rim tops; depth sees only what rises above the rim, so the estimate may sink up to
   ``hidden_sink`` into the base and poke through a rim) is pushed back within the rims by
-  at most ``wall_push`` and put on the inner floor.  Objects are settled bottom-up.
+  at most ``wall_push`` and put on the inner floor.  Before that, a tray itself (mostly
+  hidden under what it holds, so its estimate is the least certain) is moved in its plane by
+  at most ``tray_push`` so that what stands inside its walls fits within them (the support
+  model says where it must be), and a plate under an object standing at the plate's top
+  height is moved (at most ``plate_push``) so that the object's centre is over it.  Objects
+  are settled bottom-up.
 - ``hysteresis_graph``: the strict graph of the belief, except that a relation the robot
   believed before (``prior``: the last graph with the effect of its own action) is kept
   while the geometry stays within a tolerance of the rule's threshold -- a supporter while
@@ -35,6 +41,7 @@ from dataclasses import dataclass, replace
 
 import networkx as nx
 import numpy as np
+import shapely
 from shapely.geometry import Polygon
 
 from srp_kb.scene.catalog import CONTAINER_CLASSES, get_catalog
@@ -42,6 +49,7 @@ from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import NEAR_GAP, ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.scene.model import Room
 from srp_kb.scene.support import WALL_MARGIN, is_upright, world_surfaces
+from srp_kb.tasks.belief_support import fit_under, fit_walls, flat, walled
 
 Relation = tuple[str, str, str]
 
@@ -55,14 +63,25 @@ class BeliefGraphConfig:
     sink: float = 0.03
     support_tol: float = 0.035
     near_tol: float = 0.03
-    #: an object in a container lies within its footprint up to this margin
-    in_margin: float = 0.015
+    #: an estimate over a container's inner floor whose footprint pokes out of the container
+    #: (its lower part hidden by the wall) is moved back within it by up to this much
+    in_push: float = 0.04
     #: an estimate whose lower part is hidden behind a rim may sink this far below a walled
     #: supporter's bottom (into a tray's base) and still rest on it
     hidden_sink: float = 0.012
     #: an object standing within a walled surface (a tray's floor) whose estimate pokes through
     #: a wall is pushed back inside by up to this much (it cannot stand in the wall)
     wall_push: float = 0.03
+    #: a walled supporter (a tray, mostly hidden under what it holds) is moved in its plane by
+    #: up to this much per axis so that what stands within its walls fits inside them
+    tray_push: float = 0.04
+    #: a thin surface (a plate) under an object standing at its top height is moved by up to
+    #: this much per axis so that the object's centre lies ``plate_margin`` inside it
+    plate_push: float = 0.04
+    #: a walled supporter may be estimated this much higher still above the surface under it
+    #: and be dropped onto it (its rims may be up to 4 cm higher than its class model's)
+    rim_slack: float = 0.04
+    plate_margin: float = 0.01
 
 
 def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
@@ -89,11 +108,14 @@ def _round(cls: str) -> bool:
         return False
 
 
-def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefGraphConfig) -> float | None:
-    """World z of container b's inner floor when an object of footprint ``fa`` and bottom
-    ``bottom`` stands in it: its footprint centre within the floor's area and all of it within
-    b's footprint (up to ``in_margin``), its bottom between ``sink`` below b's bottom and b's
-    top. Depth sees only the part above the wall, so an estimate may sit a little low."""
+def _container_floor(b: ObjectState, o: ObjectState, bottom: float, config: BeliefGraphConfig,
+                     ) -> tuple[float, tuple[float, float]] | None:
+    """(world z of container b's inner floor, xy shift) when object ``o`` (bottom ``bottom``;
+    a cylinder with b's yaw, its own being unobservable) stands in b: its footprint centre over the inner floor's area, its
+    bottom between ``sink`` below b's bottom and b's top. Depth sees only the part above the
+    wall, so an estimate may sit low and a little off; a physical object in b lies within b's
+    footprint, so the shift (at most ``in_push``, towards the floor's centre) is the least
+    that puts ``fa`` within b's footprint (zero when it already lies there)."""
     if b.cls not in CONTAINER_CLASSES or not is_upright(b.pose):
         return None
     b_bottom, b_top = z_range(b.pose, b.size)
@@ -103,9 +125,9 @@ def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefG
         area = get_catalog().support_area(b.cls, tuple(b.size), "in")
     except (KeyError, ValueError, LookupError):
         return None
-    fb = footprint(b.pose, b.size)
-    if not fb.buffer(config.in_margin).contains(fa):
-        return None
+    if _round(o.cls):
+        o = replace(o, pose=(*o.pose[:5], b.pose[5]))
+    fa = footprint(o.pose, o.size)
     c, s = math.cos(b.pose[5]), math.sin(b.pose[5])
     dx, dy = fa.centroid.x - b.pose[0], fa.centroid.y - b.pose[1]
     u, v = c * dx + s * dy - area.centre[0], -s * dx + c * dy - area.centre[1]
@@ -114,17 +136,24 @@ def _container_floor(b: ObjectState, fa: Polygon, bottom: float, config: BeliefG
             return None
     elif abs(u) > area.half[0] or abs(v) > area.half[1]:
         return None
-    return b_bottom + area.height
-
-
-def _walled(b: ObjectState) -> bool:
-    """Whether upright b has a walled support surface (a tray's inner floor)."""
-    if not is_upright(b.pose):
-        return False
-    try:
-        return any(w.walled for w in get_catalog().support_surfaces(b.cls, tuple(b.size)))
-    except (KeyError, ValueError, LookupError):
-        return False
+    fb = footprint(b.pose, b.size).buffer(-0.002)
+    if fb.contains(fa):
+        return b_bottom + area.height, (0.0, 0.0)
+    # towards the inner floor's centre (world xy), the least step of a fine grid that fits
+    centre = np.array([b.pose[0] + c * area.centre[0] - s * area.centre[1],
+                       b.pose[1] + s * area.centre[0] + c * area.centre[1]])
+    towards = centre - np.array([fa.centroid.x, fa.centroid.y])
+    dist = float(np.linalg.norm(towards))
+    if dist < 1e-9:
+        return None                                 # centred, yet too big to lie within b
+    steps = np.linspace(0.0, min(dist, config.in_push), 13)[1:]
+    corners = np.asarray(fa.exterior.coords)[:-1]
+    moved = corners[None, :, :] + (steps[:, None] * towards / dist)[:, None, :]      # [S, K, 2]
+    inside = shapely.contains_xy(fb, moved[..., 0], moved[..., 1]).all(axis=1)       # convex: corners suffice
+    if not inside.any():
+        return None
+    t = float(steps[int(np.argmax(inside))])
+    return b_bottom + area.height, (float(towards[0] / dist * t), float(towards[1] / dist * t))
 
 
 def _into_walls(o: ObjectState, b: ObjectState, bottom: float, config: BeliefGraphConfig) -> ObjectState | None:
@@ -172,6 +201,11 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
     """The resting-pose projection of the module docstring, for the ids in ``movable``."""
     out = {o.id: o for o in objects}
     order = sorted(movable & set(out), key=lambda i: z_range(out[i].pose, out[i].size)[0])
+    for tid in order:                               # trays and plates first: where what they hold says
+        if walled(out[tid]):
+            out[tid] = fit_walls(out, tid, config)
+        elif flat(out[tid]):
+            out[tid] = fit_under(out, tid, config)
     # two passes: what stands in a container but was estimated below the container's bottom
     # comes first bottom-up, and is raised to the floor the container settled to on the second
     for oid in order + order:
@@ -182,6 +216,8 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
         bottom = z_range(o.pose, o.size)[0]
         inside = False
         best = None
+        # a tray's rims are 2-6 cm high, its model's 2 cm: fitted to the rims it sits high
+        drop = config.drop + (config.rim_slack if walled(o) else 0.0)
         for b in out.values():
             if b.id == oid:
                 continue
@@ -189,9 +225,11 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
             if not fa.intersects(fb) or fa.intersection(fb).area <= 1e-6:
                 continue
             b_bottom, b_top = z_range(b.pose, b.size)
-            floor = _container_floor(b, fa, bottom, config)
-            if floor is not None:                   # in the container (partly hidden by its wall)
+            found = _container_floor(b, o, bottom, config)
+            if found is not None:                   # in the container (partly hidden by its wall)
                 inside = True
+                floor, (sx, sy) = found
+                o = replace(o, pose=(o.pose[0] + sx, o.pose[1] + sy, *o.pose[2:]))
                 if bottom < floor:
                     o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + floor - bottom, *o.pose[3:]))
                 if _round(o.cls):                   # a cylinder's yaw is not seen: the container's
@@ -200,7 +238,7 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
             # a supporter lies below (support is acyclic); only behind a rim (a walled surface:
             # a tray's floor) may the estimate have sunk below the supporter's bottom -- a bowl
             # never rests on the spoon in it, nor a tray on the plate it holds
-            if b_bottom >= bottom + (config.hidden_sink if _walled(b) else -0.003):
+            if b_bottom >= bottom + (config.hidden_sink if walled(b) else -0.003):
                 continue
             if not fb.contains(fa.centroid):
                 continue                            # it rests on what is under its centre
@@ -209,7 +247,7 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
                 o = pushed
                 fa = footprint(o.pose, o.size)
             for s in _surfaces_under(b, fa, 0.0):
-                if bottom - config.drop <= s <= bottom + config.sink and (best is None or s > best):
+                if bottom - drop <= s <= bottom + config.sink and (best is None or s > best):
                     best = s
         if not inside and best is not None:
             o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + best - bottom, *o.pose[3:]))
