@@ -13,18 +13,9 @@ from hypothesis import strategies as st
 
 from models.search_confirm import Sightings, bin_codes
 from models.search_goals import fresh_view_pose
-from models.slim_types import SeenDetection, SlimObservation
 from srp_kb.scene.catalog import get_catalog
 from srp_kb.scene.loader import scene_from_dict
-from tests.test_search_unseen import two_room_building
-
-
-def _obs(cam: tuple[float, float], labels_at: list[tuple[str, tuple[float, float]]]) -> SlimObservation:
-    dets = []
-    for cls, (px, py) in labels_at:
-        b = math.atan2(py - cam[1], px - cam[0])
-        dets.append(SeenDetection(cls, b - 0.02, b + 0.02, math.hypot(px - cam[0], py - cam[1])))
-    return SlimObservation(cam, 0.0, math.radians(60), tuple(dets))
+from tests.test_search_unseen import _obs, two_room_building
 
 
 @settings(max_examples=30, deadline=None)

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from functools import partial
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 
@@ -114,16 +115,9 @@ def _bench_backend(
         bulk_s = 0.0
         path = work / f"bulk-{name}.nt"
         with open(path, "w", encoding="utf-8") as f:
-            if stored == 0:  # the store starts empty and every bulk line carries its index entry: the index is complete
-                f.write(MARKER_LINE + "\n")
-            done = 0
-            while done < to_bulk:
-                n = min(cfg.bulk_chunk, to_bulk - done)
-                obs = synthetic_observations(rng, n, cfg)
-                sample.extend((o.subject, o.object) for o in obs[:: max(n // 20, 1)])
-                f.write("\n".join(observation_lines(obs)) + "\n")
-                done += n
-                progress(f"kb {name}: N-Triples to {level:.0e}", stored + done, level)
+            # the store starts empty and every bulk line carries its index entry: the index is complete
+            sample.extend(_write_observations(f, to_bulk, cfg, rng, 20, stored == 0, lambda done, lv=level, st=stored: progress(
+                f"kb {name}: N-Triples to {lv:.0e}", st + done, lv)))
         bulk_s = _timed(partial(bulk, path))  # one bulk load of the level's file
         path.unlink()
         stored += to_bulk
@@ -261,18 +255,28 @@ def write_ntriples_file(path: Path, level: int, cfg: KBBenchConfig, rng: np.rand
                         progress: Progress | None = None) -> list[tuple[str, str]]:
     """Write ``level`` synthetic observations (with their index entries and the index marker)
     as one N-Triples file for a bulk load; returns sampled observed pairs."""
-    sample: list[tuple[str, str]] = []
     with open(path, "w", encoding="utf-8") as f:
-        f.write(MARKER_LINE + "\n")  # an empty store and every line with its index entry: the index is complete
-        done = 0
-        while done < level:
-            n = min(cfg.bulk_chunk, level - done)
-            obs = synthetic_observations(rng, n, cfg)
-            sample.extend((o.subject, o.object) for o in obs[:: max(n // 500, 1)])
-            f.write("\n".join(observation_lines(obs)) + "\n")
-            done += n
-            if progress:
-                progress(f"kb: N-Triples for {level:.0e}", done, level)
+        return _write_observations(f, level, cfg, rng, 500, True, None if progress is None else (
+            lambda done: progress(f"kb: N-Triples for {level:.0e}", done, level)))
+
+
+def _write_observations(f: TextIO, count: int, cfg: KBBenchConfig, rng: np.random.Generator, per_chunk: int,
+                        marker: bool, report: Callable[[int], None] | None) -> list[tuple[str, str]]:
+    """Write ``count`` synthetic observations (N-Triples, index entries included; the index
+    marker first when ``marker``) to ``f`` in chunks; returns about ``per_chunk`` sampled
+    observed pairs per chunk."""
+    if marker:
+        f.write(MARKER_LINE + "\n")
+    sample: list[tuple[str, str]] = []
+    done = 0
+    while done < count:
+        n = min(cfg.bulk_chunk, count - done)
+        obs = synthetic_observations(rng, n, cfg)
+        sample.extend((o.subject, o.object) for o in obs[:: max(n // per_chunk, 1)])
+        f.write("\n".join(observation_lines(obs)) + "\n")
+        done += n
+        if report:
+            report(done)
     return sample
 
 

@@ -75,13 +75,7 @@ def fit_walls(out: dict[str, ObjectState], tid: str, config: BeliefGraphConfig) 
     fits = np.all(f_hi - f_lo < hi - lo, axis=1)
     if not fits.any():
         return t
-    s_min, s_max = (f_hi[fits] - hi).max(axis=0), (f_lo[fits] - lo).min(axis=0)
-    shift = np.where(s_min <= s_max, np.clip(0.0, s_min, s_max), (s_min + s_max) / 2)
-    shift = np.clip(shift, -config.tray_push, config.tray_push)
-    if not np.any(np.abs(shift) > 1e-9):
-        return t
-    dx, dy = rot @ shift
-    return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
+    return shifted(t, rot, (f_hi[fits] - hi).max(axis=0), (f_lo[fits] - lo).min(axis=0), config.tray_push)
 
 
 def flat(b: ObjectState) -> bool:
@@ -121,9 +115,14 @@ def fit_under(out: dict[str, ObjectState], pid: str, config: BeliefGraphConfig) 
     if not centres:
         return t
     pts = np.array(centres)
-    s_min, s_max = (pts - half).max(axis=0), (pts + half).min(axis=0)
+    return shifted(t, rot, (pts - half).max(axis=0), (pts + half).min(axis=0), config.plate_push)
+
+
+def shifted(t: ObjectState, rot: np.ndarray, s_min: np.ndarray, s_max: np.ndarray, push: float) -> ObjectState:
+    """``t`` moved in its plane by the smallest shift (its own frame ``rot``, per axis within
+    [s_min, s_max], the middle of the bounds where they conflict) clipped to ``push``."""
     shift = np.where(s_min <= s_max, np.clip(0.0, s_min, s_max), (s_min + s_max) / 2)
-    shift = np.clip(shift, -config.plate_push, config.plate_push)
+    shift = np.clip(shift, -push, push)
     if not np.any(np.abs(shift) > 1e-9):
         return t
     dx, dy = rot @ shift
