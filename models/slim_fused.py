@@ -177,24 +177,63 @@ def raster_add_kernel(raster, cut, box, cx, cy, c, s, prof, scale, bins, org_x, 
                     raster[u, r, q] += 1.0
 
 
-@njit(cache=True)
-def _phi_log(px, py, reps, rep_w, tab):  # noqa: ANN001, ANN202
-    """log phi_c(o_i | o_j) of eq. 5.3 at one particle against o_j's representatives (float32
-    differences and exponent, as the torch step computes them; float64 sum)."""
-    hjx, hjy, hix, hiy, c_in, c_con, c_prox, g, c_dis = tab[0], tab[1], tab[2], tab[3], tab[4], tab[5], tab[6], tab[7], tab[8]
-    acc = 0.0
+@njit(cache=True, fastmath=True)
+def _exp_neg(e):  # noqa: ANN001, ANN202
+    """e^e for e in [-40, 0] without a libm call (vectorisable): (e^(e/64))^64, e^(e/64) by its Taylor
+    series to degree 10 (relative error < 2e-8, under float32's rounding of the torch step)."""
+    x = e * (1.0 / 64.0)
+    p = 1.0 + x * (1.0 + x * (1.0 / 2 + x * (1.0 / 6 + x * (1.0 / 24 + x * (1.0 / 120 + x * (
+        1.0 / 720 + x * (1.0 / 5040 + x * (1.0 / 40320 + x * (1.0 / 362880 + x * (1.0 / 3628800))))))))))
+    p *= p
+    p *= p
+    p *= p
+    p *= p
+    p *= p
+    return p * p
+
+
+@njit(cache=True, fastmath=True)
+def _phi_sum(px, py, reps, rep_w, tab, acc):  # noqa: ANN001, ANN202
+    """sum_l alpha_j(l) phi_c(o_i(k) | o_j(l)) of eq. 5.3 without B(Disjoint) -> ``acc`` ``[M]``, for the
+    particles ``px``, ``py`` ``[M]`` against o_j's representatives (float32 differences, float64
+    sums over l in order; Proximity taken as 0 where its exponent is below -40, e^-40 c_prox being
+    far under the 1e-9 floor). Branch-free over the particles, so the loop runs in SIMD lanes."""
+    hjx, hjy, hix, hiy, c_in, c_con, c_prox, g = tab[0], tab[1], tab[2], tab[3], tab[4], tab[5], tab[6], tab[7]
+    m = px.shape[0]
+    for a in range(m):
+        acc[a] = 0.0
     for q in range(reps.shape[0]):
-        dx, dy = abs(px - reps[q, 0]), abs(py - reps[q, 1])
-        k = 0.0
-        e = (dx * dx + dy * dy) * g
-        if c_prox > 0.0 and e > -40.0:  # below, e^e * c_prox (< 1e-17) is far under the 1e-9 floor
-            k = math.exp(e) * c_prox
-        if dx <= hjx and dy <= hjy:
-            k += c_in
-        if dx <= hix and dy <= hiy:
-            k += c_con
-        acc += k * rep_w[q]
-    return math.log(max(acc + c_dis, 1e-9))
+        rx, ry, wq = reps[q, 0], reps[q, 1], np.float64(rep_w[q])
+        for a in range(m):
+            dx, dy = abs(px[a] - rx), abs(py[a] - ry)
+            e = np.float64((dx * dx + dy * dy) * g)
+            k = c_prox * _exp_neg(max(e, -40.0)) if e > -40.0 else 0.0
+            k += (c_in if (dx <= hjx and dy <= hjy) else 0.0) + (c_con if (dx <= hix and dy <= hiy) else 0.0)
+            acc[a] += k * wq
+
+
+@njit(cache=True)
+def _context_change(parts, on, held, reps, rep_w, ctx_reps, ctx_rep_w, ei, ej, table, logw):  # noqa: ANN001, ANN202
+    """logw += log phi_c(o_i | now) - log phi_c(o_i | last context) of eq. 5.3 over the edges (i, j)
+    whose neighbour lends context now (``on``) / lent it last (``held``): one log per particle and edge."""
+    n, m, _ = parts.shape
+    px, py = np.empty(m, dtype=np.float32), np.empty(m, dtype=np.float32)
+    now, last = np.empty(m), np.empty(m)
+    for e in range(ei.shape[0]):
+        i, j = ei[e], ej[e]
+        if not (on[j] or held[j]):
+            continue
+        for a in range(m):
+            px[a], py[a] = parts[i, a, 0], parts[i, a, 1]
+        c_dis = np.float64(table[e, 8])
+        if on[j]:
+            _phi_sum(px, py, reps[j], rep_w[j], table[e], now)
+        if held[j]:
+            _phi_sum(px, py, ctx_reps[j], ctx_rep_w[j], table[e], last)
+        for a in range(m):
+            top = max(now[a] + c_dis, 1e-9) if on[j] else 1.0
+            bot = max(last[a] + c_dis, 1e-9) if held[j] else 1.0
+            logw[i, a] += math.log(top / bot)
 
 
 @njit(cache=True)
@@ -337,14 +376,7 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
     # 5-6. weights: context (eq. 5.3) as the change since the last step, measurement (eq. 5.2)
     reps, rep_w = _representatives(prev, prev_w, n_ctx)
     logw = fresh_log
-    for e in range(ei.shape[0]):
-        i, j = ei[e], ej[e]
-        if on[j]:
-            for a in range(m):
-                logw[i, a] += _phi_log(parts[i, a, 0], parts[i, a, 1], reps[j], rep_w[j], table[e])
-        if held[j]:
-            for a in range(m):
-                logw[i, a] -= _phi_log(parts[i, a, 0], parts[i, a, 1], ctx_reps[j], ctx_rep_w[j], table[e])
+    _context_change(parts, on, held, reps, rep_w, ctx_reps, ctx_rep_w, ei, ej, table, logw)
     in_view = np.zeros(n, dtype=np.float32)
     paired = np.full(n, -1, dtype=np.int64)
     for p in range(n_pairs):
