@@ -7,7 +7,7 @@ reinvigoration from rooms and related objects (5.4.1), the greedy association, t
 inside unexplained detections, the measurement potential of eq. 5.2 (P_TP / P_FP inside an
 associated detection, P_FN / P_TN inside / outside E, E from the pose's depth profile), the
 context potential of eq. 5.3 as the change since the last step, the release of refuted anchors
-and the view memory raster. Eager torch spends 15-35 us of dispatch on each of the ~300 small
+(the pose's depth profile and the view memory raster: :mod:`models.slim_fused_views`). Eager torch spends 15-35 us of dispatch on each of the ~300 small
 operations of a step; here a step is one kernel call over the same arrays (float32 state,
 float64 arithmetic, cumulative sums accumulated in float64 as torch's CPU cumsum does).
 
@@ -61,7 +61,7 @@ def _wrap(a):  # noqa: ANN001, ANN202
     return r - math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def localised_kernel(parts, w, pinned, anchored, held, spread2):  # noqa: ANN001, ANN201
     """:meth:`SlimFilter.localised`: pinned, or anchored with one mode (the weight within the spread
     of a particle) of at least 0.6 (0.3 while ``held``) -> bool ``[N]``; only the anchored, not
@@ -80,8 +80,7 @@ def localised_kernel(parts, w, pinned, anchored, held, spread2):  # noqa: ANN001
             ax, ay = parts[i, a, 0], parts[i, a, 1]
             for b in range(m):
                 dx, dy = parts[i, b, 0] - ax, parts[i, b, 1] - ay
-                if dx * dx + dy * dy <= spread2:
-                    s += w[i, b]
+                s += w[i, b] if dx * dx + dy * dy <= spread2 else 0.0
             best = max(best, s)
             if best >= 0.6:
                 break
@@ -97,50 +96,10 @@ def normals(buf, n_uniform, n_normal):  # noqa: ANN001, ANN201
     for q in range(half):
         r = math.sqrt(-2.0 * math.log1p(-buf[n_uniform + q]))
         a = buf[n_uniform + half + q] * np.float32(2 * math.pi)
-        z[q], z[half + q] = r * math.cos(a), r * math.sin(a)
+        c = math.cos(a)
+        s = math.sqrt(max(1.0 - c * c, 0.0))  # sin a, a in [0, 2 pi): one libm call less
+        z[q], z[half + q] = r * c, r * (-s if a > math.pi else s)
     return z
-
-
-@njit(cache=True)
-def view_box(cx, cy, yaw, hfov, rmax, org_x, org_y, res, w, h):  # noqa: ANN001, ANN201
-    """The padded rows / columns ``(r0, r1, c0, c1)`` a view may touch (:meth:`ViewBank.add`): the
-    bounding box of its field-of-view wedge, the arc sampled every <= 12 deg, plus a cell."""
-    steps = max(2, int(math.ceil(hfov / math.radians(12))))
-    x0 = x1 = cx
-    y0 = y1 = cy
-    for q in range(steps + 1):
-        a = yaw - hfov / 2 + hfov * q / steps
-        x, y = cx + rmax * math.cos(a), cy + rmax * math.sin(a)
-        x0, x1, y0, y1 = min(x0, x), max(x1, x), min(y0, y), max(y1, y)
-    c_lo, c_hi = int((x0 - org_x) / res) + 1, int((x1 - org_x) / res) + 1
-    r_lo, r_hi = int((y0 - org_y) / res) + 1, int((y1 - org_y) / res) + 1
-    return max(r_lo - 1, 0), min(max(r_hi + 2, 0), h + 2), max(c_lo - 1, 0), min(max(c_hi + 2, 0), w + 2)
-
-
-@njit(cache=True)
-def profile_kernel(cx, cy, ang, wall_a, eperp, reach, floor):  # noqa: ANN001, ANN201
-    """The padded depth profile ``[B + 2]`` of a pose (:meth:`ViewBank.frame`): the free distance
-    along each bin's ray to the first wall segment, less the wall cells' reach; -1 in the padding."""
-    b = ang.shape[0]
-    prof = np.empty(b + 2, dtype=np.float32)
-    prof[0] = -1.0
-    prof[b + 1] = -1.0
-    for q in range(b):
-        ux, uy = math.cos(ang[q]), math.sin(ang[q])
-        best = np.inf
-        for s in range(wall_a.shape[0]):
-            ax, ay = wall_a[s, 0] - cx, wall_a[s, 1] - cy
-            ex, ey = eperp[0, s], eperp[1, s]
-            denom = ux * ex + uy * ey
-            if denom == 0.0:
-                continue
-            t = (ax * ex + ay * ey) / denom
-            sg = (-ux * ay + uy * ax) / denom
-            if t >= 0.0 and abs(sg - 0.5) <= 0.5:
-                t -= reach[s] / max(abs(denom), floor[s])
-                best = min(best, t)
-        prof[q + 1] = max(best, 0.0)
-    return prof
 
 
 @njit(cache=True)
@@ -151,30 +110,6 @@ def _seen(lx, ly, prof, scale, bins, lim):  # noqa: ANN001, ANN202
         c = (ly / max(lx, 1e-6)) * scale + (bins / 2 + 1)
         col = int(min(max(c, 0.0), float(bins + 1)))
     return min(prof[col], lim) > math.sqrt(lx * lx + ly * ly) - 0.2
-
-
-@njit(cache=True)
-def raster_add_kernel(raster, cut, box, cx, cy, c, s, prof, scale, bins, org_x, org_y, res):  # noqa: ANN001, ANN201
-    """:meth:`ViewBank.add`: +1 at each cell (centre) of the box ``(r0, r1, c0, c1)`` in E, per range
-    (``cut`` ``[U]`` = range - 0.2; the test of :func:`_seen`, the column and distance once per cell)."""
-    r0, r1, c0, c1 = box
-    far = cut.max() + 0.2
-    for r in range(r0, r1):
-        y = org_y + res * (r - 1 + 0.5)
-        for q in range(c0, c1):
-            x = org_x + res * (q - 1 + 0.5)
-            dx, dy = x - cx, y - cy
-            lx, ly = dx * c + dy * s, -dx * s + dy * c
-            if lx <= 0.0:
-                continue  # behind the camera: the padding bin (-1), never in E
-            dist = math.sqrt(lx * lx + ly * ly) - 0.2
-            if dist >= far - 0.2:
-                continue
-            col = int(min(max((ly / max(lx, 1e-6)) * scale + (bins / 2 + 1), 0.0), float(bins + 1)))
-            free = prof[col]
-            for u in range(raster.shape[0]):
-                if min(free, cut[u]) > dist:
-                    raster[u, r, q] += 1.0
 
 
 @njit(cache=True, fastmath=True)
@@ -350,7 +285,7 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
     match = np.zeros((nd, n, m), dtype=np.bool_)
     pairs_i = np.full(nd, -1, dtype=np.int64)
     pairs_d = np.full(nd, -1, dtype=np.int64)
-    n_pairs = _associate(parts, det, det_cls, cls_index, cx, cy, yaw, frame, margin, rtol, match, pairs_i, pairs_d)
+    n_pairs = _associate(parts, det, det_cls, cls_index, on, par[13], cx, cy, margin, rtol, match, pairs_i, pairs_d)
     if n_pairs > 0:
         moved = False
         for p in range(n_pairs):
@@ -372,7 +307,7 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
                 parts[i, slot_d[q], 1] = cy + dist * math.sin(bear)
             moved = True
         if moved:
-            _match_all(parts, det, cx, cy, yaw, frame, margin, rtol, match)
+            _match_all(parts, det, cx, cy, margin, rtol, match)
     # 5-6. weights: context (eq. 5.3) as the change since the last step, measurement (eq. 5.2)
     reps, rep_w = _representatives(prev, prev_w, n_ctx)
     logw = fresh_log
@@ -423,40 +358,44 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
 
 
 @njit(cache=True)
-def _match_all(parts, det, cx, cy, yaw, frame, margin, rtol, match):  # noqa: ANN001, ANN202
-    """``pi(o) in z`` of eq. 5.2 for every particle and detection -> ``match`` ``[D, N, M]``
-    (bearings in the camera frame with a frame, in the world frame without)."""
+def _match_all(parts, det, cx, cy, margin, rtol, match):  # noqa: ANN001, ANN202
+    """``pi(o) in z`` of eq. 5.2 for every particle and detection -> ``match`` ``[D, N, M]``: the bearing
+    within half the box's span (+ margin) of its middle, tested as the angle to the middle's unit
+    vector (cos >= cos(half), no atan2 per particle; the frame's rotation cancels), and the range."""
     n, m, _ = parts.shape
-    rot = yaw if frame else 0.0
-    cs, sn = math.cos(rot), math.sin(rot)
     for d in range(det.shape[0]):
         lo, rng = det[d, 0], det[d, 2]
         span = _wrap(det[d, 1] - lo)
-        mid = _wrap(lo + span / 2 - rot)
+        mid = lo + span / 2
         half = abs(span) / 2 + margin
+        ux, uy, ch = math.cos(mid), math.sin(mid), math.cos(min(half, math.pi))
         for i in range(n):
             for a in range(m):
                 dx, dy = parts[i, a, 0] - cx, parts[i, a, 1] - cy
-                lx, ly = dx * cs + dy * sn, -dx * sn + dy * cs
-                ok = abs(_wrap(math.atan2(ly, lx) - mid)) <= half
+                r = math.sqrt(dx * dx + dy * dy)
+                ok = half >= math.pi or dx * ux + dy * uy >= r * ch
                 if ok and rng >= 0:
-                    ok = abs(math.sqrt(lx * lx + ly * ly) - rng) <= rtol
+                    ok = abs(r - rng) <= rtol
                 match[d, i, a] = ok
 
 
 @njit(cache=True)
-def _associate(parts, det, det_cls, cls_index, cx, cy, yaw, frame, margin, rtol, match, pairs_i, pairs_d):  # noqa: ANN001, ANN202
-    """Greedy data association (:meth:`SlimFilter.associate`, equal weights, no gate): the detection
-    with the highest score first takes its best free object of its class; returns the pair count."""
+def _associate(parts, det, det_cls, cls_index, on, gate, cx, cy, margin, rtol, match, pairs_i, pairs_d):  # noqa: ANN001, ANN202, PLR0913
+    """Greedy data association (:meth:`SlimFilter.associate`, equal weights): the detection with the
+    highest score first takes its best free object of its class; an object localised elsewhere
+    (``on``) with less than ``gate`` of its particles in the box is no candidate. Returns the pair count."""
     nd, n, m = match.shape
     if nd == 0 or det_cls.max() < 0:
         return 0
-    _match_all(parts, det, cx, cy, yaw, frame, margin, rtol, match)
+    _match_all(parts, det, cx, cy, margin, rtol, match)
     score = np.zeros((nd, n))
+    ok = np.zeros((nd, n), dtype=np.bool_)
     for d in range(nd):
         for i in range(n):
-            if det_cls[d] == cls_index[i]:
-                score[d, i] = match[d, i].sum() / m + 1e-3
+            frac = np.float32(match[d, i].sum()) / np.float32(m)
+            ok[d, i] = det_cls[d] == cls_index[i] and not (gate > 0.0 and on[i] and frac < gate)
+            if ok[d, i]:
+                score[d, i] = frac + 1e-3
     best = np.zeros(nd)
     for d in range(nd):
         best[d] = score[d].max()
@@ -466,7 +405,7 @@ def _associate(parts, det, det_cls, cls_index, cx, cy, yaw, frame, margin, rtol,
     for d in order:
         pick, top = -1, -1.0
         for i in range(n):
-            if det_cls[d] == cls_index[i] and not taken[i] and score[d, i] > top:
+            if ok[d, i] and not taken[i] and score[d, i] > top:
                 pick, top = i, score[d, i]
         if pick >= 0:
             taken[pick] = True
@@ -478,31 +417,18 @@ def _associate(parts, det, det_cls, cls_index, cx, cy, yaw, frame, margin, rtol,
 @njit(cache=True)
 def full_step(prev, prev_w, buf, n_uniform, n_normal, k, n_rel, k_det, held, pinned, anchored, evidence,  # noqa: ANN001, ANN201, PLR0913
               spread2, move, room_pad, grid, cell_cdf, cooccur, edges, rel_norm, box_half, gauss, ei, ej, table,
-              ctx_reps, ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, ang, wall_a, eperp, reach, floor, det_cls,
-              det, raster, cut, rmax, range_row, view_count, par, out_parts, out_w, out_reps, out_rep_w, out_in_view,
-              out_on):
-    """The whole step in one call: localisation, normals, the pose's depth profile, :func:`step_kernel`
-    and the view raster update. ``ang`` the bins' bearings off the optical axis. Writes
-    :func:`step_kernel`'s arrays into the ``out_*`` arrays (boxing returned arrays costs more than
-    the caller's ``np.empty``); ``anchored`` and ``evidence`` are updated in place."""
+              ctx_reps, ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, prof, det_cls, det, raster, range_row,
+              view_count, par, out_parts, out_w, out_reps, out_rep_w, out_in_view, out_on):
+    """The whole step in one call: localisation, normals and :func:`step_kernel`, given the pose's
+    depth profile ``prof`` (:func:`models.slim_fused_views.view_profile`). Writes :func:`step_kernel`'s
+    arrays into the ``out_*`` arrays (boxing returned arrays costs more than the caller's
+    ``np.empty``); ``anchored`` and ``evidence`` are updated in place."""
     on = localised_kernel(prev, prev_w, pinned, anchored, held, spread2)
     z = normals(buf, n_uniform, n_normal)
-    cx, cy, yaw, hfov = cam[0], cam[1], cam[2], cam[3]
-    bins = ang.shape[0]
-    prof = np.full(bins + 2, -1.0, dtype=np.float32)
-    if frame:
-        if wall_a.shape[0]:
-            prof = profile_kernel(cx, cy, ang + yaw, wall_a, eperp, reach, floor)
-        else:
-            prof[1:bins + 1] = np.inf
     out = step_kernel(prev, prev_w, buf[:n_uniform], z, k, n_rel, k_det, on, held, pinned, anchored, evidence, move,
                       room_pad, grid, cell_cdf, cooccur, edges, rel_norm, box_half, gauss, ei, ej, table, ctx_reps,
                       ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, prof, det_cls, det, raster, range_row,
                       view_count, par)
-    if frame and raster.shape[0]:
-        box = view_box(cx, cy, yaw, hfov, rmax, grid[0], grid[1], grid[2], int(grid[3]), int(grid[4]))
-        raster_add_kernel(raster, cut, box, cx, cy, math.cos(yaw), math.sin(yaw), prof, cam[4], bins,
-                          grid[0], grid[1], grid[2])
     out_parts[:] = out[0]
     out_w[:] = out[1]
     out_reps[:] = out[4]

@@ -50,6 +50,13 @@ class Tables:
     no_cls: np.ndarray
     no_det: np.ndarray
     angles: dict
+    edges: np.ndarray
+    no_prof: np.ndarray  # the profile of a step without a view (never read: E is empty)
+    n_ctx: int
+    sizes: tuple  # N, M, k (reinvigorated), n_rel (of those, around related objects), k_det, C
+    n_uniform0: int  # the step's uniforms without detections
+    n_normal: int
+    n_normal2: int  # the uniforms the normals take (Box-Muller: an even count)
 
 
 def params(cfg: Any) -> np.ndarray:
@@ -58,13 +65,20 @@ def params(cfg: Any) -> np.ndarray:
     gain = lg[0] - lg[1]
     return np.array(lg + [gain, cfg.evidence_cap, cfg.bearing_margin, cfg.range_tolerance, cfg.detection_proposals,
                           math.log(cfg.p_fn / cfg.p_tn), math.log(cfg.anchored_fresh_weight),
-                          float(cfg.view_memory), float(cfg.anchored_fresh_weight < 1.0)], dtype=np.float64)
+                          float(cfg.view_memory), float(cfg.anchored_fresh_weight < 1.0), cfg.association_gate],
+                    dtype=np.float64)
 
 
 def tables(f: Any) -> Tables:
-    n = len(f.objects)
+    """The arrays and sizes of filter ``f`` that no step changes (the layout of :class:`Draws` included)."""
+    cfg = f.config
+    n, m = f.weights.shape
     h, w = f.map.shape
     bank = f._views
+    k = int(round(cfg.reinvigorate * m))
+    n_rel = int(round(cfg.reinvigorate_related * k))
+    k_det = max(1, int(round(cfg.detection_proposals * m)))
+    n_normal = n * m * 2 + n * n_rel * 2
     return Tables(
         pinned=f.pinned.numpy(), move=f._move.reshape(n).numpy(), room_pad=f._room_pad.numpy(),
         grid=np.array([f.map.origin[0], f.map.origin[1], f.map.resolution, w, h], dtype=np.float64),
@@ -76,34 +90,36 @@ def tables(f: Any) -> Tables:
         reach=np.ascontiguousarray(bank._reach_np), floor=np.ascontiguousarray(bank._floor_np),
         spread2=float(f.config.localised_spread) ** 2, cut=bank._cut.reshape(-1).astype(np.float32),
         rmax=float(bank._reach * f.map.resolution), no_angles=np.zeros(bank.bins), no_cls=np.zeros(0, dtype=np.int64),
-        no_det=np.zeros((0, 3)), angles={})
+        no_det=np.zeros((0, 3)), angles={}, edges=f.edges.numpy().copy(),
+        no_prof=np.full(bank.bins + 2, -1.0, dtype=np.float32), n_ctx=cfg.context_points,
+        sizes=(n, m, k, n_rel, k_det, min(cfg.context_points, m)), n_uniform0=n + n * k * 3 + n * n_rel * 4 + m,
+        n_normal=n_normal, n_normal2=2 * ((n_normal + 1) // 2))
 
 
 def supported(f: Any, obs: SlimObservation) -> bool:
-    """What the kernel covers: everything but an association gate (then the torch step runs)."""
-    return f.config.association_gate <= 0
+    """What the kernel covers: every config and observation (the association gate included)."""
+    return True
 
 
 def step(f: Any, obs: SlimObservation) -> None:
-    """One belief update of filter ``f`` (:class:`models.slim.SlimFilter`) given z_t at x_t."""
-    from models.slim_fused import full_step
+    """One belief update of filter ``f`` (:class:`models.slim.SlimFilter`) given z_t at x_t.
 
-    cfg = f.config
+    The arrays of the last step are kept with the tensors made from them (``f._fused_out``): while
+    the filter still holds those tensors, the next step reads the arrays without converting."""
+    from models.slim_fused import full_step
+    from models.slim_fused_views import view_add, view_profile
+
     if getattr(f, "_tables", None) is None:
         f._tables = tables(f)
+        f._fused_out = None
     tb: Tables = f._tables
-    n, m = f.weights.shape
     if not f._prior_done:
         f.apply_prior()
-    k = int(round(cfg.reinvigorate * m))
-    n_rel = int(round(cfg.reinvigorate_related * k))
-    k_det = max(1, int(round(cfg.detection_proposals * m)))
+    n, m, k, n_rel, k_det, c = tb.sizes
     dets = obs.detections
     n_det = len(dets)
-    n_uniform = n + n * k * 3 + n * n_rel * 4 + m + n_det * (m + 2 * k_det)
-    n_normal = n * m * 2 + n * n_rel * 2
-    buf = torch.rand(n_uniform + 2 * ((n_normal + 1) // 2), generator=f.gen).numpy()
-    cx, cy = float(np.float32(obs.cam_xy[0])), float(np.float32(obs.cam_xy[1]))
+    n_uniform = tb.n_uniform0 + n_det * (m + 2 * k_det)
+    buf = torch.rand(n_uniform + tb.n_normal2, generator=f.gen).numpy()
     frame = obs.hfov > 0
     bank = f._views
     ang, scale = _angles(f, obs.hfov) if frame else (tb.no_angles, 1.0)
@@ -113,23 +129,32 @@ def step(f: Any, obs: SlimObservation) -> None:
                        dtype=np.float64)
     else:
         cls, det = tb.no_cls, tb.no_det
-    reps, rep_w = f._ctx_reps
-    c = min(cfg.context_points, m)
+    last = f._fused_out
+    if last is not None and f.particles is last[0] and f.weights is last[1] and f._ctx_reps is last[2] \
+            and f._ctx_on is last[3]:
+        prev, prev_w, reps, rep_w, held = last[4]
+    else:
+        reps_t, rep_w_t = f._ctx_reps
+        prev, prev_w = f.particles.contiguous().numpy(), f.weights.contiguous().numpy()
+        reps, rep_w, held = reps_t.contiguous().numpy(), rep_w_t.contiguous().numpy(), f._ctx_on.numpy()
     anchored, evidence = f.anchored.numpy().copy(), f.evidence.numpy().copy()
     parts, weights = np.empty((n, m, 2), dtype=np.float32), np.empty((n, m), dtype=np.float32)
     new_reps, new_w = np.empty((n, c, 2), dtype=np.float32), np.empty((n, c), dtype=np.float32)
     in_view, on = np.empty(n, dtype=np.float32), np.empty(n, dtype=np.bool_)
+    cx, cy = float(np.float32(obs.cam_xy[0])), float(np.float32(obs.cam_xy[1]))
+    cam = np.array([cx, cy, obs.cam_yaw, obs.hfov, scale])
+    prof = view_profile(cx, cy, obs.cam_yaw, ang, tb.wall_a, tb.eperp, tb.reach, tb.floor) if frame else tb.no_prof
     full_step(
-        f.particles.contiguous().numpy(), f.weights.contiguous().numpy(), buf, n_uniform, n_normal, k, n_rel, k_det,
-        f._ctx_on.numpy(), tb.pinned, anchored, evidence, tb.spread2, tb.move,
-        tb.room_pad, tb.grid, tb.cell_cdf, tb.cooccur, f.edges.numpy(), tb.rel_norm, tb.box_half, tb.gauss, tb.ei,
-        tb.ej, tb.table, reps.contiguous().numpy(), rep_w.contiguous().numpy(), cfg.context_points, tb.obj_range,
-        tb.cls_index, np.array([cx, cy, obs.cam_yaw, obs.hfov, scale]), frame, ang, tb.wall_a, tb.eperp, tb.reach,
-        tb.floor, cls, det, bank._raster_np, tb.cut, tb.rmax, tb.range_row, bank.count, tb.par, parts, weights,
-        new_reps, new_w, in_view, on)
+        prev, prev_w, buf, n_uniform, tb.n_normal, k, n_rel, k_det, held, tb.pinned, anchored, evidence, tb.spread2,
+        tb.move, tb.room_pad, tb.grid, tb.cell_cdf, tb.cooccur, tb.edges, tb.rel_norm, tb.box_half, tb.gauss, tb.ei,
+        tb.ej, tb.table, reps, rep_w, tb.n_ctx, tb.obj_range, tb.cls_index, cam, frame, prof, cls, det,
+        bank._raster_np, tb.range_row, bank.count, tb.par, parts, weights, new_reps, new_w, in_view, on)
+    if frame and tb.cut.shape[0]:
+        view_add(bank._raster_np, tb.cut, cx, cy, obs.cam_yaw, obs.hfov, tb.rmax, tb.grid, prof, scale)
     f.particles, f.weights = torch.from_numpy(parts), torch.from_numpy(weights)
     f.anchored, f.evidence = torch.from_numpy(anchored), torch.from_numpy(evidence)
     f._ctx_reps, f._ctx_on = (torch.from_numpy(new_reps), torch.from_numpy(new_w)), torch.from_numpy(on)
+    f._fused_out = (f.particles, f.weights, f._ctx_reps, f._ctx_on, (parts, weights, new_reps, new_w, on))
     if frame:
         f._in_view = torch.from_numpy(in_view)
         bank.count += 1
