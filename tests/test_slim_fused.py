@@ -175,14 +175,17 @@ _DET = st.tuples(st.sampled_from(["Cup", "Table", "Sofa", "Chair"]), st.floats(-
 
 @settings(max_examples=8, deadline=None)
 @given(st.lists(st.tuples(_POSE, st.lists(_DET, max_size=3), st.booleans()), min_size=2, max_size=5),
-       st.integers(0, 10_000), st.booleans())
-def test_the_compiled_step_equals_the_torch_reference(steps: list, seed: int, prior: bool) -> None:
+       st.integers(0, 10_000), st.booleans(), st.sampled_from([0.0, 0.0, 0.3, 0.6]))
+def test_the_compiled_step_equals_the_torch_reference(steps: list, seed: int, prior: bool, gate: float) -> None:
     """The compiled step (models/slim_fused.py) is the reference step (eq. 5.2, 5.3, Algorithm 2)
     draw for draw: from the same state and generator, the same particles, weights, anchors,
-    evidence and view memory (float32 rounding aside: a particle may sit on a cell boundary)."""
+    evidence and view memory (float32 rounding aside: a particle may sit on a cell boundary);
+    with an association gate too (the kernel covers it: no torch fallback)."""
     ref = _filter(seed)
-    fused = SlimFilter(ref.objects, SMAP, ref.relations, torch.ones(3, 2), SlimConfig(fused=True), seed=seed)
-    ref = SlimFilter(ref.objects, SMAP, ref.relations, torch.ones(3, 2), SlimConfig(fused=False), seed=seed)
+    fused = SlimFilter(ref.objects, SMAP, ref.relations, torch.ones(3, 2),
+                       SlimConfig(fused=True, association_gate=gate), seed=seed)
+    ref = SlimFilter(ref.objects, SMAP, ref.relations, torch.ones(3, 2),
+                     SlimConfig(fused=False, association_gate=gate), seed=seed)
     if prior:
         ref.set_prior(2, (8.0, 2.5), 0.4)
     for (x, y, yaw), dets, blind in steps:
