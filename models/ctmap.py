@@ -49,10 +49,13 @@ come back when the context or the geometry favour it.
 
 from __future__ import annotations
 
+import math
+
 import pyro
 import torch
 from torch import Tensor
 
+from models.ctmap_existence import existence
 from models.ctmap_extent import ExtentConfig, apparent_extent, extent_log_likelihood
 from models.ctmap_filter import (
     CTMapModel,
@@ -93,6 +96,8 @@ class CTMap:
         self.extent_ll = torch.zeros(0, C)
         self.last_seen = torch.zeros(0)
         self.hits = torch.zeros(0)
+        #: [N] detected frames since the last ``end_visit`` (this visit's confirmation)
+        self.visit_hits = torch.zeros(0)
         self.in_view_frames = torch.zeros(0)
         self.ins_mean = torch.zeros(0, 0, 3)
         self.ins_prec = torch.zeros(0, 0)
@@ -216,6 +221,7 @@ class CTMap:
                 self.extent_ll.index_add_(0, owner[take], ll)
             self.in_view_frames += in_view.float()
             self.hits += (detected & in_view).float()
+            self.visit_hits += (detected & in_view).float()
             seen = detected & in_view
             if bool(seen.any()):
                 best_pose, _ = self._best()
@@ -263,6 +269,7 @@ class CTMap:
         self.extent_ll = torch.cat([self.extent_ll, torch.zeros(1, self.extent_ll.shape[1])])
         self.last_seen = torch.cat([self.last_seen, torch.tensor([time])])
         self.hits = torch.cat([self.hits, torch.tensor([frames])])
+        self.visit_hits = torch.cat([self.visit_hits, torch.tensor([frames])])
         self.in_view_frames = torch.cat([self.in_view_frames, torch.tensor([frames])])
         mean = torch.zeros(n + 1, n + 1, 3)
         prec = torch.zeros(n + 1, n + 1)
@@ -275,11 +282,15 @@ class CTMap:
 
     # ----------------------------------------------------------------- across visits
     def end_visit(self) -> None:
-        """Bayesian (Normal-Normal) update of ``phi_ins`` with the offsets between neighbours."""
+        """Bayesian (Normal-Normal) update of ``phi_ins`` with the offsets between confirmed
+        neighbours (both detected ``mature_hits`` times: a passing phantom learns no instance
+        relation); the next visit's confirmations count from zero."""
+        self.visit_hits = torch.zeros_like(self.visit_hits)
         if self.num_objects < 2:
             return
         best_pose, best_cls = self._best()
-        mask = neighbours(self.config, self.classes, best_pose, best_cls, self.hits).float()
+        mature = self.hits >= self.config.mature_hits
+        mask = (neighbours(self.config, self.classes, best_pose, best_cls, self.hits) & mature[:, None]).float()
         offset = best_pose[:, None, :3] - best_pose[None, :, :3]
         obs_prec = 1.0 / self.config.ins_obs_sigma**2
         new_prec = self.ins_prec + mask * obs_prec
@@ -290,10 +301,12 @@ class CTMap:
     # ----------------------------------------------------------------- output
     def estimates(self) -> list[MapObject]:
         """The semantic map: per object the class belief (weight per class), the MAP class,
-        the weighted mean position of that class's particles and its best particle's angles."""
-        out: list[MapObject] = []
+        the weighted mean position of that class's particles, its yaw (:meth:`_yaw`) and its
+        existence (:func:`models.ctmap_existence.existence`: the detection rate, under CT-Map
+        with the context of eq. 4.5 too)."""
         names = self.classes.names
         C = len(names)
+        rows = []
         for i in range(self.num_objects):
             w = torch.softmax(self.logw[i], -1)
             belief = torch.zeros(C).index_add_(0, self.cls[i], w)
@@ -316,12 +329,18 @@ class CTMap:
                 wk = stay
             wk = wk / wk.sum().clamp(min=1e-12)
             pos = (wk[:, None] * xyz).sum(0)
-            # orientation of the best particle: a mean over symmetric boxes' yaws is meaningless
-            ang = self.pose[i, int(wk.argmax()), 3:]
+            ang = self.pose[i, int(wk.argmax()), 3:].clone()
+            ang[2] = self._yaw(i, c, wk, float(ang[2]))
             pose = tuple(float(v) for v in torch.cat([pos, ang]))
             fit = self.fitted[i]
             if fit is not None and fit[0] == c:  # large furniture: the pose its points give
                 pose = (fit[1], fit[2], 0.0, 0.0, 0.0, fit[3])
+            rows.append((c, belief, pose))
+        if not rows:
+            return []
+        ex = self._existence(torch.tensor([r[2] for r in rows]), torch.tensor([r[0] for r in rows]))
+        out: list[MapObject] = []
+        for i, (c, belief, pose) in enumerate(rows):
             top = torch.nonzero(belief > 0.01).flatten().tolist()
             out.append(
                 MapObject(
@@ -329,8 +348,30 @@ class CTMap:
                     class_belief={names[j]: round(float(belief[j]), 4) for j in sorted(top, key=lambda j: -float(belief[j]))},
                     pose=pose,  # type: ignore[arg-type]
                     size=tuple(float(v) for v in self.classes.size[c]),  # type: ignore[arg-type]
-                    existence=float((self.hits[i] + 1) / (self.in_view_frames[i] + 2)),
+                    existence=float(ex[i]),
                     last_seen=float(self.last_seen[i]),
                 )
             )
         return out
+
+    def _yaw(self, i: int, c: int, w: Tensor, best: float) -> float:
+        """The yaw of object ``i`` (class ``c``): the weighted circular mean of its particles'
+        yaws (weights ``w`` [M], the position mode's) within 30 deg of the best one (``best``),
+        on the circle of ``2 yaw`` for a class that a half turn maps onto itself (a box: the
+        filter's particles sit in both of its yaw modes, pi apart)."""
+        k = 2.0 if self.classes.half_turn is not None and bool(self.classes.half_turn[c]) else 1.0
+        yaw = self.pose[i, :, 5]
+        d = torch.remainder(k * (yaw - best) + math.pi, 2 * math.pi) - math.pi
+        near = w * (d.abs() < k * math.radians(30))
+        if float(near.sum()) <= 0:
+            return best
+        mean = torch.atan2((near * d.sin()).sum(), (near * d.cos()).sum())
+        return float(torch.remainder(best + mean / k + math.pi, 2 * math.pi) - math.pi)
+
+    def _existence(self, pose: Tensor, cls: Tensor) -> Tensor:
+        """``e_i`` [N] of the estimates ``pose`` [N, 6], ``cls`` [N] (models.ctmap_existence)."""
+        cfg = self.config
+        nb = neighbours(cfg, self.classes, pose, cls, self.hits)
+        return existence(pose, cls, self.hits, self.in_view_frames, self.classes, cfg.use_context and cfg.existence_context,
+                         nb if cfg.use_cooccurrence else None, self.ins_mean, cfg.ins_obs_sigma**2 + 1.0 / self.ins_prec.clamp(min=1e-6),
+                         self.ins_prec > 0, self.visit_hits > 0, cfg.w_cat, cfg.w_ins)

@@ -35,6 +35,9 @@ class CTMapConfig:
     w_cat: float = 0.5
     w_ins: float = 0.5
     use_context: bool = True          # False gives T-Map
+    #: the context in the existence posterior too (models.ctmap_existence); False: the
+    #: detection rate alone, as T-Map (the ablation of that term)
+    existence_context: bool = True
     #: False keeps only the physical part of phi_c (no interpenetration, no floating): the
     #: ablation that tells the co-occurrence's share of the lift from the physics'
     use_cooccurrence: bool = True
@@ -92,6 +95,9 @@ class ClassTable:
     #: [C] the detector's effective range per class (m; seed 5.6.1); None: no limit. Beyond
     #: it an object counts as out of view: not being detected there says nothing
     range: Tensor | None = None
+    #: [C] bool, a half turn about z maps the class's shape onto itself (boxes; bodies of
+    #: revolution); None: no class does
+    half_turn: Tensor | None = None
 
     def view_range(self, cls: Tensor, max_range: float) -> Tensor | float:
         """Per particle the range within which it counts as in view (``cls`` any shape)."""
@@ -111,6 +117,7 @@ class ClassTable:
             container=torch.tensor([i.role == "container" for i in infos]),
             affinity=ensure_rows(category_affinity([tuple(i.categories) or (i.name,) for i in infos])),
             range=torch.tensor([float(i.detection_range) for i in infos], dtype=torch.float32),
+            half_turn=torch.tensor([i.shape in ("box", "open_box") or i.symmetry == "z" for i in infos]),
             parts=ClassParts.from_primitives([primitives_from_parts(catalog.shape_parts(n)) for n in names]),  # type: ignore[attr-defined]
         )
 
