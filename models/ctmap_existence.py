@@ -56,9 +56,9 @@ def _share_inside(pose: Tensor, size: Tensor, grid: int, tolerance: float) -> Te
     N = pose.shape[0]
     t = (torch.arange(grid, dtype=torch.float32) + 0.5) / grid - 0.5
     g = torch.stack(torch.meshgrid(t, t, t + 0.5, indexing="ij"), -1).reshape(-1, 3)  # [P, 3], z in [0, 1]
-    shrink = (size - 2 * tolerance).clamp(min=1e-3)
-    local = g[None] * torch.stack([shrink[:, 0], shrink[:, 1], shrink[:, 2]], -1)[:, None]  # [N, P, 3]
-    local = local + torch.tensor([0.0, 0.0, tolerance])
+    tol = torch.minimum(torch.full_like(size, tolerance), 0.25 * size)  # a thin box keeps half its height
+    local = g[None] * (size - 2 * tol)[:, None]  # [N, P, 3]
+    local = local + torch.stack([torch.zeros_like(tol[:, 2]), torch.zeros_like(tol[:, 2]), tol[:, 2]], -1)[:, None]
     c, s = pose[:, 5].cos(), pose[:, 5].sin()
     world = torch.stack([pose[:, None, 0] + c[:, None] * local[..., 0] - s[:, None] * local[..., 1],
                          pose[:, None, 1] + s[:, None] * local[..., 0] + c[:, None] * local[..., 1],

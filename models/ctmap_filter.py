@@ -181,6 +181,18 @@ def measurement(cfg: Any, ct: Any, view: CameraView, pose: Tensor, cls: Tensor, 
         hl = (h * l_ * assigned[:, None, :]).sum(-1)
     else:
         hl = torch.zeros(N, M)
+    if cfg.miss_p_detect > 0:
+        # not detected although in view (beyond 4.3.2, which scores such a particle by f alone):
+        # the detector missed what the particle shows of the object, with probability
+        # 1 - p_d * (the share of its rays not occluded); out of view nothing was to be seen
+        # (the ratio to an object elsewhere is 1). Without this term a particle that "moved"
+        # (eq. 4.3) onto a support in view, where nothing is detected, outweighs the ones that
+        # stayed out of view, and the track leaves its object.
+        unoccluded = (hit & (observed > rendered - 0.05)).float().sum(-1) / hit.float().sum(-1).clamp(min=1)
+        log_miss = torch.log1p(-cfg.miss_p_detect * unoccluded).reshape(N, M)
+        log_g = torch.where(detected[:, None], log_f + torch.log(hl + cfg.hl_floor), log_f + log_miss)
+        out_view = torch.where(detected[:, None], torch.full_like(log_g, cfg.log_delta), torch.zeros_like(log_g))
+        return torch.where(in_view.reshape(N, M), log_g, out_view)
     log_g = torch.where(detected[:, None], log_f + torch.log(hl + cfg.hl_floor), log_f)
     return torch.where(in_view.reshape(N, M), log_g, torch.full_like(log_g, cfg.log_delta))
 

@@ -48,6 +48,8 @@ class CTMapConfig:
     depth_lambda: float = 3.0         # lambda of eq. 4.6 (per unit of mean per-ray cost)
     depth_sigma: float = 0.015        # depth noise scale of a ray, metres
     log_delta: float = -3.0           # log delta, out of view
+    #: p_d of the miss term for an object in view but not detected (models.ctmap_filter.measurement); 0: seed 4.3.2 as written
+    miss_p_detect: float = 0.6
     hl_floor: float = 1e-3            # keeps g > 0 for a particle off every detection
     box_agree_power: float = 1.0      # l = IoMin * (min area / max area)^power
     ray_grid: int = 6                 # rays per particle: ray_grid^2

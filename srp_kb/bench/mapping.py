@@ -18,7 +18,8 @@ detector of ``srp_kb.sim.detector`` with its default noise), plus the three case
 - Speed: frames per second of the CT-Map filter alone, 2 iterations per frame, 10 mapped
   objects of 100 particles each, one torch thread.
 - Ablations (same recorded frames, same detections): T-Map (no context potential), CT-Map
-  with only the physical part of phi_c (no co-occurrence, no phi_ins), CT-Map without the
+  with only the physical part of phi_c (no co-occurrence, no phi_ins), CT-Map whose existence
+  posterior is the detection rate alone (no context there, ``models.ctmap_existence``), CT-Map without the
   past visit (no persistence), CT-Map with the ontology's phi_cat; per-class AP and the kinds
   of error (``srp_kb.bench.mapping_eval``) say where the lift comes from.
 
@@ -238,6 +239,7 @@ def methods(classes: ClassTable, prior: ClassTable) -> dict[str, tuple[CTMapConf
         "T-Map": (CTMapConfig(use_context=False), True, classes),
         "CT-Map": (CTMapConfig(), True, classes),
         "CT-Map physical context only": (CTMapConfig(use_cooccurrence=False), True, classes),
+        "CT-Map w/o context in existence": (CTMapConfig(existence_context=False), True, classes),
         "CT-Map w/o persistence": (CTMapConfig(), False, classes),
         "CT-Map ontology phi_cat": (CTMapConfig(), True, prior),
     }
