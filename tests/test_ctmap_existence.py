@@ -91,7 +91,7 @@ def test_share_inside_is_one_within_and_zero_apart(s, off, apart, yaw) -> None:
 
 
 @settings(max_examples=30, deadline=None)
-@given(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.floats(0.3, 0.6))
+@given(st.floats(0.0, 0.2), st.floats(-0.2, 0.2), st.floats(0.45, 0.8))
 def test_a_learnt_instance_offset_that_holds_raises_existence(dx, dy, moved) -> None:
     """phi_ins (learnt by end_visit): a cup still where it was beside the bowl is more likely
     there than a track the learnt offset does not explain."""
@@ -101,7 +101,7 @@ def test_a_learnt_instance_offset_that_holds_raises_existence(dx, dy, moved) -> 
     view = torch.tensor([12.0, 12.0])
     bowl = [0.0, 0.0, 0.74, 0.0, 0.0, 0.0]
     learnt = torch.zeros(2, 2, 3)
-    learnt[0, 1] = torch.tensor([dx + 0.15, dy, 0.0])
+    learnt[0, 1] = torch.tensor([dx + 0.2, dy, 0.0])  # apart: no interpenetration
     learnt[1, 0] = -learnt[0, 1]
     var = torch.full((2, 2), 0.02)
     known = torch.tensor([[False, True], [True, False]])
@@ -113,7 +113,7 @@ def test_a_learnt_instance_offset_that_holds_raises_existence(dx, dy, moved) -> 
         return float(existence(pose, cls, hits, view, ct, True, nb, learnt, var, known, seen)[0])
 
     here = [float(learnt[0, 1, 0]), float(learnt[0, 1, 1])]
-    away = [here[0] + moved, here[1]]
+    away = [here[0] + moved, here[1]]  # further from the bowl: about 3 sigma off the learnt offset
     unknown = float(existence(torch.tensor([[here[0], here[1], 0.74, 0, 0, 0], bowl]), cls, hits, view, ct, True, nb,
                               learnt, var, torch.zeros(2, 2, dtype=torch.bool), seen)[0])
     assert e_cup(here) > unknown > e_cup(away)
