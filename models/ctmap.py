@@ -24,7 +24,8 @@ model's ``pyro.factor`` sites), resample per object.
   depth, on rays over the associated detection's box (the same rays for every particle of the
   object, so that a smaller class nested in the object explains fewer of them); ``delta`` out
   of view; ``f`` alone, on rays over the particle's own box, when the object is in view but no
-  detection overlaps it (occluded or missed).
+  detection overlaps it (occluded or missed), times the miss probability ``1 - p_d * unoccluded``
+  (beyond the seed; ``CTMapConfig.miss_p_detect``), and 1 out of view for such an object.
 - context (4.3.3): ``w1 phi_cat + w2 phi_ins`` (eq. 4.5) against each neighbour's best
   particle (O(NM)); ``phi_cat`` from the ontology's categories plus no interpenetration and
   no floating; ``phi_ins`` a Gaussian over each instance pair's offset, learnt by Bayesian
@@ -41,6 +42,9 @@ and SMCFilter in ``models.ctmap_filter``, the data association and the track man
 ``models.ctmap_tracks``, the potentials in ``models.ctmap_potentials``, the extent evidence in
 ``models.ctmap_extent`` and the ray casting in ``models.ctmap_render``; this module is the
 map: tracks, bookkeeping, visits and estimates.
+
+The existence of each mapped object (:func:`models.ctmap_existence.existence`) is its detection
+rate, under CT-Map with eq. 4.5's context as well.
 
 Beyond the seed: a small share of particles redraws its class from the object's accumulated
 score vector at each step (``class_jitter``), so that a class the first frames underrated can

@@ -90,7 +90,6 @@ def existence(pose: Tensor, cls: Tensor, hits: Tensor, in_view: Tensor, classes:
     base = torch.log(rate) - torch.log1p(-rate.clamp(max=1 - 1e-6))
     if not use_context or pose.shape[0] < 2:
         return torch.sigmoid(base)
-    N = pose.shape[0]
     size = classes.size[cls]  # type: ignore[attr-defined]
     container = classes.container[cls]  # type: ignore[attr-defined]
     share = _share_inside(pose, size, cfg.grid, cfg.tolerance)
