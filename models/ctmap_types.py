@@ -35,6 +35,9 @@ class CTMapConfig:
     w_cat: float = 0.5
     w_ins: float = 0.5
     use_context: bool = True          # False gives T-Map
+    #: the context in the existence posterior too (models.ctmap_existence); False: the
+    #: detection rate alone, as T-Map (the ablation of that term)
+    existence_context: bool = True
     #: False keeps only the physical part of phi_c (no interpenetration, no floating): the
     #: ablation that tells the co-occurrence's share of the lift from the physics'
     use_cooccurrence: bool = True
@@ -45,6 +48,8 @@ class CTMapConfig:
     depth_lambda: float = 3.0         # lambda of eq. 4.6 (per unit of mean per-ray cost)
     depth_sigma: float = 0.015        # depth noise scale of a ray, metres
     log_delta: float = -3.0           # log delta, out of view
+    #: p_d of the miss term for an object in view but not detected (models.ctmap_filter.measurement); 0: seed 4.3.2 as written
+    miss_p_detect: float = 0.6
     hl_floor: float = 1e-3            # keeps g > 0 for a particle off every detection
     box_agree_power: float = 1.0      # l = IoMin * (min area / max area)^power
     ray_grid: int = 6                 # rays per particle: ray_grid^2
@@ -92,6 +97,9 @@ class ClassTable:
     #: [C] the detector's effective range per class (m; seed 5.6.1); None: no limit. Beyond
     #: it an object counts as out of view: not being detected there says nothing
     range: Tensor | None = None
+    #: [C] bool, a half turn about z maps the class's shape onto itself (boxes; bodies of
+    #: revolution); None: no class does
+    half_turn: Tensor | None = None
 
     def view_range(self, cls: Tensor, max_range: float) -> Tensor | float:
         """Per particle the range within which it counts as in view (``cls`` any shape)."""
@@ -111,6 +119,7 @@ class ClassTable:
             container=torch.tensor([i.role == "container" for i in infos]),
             affinity=ensure_rows(category_affinity([tuple(i.categories) or (i.name,) for i in infos])),
             range=torch.tensor([float(i.detection_range) for i in infos], dtype=torch.float32),
+            half_turn=torch.tensor([i.shape in ("box", "open_box") or i.symmetry == "z" for i in infos]),
             parts=ClassParts.from_primitives([primitives_from_parts(catalog.shape_parts(n)) for n in names]),  # type: ignore[attr-defined]
         )
 
