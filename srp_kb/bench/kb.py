@@ -150,7 +150,7 @@ def _bench_backend(
 def _bench_fuseki(work: Path, levels: tuple[int, ...], cfg: KBBenchConfig, rng: np.random.Generator,
                   progress: Progress) -> list[dict]:
     """The same levels against Fuseki (in-memory dataset, basic auth; credentials in the URL)."""
-    server = fuseki.FusekiServer(work / "fuseki", heap="4g", jvm_flags=())  # the JVM's own tuning (C2)
+    server = fuseki.FusekiServer(work / "fuseki", heap="4g", jvm_flags=fuseki.COMPILE_HUGE)  # the JVM's own tuning (C2)
     server.start()
     try:
         url = server.query_url.replace("://", f"://{server.user}:{server.password}@")
@@ -357,7 +357,7 @@ def pair_memory_at(level: int, folder: Path, *, repeats: int = 20, seed: int = 0
     finally:
         server.stop()
     if fuseki_heap and fuseki.tools_missing() is None:
-        fu = fuseki.FusekiServer(folder / "fuseki", heap=fuseki_heap, jvm_flags=())
+        fu = fuseki.FusekiServer(folder / "fuseki", heap=fuseki_heap, jvm_flags=fuseki.COMPILE_HUGE)
         fu.start()
         try:
             url = fu.query_url.replace("://", f"://{fu.user}:{fu.password}@")

@@ -190,7 +190,7 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
         finally:
             ox_server.stop()
         if cfg.fuseki and fuseki.tools_missing() is None:
-            fu = fuseki.FusekiServer(work / "fuseki", heap=cfg.fuseki_heap, jvm_flags=())
+            fu = fuseki.FusekiServer(work / "fuseki", heap=cfg.fuseki_heap, jvm_flags=fuseki.COMPILE_HUGE)
             fu.start()
             try:
                 url = fu.query_url.replace("://", f"://{fu.user}:{fu.password}@")

@@ -31,6 +31,13 @@ VERSION = "5.6.0"
 ARTIFACT = f"org.apache.jena:jena-fuseki-server:{VERSION}"
 JAR = f"jena-fuseki-server-{VERSION}.jar"
 
+#: JVM flags every Fuseki here runs with: HotSpot does not compile methods over 8000 bytes of
+#: bytecode, and ARQ's SPARQL tokenizer (the JavaCC ``ARQParserTokenManager.jjMoveNfa_0``,
+#: 14 780 bytes) is one, so it stays interpreted for the life of the server: 39 % of
+#: Fuseki's CPU samples (JFR) in a mix of memory queries and visit writes. Compiled, it
+#: drops out of the profile. Deployments should pass it too (docs/deployment.md).
+COMPILE_HUGE = ("-XX:-DontCompileHugeMethods",)
+
 
 def cache_dir() -> Path:
     return Path(os.environ.get("SRP_FUSEKI_CACHE") or Path.home() / ".cache" / "srp" / "fuseki")
@@ -95,14 +102,14 @@ class FusekiServer(ServerProcess):
 
     def __init__(self, folder: str | Path | None = None, *, user: str = "srp", password: str | None = None,
                  start_timeout_s: float = 120.0, heap: str = "1g",
-                 jvm_flags: tuple[str, ...] = ("-XX:+UseSerialGC", "-XX:TieredStopAtLevel=1")) -> None:
+                 jvm_flags: tuple[str, ...] = ("-XX:+UseSerialGC", "-XX:TieredStopAtLevel=1", *COMPILE_HUGE)) -> None:
         super().__init__()
         self.folder = Path(folder) if folder else Path(tempfile.mkdtemp(prefix="srp-fuseki-"))
         self.user = user
         self.password = password or secrets.token_urlsafe(12)
         self.start_timeout_s = start_timeout_s
         self.heap = heap
-        #: the default starts fastest (tests); benchmarks pass () for the JVM's own tuning
+        #: the default starts fastest (tests); benchmarks pass COMPILE_HUGE alone (the JVM's own tuning)
         self.jvm_flags = jvm_flags
 
     @property

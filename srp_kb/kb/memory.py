@@ -85,8 +85,13 @@ def index_query(pairs: Sequence[tuple[str, str]], dialect: str = "sparql") -> st
       number ``k`` in :data:`PREDICATES`, count, latest). Numbers instead of the pair and
       predicate IRIs, because Oxigraph looks up an IRI's string for every row it returns
       (1.3 lookups per observation here): 19 instead of 33 ms CPU for 100 pairs at 10^6;
-    - ``jena`` and ``sparql``: ``VALUES ?pair`` and the plain pattern without ``GROUP BY``
-      (Jena's grouping cost more server CPU than the rows it saves): rows (pair,
+    - ``jena``: ``VALUES ?pair`` joined with the pattern, ``GROUP BY ?pair ?p``: rows (pair,
+      predicate, count, latest), at most 12 per pair. Fuseki spends most of a request's
+      CPU writing the JSON answer (a per-character writer), so the answer's size is what
+      to cut: at ~220 index entries per pair (the load bench after a few minutes of
+      writers) 11.7 ms server CPU per LT query grouped, 17.5 plain, 15.9 numbered (the
+      ``IF`` chain costs Jena more than the IRIs it saves);
+    - ``sparql`` (any other server): ``VALUES ?pair`` and the plain pattern: rows (pair,
       predicate, object), aggregated by :func:`memories`.
 
     (A ``FILTER NOT EXISTS`` observation branch beside the marker, the first form, cost
@@ -104,6 +109,12 @@ def index_query(pairs: Sequence[tuple[str, str]], dialect: str = "sparql") -> st
             f"{{ VALUES (?pair ?i) {{ {coded} }} ?pair ?p ?o BIND({_PREDICATE_CODE} AS ?k) "
             f"BIND(IF(isLiteral(?o), ?o, ?none) AS ?t) }} UNION {marker} }} GROUP BY ?i ?k"
         )
+    if dialect == "jena":
+        return (
+            "SELECT ?pair ?p (COUNT(?o) AS ?n) (MAX(?t) AS ?last) WHERE { "
+            f"{{ VALUES ?pair {{ {values} }} ?pair ?p ?o BIND(IF(isLiteral(?o), ?o, ?none) AS ?t) }} "
+            f"UNION {marker} }} GROUP BY ?pair ?p"
+        )
     return f"SELECT ?pair ?p ?o WHERE {{ {{ VALUES ?pair {{ {values} }} ?pair ?p ?o }} UNION {marker} }}"
 
 
@@ -116,8 +127,8 @@ def memories(pairs: Sequence[tuple[str, str]], rows: Sequence[Sequence[str | Non
              dialect: str = "sparql") -> dict[tuple[str, str], PairMemory]:
     """PairMemory of every asked pair from the rows of :func:`index_query` in ``dialect``.
 
-    Grouped rows (``oxigraph``) carry the pair's and predicate's numbers, the count and the
-    latest time; plain rows carry one index entry each: a ``seen`` entry counts one observation, a ``last`` entry is one
+    Grouped rows carry the pair's and predicate's numbers (``oxigraph``) or IRIs (``jena``),
+    the count and the latest time; plain rows (``sparql``) carry one index entry each: a ``seen`` entry counts one observation, a ``last`` entry is one
     observation time (the maximum is taken over parsed times, so any time zone compares).
     """
     out = {p: PairMemory() for p in pairs}
@@ -133,6 +144,16 @@ def memories(pairs: Sequence[tuple[str, str]], rows: Sequence[Sequence[str | Non
                 mem.last_seen[pred[len(LAST):]] = T.parse_time(last)
         return out
     by_iri = {T.pair_iri(s, o): out[(s, o)] for s, o in pairs}
+    if dialect == "jena":  # rows (pair, predicate, count, latest)
+        for pair, pred, n, last in rows:
+            mem = by_iri.get(pair) if pair is not None else None
+            if mem is None or pred is None:
+                continue
+            if pred.startswith(SEEN):
+                mem.counts[pred[len(SEEN):]] = int(n or 0)
+            elif pred.startswith(LAST) and last:
+                mem.last_seen[pred[len(LAST):]] = T.parse_time(last)
+        return out
     for pair, pred, obj in rows:
         mem = by_iri.get(pair) if pair is not None else None
         if mem is None or pred is None:
