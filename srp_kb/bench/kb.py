@@ -306,7 +306,8 @@ def _post_file(path: Path, post: Callable[[str], None], lines_per_post: int = 50
 
 
 def pair_memory_at(level: int, folder: Path, *, repeats: int = 20, seed: int = 0, fuseki_heap: str | None = None,
-                   cfg: KBBenchConfig | None = None, progress: Progress | None = None) -> list[dict]:
+                   fuseki_tdb2: bool = False, cfg: KBBenchConfig | None = None,
+                   progress: Progress | None = None) -> list[dict]:
     """pair_memory of 100 random observed pairs at ``level`` stored observations: on the
     embedded store, on ``oxigraph serve`` on the same store folder, and (``fuseki_heap``
     given, e.g. ``"8g"``, and java here) on Fuseki loaded with the same triples: median and
@@ -314,7 +315,9 @@ def pair_memory_at(level: int, folder: Path, *, repeats: int = 20, seed: int = 0
     index vs the raw aggregate (checked equal).
 
     The store is built by :func:`bulk_load_file` from ``folder/obs.nt`` (both kept: a second
-    call with the same folder and level reuses them).
+    call with the same folder and level reuses them). ``fuseki_tdb2``: Fuseki serves a TDB2
+    database ``folder/tdb2`` bulk-loaded from the same file by ``tdb2.tdbloader`` (kept
+    too) instead of an in-memory dataset loaded over HTTP (11 M triples at 10^6).
     """
     cfg = cfg or KBBenchConfig()
     rng = np.random.default_rng(seed)
@@ -357,13 +360,20 @@ def pair_memory_at(level: int, folder: Path, *, repeats: int = 20, seed: int = 0
     finally:
         server.stop()
     if fuseki_heap and fuseki.tools_missing() is None:
-        fu = fuseki.FusekiServer(folder / "fuseki", heap=fuseki_heap, jvm_flags=fuseki.COMPILE_HUGE)
+        tdb2 = folder / "tdb2" if fuseki_tdb2 else None
+        if tdb2 is not None and not (tdb2 / ".loaded").is_file():  # the marker: a whole load
+            shutil.rmtree(tdb2, ignore_errors=True)
+            fuseki.tdb2_load(tdb2, nt, heap=fuseki_heap)
+            (tdb2 / ".loaded").touch()
+        fu = fuseki.FusekiServer(folder / "fuseki", heap=fuseki_heap, jvm_flags=fuseki.COMPILE_HUGE, tdb2=tdb2)
         fu.start()
         try:
             url = fu.query_url.replace("://", f"://{fu.user}:{fu.password}@")
             auth = credentials_for(url)[1].header or ""
-            _post_file(nt, lambda text: fuseki.bulk_post_ntriples(fu.data_url, text, auth))
-            measure("fuseki", KnowledgeBase(RemoteBackend(url, timeout_s=900.0)), fu.proc.pid if fu.proc else None)
+            if tdb2 is None:
+                _post_file(nt, lambda text: fuseki.bulk_post_ntriples(fu.data_url, text, auth))
+            measure("fuseki tdb2" if tdb2 else "fuseki", KnowledgeBase(RemoteBackend(url, timeout_s=900.0)),
+                    fu.proc.pid if fu.proc else None)
         finally:
             fu.stop()
     return rows

@@ -53,8 +53,10 @@ class LoadConfig:
     quick_preload: int = 10**4
     visit_obs: int = 20
     #: unmeasured 2 writers + 2 readers before the first mix: a long-running server's steady
-    #: state (the JVM compiles Fuseki's hot paths in the first thousands of requests)
-    warmup_s: float = 20.0
+    #: state. Fuseki's JVM is still compiling after thousands of requests (its C2 compiler
+    #: threads took 5-10 ms of CPU per request after 3000 requests at load 18: a method runs
+    #: ~15 000 times before C2 compiles it, and most run once per request), so 60 s, not 20
+    warmup_s: float = 60.0
     quick_warmup_s: float = 5.0
     #: Fuseki's JVM: heap, and the JVM's own tuning (C2 JIT; the test fixture's quick-start
     #: flags, C1 only, cost several times more server CPU per request)

@@ -4,7 +4,8 @@
 (``$SRP_FUSEKI_CACHE``, default ``~/.cache/srp/fuseki``), fetching it once per machine with
 ``mvn dependency:copy`` from Maven Central when it is missing (a file lock keeps
 concurrent test runs from fetching twice). ``with FusekiServer() as url:`` starts
-``java -jar ... --mem --update --localhost --port P --passwd FILE --auth=basic /ds`` on a
+``java -jar ... --mem --update --localhost --port P --passwd FILE --auth=basic /ds`` (or
+``--tdb2 --loc=DIR`` for a persistent TDB2 database, :func:`tdb2_load` bulk-loads one) on a
 free loopback port, waits until it answers, yields the query URL
 (``http://127.0.0.1:P/ds/query``; updates at ``/ds/update``, the graph store at ``/ds/data``)
 and stops it. The server requires HTTP basic auth as ``user`` / ``password``.
@@ -102,8 +103,11 @@ class FusekiServer(ServerProcess):
 
     def __init__(self, folder: str | Path | None = None, *, user: str = "srp", password: str | None = None,
                  start_timeout_s: float = 120.0, heap: str = "1g",
-                 jvm_flags: tuple[str, ...] = ("-XX:+UseSerialGC", "-XX:TieredStopAtLevel=1", *COMPILE_HUGE)) -> None:
+                 jvm_flags: tuple[str, ...] = ("-XX:+UseSerialGC", "-XX:TieredStopAtLevel=1", *COMPILE_HUGE),
+                 tdb2: str | Path | None = None) -> None:
         super().__init__()
+        #: a TDB2 database folder to serve (persistent, e.g. one built by :func:`tdb2_load`); None: in-memory
+        self.tdb2 = Path(tdb2) if tdb2 else None
         self.folder = Path(folder) if folder else Path(tempfile.mkdtemp(prefix="srp-fuseki-"))
         self.user = user
         self.password = password or secrets.token_urlsafe(12)
@@ -138,7 +142,7 @@ class FusekiServer(ServerProcess):
         self.port = free_port()
         self._launch(
             ["java", f"-Xmx{self.heap}", *self.jvm_flags, "-jar", str(jar),
-             "--mem", "--update", "--localhost", "--port", str(self.port),
+             *(["--tdb2", f"--loc={self.tdb2}"] if self.tdb2 else ["--mem"]), "--update", "--localhost", "--port", str(self.port),
              f"--passwd={passwd}", "--auth=basic", "/ds"],
             self.folder / "fuseki.log", lambda: _answers(self.query_url, self.auth_header), cwd=self.folder)
         return self.query_url
@@ -155,3 +159,15 @@ def bulk_post_ntriples(data_url: str, text: str, auth: str) -> None:
             resp.read()
     except (urllib.error.URLError, OSError) as exc:
         raise KBError(f"bulk load into {data_url} failed: {getattr(exc, 'reason', exc)}") from exc
+
+
+def tdb2_load(loc: Path, nt: Path, heap: str = "4g", timeout_s: float = 7200.0) -> None:
+    """Bulk-load an N-Triples file into a new TDB2 database folder with Jena's ``tdb2.tdbloader``
+    (in the Fuseki jar; offline, no server running on ``loc``): benchmarks at 10^6 observations,
+    where POSTing 11 M triples into an in-memory dataset would take Fuseki too long here."""
+    loc.mkdir(parents=True, exist_ok=True)
+    out = subprocess.run(["java", f"-Xmx{heap}", *COMPILE_HUGE, "-cp", str(fuseki_jar()), "tdb2.tdbloader",
+                          f"--loc={loc}", str(nt)], capture_output=True, text=True, timeout=timeout_s)
+    if out.returncode != 0:
+        tail = (out.stdout + out.stderr).strip().splitlines()[-3:]
+        raise KBError(f"tdb2.tdbloader {nt} failed: {' | '.join(tail)}")
