@@ -129,6 +129,9 @@ class EstimatedObject:
     #: index of the detection it came from
     detection: int = -1
     source: str = "digest"
+    #: eq. 3.5's log-likelihood of each look-alike class's model fitted at this estimate
+    #: (``models.digest_classes``; empty when not scored)
+    class_loglik: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass

@@ -8,7 +8,8 @@ derives from its belief stable:
 - ``settle``: objects at rest lie on a face, on the surface under them.  Roll and pitch
   within ``snap_angle`` of a quarter turn are snapped to it, and an object whose bottom is
   within ``drop`` above (or ``sink`` below) the highest surface under its footprint centre
-  is put on that surface (a tray's inner floor, the top of anything else).  An object
+  is put on that surface (a tray's inner floor, the top of anything else); one with no
+  surface that near falls onto the highest surface under its centre (``max_fall``).  An object
   standing in a container (its footprint within the container's, its centre over the inner
   floor, its bottom between ``sink`` below the container's bottom and its top: depth sees
   only what rises above the wall) is raised to the inner floor when below it, else left
@@ -82,6 +83,11 @@ class BeliefGraphConfig:
     #: and be dropped onto it (its rims may be up to 4 cm higher than its class model's)
     rim_slack: float = 0.04
     plate_margin: float = 0.01
+    #: an estimate with no surface within ``drop`` under it (fitted to what depth saw of it:
+    #: a loofah labelled a bowl sits with the bowl's floor on the loofah's top, a cup half
+    #: hidden behind a box floats) falls onto the highest surface under its footprint
+    #: centre within this distance: nothing at rest floats
+    max_fall: float = 0.3
 
 
 def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
@@ -218,6 +224,7 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
         best = None
         # a tray's rims are 2-6 cm high, its model's 2 cm: fitted to the rims it sits high
         drop = config.drop + (config.rim_slack if walled(o) else 0.0)
+        fall = None
         for b in out.values():
             if b.id == oid:
                 continue
@@ -249,6 +256,9 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
             for s in _surfaces_under(b, fa, 0.0):
                 if bottom - drop <= s <= bottom + config.sink and (best is None or s > best):
                     best = s
+                if bottom - config.max_fall <= s <= bottom + config.sink and (fall is None or s > fall):
+                    fall = s
+        best = best if best is not None else fall
         if not inside and best is not None:
             o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + best - bottom, *o.pose[3:]))
         out[oid] = o

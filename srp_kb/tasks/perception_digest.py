@@ -11,9 +11,11 @@ and looks again from there: another viewpoint sees what occluders hid from the f
 gets another label where a look-alike label persists for one viewpoint (the ``kinect``
 detector's confusions do); the robot drives back to where it stood at the end.
 relabels them by the most joint class belief when the expected classes are given
-(``class_counts``: a task's objects), and names each estimate after the scene
-object of the same class nearest to it (a one-to-one assignment with a distance gate), as
-the plan and the KB need scene ids.  Furniture (landmark classes: the table) is known to the
+(``class_counts``: a task's objects), and names each estimate after a scene object, as the
+plan and the KB need scene ids: a one-to-one assignment weighing the merged views' class
+belief, the look-alike models' depth evidence and the distance
+(:mod:`srp_kb.tasks.perception_naming`), so that a cup most views call a mug is still the
+cup.  Furniture (landmark classes: the table) is known to the
 robot and taken from the world; the floor is known too.  Estimates that match no scene
 object are dropped (false positives); scene objects no estimate matches are listed in
 ``missed`` and are absent from ``objects`` -- perception is not ground truth -- unless an
@@ -42,6 +44,7 @@ from models.digest import DigestConfig, EstimatedObject, estimate_scene, floor_o
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.perception import Perception
+from srp_kb.tasks.perception_naming import as_class, class_evidence, name_estimates
 
 #: what each world's earlier perceptions saw: world -> {id: ObjectState}
 _MEMORY: weakref.WeakKeyDictionary[Any, dict[str, ObjectState]] = weakref.WeakKeyDictionary()
@@ -124,9 +127,16 @@ def _same_object(a: EstimatedObject, b: EstimatedObject, distance: float, min_ov
 
 
 def _merge(estimates: list[EstimatedObject], distance: float, min_overlap: float = 0.5) -> list[EstimatedObject]:
+    """One estimate per object seen in several views (:func:`merge_groups`)."""
+    return merge_groups(estimates, distance, min_overlap)[0]
+
+
+def merge_groups(estimates: list[EstimatedObject], distance: float, min_overlap: float = 0.5,
+                 ) -> tuple[list[EstimatedObject], list[list[EstimatedObject]]]:
     """One estimate per object seen in several views (:func:`_same_object`, most likely
-    first); the class beliefs of the merged views are averaged and the label is the class of
-    most averaged belief (a persistent look-alike label of one viewpoint is outvoted by the
+    first) and each one's views; the class beliefs of the merged views are averaged, their
+    look-alike evidence summed (:func:`class_evidence`) and the label is the class of most
+    averaged belief (a persistent look-alike label of one viewpoint is outvoted by the
     others' views)."""
     kept: list[EstimatedObject] = []
     seen: list[list[EstimatedObject]] = []
@@ -142,18 +152,13 @@ def _merge(estimates: list[EstimatedObject], distance: float, min_overlap: float
         classes = sorted({c for e in views for c in e.class_belief})
         belief = {c: sum(e.class_belief.get(c, 0.0) for e in views) / len(views) for c in classes}
         label = max(classes, key=lambda c: belief[c], default=views[0].cls)
-        # the most likely view estimated with the winning label's model, else the most likely
-        # one relabelled (its pose, the label's model size)
-        best = next((e for e in views if e.cls == label), None)
-        if best is None and label not in _model_classes():
-            best = views[0]
-            label = best.cls
-        merged = copy.copy(best or views[0])
-        if best is None:
-            merged.cls, merged.size = label, _model_size(label, merged.size)
+        if label not in _model_classes():
+            label = views[0].cls
+        merged = as_class(views[0], views, label, _model_size)
         merged.class_belief = belief
+        merged.class_loglik = class_evidence(views)
         out.append(merged)
-    return out
+    return out, seen
 
 
 def _model_classes() -> set[str]:
@@ -183,31 +188,14 @@ def relabel(estimates: list[EstimatedObject], counts: dict[str, int]) -> list[Es
     cost = np.full((len(estimates), len(slots) + len(estimates)), -math.log(0.05))
     for i, e in enumerate(estimates):
         for j, c in enumerate(slots):
-            cost[i, j] = -math.log(max(e.class_belief.get(c, 0.0), 1e-3))
+            cost[i, j] = -math.log(max(e.class_belief.get(c, 0.0), 1e-3)) - e.class_loglik.get(c, 0.0)
     rows, cols = linear_sum_assignment(cost)
     out = list(estimates)
     for i, j in zip(rows, cols, strict=True):
         if j < len(slots) and slots[j] != estimates[i].cls and estimates[i].class_belief.get(slots[j], 0.0) >= 0.02:
             e = estimates[i]
             out[i] = EstimatedObject(e.id, slots[j], e.pose, e.size, e.class_belief, e.likelihood, e.candidate, e.box,
-                                     e.detection, e.source)
-    return out
-
-
-def _assign(estimates: list[EstimatedObject], truth: list[ObjectState], gate: float) -> dict[int, str]:
-    """Estimate index -> scene id: per class, the assignment of least total distance."""
-    out: dict[int, str] = {}
-    for cls in sorted({t.cls for t in truth}):
-        objs = [t for t in truth if t.cls == cls]
-        ests = [i for i, e in enumerate(estimates) if e.cls == cls]
-        if not ests:
-            continue
-        cost = np.array([[np.linalg.norm(np.asarray(estimates[i].pose[:3]) - np.asarray(o.pose[:3]))
-                          for o in objs] for i in ests])
-        rows, cols = linear_sum_assignment(cost)
-        for r, c in zip(rows, cols, strict=True):
-            if cost[r, c] <= gate:
-                out[ests[r]] = objs[c].id
+                                     e.detection, e.source, e.class_loglik)
     return out
 
 
@@ -263,13 +251,15 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         robot.reset_joints({"torso_lift_joint": top})
         world.clock.advance(abs(top - torso0) / plan.torso_speed, "torso")
     merged: list[EstimatedObject] = []
+    groups: list[list[EstimatedObject]] = []
     looks = 0
     start = tuple(float(v) for v in robot.base_pose())
     moved = False
     for rnd, offset in enumerate((0.0, *plan.stands, *([0.0] * plan.extra_rounds))):
         if rnd > 0:
             # N_c is known: stop once every object is named
-            if len(_assign(relabel(merged, class_counts or {}), movable, plan.match_distance)) >= len(movable):
+            named = name_estimates(groups, relabel(merged, class_counts or {}), movable, plan.match_distance)
+            if len(named) >= len(movable):
                 break
             goal = (start[0] - math.sin(start[2]) * offset, start[1] + math.cos(start[2]) * offset, start[2])
             if not _drive(world, goal):
@@ -288,7 +278,7 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
             estimates.extend(res.objects)
             if math.isfinite(res.likelihood):
                 log_liks.append(res.likelihood)
-        merged = _merge(estimates, plan.merge_distance)
+        merged, groups = merge_groups(estimates, plan.merge_distance)
     if moved:
         _drive(world, start)
     if plan.raise_torso:
@@ -296,11 +286,12 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         robot.reset_joints({"torso_lift_joint": torso0})
         world.clock.advance(abs(top - torso0) / plan.torso_speed, "torso")
     merged = relabel(merged, class_counts or {})
-    names = _assign(merged, movable, plan.match_distance)
+    names = name_estimates(groups, merged, movable, plan.match_distance)
     perceived = list(known)
     beliefs: dict[str, dict[str, float]] = {s.id: {s.cls: 1.0} for s in known}
+    cls_of = {s.id: s.cls for s in movable}
     for i, sid in sorted(names.items(), key=lambda kv: kv[1]):
-        est = merged[i]
+        est = as_class(merged[i], groups[i], cls_of[sid], _model_size)
         perceived.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
         beliefs[sid] = dict(est.class_belief)
     memory = _MEMORY.setdefault(world, {})

@@ -1,0 +1,108 @@
+"""Naming merged DIGEST estimates after the scene's objects (srp_kb.tasks.perception_naming):
+the class belief of all merged views, not one view's or the majority's label, names an
+object, so a cup most views call a mug (the kinect detector's persistent confusion) is the
+cup, and a loofah never labelled a loofah is still found."""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from srp_kb.scene.graph import ObjectState
+
+#: (true class, look-alike the detector calls it), with the model sizes
+PAIRS = [("Cup", "Mug"), ("Loofah", "Bowl"), ("Milk", "Shampoo"), ("Spoon", "Fork"), ("Coke", "Sprite")]
+
+
+def _size(cls):
+    from models.pose_metrics import object_model
+
+    return tuple(float(v) for v in object_model(cls).size)
+
+
+def _est(cls, xy, yaw, belief, lik):
+    from models.digest import EstimatedObject
+
+    return EstimatedObject(cls.lower(), cls, (xy[0], xy[1], 0.74, 0.0, 0.0, yaw), _size(cls), belief, lik, 0,
+                           (0, 0, 1, 1))
+
+
+def _name(estimates, objects):
+    from srp_kb.tasks.perception_digest import _model_size, merge_groups
+    from srp_kb.tasks.perception_naming import as_class, name_estimates
+
+    merged, groups = merge_groups(estimates, 0.06)
+    names = name_estimates(groups, merged, objects, 0.2)
+    return {sid: as_class(merged[i], groups[i], next(o.cls for o in objects if o.id == sid), _model_size)
+            for i, sid in names.items()}
+
+
+@given(st.sampled_from(PAIRS), st.floats(-0.5, 0.5), st.floats(-0.3, 0.3), st.floats(-math.pi, math.pi),
+       st.lists(st.tuples(st.floats(-0.005, 0.005), st.floats(-0.005, 0.005), st.floats(0.05, 0.3),
+                          st.floats(0.6, 0.95), st.floats(-4.0, -0.5)), min_size=1, max_size=5),
+       st.floats(0.6, 0.9), st.floats(0.1, 0.19), st.floats(-math.pi, math.pi))
+@settings(max_examples=60, deadline=None)
+def test_a_look_alike_majority_label_does_not_lose_the_object(pair, x, y, yaw, confused, good_score, decoy_d,
+                                                              decoy_dir):
+    """One to five views label the object its look-alike (giving its class 5-30%), one view
+    labels it rightly; a bad fit of the right class lies 10-19 cm away (a cup fitted on the
+    box beside it). The scene has no object of the look-alike class: the object is named,
+    with its class, its model's size and the right view's pose; the decoy is not."""
+    true, alike = pair
+    views = [_est(alike, (x + dx, y + dy), yaw, {alike: s, true: b}, lik) for dx, dy, b, s, lik in confused]
+    right = _est(true, (x, y), yaw, {true: good_score, alike: 0.1}, -3.0)
+    decoy = _est(true, (x + decoy_d * math.cos(decoy_dir), y + decoy_d * math.sin(decoy_dir)), yaw,
+                 {true: 0.85, alike: 0.08}, -5.5)
+    obj = ObjectState("it", true, (x, y, 0.74, 0.0, 0.0, yaw), _size(true))
+    named = _name([*views, right, decoy], [obj])
+    assert set(named) == {"it"}
+    assert named["it"].cls == true and named["it"].size == _size(true)
+    assert math.hypot(named["it"].pose[0] - x, named["it"].pose[1] - y) < 1e-9, named["it"].pose
+
+
+@given(st.sampled_from(PAIRS), st.floats(-0.5, 0.5), st.floats(-0.3, 0.3), st.floats(-math.pi, math.pi),
+       st.lists(st.tuples(st.floats(-0.005, 0.005), st.floats(-0.005, 0.005), st.floats(0.03, 0.3),
+                          st.floats(0.6, 0.95)), min_size=1, max_size=6))
+@settings(max_examples=60, deadline=None)
+def test_an_object_never_labelled_its_class_is_named_by_its_belief(pair, x, y, yaw, views):
+    """Every view calls a loofah a bowl (a milk a shampoo, ...), giving its class 3-30%: the
+    scene has a loofah and no bowl, so the estimate is the loofah, with the loofah's size."""
+    true, alike = pair
+    ests = [_est(alike, (x + dx, y + dy), yaw, {alike: s, true: b}, -1.0) for dx, dy, b, s in views]
+    obj = ObjectState("it", true, (x, y, 0.74, 0.0, 0.0, yaw), _size(true))
+    named = _name(ests, [obj])
+    assert set(named) == {"it"} and named["it"].cls == true and named["it"].size == _size(true)
+
+
+@given(st.sampled_from(PAIRS), st.floats(-0.5, 0.5), st.floats(0.12, 0.4), st.floats(-math.pi, math.pi),
+       st.floats(0.6, 0.9), st.floats(0.03, 0.3), st.floats(0.6, 0.9), st.floats(0.03, 0.3), st.booleans())
+@settings(max_examples=60, deadline=None)
+def test_look_alikes_side_by_side_keep_their_own_names(pair, x, gap, direction, sa, ba, sb, bb, order):
+    """A cup and a mug (a coke and a sprite, ...) both in the scene, each estimated with its
+    own label from one view: never swapped, whatever the beliefs' look-alike mass."""
+    a, b = pair
+    pa = (x, 0.0)
+    pb = (x + gap * math.cos(direction), gap * math.sin(direction))
+    ests = [_est(a, pa, 0.0, {a: sa, b: ba}, -1.0), _est(b, pb, 0.0, {b: sb, a: bb}, -1.0)]
+    objs = [ObjectState("oa", a, (*pa, 0.74, 0.0, 0.0, 0.0), _size(a)),
+            ObjectState("ob", b, (*pb, 0.74, 0.0, 0.0, 0.0), _size(b))]
+    named = _name(ests if order else ests[::-1], objs)
+    assert {k: v.cls for k, v in named.items()} == {"oa": a, "ob": b}
+
+
+def test_depth_evidence_of_a_look_alike_model_outweighs_a_weak_label():
+    """Views whose depth fits the cup model better (class_loglik) name a cup even when the
+    labels lean to the mug; without that evidence the labels decide."""
+    from dataclasses import replace
+
+    from srp_kb.tasks.perception_naming import class_evidence, name_cost
+
+    views = [replace(_est("Mug", (0.0, 0.0), 0.0, {"Mug": 0.6, "Cup": 0.3}, -1.0), class_loglik={"Mug": -2.0, "Cup": -1.2})
+             for _ in range(3)]
+    ev = class_evidence(views)
+    assert ev["Cup"] == 0.0 and math.isclose(ev["Mug"], -2.4)
+    belief = {"Mug": 0.6, "Cup": 0.3}
+    assert name_cost(belief, ev, "Cup", "Mug", 0.0, 0.05, 0.2) < name_cost(belief, ev, "Mug", "Mug", 0.0, 0.05, 0.2)
+    assert name_cost(belief, {}, "Cup", "Mug", 0.0, 0.05, 0.2) > name_cost(belief, {}, "Mug", "Mug", 0.0, 0.05, 0.2)
