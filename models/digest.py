@@ -99,6 +99,8 @@ class DigestConfig:
     device: str = "cpu"
     #: fuse the renderer's kernels with torch.compile (faster after a one-off compile)
     compiled: bool = False
+    #: score each estimate's look-alike classes' models on the depth (``models.digest_classes``)
+    score_lookalikes: bool = False
 
 
 @dataclass(frozen=True)
@@ -320,4 +322,8 @@ def estimate_scene(frame: Any, detections: Sequence[Any], n_objects: int, config
     results.sort(key=lambda h: -h.log_likelihood)
     if not results:
         return DigestResult([], -math.inf, [], cands)
+    if config.score_lookalikes:
+        from models.digest_classes import score_lookalikes
+
+        score_lookalikes(view, results[0].objects, config)
     return DigestResult(results[0].objects, results[0].log_likelihood, results, cands)

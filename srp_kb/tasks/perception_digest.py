@@ -51,7 +51,8 @@ _MEMORY: weakref.WeakKeyDictionary[Any, dict[str, ObjectState]] = weakref.WeakKe
 
 #: the filter budget teach/do use per view (the paper's 625 x 400 is `srp bench digest`'s)
 PERCEPTION_CONFIG = DigestConfig(num_particles=200, iterations=200, roi_grid=(12, 12), ray_spacing=8.0,
-                                 max_roi_grid=(28, 28), max_hypotheses=1, compiled=True)
+                                 max_roi_grid=(28, 28), max_hypotheses=1, compiled=True,
+                                 score_lookalikes=True)
 
 
 @dataclass(frozen=True)
