@@ -6,8 +6,8 @@ size and shape; the depth is.  For an estimated object whose class belief gives 
 modelled class at least ``min_belief``, each such class's model (its own size and parts,
 :func:`models.pose_metrics.object_model`) is scored at the estimate by the log weight of
 eq. 3.5 over the detection's rays, with the other estimated objects and the fixed scene
-rendered behind it: the best of a coarse pose grid about the estimate (yaw in quarter
-steps, +-2 cm in the plane, the model's bottom at the estimate's bottom, its top at the
+rendered behind it, over at most 144 of the box's rays: the best of a coarse pose grid about
+the estimate (yaw in eighth turns, +-1 cm in the plane, the model's bottom at the estimate's bottom, its top at the
 estimate's top, or its bottom on the support surface), then a fine grid about the coarse
 best.  Every class, the label's included, gets the same search (the filter's own optimum
 is not used), so that no model is favoured by having been fitted.  The result fills
@@ -59,16 +59,18 @@ def _centres(bottoms: np.ndarray, euler: np.ndarray, height: float) -> np.ndarra
     return np.concatenate([bottoms + up, euler], axis=1)
 
 
-def _grid(est_pose: Sequence[float], zs: Sequence[float], step: float, span: int,
-          yaws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _grid(est_pose: Sequence[float], zs: Sequence[float], step: float, span: int, yaws: np.ndarray,
+          upright: bool) -> tuple[np.ndarray, np.ndarray]:
     """Bottom-face centres [N, 3] and angles [N, 3] of the search grid about ``est_pose``:
-    the plane offsets, bottom heights ``zs`` and yaw offsets ``yaws``."""
+    the plane offsets, bottom heights ``zs``, yaw offsets ``yaws``, the estimate's roll and
+    pitch and (``upright``) none: objects at rest mostly stand."""
     x, y = float(est_pose[0]), float(est_pose[1])
     offs = np.arange(-span, span + 1) * step
-    dx, dy, dz, dyaw = np.meshgrid(offs, offs, np.asarray(sorted(set(zs))), yaws, indexing="ij")
+    tilts = np.array([est_pose[3:5], [0.0, 0.0]] if upright else [est_pose[3:5]], dtype=float)
+    dx, dy, dz, dyaw, k = np.meshgrid(offs, offs, np.asarray(sorted(set(zs))), yaws, np.arange(len(tilts)),
+                                      indexing="ij")
     bottoms = np.stack([x + dx.ravel(), y + dy.ravel(), dz.ravel()], axis=1)
-    euler = np.stack([np.full(dyaw.size, est_pose[3]), np.full(dyaw.size, est_pose[4]),
-                      est_pose[5] + dyaw.ravel()], axis=1)
+    euler = np.concatenate([tilts[k.ravel()], (est_pose[5] + dyaw.ravel())[:, None]], axis=1)
     return bottoms, euler
 
 
@@ -97,11 +99,11 @@ def class_log_likelihood(renderer: Any, rays: Any, observed: torch.Tensor, scale
              torch.tensor(model.size, dtype=r.dtype, device=r.device) / 2.0, params)
     h = float(model.size[2])
     best_pose, best = list(est_pose), -math.inf
-    stages = ((0.01, 2, np.arange(8) * math.pi / 4, None), (0.004, 1, np.radians([-10.0, 0.0, 10.0]), 0.004))
+    stages = ((0.01, 1, np.arange(8) * math.pi / 4, None), (0.004, 1, np.radians([-10.0, 0.0, 10.0]), 0.004))
     for step, span, yaws, dz in stages:
         z = float(best_pose[2])
         zs = _bottoms(z, est_height, h, support_z) if dz is None else [z - dz, z, z + dz]
-        bottoms, euler = _grid(best_pose, zs, step, span, yaws)
+        bottoms, euler = _grid(best_pose, zs, step, span, yaws, upright=dz is None)
         poses = torch.as_tensor(_centres(bottoms, euler, h), dtype=r.dtype, device=r.device)
         with torch.no_grad():
             lw = log_weight(poses, const, False)
@@ -112,7 +114,20 @@ def class_log_likelihood(renderer: Any, rays: Any, observed: torch.Tensor, scale
     return best
 
 
-def score_lookalikes(view: Any, objects: Sequence[Any], config: Any, min_belief: float = 0.02) -> None:
+def _subsample(rays: Any, observed: torch.Tensor, scale: torch.Tensor, max_rays: int) -> tuple[Any, ...]:
+    """At most ``max_rays`` of the box's rays, evenly spread (the comparison needs fewer than
+    the filter)."""
+    from models.render import RaySet
+
+    n = rays.count
+    if n <= max_rays:
+        return rays, observed, scale
+    idx = torch.linspace(0, n - 1, max_rays).round().long()
+    return RaySet(rays.origin, rays.dirs[idx], rays.uv[idx], (max_rays, 1)), observed[idx], scale[idx]
+
+
+def score_lookalikes(view: Any, objects: Sequence[Any], config: Any, min_belief: float = 0.02,
+                     max_rays: int = 144) -> None:
     """Fill ``class_loglik`` of each of ``objects`` (one hypothesis's estimates, their
     candidates' rays in ``view``: ``models.digest._View``) that has look-alike classes."""
     r = view.renderer
@@ -121,7 +136,8 @@ def score_lookalikes(view: Any, objects: Sequence[Any], config: Any, min_belief:
         classes = lookalikes(o, min_belief)
         if not classes or o.candidate < 0:
             continue
-        rays, obs, scale = view.rays[o.candidate], view.observed[o.candidate], view.scale[o.candidate]
+        rays, obs, scale = _subsample(view.rays[o.candidate], view.observed[o.candidate], view.scale[o.candidate],
+                                      max_rays)
         background = r.render_scene(view.fixed + placed[:k] + placed[k + 1:], rays)
         height = float(o.size[2])
         o.class_loglik = {c: class_log_likelihood(r, rays, obs, scale, background, c, o.pose, height,

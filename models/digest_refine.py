@@ -88,8 +88,8 @@ def refine_object(frames: Any, cls: str, size: Sequence[float] | None, pose: Seq
         (objects without a symmetry axis).
     :param window: when given, a planar search instead: the particles start uniformly
         within +-``window`` (m) of the believed x, y and with uniform yaw, at the believed
-        height, roll and pitch (an object resting on a known surface), the region of
-        interest growing by the window.
+        height, roll and pitch, which it keeps (an object resting on a known surface), the
+        region of interest growing by the window.
     """
     model = object_model(cls, tuple(size) if size is not None else None)
     frame_list = list(frames) if isinstance(frames, (list, tuple)) else [frames]
@@ -132,7 +132,11 @@ def refine_object(frames: Any, cls: str, size: Sequence[float] | None, pose: Seq
         init[turned, 5] += k[turned].to(r.dtype) * (math.pi / 2)
 
     def log_lik(p: torch.Tensor) -> torch.Tensor:
-        """log w [P] of particles [P, 6]: eq. 3.5 plus the support penalty, mean over the views."""
+        """log w [P] of particles [P, 6]: eq. 3.5 plus the support penalty, mean over the views;
+        in the planar search at the believed height, roll and pitch (the diffusion's drift in
+        them is not weighed: the object rests on its surface)."""
+        if window is not None:
+            p = torch.cat([p[:, :2], c0[2:5].to(p).expand(p.shape[0], 3), p[:, 5:]], dim=1)
         return torch.stack([log_weight(p, v[5], config.compiled) for v in views]).mean(0)
 
     best = _Best()
@@ -143,7 +147,10 @@ def refine_object(frames: Any, cls: str, size: Sequence[float] | None, pose: Seq
         smc.init()
         for k in range(config.iterations - 1):
             smc.step(k)
-    est = centre_to_scene_pose(best.pose.cpu().numpy().astype(float), model.size)
+    found = best.pose.cpu().numpy().astype(float)
+    if window is not None:
+        found[2:5] = c0[2:5].cpu().numpy()
+    est = centre_to_scene_pose(found, model.size)
     # the believed pose itself competes: refinement never makes the estimate less likely
     start = torch.tensor(centre_pose(pose, model.size), dtype=r.dtype)[None, :]
     start_log_w = float(log_lik(start)[0])

@@ -47,3 +47,43 @@ def test_an_estimate_far_above_everything_does_not_fall(x, height):
     est = ObjectState("o", "Cup", (x, 0.1, 0.74 + height, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
     settled = settle([TABLE, est], {"o"})
     assert settled[-1].pose == est.pose
+
+
+@given(st.sampled_from([("Cup", (0.08, 0.08, 0.1)), ("Mug", (0.12, 0.085, 0.095)), ("Coke", (0.066, 0.066, 0.122))]),
+       st.booleans(), st.floats(-0.4, 0.4), st.floats(-math.pi, math.pi), st.floats(0.02, 0.085),
+       st.floats(-0.02, 0.02), st.floats(-0.01, 0.01), st.floats(-0.004, 0.006))
+@settings(max_examples=80, deadline=None)
+def test_a_plate_fitted_at_the_height_of_what_stands_on_it_goes_under_it(obj, on_tray, x, yaw, lift, du, dv, cdz):
+    """A plate hidden under a cup (mug, coke) seen only at its ends, estimated 2-8.5 cm too
+    high (running into the cup) and a little off: the plate goes under the cup, on what
+    holds it (the table or a rimmed tray), and the cup is on the plate."""
+    cls, size = obj
+    c, s = math.cos(yaw), math.sin(yaw)
+    scene = [TABLE]
+    base = 0.74
+    under = "table"
+    if on_tray:
+        scene.append(ObjectState("tray", "Tray", (x, 0.1, 0.74, 0.0, 0.0, yaw), (0.45, 0.35, 0.04)))
+        base, under = 0.748, "tray"
+    plate_top = base + 0.015
+    plate = ObjectState("plate", "Plate", (x + c * du - s * dv, 0.1 + s * du + c * dv, base + lift, 0.0, 0.0, yaw),
+                        (0.2, 0.09, 0.015))
+    cup = ObjectState("cup", cls, (x, 0.1, plate_top + cdz, 0.0, 0.0, yaw), size)
+    settled = settle([*scene, plate, cup], {"plate", "cup"} | ({"tray"} if on_tray else set()))
+    g = compute_scene_graph(settled, "tabletop")
+    assert ("on", "cup", "plate") in g.relations and ("on", "plate", under) in g.relations, (
+        g.relations, [o.pose for o in settled])
+
+
+@given(st.floats(-0.4, 0.4), st.floats(-math.pi, math.pi), st.floats(0.0, 0.03), st.floats(-0.003, 0.003))
+@settings(max_examples=40, deadline=None)
+def test_a_plate_beside_a_cup_stays_beside_it(x, yaw, gap, dz):
+    """A cup standing on the table just beside a plate (footprints at most touching a little):
+    neither is put under the other."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    plate = ObjectState("plate", "Plate", (x, 0.1, 0.74 + dz, 0.0, 0.0, yaw), (0.2, 0.09, 0.015))
+    d = 0.045 + 0.04 + gap - 0.01                  # the cup's centre 1 cm inside the plate's side at most
+    cup = ObjectState("cup", "Cup", (x - s * d, 0.1 + c * d, 0.74, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
+    settled = settle([TABLE, plate, cup], {"plate", "cup"})
+    g = compute_scene_graph(settled, "tabletop")
+    assert ("on", "cup", "table") in g.relations and ("on", "plate", "table") in g.relations, g.relations

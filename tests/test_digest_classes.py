@@ -47,3 +47,18 @@ def test_no_scores_without_a_look_alike_of_another_shape():
     cup = EstimatedObject("c", "Mug", (0, 0, 0.74, 0, 0, 0), (0.12, 0.085, 0.095), {"Mug": 0.7, "Cup": 0.25,
                           "Plate": 0.01}, -1.0, 0, (0, 0, 1, 1))
     assert lookalikes(cup, 0.02) == ["Mug", "Cup"]
+
+
+def test_the_planar_search_keeps_the_believed_height_roll_and_pitch():
+    """refine_object's planar search (a surface resting where it is believed to) moves the
+    object in x, y and yaw only, however the diffusion drifts."""
+    from models.digest import DigestConfig, floor_object
+    from models.digest_refine import refine_object
+
+    frame, _, states = _single_object_frame("Plate", (0.74, 0.02, 0.74, 0.0, 0.0, 0.4))
+    belief = (0.70, 0.05, 0.74, 0.0, 0.0, 0.0)
+    cfg = DigestConfig(num_particles=64, iterations=20, roi_grid=(10, 10), sigma_pos=(0.02, 0.01),
+                       support_penalty=0.0)
+    est = refine_object([frame], "Plate", None, belief, [states["table"], floor_object()], cfg, seed=0, window=0.08)
+    assert est is not None
+    assert max(abs(a - b) for a, b in zip(est.pose[2:5], belief[2:5], strict=True)) < 1e-6, est.pose

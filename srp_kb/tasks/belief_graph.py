@@ -23,8 +23,10 @@ derives from its belief stable:
   at most ``wall_push`` and put on the inner floor.  Before that, a tray itself (mostly
   hidden under what it holds, so its estimate is the least certain) is moved in its plane by
   at most ``tray_push`` so that what stands inside its walls fits within them (the support
-  model says where it must be), and a plate under an object standing at the plate's top
-  height is moved (at most ``plate_push``) so that the object's centre is over it.  Objects
+  model says where it must be), a plate whose estimate runs into an object standing over it
+  (fitted at the object's height) is put under it, and a plate under an object standing at
+  the plate's top height is moved (at most ``plate_push``) so that the object's centre is
+  over it.  Objects
   are settled bottom-up.
 - ``hysteresis_graph``: the strict graph of the belief, except that a relation the robot
   believed before (``prior``: the last graph with the effect of its own action) is kept
@@ -50,7 +52,7 @@ from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import NEAR_GAP, ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.scene.model import Room
 from srp_kb.scene.support import WALL_MARGIN, is_upright, world_surfaces
-from srp_kb.tasks.belief_support import fit_under, fit_walls, flat, walled
+from srp_kb.tasks.belief_support import fit_under, fit_walls, flat, under_standing, walled
 
 Relation = tuple[str, str, str]
 
@@ -88,6 +90,9 @@ class BeliefGraphConfig:
     #: hidden behind a box floats) falls onto the highest surface under its footprint
     #: centre within this distance: nothing at rest floats
     max_fall: float = 0.3
+    #: a plate whose estimate runs into an upright object overlapping this share of that
+    #: object's footprint is put under it (``belief_support.under_standing``)
+    stand_overlap: float = 0.3
 
 
 def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
@@ -211,6 +216,7 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
         if walled(out[tid]):
             out[tid] = fit_walls(out, tid, config)
         elif flat(out[tid]):
+            out[tid] = under_standing(out, tid, config)
             out[tid] = fit_under(out, tid, config)
     # two passes: what stands in a container but was estimated below the container's bottom
     # comes first bottom-up, and is raised to the floor the container settled to on the second

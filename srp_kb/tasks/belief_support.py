@@ -88,6 +88,32 @@ def flat(b: ObjectState) -> bool:
         return False
 
 
+def under_standing(out: dict[str, ObjectState], pid: str, config: BeliefGraphConfig) -> ObjectState:
+    """Thin surface ``pid`` (a plate) put under an upright object its estimate runs into:
+    a plate hidden under a cup is seen only at its ends, and DIGEST may fit it at the cup's
+    height; two bodies cannot share a volume, and the plate is the hidden one.  When the
+    plate's bottom lies between the object's bottom (less ``sink``) and its top and the
+    footprints overlap by ``stand_overlap`` of the object's, the plate's top is put at the
+    object's bottom (the lowest such object): what then rests on it follows from ``settle``."""
+    t = out[pid]
+    t_bottom = z_range(t.pose, t.size)[0]
+    ft = footprint(t.pose, t.size)
+    best = None
+    for o in out.values():
+        if o.id == pid or flat(o) or not is_upright(o.pose):
+            continue
+        o_bottom, o_top = z_range(o.pose, o.size)
+        if not (o_bottom - config.sink < t_bottom < o_top) or t_bottom <= o_bottom - 0.003:
+            continue
+        fo = footprint(o.pose, o.size)
+        if fo.area <= 0 or ft.intersection(fo).area < config.stand_overlap * fo.area:
+            continue
+        best = o_bottom if best is None else min(best, o_bottom)
+    if best is None:
+        return t
+    return replace(t, pose=(*t.pose[:2], t.pose[2] + best - z_range(t.pose, t.size)[1], *t.pose[3:]))
+
+
 def fit_under(out: dict[str, ObjectState], pid: str, config: BeliefGraphConfig) -> ObjectState:
     """Thin surface ``pid`` (a plate) moved in its plane under what stands on it: an object
     whose bottom is nearer the plate's top than its bottom (within ``drop`` above it) and
