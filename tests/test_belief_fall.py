@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -87,3 +88,50 @@ def test_a_plate_beside_a_cup_stays_beside_it(x, yaw, gap, dz):
     settled = settle([TABLE, plate, cup], {"plate", "cup"})
     g = compute_scene_graph(settled, "tabletop")
     assert ("on", "cup", "table") in g.relations and ("on", "plate", "table") in g.relations, g.relations
+
+
+@given(st.floats(-0.3, 0.3), st.floats(-math.pi, math.pi), st.floats(-0.004, 0.03), st.floats(-0.12, 0.12),
+       st.floats(-0.003, 0.004), st.booleans())
+@settings(max_examples=80, deadline=None)
+def test_a_cup_on_the_table_beside_a_tray_estimated_too_large_stays_on_the_table(x, yaw, out, along, dz, long_side):
+    """The tray's class model (0.45 x 0.35) is larger than many trays: a cup standing on the
+    table beside the real tray, its centre over the model's rim band or just beyond it, is
+    on the table, never raised onto the model's rims."""
+    from srp_kb.scene.catalog import get_catalog
+
+    size = (0.45, 0.35, 0.02)
+    floor = next(s for s in get_catalog().support_surfaces("Tray", size) if s.walled)
+    c, s = math.cos(yaw), math.sin(yaw)
+    tray = ObjectState("tray", "Tray", (x, 0.1, 0.74, 0.0, 0.0, yaw), size)
+    u, v = (floor.half[0] + out, along) if long_side else (along * 0.7, floor.half[1] + out)
+    cup = ObjectState("cup", "Cup", (x + c * u - s * v, 0.1 + s * u + c * v, 0.74 + dz, 0.0, 0.0, 0.0),
+                      (0.08, 0.08, 0.1))
+    settled = settle([TABLE, tray, cup], {"cup"})
+    g = compute_scene_graph(settled, "tabletop")
+    assert ("on", "cup", "table") in g.relations, (g.relations, settled[-1].pose)
+
+
+@given(st.sampled_from([(1.571, 1.571), (1.571, 0.0), (0.0, 1.571), (-1.571, 0.3), (1.778, 1.016)]),
+       st.floats(-0.4, 0.4), st.floats(-math.pi, math.pi), st.floats(0.03, 0.09), st.booleans())
+@settings(max_examples=60, deadline=None)
+def test_a_plate_estimated_on_its_edge_under_a_cup_is_laid_flat_under_it(tilt, x, yaw, lift, on_tray):
+    """A plate hidden under a cup, fitted standing on its edge (seen only at its ends), its
+    centre at the cup's height: laid on its face, it goes under the cup."""
+    from scipy.spatial.transform import Rotation
+
+    scene = [TABLE]
+    base, under = 0.74, "table"
+    if on_tray:
+        scene.append(ObjectState("tray", "Tray", (x, 0.1, 0.74, 0.0, 0.0, yaw), (0.45, 0.35, 0.04)))
+        base, under = 0.748, "tray"
+    size = (0.2, 0.09, 0.015)
+    r, p = tilt
+    rot = Rotation.from_euler("xyz", (r, p, yaw)).as_matrix()
+    centre = np.array([x, 0.1, base + lift])
+    bottom = centre - rot[:, 2] * size[2] / 2
+    plate = ObjectState("plate", "Plate", (*bottom, r, p, yaw), size)
+    cup = ObjectState("cup", "Cup", (x + 0.01, 0.1 - 0.01, base + 0.015 + 0.003, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
+    settled = settle([*scene, plate, cup], {"plate", "cup"} | ({"tray"} if on_tray else set()))
+    g = compute_scene_graph(settled, "tabletop")
+    assert ("on", "cup", "plate") in g.relations and ("on", "plate", under) in g.relations, (
+        g.relations, [o.pose for o in settled])

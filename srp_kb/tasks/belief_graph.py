@@ -16,7 +16,9 @@ derives from its belief stable:
   where it is, and moved back within the container's footprint (at most ``in_push``) when
   its estimate pokes out; a cylinder in it takes the container's yaw (its own is unobservable).  Surfaces are the support model's
   (:mod:`srp_kb.scene.support`): a tray's inner floor takes only an object whose footprint
-  lies within the rims, so a fork estimated across a rim is not dropped into the tray.  An
+  lies within the rims, so a fork estimated across a rim is not dropped into the tray, and an
+  object standing below a tray's floor beside it is not raised onto its rims (a tray's class
+  model may be larger than the tray).  An
   object standing inside a tray's rims (footprint centre over the inner floor, bottom below
   the rim tops; depth sees only what rises above the rim, so the estimate may sink up to
   ``hidden_sink`` into the base and poke through a rim) is pushed back within the rims by
@@ -27,7 +29,7 @@ derives from its belief stable:
   (fitted at the object's height) is put under it, and a plate under an object standing at
   the plate's top height is moved (at most ``plate_push``) so that the object's centre is
   over it.  Objects
-  are settled bottom-up.
+  are settled bottom-up; a plate or tray estimated on its edge is first laid on its face.
 - ``hysteresis_graph``: the strict graph of the belief, except that a relation the robot
   believed before (``prior``: the last graph with the effect of its own action) is kept
   while the geometry stays within a tolerance of the rule's threshold -- a supporter while
@@ -52,7 +54,14 @@ from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import NEAR_GAP, ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.scene.model import Room
 from srp_kb.scene.support import WALL_MARGIN, is_upright, world_surfaces
-from srp_kb.tasks.belief_support import fit_under, fit_walls, flat, under_standing, walled
+from srp_kb.tasks.belief_support import (
+    fit_under,
+    fit_walls,
+    flat,
+    laid_flat,
+    under_standing,
+    walled,
+)
 
 Relation = tuple[str, str, str]
 
@@ -202,6 +211,19 @@ def _into_walls(o: ObjectState, b: ObjectState, bottom: float, config: BeliefGra
     return None
 
 
+def _beside_walls(b: ObjectState, bottom: float, heights: list[float]) -> list[float]:
+    """``heights`` of b's surfaces under an object, less a walled supporter's rim tops when
+    the object's bottom is below b's walled floor: it stands beside the tray, whose class
+    model may be larger than the tray itself, and not on its rims (an object across a rim
+    lies at the rim's height)."""
+    if not walled(b):
+        return heights
+    floors = [s.z for s in world_surfaces(b.cls, b.pose, b.size) if s.walled]
+    if not floors or bottom >= min(floors) - 0.002:
+        return heights
+    return [z for z in heights if any(abs(z - f) < 1e-9 for f in floors)]
+
+
 def _snap(angle: float, tol: float) -> float:
     k = round(angle / (math.pi / 2))
     return k * math.pi / 2 if abs(angle - k * math.pi / 2) <= tol else angle
@@ -213,6 +235,7 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
     out = {o.id: o for o in objects}
     order = sorted(movable & set(out), key=lambda i: z_range(out[i].pose, out[i].size)[0])
     for tid in order:                               # trays and plates first: where what they hold says
+        out[tid] = laid_flat(out[tid])
         if walled(out[tid]):
             out[tid] = fit_walls(out, tid, config)
         elif flat(out[tid]):
@@ -259,7 +282,7 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
             if pushed is not None:                  # standing inside a tray's rims
                 o = pushed
                 fa = footprint(o.pose, o.size)
-            for s in _surfaces_under(b, fa, 0.0):
+            for s in _beside_walls(b, bottom, _surfaces_under(b, fa, 0.0)):
                 if bottom - drop <= s <= bottom + config.sink and (best is None or s > best):
                     best = s
                 if bottom - config.max_fall <= s <= bottom + config.sink and (fall is None or s > fall):

@@ -35,6 +35,30 @@ def walled(b: ObjectState) -> bool:
         return False
 
 
+def thin_surface(b: ObjectState) -> bool:
+    """Whether b is of a thin supporter class (a plate, a tray: at most 3 cm high)."""
+    try:
+        return get_catalog().is_surface(b.cls) and b.size[2] <= 0.03 and not get_catalog().get(b.cls).is_landmark
+    except (KeyError, ValueError, LookupError):
+        return False
+
+
+def laid_flat(b: ObjectState) -> ObjectState:
+    """A thin supporter (a plate, a tray) estimated on its edge laid on its face about the
+    same bounding-box centre: seen only at its ends beside what it holds, DIGEST may fit a
+    plate standing up, which a plate at a table does not (its long axis keeps its heading)."""
+    if is_upright(b.pose) or not thin_surface(b):
+        return b
+    from scipy.spatial.transform import Rotation
+
+    rot = Rotation.from_euler("xyz", b.pose[3:6]).as_matrix()
+    centre = np.asarray(b.pose[:3], dtype=float) + rot[:, 2] * b.size[2] / 2
+    x_level = math.hypot(rot[0, 0], rot[1, 0]) > 0.3      # the long (x) axis is not vertical
+    axis = rot[:, 0] if x_level else rot[:, 1]
+    yaw = math.atan2(axis[1], axis[0]) - (0.0 if x_level else math.pi / 2)
+    return replace(b, pose=(float(centre[0]), float(centre[1]), float(centre[2] - b.size[2] / 2), 0.0, 0.0, yaw))
+
+
 def fit_walls(out: dict[str, ObjectState], tid: str, config: BeliefGraphConfig) -> ObjectState:
     """Walled supporter ``tid`` (a tray) moved in its plane so that what stands inside its
     walls lies within them: a tray under what it holds is mostly hidden, so its estimate is

@@ -31,7 +31,6 @@ graph with the ground-truth one attached.
 
 from __future__ import annotations
 
-import copy
 import math
 import weakref
 from dataclasses import dataclass, field
