@@ -82,9 +82,12 @@ def name_estimates(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence
 def as_class(est: EstimatedObject, views: Sequence[EstimatedObject], cls: str,
              size_of: Any) -> EstimatedObject:
     """``est`` as class ``cls``: the most likely of ``views`` estimated with that model, else
-    ``est`` with the model's size (``size_of(cls, default)``), the class belief kept."""
+    ``est`` with the model's size (``size_of(cls, default)``), the class belief kept; a copy
+    (the views are not changed)."""
     if est.cls == cls:
-        return est
+        out = copy.copy(est)
+        out.class_belief, out.class_loglik = dict(est.class_belief), dict(est.class_loglik)
+        return out
     same = [v for v in views if v.cls == cls]
     out = copy.copy(max(same, key=lambda v: v.likelihood) if same else est)
     if not same:
