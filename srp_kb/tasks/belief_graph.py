@@ -8,23 +8,28 @@ derives from its belief stable:
 - ``settle``: objects at rest lie on a face, on the surface under them.  Roll and pitch
   within ``snap_angle`` of a quarter turn are snapped to it, and an object whose bottom is
   within ``drop`` above (or ``sink`` below) the highest surface under its footprint centre
-  is put on that surface (a tray's inner floor, the top of anything else).  An object
+  is put on that surface (a tray's inner floor, the top of anything else); one with no
+  surface that near falls onto the highest surface under its centre (``max_fall``).  An object
   standing in a container (its footprint within the container's, its centre over the inner
   floor, its bottom between ``sink`` below the container's bottom and its top: depth sees
   only what rises above the wall) is raised to the inner floor when below it, else left
   where it is, and moved back within the container's footprint (at most ``in_push``) when
   its estimate pokes out; a cylinder in it takes the container's yaw (its own is unobservable).  Surfaces are the support model's
   (:mod:`srp_kb.scene.support`): a tray's inner floor takes only an object whose footprint
-  lies within the rims, so a fork estimated across a rim is not dropped into the tray.  An
+  lies within the rims, so a fork estimated across a rim is not dropped into the tray, and an
+  object standing below a tray's floor beside it is not raised onto its rims (a tray's class
+  model may be larger than the tray).  An
   object standing inside a tray's rims (footprint centre over the inner floor, bottom below
   the rim tops; depth sees only what rises above the rim, so the estimate may sink up to
   ``hidden_sink`` into the base and poke through a rim) is pushed back within the rims by
   at most ``wall_push`` and put on the inner floor.  Before that, a tray itself (mostly
   hidden under what it holds, so its estimate is the least certain) is moved in its plane by
   at most ``tray_push`` so that what stands inside its walls fits within them (the support
-  model says where it must be), and a plate under an object standing at the plate's top
-  height is moved (at most ``plate_push``) so that the object's centre is over it.  Objects
-  are settled bottom-up.
+  model says where it must be), a plate whose estimate runs into an object standing over it
+  (fitted at the object's height) is put under it, and a plate under an object standing at
+  the plate's top height is moved (at most ``plate_push``) so that the object's centre is
+  over it.  Objects
+  are settled bottom-up; a plate or tray estimated on its edge is first laid on its face.
 - ``hysteresis_graph``: the strict graph of the belief, except that a relation the robot
   believed before (``prior``: the last graph with the effect of its own action) is kept
   while the geometry stays within a tolerance of the rule's threshold -- a supporter while
@@ -49,7 +54,14 @@ from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import NEAR_GAP, ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.scene.model import Room
 from srp_kb.scene.support import WALL_MARGIN, is_upright, world_surfaces
-from srp_kb.tasks.belief_support import fit_under, fit_walls, flat, walled
+from srp_kb.tasks.belief_support import (
+    fit_under,
+    fit_walls,
+    flat,
+    laid_flat,
+    under_standing,
+    walled,
+)
 
 Relation = tuple[str, str, str]
 
@@ -82,6 +94,14 @@ class BeliefGraphConfig:
     #: and be dropped onto it (its rims may be up to 4 cm higher than its class model's)
     rim_slack: float = 0.04
     plate_margin: float = 0.01
+    #: an estimate with no surface within ``drop`` under it (fitted to what depth saw of it:
+    #: a loofah labelled a bowl sits with the bowl's floor on the loofah's top, a cup half
+    #: hidden behind a box floats) falls onto the highest surface under its footprint
+    #: centre within this distance: nothing at rest floats
+    max_fall: float = 0.3
+    #: a plate whose estimate runs into an upright object overlapping this share of that
+    #: object's footprint is put under it (``belief_support.under_standing``)
+    stand_overlap: float = 0.3
 
 
 def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
@@ -191,6 +211,19 @@ def _into_walls(o: ObjectState, b: ObjectState, bottom: float, config: BeliefGra
     return None
 
 
+def _beside_walls(b: ObjectState, bottom: float, heights: list[float]) -> list[float]:
+    """``heights`` of b's surfaces under an object, less a walled supporter's rim tops when
+    the object's bottom is below b's walled floor: it stands beside the tray, whose class
+    model may be larger than the tray itself, and not on its rims (an object across a rim
+    lies at the rim's height)."""
+    if not walled(b):
+        return heights
+    floors = [s.z for s in world_surfaces(b.cls, b.pose, b.size) if s.walled]
+    if not floors or bottom >= min(floors) - 0.002:
+        return heights
+    return [z for z in heights if any(abs(z - f) < 1e-9 for f in floors)]
+
+
 def _snap(angle: float, tol: float) -> float:
     k = round(angle / (math.pi / 2))
     return k * math.pi / 2 if abs(angle - k * math.pi / 2) <= tol else angle
@@ -202,9 +235,11 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
     out = {o.id: o for o in objects}
     order = sorted(movable & set(out), key=lambda i: z_range(out[i].pose, out[i].size)[0])
     for tid in order:                               # trays and plates first: where what they hold says
+        out[tid] = laid_flat(out[tid])
         if walled(out[tid]):
             out[tid] = fit_walls(out, tid, config)
         elif flat(out[tid]):
+            out[tid] = under_standing(out, tid, config)
             out[tid] = fit_under(out, tid, config)
     # two passes: what stands in a container but was estimated below the container's bottom
     # comes first bottom-up, and is raised to the floor the container settled to on the second
@@ -218,6 +253,7 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
         best = None
         # a tray's rims are 2-6 cm high, its model's 2 cm: fitted to the rims it sits high
         drop = config.drop + (config.rim_slack if walled(o) else 0.0)
+        fall = None
         for b in out.values():
             if b.id == oid:
                 continue
@@ -246,9 +282,12 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
             if pushed is not None:                  # standing inside a tray's rims
                 o = pushed
                 fa = footprint(o.pose, o.size)
-            for s in _surfaces_under(b, fa, 0.0):
+            for s in _beside_walls(b, bottom, _surfaces_under(b, fa, 0.0)):
                 if bottom - drop <= s <= bottom + config.sink and (best is None or s > best):
                     best = s
+                if bottom - config.max_fall <= s <= bottom + config.sink and (fall is None or s > fall):
+                    fall = s
+        best = best if best is not None else fall
         if not inside and best is not None:
             o = replace(o, pose=(o.pose[0], o.pose[1], o.pose[2] + best - bottom, *o.pose[3:]))
         out[oid] = o

@@ -35,6 +35,30 @@ def walled(b: ObjectState) -> bool:
         return False
 
 
+def thin_surface(b: ObjectState) -> bool:
+    """Whether b is of a thin supporter class (a plate, a tray: at most 3 cm high)."""
+    try:
+        return get_catalog().is_surface(b.cls) and b.size[2] <= 0.03 and not get_catalog().get(b.cls).is_landmark
+    except (KeyError, ValueError, LookupError):
+        return False
+
+
+def laid_flat(b: ObjectState) -> ObjectState:
+    """A thin supporter (a plate, a tray) estimated on its edge laid on its face about the
+    same bounding-box centre: seen only at its ends beside what it holds, DIGEST may fit a
+    plate standing up, which a plate at a table does not (its long axis keeps its heading)."""
+    if is_upright(b.pose) or not thin_surface(b):
+        return b
+    from scipy.spatial.transform import Rotation
+
+    rot = Rotation.from_euler("xyz", b.pose[3:6]).as_matrix()
+    centre = np.asarray(b.pose[:3], dtype=float) + rot[:, 2] * b.size[2] / 2
+    x_level = math.hypot(rot[0, 0], rot[1, 0]) > 0.3      # the long (x) axis is not vertical
+    axis = rot[:, 0] if x_level else rot[:, 1]
+    yaw = math.atan2(axis[1], axis[0]) - (0.0 if x_level else math.pi / 2)
+    return replace(b, pose=(float(centre[0]), float(centre[1]), float(centre[2] - b.size[2] / 2), 0.0, 0.0, yaw))
+
+
 def fit_walls(out: dict[str, ObjectState], tid: str, config: BeliefGraphConfig) -> ObjectState:
     """Walled supporter ``tid`` (a tray) moved in its plane so that what stands inside its
     walls lies within them: a tray under what it holds is mostly hidden, so its estimate is
@@ -86,6 +110,32 @@ def flat(b: ObjectState) -> bool:
         return get_catalog().is_surface(b.cls) and not walled(b)
     except (KeyError, ValueError, LookupError):
         return False
+
+
+def under_standing(out: dict[str, ObjectState], pid: str, config: BeliefGraphConfig) -> ObjectState:
+    """Thin surface ``pid`` (a plate) put under an upright object its estimate runs into:
+    a plate hidden under a cup is seen only at its ends, and DIGEST may fit it at the cup's
+    height; two bodies cannot share a volume, and the plate is the hidden one.  When the
+    plate's bottom lies between the object's bottom (less ``sink``) and its top and the
+    footprints overlap by ``stand_overlap`` of the object's, the plate's top is put at the
+    object's bottom (the lowest such object): what then rests on it follows from ``settle``."""
+    t = out[pid]
+    t_bottom = z_range(t.pose, t.size)[0]
+    ft = footprint(t.pose, t.size)
+    best = None
+    for o in out.values():
+        if o.id == pid or flat(o) or not is_upright(o.pose):
+            continue
+        o_bottom, o_top = z_range(o.pose, o.size)
+        if not (o_bottom - config.sink < t_bottom < o_top) or t_bottom <= o_bottom - 0.003:
+            continue
+        fo = footprint(o.pose, o.size)
+        if fo.area <= 0 or ft.intersection(fo).area < config.stand_overlap * fo.area:
+            continue
+        best = o_bottom if best is None else min(best, o_bottom)
+    if best is None:
+        return t
+    return replace(t, pose=(*t.pose[:2], t.pose[2] + best - z_range(t.pose, t.size)[1], *t.pose[3:]))
 
 
 def fit_under(out: dict[str, ObjectState], pid: str, config: BeliefGraphConfig) -> ObjectState:

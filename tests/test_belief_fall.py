@@ -1,0 +1,137 @@
+"""Nothing at rest floats: an estimate fitted to what depth saw of an object (a loofah
+labelled a bowl, its bowl floor on the loofah's top; a cup half hidden behind a box) with no
+surface within ``drop`` under it falls onto the highest surface under its centre
+(srp_kb.tasks.belief_graph.settle, ``max_fall``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from srp_kb.scene.graph import ObjectState, compute_scene_graph
+from srp_kb.tasks.belief_graph import settle
+
+TABLE = ObjectState("table", "Table", (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), (1.6, 0.9, 0.74))
+OBJECTS = [("Cup", (0.08, 0.08, 0.1)), ("Loofah", (0.09, 0.09, 0.07)), ("Milk", (0.07, 0.07, 0.2)),
+           ("Spoon", (0.075, 0.02, 0.012)), ("Coke", (0.066, 0.066, 0.122))]
+
+
+@given(st.sampled_from(OBJECTS), st.sampled_from(["table", "tray", "plate"]), st.floats(-0.5, 0.5),
+       st.floats(-math.pi, math.pi), st.floats(0.045, 0.25), st.floats(0.02, 0.06), st.floats(-0.03, 0.03))
+@settings(max_examples=80, deadline=None)
+def test_an_unsupported_estimate_falls_onto_the_surface_under_it(obj, under, x, yaw, height, rim, off):
+    """An object estimated 4.5-25 cm above the table, a rimmed tray's floor or a plate (its
+    centre over it) ends on that supporter, resting on its surface."""
+    cls, size = obj
+    c, s = math.cos(yaw), math.sin(yaw)
+    scene = [TABLE]
+    top = 0.74
+    if under == "tray":
+        scene.append(ObjectState("tray", "Tray", (x, 0.1, 0.74, 0.0, 0.0, yaw), (0.45, 0.35, rim)))
+        top = 0.74 + 0.008
+    elif under == "plate":
+        scene.append(ObjectState("plate", "Plate", (x, 0.1, 0.74, 0.0, 0.0, yaw), (0.25, 0.25, 0.015)))
+        top = 0.755
+    est = ObjectState("o", cls, (x + c * off, 0.1 + s * off, top + height, 0.0, 0.0, yaw), size)
+    settled = settle([*scene, est], {"o"})
+    g = compute_scene_graph(settled, "tabletop")
+    assert ("on", "o", under) in g.relations, (g.relations, settled[-1].pose)
+
+
+@given(st.floats(-0.5, 0.5), st.floats(0.35, 0.6))
+@settings(max_examples=20, deadline=None)
+def test_an_estimate_far_above_everything_does_not_fall(x, height):
+    """Beyond ``max_fall`` (0.3 m) nothing is assumed: the estimate stays where it is."""
+    est = ObjectState("o", "Cup", (x, 0.1, 0.74 + height, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
+    settled = settle([TABLE, est], {"o"})
+    assert settled[-1].pose == est.pose
+
+
+@given(st.sampled_from([("Cup", (0.08, 0.08, 0.1)), ("Mug", (0.12, 0.085, 0.095)), ("Coke", (0.066, 0.066, 0.122))]),
+       st.booleans(), st.floats(-0.4, 0.4), st.floats(-math.pi, math.pi), st.floats(0.02, 0.085),
+       st.floats(-0.02, 0.02), st.floats(-0.01, 0.01), st.floats(-0.004, 0.006))
+@settings(max_examples=80, deadline=None)
+def test_a_plate_fitted_at_the_height_of_what_stands_on_it_goes_under_it(obj, on_tray, x, yaw, lift, du, dv, cdz):
+    """A plate hidden under a cup (mug, coke) seen only at its ends, estimated 2-8.5 cm too
+    high (running into the cup) and a little off: the plate goes under the cup, on what
+    holds it (the table or a rimmed tray), and the cup is on the plate."""
+    cls, size = obj
+    c, s = math.cos(yaw), math.sin(yaw)
+    scene = [TABLE]
+    base = 0.74
+    under = "table"
+    if on_tray:
+        scene.append(ObjectState("tray", "Tray", (x, 0.1, 0.74, 0.0, 0.0, yaw), (0.45, 0.35, 0.04)))
+        base, under = 0.748, "tray"
+    plate_top = base + 0.015
+    plate = ObjectState("plate", "Plate", (x + c * du - s * dv, 0.1 + s * du + c * dv, base + lift, 0.0, 0.0, yaw),
+                        (0.2, 0.09, 0.015))
+    cup = ObjectState("cup", cls, (x, 0.1, plate_top + cdz, 0.0, 0.0, yaw), size)
+    settled = settle([*scene, plate, cup], {"plate", "cup"} | ({"tray"} if on_tray else set()))
+    g = compute_scene_graph(settled, "tabletop")
+    assert ("on", "cup", "plate") in g.relations and ("on", "plate", under) in g.relations, (
+        g.relations, [o.pose for o in settled])
+
+
+@given(st.floats(-0.4, 0.4), st.floats(-math.pi, math.pi), st.floats(0.0, 0.03), st.floats(-0.003, 0.003))
+@settings(max_examples=40, deadline=None)
+def test_a_plate_beside_a_cup_stays_beside_it(x, yaw, gap, dz):
+    """A cup standing on the table just beside a plate (footprints at most touching a little):
+    neither is put under the other."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    plate = ObjectState("plate", "Plate", (x, 0.1, 0.74 + dz, 0.0, 0.0, yaw), (0.2, 0.09, 0.015))
+    d = 0.045 + 0.04 + gap - 0.01                  # the cup's centre 1 cm inside the plate's side at most
+    cup = ObjectState("cup", "Cup", (x - s * d, 0.1 + c * d, 0.74, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
+    settled = settle([TABLE, plate, cup], {"plate", "cup"})
+    g = compute_scene_graph(settled, "tabletop")
+    assert ("on", "cup", "table") in g.relations and ("on", "plate", "table") in g.relations, g.relations
+
+
+@given(st.floats(-0.3, 0.3), st.floats(-math.pi, math.pi), st.floats(-0.004, 0.03), st.floats(-0.12, 0.12),
+       st.floats(-0.003, 0.004), st.booleans())
+@settings(max_examples=80, deadline=None)
+def test_a_cup_on_the_table_beside_a_tray_estimated_too_large_stays_on_the_table(x, yaw, out, along, dz, long_side):
+    """The tray's class model (0.45 x 0.35) is larger than many trays: a cup standing on the
+    table beside the real tray, its centre over the model's rim band or just beyond it, is
+    on the table, never raised onto the model's rims."""
+    from srp_kb.scene.catalog import get_catalog
+
+    size = (0.45, 0.35, 0.02)
+    floor = next(s for s in get_catalog().support_surfaces("Tray", size) if s.walled)
+    c, s = math.cos(yaw), math.sin(yaw)
+    tray = ObjectState("tray", "Tray", (x, 0.1, 0.74, 0.0, 0.0, yaw), size)
+    u, v = (floor.half[0] + out, along) if long_side else (along * 0.7, floor.half[1] + out)
+    cup = ObjectState("cup", "Cup", (x + c * u - s * v, 0.1 + s * u + c * v, 0.74 + dz, 0.0, 0.0, 0.0),
+                      (0.08, 0.08, 0.1))
+    settled = settle([TABLE, tray, cup], {"cup"})
+    g = compute_scene_graph(settled, "tabletop")
+    assert ("on", "cup", "table") in g.relations, (g.relations, settled[-1].pose)
+
+
+@given(st.sampled_from([(1.571, 1.571), (1.571, 0.0), (0.0, 1.571), (-1.571, 0.3), (1.778, 1.016)]),
+       st.floats(-0.4, 0.4), st.floats(-math.pi, math.pi), st.floats(0.03, 0.09), st.booleans())
+@settings(max_examples=60, deadline=None)
+def test_a_plate_estimated_on_its_edge_under_a_cup_is_laid_flat_under_it(tilt, x, yaw, lift, on_tray):
+    """A plate hidden under a cup, fitted standing on its edge (seen only at its ends), its
+    centre at the cup's height: laid on its face, it goes under the cup."""
+    from scipy.spatial.transform import Rotation
+
+    scene = [TABLE]
+    base, under = 0.74, "table"
+    if on_tray:
+        scene.append(ObjectState("tray", "Tray", (x, 0.1, 0.74, 0.0, 0.0, yaw), (0.45, 0.35, 0.04)))
+        base, under = 0.748, "tray"
+    size = (0.2, 0.09, 0.015)
+    r, p = tilt
+    rot = Rotation.from_euler("xyz", (r, p, yaw)).as_matrix()
+    centre = np.array([x, 0.1, base + lift])
+    bottom = centre - rot[:, 2] * size[2] / 2
+    plate = ObjectState("plate", "Plate", (*bottom, r, p, yaw), size)
+    cup = ObjectState("cup", "Cup", (x + 0.01, 0.1 - 0.01, base + 0.015 + 0.003, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
+    settled = settle([*scene, plate, cup], {"plate", "cup"} | ({"tray"} if on_tray else set()))
+    g = compute_scene_graph(settled, "tabletop")
+    assert ("on", "cup", "plate") in g.relations and ("on", "plate", under) in g.relations, (
+        g.relations, [o.pose for o in settled])
