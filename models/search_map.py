@@ -282,16 +282,20 @@ class SearchMap:
         nav = self.nav
         h, w = nav.shape
         r, c, _ = nav.cells(torch.tensor([[sx, sy]]))
-        start = int(r[0]) * w + int(c[0])
         limit = np.inf if exact else NAV_EXACT_M
-        dist = dijkstra(self._grid_graph(), indices=start, directed=True, limit=limit).reshape(h, w)
+        # the navigator's graph (no corner cutting) searched by one compiled kernel: scipy's
+        # dijkstra on the same graph gives the same field in ~10x the time
+        from models.search_kernels import grid_dijkstra
+
+        dist = grid_dijkstra(np.ascontiguousarray(nav.free, dtype=np.bool_), float(nav.resolution),
+                             int(r[0]), int(c[0]), float(limit), False)
         if not exact:
-            label = nav.labels[int(r[0]), int(c[0])]
-            far = np.isinf(dist) & (nav.labels == label) & (label > 0)
-            rr, cc = np.nonzero(far)
-            cen = nav.centres(rr, cc)
-            dist[rr, cc] = np.maximum(np.hypot(cen[:, 0] - sx, cen[:, 1] - sy), NAV_EXACT_M)
-        return torch.from_numpy(dist).to(torch.float32)
+            from models.search_kernels import far_fill
+
+            far_fill(dist, np.ascontiguousarray(nav.labels), int(nav.labels[int(r[0]), int(c[0])]),
+                     float(nav.origin[0]), float(nav.origin[1]), float(nav.resolution), float(sx), float(sy),
+                     float(NAV_EXACT_M))
+        return torch.from_numpy(dist.astype(np.float32))
 
     def lookup(self, field_: torch.Tensor, xy: torch.Tensor) -> torch.Tensor:
         """Values of a grid at points ``[..., 2]`` (inf outside the map): this map's ``[H, W]``

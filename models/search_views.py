@@ -79,6 +79,22 @@ def _log_gauss(x: torch.Tensor, mu: torch.Tensor, cov: torch.Tensor) -> torch.Te
 def fit_gmms(
     points: torch.Tensor, weights: torch.Tensor, k_max: int = 4, iterations: int = 12, max_std: float | None = None
 ) -> Mixture:
+    """Eq. 5.5 for each of B particle sets (``points`` ``[B, M, 2]``, ``weights`` ``[B, M]``): the
+    model of :func:`fit_gmms_reference` (EM for every k in 1..k_max from farthest-point centres,
+    the k of the lowest BIC whose components fit in a view) as one compiled kernel
+    (:func:`models.search_kernels.em_kernel`, float64)."""
+    from models.search_kernels import em_kernel
+
+    mu, cov, pi = em_kernel(points.detach().double().numpy(), weights.detach().double().numpy(), int(k_max),
+                            int(iterations), -1.0 if max_std is None else float(max_std))
+    a, b, d = (torch.from_numpy(cov[..., i]).float() for i in range(3))
+    covs = torch.stack([torch.stack([a, b], -1), torch.stack([b, d], -1)], -2)
+    return Mixture(torch.from_numpy(mu).float(), covs, torch.from_numpy(pi).float())
+
+
+def fit_gmms_reference(
+    points: torch.Tensor, weights: torch.Tensor, k_max: int = 4, iterations: int = 12, max_std: float | None = None
+) -> Mixture:
     """Eq. 5.5 for each of B particle sets: ``points`` ``[B, M, 2]``, ``weights`` ``[B, M]``.
 
     Runs EM for every k in 1..k_max at once (farthest-point initialisation, deterministic),
@@ -209,6 +225,31 @@ def particle_views(
 
 
 def visible_pairs(
+    smap: SearchMap,
+    cams: torch.Tensor,
+    yaws: torch.Tensor,
+    hfov: float,
+    points: torch.Tensor,
+    ranges: torch.Tensor,
+    diagonal: bool = False,
+) -> torch.Tensor:
+    """E for many cameras: cams ``[C, 2]``, yaws ``[C]``, points ``[P, 2]``, ranges ``[P]`` -> ``[C, P]``
+    (``diagonal``: camera c with point c only -> ``[C]``): :func:`visible_pairs_reference`'s
+    model as one compiled kernel (:func:`models.search_kernels.visible_kernel`)."""
+    from models.search_kernels import visible_kernel
+
+    if cams.shape[0] == 0 or points.shape[0] == 0:
+        return torch.zeros((cams.shape[0],) if diagonal else (cams.shape[0], points.shape[0]), dtype=torch.bool)
+    walls = smap.walls.numpy()
+    out = visible_kernel(walls, float(smap.origin[0]), float(smap.origin[1]), float(smap.resolution),
+                         cams.detach().double().numpy().reshape(-1, 2), yaws.detach().double().numpy().reshape(-1),
+                         float(hfov), points.detach().double().numpy().reshape(-1, 2),
+                         ranges.detach().double().numpy().reshape(-1), bool(diagonal))
+    out = torch.from_numpy(out)
+    return out[:, 0] if diagonal else out
+
+
+def visible_pairs_reference(
     smap: SearchMap,
     cams: torch.Tensor,
     yaws: torch.Tensor,
