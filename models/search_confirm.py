@@ -16,7 +16,8 @@ sprite beside the coke in one box) the look-alike votes are the other object's, 
 target bins suffice. An unconfirmed place asks for a check view from a bin not
 yet looked from (:meth:`Sightings.next_check`, posed by
 :func:`models.search_goals.fresh_view_pose`); a check that sees no target there counts a
-miss, and after ``max_checks`` checks the place is dropped.
+miss (a bin is spent after ``bin_misses`` misses or one label), and after its check budget
+(``max_checks`` plus one per target label, :meth:`Sightings.check_budget`) the place is dropped.
 
 Nothing here reads the world: ground truth is left to the scorer
 (:func:`srp_kb.tasks.search.score`).
@@ -97,6 +98,8 @@ class Sighting:
     misses: int = 0
     #: the most target / look-alike detections one frame put at this place
     crowd: int = 0
+    #: check views per viewpoint bin that saw nothing there
+    missed: dict[tuple[int, int], int] = field(default_factory=dict)
 
     def add(self, x: float, y: float, vbin: tuple[int, int] | None, target: bool) -> None:
         if target:
@@ -137,8 +140,9 @@ class Sightings:
 
     def __init__(self, target_cls: str, lookalikes: frozenset[str] | set[str] = frozenset(), radius: float = 0.5,
                  views_needed: int = 2, max_checks: int = 6, refute_margin: int = 2,
-                 lookalike_checks: int = 0) -> None:
+                 lookalike_checks: int = 0, bin_misses: int = 2) -> None:
         self.target = target_cls
+        self.bin_misses = bin_misses
         self.refute_margin = refute_margin
         self.lookalike_checks = lookalike_checks
         self.lookalikes = frozenset(lookalikes) - {target_cls}
@@ -193,7 +197,11 @@ class Sightings:
         if c is not None and id(c) not in hit:
             c.misses += 1
             if (b := self._bin(obs, c.x, c.y)) is not None:
-                c.looked.add(b)
+                # a miss does not persist as a confusion does (P_TP into a box is ~0.55 from
+                # the near band, drawn per frame): a bin is spent after bin_misses misses
+                c.missed[b] = c.missed.get(b, 0) + 1
+                if c.missed[b] >= self.bin_misses:
+                    c.looked.add(b)
         self._checking = None
         for s in self.items:
             if s.confirmed(self.views_needed):
@@ -218,7 +226,13 @@ class Sightings:
         pro, con = s.tally()
         if not s.hits:  # look-alike labels only: weak evidence for a confused target
             return con <= 1 and s.checks < self.lookalike_checks
-        return s.checks < self.max_checks and con - pro < self.refute_margin and s.misses - s.hits < self.refute_margin
+        return s.checks < self.check_budget(s) and con - pro < self.refute_margin and s.misses - s.hits < self.refute_margin
+
+    def check_budget(self, s: Sighting) -> int:
+        """Checks a target sighting may get: ``max_checks``, plus one per target label seen
+        there (a place labelled the target again and again is worth more looks; a false
+        positive is refuted by its misses first), at most twice ``max_checks``."""
+        return min(2 * self.max_checks, self.max_checks + s.hits)
 
     def next_check(self) -> Sighting | None:
         """The open sighting with the best tally (target sightings before look-alike-only
@@ -237,5 +251,5 @@ class Sightings:
         check stays spent) or, ``drop``, no reachable pose sees the sighting from another
         side (no more checks)."""
         if self._checking is not None and drop:
-            self._checking.checks = self.max_checks
+            self._checking.checks = 2 * self.max_checks
         self._checking = None

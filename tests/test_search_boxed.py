@@ -35,7 +35,7 @@ def test_a_refuted_sighting_is_never_checked_again(px: float, py: float, views: 
         for it in s.items:
             pro, con = it.tally()
             if it.hits:
-                want = it.checks < s.max_checks and con - pro < s.refute_margin and it.misses - it.hits < s.refute_margin
+                want = it.checks < s.check_budget(it) and con - pro < s.refute_margin and it.misses - it.hits < s.refute_margin
             else:  # look-alike labels only: weak evidence, a check or two
                 want = con <= 1 and it.checks < s.lookalike_checks
             assert (it in s.open()) == (want and not it.confirmed(s.views_needed))
@@ -119,3 +119,25 @@ def test_a_boxed_check_view_looks_into_the_box_from_close_by(seed: int) -> None:
         assert code % 1000 == 0  # the near band
         assert (code // 1000, code % 1000) not in looked  # a fresh viewpoint bin each time
         looked.add((code // 1000, code % 1000))
+
+
+@settings(max_examples=30, deadline=None)
+@given(bearing=st.floats(-math.pi, math.pi), dist=st.floats(0.5, 1.1), misses=st.integers(1, 4))
+def test_a_check_that_saw_nothing_spends_its_bin_only_after_bin_misses(bearing: float, dist: float, misses: int) -> None:
+    """A miss into a box is drawn per frame (not persistent as a confusion is): the bin stays
+    fresh for another check until ``bin_misses`` checks from it saw nothing; a label spends it."""
+    s = Sightings("Coke", {"Sprite"})
+    p = (0.0, 0.0)
+    cam = (dist * math.cos(bearing), dist * math.sin(bearing))
+    s.add(_obs((-cam[0], -cam[1]), [("Coke", p)]))  # the first label from the opposite side
+    code = int(bin_codes(torch.tensor([bearing]), torch.tensor([dist]), 8.0, 0.12)[0])
+    for k in range(misses):
+        if s.next_check() is None:
+            break
+        s.add(_obs(cam, []))
+        vbin = (code // 1000, code % 1000)
+        if code >= 0:
+            assert (vbin in s.items[0].looked) == (k + 1 >= s.bin_misses)
+    s.add(_obs(cam, [("Sprite", p)]))
+    if code >= 0:
+        assert (code // 1000, code % 1000) in s.items[0].looked

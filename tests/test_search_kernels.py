@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
-from models.search_map import MapObstacle, MapRoom, SearchMap, _graph_of
 from models.search_kernels import grid_dijkstra
+from models.search_map import MapObstacle, MapRoom, SearchMap, _graph_of
 from models.search_views import fit_gmms, fit_gmms_reference, visible_pairs, visible_pairs_reference
 
 
