@@ -44,6 +44,47 @@ EFFECTIVE_SHARE = 0.6  # m, spread of known-dynamic landmark particles around th
 CONTAINER_E = 1.15
 
 
+#: the share of a room's prior mass of a small object that lies on the room's mapped
+#: furniture (tables, counters, cabinets: the support surfaces and containers the ontology's
+#: In / On relations name; the floor is none of them); the rest is spread over the room
+SURFACE_SHARE = 0.8
+#: m, how far beyond a furniture footprint its surface's prior reaches (an object at the edge)
+SURFACE_MARGIN = 0.1
+
+
+def surface_prior(scene: Scene, catalog: Catalog, smap: SearchMap, classes: list[str]) -> torch.Tensor | None:
+    """A factor ``[N, H, W]`` on each map cell's share of an object's room mass (SLiM's initial
+    particles and its reinvigoration from rooms, 5.4.1): for a small object, the cells of the
+    mapped furniture footprints (the given map, 5.6.1) hold SURFACE_SHARE of each room's mass;
+    every room keeps its own mass (the room prior). None when no object is small."""
+    small = [catalog.get(c).size_class == "small" for c in classes]
+    if not any(small):
+        return None
+    h, w = smap.shape
+    rows, cols = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+    xy = smap.cell_centres(rows, cols)  # [H, W, 2]
+    on = torch.zeros(h, w, dtype=torch.bool)
+    for o in mapped_obstacles(scene, catalog):
+        c, s_ = math.cos(o.pose[5]), math.sin(o.pose[5])
+        dx, dy = xy[..., 0] - o.pose[0], xy[..., 1] - o.pose[1]
+        u, v = c * dx + s_ * dy, -s_ * dx + c * dy
+        on |= (u.abs() <= o.size[0] / 2 + SURFACE_MARGIN) & (v.abs() <= o.size[1] / 2 + SURFACE_MARGIN)
+    room = smap.room
+    ok = (room >= 0) & ~smap.walls
+    factor = torch.ones(h, w)
+    for k in range(len(smap.rooms)):
+        cells = ok & (room == k)
+        n_all, n_on = int(cells.sum()), int((cells & on).sum())
+        if n_on == 0 or n_on == n_all:
+            continue
+        # mean 1 over the room's cells: SURFACE_SHARE on the furniture, the rest elsewhere
+        factor[cells & on] = SURFACE_SHARE * n_all / n_on
+        factor[cells & ~on] = (1 - SURFACE_SHARE) * n_all / (n_all - n_on)
+    out = torch.ones(len(classes), h, w)
+    out[torch.tensor(small)] = factor
+    return out
+
+
 def check_choice(kind: str, value: str, choices: tuple[str, ...]) -> str:
     if value not in choices:
         raise UnknownNameError(kind, value, choices)
@@ -109,6 +150,8 @@ class SearchSetup:
     truth: dict[str, tuple[float, float]]
     #: the target is small and may lie in an open container (checked from within CONTAINER_E)
     boxed: bool = False
+    #: ``[N, H, W]`` factor on each map cell's prior mass (:func:`surface_prior`), or None
+    cell_prior: torch.Tensor | None = None
 
 
 def tracked_ids(scene: Scene, catalog: Catalog, target_cls: str) -> tuple[list[str], list[str]]:
@@ -185,7 +228,8 @@ def prepare(
     weights = torch.stack([room_prior(catalog, c, smap, informed) for c in classes])
     truth = {o.id: (float(o.pose[0]), float(o.pose[1])) for o in scene.objects}
     small_boxed = in_boxes and catalog.get(target_cls).size_class == "small"
-    return SearchSetup(scene, smap, objects, target_cls, targets, beliefs, weights, truth, small_boxed)
+    cell_prior = surface_prior(scene, catalog, smap, classes) if informed else None
+    return SearchSetup(scene, smap, objects, target_cls, targets, beliefs, weights, truth, small_boxed, cell_prior)
 
 
 def make_filter(
@@ -205,7 +249,7 @@ def make_filter(
     if strategy in ("uds", "direct"):
         cfg = SlimConfig(**{**cfg.__dict__, "context": False})
     relations = setup.beliefs.matrix() if setup.beliefs is not None else None
-    filt = SlimFilter(objs, setup.map, relations, setup.room_weights, cfg, seed)
+    filt = SlimFilter(objs, setup.map, relations, setup.room_weights, cfg, seed, setup.cell_prior)
     if prior in ("known-static", "known-dynamic") or strategy == "direct":
         for k, o in enumerate(objs[1:], start=1):
             xy = kb_poses[o.id] if kb_poses and o.id in kb_poses else _noisy_prior(setup, o.id, rng)
