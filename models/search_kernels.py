@@ -215,7 +215,7 @@ def em_kernel(points, weights, k_max, iterations, max_std):  # noqa: ANN001, ANN
             init[k, 0], init[k, 1] = x[nxt, 0], x[nxt, 1]
             for i in range(m):
                 mind[i] = min(mind[i], math.hypot(x[i, 0] - init[k, 0], x[i, 1] - init[k, 1]))
-        best_bic, best_k = np.inf, -1
+        best_bic = np.inf
         fb_mu, fb_cov, fb_pi = np.zeros((k_max, 2)), np.zeros((k_max, 3)), np.zeros(k_max)
         for kk in range(1, k_max + 1):
             mu = init[:kk].copy()
@@ -272,7 +272,7 @@ def em_kernel(points, weights, k_max, iterations, max_std):  # noqa: ANN001, ANN
                     if math.sqrt(max(top, 0.0)) > max_std and pi[k] > 0.02:
                         wide = True
             if not wide and bic < best_bic:
-                best_bic, best_k = bic, kk
+                best_bic = bic
                 fb_mu[:] = 0.0
                 fb_cov[:] = 0.0
                 fb_pi[:] = 0.0

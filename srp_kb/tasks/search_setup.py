@@ -214,7 +214,7 @@ def prepare(
     ids = [target_id] + landmarks
     classes = [target_cls] + [scene.object(i).cls for i in landmarks]
     objects = []
-    for k, (oid, cls) in enumerate(zip(ids, classes, strict=True)):
+    for oid, cls in zip(ids, classes, strict=True):
         info = catalog.get(cls)
         size = scene.object(oid).size if oid in scene.ids() else info.size
         rng = float(info.detection_range) * EFFECTIVE_SHARE
