@@ -283,3 +283,14 @@ def em_kernel(points, weights, k_max, iterations, max_std):  # noqa: ANN001, ANN
         cov_out[ob] = fb_cov
         pi_out[ob] = fb_pi
     return mu_out, cov_out, pi_out
+
+
+def warm() -> None:
+    """Load (or, after an install, compile) every kernel once on tiny inputs, so that a
+    search's first view selection is timed as the others are."""
+    free = np.ones((3, 3), dtype=np.bool_)
+    dist = grid_dijkstra(free, 0.1, 1, 1, 1.0, False)
+    far_fill(dist, np.ones((3, 3), dtype=np.int32), 1, 0.0, 0.0, 0.1, 0.0, 0.0, 1.0)
+    one = np.zeros((1, 2))
+    visible_kernel(np.zeros((3, 3), dtype=np.bool_), 0.0, 0.0, 0.1, one, np.zeros(1), 1.0, one + 0.1, np.ones(1), False)
+    em_kernel(np.zeros((1, 4, 2)), np.ones((1, 4)), 2, 1, 1.0)

@@ -236,8 +236,11 @@ def find_in(
     probability above EPSILON (``"no-view"``), or the base fails MAX_MOVE_FAILURES times in a
     row (``"unreachable"``).
     """
+    from models.search_kernels import warm
+
     cfg = search or SearchConfig()
     setup = attach_free_space(setup, env.grid)
+    warm()  # the compiled view-selection kernels, loaded before the first view is timed
     filt = make_filter(setup, strategy, prior, seed, kb_poses, slim)
     p_det = 1.0 - filt.config.p_fn
     blind = SlimObservation((0.0, 0.0), 0.0, 0.0, ())
