@@ -213,7 +213,9 @@ class Sightings:
         (look-alike bins outnumber target bins by ``refute_margin``: each bin's label is ~4x
         likelier under its own object, so the odds for the target are down 16-fold; or check
         views that saw nothing there outnumber its target labels by as many: a check sees a
-        real target with P_TP ~0.6-0.8, a false positive ~never again). A new target label
+        real target with P_TP ~0.6-0.8, a false positive ~never again); where one frame showed
+        a target and a look-alike label at the place (a sprite beside the coke) the look-alike
+        bins are the other object's and refute nothing. A new target label
         at a dropped place reopens it. A place with one look-alike bin and no target label is
         weak evidence for the target (the detector's confusions persist per viewpoint bin, so
         a target seen only from a confused bin is labelled a look-alike there): it may get
@@ -226,6 +228,8 @@ class Sightings:
         pro, con = s.tally()
         if not s.hits:  # look-alike labels only: weak evidence for a confused target
             return con <= 1 and s.checks < self.lookalike_checks
+        if s.crowd >= 2:  # a look-alike beside the target (one frame showed both): its bins are its own
+            con = 0
         return s.checks < self.check_budget(s) and con - pro < self.refute_margin and s.misses - s.hits < self.refute_margin
 
     def check_budget(self, s: Sighting) -> int:

@@ -35,6 +35,7 @@ def test_a_refuted_sighting_is_never_checked_again(px: float, py: float, views: 
         for it in s.items:
             pro, con = it.tally()
             if it.hits:
+                con = 0 if it.crowd >= 2 else con
                 want = it.checks < s.check_budget(it) and con - pro < s.refute_margin and it.misses - it.hits < s.refute_margin
             else:  # look-alike labels only: weak evidence, a check or two
                 want = con <= 1 and it.checks < s.lookalike_checks
@@ -42,6 +43,7 @@ def test_a_refuted_sighting_is_never_checked_again(px: float, py: float, views: 
         c = s.next_check()
         if c is not None and c.hits:
             pro, con = c.tally()
+            con = 0 if c.crowd >= 2 else con
             assert con - pro < s.refute_margin and c.misses - c.hits < s.refute_margin
         elif c is not None:  # a look-alike-only place is checked only when no target sighting is open
             assert c.tally()[1] <= 1 and not any(o.hits for o in s.open())
@@ -141,3 +143,15 @@ def test_a_check_that_saw_nothing_spends_its_bin_only_after_bin_misses(bearing: 
     s.add(_obs(cam, [("Sprite", p)]))
     if code >= 0:
         assert (code // 1000, code % 1000) in s.items[0].looked
+
+
+def test_a_lookalike_beside_the_target_refutes_nothing() -> None:
+    """A sprite 0.25 m from the coke (one place): the sprite's own bins do not drop the place
+    once one frame showed both labels there; it stays open for checks until confirmed."""
+    s = Sightings("Coke", {"Sprite"})
+    coke, sprite = (1.0, 1.0), (1.2, 0.85)
+    for b in (0.3, 1.3, 2.3):
+        s.add(_obs((sprite[0] + math.cos(b), sprite[1] + math.sin(b)), [("Sprite", sprite)]))
+    s.add(_obs((coke[0] + math.cos(3.5), coke[1] + math.sin(3.5)), [("Coke", coke), ("Sprite", sprite)]))
+    assert s.items[0].crowd >= 2 and s.items[0].tally()[1] >= 3
+    assert s.next_check() is s.items[0]
