@@ -112,9 +112,12 @@ class Sighting:
         self.votes.setdefault(vbin, [0, 0])[0 if target else 1] += 1
 
     def tally(self) -> tuple[int, int]:
-        """(bins whose majority label is the target, bins whose majority is a look-alike)."""
-        pro = sum(1 for t, a in self.votes.values() if t > a)
+        """(bins whose majority label is the target, bins whose majority is a look-alike); where
+        one frame showed two objects here, every bin with a target label counts for it."""
         con = sum(1 for t, a in self.votes.values() if a > t)
+        if self.crowd >= 2:  # a look-alike beside the target: its labels are its own, not votes
+            return sum(1 for t, _ in self.votes.values() if t > 0), con
+        pro = sum(1 for t, a in self.votes.values() if t > a)
         return pro, con
 
     def confirmed(self, views_needed: int) -> bool:

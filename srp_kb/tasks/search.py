@@ -268,6 +268,9 @@ def find_in(
         while second is None and (place := sightings.next_check()) is not None:
             second = fresh_view_pose(setup.map, (x, y), (place.x, place.y), place.looked, check_range, cfg.hfov,
                                      failed)
+            if second is None and check_range < CHECK_RANGE:  # no fresh near bin: the far band
+                second = fresh_view_pose(setup.map, (x, y), (place.x, place.y), place.looked, CHECK_RANGE,
+                                         cfg.hfov, failed)
             aim_xy = (place.x, place.y)
             if second is None:
                 sightings.skip(drop=True)  # no reachable pose sees it from a new viewpoint bin
