@@ -191,6 +191,11 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+#: m, how far in front of the base the Fetch's head camera stands when it looks at a point
+#: (measured on the pybullet Fetch in the search posture: 0.17 m at 1.0-1.7 m from the aim)
+CAMERA_AHEAD = 0.17
+
+
 def fresh_view_pose(smap: SearchMap, start_xy: tuple[float, float], aim_xy: tuple[float, float],
                     looked: set[tuple[int, int]], range_m: float, hfov: float, failed: FailedGoals | None = None,
                     near_m: float = 1.5) -> tuple[tuple[float, float], float] | None:
@@ -214,7 +219,9 @@ def fresh_view_pose(smap: SearchMap, start_xy: tuple[float, float], aim_xy: tupl
     if idx.numel() == 0:
         return None
     bearing = torch.atan2(d[idx, 1], d[idx, 0])
-    codes = bin_codes(bearing, dist[idx], *CHECK_MARGIN)
+    # the head camera looking at the aim stands CAMERA_AHEAD in front of the base, on the line
+    # to the aim: the bin the detector (and the vote) sees is the camera's
+    codes = bin_codes(bearing, (dist[idx] - CAMERA_AHEAD).clamp_min(0.0), *CHECK_MARGIN)
     old = torch.tensor([code_of(b) for b in looked] + [-1], dtype=torch.long)
     idx = idx[~torch.isin(codes, old)]
     if idx.numel() == 0:

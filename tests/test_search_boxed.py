@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from models.search_confirm import Sightings, bin_codes
-from models.search_goals import fresh_view_pose
+from models.search_goals import CAMERA_AHEAD, fresh_view_pose
 from srp_kb.scene.catalog import get_catalog
 from srp_kb.scene.loader import scene_from_dict
 from tests.test_search_unseen import _obs, two_room_building
@@ -117,7 +117,8 @@ def test_a_boxed_check_view_looks_into_the_box_from_close_by(seed: int) -> None:
         (x, y), _ = got
         d = math.hypot(box.pose[0] - x, box.pose[1] - y)
         assert 0.4 <= d <= CONTAINER_E + 1e-6
-        code = int(bin_codes(torch.tensor([math.atan2(y - box.pose[1], x - box.pose[0])]), torch.tensor([d]))[0])
+        cam_d = d - CAMERA_AHEAD  # the head camera stands in front of the base, toward the box
+        code = int(bin_codes(torch.tensor([math.atan2(y - box.pose[1], x - box.pose[0])]), torch.tensor([cam_d]))[0])
         assert code % 1000 == 0  # the near band
         assert (code // 1000, code % 1000) not in looked  # a fresh viewpoint bin each time
         looked.add((code // 1000, code % 1000))
