@@ -53,10 +53,8 @@ class SlimFilter(SlimSampling):
         room_weights: torch.Tensor,
         config: SlimConfig | None = None,
         seed: int = 0,
-        cell_prior: torch.Tensor | None = None,
+        cell_prior: torch.Tensor | None = None,  # [N, H, W] factor on each cell's share of the room mass
     ) -> None:
-        """``cell_prior`` ``[N, H, W]``: an optional factor on each map cell's share of an
-        object's room mass (the initial particles and the reinvigoration from rooms)."""
         self.objects = list(objects)
         self.map = smap
         self.config = cfg = config or SlimConfig()
@@ -104,8 +102,7 @@ class SlimFilter(SlimSampling):
         per_room = room_weights.to(torch.float32) / area  # [N, R]
         cell_p = torch.zeros(n, flat_room.shape[0])
         cell_p[:, ok] = per_room[:, flat_room[ok]]
-        if cell_prior is not None:
-            cell_p = cell_p * cell_prior.reshape(n, -1).to(torch.float32)
+        cell_p = cell_p if cell_prior is None else cell_p * cell_prior.reshape(n, -1).to(torch.float32)
         cell_p[cell_p.sum(1) <= 0] = ok.to(torch.float32)
         self._cell_cdf = torch.cumsum(cell_p / cell_p.sum(1, keepdim=True), dim=1)
         self._area = float(((smap.room >= 0) & ~smap.walls).sum()) * smap.resolution**2
