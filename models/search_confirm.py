@@ -16,7 +16,8 @@ sprite beside the coke in one box) the look-alike votes are the other object's, 
 target bins suffice. An unconfirmed place asks for a check view from a bin not
 yet looked from (:meth:`Sightings.next_check`, posed by
 :func:`models.search_goals.fresh_view_pose`); a check that sees no target there counts a
-miss, and after ``max_checks`` checks the place is dropped.
+miss (a bin is spent after ``bin_misses`` misses or one label), and after its check budget
+(``max_checks`` plus one per target label, :meth:`Sightings.check_budget`) the place is dropped.
 
 Nothing here reads the world: ground truth is left to the scorer
 (:func:`srp_kb.tasks.search.score`).
@@ -97,6 +98,8 @@ class Sighting:
     misses: int = 0
     #: the most target / look-alike detections one frame put at this place
     crowd: int = 0
+    #: check views per viewpoint bin that saw nothing there
+    missed: dict[tuple[int, int], int] = field(default_factory=dict)
 
     def add(self, x: float, y: float, vbin: tuple[int, int] | None, target: bool) -> None:
         if target:
@@ -109,9 +112,12 @@ class Sighting:
         self.votes.setdefault(vbin, [0, 0])[0 if target else 1] += 1
 
     def tally(self) -> tuple[int, int]:
-        """(bins whose majority label is the target, bins whose majority is a look-alike)."""
-        pro = sum(1 for t, a in self.votes.values() if t > a)
+        """(bins whose majority label is the target, bins whose majority is a look-alike); where
+        one frame showed two objects here, every bin with a target label counts for it."""
         con = sum(1 for t, a in self.votes.values() if a > t)
+        if self.crowd >= 2:  # a look-alike beside the target: its labels are its own, not votes
+            return sum(1 for t, _ in self.votes.values() if t > 0), con
+        pro = sum(1 for t, a in self.votes.values() if t > a)
         return pro, con
 
     def confirmed(self, views_needed: int) -> bool:
@@ -137,8 +143,9 @@ class Sightings:
 
     def __init__(self, target_cls: str, lookalikes: frozenset[str] | set[str] = frozenset(), radius: float = 0.5,
                  views_needed: int = 2, max_checks: int = 6, refute_margin: int = 2,
-                 lookalike_checks: int = 0) -> None:
+                 lookalike_checks: int = 0, bin_misses: int = 2) -> None:
         self.target = target_cls
+        self.bin_misses = bin_misses
         self.refute_margin = refute_margin
         self.lookalike_checks = lookalike_checks
         self.lookalikes = frozenset(lookalikes) - {target_cls}
@@ -193,7 +200,11 @@ class Sightings:
         if c is not None and id(c) not in hit:
             c.misses += 1
             if (b := self._bin(obs, c.x, c.y)) is not None:
-                c.looked.add(b)
+                # a miss does not persist as a confusion does (P_TP into a box is ~0.55 from
+                # the near band, drawn per frame): a bin is spent after bin_misses misses
+                c.missed[b] = c.missed.get(b, 0) + 1
+                if c.missed[b] >= self.bin_misses:
+                    c.looked.add(b)
         self._checking = None
         for s in self.items:
             if s.confirmed(self.views_needed):
@@ -205,7 +216,9 @@ class Sightings:
         (look-alike bins outnumber target bins by ``refute_margin``: each bin's label is ~4x
         likelier under its own object, so the odds for the target are down 16-fold; or check
         views that saw nothing there outnumber its target labels by as many: a check sees a
-        real target with P_TP ~0.6-0.8, a false positive ~never again). A new target label
+        real target with P_TP ~0.6-0.8, a false positive ~never again); where one frame showed
+        a target and a look-alike label at the place (a sprite beside the coke) the look-alike
+        bins are the other object's and refute nothing. A new target label
         at a dropped place reopens it. A place with one look-alike bin and no target label is
         weak evidence for the target (the detector's confusions persist per viewpoint bin, so
         a target seen only from a confused bin is labelled a look-alike there): it may get
@@ -218,7 +231,15 @@ class Sightings:
         pro, con = s.tally()
         if not s.hits:  # look-alike labels only: weak evidence for a confused target
             return con <= 1 and s.checks < self.lookalike_checks
-        return s.checks < self.max_checks and con - pro < self.refute_margin and s.misses - s.hits < self.refute_margin
+        if s.crowd >= 2:  # a look-alike beside the target (one frame showed both): its bins are its own
+            con = 0
+        return s.checks < self.check_budget(s) and con - pro < self.refute_margin and s.misses - s.hits < self.refute_margin
+
+    def check_budget(self, s: Sighting) -> int:
+        """Checks a target sighting may get: ``max_checks``, plus one per target label seen
+        there (a place labelled the target again and again is worth more looks; a false
+        positive is refuted by its misses first), at most twice ``max_checks``."""
+        return min(2 * self.max_checks, self.max_checks + s.hits)
 
     def next_check(self) -> Sighting | None:
         """The open sighting with the best tally (target sightings before look-alike-only
@@ -237,5 +258,5 @@ class Sightings:
         check stays spent) or, ``drop``, no reachable pose sees the sighting from another
         side (no more checks)."""
         if self._checking is not None and drop:
-            self._checking.checks = self.max_checks
+            self._checking.checks = 2 * self.max_checks
         self._checking = None

@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from models.search_confirm import Sightings, bin_codes
-from models.search_goals import fresh_view_pose
+from models.search_goals import CAMERA_AHEAD, fresh_view_pose
 from srp_kb.scene.catalog import get_catalog
 from srp_kb.scene.loader import scene_from_dict
 from tests.test_search_unseen import _obs, two_room_building
@@ -35,13 +35,15 @@ def test_a_refuted_sighting_is_never_checked_again(px: float, py: float, views: 
         for it in s.items:
             pro, con = it.tally()
             if it.hits:
-                want = it.checks < s.max_checks and con - pro < s.refute_margin and it.misses - it.hits < s.refute_margin
+                con = 0 if it.crowd >= 2 else con
+                want = it.checks < s.check_budget(it) and con - pro < s.refute_margin and it.misses - it.hits < s.refute_margin
             else:  # look-alike labels only: weak evidence, a check or two
                 want = con <= 1 and it.checks < s.lookalike_checks
             assert (it in s.open()) == (want and not it.confirmed(s.views_needed))
         c = s.next_check()
         if c is not None and c.hits:
             pro, con = c.tally()
+            con = 0 if c.crowd >= 2 else con
             assert con - pro < s.refute_margin and c.misses - c.hits < s.refute_margin
         elif c is not None:  # a look-alike-only place is checked only when no target sighting is open
             assert c.tally()[1] <= 1 and not any(o.hits for o in s.open())
@@ -115,7 +117,42 @@ def test_a_boxed_check_view_looks_into_the_box_from_close_by(seed: int) -> None:
         (x, y), _ = got
         d = math.hypot(box.pose[0] - x, box.pose[1] - y)
         assert 0.4 <= d <= CONTAINER_E + 1e-6
-        code = int(bin_codes(torch.tensor([math.atan2(y - box.pose[1], x - box.pose[0])]), torch.tensor([d]))[0])
+        cam_d = d - CAMERA_AHEAD  # the head camera stands in front of the base, toward the box
+        code = int(bin_codes(torch.tensor([math.atan2(y - box.pose[1], x - box.pose[0])]), torch.tensor([cam_d]))[0])
         assert code % 1000 == 0  # the near band
         assert (code // 1000, code % 1000) not in looked  # a fresh viewpoint bin each time
         looked.add((code // 1000, code % 1000))
+
+
+@settings(max_examples=30, deadline=None)
+@given(bearing=st.floats(-math.pi, math.pi), dist=st.floats(0.5, 1.1), misses=st.integers(1, 4))
+def test_a_check_that_saw_nothing_spends_its_bin_only_after_bin_misses(bearing: float, dist: float, misses: int) -> None:
+    """A miss into a box is drawn per frame (not persistent as a confusion is): the bin stays
+    fresh for another check until ``bin_misses`` checks from it saw nothing; a label spends it."""
+    s = Sightings("Coke", {"Sprite"})
+    p = (0.0, 0.0)
+    cam = (dist * math.cos(bearing), dist * math.sin(bearing))
+    s.add(_obs((-cam[0], -cam[1]), [("Coke", p)]))  # the first label from the opposite side
+    code = int(bin_codes(torch.tensor([bearing]), torch.tensor([dist]), 8.0, 0.12)[0])
+    for k in range(misses):
+        if s.next_check() is None:
+            break
+        s.add(_obs(cam, []))
+        vbin = (code // 1000, code % 1000)
+        if code >= 0:
+            assert (vbin in s.items[0].looked) == (k + 1 >= s.bin_misses)
+    s.add(_obs(cam, [("Sprite", p)]))
+    if code >= 0:
+        assert (code // 1000, code % 1000) in s.items[0].looked
+
+
+def test_a_lookalike_beside_the_target_refutes_nothing() -> None:
+    """A sprite 0.25 m from the coke (one place): the sprite's own bins do not drop the place
+    once one frame showed both labels there; it stays open for checks until confirmed."""
+    s = Sightings("Coke", {"Sprite"})
+    coke, sprite = (1.0, 1.0), (1.2, 0.85)
+    for b in (0.3, 1.3, 2.3):
+        s.add(_obs((sprite[0] + math.cos(b), sprite[1] + math.sin(b)), [("Sprite", sprite)]))
+    s.add(_obs((coke[0] + math.cos(3.5), coke[1] + math.sin(3.5)), [("Coke", coke), ("Sprite", sprite)]))
+    assert s.items[0].crowd >= 2 and s.items[0].tally()[1] >= 3
+    assert s.next_check() is s.items[0]

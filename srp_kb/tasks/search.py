@@ -236,8 +236,11 @@ def find_in(
     probability above EPSILON (``"no-view"``), or the base fails MAX_MOVE_FAILURES times in a
     row (``"unreachable"``).
     """
+    from models.search_kernels import warm
+
     cfg = search or SearchConfig()
     setup = attach_free_space(setup, env.grid)
+    warm()  # the compiled view-selection kernels, loaded before the first view is timed
     filt = make_filter(setup, strategy, prior, seed, kb_poses, slim)
     p_det = 1.0 - filt.config.p_fn
     blind = SlimObservation((0.0, 0.0), 0.0, 0.0, ())
@@ -265,6 +268,9 @@ def find_in(
         while second is None and (place := sightings.next_check()) is not None:
             second = fresh_view_pose(setup.map, (x, y), (place.x, place.y), place.looked, check_range, cfg.hfov,
                                      failed)
+            if second is None and check_range < CHECK_RANGE:  # no fresh near bin: the far band
+                second = fresh_view_pose(setup.map, (x, y), (place.x, place.y), place.looked, CHECK_RANGE,
+                                         cfg.hfov, failed)
             aim_xy = (place.x, place.y)
             if second is None:
                 sightings.skip(drop=True)  # no reachable pose sees it from a new viewpoint bin
