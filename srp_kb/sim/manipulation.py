@@ -35,7 +35,7 @@ from srp_kb.sim.fetch import MAX_OPENING
 from srp_kb.sim.grasps import GraspFrame, fingers_cut, grasp_candidates, grasp_frame
 from srp_kb.sim.place_motion import FINGER_HANG, ik_above, line_ik, transit_z
 from srp_kb.sim.place_motion import plan_place as _plan_place
-from srp_kb.sim.place_poses import PlaceConfig, tight
+from srp_kb.sim.place_poses import PlaceConfig, sample_place_poses, tight, yaw_options
 from srp_kb.sim.primitive import PrimitiveResult
 from srp_kb.sim.reach import reposition_base
 from srp_kb.sim.world import World
@@ -232,9 +232,12 @@ def _retreat(world: World, quat: np.ndarray, z_to: float, slip: bool = False, mi
 
 def place(world: World, obj_id: str, relation: str, target_id: str,
           config: GraspConfig | None = None, place_config: PlaceConfig | None = None,
-          prefer_near: Sequence[str] = ()) -> PrimitiveResult:
+          prefer_near: Sequence[str] = (), keep_away: Sequence[str] = (),
+          spare: Sequence[str] = ()) -> PrimitiveResult:
     """Put the held ``obj_id`` ``relation`` ("on" | "in" | "near") ``target_id``; places that
-    also leave it near the objects of ``prefer_near`` are tried first."""
+    also leave it near the objects of ``prefer_near`` are tried first; with ``keep_away`` it
+    is put out of the way of those objects (a move aside that clears room there); places that
+    leave room beside the objects of ``spare`` (to be picked later) come first."""
     _check_object(world, obj_id)
     _check_object(world, target_id)
     if relation not in RELATIONS:
@@ -260,11 +263,12 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
         # a crowded spot: the tight clearances last (PlaceConfig.tight), from here, then other stands
         for pc in (place_config, tight(place_config)):
             def plan_now(pc: PlaceConfig | None = pc) -> tuple[list[np.ndarray], np.ndarray, float] | None:
-                return _plan_place(world, obj_id, relation, target_id, cfg, pc, prefer_near)
+                return _plan_place(world, obj_id, relation, target_id, cfg, pc, prefer_near, keep_away, spare)
 
             plan = plan_now()
             if plan is None:
-                moved = reposition_base(world, np.array(world.pose_of(target_id)[:2]), lambda: plan_now() is not None)
+                moved = reposition_base(world, _stand_near(world, obj_id, relation, target_id, pc, keep_away),
+                                        lambda: plan_now() is not None)
                 plan = plan_now() if moved else None
             if plan is not None:
                 break
@@ -283,6 +287,18 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
             after_primitive(world)
             return PrimitiveResult(True, f"'{obj_id}' {relation} '{target_id}'", world.clock.t - t0)
     return _fail(world, t0, f"'{obj_id}' did not end {relation} '{target_id}' after {cfg.place_tries} tries")
+
+
+def _stand_near(world: World, obj_id: str, relation: str, target_id: str, pc: PlaceConfig | None,
+                keep_away: Sequence[str]) -> np.ndarray:
+    """Where the base should stand near: the target, or for a move aside (on a table whose
+    centre may lie beyond any stand's reach) the closest free spot out of the way."""
+    if keep_away:
+        spots = sample_place_poses(world, obj_id, relation, target_id, yaw_options(world.pose_of(obj_id)[5]), pc,
+                                   keep_away=keep_away)
+        if spots:
+            return np.array(spots[0][:2])
+    return np.array(world.pose_of(target_id)[:2])
 
 
 def _stow(world: World) -> bool:

@@ -65,11 +65,25 @@ def ik_above(world: World, xy: np.ndarray, z_low: float, z_high: float, quat: np
     return None
 
 
+def held_hand(world: World, obj_id: str) -> Hand:
+    """How the gripper holds ``obj_id`` now, in the object's frame (for the palm's footprint)."""
+    robot, cid = world.robot, world.client.id
+    g_pos, g_orn = robot.link_pose("gripper_link")
+    o_pos, o_orn = p.getBasePositionAndOrientation(world.bodies[obj_id], physicsClientId=cid)
+    inv = p.invertTransform(g_pos.tolist(), g_orn.tolist())
+    rel_inv = p.invertTransform(*p.multiplyTransforms(inv[0], inv[1], o_pos, o_orn))
+    closing = np.array(p.getMatrixFromQuaternion(rel_inv[1])).reshape(3, 3)[:, 1]  # fingers' axis, object frame
+    return Hand(float(rel_inv[0][0]), float(rel_inv[0][1]), math.atan2(closing[1], closing[0]))
+
+
 def plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspConfig,
                place_config: PlaceConfig | None, prefer_near: Sequence[str] = (),
+               keep_away: Sequence[str] = (), spare: Sequence[str] = (),
                ) -> tuple[list[np.ndarray], np.ndarray, float] | None:
     """Joint path to the first reachable sampled pose: across at the transit height (a straight
-    line), then straight down to the release height; and the transit height."""
+    line), then straight down to the release height; and the transit height. With
+    ``keep_away`` the pose is out of the way of those objects (a move aside); poses that leave
+    room beside the objects of ``spare`` (still to be picked) come first."""
     robot, cid, uid = world.robot, world.client.id, world.bodies[obj_id]
     g_pos, g_orn = robot.link_pose("gripper_link")
     o_pos, o_orn = p.getBasePositionAndOrientation(uid, physicsClientId=cid)
@@ -84,8 +98,7 @@ def plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: Gr
     if relation == "in":  # release with the fingers above the rim: the object drops in
         rim = z_range(world.pose_of(target_id), world.sizes[target_id])[1]
         drop_rim = rim + 0.01 + FINGER_HANG - hang  # object bottom height that keeps fingers clear
-    closing = np.array(p.getMatrixFromQuaternion(rel_inv[1])).reshape(3, 3)[:, 1]  # fingers' axis, object frame
-    hand = Hand(float(rel_inv[0][0]), float(rel_inv[0][1]), math.atan2(closing[1], closing[0]))
+    hand = held_hand(world, obj_id)
     # an object held askew (picked where it lay tilted or on its side): placed with the hand's
     # present tilt, its footprint the outline of its tilted box turned with the candidate yaw
     now = world.pose_of(obj_id)
@@ -97,7 +110,8 @@ def plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: Gr
         rel_xy = np.asarray(footprint(now, size).exterior.coords)[:-1] - np.asarray(o_pos[:2])
         shape = rel_xy @ np.array([[c, s_], [-s_, c]])       # [K, 2] outline at yaw 0
     poses = sample_place_poses(world, obj_id, relation, target_id, yaw_options(yaw_now),
-                               place_config, hand, prefer_near, shape)
+                               place_config, hand, prefer_near, shape, keep_away=keep_away,
+                               spare=spare)
     cur = robot.joint_positions(CHAIN)
     base_xy = np.asarray(robot.base_pose()[:2])
     obs_at: dict[float, list] = {}

@@ -51,6 +51,12 @@ class PlaceConfig:
     #: fingers' closing axis, 0.080 across it) and the room kept around it
     palm_half: tuple[float, float] = (0.063, 0.040)
     palm_margin: float = 0.01
+    #: footprint gap kept, where the pose allows, from objects still to be picked (``spare``):
+    #: room for the fingers and the palm beside them later
+    spare_gap: float = 0.06
+    #: a place "aside" (out of the way of ``keep_away``): footprint gap kept from each of
+    #: them, beyond the 0.10 m of near (CONTRACT 2) so that it makes no near relation
+    keep_gap: float = 0.13
 
 
 def tight(config: PlaceConfig | None = None) -> PlaceConfig:
@@ -120,6 +126,8 @@ def _obstacles(world: World, obj_id: str, z0: float, z1: float, skip: set[str],
 def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str, yaws: list[float],
                        config: PlaceConfig | None = None, hand: Hand | None = None,
                        prefer_near: Sequence[str] = (), shape: np.ndarray | None = None,
+                       ignore: Sequence[str] = (), keep_away: Sequence[str] = (),
+                       spare: Sequence[str] = (),
                        ) -> list[Pose6]:
     """Up to ``config.samples`` poses (bottom-face centre, upright, one of ``yaws``) for ``obj_id``
     at which ``relation(obj_id, target_id)`` holds and no other object is in the way.
@@ -133,11 +141,18 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     (objects on the same supporter: the other near goals of the placed object) come first.
     ``shape`` [K, 2] is the footprint's outline relative to its centre at yaw 0 (an object
     held tilted: its tilted box's outline, turned with the candidate yaw); default the upright box.
+    Objects in ``ignore`` are treated as absent (what-if: would a spot be free were they moved
+    away?). With ``keep_away`` (a place out of the way) each pose keeps ``config.keep_gap``
+    from those objects' footprints and the poses closest to the robot's base come first.
+    Poses that keep ``config.spare_gap`` from the objects of ``spare`` (still to be picked:
+    a place must not hem them in) come before those that do not, after the near preference.
     """
     cfg = config or PlaceConfig()
     rng = world.rng
     size = world.sizes[obj_id]
     hx, hy = size[0] / 2, size[1] / 2
+    if shape is None and world.catalog.get(world.classes[obj_id]).shape == "cylinder":
+        shape = circle_outline(min(hx, hy))   # a can in a bowl: its round footprint, not its box's
     if shape is not None:
         hx = hy = float(np.abs(shape).max())
     graph = world.scene_graph()
@@ -156,12 +171,13 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
             region, z = _area_polygon(world, support, rel)
         anchor = footprint(world.pose_of(target_id), world.sizes[target_id])
         skip = {support} if support != "floor" else set()
+    skip_ids = set(ignore)
     # what the target (or the support) itself stands on is no obstacle
     chain = next(iter(skip), None)
     while chain is not None and chain != "floor":
         skip.add(chain)
         chain = graph.supporter.get(chain)
-    obstacles, tall = _obstacles(world, obj_id, z, z + size[2], skip, cfg.clearance,
+    obstacles, tall = _obstacles(world, obj_id, z, z + size[2], skip | skip_ids, cfg.clearance,
                                  None if hand is not None else cfg.palm_clearance)
     inner = region.buffer(-(cfg.in_margin if relation == "in" else cfg.margin))
     # on a plain surface the object may overhang a little (CONTRACT 2 needs overlap, not
@@ -201,15 +217,31 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         palms = _palm_footprints(xs, ys, np.asarray(yaws, dtype=float)[ks], hand, cfg)
         for o in tall:
             ok &= ~shapely.intersects(palms, o)
+    away = [footprint(world.pose_of(o), world.sizes[o]) for o in keep_away if o in world.bodies]
+    for q in away:
+        ok &= shapely.distance(fps, q) >= cfg.keep_gap
     keep = np.flatnonzero(ok)
+    if away and len(keep):   # out of the way, and as close to the robot as that allows
+        bx, by, _ = world.robot.base_pose()
+        keep = keep[np.argsort(np.hypot(xs[keep] - bx, ys[keep] - by), kind="stable")]
     base = target_id if anchor is None else graph.supporter.get(target_id)
     partners = [footprint(world.pose_of(o), world.sizes[o]) for o in prefer_near
                 if o in world.bodies and o not in (obj_id, target_id) and graph.supporter.get(o) == base]
-    if partners and len(keep):
+    later = [footprint(world.pose_of(o), world.sizes[o]) for o in spare
+             if o in world.bodies and o not in (obj_id, target_id)]
+    if (partners or later) and len(keep):
         near_count = sum((shapely.distance(fps[keep], q) <= cfg.prefer_gap).astype(int) for q in partners)
-        keep = keep[np.argsort(-near_count, kind="stable")]
+        hems = sum((shapely.distance(fps[keep], q) < cfg.spare_gap).astype(int) for q in later)
+        keep = keep[np.lexsort((np.zeros(len(keep)) + hems, -(np.zeros(len(keep)) + near_count)))]
     keep = keep[: cfg.samples]
     return [(float(xs[i]), float(ys[i]), z, 0.0, 0.0, float(yaws[ks[i]])) for i in keep]
+
+
+def circle_outline(radius: float, n: int = 16) -> np.ndarray:
+    """A circle's outline [n, 2] as a polygon around it (its edges touch the circle)."""
+    a = 2 * np.pi * np.arange(n) / n
+    r = radius / math.cos(math.pi / n)
+    return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
 
 
 def _footprints(xs: np.ndarray, ys: np.ndarray, yaws: np.ndarray, hx: float, hy: float,
@@ -252,3 +284,39 @@ def yaw_options(current_yaw: float, jitter: Sequence[float] = YAW_JITTER) -> lis
     """Object yaws a top-down regrasp-free place can reach: the current one and quarter
     turns, each also turned a little by ``jitter``."""
     return [math.remainder(current_yaw + k * math.pi / 2 + j, 2 * math.pi) for j in jitter for k in range(4)]
+
+
+def freeing(world: World, obj_id: str, relation: str, target_id: str, yaws: list[float],
+            candidates: Sequence[str], config: PlaceConfig | None = None, hand: Hand | None = None,
+            pairs_of: int = 4) -> tuple[str, ...] | None:
+    """The fewest of ``candidates`` (taken in their order) whose moving away frees a place
+    ``relation`` ``target_id`` for ``obj_id``: () when a place is free already, one object,
+    else a pair of the first ``pairs_of``, else the shortest prefix of ``candidates`` that
+    does; None when moving them all does not help (the room is lacking for another reason:
+    the support's edge, the rim, the anchor's size).
+
+    Seed 3.5.3 plans over relations, not poses, so the symbolic plan cannot see a crowded
+    spot; this what-if test over :func:`sample_place_poses` with the objects treated as
+    absent is what lets the executor insert the move aside that clears it. Every what-if
+    draws the same candidates (the rng rewound to its state at the call), so removing more
+    objects never frees fewer spots."""
+    state = world.rng.bit_generator.state
+
+    def free(without: Sequence[str]) -> bool:
+        world.rng.bit_generator.state = state
+        return bool(sample_place_poses(world, obj_id, relation, target_id, yaws, config, hand, ignore=without))
+
+    if free(()):
+        return ()
+    for y in candidates:
+        if free((y,)):
+            return (y,)
+    first = list(candidates)[:pairs_of]
+    for i, a in enumerate(first):
+        for b in first[i + 1:]:
+            if free((a, b)):
+                return (a, b)
+    for k in range(3, len(candidates) + 1):
+        if free(tuple(candidates[:k])):
+            return tuple(candidates[:k])
+    return None

@@ -32,6 +32,7 @@ from srp_kb.scene.graph import ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.sim import manipulation
 from srp_kb.sim.faults import FaultInjection
 from srp_kb.sim.world import World
+from srp_kb.tasks.clearing import NO_ROOM, clear_room
 from srp_kb.tasks.perception import Perception, digest_available, perceive
 from srp_kb.tasks.replan import Failures, clear_before_fill, defer, kinds_of, still_works, surprises
 from srp_kb.tasks.tracking import BeliefTracker
@@ -40,6 +41,8 @@ from srp_kb.tasks.tracking import BeliefTracker
 Log = Callable[[str], None]
 GOP_PAIRS = {"on": ("On", "Support"), "in": ("In", "Contain"), "near": ("Proximity", "Proximity")}
 PLACE_RELATION = {"place_on": "on", "place_in": "in", "place_near": "near"}
+#: clearings of room (moves aside) one do may make
+CLEARINGS = 4
 
 
 @dataclass(frozen=True)
@@ -225,9 +228,10 @@ def _perceived_id(p: Perception, world_id: str | None) -> str | None:
 
 
 def _execute(world: World, step: Action, to_world: Callable[[str], str],
-             goal: list[tuple[str, str, str]] = ()) -> tuple[bool, str]:
+             goal: list[tuple[str, str, str]] = (), later: list[Action] = ()) -> tuple[bool, str]:
     """Run one plan step; a place prefers spots that also make the object's other near
-    goals hold (a cycle of near goals is planned edge by edge, seed 3.5.3)."""
+    goals hold (a cycle of near goals is planned edge by edge, seed 3.5.3) and that leave
+    room beside the objects the rest of the plan (``later``) still picks."""
     obj = to_world(step.args[0])
     if step.name == "pick":
         res = manipulation.pick(world, obj)
@@ -235,8 +239,25 @@ def _execute(world: World, step: Action, to_world: Callable[[str], str],
         partners = [to_world(b if a == step.args[0] else a) for r, a, b in goal
                     if r == "near" and step.args[0] in (a, b)]
         res = manipulation.place(world, obj, PLACE_RELATION[step.name], to_world(step.args[1]),
-                                 prefer_near=partners)
+                                 prefer_near=partners, spare=[to_world(a.args[0]) for a in later if a.name == "pick"])
     return res.ok, res.reason
+
+
+def _clear(world: World, step: Action, obs: Observation, goal: list[tuple[str, str, str]],
+           log: Log) -> list[tuple[Action, bool, str]]:
+    """After a place found no room: move what is in the way (``srp_kb.tasks.clearing``),
+    logged; the moves executed (in perceived ids)."""
+    to_world = obs.perception.world_id
+    back = {to_world(o): o for o in obs.classes}
+    now = {(r, to_world(a), to_world(b)) for r, a, b in obs.graph.relations}
+    moves = clear_room(world, step, to_world(step.args[0]), to_world(step.args[1]),
+                       [(r, to_world(a), to_world(b)) for r, a, b in goal], now)
+    out = []
+    for act, ok, why in moves:
+        act = Action(act.name, tuple(back.get(x, x) for x in act.args), act.pddl_args)
+        log(f"{'ok  ' if ok else 'FAIL'} {act.name}({', '.join(act.args)}) [clearing room]" + ("" if ok else f": {why}"))
+        out.append((act, ok, why))
+    return out
 
 
 def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True, seed: int = 0,
@@ -246,7 +267,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
     check_planner(cfg.planner)
     record = kb.task(task)
     scene = load_scene(scene_path)
-    executed = replans = 0
+    executed = replans = clearings = 0
+    moves: list[tuple[Action, bool, str]] = []
     failed = Failures()
     first_plan: list[Action] = []
     history: list[dict[str, Any]] = []
@@ -283,22 +305,36 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 ok, reason = True, f"goal not yet reached: {_fmt(truth_unmet)}"
             else:
                 step = queue.pop(0)
-                ok, reason = _execute(world, step, obs.perception.world_id, full_goal)
+                ok, reason = _execute(world, step, obs.perception.world_id, full_goal, queue)
                 executed += 1
                 if ok:
                     with contextlib.suppress(PlanningError):
                         expected.apply(step.name, step.args)
-                if not ok:
-                    failed.add(step)
                 stood = [round(float(v), 3) for v in world.robot.base_pose()]
                 history.append({"action": step.name, "args": list(step.args), "ok": ok, "reason": reason,
                                 "base": stood})
                 log(f"{'ok  ' if ok else 'FAIL'} {step.name}({', '.join(step.args)})" + ("" if ok else f": {reason}"))
+                moves = []
+                if (not ok and step.name != "pick" and reason.startswith(NO_ROOM) and clearings < CLEARINGS
+                        and world.held == obs.perception.world_id(step.args[0])):
+                    clearings += 1
+                    moves = _clear(world, step, obs, full_goal, log)
+                    for act, ok_m, why in moves:
+                        executed += 1
+                        history.append({"action": act.name, "args": list(act.args), "ok": ok_m, "reason": why,
+                                        "base": [round(float(v), 3) for v in world.robot.base_pose()]})
+                if moves and all(m[1] for m in moves):
+                    queue.insert(0, step)        # room made: the place again, then the rest
+                    ok = True
+                elif not ok:
+                    failed.add(step)
             obs = observe(kb, world, oracle, seed + executed, _visit("do", task), tracker,
-                          None if queue is None else (step.name, tuple(step.args), ok))
+                          None if queue is None or moves else (step.name, tuple(step.args), ok))
             if tracker is not None:
                 log(f"     perception: {obs.perception.event}")
             held = _perceived_id(obs.perception, world.held)
+            if queue is not None and moves:    # the moves aside: expected is what is seen now
+                expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), held)
             if queue is not None and ok and still_works(obs, problem, held, queue, problem.goal):
                 continue
             if queue is not None and ok:

@@ -1,0 +1,165 @@
+"""Clearing room for a place that found none (seed 3.5.3, executor side of the closed loop).
+
+The symbolic plan of :mod:`srp_kb.planning` is over relations, not poses, so it cannot see
+that the ring around an anchor or the floor of a container is full. When a place fails for
+lack of room, :func:`clear_room` looks for the fewest obstructing objects whose moving
+away frees a spot (a what-if test over the place sampler,
+:func:`srp_kb.sim.place_poses.freeing`), preferring those whose goal relations a move
+keeps (they are in no goal relation that holds now, or their own goal puts them elsewhere),
+and inserts the moves: the held object is put down out of the way, each obstructor is
+taken to its own goal support when that is unmet (else set aside on the surface it rests
+on, out of the way of the target), and the held object is picked again; the failed place
+is then retried. Every move is an ordinary ``pick`` / ``place_on`` / ``place_in``, reported
+and counted as an executed action.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from srp_kb.planning import Action
+from srp_kb.scene.geometry import footprint
+
+if TYPE_CHECKING:
+    from srp_kb.sim.place_poses import Hand
+    from srp_kb.sim.world import World
+
+Relation = tuple[str, str, str]
+#: one executed move: the action, whether it succeeded and why
+Move = tuple[Action, bool, str]
+NO_ROOM = "no reachable free place"
+
+
+@dataclass(frozen=True)
+class ClearConfig:
+    """How far around the anchor obstructors are looked for (m, beyond the held object's
+    size and the 0.10 m of near) and how many clearings one ``do`` may make."""
+
+    reach: float = 0.06
+    max_clearings: int = 4
+
+
+def _holds(now: set[Relation], rel: Relation) -> bool:
+    r, a, b = rel
+    return rel in now or (r == "near" and (r, b, a) in now)
+
+
+def _cost(y: str, goal: Iterable[Relation], now: set[Relation], region: str) -> float:
+    """Goal relations of ``y`` that a move aside on ``region`` breaks (a near goal that holds
+    now; an on/in goal that holds when it is not ``region``), less a half for an object
+    whose own goal is not met yet (it must move anyway)."""
+    cost = 0.0
+    unmet = False
+    for g in goal:
+        if y not in g[1:]:
+            continue
+        ok = _holds(now, g)
+        unmet |= not ok and g[1] == y
+        if ok and (g[0] == "near" or (g[1] == y and g[2] != region)):
+            cost += 1.0
+    return cost - 0.5 * unmet
+
+
+def _root(world: World, graph_support: dict[str, str], obj: str) -> str | None:
+    """The furniture under ``obj``'s supporter chain (the table), None if it has none."""
+    s = graph_support.get(obj)
+    while s is not None and s not in world.static_ids:
+        s = graph_support.get(s)
+    return s if s in world.bodies else None
+
+
+def candidates(world: World, held: str, relation: str, target: str, goal: Iterable[Relation],
+               now: set[Relation], cfg: ClearConfig | None = None) -> tuple[str, list[str]]:
+    """The region the place needs room on (the target for on/in, the anchor's supporter for
+    near) and the movable objects resting there that could be in the way: clear (nothing on
+    them), within reach of the target, cheapest to move first (:func:`_cost`, then closest)."""
+    cfg = cfg or ClearConfig()
+    support = world.scene_graph().supporter
+    region = target if relation in ("on", "in") else support.get(target)
+    if region is None:
+        return "", []
+    loaded = set(support.values())
+    anchor = footprint(world.pose_of(target), world.sizes[target])
+    reach = 0.10 + max(world.sizes[held][:2]) + cfg.reach
+    goal = list(goal)
+    out = []
+    for y in world.dynamic_ids():
+        if y in (held, target) or support.get(y) != region or y in loaded:
+            continue
+        d = 0.0 if region == target else footprint(world.pose_of(y), world.sizes[y]).distance(anchor)
+        if d <= reach:
+            out.append((_cost(y, goal, now, region), d, y))
+    return region, [y for *_, y in sorted(out)]
+
+
+def plan_clearing(world: World, held: str, relation: str, target: str, goal: Iterable[Relation],
+                  now: set[Relation], cfg: ClearConfig | None = None, hand: Hand | None = None,
+                  ) -> tuple[str, tuple[str, ...]] | None:
+    """Where the held object goes meanwhile (the furniture under the target) and which objects
+    to move so that a place ``relation`` ``target`` is free; None when no such move helps
+    (or a place is free already). ``hand``: how the gripper holds it (default: as now)."""
+    from srp_kb.sim.place_motion import held_hand
+    from srp_kb.sim.place_poses import freeing, tight, yaw_options
+
+    goal = list(goal)
+    region, cands = candidates(world, held, relation, target, goal, now, cfg)
+    root = _root(world, world.scene_graph().supporter, target)
+    if not cands or root is None or root == region:
+        return None
+    ys = freeing(world, held, relation, target, yaw_options(world.pose_of(held)[5]), cands, tight(),
+                 hand or held_hand(world, held))
+    return (root, ys) if ys else None
+
+
+def _destination(world: World, y: str, goal: Iterable[Relation], now: set[Relation], region: str,
+                 target: str, root: str, held: str) -> tuple[str, str, bool]:
+    """(relation, support, aside) for moving obstructor ``y``: its own unmet on/in goal when
+    that is neither the target nor the object set down meanwhile (it is picked again), else
+    aside (kept out of the way of the target) on the region it rests on, or on the furniture
+    when that region is the target itself."""
+    for r, a, b in goal:
+        if (a == y and r in ("on", "in") and b not in (target, held) and b in world.bodies
+                and not _holds(now, (r, a, b))):
+            return r, b, False
+    if region == target:
+        return "on", root, True
+    return ("in" if world.catalog.is_container(world.classes[region]) else "on"), region, True
+
+
+def clear_room(world: World, step: Action, held: str, target: str, goal: Iterable[Relation],
+               now: set[Relation], cfg: ClearConfig | None = None) -> list[Move]:
+    """Make room for the failed place ``step`` of ``held`` at ``target`` (world ids; ``goal``
+    and ``now``, the relations seen, also in world ids): the moves executed, in order (empty
+    when no move helps). On success the robot holds ``held`` again, ready to retry ``step``."""
+    from srp_kb.sim import manipulation
+
+    relation = {"place_on": "on", "place_in": "in", "place_near": "near"}[step.name]
+    goal = list(goal)
+    found = plan_clearing(world, held, relation, target, goal, now, cfg)
+    if found is None:
+        return []
+    root, ys = found
+    region = target if relation in ("on", "in") else world.scene_graph().supporter[target]
+    moves: list[Move] = []
+
+    def run(name: str, args: tuple[str, str], res: manipulation.PrimitiveResult) -> bool:
+        moves.append((Action(name, args, ("move_aside", *args)), res.ok, res.reason))
+        return res.ok
+
+    if not run("place_on", (held, root), manipulation.place(world, held, "on", root, keep_away=[target, *ys])):
+        return moves
+    for y in ys:
+        if not run("pick", (y, region), manipulation.pick(world, y)):
+            return moves
+        rel, dest, aside = _destination(world, y, goal, now, region, target, root, held)
+        res = manipulation.place(world, y, rel, dest, keep_away=[target] if aside else ())
+        if not res.ok and world.held == y and dest != root:   # no room beside: out of the way on the furniture
+            run(f"place_{rel}", (y, dest), res)
+            rel, dest = "on", root
+            res = manipulation.place(world, y, "on", root, keep_away=[target, held])
+        if not run(f"place_{rel}", (y, dest), res):
+            return moves
+    run("pick", (held, root), manipulation.pick(world, held))
+    return moves
