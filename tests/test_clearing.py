@@ -17,7 +17,14 @@ from srp_kb.planning.symbolic import SymbolicState
 from srp_kb.scene.geometry import footprint
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.scene.loader import scene_from_dict
-from srp_kb.sim.place_poses import Hand, PlaceConfig, circle_outline, sample_place_poses, tight, yaw_options
+from srp_kb.sim.place_poses import (
+    Hand,
+    PlaceConfig,
+    circle_outline,
+    sample_place_poses,
+    tight,
+    yaw_options,
+)
 from srp_kb.sim.world import World
 from srp_kb.tasks.clearing import _cost, candidates, plan_clearing
 
@@ -155,3 +162,40 @@ def test_nothing_to_clear_on_an_empty_table(n: int) -> None:
     with World.from_scene(scene_from_dict(doc), seed=n, settle=False) as world:
         assert plan_clearing(world, "held", "near", "anchor", [], set(world.scene_graph().relations),
                              hand=HAND) is None
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.floats(0.005, 0.15), st.floats(0.005, 0.15), st.floats(-math.pi, math.pi),
+       st.sampled_from(["Mug", "Milk", "Cup"]))
+def test_hemming_names_the_taller_close_neighbours(gap_tall: float, gap_flat: float, yaw: float, tall: str) -> None:
+    """gen_9: a knife lying between a tall neighbour and a flat spoon. The tall one hems the
+    pick in exactly when it stands within hem_gap; the flat one never does."""
+    import pybullet as p
+
+    from srp_kb.tasks.clearing import ClearConfig, hemming
+
+    doc = {"srp_scene": 1, "kind": "tabletop", "name": "hem", "objects": [
+        {"class": "Table", "id": "table", "pose": [0, 0, 0, 0, 0, yaw], "size": [1.2, 0.8, 0.74]},
+        {"class": "Knife", "id": "knife", "at": [0.0, 0.0], "on": "table"},
+        {"class": tall, "id": "tall", "at": [0.35, 0.25], "on": "table"},
+        {"class": "Spoon", "id": "spoon", "at": [-0.35, -0.25], "on": "table"}]}
+    scene = scene_from_dict(doc)
+    with World.from_scene(scene, seed=0, settle=False) as world:
+        # put the neighbours across the knife's long side at the drawn footprint gaps
+        kx, ky, kz, *_ = world.pose_of("knife")
+        nx, ny = -math.sin(yaw), math.cos(yaw)             # the table's y axis: across the knife
+        half_k = world.sizes["knife"][1] / 2
+        for oid, gap, side in (("tall", gap_tall, 1.0), ("spoon", gap_flat, -1.0)):
+            half = world.sizes[oid][1] / 2
+            d = side * (half_k + gap + half)
+            p.resetBasePositionAndOrientation(world.bodies[oid], (kx + nx * d, ky + ny * d,
+                                              world.pose_of(oid)[2]), p.getQuaternionFromEuler((0, 0, yaw)),
+                                              physicsClientId=world.client.id)
+        graph = world.scene_graph()
+        if graph.supporter.get("tall") != "table" or graph.supporter.get("spoon") != "table":
+            return
+        fp = footprint(world.pose_of("knife"), world.sizes["knife"])
+        real = footprint(world.pose_of("tall"), world.sizes["tall"]).distance(fp)
+        got = hemming(world, "knife", [], set(graph.relations))
+        assert "spoon" not in got
+        assert ("tall" in got) == (real <= ClearConfig().hem_gap)

@@ -15,16 +15,17 @@ and counted as an executed action.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from srp_kb.planning import Action
-from srp_kb.scene.geometry import footprint
+from srp_kb.scene.geometry import footprint, z_range
 
 if TYPE_CHECKING:
     from srp_kb.sim.place_poses import Hand
     from srp_kb.sim.world import World
+    from srp_kb.tasks.srp import Observation
 
 Relation = tuple[str, str, str]
 #: one executed move: the action, whether it succeeded and why
@@ -39,6 +40,10 @@ class ClearConfig:
 
     reach: float = 0.06
     max_clearings: int = 4
+    #: a pick out of reach: neighbours this close (footprint gap, m) and taller than the
+    #: object hem in the palm (half its 0.126 m length beyond the fingers), at most this many moved
+    hem_gap: float = 0.07
+    max_hemming: int = 2
 
 
 def _holds(now: set[Relation], rel: Relation) -> bool:
@@ -163,3 +168,76 @@ def clear_room(world: World, step: Action, held: str, target: str, goal: Iterabl
             return moves
     run("pick", (held, root), manipulation.pick(world, held))
     return moves
+
+
+def hemming(world: World, obj: str, goal: Iterable[Relation], now: set[Relation],
+            cfg: ClearConfig | None = None) -> list[str]:
+    """Neighbours that may hem in a pick of ``obj``: movable, clear, resting on its supporter,
+    taller than it and within ``cfg.hem_gap`` of its footprint; cheapest to move, then
+    closest, first."""
+    cfg = cfg or ClearConfig()
+    support = world.scene_graph().supporter
+    region = support.get(obj)
+    loaded = set(support.values())
+    fp = footprint(world.pose_of(obj), world.sizes[obj])
+    top = z_range(world.pose_of(obj), world.sizes[obj])[1]
+    goal = list(goal)
+    out = []
+    for y in world.dynamic_ids():
+        if y == obj or support.get(y) != region or y in loaded or y == world.held:
+            continue
+        d = footprint(world.pose_of(y), world.sizes[y]).distance(fp)
+        if d <= cfg.hem_gap and z_range(world.pose_of(y), world.sizes[y])[1] > top:
+            out.append((_cost(y, goal, now, region), d, y))
+    return [y for *_, y in sorted(out)][: cfg.max_hemming]
+
+
+def clear_for_pick(world: World, obj: str, goal: Iterable[Relation], now: set[Relation],
+                   cfg: ClearConfig | None = None) -> list[Move]:
+    """A pick of ``obj`` found no collision-free grasp from any stand: move the taller
+    neighbours that hem it in (:func:`hemming`) to their own unmet goal or aside, out of its
+    way; the moves executed (empty when there is none). The pick is then retried."""
+    from srp_kb.sim import manipulation
+
+    goal = list(goal)
+    support = world.scene_graph().supporter
+    region = support.get(obj)
+    root = _root(world, support, obj)
+    if region is None or root is None or world.held is not None:
+        return []
+    moves: list[Move] = []
+    for y in hemming(world, obj, goal, now, cfg):
+        res = manipulation.pick(world, y)
+        moves.append((Action("pick", (y, region), ("move_aside", y, region)), res.ok, res.reason))
+        if not res.ok:
+            return moves
+        rel, dest, aside = _destination(world, y, goal, now, region, obj, root, obj)
+        res = manipulation.place(world, y, rel, dest, keep_away=[obj] if aside else ())
+        if not res.ok and world.held == y and dest != root:
+            moves.append((Action(f"place_{rel}", (y, dest), ("move_aside", y, dest)), res.ok, res.reason))
+            rel, dest = "on", root
+            res = manipulation.place(world, y, "on", root, keep_away=[obj])
+        moves.append((Action(f"place_{rel}", (y, dest), ("move_aside", y, dest)), res.ok, res.reason))
+        if not res.ok:
+            return moves
+    return moves
+
+
+def clear_after(world: World, step: Action, obs: Observation, goal: list[Relation],
+                log: Callable[[str], None]) -> list[tuple[Action, bool, str]]:
+    """After a place found no room, or a pick no grasp: move what is in the way
+    (:func:`clear_for_pick`, :func:`clear_room`), logged; the moves executed (perceived ids)."""
+    to_world = obs.perception.world_id
+    back = {to_world(o): o for o in obs.classes}
+    now = {(r, to_world(a), to_world(b)) for r, a, b in obs.graph.relations}
+    goal_w = [(r, to_world(a), to_world(b)) for r, a, b in goal]
+    if step.name == "pick":
+        moves = clear_for_pick(world, to_world(step.args[0]), goal_w, now)
+    else:
+        moves = clear_room(world, step, to_world(step.args[0]), to_world(step.args[1]), goal_w, now)
+    out = []
+    for act, ok, why in moves:
+        act = Action(act.name, tuple(back.get(x, x) for x in act.args), act.pddl_args)
+        log(f"{'ok  ' if ok else 'FAIL'} {act.name}({', '.join(act.args)}) [clearing room]" + ("" if ok else f": {why}"))
+        out.append((act, ok, why))
+    return out

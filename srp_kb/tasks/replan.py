@@ -119,3 +119,20 @@ def defer(queue: list[Action], failed: set[str], obs: Observation, problem: Plan
             if still_works(obs, problem, held, flat, problem.goal):
                 return flat
     return queue
+
+
+def hasten(queue: list[Action], obj: str | None, obs: Observation, problem: PlanningProblem,
+           held: str | None) -> list[Action]:
+    """Move the pick-and-place of ``obj`` to the front of the plan where the goal still
+    follows: after its neighbours were moved out of its way (``srp_kb.tasks.clearing``), the
+    robot takes it before anything is put back beside it."""
+    if obj is None or held is not None:
+        return queue
+    segments = _segments(queue)
+    for i, seg in enumerate(segments):
+        if i and seg[0].name == "pick" and seg[0].args[0] == obj:
+            flat = [a for part in [seg, *segments[:i], *segments[i + 1:]] for a in part]
+            if still_works(obs, problem, held, flat, problem.goal):
+                return flat
+            break
+    return queue

@@ -32,9 +32,17 @@ from srp_kb.scene.graph import ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.sim import manipulation
 from srp_kb.sim.faults import FaultInjection
 from srp_kb.sim.world import World
-from srp_kb.tasks.clearing import NO_ROOM, clear_room
+from srp_kb.tasks.clearing import NO_ROOM, clear_after
 from srp_kb.tasks.perception import Perception, digest_available, perceive
-from srp_kb.tasks.replan import Failures, clear_before_fill, defer, kinds_of, still_works, surprises
+from srp_kb.tasks.replan import (
+    Failures,
+    clear_before_fill,
+    defer,
+    hasten,
+    kinds_of,
+    still_works,
+    surprises,
+)
 from srp_kb.tasks.tracking import BeliefTracker
 
 #: one progress line per event (the CLI prints them)
@@ -243,23 +251,6 @@ def _execute(world: World, step: Action, to_world: Callable[[str], str],
     return res.ok, res.reason
 
 
-def _clear(world: World, step: Action, obs: Observation, goal: list[tuple[str, str, str]],
-           log: Log) -> list[tuple[Action, bool, str]]:
-    """After a place found no room: move what is in the way (``srp_kb.tasks.clearing``),
-    logged; the moves executed (in perceived ids)."""
-    to_world = obs.perception.world_id
-    back = {to_world(o): o for o in obs.classes}
-    now = {(r, to_world(a), to_world(b)) for r, a, b in obs.graph.relations}
-    moves = clear_room(world, step, to_world(step.args[0]), to_world(step.args[1]),
-                       [(r, to_world(a), to_world(b)) for r, a, b in goal], now)
-    out = []
-    for act, ok, why in moves:
-        act = Action(act.name, tuple(back.get(x, x) for x in act.args), act.pddl_args)
-        log(f"{'ok  ' if ok else 'FAIL'} {act.name}({', '.join(act.args)}) [clearing room]" + ("" if ok else f": {why}"))
-        out.append((act, ok, why))
-    return out
-
-
 def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True, seed: int = 0,
        faults: FaultInjection | None = None, log: Log = _no_log, config: DoConfig | None = None) -> dict[str, Any]:
     """Do task ``task`` from the start scene; CONTRACT ``do`` JSON (success verified on ground truth)."""
@@ -269,6 +260,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
     scene = load_scene(scene_path)
     executed = replans = clearings = 0
     moves: list[tuple[Action, bool, str]] = []
+    first: str | None = None      # a pick whose neighbours were moved away: first after a replan
     failed = Failures()
     first_plan: list[Action] = []
     history: list[dict[str, Any]] = []
@@ -315,17 +307,20 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                                 "base": stood})
                 log(f"{'ok  ' if ok else 'FAIL'} {step.name}({', '.join(step.args)})" + ("" if ok else f": {reason}"))
                 moves = []
-                if (not ok and step.name != "pick" and reason.startswith(NO_ROOM) and clearings < CLEARINGS
-                        and world.held == obs.perception.world_id(step.args[0])):
+                if not ok and clearings < CLEARINGS and (
+                        (step.name != "pick" and reason.startswith(NO_ROOM)
+                         and world.held == obs.perception.world_id(step.args[0]))
+                        or (step.name == "pick" and "out of reach" in reason and world.held is None)):
                     clearings += 1
-                    moves = _clear(world, step, obs, full_goal, log)
+                    moves = clear_after(world, step, obs, full_goal, log)
                     for act, ok_m, why in moves:
                         executed += 1
                         history.append({"action": act.name, "args": list(act.args), "ok": ok_m, "reason": why,
                                         "base": [round(float(v), 3) for v in world.robot.base_pose()]})
                 if moves and all(m[1] for m in moves):
-                    queue.insert(0, step)        # room made: the place again, then the rest
+                    queue.insert(0, step)        # room made: the step again, then the rest
                     ok = True
+                    first = step.args[0] if step.name == "pick" else None
                 elif not ok:
                     failed.add(step)
             obs = observe(kb, world, oracle, seed + executed, _visit("do", task), tracker,
@@ -356,6 +351,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             solved = result.status == "solved"
             queue = defer(clear_before_fill(list(result.plan), obs, problem, held), failed.picks, obs,
                            problem, held) if solved else []
+            queue, first = hasten(queue, first, obs, problem, held), None
             expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), held)
             log(f"replan {replans}" + (f" ({reason})" if reason else "") + ": " +
                 (f"{len(queue)} actions" if solved else result.reason))
