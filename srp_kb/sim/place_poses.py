@@ -57,6 +57,8 @@ class PlaceConfig:
     #: a place "aside" (out of the way of ``keep_away``): footprint gap kept from each of
     #: them, beyond the 0.10 m of near (CONTRACT 2) so that it makes no near relation
     keep_gap: float = 0.13
+    #: ... and kept this far inside the surface's edge
+    aside_margin: float = 0.04
 
 
 def tight(config: PlaceConfig | None = None) -> PlaceConfig:
@@ -179,10 +181,11 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         chain = graph.supporter.get(chain)
     obstacles, tall = _obstacles(world, obj_id, z, z + size[2], skip | skip_ids, cfg.clearance,
                                  None if hand is not None else cfg.palm_clearance)
-    inner = region.buffer(-(cfg.in_margin if relation == "in" else cfg.margin))
+    inner = region.buffer(-(cfg.in_margin if relation == "in" else cfg.aside_margin if keep_away else cfg.margin))
     # on a plain surface the object may overhang a little (CONTRACT 2 needs overlap, not
     # containment); in a container or on a tray (rims) it must lie inside
-    contain = relation != "on" or world.catalog.get(world.classes[target_id]).shape == "tray"
+    # (an object set aside lies wholly on it: it is bumped about less there)
+    contain = relation != "on" or world.catalog.get(world.classes[target_id]).shape == "tray" or bool(keep_away)
     if inner.is_empty:
         return []
     if anchor is not None:

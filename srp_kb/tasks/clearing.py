@@ -122,13 +122,14 @@ def _destination(world: World, y: str, goal: Iterable[Relation], now: set[Relati
                  target: str, root: str, held: str) -> tuple[str, str, bool]:
     """(relation, support, aside) for moving obstructor ``y``: its own unmet on/in goal when
     that is neither the target nor the object set down meanwhile (it is picked again), else
-    aside (kept out of the way of the target) on the region it rests on, or on the furniture
-    when that region is the target itself."""
+    aside (kept out of the way of the target) on the region it rests on when its goal keeps
+    it there, else on the furniture (the table: the most room)."""
     for r, a, b in goal:
         if (a == y and r in ("on", "in") and b not in (target, held) and b in world.bodies
                 and not _holds(now, (r, a, b))):
             return r, b, False
-    if region == target:
+    keeps = any(a == y and b == region and r in ("on", "in") for r, a, b in goal)
+    if region == target or not keeps:   # nothing keeps it there: the furniture has the most room
         return "on", root, True
     return ("in" if world.catalog.is_container(world.classes[region]) else "on"), region, True
 

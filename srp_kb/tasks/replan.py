@@ -26,10 +26,14 @@ class Failures:
     picks: set[str] = field(default_factory=set)
     near: set[tuple[str, str]] = field(default_factory=set)
     places: set[tuple[str, str]] = field(default_factory=set)
+    #: objects the gripper cannot take at all (wider than it opens): planned as immovable
+    fixed: set[str] = field(default_factory=set)
 
-    def add(self, step: Action) -> None:
+    def add(self, step: Action, reason: str = "") -> None:
         if step.name == "pick":
             self.picks.add(step.args[0])
+            if "wider than the gripper opens" in reason:
+                self.fixed.add(step.args[0])
         elif step.name == "place_near":
             self.near.add((step.args[0], step.args[1]))
         else:

@@ -26,6 +26,7 @@ from srp_kb.errors import InputError, PlanningError
 from srp_kb.kb import KnowledgeBase, ObjectRecord, RelationObservation, TaskRecord
 from srp_kb.planning import DEFAULT_PLANNER, Action, PlanResult, build_problem, check_planner, solve
 from srp_kb.planning.problem import PlanningProblem
+from srp_kb.planning.problem import catalog_kind as kind_of
 from srp_kb.planning.symbolic import SymbolicState
 from srp_kb.scene import load_scene
 from srp_kb.scene.graph import ObjectState, SceneGraph, compute_scene_graph
@@ -215,8 +216,9 @@ def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
     goal_classes = {o.id: o.cls for o in record.objects}
     classes = dict(obs.classes)
     failed = failed or Failures()
+    fixed = {o: (kind_of(classes[o])[0], False) for o in failed.fixed if o in classes}
     problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer,
-                            avoid_near=failed.near, avoid_place=failed.places)
+                            avoid_near=failed.near, avoid_place=failed.places, kinds=fixed)
     movable = sum(1 for _, mov in problem.kinds.values() if mov)
     if cfg.planner == DEFAULT_PLANNER and movable <= cfg.optimal_up_to:
         # few objects: Fast Downward's optimal search gives the fewest pick-and-places
@@ -322,7 +324,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                     ok = True
                     first = step.args[0] if step.name == "pick" else None
                 elif not ok:
-                    failed.add(step)
+                    failed.add(step, reason)
             obs = observe(kb, world, oracle, seed + executed, _visit("do", task), tracker,
                           None if queue is None or moves else (step.name, tuple(step.args), ok))
             if tracker is not None:
