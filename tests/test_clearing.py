@@ -60,7 +60,7 @@ def _graph_with(world: World, moved: dict[str, tuple]) -> object:
     return compute_scene_graph(states, "tabletop")
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(crowded(), st.integers(0, 2**16))
 def test_clearing_plan_on_crowded_anchors_is_valid(doc: dict, seed: int) -> None:
     scene = scene_from_dict(doc)

@@ -111,7 +111,7 @@ def plan_clearing(world: World, held: str, relation: str, target: str, goal: Ite
     goal = list(goal)
     region, cands = candidates(world, held, relation, target, goal, now, cfg)
     root = _root(world, world.scene_graph().supporter, target)
-    if not cands or root is None or root == region:
+    if not cands or root is None:      # (a place on the furniture itself: nowhere else to go)
         return None
     ys = freeing(world, held, relation, target, yaw_options(world.pose_of(held)[5]), cands, tight(),
                  hand or held_hand(world, held))
