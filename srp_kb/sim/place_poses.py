@@ -57,8 +57,10 @@ class PlaceConfig:
     #: a place "aside" (out of the way of ``keep_away``): footprint gap kept from each of
     #: them, beyond the 0.10 m of near (CONTRACT 2) so that it makes no near relation
     keep_gap: float = 0.13
-    #: ... and kept this far inside the surface's edge
+    #: ... and kept this far inside the surface's edge, as near as may be this far from the
+    #: base centre (m; the top-down grasp reaches 0.42-0.82 m), to be picked again from there
     aside_margin: float = 0.04
+    aside_reach: float = 0.62
 
 
 def tight(config: PlaceConfig | None = None) -> PlaceConfig:
@@ -145,7 +147,7 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     held tilted: its tilted box's outline, turned with the candidate yaw); default the upright box.
     Objects in ``ignore`` are treated as absent (what-if: would a spot be free were they moved
     away?). With ``keep_away`` (a place out of the way) each pose keeps ``config.keep_gap``
-    from those objects' footprints and the poses closest to the robot's base come first.
+    from those objects' footprints and the poses nearest ``config.aside_reach`` from the base come first.
     Poses that keep ``config.spare_gap`` from the objects of ``spare`` (still to be picked:
     a place must not hem them in) come before those that do not, after the near preference.
     """
@@ -224,9 +226,9 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     for q in away:
         ok &= shapely.distance(fps, q) >= cfg.keep_gap
     keep = np.flatnonzero(ok)
-    if away and len(keep):   # out of the way, and as close to the robot as that allows
+    if away and len(keep):   # out of the way, and where the arm reaches best from the base
         bx, by, _ = world.robot.base_pose()
-        keep = keep[np.argsort(np.hypot(xs[keep] - bx, ys[keep] - by), kind="stable")]
+        keep = keep[np.argsort(np.abs(np.hypot(xs[keep] - bx, ys[keep] - by) - cfg.aside_reach), kind="stable")]
     base = target_id if anchor is None else graph.supporter.get(target_id)
     partners = [footprint(world.pose_of(o), world.sizes[o]) for o in prefer_near
                 if o in world.bodies and o not in (obj_id, target_id) and graph.supporter.get(o) == base]
