@@ -1,0 +1,59 @@
+"""Plan repair (srp_kb.tasks.replan): after the neighbours of a hemmed-in object were moved
+away, ``hasten`` puts its pick-and-place first wherever the goal still follows; an object
+wider than the gripper is planned as immovable after its pick fails."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from srp_kb.planning import Action, build_problem
+from srp_kb.tasks.replan import Failures, hasten, still_works
+from srp_kb.tasks.srp import Observation
+
+
+def _case(n: int, stacked: bool) -> tuple[Observation, object, list[Action]]:
+    """n cups on the table, the goal: all on the tray (with ``stacked``, cup_0 on cup_1 in the
+    start, so cup_0 must leave before cup_1 can be taken)."""
+    cups = [f"cup_{i}" for i in range(n)]
+    start = [("on", "tray", "table")] + [("on", c, "table") for c in cups]
+    if stacked and n >= 2:
+        start[1] = ("on", "cup_0", "cup_1")
+    classes = {"table": "Table", "tray": "Tray", **{c: "Cup" for c in cups}}
+    goal = [("on", c, "tray") for c in cups]
+    problem = build_problem(start, goal, classes, classes)
+    obs = Observation(SimpleNamespace(), SimpleNamespace(relations=start), classes)
+    supporter = {a: b for _, a, b in start}
+    queue = []
+    for c in cups:
+        queue += [Action("pick", (c, supporter[c])), Action("place_on", (c, "tray"))]
+    return obs, problem, queue
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(2, 5), st.integers(0, 4), st.booleans())
+def test_hasten_puts_the_pick_first_when_the_goal_still_follows(n: int, k: int, stacked: bool) -> None:
+    obs, problem, queue = _case(n, stacked)
+    assert still_works(obs, problem, None, queue, problem.goal)
+    target = f"cup_{k % n}"
+    out = hasten(queue, target, obs, problem, None)
+    assert sorted(out, key=repr) == sorted(queue, key=repr)          # the same steps, reordered
+    assert still_works(obs, problem, None, out, problem.goal)
+    blocked = stacked and target == "cup_1"                           # cup_0 rests on it: not first
+    assert (out[0].args[0] == target) == (not blocked or queue[0].args[0] == target)
+    assert hasten(queue, None, obs, problem, None) == queue
+    assert hasten(queue, target, obs, problem, "cup_0") == queue      # holding something: as planned
+
+
+def test_an_object_wider_than_the_gripper_is_planned_immovable() -> None:
+    failed = Failures()
+    failed.add(Action("pick", ("tray", "table")), "'tray' is 0.312 m across, wider than the gripper opens")
+    failed.add(Action("pick", ("cup", "table")), "'cup' is out of reach")
+    assert failed.fixed == {"tray"} and failed.picks == {"tray", "cup"}
+    classes = {"table": "Table", "tray": "Tray", "cup": "Cup"}
+    start = [("on", "tray", "table"), ("on", "cup", "table")]
+    problem = build_problem(start, [("near", "cup", "tray")], classes, classes,
+                            kinds={"tray": ("surface", False)})
+    assert problem.kinds["tray"] == ("surface", False) and problem.kinds["cup"][1]
