@@ -26,10 +26,14 @@ class Failures:
     picks: set[str] = field(default_factory=set)
     near: set[tuple[str, str]] = field(default_factory=set)
     places: set[tuple[str, str]] = field(default_factory=set)
+    #: objects the gripper cannot take at all (wider than it opens): planned as immovable
+    fixed: set[str] = field(default_factory=set)
 
-    def add(self, step: Action) -> None:
+    def add(self, step: Action, reason: str = "") -> None:
         if step.name == "pick":
             self.picks.add(step.args[0])
+            if "wider than the gripper opens" in reason:
+                self.fixed.add(step.args[0])
         elif step.name == "place_near":
             self.near.add((step.args[0], step.args[1]))
         else:
@@ -118,4 +122,21 @@ def defer(queue: list[Action], failed: set[str], obs: Observation, problem: Plan
             flat = [a for part in trial for a in part]
             if still_works(obs, problem, held, flat, problem.goal):
                 return flat
+    return queue
+
+
+def hasten(queue: list[Action], obj: str | None, obs: Observation, problem: PlanningProblem,
+           held: str | None) -> list[Action]:
+    """Move the pick-and-place of ``obj`` to the front of the plan where the goal still
+    follows: after its neighbours were moved out of its way (``srp_kb.tasks.clearing``), the
+    robot takes it before anything is put back beside it."""
+    if obj is None or held is not None:
+        return queue
+    segments = _segments(queue)
+    for i, seg in enumerate(segments):
+        if i and seg[0].name == "pick" and seg[0].args[0] == obj:
+            flat = [a for part in [seg, *segments[:i], *segments[i + 1:]] for a in part]
+            if still_works(obs, problem, held, flat, problem.goal):
+                return flat
+            break
     return queue

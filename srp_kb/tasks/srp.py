@@ -26,20 +26,32 @@ from srp_kb.errors import InputError, PlanningError
 from srp_kb.kb import KnowledgeBase, ObjectRecord, RelationObservation, TaskRecord
 from srp_kb.planning import DEFAULT_PLANNER, Action, PlanResult, build_problem, check_planner, solve
 from srp_kb.planning.problem import PlanningProblem
+from srp_kb.planning.problem import catalog_kind as kind_of
 from srp_kb.planning.symbolic import SymbolicState
 from srp_kb.scene import load_scene
 from srp_kb.scene.graph import ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.sim import manipulation
 from srp_kb.sim.faults import FaultInjection
 from srp_kb.sim.world import World
+from srp_kb.tasks.clearing import NO_ROOM, clear_after
 from srp_kb.tasks.perception import Perception, digest_available, perceive
-from srp_kb.tasks.replan import Failures, clear_before_fill, defer, kinds_of, still_works, surprises
+from srp_kb.tasks.replan import (
+    Failures,
+    clear_before_fill,
+    defer,
+    hasten,
+    kinds_of,
+    still_works,
+    surprises,
+)
 from srp_kb.tasks.tracking import BeliefTracker
 
 #: one progress line per event (the CLI prints them)
 Log = Callable[[str], None]
 GOP_PAIRS = {"on": ("On", "Support"), "in": ("In", "Contain"), "near": ("Proximity", "Proximity")}
 PLACE_RELATION = {"place_on": "on", "place_in": "in", "place_near": "near"}
+#: clearings of room (moves aside) one do may make
+CLEARINGS = 4
 
 
 @dataclass(frozen=True)
@@ -204,8 +216,9 @@ def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
     goal_classes = {o.id: o.cls for o in record.objects}
     classes = dict(obs.classes)
     failed = failed or Failures()
+    fixed = {o: (kind_of(classes[o])[0], False) for o in failed.fixed if o in classes}
     problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer,
-                            avoid_near=failed.near, avoid_place=failed.places)
+                            avoid_near=failed.near, avoid_place=failed.places, kinds=fixed)
     movable = sum(1 for _, mov in problem.kinds.values() if mov)
     if cfg.planner == DEFAULT_PLANNER and movable <= cfg.optimal_up_to:
         # few objects: Fast Downward's optimal search gives the fewest pick-and-places
@@ -225,9 +238,10 @@ def _perceived_id(p: Perception, world_id: str | None) -> str | None:
 
 
 def _execute(world: World, step: Action, to_world: Callable[[str], str],
-             goal: list[tuple[str, str, str]] = ()) -> tuple[bool, str]:
+             goal: list[tuple[str, str, str]] = (), later: list[Action] = ()) -> tuple[bool, str]:
     """Run one plan step; a place prefers spots that also make the object's other near
-    goals hold (a cycle of near goals is planned edge by edge, seed 3.5.3)."""
+    goals hold (a cycle of near goals is planned edge by edge, seed 3.5.3) and that leave
+    room beside the objects the rest of the plan (``later``) still picks."""
     obj = to_world(step.args[0])
     if step.name == "pick":
         res = manipulation.pick(world, obj)
@@ -235,7 +249,7 @@ def _execute(world: World, step: Action, to_world: Callable[[str], str],
         partners = [to_world(b if a == step.args[0] else a) for r, a, b in goal
                     if r == "near" and step.args[0] in (a, b)]
         res = manipulation.place(world, obj, PLACE_RELATION[step.name], to_world(step.args[1]),
-                                 prefer_near=partners)
+                                 prefer_near=partners, spare=[to_world(a.args[0]) for a in later if a.name == "pick"])
     return res.ok, res.reason
 
 
@@ -246,7 +260,9 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
     check_planner(cfg.planner)
     record = kb.task(task)
     scene = load_scene(scene_path)
-    executed = replans = 0
+    executed = replans = clearings = 0
+    moves: list[tuple[Action, bool, str]] = []
+    first: str | None = None      # a pick whose neighbours were moved away: first after a replan
     failed = Failures()
     first_plan: list[Action] = []
     history: list[dict[str, Any]] = []
@@ -283,22 +299,39 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 ok, reason = True, f"goal not yet reached: {_fmt(truth_unmet)}"
             else:
                 step = queue.pop(0)
-                ok, reason = _execute(world, step, obs.perception.world_id, full_goal)
+                ok, reason = _execute(world, step, obs.perception.world_id, full_goal, queue)
                 executed += 1
                 if ok:
                     with contextlib.suppress(PlanningError):
                         expected.apply(step.name, step.args)
-                if not ok:
-                    failed.add(step)
                 stood = [round(float(v), 3) for v in world.robot.base_pose()]
                 history.append({"action": step.name, "args": list(step.args), "ok": ok, "reason": reason,
                                 "base": stood})
                 log(f"{'ok  ' if ok else 'FAIL'} {step.name}({', '.join(step.args)})" + ("" if ok else f": {reason}"))
+                moves = []
+                if not ok and clearings < CLEARINGS and (
+                        (step.name != "pick" and reason.startswith(NO_ROOM)
+                         and world.held == obs.perception.world_id(step.args[0]))
+                        or (step.name == "pick" and "out of reach" in reason and world.held is None)):
+                    clearings += 1
+                    moves = clear_after(world, step, obs, full_goal, log)
+                    for act, ok_m, why in moves:
+                        executed += 1
+                        history.append({"action": act.name, "args": list(act.args), "ok": ok_m, "reason": why,
+                                        "base": [round(float(v), 3) for v in world.robot.base_pose()]})
+                if moves and all(m[1] for m in moves):
+                    queue.insert(0, step)        # room made: the step again, then the rest
+                    ok = True
+                    first = step.args[0] if step.name == "pick" else None
+                elif not ok:
+                    failed.add(step, reason)
             obs = observe(kb, world, oracle, seed + executed, _visit("do", task), tracker,
-                          None if queue is None else (step.name, tuple(step.args), ok))
+                          None if queue is None or moves else (step.name, tuple(step.args), ok))
             if tracker is not None:
                 log(f"     perception: {obs.perception.event}")
             held = _perceived_id(obs.perception, world.held)
+            if queue is not None and moves:    # the moves aside: expected is what is seen now
+                expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), held)
             if queue is not None and ok and still_works(obs, problem, held, queue, problem.goal):
                 continue
             if queue is not None and ok:
@@ -320,6 +353,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             solved = result.status == "solved"
             queue = defer(clear_before_fill(list(result.plan), obs, problem, held), failed.picks, obs,
                            problem, held) if solved else []
+            queue, first = hasten(queue, first, obs, problem, held), None
             expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), held)
             log(f"replan {replans}" + (f" ({reason})" if reason else "") + ": " +
                 (f"{len(queue)} actions" if solved else result.reason))
