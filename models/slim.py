@@ -298,9 +298,8 @@ class SlimFilter(SlimSampling):
             if self.config.fused:
                 from models import slim_step
 
-                if slim_step.supported(self, obs):
-                    slim_step.step(self, obs)
-                    return
+                slim_step.step(self, obs)
+                return
             self._step_reference(obs)
 
     def _step_reference(self, obs: SlimObservation) -> None:

@@ -96,11 +96,6 @@ def tables(f: Any) -> Tables:
         n_normal=n_normal, n_normal2=2 * ((n_normal + 1) // 2))
 
 
-def supported(f: Any, obs: SlimObservation) -> bool:
-    """What the kernel covers: every config and observation (the association gate included)."""
-    return True
-
-
 def step(f: Any, obs: SlimObservation) -> None:
     """One belief update of filter ``f`` (:class:`models.slim.SlimFilter`) given z_t at x_t.
 
