@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 
@@ -20,6 +20,7 @@ def _lying(cls, size, xy, yaw, belief, lik=0.0):
 @given(st.floats(-0.6, 0.6), st.floats(-0.3, 0.3), st.floats(-math.pi, math.pi), st.floats(-0.008, 0.008),
        st.floats(-0.008, 0.008), st.floats(0.001, 0.04), st.integers(2, 3))
 @settings(max_examples=40, deadline=None)
+@example(0.0, 0.0, math.pi / 2, 0.008, 0.0, 0.01, 3)  # the third spoon view is off the fork's box sideways
 def test_a_persistent_look_alike_label_is_outvoted_by_the_other_viewpoints(x, y, yaw, dx, dy, fork_mass, good):
     """One viewpoint labels a spoon a fork (the kinect detector's persistent confusion) and gives
     the spoon hardly any mass; the views from two or three other stands label it a spoon: one estimate, a

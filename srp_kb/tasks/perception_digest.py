@@ -134,7 +134,9 @@ def _merge(estimates: list[EstimatedObject], distance: float, min_overlap: float
 def merge_groups(estimates: list[EstimatedObject], distance: float, min_overlap: float = 0.5,
                  ) -> tuple[list[EstimatedObject], list[list[EstimatedObject]]]:
     """One estimate per object seen in several views (:func:`_same_object`, most likely
-    first) and each one's views; the class beliefs of the merged views are averaged, their
+    first: a view joins the group whose first view it matches, or else one holding a view of its
+    own class that it matches, so that a look-alike first view offset from the rest does not split
+    the object) and each one's views; the class beliefs of the merged views are averaged, their
     look-alike evidence summed (:func:`class_evidence`) and the label is the class of most
     averaged belief (a persistent look-alike label of one viewpoint is outvoted by the
     others' views)."""
@@ -142,6 +144,9 @@ def merge_groups(estimates: list[EstimatedObject], distance: float, min_overlap:
     seen: list[list[EstimatedObject]] = []
     for est in sorted(estimates, key=lambda e: -e.likelihood):
         j = next((j for j, k in enumerate(kept) if _same_object(k, est, distance, min_overlap)), None)
+        if j is None:  # a view of one class as a member already there (not only the group's first view)
+            j = next((j for j, group in enumerate(seen)
+                      if any(m.cls == est.cls and _same_object(m, est, distance, min_overlap) for m in group[1:])), None)
         if j is None:
             kept.append(est)
             seen.append([est])
