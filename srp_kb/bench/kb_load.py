@@ -1,9 +1,11 @@
 """``srp bench kb --concurrency``: many robots on one SPARQL server at once.
 
 For each server (``oxigraph serve``, and Apache Jena Fuseki with basic auth where java and
-mvn are here) the store is first bulk-loaded with ``preload`` relation observations (10^5;
-``--quick`` 10^4) and warmed up (``warmup_s`` of 2 writers + 2 readers, not measured: a
-long-running server's steady state), then ``writers`` writer threads and ``readers`` reader threads run for
+mvn are here) the store is first warmed up (``warmup_s`` of 2 writers + 2 readers, not
+measured: a long-running server's steady state, on pairs of their own so that the measured
+pairs' memories do not grow), then bulk-loaded up to ``preload`` relation observations in all
+(10^5; ``--quick`` 10^4: the first mix starts at exactly that many stored), then ``writers``
+writer threads and ``readers`` reader threads run for
 ``duration_s`` seconds (60 s; ``--quick`` 10 s), each with its own
 :class:`~srp_kb.kb.KnowledgeBase` (its own HTTP connections):
 
@@ -73,14 +75,18 @@ def _pct(xs: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(xs), q)) if xs else float("nan")
 
 
+#: the warm-up's own pairs (never read by a measured mix)
+WARM_PAIRS = [(f"warm_{i}", f"warm_{i + 1}") for i in range(50)]
+
+
 def _preload(name: str, bulk: Callable[[str], None], cfg: LoadConfig, preload: int, seed: int,
-             progress: Progress) -> list[tuple[str, str]]:
-    """Bulk-load ``preload`` observations (with their memory-index entries); returns sampled pairs."""
+             progress: Progress, stored: int = 0) -> list[tuple[str, str]]:
+    """Bulk-load observations (with their memory-index entries) until ``preload`` are stored
+    (``stored`` already are: the warm-up's); returns sampled pairs of the loaded ones."""
     rng = np.random.default_rng(seed)
     data = KBBenchConfig()
     sample: list[tuple[str, str]] = []
-    bulk(MARKER_LINE)  # an empty store, every bulk line with its index entry: the index is complete
-    done = 0
+    done = stored
     while done < preload:
         n = min(cfg.bulk_chunk, preload - done)
         obs = synthetic_observations(rng, n, data)
@@ -88,7 +94,18 @@ def _preload(name: str, bulk: Callable[[str], None], cfg: LoadConfig, preload: i
         bulk("\n".join(observation_lines(obs)))
         done += n
         progress(f"kb --concurrency {name}: preload", done, preload)
+    if not sample:  # the warm-up alone wrote ``preload``: read and write pairs of one more chunk
+        sample = [(o.subject, o.object) for o in synthetic_observations(rng, 200, data)]
     return sample
+
+
+def _warm_then_preload(name: str, url: str, bulk: Callable[[str], None], cfg: LoadConfig, preload: int,
+                       warmup: float, seed: int, progress: Progress, pid: int | None) -> list[tuple[str, str]]:
+    """Warm the server up on :data:`WARM_PAIRS`, then top the store up to ``preload`` observations."""
+    bulk(MARKER_LINE)  # an empty store, every bulk line with its index entry: the index is complete
+    _load_server(name, url, WARM_PAIRS, 2, 2, cfg, warmup, seed + 7, progress, pid)
+    stored = int(KnowledgeBase.remote(url).backend.select_raw(COUNT_OBS)[0][0] or 0)
+    return _preload(name, bulk, cfg, preload, seed, progress, stored)
 
 
 def _load_server(name: str, url: str, sample: list[tuple[str, str]], writers: int, readers: int,
@@ -183,10 +200,9 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
         ox_server = OxigraphServer(work / "oxigraph")
         url = ox_server.start()
         try:
-            sample = _preload("oxigraph", lambda t: bulk_post_ntriples(ox_server.store_url, t), cfg, preload,
-                              options.seed, progress)
             pid = ox_server.proc.pid if ox_server.proc else None
-            _load_server("oxigraph", url, sample, 2, 2, cfg, warmup, options.seed + 7, progress, pid)
+            sample = _warm_then_preload("oxigraph", url, lambda t: bulk_post_ntriples(ox_server.store_url, t), cfg,
+                                        preload, warmup, options.seed, progress, pid)
             rows += [_load_server("oxigraph", url, sample, w, r, cfg, duration, options.seed, progress, pid)
                      for w, r in cfg.mixes]
         finally:
@@ -197,10 +213,9 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
             try:
                 url = fu.query_url.replace("://", f"://{fu.user}:{fu.password}@")
                 auth = credentials_for(url)[1].header or ""
-                sample = _preload("fuseki", lambda t: fuseki.bulk_post_ntriples(fu.data_url, t, auth), cfg, preload,
-                                  options.seed, progress)
                 pid = fu.proc.pid if fu.proc else None
-                _load_server("fuseki", url, sample, 2, 2, cfg, warmup, options.seed + 7, progress, pid)
+                sample = _warm_then_preload("fuseki", url, lambda t: fuseki.bulk_post_ntriples(fu.data_url, t, auth),
+                                            cfg, preload, warmup, options.seed, progress, pid)
                 rows += [_load_server("fuseki", url, sample, w, r, cfg, duration, options.seed, progress, pid)
                          for w, r in cfg.mixes]
             finally:
@@ -210,8 +225,9 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     mixes = ", ".join(f"{w} writers + {r} readers" for w, r in cfg.mixes)
     notes = [
-        f"per server, after a bulk preload of {preload} observations and {warmup:.0f} s of unmeasured warm-up "
-        f"(2 writers + 2 readers), {mixes} (threads), {duration:.0f} s each, in that order; Fuseki: in-memory "
+        f"per server, after {warmup:.0f} s of unmeasured warm-up (2 writers + 2 readers on pairs of their own) "
+        f"and a bulk load up to {preload} stored observations, {mixes} (threads), {duration:.0f} s each, in that "
+        f"order (the first mix starts at {preload} stored; stored_before says where each began); Fuseki: in-memory "
         f"dataset, basic auth, JVM -Xmx{cfg.fuseki_heap} with its default JIT; a write = one visit of {cfg.visit_obs} observations, one update request; "
         "a read = the long-term frequency query (relation_counts, from the memory index) of a random observed pair; "
         "index_ok: pair_memory of 100 sampled pairs from the index == aggregated over the observations afterwards; "
