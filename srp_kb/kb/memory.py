@@ -90,10 +90,7 @@ def index_query(pairs: Sequence[tuple[str, str]], dialect: str = "sparql") -> st
       CPU writing the JSON answer (a per-character writer), so the answer's size is what
       to cut: at ~220 index entries per pair (the load bench after a few minutes of
       writers) 11.7 ms server CPU per LT query grouped, 17.5 plain, 15.9 numbered (the
-      ``IF`` chain costs Jena more than the IRIs it saves). The ``seen`` and ``last``
-      entries are two branches (``VALUES ?p``) so that ``seen`` rows are counted with
-      ``COUNT(*)`` and no expression touches their object: on TDB2 an observation IRI
-      is a node-table entry, and testing it (``isLiteral``) decoded one per observation;
+      ``IF`` chain costs Jena more than the IRIs it saves);
     - ``sparql`` (any other server): ``VALUES ?pair`` and the plain pattern: rows (pair,
       predicate, object), aggregated by :func:`memories`.
 
@@ -113,12 +110,9 @@ def index_query(pairs: Sequence[tuple[str, str]], dialect: str = "sparql") -> st
             f"BIND(IF(isLiteral(?o), ?o, ?none) AS ?t) }} UNION {marker} }} GROUP BY ?i ?k"
         )
     if dialect == "jena":
-        seen = " ".join(f"<{p}>" for p in PREDICATES if p.startswith(SEEN))
-        last = " ".join(f"<{p}>" for p in PREDICATES if p.startswith(LAST))
         return (
-            "SELECT ?pair ?p (COUNT(*) AS ?n) (MAX(?t) AS ?last) WHERE { "
-            f"{{ VALUES ?pair {{ {values} }} VALUES ?p {{ {seen} }} ?pair ?p ?o }} "
-            f"UNION {{ VALUES ?pair {{ {values} }} VALUES ?p {{ {last} }} ?pair ?p ?t }} "
+            "SELECT ?pair ?p (COUNT(?o) AS ?n) (MAX(?t) AS ?last) WHERE { "
+            f"{{ VALUES ?pair {{ {values} }} ?pair ?p ?o BIND(IF(isLiteral(?o), ?o, ?none) AS ?t) }} "
             f"UNION {marker} }} GROUP BY ?pair ?p"
         )
     return f"SELECT ?pair ?p ?o WHERE {{ {{ VALUES ?pair {{ {values} }} ?pair ?p ?o }} UNION {marker} }}"
