@@ -142,5 +142,16 @@ CASES = {"bowl": case_bowl, "shampoo": case_shampoo, "table": case_table}
 
 
 def benchmark_sequences(count: int, seed: int = 0, frames: int = 24) -> list[MappingSequence]:
-    """``count`` random sequences from consecutive seeds after ``seed``."""
-    return [make_sequence(seed * 1000 + k, frames) for k in range(count)]
+    """``count`` random sequences from consecutive seeds after ``seed * 1000``, skipping the
+    generated layouts the scene loader rejects (objects interpenetrating; ``--seed 1`` hit one)."""
+    from srp_kb.errors import SrpError
+
+    out: list[MappingSequence] = []
+    for k in range(50 * count):
+        if len(out) == count:
+            break
+        try:
+            out.append(make_sequence(seed * 1000 + k, frames))
+        except SrpError:
+            continue
+    return out
