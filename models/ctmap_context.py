@@ -18,6 +18,16 @@ class kept its full prior and out-scored the classes the visits did show, e.g. t
 never seen, beat the Fork beside a Knife.) No row is all zero: every class
 keeps ``floor`` with itself and ``floor / 2`` with every other class (the DVD, alone in
 its category, has some affinity with everything).
+
+Self-pairs (the diagonal ``A_aa``) are not learnt from counts: seed 4.3.3 designs phi_cat so
+that "object pairs that belong to the same category co-occur more often than objects from
+different categories", and two instances of one class share every category, so ``A_aa`` keeps
+the ontology's value (1 for a class with categories). Counting them (``n_aa``: visits in which
+two distinct instances of ``a`` were related) gave the rarely duplicated classes a low
+self-affinity (Coke-Coke 0.25 from 20 generated visits, Table-Table 0.13) that the filter
+then read as evidence against a second track of a class beside the first, i.e. against the
+very hypothesis a duplicate or a look-alike's neighbour makes (measured in ``srp bench
+mapping``, docs/benchmarks.md, issue 15 round 5).
 """
 
 from __future__ import annotations
@@ -62,6 +72,8 @@ def learnt_affinity(names: Sequence[str], prior: Tensor, pairs: Iterable[tuple[s
         n_a[i] += 1
     norm = ((n_a[:, None] + k) * (n_a[None, :] + k)).sqrt()
     A = ((n_ab + k * prior) / norm).clamp(0.0, 1.0)
+    eye = torch.eye(C, dtype=torch.bool)
+    A = torch.where(eye, prior.clamp(0.0, 1.0), A)  # self-pairs: the seed's same-category rule
     return ensure_rows(A, floor)
 
 

@@ -151,6 +151,33 @@ def test_learnt_affinity_follows_co_occurrence() -> None:
     assert torch.allclose(learnt_affinity(names, ct.affinity, []), ct.affinity)
 
 
+def test_learnt_affinity_keeps_the_seeds_self_pairs() -> None:
+    """Hypothesis: over random co-occurrence histories (duplicates of one class among them), every
+    class keeps its ontology affinity with itself (seed 4.3.3: a same-category pair co-occurs
+    most), off-diagonal entries follow the counts, all in [0, 1] and symmetric."""
+    from models.ctmap_context import learnt_affinity
+    from models.ctmap_types import ClassTable
+    from srp_kb.scene.catalog import get_catalog
+
+    ct = ClassTable.from_catalog(get_catalog())
+    names = ct.names
+
+    @settings(max_examples=25, deadline=None)
+    @given(st.lists(st.tuples(st.sampled_from(names), st.sampled_from(names), st.integers(0, 9)), max_size=60))
+    def check(hist: list[tuple[str, str, int]]) -> None:
+        A = learnt_affinity(names, ct.affinity, [(a, b, f"v{v}") for a, b, v in hist])
+        assert torch.allclose(A, A.T) and float(A.min()) >= 0.0 and float(A.max()) <= 1.0
+        assert torch.allclose(A.diagonal(), ct.affinity.diagonal().clamp(min=0.1))
+        # a pair seen related in more visits never has less affinity than with fewer
+        i = {n: k for k, n in enumerate(names)}
+        a, b = "Coke", "Popcorn"
+        more = learnt_affinity(names, ct.affinity, [(x, y, f"v{v}") for x, y, v in hist] + [(a, b, "extra")])
+        assert float(more[i[a], i[b]]) >= float(A[i[a], i[b]]) - 1e-6 or float(more[i[a], i[b]]) >= 1.0 - 1e-6 \
+            or float(A[i[a], i[b]]) <= 0.05 + 1e-6
+
+    check()
+
+
 def test_learnt_affinity_unseen_class_loses_to_seen_ones() -> None:
     """Hypothesis: over random co-occurrence histories, a class no visit showed never gets
     more affinity with a seen class than the prior gave it, and ends below a pair that
