@@ -59,8 +59,16 @@ class GopConfig:
     iterations: int = 50
     damping: float = 0.5
     tol: float = 1e-5  # max change of any BP message (probabilities) that stops the iterations
-    rho: float = 1.0  # counting number of every LC triplet in fractional BP (1: loopy BP, the Bethe free energy)
-    clamp: int = 0  # pair variables BP is conditioned on (models.gop_clamp; 6^clamp BP runs in one): 0 = plain BP
+    # The default is fractional BP (rho 0.75) conditioned on up to 3 pair variables within a budget of
+    # 10^4 factor copies: on the small graphs of ``srp bench gop`` (3-5 objects, four input families) its
+    # worst marginal error against exact is 0.045 (loopy BP: 0.27); graphs of 20 or more objects get no
+    # clamped variable (6 * factors > 10^4), so their cost is one fractional BP run (docs/benchmarks.md).
+    rho: float = 0.75  # counting number of every LC triplet in fractional BP (1: loopy BP, the Bethe free energy)
+    clamp: int = 3  # pair variables BP is conditioned on (models.gop_clamp; 6^clamp BP runs in one): 0 = plain BP
+    # with clamp_budget > 0, ``clamp`` is a ceiling: BP is conditioned on the most pair variables k <= clamp
+    # whose 6^k conditioned copies keep 6^k * (factors of the graph) <= clamp_budget (small graphs get the
+    # conditioning, large ones plain BP at the same cost as before; models.gop_clamp.budget_clamp)
+    clamp_budget: int = 10_000
 
 
 @dataclass(frozen=True)
@@ -237,10 +245,15 @@ def bp_run(graph: GopGraph, config: GopConfig | None = None) -> BpRun:
     if graph.data.num_pairs == 0:
         return BpRun({"R": torch.zeros(0, 6, dtype=torch.float64)}, 0, 0.0, True)
     traced = trace_factors(graph.data)
-    if config.clamp > 0:
+    clamp = config.clamp
+    if clamp > 0 and config.clamp_budget > 0:
+        from models.gop_clamp import budget_clamp
+
+        clamp = budget_clamp(traced, clamp, config.clamp_budget)
+    if clamp > 0:
         from models.gop_clamp import clamped_bp
 
-        return clamped_bp(traced, config.clamp, "R", config.iterations, config.damping, config.tol, rho=config.rho)
+        return clamped_bp(traced, clamp, "R", config.iterations, config.damping, config.tol, rho=config.rho)
     return run_bp(traced, config.iterations, config.damping, config.tol, rho=config.rho)
 
 

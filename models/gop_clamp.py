@@ -91,6 +91,18 @@ def _union(traced: TracedFactors, kind: str, chosen: torch.Tensor) -> tuple[Trac
     return TracedFactors(variables, tuple(factors)), copies
 
 
+def budget_clamp(traced: TracedFactors, ceiling: int, budget: int, kind: str = "R") -> int:
+    """The most variables ``k <= ceiling`` of ``kind`` to condition on with ``card^k * F <= budget``
+    (``F`` the factors of the graph, each copy of the conditioned union costs one BP): 0 when
+    even one clamped variable would exceed the budget."""
+    card = int(traced.variables[kind].shape[1])
+    factors = sum(f.count for f in traced.factors)
+    k = 0
+    while k < min(ceiling, int(traced.variables[kind].shape[0])) and card ** (k + 1) * factors <= budget:
+        k += 1
+    return k
+
+
 def clamped_bp(traced: TracedFactors, clamp: int, kind: str = "R", iterations: int = 50, damping: float = 0.5,
                tol: float = 1e-3, dtype: torch.dtype = torch.float32, rho: float = 1.0,
                chosen: torch.Tensor | None = None) -> BpRun:

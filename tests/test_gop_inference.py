@@ -94,12 +94,35 @@ def test_fractional_bp_is_a_distribution_and_differs_from_bp_only_on_loops(g) ->
 def test_bp_run_reports_iterations_and_rejects_a_bad_rho() -> None:
     objs = [GopObject(f"o{i}", c) for i, c in enumerate(["Coke", "Box", "Counter", "Table"])]
     g = build_graph(objs, lambda a, r, b: 0.2 if r == "On" else 0.1, {}, NOW)
-    cfg = GopConfig()
+    cfg = GopConfig(rho=1.0, clamp=0)  # plain loopy BP: one run
     run = bp_run(g, cfg)
     assert 1 <= run.iterations <= cfg.iterations and run.converged and run.delta < cfg.tol
     assert torch.equal(run.marginals["R"], loopy_bp(g, cfg))
+    # the default (fractional, conditioned within its budget): the unconditioned run plus the conditioned union
+    default = GopConfig()
+    run = bp_run(g, default)
+    assert 2 <= run.iterations <= 2 * default.iterations and run.converged
+    assert torch.allclose(run.marginals["R"].sum(-1), torch.ones(run.marginals["R"].shape[0], dtype=run.marginals["R"].dtype), atol=1e-5)
     with pytest.raises(ValueError, match="rho"):
         loopy_bp(g, GopConfig(rho=0.0))
     # the conditioned variant through the public config: a distribution per pair
     b = loopy_bp(g, GopConfig(clamp=1))
     assert torch.allclose(b.sum(-1), torch.ones(b.shape[0]), atol=1e-5)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(g=graphs(4), ceiling=st.integers(0, 4), budget=st.integers(1, 20000))
+def test_budget_clamp_conditions_on_what_the_budget_buys(g, ceiling, budget) -> None:
+    """``clamp_budget``: BP is conditioned on the most pair variables k <= ``clamp`` whose 6^k
+    conditioned copies of the graph's F factors stay within the budget, and the public config
+    runs exactly that conditioned BP (plain BP when not even one fits)."""
+    from models.gop_clamp import budget_clamp
+
+    traced = trace_factors(g.data)
+    factors = sum(f.count for f in traced.factors)
+    k = budget_clamp(traced, ceiling, budget)
+    assert 0 <= k <= ceiling and 6**k * factors <= max(budget, factors)
+    assert k == ceiling or 6 ** (k + 1) * factors > budget
+    cfg = GopConfig(clamp=ceiling, clamp_budget=budget, rho=0.85)
+    fixed = GopConfig(clamp=k, rho=0.85)
+    assert torch.allclose(loopy_bp(g, cfg), loopy_bp(g, fixed))

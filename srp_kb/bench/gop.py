@@ -33,13 +33,13 @@ FAMILIES = ("ontology F_CS", "ontology F_CS + memories of random worlds",
 @dataclass(frozen=True)
 class GopBenchConfig:
     small: tuple[tuple[int, int], ...] = ((3, 20), (4, 20), (5, 6))  # (objects, graphs)
-    sizes: tuple[int, ...] = (20, 50, 100)
+    sizes: tuple[int, ...] = (10, 20, 50, 100)
     memories: int = 4  # remembered pairs per graph of the random-memory family
     visits: int = 3  # past visits per graph of the world-memory family
     target_error: float = 0.05
     # (rho, clamp) of the BP variants compared: loopy BP, fractional BP, BP conditioned on clamped pairs
-    methods: tuple[tuple[float, int], ...] = ((1.0, 0), (0.9, 0), (0.85, 0), (0.8, 0), (1.0, 2), (0.85, 2), (0.85, 3))
-    timed_clamps: tuple[tuple[float, int], ...] = ((0.85, 2),)  # conditioned variants timed at the smallest size
+    methods: tuple[tuple[float, int], ...] = ((1.0, 0), (0.85, 0), (0.75, 0), (1.0, 3), (0.85, 3), (0.75, 3))
+    timed_clamps: tuple[tuple[float, int], ...] = ((1.0, 0),)  # other variants timed at every size (loopy BP)
 
 
 def _objects(rng: random.Random, n: int, classes: list[str]):
@@ -181,22 +181,25 @@ def _timing(cfg: GopBenchConfig, seed: int, progress: Progress, done: int, total
         w4, c4 = time.perf_counter(), time.process_time()
         gop_marginals(objs, catalog.commonsense, memory, now, production)  # the whole public call
         w5, c5 = time.perf_counter(), time.process_time()
+        from models.gop_clamp import budget_clamp
+
+        used = budget_clamp(traced, production.clamp, production.clamp_budget) if production.clamp_budget else production.clamp
         rows.append({"objects": n, "pair_variables": g.data.num_pairs, "triplets": int(traced.factors[-1].count),
-                     "tol": production.tol, "iterations": run.iterations, "converged": run.converged,
+                     "clamped": used, "tol": production.tol, "iterations": run.iterations, "converged": run.converged,
                      "tables_cpu_s": round(c1 - c0, 3), "trace_cpu_s": round(c2 - c1, 3),
                      "trace_and_bp_cpu_s": round(c3 - c2, 3), "gop_marginals_s": round(w5 - w4, 3),
                      "gop_marginals_cpu_s": round(c5 - c4, 3), "variant": "production"})
-        if n == min(cfg.sizes):  # the cost of conditioning: 6^clamp BP runs in one
-            for rho, clamp in cfg.timed_clamps:
-                w6, c6 = time.perf_counter(), time.process_time()
-                run = bp_run(g, GopConfig(rho=rho, clamp=clamp))
-                w7, c7 = time.perf_counter(), time.process_time()
-                rows.append({"objects": n, "pair_variables": g.data.num_pairs,
-                             "triplets": int(traced.factors[-1].count), "tol": production.tol,
-                             "iterations": run.iterations, "converged": run.converged,
-                             "tables_cpu_s": None, "trace_cpu_s": None,
-                             "trace_and_bp_cpu_s": round(c7 - c6, 3), "gop_marginals_s": round(w7 - w6, 3),
-                             "gop_marginals_cpu_s": None, "variant": f"rho={rho}, clamp={clamp}"})
+        # the production variant against loopy BP (timed_clamps) at every size
+        for rho, clamp in cfg.timed_clamps:
+            w6, c6 = time.perf_counter(), time.process_time()
+            run = bp_run(g, GopConfig(rho=rho, clamp=clamp))
+            w7, c7 = time.perf_counter(), time.process_time()
+            rows.append({"objects": n, "pair_variables": g.data.num_pairs,
+                         "triplets": int(traced.factors[-1].count), "clamped": clamp, "tol": production.tol,
+                         "iterations": run.iterations, "converged": run.converged,
+                         "tables_cpu_s": None, "trace_cpu_s": None,
+                         "trace_and_bp_cpu_s": round(c7 - c6, 3), "gop_marginals_s": round(w7 - w6, 3),
+                         "gop_marginals_cpu_s": None, "variant": f"rho={rho}, clamp={clamp}"})
         done += 1
         progress(f"GOP time: {n} objects", done, total)
     return rows
@@ -233,7 +236,8 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
     lo, hi = min(t), max(t)
     if t[lo] > 0:
         growth = math.log(t[hi] / t[lo]) / math.log(hi / lo)
-        notes.append(f"GOP CPU time (production GopConfig: rho={production.rho}, clamp={production.clamp}, "
+        notes.append(f"GOP CPU time (production GopConfig: rho={production.rho}, clamp={production.clamp} within "
+                     f"clamp_budget={production.clamp_budget} factor copies (column clamped), "
                      f"tol={production.tol}) grows as "
                      f"objects^{growth:.2f} from {lo} to {hi} objects (triplets grow as objects^3); BP is vectorised "
                      "over all factors of a kind and runs single-threaded")
