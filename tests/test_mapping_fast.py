@@ -209,3 +209,20 @@ def test_learnt_affinity_unseen_class_loses_to_seen_ones() -> None:
             assert float(A[i["Fork"], i["Knife"]]) > float(A[i["Spoon"], i["Knife"]])
 
     check()
+
+
+def test_benchmark_sequences_skip_rejected_layouts() -> None:
+    """Hypothesis over bench seeds: ``benchmark_sequences`` returns as many sequences as asked, from
+    increasing generator seeds after ``seed * 1000``, skipping layouts the loader rejects (``--seed 1``:
+    seq_1000's coffee machine and laptop interpenetrate)."""
+    from srp_kb.bench.sequences import benchmark_sequences
+
+    @settings(max_examples=4, deadline=None)
+    @given(st.integers(0, 30), st.integers(1, 3))
+    def check(seed: int, count: int) -> None:
+        seqs = benchmark_sequences(count, seed, 2)
+        numbers = [int(s.name.split("_")[1]) for s in seqs]
+        assert len(seqs) == count and numbers == sorted(set(numbers)) and numbers[0] >= seed * 1000
+
+    check()
+    assert [s.name for s in benchmark_sequences(1, 1, 2)] != ["seq_1000"]
