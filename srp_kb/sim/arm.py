@@ -82,6 +82,9 @@ class ArmIK:
         self._bounded = np.array([i.bounded for i in self._infos])
         self._lower = np.array([i.lower if i.bounded else -np.inf for i in self._infos])
         self._upper = np.array([i.upper if i.bounded else np.inf for i in self._infos])
+        #: IK iterations done, and the count at which solve gives up (srp_kb.sim.budget)
+        self.work = 0
+        self.limit: int | None = None
 
     def close(self) -> None:
         self.client.close()
@@ -139,6 +142,8 @@ class ArmIK:
         base = base if base is not None else self.real.base_pose()
         if not _within_reach(np.asarray(pos, dtype=float), np.asarray(quat, dtype=float), base):
             return None
+        if self.limit is not None and self.work >= self.limit:   # the caller's budget is spent
+            return None
         self.shadow.set_base_pose(*base)
         cur = current if current is not None else self.real.joint_positions(CHAIN)
         pos = np.asarray(pos, dtype=float)
@@ -154,6 +159,8 @@ class ArmIK:
                  self._pybullet_seed(pos, q_t, np.array(READY)), *self.seeds(cur)[2:]]
         tries_after_success = 2
         for seed in seeds:
+            if self.limit is not None and self.work >= self.limit:
+                break
             if best is not None:
                 if tries_after_success == 0:
                     break
@@ -161,6 +168,9 @@ class ArmIK:
             q = seed.copy()
             best_err, since = math.inf, 0
             for _ in range(150):
+                if self.limit is not None and self.work >= self.limit:
+                    break
+                self.work += 1
                 fpos, fq = self.fk(q)
                 e = np.concatenate([pos - fpos, _rot_error(q_t, fq)])
                 if np.linalg.norm(e[:3]) < cfg.pos_tol / 3 and np.linalg.norm(e[3:]) < cfg.ang_tol / 3:

@@ -29,6 +29,7 @@ from srp_kb.sim.arm import (
     top_down,
     unstow,
 )
+from srp_kb.sim.budget import Budget, EffortConfig, ik_budget
 from srp_kb.sim.carry import approach_path, joint_path_clear, rise_path
 from srp_kb.sim.faults import after_primitive, should_slip
 from srp_kb.sim.fetch import MAX_OPENING
@@ -172,13 +173,16 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
                 return found
         return None
 
-    plan = plan_now(z_t)
-    if plan is None:
-        moved = reposition_base(world, frame.centre[:2], lambda: plan_now(None) is not None)
-        plan = (plan_now(z_t) or plan_now(None)) if moved else None
+    eff = EffortConfig()
+    with ik_budget(world, eff.primitive) as budget:    # planning only: the motions are not cut short
+        plan = plan_now(z_t)
         if plan is None:
-            return _fail(world, t0, f"'{obj_id}' is out of reach (no collision-free IK solution for a grasp"
-                         " from above)")
+            moved = reposition_base(world, frame.centre[:2], lambda: plan_now(None) is not None, eff.stands,
+                                    eff.stand)
+            plan = (plan_now(z_t) or plan_now(None)) if moved else None
+    if plan is None:
+        return _fail(world, t0, f"'{obj_id}' is out of reach (no collision-free IK solution for a grasp"
+                     " from above)" + _spent(budget))
     path, quat, opening = plan
     uid = world.bodies[obj_id]
     move_gripper(world, opening)
@@ -253,6 +257,17 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
         return _fail(world, t0, f"'{target_id}' is not a container; place on it instead")
     if relation == "on" and container:
         return _fail(world, t0, f"'{target_id}' is a container; place in it instead")
+    return _place(world, obj_id, relation, target_id, cfg, place_config, prefer_near, keep_away, spare)
+
+
+def _place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspConfig,
+           place_config: PlaceConfig | None, prefer_near: Sequence[str], keep_away: Sequence[str],
+           spare: Sequence[str]) -> PrimitiveResult:
+    """The place's tries (see :func:`place`); their planning shares one budget
+    (:class:`~srp_kb.sim.budget.EffortConfig`), the motions are not cut short by it."""
+    t0 = world.clock.t
+    eff = EffortConfig()
+    spent = 0
     for attempt in range(cfg.place_tries):
         if attempt and world.held != obj_id:
             regrasp = _pick(world, obj_id, cfg)
@@ -260,20 +275,23 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
                 return _fail(world, t0, f"'{obj_id}' did not end {relation} '{target_id}' and the regrasp failed:"
                              f" {regrasp.reason}")
         plan = None
-        # a crowded spot: the tight clearances last (PlaceConfig.tight), from here, then other stands
-        for pc in (place_config, tight(place_config)):
-            def plan_now(pc: PlaceConfig | None = pc) -> tuple[list[np.ndarray], np.ndarray, float] | None:
-                return _plan_place(world, obj_id, relation, target_id, cfg, pc, prefer_near, keep_away, spare)
+        with ik_budget(world, eff.primitive - spent) as budget:
+            # a crowded spot: the tight clearances last (PlaceConfig.tight), from here, then other stands
+            for pc in (place_config, tight(place_config)):
+                def plan_now(pc: PlaceConfig | None = pc) -> tuple[list[np.ndarray], np.ndarray, float] | None:
+                    return _plan_place(world, obj_id, relation, target_id, cfg, pc, prefer_near, keep_away, spare)
 
-            plan = plan_now()
-            if plan is None:
-                moved = reposition_base(world, _stand_near(world, obj_id, relation, target_id, pc, keep_away),
-                                        lambda: plan_now() is not None)
-                plan = plan_now() if moved else None
-            if plan is not None:
-                break
+                plan = plan_now()
+                if plan is None:
+                    moved = reposition_base(world, _stand_near(world, obj_id, relation, target_id, pc, keep_away),
+                                            lambda: plan_now() is not None, eff.stands, eff.stand)
+                    plan = plan_now() if moved else None
+                if plan is not None or budget.exhausted:
+                    break
+        spent += budget.spent
         if plan is None:
-            return _fail(world, t0, f"no reachable free place {relation} '{target_id}' for '{obj_id}'")
+            return _fail(world, t0, f"no reachable free place {relation} '{target_id}' for '{obj_id}'"
+                         + _spent(budget))
         path, quat, z_t = plan
         if not _run(world, path):
             _retreat(world, quat, z_t)
@@ -287,6 +305,10 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
             after_primitive(world)
             return PrimitiveResult(True, f"'{obj_id}' {relation} '{target_id}'", world.clock.t - t0)
     return _fail(world, t0, f"'{obj_id}' did not end {relation} '{target_id}' after {cfg.place_tries} tries")
+
+
+def _spent(budget: Budget) -> str:
+    return f" (planning budget of {budget.limit - budget.start} IK iterations spent)" if budget.exhausted else ""
 
 
 def _stand_near(world: World, obj_id: str, relation: str, target_id: str, pc: PlaceConfig | None,

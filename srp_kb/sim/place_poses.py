@@ -18,6 +18,7 @@ from shapely.affinity import rotate, translate
 from shapely.geometry import Point, Polygon, box
 
 from srp_kb.scene.geometry import footprint, z_range
+from srp_kb.sim.place_room import outline, room_for
 
 if TYPE_CHECKING:
     from srp_kb.sim.world import World
@@ -234,10 +235,16 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
                 if o in world.bodies and o not in (obj_id, target_id) and graph.supporter.get(o) == base]
     later = [footprint(world.pose_of(o), world.sizes[o]) for o in spare
              if o in world.bodies and o not in (obj_id, target_id)]
-    if (partners or later) and len(keep):
+    # near partners not on this surface yet come later: a spot with room beside it for them first
+    waiting = [outline(footprint(world.pose_of(o), world.sizes[o])) for o in prefer_near
+               if o in world.bodies and o not in (obj_id, target_id) and graph.supporter.get(o) != base]
+    if (partners or later or waiting) and len(keep):
         near_count = sum((shapely.distance(fps[keep], q) <= cfg.prefer_gap).astype(int) for q in partners)
         hems = sum((shapely.distance(fps[keep], q) < cfg.spare_gap).astype(int) for q in later)
-        keep = keep[np.lexsort((np.zeros(len(keep)) + hems, -(np.zeros(len(keep)) + near_count)))]
+        room = room_for(fps[keep], waiting, inner, obstacles,
+                        cfg.near_gap, cfg.clearance, rng)
+        zero = np.zeros(len(keep))
+        keep = keep[np.lexsort((zero + hems, -room, -(zero + near_count)))]
     keep = keep[: cfg.samples]
     return [(float(xs[i]), float(ys[i]), z, 0.0, 0.0, float(yaws[ks[i]])) for i in keep]
 

@@ -115,12 +115,17 @@ def _spread(poses: list[tuple[float, float, float]], min_turn: float) -> list[tu
     return first + rest
 
 
-def reposition_base(world: World, xy: np.ndarray, feasible: Callable[[], bool]) -> bool:
+def reposition_base(world: World, xy: np.ndarray, feasible: Callable[[], bool],
+                    max_stands: int = MAX_CANDIDATES, stand_effort: int | None = None) -> bool:
     """Move the base near ``xy`` so that ``feasible()`` holds; False (base restored) if none.
 
     Stands come from :func:`stand_candidates` (anywhere around the point the base fits, so
     along the whole table edge), spread over approach directions so that a neighbour that
-    blocks the hand from one side is passed from another."""
+    blocks the hand from one side is passed from another; at most ``max_stands`` the base
+    fits on are checked, cheapest first, each with at most ``stand_effort`` IK iterations
+    (:func:`srp_kb.sim.budget.ik_budget`), and the first that passes is driven to."""
+    from srp_kb.sim.budget import ik_budget
+
     start = world.robot.base_pose()
     rel = _held_rel(world)
     grid_cache: dict[str, Any] = {}
@@ -131,11 +136,17 @@ def reposition_base(world: World, xy: np.ndarray, feasible: Callable[[], bool]) 
         if not base_is_free(world):
             continue
         tried += 1
-        ok = feasible()
+        if stand_effort is None:
+            ok = feasible()
+        else:
+            with ik_budget(world, stand_effort) as budget:
+                ok = feasible()
+            if budget.ik.limit is not None and budget.ik.work >= budget.ik.limit:
+                break            # the enclosing budget is spent: no stand can be checked
         _set_base(world, start, rel)
         if ok and _drive(world, pose, grid_cache):
             return True
-        if tried >= MAX_CANDIDATES:
+        if tried >= max_stands:
             break
     _set_base(world, start, rel)
     return False

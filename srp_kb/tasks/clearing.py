@@ -236,6 +236,8 @@ def clear_after(world: World, step: Action, obs: Observation, goal: list[Relatio
         moves = clear_for_pick(world, to_world(step.args[0]), goal_w, now)
     else:
         moves = clear_room(world, step, to_world(step.args[0]), to_world(step.args[1]), goal_w, now)
+    if not moves:     # (the evidence: the what-if found no object whose moving frees a spot)
+        log(f"     clearing room: no movable object in the way of {step.name}({', '.join(step.args)})")
     out = []
     for act, ok, why in moves:
         act = Action(act.name, tuple(back.get(x, x) for x in act.args), act.pddl_args)

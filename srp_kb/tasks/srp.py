@@ -31,6 +31,7 @@ from srp_kb.planning.symbolic import SymbolicState
 from srp_kb.scene import load_scene
 from srp_kb.scene.graph import ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.sim import manipulation
+from srp_kb.sim.arm import ik_of
 from srp_kb.sim.faults import FaultInjection
 from srp_kb.sim.world import World
 from srp_kb.tasks.clearing import NO_ROOM, clear_after
@@ -65,6 +66,9 @@ class DoConfig:
     #: problems with at most this many movable objects try the optimal search first
     optimal_up_to: int = 10
     optimal_timeout_s: float = 10.0
+    #: IK iterations (about 2 ms each, srp_kb.sim.budget) the do's motion planning may spend in
+    #: all; past it no further action starts and the do ends, reported as not reached
+    max_ik_work: int = 120_000
 
 
 @dataclass
@@ -291,6 +295,9 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
         solved = result.status == "solved"
         expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), None)
         while solved and executed < cfg.max_actions:
+            if ik_of(world).work >= cfg.max_ik_work:
+                log(f"planning budget spent ({ik_of(world).work} IK iterations): stopping")
+                break
             if not queue:
                 truth_unmet = [g for g in full_goal if not obs.graph.holds(*g)]
                 if not truth_unmet or replans >= cfg.max_replans:
