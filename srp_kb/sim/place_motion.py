@@ -56,8 +56,12 @@ def transit_z(world: World, hang: float, exclude: set[str]) -> float:
 
 def ik_above(world: World, xy: np.ndarray, z_low: float, z_high: float, quat: np.ndarray,
              cur: np.ndarray) -> tuple[np.ndarray, float] | None:
-    """IK at (x, y, z) for the highest reachable z from ``z_high`` down to ``z_low``."""
+    """IK at (x, y, z) for the highest reachable z from ``z_high`` down to ``z_low``; None at
+    once when ``z_low`` itself is out of reach (the path goes down through it: one failing
+    solve, not four, rules out a pose, most of a crowded place's cost)."""
     ik = ik_of(world)
+    if z_high > z_low and ik.solve(np.array([xy[0], xy[1], z_low]), quat, current=cur) is None:
+        return None
     for z in np.linspace(z_high, z_low, 4) if z_high > z_low else [z_low]:
         q = ik.solve(np.array([xy[0], xy[1], z]), quat, current=cur)
         if q is not None:

@@ -31,12 +31,13 @@ def outline(fp: Polygon) -> np.ndarray:
 def room_for(fps: np.ndarray, waiting: Sequence[np.ndarray], inner: Polygon, obstacles: Sequence[Polygon],
              gap: tuple[float, float], clearance: float, rng: np.random.Generator) -> np.ndarray:
     """How many of the ``waiting`` outlines (each [K_j, 2] about its centre) still fit near
-    each candidate footprint of ``fps`` [N] (shapely polygons): an int array [N], counted
-    for the first :data:`CHECKED` candidates (the rest count 0).
+    each candidate footprint of ``fps`` [N] (shapely polygons), together: an int array [N],
+    counted for the first :data:`CHECKED` candidates (the rest count 0).
 
-    A waiting object fits when one of :data:`DRAWS` poses (centre in the candidate's grown
-    bounds, a quarter turn) lies within ``inner``, at a footprint gap in ``gap`` from the
-    candidate, and clear of ``obstacles`` and of the candidate grown by ``clearance``."""
+    The largest waiting object first, each fits when one of :data:`DRAWS` poses (centre in
+    the candidate's grown bounds, a quarter turn) lies within ``inner``, at a footprint gap
+    in ``gap`` from the candidate, and clear of ``obstacles``, of the candidate and of the
+    waiting objects fitted before it (grown by ``clearance``); the first such pose is kept."""
     n = len(fps)
     out = np.zeros(n, dtype=int)
     k = min(n, CHECKED)
@@ -44,7 +45,8 @@ def room_for(fps: np.ndarray, waiting: Sequence[np.ndarray], inner: Polygon, obs
         return out
     bounds = shapely.bounds(fps[:k])                                   # [k, 4]
     grown = shapely.buffer(fps[:k], clearance)
-    for shape in waiting:
+    fitted: list[np.ndarray] = []                                     # [k] polygons or None each
+    for shape in sorted(waiting, key=lambda q: -float(np.ptp(q[:, 0]) * np.ptp(q[:, 1]))):
         r = float(np.abs(shape).max())
         lo = bounds[:, :2] - (gap[1] + r)                              # [k, 2]
         hi = bounds[:, 2:] + (gap[1] + r)
@@ -62,5 +64,11 @@ def room_for(fps: np.ndarray, waiting: Sequence[np.ndarray], inner: Polygon, obs
         ok &= (d >= gap[0]) & (d <= gap[1]) & ~shapely.intersects(polys, grown[own])
         for o in obstacles:
             ok &= ~shapely.intersects(polys, o)
-        out[:k] += ok.reshape(k, DRAWS).any(axis=1)
+        for f in fitted:
+            ok &= ~shapely.intersects(polys, f[own])
+        ok2 = ok.reshape(k, DRAWS)
+        has = ok2.any(axis=1)
+        out[:k] += has
+        first = shapely.buffer(polys.reshape(k, DRAWS)[np.arange(k), ok2.argmax(axis=1)], clearance)
+        fitted.append(np.where(has, first, None))
     return out
