@@ -76,3 +76,18 @@ def test_a_walled_in_candidate_has_no_room_and_an_open_one_has(x, y, waiting, se
     assert room_for(fps, [shape], inner, [], GAP, 0.01, rng)[0] == 1
     wall = _rect(x, y, 0.04 + 0.2, 0.03 + 0.2).difference(_rect(x, y, 0.04 + 0.012, 0.03 + 0.012))
     assert room_for(fps, [shape], inner, [wall], GAP, 0.01, rng)[0] == 0
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.floats(0.075, 0.10), st.floats(0.0, 0.03), st.integers(0, 2**31 - 1))
+def test_two_partners_that_fit_only_one_at_a_time_are_not_both_counted(a, slack, seed) -> None:
+    """gen_25's tray: beside the candidate there is room for one of two waiting squares but
+    not both (a strip too low to stack them, too short within the near gap to put them side
+    by side): the joint count is never 2, though each alone may fit."""
+    height = a + 0.02 + slack
+    inner = box(0.0, 0.0, 0.6, height)
+    fps = shapely.polygons([np.asarray(box(0.0, 0.0, 0.05, height).exterior.coords)])
+    sq = outline(_rect(0.0, 0.0, a / 2, a / 2))
+    both = room_for(fps, [sq, sq], inner, [], GAP, 0.01, np.random.default_rng(seed))[0]
+    one = room_for(fps, [sq], inner, [], GAP, 0.01, np.random.default_rng(seed))[0]
+    assert both <= 1 and one <= 1
