@@ -72,3 +72,31 @@ def test_a_place_ends_within_its_budget(budget_n: int) -> None:
         assert budget.spent <= budget_n
         assert not res.ok and budget.exhausted
         assert res.reason.startswith("no reachable free place") and "budget" in res.reason
+
+
+@settings(max_examples=3, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 6))
+def test_a_reposition_checks_at_most_its_stands_on_generated_tables(seed: int, stands: int) -> None:
+    """On a generated table, a reposition whose feasibility never holds checks at most
+    ``max_stands`` stands, each inside its stand budget, and leaves the base where it was."""
+    from srp_kb.scene.generate import generate_task
+    from srp_kb.scene.loader import scene_from_dict
+    from srp_kb.sim.reach import reposition_base
+
+    _, start = generate_task(np.random.default_rng(seed))
+    with World.from_scene(scene_from_dict(start), seed=0, settle=False) as world:
+        ik = ik_of(world)
+        spent: list[int] = []
+
+        def never() -> bool:
+            w0 = ik.work
+            ik.solve(np.array([9.0, 9.0, 1.0]), top_down(0.0))       # out of reach: no work
+            ik.solve(np.array(world.pose_of(world.dynamic_ids()[0])[:3]) + [0.0, 0.0, 0.1], top_down(0.0))
+            spent.append(ik.work - w0)
+            return False
+
+        before = world.robot.base_pose()
+        target = np.array(world.pose_of(world.dynamic_ids()[0])[:2])
+        assert not reposition_base(world, target, never, max_stands=stands, stand_effort=40)
+        assert len(spent) <= stands and all(s <= 40 for s in spent)
+        assert np.allclose(world.robot.base_pose(), before)
