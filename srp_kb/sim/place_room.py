@@ -36,8 +36,11 @@ def room_for(fps: np.ndarray, waiting: Sequence[np.ndarray], inner: Polygon, obs
 
     The largest waiting object first, each fits when one of :data:`DRAWS` poses (centre in
     the candidate's grown bounds, a quarter turn) lies within ``inner``, at a footprint gap
-    in ``gap`` from the candidate, and clear of ``obstacles``, of the candidate and of the
-    waiting objects fitted before it (grown by ``clearance``); the first such pose is kept."""
+    in ``gap`` from the candidate, clear of ``obstacles``, of the candidate and of the
+    waiting objects fitted before it (grown by ``clearance``) and within the near gap of
+    those too (partners of one object are often each other's: a triangle of near goals
+    needs them side by side, not on opposite sides of it); of the poses that fit, the one
+    closest to the candidate is kept."""
     n = len(fps)
     out = np.zeros(n, dtype=int)
     k = min(n, CHECKED)
@@ -45,7 +48,7 @@ def room_for(fps: np.ndarray, waiting: Sequence[np.ndarray], inner: Polygon, obs
         return out
     bounds = shapely.bounds(fps[:k])                                   # [k, 4]
     grown = shapely.buffer(fps[:k], clearance)
-    fitted: list[np.ndarray] = []                                     # [k] polygons or None each
+    fitted: list[tuple[np.ndarray, np.ndarray]] = []   # ([k] grown, [k] as drawn), None where none fit
     for shape in sorted(waiting, key=lambda q: -float(np.ptp(q[:, 0]) * np.ptp(q[:, 1]))):
         r = float(np.abs(shape).max())
         lo = bounds[:, :2] - (gap[1] + r)                              # [k, 2]
@@ -64,11 +67,15 @@ def room_for(fps: np.ndarray, waiting: Sequence[np.ndarray], inner: Polygon, obs
         ok &= (d >= gap[0]) & (d <= gap[1]) & ~shapely.intersects(polys, grown[own])
         for o in obstacles:
             ok &= ~shapely.intersects(polys, o)
-        for f in fitted:
+        for f, raw in fitted:
             ok &= ~shapely.intersects(polys, f[own])
+            d_prev = shapely.distance(polys, raw[own])                  # NaN where it did not fit
+            ok &= ~(d_prev > gap[1])
         ok2 = ok.reshape(k, DRAWS)
         has = ok2.any(axis=1)
         out[:k] += has
-        first = shapely.buffer(polys.reshape(k, DRAWS)[np.arange(k), ok2.argmax(axis=1)], clearance)
-        fitted.append(np.where(has, first, None))
+        # the fitted pose closest to the candidate: the tightest packing leaves the most room
+        pick = np.where(ok2, d.reshape(k, DRAWS), np.inf).argmin(axis=1)
+        first = np.where(has, polys.reshape(k, DRAWS)[np.arange(k), pick], None)
+        fitted.append((shapely.buffer(first, clearance), first))
     return out
