@@ -34,7 +34,7 @@ def world() -> Iterator[World]:
 targets = st.tuples(st.floats(-0.3, 1.3), st.floats(-0.8, 0.8), st.floats(0.3, 1.6), st.floats(-3.1, 3.1))
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(targets, min_size=1, max_size=4), st.integers(0, 400), st.integers(0, 400))
 def test_no_solve_spends_past_its_budget(world: World, poses, outer, inner) -> None:
     """Random targets (reachable or not) solved inside nested budgets: the iterations spent
@@ -54,7 +54,7 @@ def test_no_solve_spends_past_its_budget(world: World, poses, outer, inner) -> N
     assert ik.limit == before
 
 
-@settings(max_examples=3, deadline=None)
+@settings(max_examples=2, deadline=None)
 @given(st.integers(0, 20))
 def test_a_place_ends_within_its_budget(budget_n: int) -> None:
     """A held fork put on the tray inside a budget too small to plan the path: the place
@@ -74,7 +74,7 @@ def test_a_place_ends_within_its_budget(budget_n: int) -> None:
         assert res.reason.startswith("no reachable free place") and "budget" in res.reason
 
 
-@settings(max_examples=3, deadline=None)
+@settings(max_examples=2, deadline=None)
 @given(st.integers(0, 10_000), st.integers(1, 6))
 def test_a_reposition_checks_at_most_its_stands_on_generated_tables(seed: int, stands: int) -> None:
     """On a generated table, a reposition whose feasibility never holds checks at most

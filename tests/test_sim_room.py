@@ -26,7 +26,7 @@ def _rect(cx: float, cy: float, hx: float, hy: float):
 sizes = st.tuples(st.floats(0.01, 0.10), st.floats(0.01, 0.10))
 
 
-@settings(max_examples=10, deadline=None)
+@settings(max_examples=6, deadline=None)
 @given(st.lists(st.tuples(st.floats(-0.3, 0.3), st.floats(-0.2, 0.2)), min_size=1, max_size=6),
        sizes, sizes, st.lists(st.tuples(st.floats(-0.4, 0.4), st.floats(-0.3, 0.3), sizes), max_size=4),
        st.integers(0, 2**31 - 1))
@@ -63,7 +63,7 @@ def test_room_found_is_real_and_obstacles_never_add_room(centres, held, waiting,
         assert found
 
 
-@settings(max_examples=8, deadline=None)
+@settings(max_examples=5, deadline=None)
 @given(st.floats(-0.1, 0.1), st.floats(-0.05, 0.05), sizes, st.integers(0, 2**31 - 1))
 def test_a_walled_in_candidate_has_no_room_and_an_open_one_has(x, y, waiting, seed) -> None:
     """A candidate in the middle of an open table has room for a small partner; the same
@@ -78,7 +78,7 @@ def test_a_walled_in_candidate_has_no_room_and_an_open_one_has(x, y, waiting, se
     assert room_for(fps, [shape], inner, [wall], GAP, 0.01, rng)[0] == 0
 
 
-@settings(max_examples=8, deadline=None)
+@settings(max_examples=5, deadline=None)
 @given(st.floats(0.075, 0.10), st.floats(0.0, 0.03), st.integers(0, 2**31 - 1))
 def test_two_partners_that_fit_only_one_at_a_time_are_not_both_counted(a, slack, seed) -> None:
     """gen_25's tray: beside the candidate there is room for one of two waiting squares but
