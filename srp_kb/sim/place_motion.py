@@ -119,6 +119,7 @@ def plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: Gr
     cur = robot.joint_positions(CHAIN)
     base_xy = np.asarray(robot.base_pose()[:2])
     obs_at: dict[float, list] = {}
+    rise_cap: dict[tuple, float | None] = {}
     for pose in poses:
         bottom = pose[2] + drop
         if relation == "in":
@@ -133,7 +134,17 @@ def plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: Gr
             centre_z = bottom + size[2] / 2
         grip_pos, grip_orn = p.multiplyTransforms((pose[0], pose[1], centre_z), orn, *rel_inv)
         target, quat = np.asarray(grip_pos), np.asarray(grip_orn)
-        found = ik_above(world, target[:2], target[2] + 0.05, max(z_t, target[2] + 0.05), quat, cur)
+        # the hand first rises (turning to the pose's yaw) where it is: no higher than it reaches
+        # there (at the edge of the reach a tall held object cannot go to the full transit height,
+        # and every pose's rise failed: gen_0); once per hand orientation
+        key = tuple(np.round(quat, 3))
+        if key not in rise_cap:
+            up = ik_above(world, g_pos[:2], float(g_pos[2]), max(z_t, float(g_pos[2])), quat, cur)
+            rise_cap[key] = None if up is None else up[1]
+        if rise_cap[key] is None:
+            continue
+        z_top = max(min(z_t, rise_cap[key]), target[2] + 0.05)
+        found = ik_above(world, target[:2], target[2] + 0.05, z_top, quat, cur)
         if found is None:
             continue
         q_pre, z_pre = found
