@@ -172,34 +172,40 @@ def _context_change(parts, on, held, reps, rep_w, ctx_reps, ctx_rep_w, ei, ej, t
 
 
 @njit(cache=True)
-def _representatives(parts, w, c):  # noqa: ANN001, ANN202
+def _representatives(parts, w, c, reps, rw):  # noqa: ANN001, ANN202
+    """``c`` representatives of each belief (systematic, weight 1 / c) -> ``reps`` ``[N, c, 2]``,
+    ``rw`` ``[N, c]``; all particles as they are when ``c >= M``."""
     n, m, _ = parts.shape
     if c >= m:
-        return parts.copy(), w.copy()
-    reps = np.empty((n, c, 2), dtype=np.float32)
-    rw = np.full((n, c), np.float32(1.0 / c), dtype=np.float32)
+        reps[:] = parts
+        rw[:] = w
+        return
     cdf = np.empty(m, dtype=np.float32)
     for i in range(n):
         _cumsum(w[i], cdf)
+        j = 0  # the positions rise with q: torch.searchsorted (left) as one merge over the cdf
         for q in range(c):
             x = np.float32((q + 0.5) / c) * cdf[m - 1]
-            idx = min(_ss(cdf, x), m - 1)
+            while j < m and cdf[j] < x:
+                j += 1
+            idx = min(j, m - 1)
             reps[i, q, 0], reps[i, q, 1] = parts[i, idx, 0], parts[i, idx, 1]
-    return reps, rw
+            rw[i, q] = np.float32(1.0 / c)
 
 
 @njit(cache=True)
 def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored, evidence, move,  # noqa: ANN001, ANN201, C901, PLR0912, PLR0913, PLR0915
                 room_pad, grid, cell_cdf, cooccur, edges, rel_norm, box_half, gauss, ei, ej, table,
                 ctx_reps, ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, prof, det_cls, det, raster, range_row,
-                view_count, par):
+                view_count, par, out_parts, out_w, out_reps, out_rep_w, out_in_view):
     """One step from ``prev`` ``[N, M, 2]`` / ``prev_w`` ``[N, M]`` with the step's uniforms ``u`` and
     normals ``z`` (consumed as the reference does). ``grid`` = (origin x, y, resolution, W, H);
     ``cam`` = (x, y, yaw, hfov, scale); ``det`` ``[D, 3]`` (lo, hi, range or -1), ``det_cls`` ``[D]``
     (-1: untracked class); ``par`` the config's numbers (see :func:`models.slim_step.params`).
 
-    Returns particles, weights, anchored, evidence, the new representatives and their weights,
-    the share of each belief in E, and the number of associated pairs.
+    Writes the particles, weights, the new representatives and their weights and the share of
+    each belief in E into the ``out_*`` arrays (``anchored``, ``evidence`` in place); returns the
+    number of associated pairs.
     """
     n, m = prev_w.shape
     log_tp, log_fp, log_fn, log_tn = par[0], par[1], par[2], par[3]
@@ -210,13 +216,17 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
     cs, sn = math.cos(yaw), math.sin(yaw)
     bins = prof.shape[0] - 2
     # 1. systematic resampling, 4. the random walk (a step off the rooms stays put)
-    parts = np.empty((n, m, 2), dtype=np.float32)
+    parts = out_parts
     cdf = np.empty(m, dtype=np.float32)
     for i in range(n):
         _cumsum(prev_w[i], cdf)
         step = np.float32(cdf[m - 1] / np.float32(m))
+        j = 0  # the positions rise with a: torch.searchsorted (left) as one merge over the cdf
         for a in range(m):
-            idx = min(_ss(cdf, (np.float32(a) + u[i]) * step), m - 1)
+            x = (np.float32(a) + u[i]) * step
+            while j < m and cdf[j] < x:
+                j += 1
+            idx = min(j, m - 1)
             px, py = prev[i, idx, 0], prev[i, idx, 1]
             wx = px + z[2 * (i * m + a)] * move[i]
             wy = py + z[2 * (i * m + a) + 1] * move[i]
@@ -309,10 +319,11 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
         if moved:
             _match_all(parts, det, cx, cy, margin, rtol, match)
     # 5-6. weights: context (eq. 5.3) as the change since the last step, measurement (eq. 5.2)
-    reps, rep_w = _representatives(prev, prev_w, n_ctx)
+    reps, rep_w = out_reps, out_rep_w
+    _representatives(prev, prev_w, n_ctx, reps, rep_w)
     logw = fresh_log
     _context_change(parts, on, held, reps, rep_w, ctx_reps, ctx_rep_w, ei, ej, table, logw)
-    in_view = np.zeros(n, dtype=np.float32)
+    in_view = out_in_view
     paired = np.full(n, -1, dtype=np.int64)
     for p in range(n_pairs):
         paired[pairs_i[p]] = pairs_d[p]
@@ -344,7 +355,7 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
             if not on[i]:
                 anchored[i] = False
                 evidence[i] = 0.0
-    weights = np.empty((n, m), dtype=np.float32)
+    weights = out_w
     for i in range(n):
         top = logw[i].max()
         tot = 0.0
@@ -354,7 +365,7 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
             tot += v
         for a in range(m):
             weights[i, a] = weights[i, a] / tot
-    return parts, weights, anchored, evidence, reps, rep_w, in_view, n_pairs
+    return n_pairs
 
 
 @njit(cache=True)
@@ -425,13 +436,8 @@ def full_step(prev, prev_w, buf, n_uniform, n_normal, k, n_rel, k_det, held, pin
     ``np.empty``); ``anchored`` and ``evidence`` are updated in place."""
     on = localised_kernel(prev, prev_w, pinned, anchored, held, spread2)
     z = normals(buf, n_uniform, n_normal)
-    out = step_kernel(prev, prev_w, buf[:n_uniform], z, k, n_rel, k_det, on, held, pinned, anchored, evidence, move,
-                      room_pad, grid, cell_cdf, cooccur, edges, rel_norm, box_half, gauss, ei, ej, table, ctx_reps,
-                      ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, prof, det_cls, det, raster, range_row,
-                      view_count, par)
-    out_parts[:] = out[0]
-    out_w[:] = out[1]
-    out_reps[:] = out[4]
-    out_rep_w[:] = out[5]
-    out_in_view[:] = out[6]
+    step_kernel(prev, prev_w, buf[:n_uniform], z, k, n_rel, k_det, on, held, pinned, anchored, evidence, move,
+                room_pad, grid, cell_cdf, cooccur, edges, rel_norm, box_half, gauss, ei, ej, table, ctx_reps,
+                ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, prof, det_cls, det, raster, range_row,
+                view_count, par, out_parts, out_w, out_reps, out_rep_w, out_in_view)
     out_on[:] = on
