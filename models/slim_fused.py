@@ -150,13 +150,17 @@ def _phi_sum(px, py, reps, rep_w, tab, acc):  # noqa: ANN001, ANN202
 @njit(cache=True)
 def _context_change(parts, on, held, reps, rep_w, ctx_reps, ctx_rep_w, ei, ej, table, logw):  # noqa: ANN001, ANN202
     """logw += log phi_c(o_i | now) - log phi_c(o_i | last context) of eq. 5.3 over the edges (i, j)
-    whose neighbour lends context now (``on``) / lent it last (``held``): one log per particle and edge."""
+    whose neighbour lends context now (``on``) / lent it last (``held``): one log per particle and edge;
+    none where o_j's representatives are those last applied (the change is log 1 = 0 exactly)."""
     n, m, _ = parts.shape
     px, py = np.empty(m, dtype=np.float32), np.empty(m, dtype=np.float32)
     now, last = np.empty(m), np.empty(m)
+    same = np.zeros(n, dtype=np.bool_)  # o_j's representatives as last applied (a pinned o_j): no change
+    for j in range(n):
+        same[j] = on[j] and held[j] and np.array_equal(reps[j], ctx_reps[j]) and np.array_equal(rep_w[j], ctx_rep_w[j])
     for e in range(ei.shape[0]):
         i, j = ei[e], ej[e]
-        if not (on[j] or held[j]):
+        if not (on[j] or held[j]) or same[j]:
             continue
         for a in range(m):
             px[a], py[a] = parts[i, a, 0], parts[i, a, 1]
