@@ -16,6 +16,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from models.slim_fused import full_step
+from models.slim_fused_buffers import StepBuffers
+from models.slim_fused_views import view_add, view_profile
 from models.slim_types import SlimObservation
 
 
@@ -101,12 +104,10 @@ def step(f: Any, obs: SlimObservation) -> None:
 
     The arrays of the last step are kept with the tensors made from them (``f._fused_out``): while
     the filter still holds those tensors, the next step reads the arrays without converting."""
-    from models.slim_fused import full_step
-    from models.slim_fused_views import view_add, view_profile
-
     if getattr(f, "_tables", None) is None:
         f._tables = tables(f)
         f._fused_out = None
+        f._fused_bufs = StepBuffers(*f._tables.sizes[:2], f._tables.sizes[5])
     tb: Tables = f._tables
     if not f._prior_done:
         f.apply_prior()
@@ -132,10 +133,7 @@ def step(f: Any, obs: SlimObservation) -> None:
         reps_t, rep_w_t = f._ctx_reps
         prev, prev_w = f.particles.contiguous().numpy(), f.weights.contiguous().numpy()
         reps, rep_w, held = reps_t.contiguous().numpy(), rep_w_t.contiguous().numpy(), f._ctx_on.numpy()
-    anchored, evidence = f.anchored.numpy().copy(), f.evidence.numpy().copy()
-    parts, weights = np.empty((n, m, 2), dtype=np.float32), np.empty((n, m), dtype=np.float32)
-    new_reps, new_w = np.empty((n, c, 2), dtype=np.float32), np.empty((n, c), dtype=np.float32)
-    in_view, on = np.empty(n, dtype=np.float32), np.empty(n, dtype=np.bool_)
+    parts, weights, new_reps, new_w, in_view, on, anchored, evidence = f._fused_bufs.take(f.anchored, f.evidence, frame)
     cx, cy = float(np.float32(obs.cam_xy[0])), float(np.float32(obs.cam_xy[1]))
     cam = np.array([cx, cy, obs.cam_yaw, obs.hfov, scale])
     prof = view_profile(cx, cy, obs.cam_yaw, ang, tb.wall_a, tb.eperp, tb.reach, tb.floor) if frame else tb.no_prof
@@ -146,12 +144,8 @@ def step(f: Any, obs: SlimObservation) -> None:
         bank._raster_np, tb.range_row, bank.count, tb.par, parts, weights, new_reps, new_w, in_view, on)
     if frame and tb.cut.shape[0]:
         view_add(bank._raster_np, tb.cut, cx, cy, obs.cam_yaw, obs.hfov, tb.rmax, tb.grid, prof, scale)
-    f.particles, f.weights = torch.from_numpy(parts), torch.from_numpy(weights)
-    f.anchored, f.evidence = torch.from_numpy(anchored), torch.from_numpy(evidence)
-    f._ctx_reps, f._ctx_on = (torch.from_numpy(new_reps), torch.from_numpy(new_w)), torch.from_numpy(on)
-    f._fused_out = (f.particles, f.weights, f._ctx_reps, f._ctx_on, (parts, weights, new_reps, new_w, on))
+    f._fused_bufs.publish(f, frame)  # the tensors over the arrays just written (models.slim_fused_buffers)
     if frame:
-        f._in_view = torch.from_numpy(in_view)
         bank.count += 1
 
 
