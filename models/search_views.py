@@ -288,13 +288,19 @@ def visible_pairs_reference(
 
 
 def view_mass(
-    smap: SearchMap, views: Views, particles: torch.Tensor, weights: torch.Tensor, range_m: float, hfov: float
+    smap: SearchMap, views: Views, particles: torch.Tensor, weights: torch.Tensor, range_m: float | torch.Tensor,
+    hfov: float,
 ) -> torch.Tensor:
     """The belief mass of one object inside each view's effective region: particles ``[M, 2]``,
-    weights ``[M]`` -> ``[C]`` (the probability that the view sees the object, up to P_TP)."""
+    weights ``[M]`` -> ``[C]`` (the probability that the view sees the object, up to P_TP);
+    ``range_m`` the depth of E, one for all or ``[M]`` per particle (a particle in a located box:
+    the container depth, :meth:`models.slim.SlimFilter.particle_ranges`)."""
     if views.xy.shape[0] == 0:
         return torch.zeros(0)
-    rng = torch.full((particles.shape[0],), float(range_m))
+    if isinstance(range_m, torch.Tensor):
+        rng = range_m.to(torch.float32).reshape(-1)
+    else:
+        rng = torch.full((particles.shape[0],), float(range_m))
     seen = visible_pairs(smap, views.xy, views.yaw, hfov, particles, rng)  # [C, M]
     return (seen.float() * weights.reshape(1, -1)).sum(1)
 

@@ -133,8 +133,7 @@ class SlimFilter(SlimSampling):
         #: + (share of the belief in E) log(P_FN / P_TN) per view that covers it and sees nothing;
         #: at or below 0 the anchor is released (a false positive decays)
         self.evidence = torch.zeros(n)
-        uniq, self._range_row = torch.unique(self.range, return_inverse=True)  # [U], [N]
-        self._views = ViewBank(smap, cfg.profile_bins, uniq)  # the view memory raster
+        self._init_containers()  # the container depth's raster row, the drawn-prior mask
         self._range_m = self.range.repeat_interleave(m)  # [N M]
         self._range_k: dict[int, torch.Tensor] = {}
         self._ctx_on = self.localised()  # [N] which neighbours the current context used
@@ -224,7 +223,7 @@ class SlimFilter(SlimSampling):
         else:
             cam, rot, prof = frame
             loc = self._views.local(cam.unsqueeze(0), rot.unsqueeze(0), parts.reshape(-1, 2))
-            vis = self._views.seen(loc, prof.unsqueeze(0), obs.hfov, self._range_m)
+            vis = self._views.seen(loc, prof.unsqueeze(0), obs.hfov, self._boxed_ranges(parts))
             logw = torch.where(vis.reshape(n, m), lg["p_fn"], lg["p_tn"])
             self._in_view = vis.reshape(n, m).float().mean(1)  # [N] share of each belief in E
         if pairs:
@@ -310,6 +309,7 @@ class SlimFilter(SlimSampling):
         if not self._prior_done:
             self.apply_prior()
         prev, prev_w = self.particles, self.weights
+        self._inbox = self.container_cells(prev, prev_w)  # before the step's anchors change
         on = self.localised(prev, prev_w)  # the neighbours that lend context this step
         # all the randomness of the step in one draw
         k = int(round(cfg.reinvigorate * m))
@@ -378,12 +378,14 @@ class SlimFilter(SlimSampling):
         self.weights = w / w.sum(dim=1, keepdim=True)
 
     def apply_prior(self) -> None:
-        """Weight the initial particles by the context of eq. 5.3 (the prior from B(R_ij)).
+        """Weight the initial particles by the context of eq. 5.3 (the prior from B(R_ij)), except
+        those of objects whose particles :meth:`draw_prior` drew from B(R_ij) itself.
 
         Call after the landmark priors are set; ``step`` calls it on first use.
         """
         on = self.localised()
         logw = self.context(self.particles, self.particles, self.weights, on)
+        logw[self._drawn] = 0.0  # drawn from B(R) already (draw_prior): not weighted twice
         logw = logw - logw.max(dim=1, keepdim=True).values
         w = logw.exp() * self.weights
         self.weights = w / w.sum(dim=1, keepdim=True)

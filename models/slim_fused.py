@@ -192,11 +192,13 @@ def _representatives(parts, w, c):  # noqa: ANN001, ANN202
 def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored, evidence, move,  # noqa: ANN001, ANN201, C901, PLR0912, PLR0913, PLR0915
                 room_pad, grid, cell_cdf, cooccur, edges, rel_norm, box_half, gauss, ei, ej, table,
                 ctx_reps, ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, prof, det_cls, det, raster, range_row,
-                view_count, par):
+                view_count, par, inbox, hides):
     """One step from ``prev`` ``[N, M, 2]`` / ``prev_w`` ``[N, M]`` with the step's uniforms ``u`` and
     normals ``z`` (consumed as the reference does). ``grid`` = (origin x, y, resolution, W, H);
     ``cam`` = (x, y, yaw, hfov, scale); ``det`` ``[D, 3]`` (lo, hi, range or -1), ``det_cls`` ``[D]``
-    (-1: untracked class); ``par`` the config's numbers (see :func:`models.slim_step.params`).
+    (-1: untracked class); ``par`` the config's numbers (see :func:`models.slim_step.params`);
+    ``inbox`` ``[padded cells]`` the cells of located open containers, ``hides`` ``[N]`` the objects
+    that may lie inside one (their particles there: E and the view memory to the container depth).
 
     Returns particles, weights, anchored, evidence, the new representatives and their weights,
     the share of each belief in E, and the number of associated pairs.
@@ -205,6 +207,7 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
     log_tp, log_fp, log_fn, log_tn = par[0], par[1], par[2], par[3]
     gain, cap, margin, rtol, det_prop = par[4], par[5], par[6], par[7], par[8]
     free_log, low_log, view_memory, use_low = par[9], par[10], par[11] > 0.5, par[12] > 0.5
+    box_lim, box_row = np.float32(par[14]) - np.float32(0.2), int(par[15])
     org_x, org_y, res, w, h = grid[0], grid[1], grid[2], int(grid[3]), int(grid[4])
     cx, cy, yaw, scale = cam[0], cam[1], cam[2], cam[4]
     cs, sn = math.cos(yaw), math.sin(yaw)
@@ -274,7 +277,8 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
                 lg = 0.0
                 if view_memory and view_count > 0 and not (on[i] or pinned[i]):
                     cell = _cell(fresh[i, q, 0], fresh[i, q, 1], org_x, org_y, res, w, h)
-                    lg = raster[range_row[i]].ravel()[cell] * free_log
+                    row = box_row if hides[i] and inbox[cell] else range_row[i]
+                    lg = raster[row].ravel()[cell] * free_log
                 if use_low and on[i] and not pinned[i]:
                     lg += low_log
                 fresh_log[i, slot[q]] = lg
@@ -320,16 +324,20 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
         seen = 0
         for a in range(m):
             px, py = parts[i, a, 0], parts[i, a, 1]
+            cell = _cell(px, py, org_x, org_y, res, w, h)
             vis = False
             if frame:
                 dx, dy = px - cx, py - cy
-                vis = _seen(dx * cs + dy * sn, -dx * sn + dy * cs, prof, scale, bins, obj_range[i] - np.float32(0.2))
+                lim = obj_range[i] - np.float32(0.2)
+                if hides[i] and inbox[cell]:
+                    lim = min(lim, box_lim)
+                vis = _seen(dx * cs + dy * sn, -dx * sn + dy * cs, prof, scale, bins, lim)
                 seen += vis
             if paired[i] >= 0:
                 lg = log_tp if match[paired[i], i, a] else log_fp
             else:
                 lg = log_fn if vis else log_tn
-            if room_pad[_cell(px, py, org_x, org_y, res, w, h)] < 0:
+            if room_pad[cell] < 0:
                 lg -= 20.0  # objects are inside rooms
             logw[i, a] += lg
         in_view[i] = seen / m
@@ -418,7 +426,7 @@ def _associate(parts, det, det_cls, cls_index, on, gate, cx, cy, margin, rtol, m
 def full_step(prev, prev_w, buf, n_uniform, n_normal, k, n_rel, k_det, held, pinned, anchored, evidence,  # noqa: ANN001, ANN201, PLR0913
               spread2, move, room_pad, grid, cell_cdf, cooccur, edges, rel_norm, box_half, gauss, ei, ej, table,
               ctx_reps, ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, prof, det_cls, det, raster, range_row,
-              view_count, par, out_parts, out_w, out_reps, out_rep_w, out_in_view, out_on):
+              view_count, par, inbox, hides, out_parts, out_w, out_reps, out_rep_w, out_in_view, out_on):
     """The whole step in one call: localisation, normals and :func:`step_kernel`, given the pose's
     depth profile ``prof`` (:func:`models.slim_fused_views.view_profile`). Writes :func:`step_kernel`'s
     arrays into the ``out_*`` arrays (boxing returned arrays costs more than the caller's
@@ -428,7 +436,7 @@ def full_step(prev, prev_w, buf, n_uniform, n_normal, k, n_rel, k_det, held, pin
     out = step_kernel(prev, prev_w, buf[:n_uniform], z, k, n_rel, k_det, on, held, pinned, anchored, evidence, move,
                       room_pad, grid, cell_cdf, cooccur, edges, rel_norm, box_half, gauss, ei, ej, table, ctx_reps,
                       ctx_rep_w, n_ctx, obj_range, cls_index, cam, frame, prof, det_cls, det, raster, range_row,
-                      view_count, par)
+                      view_count, par, inbox, hides)
     out_parts[:] = out[0]
     out_w[:] = out[1]
     out_reps[:] = out[4]

@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from models.slim_types import SeenDetection, SlimObservation
+from models.slim_views import ViewBank
 
 
 class Draws:
@@ -40,7 +41,95 @@ class Draws:
 
 
 class SlimSampling:
-    """Where new particles come from: ``[N, k, 2]`` per object, all objects at once."""
+    """Where new particles come from: ``[N, k, 2]`` per object, all objects at once; what an open
+    container hides (the region E of eq. 5.2 of a particle inside one)."""
+
+    def _init_containers(self) -> None:
+        """The view memory raster (one row per detection range in use, plus the container depth
+        when an object ``hides``), and the tables of :meth:`container_cells`."""
+        n, m = self.weights.shape
+        self._hides = torch.tensor([o.hides for o in self.objects], dtype=torch.bool)  # [N]
+        self._containers = [j for j, o in enumerate(self.objects) if o.container]
+        self._boxes_on = bool(self._hides.any()) and bool(self._containers)
+        depth = torch.tensor([self.config.container_depth], dtype=self.range.dtype)
+        ranges = torch.cat([self.range, depth]) if self._boxes_on else self.range
+        uniq, rows = torch.unique(ranges, return_inverse=True)  # [U], [N (+1)]
+        self._range_row = rows[:n]
+        self._box_row = int(rows[n]) if self._boxes_on else 0
+        self._views = ViewBank(self.map, self.config.profile_bins, uniq)  # the view memory raster
+        self._hides_m = self._hides.repeat_interleave(m)  # [N M]
+        h, w = self.map.shape
+        self._no_inbox = np.zeros((h + 2) * (w + 2), dtype=np.uint8)
+        self._inbox = self._no_inbox
+        self._drawn = torch.zeros(n, dtype=torch.bool)  # [N] initial particles drawn from B(R)
+
+    def container_cells(self, parts: torch.Tensor, weights: torch.Tensor) -> np.ndarray:
+        """Which padded map cells ``[(H + 2) (W + 2)]`` (uint8) lie in a located open container.
+
+        A container is located when anchored by evidence of its own (a detection, a landmark
+        prior) or pinned, and its weighted spread is within ``localised_spread``; its cells are
+        those within its half size + ``footprint_margin`` + that spread of its weighted mean
+        (where phi_In of eq. 5.3 may hold). Empty when no tracked object hides in containers.
+        """
+        if not self._boxes_on:
+            return self._no_inbox
+        h, w = self.map.shape
+        out = np.zeros((h + 2, w + 2), dtype=np.uint8)
+        p, wt = parts.numpy(), weights.numpy()
+        org, res = self.map.origin, self.map.resolution
+        for j in self._containers:  # the few containers, not particles
+            if not (bool(self.anchored[j]) or bool(self.pinned[j])):
+                continue
+            mean = (p[j] * wt[j][:, None]).sum(0) / max(float(wt[j].sum()), 1e-12)
+            spread = float(np.sqrt((((p[j] - mean) ** 2).sum(1) * wt[j]).sum() / max(float(wt[j].sum()), 1e-12)))
+            if spread > self.config.localised_spread:
+                continue
+            reach = self.half[j].numpy() + self.config.footprint_margin + spread
+            lo = np.floor((mean - reach - np.asarray(org)) / res).astype(int) + 1
+            hi = np.floor((mean + reach - np.asarray(org)) / res).astype(int) + 1
+            out[max(lo[1], 0):max(hi[1] + 1, 0), max(lo[0], 0):max(hi[0] + 1, 0)] = 1
+        return out.reshape(-1)
+
+    def _boxed_ranges(self, parts: torch.Tensor) -> torch.Tensor:
+        """The depth of E ``[N M]`` per particle ``parts`` ``[N, M, 2]``: the object's range, or the
+        container depth for a particle of an object that hides, in a located container."""
+        if not self._boxes_on:
+            return self._range_m
+        inside = torch.from_numpy(self._inbox[self._cell_at(parts.reshape(-1, 2)).numpy()].astype(bool))
+        depth = torch.tensor(self.config.container_depth, dtype=self._range_m.dtype)
+        return torch.where(self._hides_m & inside, torch.minimum(self._range_m, depth), self._range_m)
+
+    def particle_ranges(self, i: int) -> torch.Tensor:
+        """The depth of E ``[M]`` of object ``i``'s particles now (view selection: a view sees a
+        particle in a located container only from within the container depth)."""
+        m = self.weights.shape[1]
+        rng = torch.full((m,), float(self.range[i]))
+        if not self._boxes_on or not bool(self._hides[i]):
+            return rng
+        inbox = self.container_cells(self.particles, self.weights)
+        inside = torch.from_numpy(inbox[self._cell_at(self.particles[i]).numpy()].astype(bool))
+        return torch.where(inside, torch.minimum(rng, torch.tensor(self.config.container_depth)), rng)
+
+    def draw_prior(self, index: int) -> bool:
+        """Draw object ``index``'s particles from the prior over relations (5.4.1 with GOP's
+        B(R_ij)): with probability prod_j B(R_ij = Disjoint) over the located neighbours j (those
+        that lend context) a room sample (the particle already there), else a relation and
+        neighbour (j, r) ~ B(R_ij = r), a particle of o_j, and a pose given r (on / in o_j's
+        footprint, around it by Proximity). A remembered supporter far away then holds particles
+        from the start (reweighting room samples, :meth:`apply_prior`, cannot put mass where no
+        particle lies). False (nothing changed) when no located neighbour is related."""
+        on = self.localised()
+        co = self.cooccur[index] * (self.edges[index] & on)
+        if not bool((co > 0).any()):
+            return False
+        m = self.weights.shape[1]
+        p_room = float(torch.prod(1.0 - co[co > 0]))
+        related = self._sample_related(m, on)[index]
+        keep = torch.rand(m, generator=self.gen) < p_room
+        self.particles[index] = torch.where(keep.unsqueeze(1), self.particles[index], related)
+        self.weights[index] = 1.0 / m
+        self._drawn[index] = True
+        return True
 
     def _cell_at(self, xy: torch.Tensor) -> torch.Tensor:
         """Flat index ``[...]`` of the cell of points ``[..., 2]`` in the grid padded by one cell."""
@@ -137,7 +226,12 @@ class SlimSampling:
             if k not in self._range_k:
                 self._range_k[k] = self._range_row.repeat_interleave(k)
             # [N, k]: views that covered each fresh particle's cell
-            count = self._views.views_at(self._cell_at(fresh.reshape(-1, 2)), self._range_k[k]).reshape(n, k)
+            cells = self._cell_at(fresh.reshape(-1, 2))
+            rows = self._range_k[k]
+            if self._boxes_on:  # a fresh particle in a located container: the views that saw into it
+                inside = torch.from_numpy(self._inbox[cells.numpy()].astype(bool)) & self._hides.repeat_interleave(k)
+                rows = torch.where(inside, self._box_row, rows)
+            count = self._views.views_at(cells, rows).reshape(n, k)
             free = (~(on | self.pinned)).float().unsqueeze(1) * math.log(cfg.p_fn / cfg.p_tn)
             log = count * free
         if cfg.anchored_fresh_weight < 1.0:

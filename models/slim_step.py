@@ -57,15 +57,18 @@ class Tables:
     n_uniform0: int  # the step's uniforms without detections
     n_normal: int
     n_normal2: int  # the uniforms the normals take (Box-Muller: an even count)
+    hides: np.ndarray  # [N] objects that may lie inside an open container
 
 
-def params(cfg: Any) -> np.ndarray:
-    """The config's numbers in the kernel's order (log potentials of eq. 5.2, then the rest)."""
+def params(cfg: Any, box_row: int = 0) -> np.ndarray:
+    """The config's numbers in the kernel's order (log potentials of eq. 5.2, then the rest; last
+    the container depth and its view-raster row)."""
     lg = [math.log(cfg.p_tp), math.log(cfg.p_fp), math.log(cfg.p_fn), math.log(cfg.p_tn)]
     gain = lg[0] - lg[1]
     return np.array(lg + [gain, cfg.evidence_cap, cfg.bearing_margin, cfg.range_tolerance, cfg.detection_proposals,
                           math.log(cfg.p_fn / cfg.p_tn), math.log(cfg.anchored_fresh_weight),
-                          float(cfg.view_memory), float(cfg.anchored_fresh_weight < 1.0), cfg.association_gate],
+                          float(cfg.view_memory), float(cfg.anchored_fresh_weight < 1.0), cfg.association_gate,
+                          cfg.container_depth, float(box_row)],
                     dtype=np.float64)
 
 
@@ -86,14 +89,14 @@ def tables(f: Any) -> Tables:
         box_half=f._box_half.contiguous().numpy(), gauss=f._gauss.reshape(-1).contiguous().numpy(),
         ei=f._consts.ei.numpy(), ej=f._consts.ej.numpy(), table=f._consts.table.contiguous().numpy(),
         obj_range=f.range.to(torch.float32).numpy(), cls_index=f.cls_index.numpy(), range_row=f._range_row.numpy(),
-        par=params(f.config), wall_a=np.ascontiguousarray(bank._a_np), eperp=np.ascontiguousarray(bank._eperp_np),
+        par=params(f.config, f._box_row), wall_a=np.ascontiguousarray(bank._a_np), eperp=np.ascontiguousarray(bank._eperp_np),
         reach=np.ascontiguousarray(bank._reach_np), floor=np.ascontiguousarray(bank._floor_np),
         spread2=float(f.config.localised_spread) ** 2, cut=bank._cut.reshape(-1).astype(np.float32),
         rmax=float(bank._reach * f.map.resolution), no_angles=np.zeros(bank.bins), no_cls=np.zeros(0, dtype=np.int64),
         no_det=np.zeros((0, 3)), angles={}, edges=f.edges.numpy().copy(),
         no_prof=np.full(bank.bins + 2, -1.0, dtype=np.float32), n_ctx=cfg.context_points,
         sizes=(n, m, k, n_rel, k_det, min(cfg.context_points, m)), n_uniform0=n + n * k * 3 + n * n_rel * 4 + m,
-        n_normal=n_normal, n_normal2=2 * ((n_normal + 1) // 2))
+        n_normal=n_normal, n_normal2=2 * ((n_normal + 1) // 2), hides=f._hides.numpy())
 
 
 def step(f: Any, obs: SlimObservation) -> None:
@@ -132,6 +135,7 @@ def step(f: Any, obs: SlimObservation) -> None:
         reps_t, rep_w_t = f._ctx_reps
         prev, prev_w = f.particles.contiguous().numpy(), f.weights.contiguous().numpy()
         reps, rep_w, held = reps_t.contiguous().numpy(), rep_w_t.contiguous().numpy(), f._ctx_on.numpy()
+    f._inbox = f.container_cells(f.particles, f.weights)  # before the step's anchors change
     anchored, evidence = f.anchored.numpy().copy(), f.evidence.numpy().copy()
     parts, weights = np.empty((n, m, 2), dtype=np.float32), np.empty((n, m), dtype=np.float32)
     new_reps, new_w = np.empty((n, c, 2), dtype=np.float32), np.empty((n, c), dtype=np.float32)
@@ -143,7 +147,8 @@ def step(f: Any, obs: SlimObservation) -> None:
         prev, prev_w, buf, n_uniform, tb.n_normal, k, n_rel, k_det, held, tb.pinned, anchored, evidence, tb.spread2,
         tb.move, tb.room_pad, tb.grid, tb.cell_cdf, tb.cooccur, tb.edges, tb.rel_norm, tb.box_half, tb.gauss, tb.ei,
         tb.ej, tb.table, reps, rep_w, tb.n_ctx, tb.obj_range, tb.cls_index, cam, frame, prof, cls, det,
-        bank._raster_np, tb.range_row, bank.count, tb.par, parts, weights, new_reps, new_w, in_view, on)
+        bank._raster_np, tb.range_row, bank.count, tb.par, f._inbox, tb.hides, parts, weights, new_reps, new_w,
+        in_view, on)
     if frame and tb.cut.shape[0]:
         view_add(bank._raster_np, tb.cut, cx, cy, obs.cam_yaw, obs.hfov, tb.rmax, tb.grid, prof, scale)
     f.particles, f.weights = torch.from_numpy(parts), torch.from_numpy(weights)

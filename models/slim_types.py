@@ -47,17 +47,28 @@ class SlimConfig:
     #: run the step as one compiled kernel (models/slim_fused.py, numba); False: the batched
     #: torch reference (the same model and draws; 15-35 us of dispatch on each of ~300 ops)
     fused: bool = True
+    #: m, how deep into E a view sees into an open container (a box): a particle of an object
+    #: that may lie inside one (``SlimObject.hides``), in the footprint of a located container
+    #: (``SlimObject.container``), takes P_FN (eq. 5.2) and the view memory only from views
+    #: whose camera stands within this distance. Measured on the pybullet Fetch (search posture,
+    #: head camera 1.43 m, above the rim; a coke in the lounge's boxes, twelve bearings): its
+    #: visible fraction falls from 0.6-1.0 at 0.7 m to 0.4-0.5 at 1.1 m and 0.3-0.4 at 1.5 m,
+    #: the detector's P_TP from ~0.8 to ~0.55 and ~0.3; 1.15 m keeps P_TP >= ~0.55
+    container_depth: float = 1.15
 
 
 @dataclass(frozen=True)
 class SlimObject:
-    """A tracked object: id, class, size (x, y, z), detection range (m), whether it is pinned."""
+    """A tracked object: id, class, size (x, y, z), detection range (m), whether it is pinned;
+    ``hides``: small enough to lie inside an open container; ``container``: an open container."""
 
     id: str
     cls: str
     size: tuple[float, float, float]
     range_m: float
     pinned: bool = False
+    hides: bool = False
+    container: bool = False
 
 
 @dataclass(frozen=True)

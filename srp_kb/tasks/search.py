@@ -168,12 +168,13 @@ def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.
     rng_t = setup.objects[0].range_m
     mix = fit_gmms(filt.particles[:1], filt.weights[:1], cfg.k_max, cfg.em_iterations, cfg.max_std)
     views = _usable(view_candidates(setup.map, mix, 0, rng_t, dist_field, cfg), failed)
-    mass = view_mass(setup.map, views, filt.particles[0], filt.weights[0], rng_t, cfg.hfov)
+    depth = filt.particle_ranges(0)  # [M]: a particle in a located box is seen only by a view into it
+    mass = view_mass(setup.map, views, filt.particles[0], filt.weights[0], depth, cfg.hfov)
     good = mass * p_det > eps
     if not bool(good.any()):
         views = _usable(particle_views(setup.map, filt.particles[0], filt.weights[0], rng_t, dist_field, cfg,
                                        eps / p_det), failed)
-        mass = view_mass(setup.map, views, filt.particles[0], filt.weights[0], rng_t, cfg.hfov)
+        mass = view_mass(setup.map, views, filt.particles[0], filt.weights[0], depth, cfg.hfov)
         good = mass * p_det > eps
         if not bool(good.any()):
             return None

@@ -40,8 +40,9 @@ EFFECTIVE_SHARE = 0.6  # m, spread of known-dynamic landmark particles around th
 #: coke in the box on the lounge's counter and on its table, twelve bearings): its visible
 #: fraction falls from 0.6-1.0 at 0.7 m to 0.4-0.5 at 1.1 m and 0.3-0.4 at 1.5 m, so the
 #: detector's P_TP (tp_max x range factor x occlusion factor) from ~0.8 to ~0.55 and ~0.3.
-#: CONTAINER_E (m) is the depth inside which a check view sees into the box (P_TP >= ~0.55).
-CONTAINER_E = 1.15
+#: CONTAINER_E (m) is the depth inside which a check view sees into the box (P_TP >= ~0.55);
+#: SLiM's E of eq. 5.2 for a particle in a located box uses the same depth (``SlimConfig``).
+CONTAINER_E = SlimConfig.container_depth
 
 
 #: the share of a room's prior mass of a small object that lies on the room's mapped
@@ -213,12 +214,15 @@ def prepare(
     target_id = targets[0] if targets else target_cls.lower()
     ids = [target_id] + landmarks
     classes = [target_cls] + [scene.object(i).cls for i in landmarks]
+    small_boxed = in_boxes and catalog.get(target_cls).size_class == "small"
     objects = []
-    for oid, cls in zip(ids, classes, strict=True):
+    for k, (oid, cls) in enumerate(zip(ids, classes, strict=True)):
         info = catalog.get(cls)
         size = scene.object(oid).size if oid in scene.ids() else info.size
         rng = float(info.detection_range) * EFFECTIVE_SHARE
-        objects.append(SlimObject(oid, cls, tuple(float(s) for s in size), rng))
+        # the target may lie in an open container: seen there only by views into it (eq. 5.2's E)
+        objects.append(SlimObject(oid, cls, tuple(float(s) for s in size), rng, hides=small_boxed and k == 0,
+                                  container=k > 0 and info.shape == "open_box"))
     beliefs = None
     if strategy != "uds" and len(objects) > 1:
         memory = memory_of(kb, ids)
@@ -227,7 +231,6 @@ def prepare(
     informed = strategy != "uds"
     weights = torch.stack([room_prior(catalog, c, smap, informed) for c in classes])
     truth = {o.id: (float(o.pose[0]), float(o.pose[1])) for o in scene.objects}
-    small_boxed = in_boxes and catalog.get(target_cls).size_class == "small"
     cell_prior = surface_prior(scene, catalog, smap, classes) if informed else None
     return SearchSetup(scene, smap, objects, target_cls, targets, beliefs, weights, truth, small_boxed, cell_prior)
 
@@ -245,7 +248,7 @@ def make_filter(
     cfg = config or SlimConfig()
     objs = list(setup.objects)
     if prior == "known-static":
-        objs = [objs[0]] + [SlimObject(o.id, o.cls, o.size, o.range_m, pinned=True) for o in objs[1:]]
+        objs = [objs[0]] + [dataclasses.replace(o, pinned=True) for o in objs[1:]]
     if strategy in ("uds", "direct"):
         cfg = SlimConfig(**{**cfg.__dict__, "context": False})
     relations = setup.beliefs.matrix() if setup.beliefs is not None else None
@@ -254,6 +257,10 @@ def make_filter(
         for k, o in enumerate(objs[1:], start=1):
             xy = kb_poses[o.id] if kb_poses and o.id in kb_poses else _noisy_prior(setup, o.id, rng)
             filt.set_prior(k, xy, 0.02 if prior == "known-static" else PRIOR_SIGMA)
+    if strategy in ("ids", "ihs"):
+        # the target's prior over relations to the located landmarks (GOP's B(R)): particles at
+        # the remembered supporters, not only room samples reweighted (unknown landmarks: no change)
+        filt.draw_prior(0)
     if strategy == "direct":
         # the target's metric prior from the remembered scene structure, sampled once
         m = cfg.num_particles
