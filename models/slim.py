@@ -37,7 +37,6 @@ from models.search_map import SearchMap
 from models.slim_potentials import EdgeConstants, context_edges, match_detections
 from models.slim_sampling import Draws, SlimSampling
 from models.slim_types import SeenDetection, SlimConfig, SlimObject, SlimObservation
-from models.slim_views import ViewBank
 
 __all__ = ["SeenDetection", "SlimConfig", "SlimFilter", "SlimObject", "SlimObservation"]
 
