@@ -68,8 +68,10 @@ class SlimSampling:
 
         A container is located when anchored by evidence of its own (a detection, a landmark
         prior) or pinned, and its weighted spread is within ``localised_spread``; its cells are
-        those within its half size + ``footprint_margin`` + that spread of its weighted mean
-        (where phi_In of eq. 5.3 may hold). Empty when no tracked object hides in containers.
+        those within its half size + ``footprint_margin`` of its weighted mean (where phi_In of
+        eq. 5.3 holds for that mean). Empty when no tracked object hides in containers.
+        (Inflating that by the container's spread was tried: the box on the lounge's table then
+        capped E over the whole table top, and the table's objects waited for close views.)
         """
         if not self._boxes_on:
             return self._no_inbox
@@ -84,7 +86,7 @@ class SlimSampling:
             spread = float(np.sqrt((((p[j] - mean) ** 2).sum(1) * wt[j]).sum() / max(float(wt[j].sum()), 1e-12)))
             if spread > self.config.localised_spread:
                 continue
-            reach = self.half[j].numpy() + self.config.footprint_margin + spread
+            reach = self.half[j].numpy() + self.config.footprint_margin
             lo = np.floor((mean - reach - np.asarray(org)) / res).astype(int) + 1
             hi = np.floor((mean + reach - np.asarray(org)) / res).astype(int) + 1
             out[max(lo[1], 0):max(hi[1] + 1, 0), max(lo[0], 0):max(hi[0] + 1, 0)] = 1
