@@ -160,3 +160,21 @@ def test_view_selection_counts_a_boxed_particle_only_from_a_view_into_the_box(di
         assert mass == 0.0 and plain > 0.99
     elif dist <= f.config.container_depth - 0.3:
         assert mass > 0.99
+
+
+def test_the_container_e_is_a_switch_of_prepare() -> None:
+    """``prepare(container_e=)``: the lounge's coke (small, two boxes among the landmarks) hides in
+    containers only when asked (off by default: :data:`CONTAINER_VIEWS`); the boxes are containers."""
+    import numpy as np
+
+    from srp_kb.bench.search import _scene_doc
+    from srp_kb.scene.catalog import get_catalog
+    from srp_kb.scene.loader import resolve_placements, scene_from_dict
+    from srp_kb.tasks.search_setup import CONTAINER_VIEWS, prepare
+
+    scene = resolve_placements(scene_from_dict(_scene_doc("lounge")), np.random.default_rng(0))
+    for on in (False, True):
+        setup = prepare(scene, get_catalog(), "Coke", "ihs", container_e=on)
+        assert setup.objects[0].hides is on
+        assert {o.id for o in setup.objects if o.container} == {"box_table", "box_counter"}
+    assert prepare(scene, get_catalog(), "Coke", "ihs").objects[0].hides is CONTAINER_VIEWS

@@ -43,6 +43,11 @@ EFFECTIVE_SHARE = 0.6  # m, spread of known-dynamic landmark particles around th
 #: CONTAINER_E (m) is the depth inside which a check view sees into the box (P_TP >= ~0.55);
 #: SLiM's E of eq. 5.2 for a particle in a located box uses the same depth (``SlimConfig``).
 CONTAINER_E = SlimConfig.container_depth
+#: SLiM's E into a located open container (``SlimObject.hides``, round 5): a boxed target's
+#: particles take P_FN only from views within CONTAINER_E. Off by default: measured on the
+#: pybullet Fetch it cost the lounge find seeds 1 and 10 (9/11 against main's 19/20) and gave the
+#: familiar building no gain (docs/benchmarks.md, "Round 5"); ``prepare(..., container_e=True)``.
+CONTAINER_VIEWS = False
 
 
 #: the share of a room's prior mass of a small object that lies on the room's mapped
@@ -203,8 +208,10 @@ def prepare(
     kb: object | None = None,
     now: datetime | None = None,
     gop: GopConfig | None = None,
+    container_e: bool = CONTAINER_VIEWS,
 ) -> SearchSetup:
-    """Tracked objects, map, GOP beliefs and room priors of one search (``scene`` already resolved)."""
+    """Tracked objects, map, GOP beliefs and room priors of one search (``scene`` already resolved);
+    ``container_e``: a boxed target's E into a located container (:data:`CONTAINER_VIEWS`)."""
     smap = build_map(scene, catalog)
     targets, landmarks = tracked_ids(scene, catalog, target_cls)
     # the map's landmarks include an open container (a box): a small target may lie in one
@@ -221,7 +228,8 @@ def prepare(
         size = scene.object(oid).size if oid in scene.ids() else info.size
         rng = float(info.detection_range) * EFFECTIVE_SHARE
         # the target may lie in an open container: seen there only by views into it (eq. 5.2's E)
-        objects.append(SlimObject(oid, cls, tuple(float(s) for s in size), rng, hides=small_boxed and k == 0,
+        objects.append(SlimObject(oid, cls, tuple(float(s) for s in size), rng,
+                                  hides=container_e and small_boxed and k == 0,
                                   container=k > 0 and info.shape == "open_box"))
     beliefs = None
     if strategy != "uds" and len(objects) > 1:
