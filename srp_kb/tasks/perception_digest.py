@@ -40,6 +40,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from models.digest import DigestConfig, EstimatedObject, estimate_scene, floor_object
+from models.digest_views import ViewRefineConfig, elongated, refine_over_views
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.perception import Perception
@@ -74,6 +75,8 @@ class ViewPlan:
     #: raise the torso to its top to look down into containers (restored afterwards)
     raise_torso: bool = True
     torso_speed: float = 0.1
+    #: a thin, long object's pose is refined over every view (one view's yaw is weak evidence)
+    views_refine: ViewRefineConfig | None = ViewRefineConfig()
 
 
 @dataclass
@@ -218,6 +221,26 @@ def _drive(world: Any, goal: tuple[float, float, float]) -> bool:
     return bool(navigate_to(world, goal, grid).ok)
 
 
+def refine_elongated(perceived: list[ObjectState], frames: list[Any], known: list[Any], config: DigestConfig,
+                     refine: ViewRefineConfig | None) -> list[ObjectState]:
+    """Each elongated estimate (``models.digest_views.elongated``) at its pose of most mean
+    eq.-3.5 log weight over all ``frames`` (:func:`models.digest_views.refine_over_views`),
+    every other perceived object and the furniture rendered behind it; ``known`` (the
+    furniture, the floor) are not estimates and stay."""
+    if refine is None or len(frames) < refine.min_views:
+        return perceived
+    fixed_ids = {getattr(k, "id", None) for k in known}
+    out = list(perceived)
+    for k, o in enumerate(out):
+        if o.id in fixed_ids or not elongated(o.pose, o.size, refine):
+            continue
+        others = [*known, *(q for j, q in enumerate(out) if j != k and q.id not in fixed_ids)]
+        pose, _, gain = refine_over_views(frames, o.cls, o.pose, o.size, others, config, refine)
+        if gain > 0.0:
+            out[k] = ObjectState(id=o.id, cls=o.cls, pose=tuple(pose), size=tuple(o.size))
+    return out
+
+
 def compare_graphs(perceived: Any, truth: Any) -> dict[str, Any]:
     """Relations in both graphs, only in the perceived one, only in the true one."""
     p, t = set(map(tuple, perceived.relations)), set(map(tuple, truth.relations))
@@ -258,6 +281,7 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     merged: list[EstimatedObject] = []
     groups: list[list[EstimatedObject]] = []
     looks = 0
+    frames: list[Any] = []
     start = tuple(float(v) for v in robot.base_pose())
     moved = False
     for rnd, offset in enumerate((0.0, *plan.stands, *([0.0] * plan.extra_rounds))):
@@ -273,6 +297,7 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         for point in points:
             look_at(world, point)
             frame = camera.capture()
+            frames.append(frame)
             looks += 1
             dets = detector.detect(frame, world)
             n = sum(1 for d in dets if not cat.get(d.label).is_landmark)
@@ -299,6 +324,7 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         est = as_class(merged[i], groups[i], cls_of[sid], _model_size)
         perceived.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
         beliefs[sid] = dict(est.class_belief)
+    perceived = refine_elongated(perceived, frames, [*known, floor_object()], cfg, plan.views_refine)
     memory = _MEMORY.setdefault(world, {})
     seen_ids = {o.id for o in perceived}
     remembered = [memory[s.id] for s in movable if s.id not in seen_ids and s.id in memory]
