@@ -113,3 +113,45 @@ def test_only_elongated_footprints_are_refined_and_one_view_keeps_the_estimate(y
     guess = (0.0, 0.0, TABLE_TOP, 0.0, 0.0, yaw + 1.0)
     pose, seen, gain = refine_over_views(frames, "Knife", guess, size, [_table()], DigestConfig())
     assert seen == 1 and pose == guess and gain == 0.0
+
+
+@given(st.floats(-0.15, 0.15), st.floats(-0.1, 0.1), st.floats(-math.pi, math.pi), st.floats(0.06, 0.12),
+       st.floats(-math.pi, math.pi), st.sampled_from([-1, 1]), st.integers(2, 3))
+@settings(max_examples=6, deadline=None)
+def test_the_view_estimate_that_explains_every_frame_is_chosen(x, y, yaw, off, direction, order, n_views):
+    """A plate seen from two or three stands; one view's estimate lies 6-12 cm off (a plate
+    fitted on the tray beside it, the more likely in its own box): the estimate that explains
+    all frames is chosen, whichever comes first."""
+    from models.digest import DigestConfig
+    from models.digest_views import choose_over_views
+    from models.pose_metrics import object_model
+
+    size = tuple(float(v) for v in object_model("Plate").size)
+    truth = SimpleNamespace(cls="Plate", pose=(x, y, TABLE_TOP, 0.0, 0.0, yaw), size=size)
+    frames = _frames(truth, [(-1.0, s, TABLE_TOP + 0.55) for s in np.linspace(-0.45, 0.45, n_views)])
+    wrong = (x + off * math.cos(direction), y + off * math.sin(direction), TABLE_TOP, 0.0, 0.0, yaw + 0.3)
+    poses = [wrong, truth.pose][::order]
+    best, scores = choose_over_views(frames, "Plate", size, poses, [_table()], DigestConfig())
+    assert poses[best] == truth.pose and np.isfinite(scores).all()
+
+
+@given(st.floats(-math.pi, math.pi), st.floats(-0.06, 0.06), st.floats(-0.04, 0.04))
+@settings(max_examples=30, deadline=None)
+def test_poses_that_cut_into_another_object_are_counted(yaw, dx, dy):
+    """A knife resting on a tray's floor inside its rims cuts into nothing; through a rim, or
+    lying across a bowl's walls at their height, it does (two bodies do not share a volume)."""
+    from models.digest_views import penetrations
+    from models.pose_metrics import object_model
+
+    knife = tuple(float(v) for v in object_model("Knife").size)
+    tray = SimpleNamespace(cls="Tray", pose=(0.0, 0.0, TABLE_TOP, 0.0, 0.0, 0.0), size=object_model("Tray").size)
+    floor_top = TABLE_TOP + 0.008
+    inside = np.array([[dx, dy, floor_top, 0.0, 0.0, 0.0], [dx, dy, floor_top, 0.0, 0.0, yaw]])
+    assert (penetrations(inside[:1], "Knife", knife, [tray]) == 0).all()
+    across = np.array([[0.2, dy, floor_top, 0.0, 0.0, 0.0]])          # over the +x rim (x 0.215..0.225)
+    assert penetrations(across, "Knife", knife, [tray])[0] >= 1
+    bowl = SimpleNamespace(cls="Bowl", pose=(0.0, 0.0, TABLE_TOP, 0.0, 0.0, 0.0), size=object_model("Bowl").size)
+    through = np.array([[0.0, 0.0, TABLE_TOP + 0.02, 0.0, 0.0, yaw]])  # 20 cm long, at the walls' height
+    away = np.array([[0.3, 0.3, TABLE_TOP, 0.0, 0.0, yaw]])
+    assert penetrations(through, "Knife", knife, [bowl])[0] >= 1
+    assert penetrations(away, "Knife", knife, [bowl, tray])[0] == 0

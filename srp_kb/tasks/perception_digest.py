@@ -10,6 +10,9 @@ known, seed 3.4.1) the base drives along the table to further stands (``ViewPlan
 and looks again from there: another viewpoint sees what occluders hid from the first and
 gets another label where a look-alike label persists for one viewpoint (the ``kinect``
 detector's confusions do); the robot drives back to where it stood at the end.
+Each named object's pose is then the one of its views' estimates that explains every
+frame best, and a thin, long object's is refined over every frame
+(:mod:`srp_kb.tasks.perception_views`): one view's likelihood or yaw is weak evidence.
 relabels them by the most joint class belief when the expected classes are given
 (``class_counts``: a task's objects), and names each estimate after a scene object, as the
 plan and the KB need scene ids: a one-to-one assignment weighing the merged views' class
@@ -40,11 +43,12 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from models.digest import DigestConfig, EstimatedObject, estimate_scene, floor_object
-from models.digest_views import ViewRefineConfig, elongated, refine_over_views
+from models.digest_views import ViewRefineConfig
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.perception import Perception
 from srp_kb.tasks.perception_naming import as_class, class_evidence, name_estimates
+from srp_kb.tasks.perception_views import choose_views, refine_elongated
 
 #: what each world's earlier perceptions saw: world -> {id: ObjectState}
 _MEMORY: weakref.WeakKeyDictionary[Any, dict[str, ObjectState]] = weakref.WeakKeyDictionary()
@@ -221,26 +225,6 @@ def _drive(world: Any, goal: tuple[float, float, float]) -> bool:
     return bool(navigate_to(world, goal, grid).ok)
 
 
-def refine_elongated(perceived: list[ObjectState], frames: list[Any], known: list[Any], config: DigestConfig,
-                     refine: ViewRefineConfig | None) -> list[ObjectState]:
-    """Each elongated estimate (``models.digest_views.elongated``) at its pose of most mean
-    eq.-3.5 log weight over all ``frames`` (:func:`models.digest_views.refine_over_views`),
-    every other perceived object and the furniture rendered behind it; ``known`` (the
-    furniture, the floor) are not estimates and stay."""
-    if refine is None or len(frames) < refine.min_views:
-        return perceived
-    fixed_ids = {getattr(k, "id", None) for k in known}
-    out = list(perceived)
-    for k, o in enumerate(out):
-        if o.id in fixed_ids or not elongated(o.pose, o.size, refine):
-            continue
-        others = [*known, *(q for j, q in enumerate(out) if j != k and q.id not in fixed_ids)]
-        pose, _, gain = refine_over_views(frames, o.cls, o.pose, o.size, others, config, refine)
-        if gain > 0.0:
-            out[k] = ObjectState(id=o.id, cls=o.cls, pose=tuple(pose), size=tuple(o.size))
-    return out
-
-
 def compare_graphs(perceived: Any, truth: Any) -> dict[str, Any]:
     """Relations in both graphs, only in the perceived one, only in the true one."""
     p, t = set(map(tuple, perceived.relations)), set(map(tuple, truth.relations))
@@ -324,6 +308,8 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         est = as_class(merged[i], groups[i], cls_of[sid], _model_size)
         perceived.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
         beliefs[sid] = dict(est.class_belief)
+    views_of = {sid: groups[i] for i, sid in names.items()}
+    perceived = choose_views(perceived, views_of, frames, [*known, floor_object()], cfg, plan.views_refine)
     perceived = refine_elongated(perceived, frames, [*known, floor_object()], cfg, plan.views_refine)
     memory = _MEMORY.setdefault(world, {})
     seen_ids = {o.id for o in perceived}
