@@ -111,6 +111,9 @@ def views_log_weight(consts: Sequence[tuple], poses: np.ndarray, compiled: bool 
     """Mean over the views of eq. 3.5's log weight of the box-centre poses [N, 6] -> [N]
     (``compiled``: the filter's fused kernel)."""
     p = torch.as_tensor(poses, dtype=torch.float32)
+    # a few poses are cheap eager; compiling their shapes and model variants would only add
+    # torch.compile specialisations to the filter's kernel (its recompile limit is shared)
+    compiled = compiled and len(p) >= 16
     with torch.no_grad():
         return torch.stack([log_weight(p, c, compiled) for c in consts]).mean(0).numpy().astype(float)
 
