@@ -10,6 +10,9 @@ known, seed 3.4.1) the base drives along the table to further stands (``ViewPlan
 and looks again from there: another viewpoint sees what occluders hid from the first and
 gets another label where a look-alike label persists for one viewpoint (the ``kinect``
 detector's confusions do); the robot drives back to where it stood at the end.
+Each named object's pose is then the one of its views' estimates that explains every
+frame best, and a thin, long object's is refined over every frame
+(:mod:`srp_kb.tasks.perception_views`): one view's likelihood or yaw is weak evidence.
 relabels them by the most joint class belief when the expected classes are given
 (``class_counts``: a task's objects), and names each estimate after a scene object, as the
 plan and the KB need scene ids: a one-to-one assignment weighing the merged views' class
@@ -40,10 +43,12 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from models.digest import DigestConfig, EstimatedObject, estimate_scene, floor_object
+from models.digest_views import ViewRefineConfig
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.perception import Perception
 from srp_kb.tasks.perception_naming import as_class, class_evidence, name_estimates
+from srp_kb.tasks.perception_views import choose_views, refine_elongated
 
 #: what each world's earlier perceptions saw: world -> {id: ObjectState}
 _MEMORY: weakref.WeakKeyDictionary[Any, dict[str, ObjectState]] = weakref.WeakKeyDictionary()
@@ -74,6 +79,8 @@ class ViewPlan:
     #: raise the torso to its top to look down into containers (restored afterwards)
     raise_torso: bool = True
     torso_speed: float = 0.1
+    #: a thin, long object's pose is refined over every view (one view's yaw is weak evidence)
+    views_refine: ViewRefineConfig | None = ViewRefineConfig()
 
 
 @dataclass
@@ -258,6 +265,7 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     merged: list[EstimatedObject] = []
     groups: list[list[EstimatedObject]] = []
     looks = 0
+    frames: list[Any] = []
     start = tuple(float(v) for v in robot.base_pose())
     moved = False
     for rnd, offset in enumerate((0.0, *plan.stands, *([0.0] * plan.extra_rounds))):
@@ -273,6 +281,7 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         for point in points:
             look_at(world, point)
             frame = camera.capture()
+            frames.append(frame)
             looks += 1
             dets = detector.detect(frame, world)
             n = sum(1 for d in dets if not cat.get(d.label).is_landmark)
@@ -299,6 +308,9 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         est = as_class(merged[i], groups[i], cls_of[sid], _model_size)
         perceived.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
         beliefs[sid] = dict(est.class_belief)
+    views_of = {sid: groups[i] for i, sid in names.items()}
+    perceived = choose_views(perceived, views_of, frames, [*known, floor_object()], cfg, plan.views_refine)
+    perceived = refine_elongated(perceived, frames, [*known, floor_object()], cfg, plan.views_refine)
     memory = _MEMORY.setdefault(world, {})
     seen_ids = {o.id for o in perceived}
     remembered = [memory[s.id] for s in movable if s.id not in seen_ids and s.id in memory]
