@@ -59,12 +59,14 @@ class GopConfig:
     iterations: int = 50
     damping: float = 0.5
     tol: float = 1e-5  # max change of any BP message (probabilities) that stops the iterations
-    # The default is fractional BP (rho 0.75) conditioned on up to 3 pair variables within a budget of
-    # 10^4 factor copies: on the small graphs of ``srp bench gop`` (3-5 objects, four input families) its
-    # worst marginal error against exact is 0.045 (loopy BP: 0.27); graphs of 20 or more objects get no
-    # clamped variable (6 * factors > 10^4), so their cost is one fractional BP run (docs/benchmarks.md).
-    rho: float = 0.75  # counting number of every LC triplet in fractional BP (1: loopy BP, the Bethe free energy)
-    clamp: int = 3  # pair variables BP is conditioned on (models.gop_clamp; 6^clamp BP runs in one): 0 = plain BP
+    # The default is loopy BP (rho 1, no clamped pair). Fractional BP (rho 0.75) conditioned on up to 3
+    # pair variables within a budget of 10^4 factor copies (``GopConfig(rho=0.75, clamp=3)``) is the more
+    # accurate: on the small graphs of ``srp bench gop`` (3-5 objects, four input families) its worst
+    # marginal error against exact is 0.045 (loopy BP: 0.27). It was the default for one merge and the
+    # README's lounge find fell from 19/20 to 17/20 seeds (seed 0: 37 views instead of 9) on the same code,
+    # so the search's production path keeps loopy BP until the search is retuned on it (docs/benchmarks.md).
+    rho: float = 1.0  # counting number of every LC triplet in fractional BP (1: loopy BP, the Bethe free energy)
+    clamp: int = 0  # pair variables BP is conditioned on (models.gop_clamp; 6^clamp BP runs in one): 0 = plain BP
     # with clamp_budget > 0, ``clamp`` is a ceiling: BP is conditioned on the most pair variables k <= clamp
     # whose 6^k conditioned copies keep 6^k * (factors of the graph) <= clamp_budget (small graphs get the
     # conditioning, large ones plain BP at the same cost as before; models.gop_clamp.budget_clamp)
