@@ -4,7 +4,8 @@ For each server (``oxigraph serve``, and Apache Jena Fuseki with basic auth wher
 mvn are here) the store is first warmed up (``warmup_s`` of 2 writers + 2 readers, not
 measured: a long-running server's steady state, on pairs of their own so that the measured
 pairs' memories do not grow), then bulk-loaded up to ``preload`` relation observations in all
-(10^5; ``--quick`` 10^4: the first mix starts at exactly that many stored), then ``writers``
+(10^5; ``--quick`` 10^4: the first mix starts with that many stored, or the warm-up's count
+where it wrote more, with the measured pairs then fresh ones), then ``writers``
 writer threads and ``readers`` reader threads run for
 ``duration_s`` seconds (60 s; ``--quick`` 10 s), each with its own
 :class:`~srp_kb.kb.KnowledgeBase` (its own HTTP connections):
@@ -227,7 +228,7 @@ def run(options: BenchOptions, progress: Progress, config: LoadConfig | None = N
     notes = [
         f"per server, after {warmup:.0f} s of unmeasured warm-up (2 writers + 2 readers on pairs of their own) "
         f"and a bulk load up to {preload} stored observations, {mixes} (threads), {duration:.0f} s each, in that "
-        f"order (the first mix starts at {preload} stored; stored_before says where each began); Fuseki: in-memory "
+        f"order (the first mix starts at >= {preload} stored; stored_before says where each began); Fuseki: in-memory "
         f"dataset, basic auth, JVM -Xmx{cfg.fuseki_heap} with its default JIT; a write = one visit of {cfg.visit_obs} observations, one update request; "
         "a read = the long-term frequency query (relation_counts, from the memory index) of a random observed pair; "
         "index_ok: pair_memory of 100 sampled pairs from the index == aggregated over the observations afterwards; "
