@@ -118,7 +118,7 @@ class Session:
         u = understand(text)
         if ground_tasks and any(r.intent == "do" for r in u.readings):
             u = understand(text, self.kb.tasks())
-        return decide(u)
+        return sensible(decide(u))
 
     def understand(self, text: str) -> GroundedRequest:
         r = self.reading(text)
@@ -302,3 +302,21 @@ def _in_rooms(objects: list[dict[str, Any]], rooms: list[Any]) -> list[str]:
 
     shapes = [Polygon(r.polygon) for r in rooms]
     return [o["id"] for o in objects if any(p.covers(Point(o["pose"][0], o["pose"][1])) for p in shapes)]
+
+
+def sensible(reading: Reading) -> Reading:
+    """``reading`` with a put's relation as the scene graph says it ("in the tray" is on the
+    tray), or :class:`InputError` (exit 2, nothing done) for what the robot cannot do: move
+    furniture, put something on what is neither a surface nor a container
+    (:func:`srp_kb.tasks.arrange.put_relation`)."""
+    from srp_kb.tasks.arrange import put_relation
+
+    a = reading.args
+    if reading.intent == "bring" and a.get("object"):
+        put_relation(a["object"], "near", a["object"], label=label_of)
+    if reading.intent != "put" or not a.get("object") or not a.get("target"):
+        return reading
+    relation = put_relation(a["object"], a.get("relation", "on"), a["target"], label=label_of)
+    if relation == a.get("relation"):
+        return reading
+    return Reading(reading.intent, {**a, "relation": relation}, reading.confidence, reading.source, reading.doubt)

@@ -44,6 +44,31 @@ def instance_of(scene: Scene, name: str) -> str:
     raise UnknownNameError("object", name, [*ids, *sorted({o.cls for o in scene.objects})])
 
 
+def put_relation(obj_cls: str, relation: str, target_cls: str, catalog: Any = None,
+                 label: Any = str.lower) -> str:
+    """The relation a "put" request asks for, as the scene graph (CONTRACT 2) says it: "in the
+    tray" is ``on`` (a tray is a surface, whatever its rim), "on the bowl" is ``in`` (an object
+    resting in a container is in it).  Refused (``InputError``, exit 2) before anything moves:
+    moving furniture, and ``on``/``in`` a class that is neither a surface nor a container.
+    ``label`` says a class in words."""
+    if catalog is None:
+        from srp_kb.scene.catalog import get_catalog
+
+        catalog = get_catalog()
+    if relation not in RELATIONS:
+        raise InputError(f"unknown relation '{relation}'; use one of {', '.join(RELATIONS)}")
+    if obj_cls in catalog.classes and catalog.get(obj_cls).is_landmark:
+        raise InputError(f"the {label(obj_cls)} is furniture; I cannot move it")
+    if relation == "near" or target_cls not in catalog.classes:
+        return relation
+    if catalog.is_container(target_cls):
+        return "in"
+    if catalog.is_surface(target_cls):
+        return "on"
+    raise InputError(f"nothing can be put {relation} the {label(target_cls)}: it is neither a surface nor a "
+                     f"container; try 'near the {label(target_cls)}'")
+
+
 def put(
     kb: KnowledgeBase, scene_path: str | Path, obj: str, relation: str, target: str,
     *, seed: int = 0, oracle: bool = False,
@@ -55,6 +80,8 @@ def put(
         raise InputError(f"unknown relation '{relation}'; use one of {', '.join(RELATIONS)}")
     scene = load_scene(scene_path)
     a, b = instance_of(scene, obj), instance_of(scene, target)
+    cls = {o.id: o.cls for o in scene.objects}
+    relation = put_relation(cls[a], relation, cls[b])
     if a == b:
         raise InputError(f"cannot put the {a} {relation} itself")
     name = f"put_{a}_{relation}_{b}"
