@@ -152,10 +152,8 @@ def normals(buf, n_uniform, n_normal):  # noqa: ANN001, ANN201
 @njit(cache=True)
 def _seen(lx, ly, prof, scale, bins, lim):  # noqa: ANN001, ANN202
     """E of eq. 5.2 for a point in the camera frame (:meth:`ViewBank.seen`); ``lim`` = range - 0.2."""
-    col = 0
-    if lx > 0.0:
-        c = (ly / max(lx, 1e-6)) * scale + (bins / 2 + 1)
-        col = int(min(max(c, 0.0), float(bins + 1)))
+    c = (ly / max(lx, 1e-6)) * scale + (bins / 2 + 1)
+    col = int(min(max(c, 0.0), float(bins + 1))) if lx > 0.0 else 0  # behind the camera: the padding
     return min(prof[col], lim) > math.sqrt(lx * lx + ly * ly) - 0.2
 
 
@@ -309,6 +307,7 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
     # 1. systematic resampling, 4. the random walk (a step off the rooms stays put)
     parts = out_parts
     cdf = np.empty(m, dtype=np.float32)
+    pick = np.empty(m, dtype=np.int64)
     for i in range(n):
         _cumsum(prev_w[i], cdf)
         step = np.float32(cdf[m - 1] / np.float32(m))
@@ -317,13 +316,14 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
             x = (np.float32(a) + u[i]) * step
             while j < m and cdf[j] < x:
                 j += 1
-            idx = min(j, m - 1)
-            px, py = prev[i, idx, 0], prev[i, idx, 1]
-            wx = px + z[2 * (i * m + a)] * move[i]
-            wy = py + z[2 * (i * m + a) + 1] * move[i]
-            if room_pad[_cell(wx, wy, org_x, org_y, res, w, h)] >= 0:
-                px, py = wx, wy
-            parts[i, a, 0], parts[i, a, 1] = px, py
+            pick[a] = min(j, m - 1)
+        mv = move[i]
+        for a in range(m):  # branch-free: the walk, its cell and the choice in SIMD lanes
+            px, py = prev[i, pick[a], 0], prev[i, pick[a], 1]
+            wx = px + z[2 * (i * m + a)] * mv
+            wy = py + z[2 * (i * m + a) + 1] * mv
+            ok = room_pad[_cell(wx, wy, org_x, org_y, res, w, h)] >= 0
+            parts[i, a, 0], parts[i, a, 1] = (wx if ok else px), (wy if ok else py)
     at = n
     fresh_log = np.zeros((n, m), dtype=np.float32)
     if k > 0:
@@ -419,25 +419,28 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
     paired = np.full(n, -1, dtype=np.int64)
     for p in range(n_pairs):
         paired[pairs_i[p]] = pairs_d[p]
-    for i in range(n):
-        seen = 0
+    cells = np.empty(m, dtype=np.int64)
+    vis = np.zeros(m, dtype=np.bool_)
+    for i in range(n):  # per object: the cells, E, then the potentials (each loop branch-free)
         for a in range(m):
-            px, py = parts[i, a, 0], parts[i, a, 1]
-            cell = _cell(px, py, org_x, org_y, res, w, h)
-            vis = False
-            if frame:
-                dx, dy = px - cx, py - cy
-                lim = obj_range[i] - np.float32(0.2)
-                if hides[i] and inbox[cell]:
-                    lim = min(lim, box_lim)
-                vis = _seen(dx * cs + dy * sn, -dx * sn + dy * cs, prof, scale, bins, lim)
-                seen += vis
-            if paired[i] >= 0:
-                lg = log_tp if match[paired[i], i, a] else log_fp
+            cells[a] = _cell(parts[i, a, 0], parts[i, a, 1], org_x, org_y, res, w, h)
+        seen = 0
+        if frame:
+            lim0 = obj_range[i] - np.float32(0.2)
+            box_i = min(lim0, box_lim) if hides[i] else lim0
+            for a in range(m):
+                dx, dy = parts[i, a, 0] - cx, parts[i, a, 1] - cy
+                lim = box_i if inbox[cells[a]] else lim0
+                vis[a] = _seen(dx * cs + dy * sn, -dx * sn + dy * cs, prof, scale, bins, lim)
+            for a in range(m):
+                seen += vis[a]
+        d = paired[i]
+        for a in range(m):
+            if d >= 0:
+                lg = log_tp if match[d, i, a] else log_fp
             else:
-                lg = log_fn if vis else log_tn
-            if room_pad[cell] < 0:
-                lg -= 20.0  # objects are inside rooms
+                lg = log_fn if (frame and vis[a]) else log_tn
+            lg = lg - 20.0 if room_pad[cells[a]] < 0 else lg  # objects are inside rooms
             logw[i, a] += lg
         in_view[i] = seen / m
     if frame:  # negative evidence against anchors no detection confirmed

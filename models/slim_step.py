@@ -53,6 +53,7 @@ class Tables:
     no_cls: np.ndarray
     no_det: np.ndarray
     angles: dict
+    draws: dict  # the step's draw buffers per size (:func:`_draw`)
     edges: np.ndarray
     no_prof: np.ndarray  # the profile of a step without a view (never read: E is empty)
     n_ctx: int
@@ -96,7 +97,7 @@ def tables(f: Any) -> Tables:
         reach=np.ascontiguousarray(bank._reach_np), floor=np.ascontiguousarray(bank._floor_np),
         spread2=float(f.config.localised_spread) ** 2, cut=bank._cut.reshape(-1).astype(np.float32),
         rmax=float(bank._reach * f.map.resolution), no_angles=np.zeros(bank.bins), no_cls=np.zeros(0, dtype=np.int64),
-        no_det=np.zeros((0, 3)), angles={}, edges=f.edges.numpy().copy(),
+        no_det=np.zeros((0, 3)), angles={}, draws={}, edges=f.edges.numpy().copy(),
         no_prof=np.full(bank.bins + 2, -1.0, dtype=np.float32), n_ctx=cfg.context_points,
         sizes=(n, m, k, n_rel, k_det, min(cfg.context_points, m)), n_uniform0=n + n * k * 3 + n * n_rel * 4 + m,
         n_normal=n_normal, n_normal2=2 * ((n_normal + 1) // 2), hides=f._hides.numpy())
@@ -118,7 +119,7 @@ def step(f: Any, obs: SlimObservation) -> None:
     dets = obs.detections
     n_det = len(dets)
     n_uniform = tb.n_uniform0 + n_det * (m + 2 * k_det)
-    buf = torch.rand(n_uniform + tb.n_normal2, generator=f.gen).numpy()
+    buf = _draw(f, n_uniform + tb.n_normal2)
     frame = obs.hfov > 0
     bank = f._views
     ang, scale = _angles(f, obs.hfov) if frame else (tb.no_angles, 1.0)
@@ -161,3 +162,16 @@ def _angles(f: Any, hfov: float) -> tuple[np.ndarray, float]:
         ang_t, tan_h = f._views._angles(hfov)
         cache[hfov] = (ang_t.double().numpy(), f._views.bins / (2 * tan_h))
     return cache[hfov]
+
+
+def _draw(f: Any, size: int) -> np.ndarray:
+    """The step's one draw: ``size`` uniforms from the filter's generator, as ``torch.rand(size)`` gives
+    them (the same values: ``rand`` is ``empty().uniform_()``), into a tensor kept per size (the
+    sizes differ by the detection count only), half the CPU time of a new ``torch.rand``."""
+    cache = f._tables.draws
+    got = cache.get(size)
+    if got is None:
+        t = torch.empty(size)
+        got = cache[size] = (t, t.numpy())
+    got[0].uniform_(generator=f.gen)
+    return got[1]
