@@ -92,7 +92,7 @@ def localised_kernel(parts, w, pinned, anchored, held, spread2):  # noqa: ANN001
 def _log_unit(v):  # noqa: ANN001, ANN202
     """log v for v in (0, 1] (float64, no libm call: vectorisable over an array): v = m 2^e with m in
     [sqrt(1/2), sqrt(2)), log m = 2 atanh(s), s = (m - 1) / (m + 1) in [-0.172, 0.172], by its series
-    to s^13 (relative error < 1e-12)."""
+    to s^15 (error < 2e-14)."""
     bits = v.view(np.int64)
     n = v.shape[0]
     out = np.empty(n)
@@ -111,7 +111,7 @@ def _log_unit(v):  # noqa: ANN001, ANN202
         e = e + 1.0 if big else e
         s = (m - 1.0) / (m + 1.0)
         s2 = s * s
-        p = 1.0 + s2 * (1.0 / 3 + s2 * (1.0 / 5 + s2 * (1.0 / 7 + s2 * (1.0 / 9 + s2 * (1.0 / 11 + s2 * (1.0 / 13))))))
+        p = 1.0 + s2 * (1.0 / 3 + s2 * (1.0 / 5 + s2 * (1.0 / 7 + s2 * (1.0 / 9 + s2 * (1.0 / 11 + s2 * (1.0 / 13 + s2 * (1.0 / 15)))))))
         out[q] = e * 0.6931471805599453 + 2.0 * s * p
     return out
 
