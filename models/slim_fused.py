@@ -90,7 +90,7 @@ def localised_kernel(parts, w, pinned, anchored, held, spread2):  # noqa: ANN001
 
 @njit(cache=True, fastmath=True)
 def _log_unit(v):  # noqa: ANN001, ANN202
-    """log v for v in (0, 1] (float64, no libm call: vectorisable over an array): v = m 2^e with m in
+    """log v for positive normal v (float64, no libm call: vectorisable over an array): v = m 2^e, m in
     [sqrt(1/2), sqrt(2)), log m = 2 atanh(s), s = (m - 1) / (m + 1) in [-0.172, 0.172], by its series
     to s^15 (error < 2e-14)."""
     bits = v.view(np.int64)
@@ -235,8 +235,10 @@ def _context_change(parts, on, held, reps, rep_w, ctx_reps, ctx_rep_w, ei, ej, t
     whose neighbour lends context now (``on``) / lent it last (``held``): one log per particle and edge;
     none where o_j's representatives are those last applied (the change is log 1 = 0 exactly)."""
     n, m, _ = parts.shape
-    px, py = np.empty(m, dtype=np.float32), np.empty(m, dtype=np.float32)
-    now, last = np.empty(m, dtype=np.float32), np.empty(m, dtype=np.float32)
+    mp = (m + 15) // 16 * 16  # whole SIMD blocks: the padding particles lie far off (every term 0)
+    px, py = np.full(mp, np.float32(1e6)), np.full(mp, np.float32(1e6))
+    now, last = np.ones(mp, dtype=np.float32), np.ones(mp, dtype=np.float32)
+    ratio = np.empty(m)
     same = np.zeros(n, dtype=np.bool_)  # o_j's representatives as last applied (a pinned o_j): no change
     for j in range(n):
         same[j] = on[j] and held[j] and np.array_equal(reps[j], ctx_reps[j]) and np.array_equal(rep_w[j], ctx_rep_w[j])
@@ -254,7 +256,10 @@ def _context_change(parts, on, held, reps, rep_w, ctx_reps, ctx_rep_w, ei, ej, t
         for a in range(m):
             top = max(np.float64(now[a]) + c_dis, 1e-9) if on[j] else 1.0
             bot = max(np.float64(last[a]) + c_dis, 1e-9) if held[j] else 1.0
-            logw[i, a] += math.log(top / bot)
+            ratio[a] = top / bot
+        lg = _log_unit(ratio)
+        for a in range(m):
+            logw[i, a] += lg[a]
 
 
 @njit(cache=True)

@@ -26,6 +26,13 @@ def test_the_log_of_a_unit_draw_is_numpys(u: np.ndarray) -> None:
 
 
 @settings(max_examples=40, deadline=None)
+@given(arrays(np.float64, st.integers(1, 200), elements=st.floats(1e-12, 1e12, **_F)))
+def test_the_log_of_a_potential_ratio_is_numpys(v: np.ndarray) -> None:
+    """The change of eq. 5.3's log context potential: a ratio of floored potentials, any positive value."""
+    assert np.allclose(_log_unit(v), np.log(v), rtol=1e-13, atol=1e-13)
+
+
+@settings(max_examples=40, deadline=None)
 @given(st.floats(0.0, 2 * math.pi, **_F))
 def test_the_cosine_of_a_turn_is_numpys(a: float) -> None:
     assert abs(_cos_turn(a) - math.cos(a)) <= 1e-11
