@@ -111,7 +111,8 @@ def step(f: Any, obs: SlimObservation) -> None:
     if getattr(f, "_tables", None) is None:
         f._tables = tables(f)
         f._fused_out = None
-        f._fused_bufs = StepBuffers(*f._tables.sizes[:2], f._tables.sizes[5])
+        sz = f._tables.sizes
+        f._fused_bufs = StepBuffers(sz[0], sz[1], sz[5])
     tb: Tables = f._tables
     if not f._prior_done:
         f.apply_prior()

@@ -3,7 +3,9 @@ generated beliefs, and its polynomial math (no libm calls) against numpy's."""
 
 from __future__ import annotations
 
+import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -11,11 +13,27 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from models import slim_fused
 from models.slim import SeenDetection, SlimConfig, SlimFilter, SlimObservation
-from models.slim_fused import _cos_turn, _exp32, _exp_neg, _log_unit, _normalise, _phi_sum, normals
+from models.slim_fused_math import (
+    _cos_turn,
+    _exp32,
+    _exp_neg,
+    _log_unit,
+    _normalise,
+    _phi_sum,
+    normals,
+)
 from tests.test_slim_fused import SMAP, _copy_state, _filter
 
 _F = dict(allow_nan=False, allow_infinity=False)
+
+
+def test_the_step_is_recompiled_when_its_math_changes() -> None:
+    """numba caches models/slim_fused.py's machine code keyed on that file alone; it inlines
+    models/slim_fused_math.py's kernels, so the pinned hash of that file must be current."""
+    path = Path(slim_fused.__file__).with_name("slim_fused_math.py")
+    assert hashlib.sha256(path.read_bytes()).hexdigest() == slim_fused.MATH_SHA256
 
 
 @settings(max_examples=40, deadline=None)
