@@ -11,6 +11,10 @@ context potential of eq. 5.3 as the change since the last step, the release of r
 operations of a step; here a step is one kernel call over the same arrays (float32 state,
 float64 arithmetic, cumulative sums accumulated in float64 as torch's CPU cumsum does).
 
+The hot loops run without libm calls, in SIMD lanes (:mod:`models.slim_fused_math`: the Box-Muller
+normals, the weights' exponentials, the context change of eq. 5.3 in float32) and branch-free
+(the resampling walk, the measurement potentials of eq. 5.2).
+
 ``cache=True``: the machine code is kept beside this file (or in ``NUMBA_CACHE_DIR``), so only
 the first process after an install pays the compilation (some 10-30 s on a loaded 2-core machine).
 """
@@ -22,7 +26,13 @@ import math
 import numpy as np
 from numba import njit
 
+from models.slim_fused_math import _context_change, _normalise, normals
+
 TWO_PI = 2.0 * math.pi
+#: sha256 of models/slim_fused_math.py, whose kernels this file's cached machine code inlines: numba
+#: keys the cache on this file's source only, so an edit there must change this line to recompile
+#: the step (tests/test_slim_fused_beliefs.py checks that it matches)
+MATH_SHA256 = "f1895d64c93703b1fca2776a80f93fca180b7e55c3b398f4b2448562d2f78322"
 
 
 @njit(cache=True)
@@ -89,90 +99,11 @@ def localised_kernel(parts, w, pinned, anchored, held, spread2):  # noqa: ANN001
 
 
 @njit(cache=True)
-def normals(buf, n_uniform, n_normal):  # noqa: ANN001, ANN201
-    """The step's standard normals from the tail of its one draw (Box-Muller, as :class:`Draws`)."""
-    half = (n_normal + 1) // 2
-    z = np.empty(2 * half, dtype=np.float32)
-    for q in range(half):
-        r = math.sqrt(-2.0 * math.log1p(-buf[n_uniform + q]))
-        a = buf[n_uniform + half + q] * np.float32(2 * math.pi)
-        c = math.cos(a)
-        s = math.sqrt(max(1.0 - c * c, 0.0))  # sin a, a in [0, 2 pi): one libm call less
-        z[q], z[half + q] = r * c, r * (-s if a > math.pi else s)
-    return z
-
-
-@njit(cache=True)
 def _seen(lx, ly, prof, scale, bins, lim):  # noqa: ANN001, ANN202
     """E of eq. 5.2 for a point in the camera frame (:meth:`ViewBank.seen`); ``lim`` = range - 0.2."""
-    col = 0
-    if lx > 0.0:
-        c = (ly / max(lx, 1e-6)) * scale + (bins / 2 + 1)
-        col = int(min(max(c, 0.0), float(bins + 1)))
+    c = (ly / max(lx, 1e-6)) * scale + (bins / 2 + 1)
+    col = int(min(max(c, 0.0), float(bins + 1))) if lx > 0.0 else 0  # behind the camera: the padding
     return min(prof[col], lim) > math.sqrt(lx * lx + ly * ly) - 0.2
-
-
-@njit(cache=True, fastmath=True)
-def _exp_neg(e):  # noqa: ANN001, ANN202
-    """e^e for e in [-40, 0] without a libm call (vectorisable): (e^(e/64))^64, e^(e/64) by its Taylor
-    series to degree 10 (relative error < 2e-8, under float32's rounding of the torch step)."""
-    x = e * (1.0 / 64.0)
-    p = 1.0 + x * (1.0 + x * (1.0 / 2 + x * (1.0 / 6 + x * (1.0 / 24 + x * (1.0 / 120 + x * (
-        1.0 / 720 + x * (1.0 / 5040 + x * (1.0 / 40320 + x * (1.0 / 362880 + x * (1.0 / 3628800))))))))))
-    p *= p
-    p *= p
-    p *= p
-    p *= p
-    p *= p
-    return p * p
-
-
-@njit(cache=True, fastmath=True)
-def _phi_sum(px, py, reps, rep_w, tab, acc):  # noqa: ANN001, ANN202
-    """sum_l alpha_j(l) phi_c(o_i(k) | o_j(l)) of eq. 5.3 without B(Disjoint) -> ``acc`` ``[M]``, for the
-    particles ``px``, ``py`` ``[M]`` against o_j's representatives (float32 differences, float64
-    sums over l in order; Proximity taken as 0 where its exponent is below -40, e^-40 c_prox being
-    far under the 1e-9 floor). Branch-free over the particles, so the loop runs in SIMD lanes."""
-    hjx, hjy, hix, hiy, c_in, c_con, c_prox, g = tab[0], tab[1], tab[2], tab[3], tab[4], tab[5], tab[6], tab[7]
-    m = px.shape[0]
-    for a in range(m):
-        acc[a] = 0.0
-    for q in range(reps.shape[0]):
-        rx, ry, wq = reps[q, 0], reps[q, 1], np.float64(rep_w[q])
-        for a in range(m):
-            dx, dy = abs(px[a] - rx), abs(py[a] - ry)
-            e = np.float64((dx * dx + dy * dy) * g)
-            k = c_prox * _exp_neg(max(e, -40.0)) if e > -40.0 else 0.0
-            k += (c_in if (dx <= hjx and dy <= hjy) else 0.0) + (c_con if (dx <= hix and dy <= hiy) else 0.0)
-            acc[a] += k * wq
-
-
-@njit(cache=True)
-def _context_change(parts, on, held, reps, rep_w, ctx_reps, ctx_rep_w, ei, ej, table, logw):  # noqa: ANN001, ANN202
-    """logw += log phi_c(o_i | now) - log phi_c(o_i | last context) of eq. 5.3 over the edges (i, j)
-    whose neighbour lends context now (``on``) / lent it last (``held``): one log per particle and edge;
-    none where o_j's representatives are those last applied (the change is log 1 = 0 exactly)."""
-    n, m, _ = parts.shape
-    px, py = np.empty(m, dtype=np.float32), np.empty(m, dtype=np.float32)
-    now, last = np.empty(m), np.empty(m)
-    same = np.zeros(n, dtype=np.bool_)  # o_j's representatives as last applied (a pinned o_j): no change
-    for j in range(n):
-        same[j] = on[j] and held[j] and np.array_equal(reps[j], ctx_reps[j]) and np.array_equal(rep_w[j], ctx_rep_w[j])
-    for e in range(ei.shape[0]):
-        i, j = ei[e], ej[e]
-        if not (on[j] or held[j]) or same[j]:
-            continue
-        for a in range(m):
-            px[a], py[a] = parts[i, a, 0], parts[i, a, 1]
-        c_dis = np.float64(table[e, 8])
-        if on[j]:
-            _phi_sum(px, py, reps[j], rep_w[j], table[e], now)
-        if held[j]:
-            _phi_sum(px, py, ctx_reps[j], ctx_rep_w[j], table[e], last)
-        for a in range(m):
-            top = max(now[a] + c_dis, 1e-9) if on[j] else 1.0
-            bot = max(last[a] + c_dis, 1e-9) if held[j] else 1.0
-            logw[i, a] += math.log(top / bot)
 
 
 @njit(cache=True)
@@ -225,6 +156,7 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
     # 1. systematic resampling, 4. the random walk (a step off the rooms stays put)
     parts = out_parts
     cdf = np.empty(m, dtype=np.float32)
+    pick = np.empty(m, dtype=np.int64)
     for i in range(n):
         _cumsum(prev_w[i], cdf)
         step = np.float32(cdf[m - 1] / np.float32(m))
@@ -233,13 +165,14 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
             x = (np.float32(a) + u[i]) * step
             while j < m and cdf[j] < x:
                 j += 1
-            idx = min(j, m - 1)
-            px, py = prev[i, idx, 0], prev[i, idx, 1]
-            wx = px + z[2 * (i * m + a)] * move[i]
-            wy = py + z[2 * (i * m + a) + 1] * move[i]
-            if room_pad[_cell(wx, wy, org_x, org_y, res, w, h)] >= 0:
-                px, py = wx, wy
-            parts[i, a, 0], parts[i, a, 1] = px, py
+            pick[a] = min(j, m - 1)
+        mv = move[i]
+        for a in range(m):  # branch-free: the walk, its cell and the choice in SIMD lanes
+            px, py = prev[i, pick[a], 0], prev[i, pick[a], 1]
+            wx = px + z[2 * (i * m + a)] * mv
+            wy = py + z[2 * (i * m + a) + 1] * mv
+            ok = room_pad[_cell(wx, wy, org_x, org_y, res, w, h)] >= 0
+            parts[i, a, 0], parts[i, a, 1] = (wx if ok else px), (wy if ok else py)
     at = n
     fresh_log = np.zeros((n, m), dtype=np.float32)
     if k > 0:
@@ -335,25 +268,28 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
     paired = np.full(n, -1, dtype=np.int64)
     for p in range(n_pairs):
         paired[pairs_i[p]] = pairs_d[p]
-    for i in range(n):
-        seen = 0
+    cells = np.empty(m, dtype=np.int64)
+    vis = np.zeros(m, dtype=np.bool_)
+    for i in range(n):  # per object: the cells, E, then the potentials (each loop branch-free)
         for a in range(m):
-            px, py = parts[i, a, 0], parts[i, a, 1]
-            cell = _cell(px, py, org_x, org_y, res, w, h)
-            vis = False
-            if frame:
-                dx, dy = px - cx, py - cy
-                lim = obj_range[i] - np.float32(0.2)
-                if hides[i] and inbox[cell]:
-                    lim = min(lim, box_lim)
-                vis = _seen(dx * cs + dy * sn, -dx * sn + dy * cs, prof, scale, bins, lim)
-                seen += vis
-            if paired[i] >= 0:
-                lg = log_tp if match[paired[i], i, a] else log_fp
+            cells[a] = _cell(parts[i, a, 0], parts[i, a, 1], org_x, org_y, res, w, h)
+        seen = 0
+        if frame:
+            lim0 = obj_range[i] - np.float32(0.2)
+            box_i = min(lim0, box_lim) if hides[i] else lim0
+            for a in range(m):
+                dx, dy = parts[i, a, 0] - cx, parts[i, a, 1] - cy
+                lim = box_i if inbox[cells[a]] else lim0
+                vis[a] = _seen(dx * cs + dy * sn, -dx * sn + dy * cs, prof, scale, bins, lim)
+            for a in range(m):
+                seen += vis[a]
+        d = paired[i]
+        for a in range(m):
+            if d >= 0:
+                lg = log_tp if match[d, i, a] else log_fp
             else:
-                lg = log_fn if vis else log_tn
-            if room_pad[cell] < 0:
-                lg -= 20.0  # objects are inside rooms
+                lg = log_fn if (frame and vis[a]) else log_tn
+            lg = lg - 20.0 if room_pad[cells[a]] < 0 else lg  # objects are inside rooms
             logw[i, a] += lg
         in_view[i] = seen / m
     if frame:  # negative evidence against anchors no detection confirmed
@@ -367,16 +303,7 @@ def step_kernel(prev, prev_w, u, z, k, n_rel, k_det, on, held, pinned, anchored,
             if not on[i]:
                 anchored[i] = False
                 evidence[i] = 0.0
-    weights = out_w
-    for i in range(n):
-        top = logw[i].max()
-        tot = 0.0
-        for a in range(m):
-            v = math.exp(max(logw[i, a] - top, -80.0))
-            weights[i, a] = v
-            tot += v
-        for a in range(m):
-            weights[i, a] = weights[i, a] / tot
+    _normalise(logw, out_w)
     return n_pairs
 
 
