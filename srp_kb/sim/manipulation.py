@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
+from shapely.geometry import Polygon
 
 from srp_kb.errors import InputError, UnknownNameError
 from srp_kb.scene.geometry import z_range
@@ -237,11 +238,12 @@ def _retreat(world: World, quat: np.ndarray, z_to: float, slip: bool = False, mi
 def place(world: World, obj_id: str, relation: str, target_id: str,
           config: GraspConfig | None = None, place_config: PlaceConfig | None = None,
           prefer_near: Sequence[str] = (), keep_away: Sequence[str] = (),
-          spare: Sequence[str] = ()) -> PrimitiveResult:
+          spare: Sequence[str] = (), hints: Sequence[Polygon] = ()) -> PrimitiveResult:
     """Put the held ``obj_id`` ``relation`` ("on" | "in" | "near") ``target_id``; places that
     also leave it near the objects of ``prefer_near`` are tried first; with ``keep_away`` it
     is put out of the way of those objects (a move aside that clears room there); places that
-    leave room beside the objects of ``spare`` (to be picked later) come first."""
+    leave room beside the objects of ``spare`` (to be picked later) come first; ``hints``:
+    world footprints where the demonstration had it (:mod:`srp_kb.tasks.layout`), tried first."""
     _check_object(world, obj_id)
     _check_object(world, target_id)
     if relation not in RELATIONS:
@@ -257,12 +259,13 @@ def place(world: World, obj_id: str, relation: str, target_id: str,
         return _fail(world, t0, f"'{target_id}' is not a container; place on it instead")
     if relation == "on" and container:
         return _fail(world, t0, f"'{target_id}' is a container; place in it instead")
-    return _place(world, obj_id, relation, target_id, cfg, place_config, prefer_near, keep_away, spare)
+    return _place(world, obj_id, relation, target_id, cfg, place_config, prefer_near, keep_away, spare,
+                  () if keep_away else hints)
 
 
 def _place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspConfig,
            place_config: PlaceConfig | None, prefer_near: Sequence[str], keep_away: Sequence[str],
-           spare: Sequence[str]) -> PrimitiveResult:
+           spare: Sequence[str], hints: Sequence[Polygon] = ()) -> PrimitiveResult:
     """The place's tries (see :func:`place`); their planning shares one budget
     (:class:`~srp_kb.sim.budget.EffortConfig`), the motions are not cut short by it."""
     t0 = world.clock.t
@@ -279,11 +282,12 @@ def _place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspC
             # a crowded spot: the tight clearances last (PlaceConfig.tight), from here, then other stands
             for pc in (place_config, tight(place_config)):
                 def plan_now(pc: PlaceConfig | None = pc) -> tuple[list[np.ndarray], np.ndarray, float] | None:
-                    return _plan_place(world, obj_id, relation, target_id, cfg, pc, prefer_near, keep_away, spare)
+                    return _plan_place(world, obj_id, relation, target_id, cfg, pc, prefer_near, keep_away, spare,
+                                       hints)
 
                 plan = plan_now()
                 if plan is None:
-                    moved = reposition_base(world, _stand_near(world, obj_id, relation, target_id, pc, keep_away),
+                    moved = reposition_base(world, _stand_near(world, obj_id, relation, target_id, pc, keep_away, hints),
                                             lambda: plan_now() is not None, eff.stands, eff.stand)
                     plan = plan_now() if moved else None
                 if plan is not None or budget.exhausted:
@@ -312,14 +316,17 @@ def _spent(budget: Budget) -> str:
 
 
 def _stand_near(world: World, obj_id: str, relation: str, target_id: str, pc: PlaceConfig | None,
-                keep_away: Sequence[str]) -> np.ndarray:
+                keep_away: Sequence[str], hints: Sequence[Polygon] = ()) -> np.ndarray:
     """Where the base should stand near: the target, or for a move aside (on a table whose
-    centre may lie beyond any stand's reach) the closest free spot out of the way."""
+    centre may lie beyond any stand's reach) the closest free spot out of the way; with
+    ``hints`` on a large surface (the table), the first demonstrated spot."""
     if keep_away:
         spots = sample_place_poses(world, obj_id, relation, target_id, yaw_options(world.pose_of(obj_id)[5]), pc,
                                    keep_away=keep_away)
         if spots:
             return np.array(spots[0][:2])
+    if hints and relation != "near" and target_id in world.static_ids:
+        return np.array([hints[0].centroid.x, hints[0].centroid.y])
     return np.array(world.pose_of(target_id)[:2])
 
 

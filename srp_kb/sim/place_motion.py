@@ -21,6 +21,8 @@ from srp_kb.sim.carry import obstacles as carry_obstacles
 from srp_kb.sim.place_poses import Hand, PlaceConfig, sample_place_poses, yaw_options
 
 if TYPE_CHECKING:
+    from shapely.geometry import Polygon
+
     from srp_kb.sim.manipulation import GraspConfig
     from srp_kb.sim.world import World
 
@@ -82,12 +84,13 @@ def held_hand(world: World, obj_id: str) -> Hand:
 
 def plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspConfig,
                place_config: PlaceConfig | None, prefer_near: Sequence[str] = (),
-               keep_away: Sequence[str] = (), spare: Sequence[str] = (),
+               keep_away: Sequence[str] = (), spare: Sequence[str] = (), hints: Sequence[Polygon] = (),
                ) -> tuple[list[np.ndarray], np.ndarray, float] | None:
     """Joint path to the first reachable sampled pose: across at the transit height (a straight
     line), then straight down to the release height; and the transit height. With
     ``keep_away`` the pose is out of the way of those objects (a move aside); poses that leave
-    room beside the objects of ``spare`` (still to be picked) come first."""
+    room beside the objects of ``spare`` (still to be picked) come first; poses covering the
+    demonstrated footprints ``hints`` before others (:func:`sample_place_poses`)."""
     robot, cid, uid = world.robot, world.client.id, world.bodies[obj_id]
     g_pos, g_orn = robot.link_pose("gripper_link")
     o_pos, o_orn = p.getBasePositionAndOrientation(uid, physicsClientId=cid)
@@ -115,7 +118,7 @@ def plan_place(world: World, obj_id: str, relation: str, target_id: str, cfg: Gr
         shape = rel_xy @ np.array([[c, s_], [-s_, c]])       # [K, 2] outline at yaw 0
     poses = sample_place_poses(world, obj_id, relation, target_id, yaw_options(yaw_now),
                                place_config, hand, prefer_near, shape, keep_away=keep_away,
-                               spare=spare)
+                               spare=spare, hints=hints)
     cur = robot.joint_positions(CHAIN)
     base_xy = np.asarray(robot.base_pose()[:2])
     obs_at: dict[float, list] = {}

@@ -55,6 +55,12 @@ class PlaceConfig:
     #: footprint gap kept, where the pose allows, from objects still to be picked (``spare``):
     #: room for the fingers and the palm beside them later
     spare_gap: float = 0.06
+    #: a demonstrated footprint (``hints``): candidates drawn at its centre (each yaw) and this
+    #: many jittered within ``hint_jitter`` (m) of it; a pose follows the hint when its
+    #: footprint's intersection over union with it is at least ``hint_iou``
+    hint_draws: int = 48
+    hint_jitter: float = 0.03
+    hint_iou: float = 0.5
     #: a place "aside" (out of the way of ``keep_away``): footprint gap kept from each of
     #: them, beyond the 0.10 m of near (CONTRACT 2) so that it makes no near relation
     keep_gap: float = 0.13
@@ -132,7 +138,7 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
                        config: PlaceConfig | None = None, hand: Hand | None = None,
                        prefer_near: Sequence[str] = (), shape: np.ndarray | None = None,
                        ignore: Sequence[str] = (), keep_away: Sequence[str] = (),
-                       spare: Sequence[str] = (),
+                       spare: Sequence[str] = (), hints: Sequence[Polygon] = (),
                        ) -> list[Pose6]:
     """Up to ``config.samples`` poses (bottom-face centre, upright, one of ``yaws``) for ``obj_id``
     at which ``relation(obj_id, target_id)`` holds and no other object is in the way.
@@ -151,6 +157,10 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     from those objects' footprints and the poses nearest ``config.aside_reach`` from the base come first.
     Poses that keep ``config.spare_gap`` from the objects of ``spare`` (still to be picked:
     a place must not hem them in) come before those that do not, after the near preference.
+    ``hints`` (world footprints where the demonstration had the object, best first:
+    :func:`srp_kb.tasks.layout.place_hints`) add candidates at and around them; a pose that
+    covers one (:attr:`PlaceConfig.hint_iou`) comes before those that do not, after the near
+    preference, the earlier hint first.
     """
     cfg = config or PlaceConfig()
     rng = world.rng
@@ -208,6 +218,8 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         xs = np.concatenate([[c.x] * len(yaws), xs])
         ys = np.concatenate([[c.y] * len(yaws), ys])
         ks = np.concatenate([np.arange(len(yaws)), ks])
+    if hints:
+        xs, ys, ks = _hint_draws(hints, len(yaws), cfg, rng, xs, ys, ks)
     fps = _footprints(xs, ys, np.asarray(yaws, dtype=float)[ks], hx, hy, shape)
     if contain:
         ok = shapely.within(fps, inner)
@@ -238,15 +250,40 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     # near partners not on this surface yet come later: a spot with room beside it for them first
     waiting = [outline(footprint(world.pose_of(o), world.sizes[o])) for o in prefer_near
                if o in world.bodies and o not in (obj_id, target_id) and graph.supporter.get(o) != base]
-    if (partners or later or waiting) and len(keep):
+    if (partners or later or waiting or hints) and len(keep):
         near_count = sum((shapely.distance(fps[keep], q) <= cfg.prefer_gap).astype(int) for q in partners)
         hems = sum((shapely.distance(fps[keep], q) < cfg.spare_gap).astype(int) for q in later)
         room = room_for(fps[keep], waiting, inner, obstacles,
                         cfg.near_gap, cfg.clearance, rng)
         zero = np.zeros(len(keep))
-        keep = keep[np.lexsort((zero + hems, -room, -(zero + near_count)))]
+        follows = hint_rank(fps[keep], hints, cfg.hint_iou)
+        keep = keep[np.lexsort((zero + hems, -room, follows, -(zero + near_count)))]
     keep = keep[: cfg.samples]
     return [(float(xs[i]), float(ys[i]), z, 0.0, 0.0, float(yaws[ks[i]])) for i in keep]
+
+
+def _hint_draws(hints: Sequence[Polygon], n_yaws: int, cfg: PlaceConfig, rng: np.random.Generator,
+                xs: np.ndarray, ys: np.ndarray, ks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The candidate arrays with, in front, each hint's centre at every yaw and
+    ``cfg.hint_draws`` jittered points around it (random yaws)."""
+    cx = np.array([h.centroid.x for h in hints])                     # [H]
+    cy = np.array([h.centroid.y for h in hints])
+    j = rng.uniform(-cfg.hint_jitter, cfg.hint_jitter, size=(len(hints), cfg.hint_draws, 2))
+    hx = np.concatenate([np.repeat(cx, n_yaws), (cx[:, None] + j[..., 0]).ravel()])
+    hy = np.concatenate([np.repeat(cy, n_yaws), (cy[:, None] + j[..., 1]).ravel()])
+    hk = np.concatenate([np.tile(np.arange(n_yaws), len(hints)), rng.integers(n_yaws, size=j.shape[0] * j.shape[1])])
+    return np.concatenate([hx, xs]), np.concatenate([hy, ys]), np.concatenate([hk, ks])
+
+
+def hint_rank(fps: np.ndarray, hints: Sequence[Polygon], min_iou: float) -> np.ndarray:
+    """For each footprint of ``fps`` [N], the index of the first hint it covers (intersection
+    over union at least ``min_iou``), ``len(hints)`` where it covers none: an int array [N]."""
+    rank = np.full(len(fps), len(hints), dtype=int)
+    for i in range(len(hints) - 1, -1, -1):
+        inter = shapely.area(shapely.intersection(fps, hints[i]))
+        union = shapely.area(fps) + hints[i].area - inter
+        rank[inter >= min_iou * np.maximum(union, 1e-12)] = i
+    return rank
 
 
 def circle_outline(radius: float, n: int = 16) -> np.ndarray:

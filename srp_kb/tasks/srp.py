@@ -16,11 +16,11 @@ graphs of each step both go into the KB, the perceived one with its likelihood.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from srp_kb.errors import InputError, PlanningError
 from srp_kb.kb import KnowledgeBase, ObjectRecord, RelationObservation, TaskRecord
@@ -35,6 +35,7 @@ from srp_kb.sim.arm import ik_of
 from srp_kb.sim.faults import FaultInjection
 from srp_kb.sim.world import World
 from srp_kb.tasks.clearing import NO_ROOM, clear_after
+from srp_kb.tasks.layout import place_hints
 from srp_kb.tasks.perception import Perception, digest_available, perceive
 from srp_kb.tasks.replan import (
     Failures,
@@ -46,6 +47,9 @@ from srp_kb.tasks.replan import (
     surprises,
 )
 from srp_kb.tasks.tracking import BeliefTracker
+
+if TYPE_CHECKING:
+    from shapely.geometry import Polygon
 
 #: one progress line per event (the CLI prints them)
 Log = Callable[[str], None]
@@ -242,10 +246,12 @@ def _perceived_id(p: Perception, world_id: str | None) -> str | None:
 
 
 def _execute(world: World, step: Action, to_world: Callable[[str], str],
-             goal: list[tuple[str, str, str]] = (), later: list[Action] = ()) -> tuple[bool, str]:
+             goal: list[tuple[str, str, str]] = (), later: list[Action] = (),
+             hints: Sequence[Polygon] = ()) -> tuple[bool, str]:
     """Run one plan step; a place prefers spots that also make the object's other near
-    goals hold (a cycle of near goals is planned edge by edge, seed 3.5.3) and that leave
-    room beside the objects the rest of the plan (``later``) still picks."""
+    goals hold (a cycle of near goals is planned edge by edge, seed 3.5.3), then where the
+    demonstration had it (``hints``, :mod:`srp_kb.tasks.layout`), and that leave room beside
+    the objects the rest of the plan (``later``) still picks."""
     obj = to_world(step.args[0])
     if step.name == "pick":
         res = manipulation.pick(world, obj)
@@ -253,7 +259,8 @@ def _execute(world: World, step: Action, to_world: Callable[[str], str],
         partners = [to_world(b if a == step.args[0] else a) for r, a, b in goal
                     if r == "near" and step.args[0] in (a, b)]
         res = manipulation.place(world, obj, PLACE_RELATION[step.name], to_world(step.args[1]),
-                                 prefer_near=partners, spare=[to_world(a.args[0]) for a in later if a.name == "pick"])
+                                 prefer_near=partners, spare=[to_world(a.args[0]) for a in later if a.name == "pick"],
+                                 hints=hints)
     return res.ok, res.reason
 
 
@@ -306,7 +313,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 ok, reason = True, f"goal not yet reached: {_fmt(truth_unmet)}"
             else:
                 step = queue.pop(0)
-                ok, reason = _execute(world, step, obs.perception.world_id, full_goal, queue)
+                ok, reason = _execute(world, step, obs.perception.world_id, full_goal, queue,
+                                      place_hints(record, problem.matching, obs.perception.objects, step))
                 executed += 1
                 if ok:
                     with contextlib.suppress(PlanningError):
