@@ -35,7 +35,7 @@ from srp_kb.sim.arm import ik_of
 from srp_kb.sim.faults import FaultInjection
 from srp_kb.sim.world import World
 from srp_kb.tasks.clearing import NO_ROOM, clear_after
-from srp_kb.tasks.layout import place_hints
+from srp_kb.tasks.layout import layout_hints
 from srp_kb.tasks.perception import Perception, digest_available, perceive
 from srp_kb.tasks.replan import (
     Failures,
@@ -314,7 +314,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             else:
                 step = queue.pop(0)
                 ok, reason = _execute(world, step, obs.perception.world_id, full_goal, queue,
-                                      place_hints(record, problem.matching, obs.perception.objects, step))
+                                      layout_hints(record, problem.matching, obs.perception.objects,
+                                                   obs.graph.supporter, world.catalog, step, seed + executed))
                 executed += 1
                 if ok:
                     with contextlib.suppress(PlanningError):
