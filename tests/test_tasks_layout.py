@@ -81,10 +81,14 @@ def test_hints_follow_the_goal_supporter(seed: int, dx: float, dy: float, turn: 
             assert place_hints(record, ident, states, Action("place_on", (a, other))) == []
 
 
-def test_hint_rank_orders_by_the_first_hint_covered() -> None:
-    boxes = shapely.box(np.array([0.0, 1.0, 5.0]), 0.0, np.array([1.0, 2.0, 6.0]), 1.0)
-    hints = [shapely.box(1.0, 0.0, 2.0, 1.0), shapely.box(0.05, 0.0, 1.05, 1.0)]
-    assert hint_rank(boxes, hints, 0.5).tolist() == [1, 0, 2]
+def test_hint_rank_orders_by_the_first_hint_followed() -> None:
+    """Shifted less than max_shift and turned alike: follows; a thin box 1 cm aside still
+    does, one turned a quarter or 5 cm away does not."""
+    thin = [shapely.box(0.0, 0.0, 0.2, 0.02), shapely.box(0.0, 0.01, 0.2, 0.03), shapely.box(0.09, -0.09, 0.11, 0.11),
+            shapely.box(0.05, 0.0, 0.25, 0.02), shapely.box(1.0, 0.0, 1.2, 0.02)]
+    fps = shapely.polygons(shapely.get_coordinates(shapely.get_exterior_ring(thin)).reshape(len(thin), -1, 2))
+    hints = [shapely.box(1.0, 0.0, 1.2, 0.02), shapely.box(0.0, 0.0, 0.2, 0.02)]
+    assert hint_rank(fps, hints, 0.5, 0.025).tolist() == [1, 1, 2, 2, 0]
 
 
 TRAY_SCENE = {
@@ -111,6 +115,62 @@ def test_the_first_place_pose_covers_a_free_hint(hx: float, hy: float) -> None:
         cfg = PlaceConfig(samples=200)
         poses = sample_place_poses(world, "box", "on", "tray", yaw_options(spot[5]), cfg, hints=[hint])
         assert poses
-        ranks = hint_rank(np.array([footprint(p, size) for p in poses]), [hint], cfg.hint_iou)
+        ranks = hint_rank(np.array([footprint(p, size) for p in poses]), [hint], cfg.hint_iou, cfg.hint_shift)
         assert ranks[0] == 0
         assert np.all(np.diff(ranks) >= 0)
+
+
+def _states(doc: dict) -> tuple[list[ObjectState], dict, object]:
+    with World.from_scene(scene_from_dict(doc), seed=0, settle=False) as world:
+        return world.object_states(), dict(world.scene_graph().supporter), world.catalog
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
+def test_layouts_on_generated_tasks_keep_their_rules(seed: int) -> None:
+    """Generated goal and start: a layout of a surface, when found, gives every object
+    still to come a footprint of its present shape inside the surface, clear of each other
+    and of what rests there, near where the goal says near."""
+    from srp_kb.tasks.layout import LayoutConfig, area_polygon, plan_layout
+
+    goal, start = generate_task(np.random.default_rng(seed))
+    record, _ = _record(goal)
+    seen, supporter, catalog = _states(start)
+    now = {s.id: s for s in seen}
+    ident = {o.id: o.id for o in record.objects if o.id in now}
+    cfg = LayoutConfig()
+    goal_sup = {a: b for r, a, b in record.goal if r in ("on", "in")}
+    for held, surface in goal_sup.items():
+        if supporter.get(held) == surface or surface not in now:
+            continue
+        slots = plan_layout(record, ident, seen, supporter, catalog, held, surface, np.random.default_rng(seed), cfg)
+        if slots is None:
+            continue
+        assert held in slots
+        ref = now[surface]
+        rel = "in" if catalog.is_container(ref.cls) else "on"
+        inner = area_polygon(catalog, ref.cls, ref.pose, ref.size, rel).buffer(-cfg.margin + 1e-6)
+        resting = [footprint(now[o].pose, now[o].size) for o in now
+                   if supporter.get(o) == surface and o not in slots and o != surface]
+        for o, fp in slots.items():
+            assert goal_sup[o] == surface
+            assert inner.contains(fp)
+            assert math.isclose(fp.area, footprint(now[o].pose, now[o].size).area, rel_tol=1e-6)
+            assert all(fp.distance(q) >= cfg.clearance - 1e-6 for q in resting)
+            assert all(fp.distance(q) >= cfg.clearance - 1e-6 for p, q in slots.items() if p != o)
+        for r, a, b in record.goal:
+            if r == "near" and a in slots and b in slots:
+                assert cfg.near_gap[0] - 1e-6 <= slots[a].distance(slots[b]) <= cfg.near_gap[1] + 1e-6
+
+
+def test_a_lone_object_on_an_empty_tray_gets_a_slot() -> None:
+    from srp_kb.tasks.layout import plan_layout
+
+    doc = {**TRAY_SCENE, "objects": [*TRAY_SCENE["objects"][:2],
+                                     {"id": "box", "class": "Cereal", "on": "table", "at": [0.3, 0.4]}]}
+    seen, supporter, catalog = _states(doc)
+    record = TaskRecord("t", [("on", "box", "tray"), ("on", "tray", "table")],
+                        [ObjectRecord(s.id, s.cls, tuple(s.pose), tuple(s.size)) for s in seen])
+    slots = plan_layout(record, {s.id: s.id for s in seen}, seen, supporter, catalog, "box", "tray",
+                        np.random.default_rng(0))
+    assert slots is not None and set(slots) == {"box"}

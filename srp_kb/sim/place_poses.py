@@ -56,11 +56,13 @@ class PlaceConfig:
     #: room for the fingers and the palm beside them later
     spare_gap: float = 0.06
     #: a demonstrated footprint (``hints``): candidates drawn at its centre (each yaw) and this
-    #: many jittered within ``hint_jitter`` (m) of it; a pose follows the hint when its
-    #: footprint's intersection over union with it is at least ``hint_iou``
+    #: many jittered within ``hint_jitter`` (m) of it; a pose follows the hint when its centre
+    #: lies within ``hint_shift`` of the hint's and, moved onto it, its footprint covers the
+    #: hint with an intersection over union of at least ``hint_iou`` (:func:`hint_rank`)
     hint_draws: int = 48
     hint_jitter: float = 0.03
     hint_iou: float = 0.5
+    hint_shift: float = 0.025
     #: a place "aside" (out of the way of ``keep_away``): footprint gap kept from each of
     #: them, beyond the 0.10 m of near (CONTRACT 2) so that it makes no near relation
     keep_gap: float = 0.13
@@ -256,7 +258,7 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         room = room_for(fps[keep], waiting, inner, obstacles,
                         cfg.near_gap, cfg.clearance, rng)
         zero = np.zeros(len(keep))
-        follows = hint_rank(fps[keep], hints, cfg.hint_iou)
+        follows = hint_rank(fps[keep], hints, cfg.hint_iou, cfg.hint_shift)
         keep = keep[np.lexsort((zero + hems, -room, follows, -(zero + near_count)))]
     keep = keep[: cfg.samples]
     return [(float(xs[i]), float(ys[i]), z, 0.0, 0.0, float(yaws[ks[i]])) for i in keep]
@@ -275,14 +277,24 @@ def _hint_draws(hints: Sequence[Polygon], n_yaws: int, cfg: PlaceConfig, rng: np
     return np.concatenate([hx, xs]), np.concatenate([hy, ys]), np.concatenate([hk, ks])
 
 
-def hint_rank(fps: np.ndarray, hints: Sequence[Polygon], min_iou: float) -> np.ndarray:
-    """For each footprint of ``fps`` [N], the index of the first hint it covers (intersection
-    over union at least ``min_iou``), ``len(hints)`` where it covers none: an int array [N]."""
+def hint_rank(fps: np.ndarray, hints: Sequence[Polygon], min_iou: float, max_shift: float) -> np.ndarray:
+    """For each footprint of ``fps`` [N] (polygons of equal vertex count), the index of the
+    first hint it follows -- its centre within ``max_shift`` of the hint's, and turned like
+    it: moved onto the hint's centre, an intersection over union of at least ``min_iou``
+    (a thin knife a centimetre aside still follows) -- and ``len(hints)`` where it follows
+    none: an int array [N]."""
     rank = np.full(len(fps), len(hints), dtype=int)
+    if not len(fps) or not hints:
+        return rank
+    ring = shapely.get_coordinates(shapely.get_exterior_ring(fps)).reshape(len(fps), -1, 2)   # [N, V, 2]
+    c = shapely.get_coordinates(shapely.centroid(fps))                                        # [N, 2]
     for i in range(len(hints) - 1, -1, -1):
-        inter = shapely.area(shapely.intersection(fps, hints[i]))
-        union = shapely.area(fps) + hints[i].area - inter
-        rank[inter >= min_iou * np.maximum(union, 1e-12)] = i
+        hc = np.array([hints[i].centroid.x, hints[i].centroid.y])
+        aligned = shapely.polygons(ring - c[:, None, :] + hc)
+        inter = shapely.area(shapely.intersection(aligned, hints[i]))
+        union = shapely.area(aligned) + hints[i].area - inter
+        follows = (inter >= min_iou * np.maximum(union, 1e-12)) & (np.hypot(*(c - hc).T) <= max_shift)
+        rank[follows] = i
     return rank
 
 

@@ -112,7 +112,7 @@ def area_polygon(catalog: Catalog, cls: str, pose: Sequence[float], size: Sequen
     tray's inner floor, a bowl's disc) as a world polygon."""
     area = catalog.support_area(cls, tuple(size), relation)
     if area.radius is not None:
-        local: Polygon = Point(area.centre).buffer(area.radius, resolution=16)
+        local: Polygon = Point(area.centre).buffer(area.radius, quad_segs=16)
     else:
         (cx, cy), (hx, hy) = area.centre, area.half
         local = box(cx - hx, cy - hy, cx + hx, cy + hy)
