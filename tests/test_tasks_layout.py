@@ -105,8 +105,8 @@ TRAY_SCENE = {
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.floats(-0.12, 0.12), st.floats(-0.08, 0.08))
 def test_the_first_place_pose_covers_a_free_hint(hx: float, hy: float) -> None:
-    """A free demonstrated spot on the tray: the sampler's first pose covers it, and every
-    pose that covers it comes before every pose that does not."""
+    """A free demonstrated spot on the tray: the sampler's first poses (up to
+    ``hint_lead`` of them) follow it."""
     with World.from_scene(scene_from_dict(TRAY_SCENE), seed=0, settle=False) as world:
         tray = world.pose_of("tray")
         size = world.sizes["box"]
@@ -116,8 +116,8 @@ def test_the_first_place_pose_covers_a_free_hint(hx: float, hy: float) -> None:
         poses = sample_place_poses(world, "box", "on", "tray", yaw_options(spot[5]), cfg, hints=[hint])
         assert poses
         ranks = hint_rank(np.array([footprint(p, size) for p in poses]), [hint], cfg.hint_iou, cfg.hint_shift)
-        assert ranks[0] == 0
-        assert np.all(np.diff(ranks) >= 0)
+        k = min(cfg.hint_lead, int(np.sum(ranks == 0)))
+        assert k >= 1 and np.all(ranks[:k] == 0)
 
 
 def _states(doc: dict) -> tuple[list[ObjectState], dict, object]:

@@ -57,3 +57,33 @@ def test_an_object_wider_than_the_gripper_is_planned_immovable() -> None:
     problem = build_problem(start, [("near", "cup", "tray")], classes, classes,
                             kinds={"tray": ("surface", False)})
     assert problem.kinds["tray"] == ("surface", False) and problem.kinds["cup"][1]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.02, 0.6), st.floats(0.02, 0.6), st.floats(-3.2, 3.2), st.sampled_from(["Tray", "Plate", "Table"]))
+def test_objects_seen_wider_than_the_gripper_are_planned_immovable_from_the_start(sx, sy, yaw, cls) -> None:
+    """Any box turned any way: immovable exactly when its narrow side exceeds the opening
+    (furniture is immovable anyway and not listed)."""
+    from srp_kb.scene.graph import ObjectState
+    from srp_kb.sim.fetch import MAX_OPENING
+    from srp_kb.tasks.replan import too_wide
+
+    from hypothesis import assume
+
+    assume(abs(min(sx, sy) - (MAX_OPENING - 0.002)) > 1e-6)
+    wide = too_wide([ObjectState("x", cls, (0.3, -0.2, 0.74, 0.0, 0.0, yaw), (sx, sy, 0.03))])
+    assert wide == ({"x"} if cls != "Table" and min(sx, sy) > MAX_OPENING - 0.002 else set())
+
+
+def test_a_failed_near_direction_stays_offered_when_the_other_object_cannot_move() -> None:
+    """place_near(plate, tray) failed once; the tray cannot be moved, so near(plate, tray)
+    is still planned with the plate placed (not 'no plan')."""
+    from srp_kb.planning import solve
+
+    classes = {"table": "Table", "tray": "Tray", "plate": "Plate"}
+    start = [("on", "tray", "table"), ("on", "plate", "table")]
+    problem = build_problem(start, [("near", "plate", "tray")], classes, classes,
+                            kinds={"tray": ("surface", False)}, avoid_near=[("plate", "tray")])
+    result = solve(problem, "bfs")
+    assert result.status == "solved"
+    assert any(a.name == "place_near" and a.args[:2] == ("plate", "tray") for a in result.plan)

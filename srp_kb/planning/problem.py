@@ -143,7 +143,7 @@ def build_problem(
     movability per start object id (default: ``kind_of`` of its class); near goals in
     ``prefer_near`` (start ids) are kept first when near goals form a cycle; a direction
     ``(obj, anchor)`` in ``avoid_near`` (a place_near that failed) is not offered while
-    the other direction is; a pair ``(obj, target)`` in ``avoid_place`` (a place_on /
+    the other direction is (and can be: its object is movable); a pair ``(obj, target)`` in ``avoid_place`` (a place_on /
     place_in that found no room) is not offered again, unless the goal itself puts obj
     on or in target.
     """
@@ -236,9 +236,11 @@ def build_problem(
     avoid = set(avoid_near)
     for r, a, b in goal:
         if r == "near":
-            both = (a, b) in avoid and (b, a) in avoid
             for x, y in ((a, b), (b, a)):
-                if both or (x, y) not in avoid:
+                # a failed direction stays offered where the other cannot serve (failed too, or
+                # its object cannot be moved: a tray wider than the gripper)
+                other_fails = (y, x) in avoid or not kinds_all.get(y, ("", False))[1]
+                if (x, y) not in avoid or other_fails:
                     set_init(f["wanted_near"](objs[x], objs[y]), True)
     if held is None:
         set_init(f["handempty"](), True)

@@ -63,6 +63,9 @@ class PlaceConfig:
     hint_jitter: float = 0.03
     hint_iou: float = 0.5
     hint_shift: float = 0.025
+    #: at most this many poses that follow a hint go first (the others keep their rank, so a
+    #: hint out of the arm's reach costs a few IK tries, not the place)
+    hint_lead: int = 4
     #: a place "aside" (out of the way of ``keep_away``): footprint gap kept from each of
     #: them, beyond the 0.10 m of near (CONTRACT 2) so that it makes no near relation
     keep_gap: float = 0.13
@@ -160,9 +163,9 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     Poses that keep ``config.spare_gap`` from the objects of ``spare`` (still to be picked:
     a place must not hem them in) come before those that do not, after the near preference.
     ``hints`` (world footprints where the demonstration had the object, best first:
-    :func:`srp_kb.tasks.layout.place_hints`) add candidates at and around them; a pose that
-    covers one (:attr:`PlaceConfig.hint_iou`) comes before those that do not, after the near
-    preference, the earlier hint first.
+    :func:`srp_kb.tasks.layout.place_hints`) add candidates at and around them; up to
+    :attr:`PlaceConfig.hint_lead` poses that follow one (:func:`hint_rank`), the earlier hint
+    first, come before the rest, among the poses near the most of ``prefer_near``.
     """
     cfg = config or PlaceConfig()
     rng = world.rng
@@ -258,8 +261,13 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         room = room_for(fps[keep], waiting, inner, obstacles,
                         cfg.near_gap, cfg.clearance, rng)
         zero = np.zeros(len(keep))
-        follows = hint_rank(fps[keep], hints, cfg.hint_iou, cfg.hint_shift)
-        keep = keep[np.lexsort((zero + hems, -room, follows, -(zero + near_count)))]
+        keep = keep[np.lexsort((zero + hems, -room, -(zero + near_count)))]
+        if hints:   # the best few that follow a hint first (of the same near count), the rest as ranked
+            follows = hint_rank(fps[keep], hints, cfg.hint_iou, cfg.hint_shift)
+            near_now = zero + sum((shapely.distance(fps[keep], q) <= cfg.prefer_gap).astype(int) for q in partners)
+            cand = np.flatnonzero((follows < len(hints)) & (near_now >= near_now.max()))
+            lead = cand[np.argsort(follows[cand], kind="stable")][: cfg.hint_lead]
+            keep = np.concatenate([keep[lead], np.delete(keep, lead)])
     keep = keep[: cfg.samples]
     return [(float(xs[i]), float(ys[i]), z, 0.0, 0.0, float(yaws[ks[i]])) for i in keep]
 

@@ -5,8 +5,11 @@ what is seen now.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 from srp_kb.errors import PlanningError
 from srp_kb.planning import Action
@@ -14,6 +17,7 @@ from srp_kb.planning.problem import Kind, PlanningProblem, catalog_kind
 from srp_kb.planning.symbolic import SymbolicState, unmet
 
 if TYPE_CHECKING:
+    from srp_kb.scene.graph import ObjectState
     from srp_kb.tasks.srp import Observation
 
 
@@ -38,6 +42,22 @@ class Failures:
             self.near.add((step.args[0], step.args[1]))
         else:
             self.places.add((step.args[0], step.args[1]))
+
+
+def too_wide(objects: Iterable[ObjectState]) -> set[str]:
+    """Movable objects whose perceived footprint is wider, across its narrow side, than the
+    gripper opens (a tray): planned as immovable from the first plan on (a pick planned for
+    one fails and costs a replan)."""
+    from srp_kb.scene.geometry import footprint
+    from srp_kb.sim.fetch import MAX_OPENING
+
+    out = set()
+    for o in objects:
+        if catalog_kind(o.cls)[1]:
+            xy = np.asarray(footprint(o.pose, o.size).minimum_rotated_rectangle.exterior.coords)
+            if min(np.hypot(*(xy[1] - xy[0])), np.hypot(*(xy[2] - xy[1]))) > MAX_OPENING - 0.002:
+                out.add(o.id)
+    return out
 
 
 def _segments(queue: list[Action]) -> list[list[Action]]:

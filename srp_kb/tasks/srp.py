@@ -45,6 +45,7 @@ from srp_kb.tasks.replan import (
     kinds_of,
     still_works,
     surprises,
+    too_wide,
 )
 from srp_kb.tasks.tracking import BeliefTracker
 
@@ -224,7 +225,8 @@ def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
     goal_classes = {o.id: o.cls for o in record.objects}
     classes = dict(obs.classes)
     failed = failed or Failures()
-    fixed = {o: (kind_of(classes[o])[0], False) for o in failed.fixed if o in classes}
+    # objects the gripper cannot take (failed so, or seen wider than it opens): immovable
+    fixed = {o: (kind_of(classes[o])[0], False) for o in failed.fixed | too_wide(obs.perception.objects) if o in classes}
     problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer,
                             avoid_near=failed.near, avoid_place=failed.places, kinds=fixed)
     movable = sum(1 for _, mov in problem.kinds.values() if mov)
