@@ -168,8 +168,11 @@ def plan_layout(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[
     inner = area_polygon(catalog, ref.cls, ref.pose, ref.size, relation).buffer(-cfg.margin)
     if inner.is_empty:
         return None
+    # what rests there and stays (objects the goal puts elsewhere leave: the plan clears a
+    # surface before filling it, srp_kb.tasks.replan.clear_before_fill)
     resting = {o: footprint(now[o].pose, now[o].size) for o in now
-               if supporter.get(o) == surface and o not in coming and o != surface}
+               if supporter.get(o) == surface and o not in coming and o != surface
+               and goal_support.get(o, surface) == surface}
     shapes = {o: _outline(footprint(now[o].pose, now[o].size)) for o in coming}
     demo = _demo_centres(record, matching, now, surface, coming)
     partners = {o: [b if a == o else a for a, b in nears if o in (a, b)] for o in coming}
