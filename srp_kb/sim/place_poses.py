@@ -224,7 +224,7 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         ys = np.concatenate([[c.y] * len(yaws), ys])
         ks = np.concatenate([np.arange(len(yaws)), ks])
     if hints:
-        xs, ys, ks = _hint_draws(hints, len(yaws), cfg, rng, xs, ys, ks)
+        xs, ys, ks = _hint_draws(hints, len(yaws), cfg, xs, ys, ks)
     fps = _footprints(xs, ys, np.asarray(yaws, dtype=float)[ks], hx, hy, shape)
     if contain:
         ok = shapely.within(fps, inner)
@@ -272,12 +272,15 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     return [(float(xs[i]), float(ys[i]), z, 0.0, 0.0, float(yaws[ks[i]])) for i in keep]
 
 
-def _hint_draws(hints: Sequence[Polygon], n_yaws: int, cfg: PlaceConfig, rng: np.random.Generator,
+def _hint_draws(hints: Sequence[Polygon], n_yaws: int, cfg: PlaceConfig,
                 xs: np.ndarray, ys: np.ndarray, ks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The candidate arrays with, in front, each hint's centre at every yaw and
-    ``cfg.hint_draws`` jittered points around it (random yaws)."""
+    ``cfg.hint_draws`` jittered points around it (random yaws). The jitter comes from a
+    generator seeded by the hints themselves, not the world's: with hints or without, the
+    rest of the run draws the same numbers (the same seed, the same faults and samples)."""
     cx = np.array([h.centroid.x for h in hints])                     # [H]
     cy = np.array([h.centroid.y for h in hints])
+    rng = np.random.default_rng(np.round(np.abs(np.concatenate([cx, cy])) * 1e5).astype(np.int64))
     j = rng.uniform(-cfg.hint_jitter, cfg.hint_jitter, size=(len(hints), cfg.hint_draws, 2))
     hx = np.concatenate([np.repeat(cx, n_yaws), (cx[:, None] + j[..., 0]).ravel()])
     hy = np.concatenate([np.repeat(cy, n_yaws), (cy[:, None] + j[..., 1]).ravel()])

@@ -222,11 +222,24 @@ def _comparison_json(c: dict[str, Any]) -> dict[str, Any]:
 def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
           prefer: list[tuple[str, str, str]] = (), failed: Failures | None = None,
           ) -> tuple[PlanningProblem, PlanResult]:
+    """Plan from what is seen; objects seen wider than the gripper opens are planned as
+    immovable first, and movable again where that leaves no plan (a tray tipped onto the
+    plate: only moving it helps, and a tilted tray may be taken by its edge)."""
+    failed = failed or Failures()
+    wide = too_wide(obs.perception.objects) - failed.fixed
+    for extra in ([wide, set()] if wide else [set()]):
+        problem, result = _plan_fixed(obs, record, held, cfg, prefer, failed, failed.fixed | extra)
+        if result.status == "solved":
+            break
+    return problem, result
+
+
+def _plan_fixed(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
+                prefer: list[tuple[str, str, str]], failed: Failures, immovable: set[str],
+                ) -> tuple[PlanningProblem, PlanResult]:
     goal_classes = {o.id: o.cls for o in record.objects}
     classes = dict(obs.classes)
-    failed = failed or Failures()
-    # objects the gripper cannot take (failed so, or seen wider than it opens): immovable
-    fixed = {o: (kind_of(classes[o])[0], False) for o in failed.fixed | too_wide(obs.perception.objects) if o in classes}
+    fixed = {o: (kind_of(classes[o])[0], False) for o in immovable if o in classes}
     problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer,
                             avoid_near=failed.near, avoid_place=failed.places, kinds=fixed)
     movable = sum(1 for _, mov in problem.kinds.values() if mov)
