@@ -150,8 +150,9 @@ def test_layouts_on_generated_tasks_keep_their_rules(seed: int) -> None:
         ref = now[surface]
         rel = "in" if catalog.is_container(ref.cls) else "on"
         inner = area_polygon(catalog, ref.cls, ref.pose, ref.size, rel).buffer(-cfg.margin + 1e-6)
-        resting = [footprint(now[o].pose, now[o].size) for o in now
-                   if supporter.get(o) == surface and o not in slots and o != surface]
+        resting = [footprint(now[o].pose, now[o].size) for o in now   # (what the goal moves elsewhere leaves)
+                   if supporter.get(o) == surface and o not in slots and o != surface
+                   and goal_sup.get(o, surface) == surface]
         for o, fp in slots.items():
             assert goal_sup[o] == surface
             assert inner.contains(fp)

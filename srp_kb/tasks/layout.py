@@ -129,10 +129,11 @@ def _candidates(shape: np.ndarray, lo: np.ndarray, hi: np.ndarray, demo: np.ndar
     """Candidate footprints [N] of the outline ``shape`` [K, 2] (quarter turns of it) with
     centres uniform in the box [lo, hi] and, first, around ``demo``; and the centres [N, 2]."""
     centres = lo + rng.uniform(size=(cfg.draws, 2)) * (hi - lo)
-    if demo is not None:
-        near = demo + rng.uniform(-cfg.jitter, cfg.jitter, size=(cfg.demo_draws, 2))
-        centres = np.concatenate([demo[None, :], near, centres])
     turns = rng.integers(4, size=len(centres)) * (np.pi / 2)
+    if demo is not None:   # the demonstrated spot itself at each quarter turn first, then around it
+        near = demo + rng.uniform(-cfg.jitter, cfg.jitter, size=(cfg.demo_draws, 2))
+        centres = np.concatenate([np.repeat(demo[None, :], 4, axis=0), near, centres])
+        turns = np.concatenate([np.arange(4) * (np.pi / 2), rng.integers(4, size=len(near)) * (np.pi / 2), turns])
     c, s = np.cos(turns)[:, None], np.sin(turns)[:, None]                    # [N, 1]
     ring = np.concatenate([shape, shape[:1]])                                 # [K + 1, 2]
     px = centres[:, :1] + c * ring[None, :, 0] - s * ring[None, :, 1]       # [N, K + 1]
@@ -174,7 +175,8 @@ def plan_layout(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[
                if supporter.get(o) == surface and o not in coming and o != surface
                and goal_support.get(o, surface) == surface}
     shapes = {o: _outline(footprint(now[o].pose, now[o].size)) for o in coming}
-    demo = _demo_centres(record, matching, now, surface, coming)
+    shown = _demo_footprints(record, matching, now, surface, coming)
+    demo = {o: np.array([fp.centroid.x, fp.centroid.y]) for o, fp in shown.items()}
     partners = {o: [b if a == o else a for a, b in nears if o in (a, b)] for o in coming}
     minx, miny, maxx, maxy = inner.bounds
     order = sorted(coming, key=lambda o: -float(np.ptp(shapes[o][:, 0]) * np.ptp(shapes[o][:, 1])))
@@ -199,8 +201,9 @@ def plan_layout(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[
             idx = np.flatnonzero(ok)
             if not len(idx):
                 break
-            if attempt == 0 and o in demo:
-                pick = idx[np.argmin(np.hypot(*(centres[idx] - demo[o]).T))]
+            if attempt == 0 and o in demo:   # closest to the demonstrated spot, then turned like it
+                overlap = shapely.area(shapely.intersection(polys[idx], shown[o])) / max(shown[o].area, 1e-12)
+                pick = idx[np.argmin(np.hypot(*(centres[idx] - demo[o]).T) - 0.01 * overlap)]
             else:
                 pick = idx[rng.integers(len(idx))]
             laid[o] = polys[pick]
@@ -209,10 +212,10 @@ def plan_layout(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[
     return None
 
 
-def _demo_centres(record: TaskRecord, matching: Mapping[str, str], now: Mapping[str, ObjectState],
-                  surface: str, coming: Sequence[str]) -> dict[str, np.ndarray]:
-    """Where the demonstration had each coming object on ``surface``, mapped to the surface
-    as seen now (footprint centres, world xy)."""
+def _demo_footprints(record: TaskRecord, matching: Mapping[str, str], now: Mapping[str, ObjectState],
+                     surface: str, coming: Sequence[str]) -> dict[str, Polygon]:
+    """Where the demonstration had each coming object on ``surface``: its footprint moved
+    to the surface as seen now (world)."""
     demo = {o.id: o for o in record.objects}
     goal_id = {s: g for g, s in matching.items()}
     g_surface = goal_id.get(surface)
@@ -220,8 +223,7 @@ def _demo_centres(record: TaskRecord, matching: Mapping[str, str], now: Mapping[
     for o in coming:
         g = goal_id.get(o)
         if g in demo and g_surface in demo:
-            c = moved_footprint(footprint(demo[g].pose, demo[g].size), demo[g_surface].pose, now[surface].pose).centroid
-            out[o] = np.array([c.x, c.y])
+            out[o] = moved_footprint(footprint(demo[g].pose, demo[g].size), demo[g_surface].pose, now[surface].pose)
     return out
 
 
