@@ -55,6 +55,17 @@ class PlaceConfig:
     #: footprint gap kept, where the pose allows, from objects still to be picked (``spare``):
     #: room for the fingers and the palm beside them later
     spare_gap: float = 0.06
+    #: a demonstrated footprint (``hints``): candidates drawn at its centre (each yaw) and this
+    #: many jittered within ``hint_jitter`` (m) of it; a pose follows the hint when its centre
+    #: lies within ``hint_shift`` of the hint's and, moved onto it, its footprint covers the
+    #: hint with an intersection over union of at least ``hint_iou`` (:func:`hint_rank`)
+    hint_draws: int = 48
+    hint_jitter: float = 0.03
+    hint_iou: float = 0.5
+    hint_shift: float = 0.025
+    #: at most this many poses that follow a hint go first (the others keep their rank, so a
+    #: hint out of the arm's reach costs a few IK tries, not the place)
+    hint_lead: int = 4
     #: a place "aside" (out of the way of ``keep_away``): footprint gap kept from each of
     #: them, beyond the 0.10 m of near (CONTRACT 2) so that it makes no near relation
     keep_gap: float = 0.13
@@ -132,7 +143,7 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
                        config: PlaceConfig | None = None, hand: Hand | None = None,
                        prefer_near: Sequence[str] = (), shape: np.ndarray | None = None,
                        ignore: Sequence[str] = (), keep_away: Sequence[str] = (),
-                       spare: Sequence[str] = (),
+                       spare: Sequence[str] = (), hints: Sequence[Polygon] = (),
                        ) -> list[Pose6]:
     """Up to ``config.samples`` poses (bottom-face centre, upright, one of ``yaws``) for ``obj_id``
     at which ``relation(obj_id, target_id)`` holds and no other object is in the way.
@@ -151,6 +162,10 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     from those objects' footprints and the poses nearest ``config.aside_reach`` from the base come first.
     Poses that keep ``config.spare_gap`` from the objects of ``spare`` (still to be picked:
     a place must not hem them in) come before those that do not, after the near preference.
+    ``hints`` (world footprints where the demonstration had the object, best first:
+    :func:`srp_kb.tasks.layout.place_hints`) add candidates at and around them; up to
+    :attr:`PlaceConfig.hint_lead` poses that follow one (:func:`hint_rank`), the earlier hint
+    first, come before the rest, among the poses near the most of ``prefer_near``.
     """
     cfg = config or PlaceConfig()
     rng = world.rng
@@ -208,6 +223,8 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
         xs = np.concatenate([[c.x] * len(yaws), xs])
         ys = np.concatenate([[c.y] * len(yaws), ys])
         ks = np.concatenate([np.arange(len(yaws)), ks])
+    if hints:
+        xs, ys, ks = _hint_draws(hints, len(yaws), cfg, xs, ys, ks)
     fps = _footprints(xs, ys, np.asarray(yaws, dtype=float)[ks], hx, hy, shape)
     if contain:
         ok = shapely.within(fps, inner)
@@ -238,15 +255,58 @@ def sample_place_poses(world: World, obj_id: str, relation: str, target_id: str,
     # near partners not on this surface yet come later: a spot with room beside it for them first
     waiting = [outline(footprint(world.pose_of(o), world.sizes[o])) for o in prefer_near
                if o in world.bodies and o not in (obj_id, target_id) and graph.supporter.get(o) != base]
-    if (partners or later or waiting) and len(keep):
+    if (partners or later or waiting or hints) and len(keep):
         near_count = sum((shapely.distance(fps[keep], q) <= cfg.prefer_gap).astype(int) for q in partners)
         hems = sum((shapely.distance(fps[keep], q) < cfg.spare_gap).astype(int) for q in later)
         room = room_for(fps[keep], waiting, inner, obstacles,
                         cfg.near_gap, cfg.clearance, rng)
         zero = np.zeros(len(keep))
         keep = keep[np.lexsort((zero + hems, -room, -(zero + near_count)))]
+        if hints:   # the best few that follow a hint first (of the same near count), the rest as ranked
+            follows = hint_rank(fps[keep], hints, cfg.hint_iou, cfg.hint_shift)
+            near_now = zero + sum((shapely.distance(fps[keep], q) <= cfg.prefer_gap).astype(int) for q in partners)
+            cand = np.flatnonzero((follows < len(hints)) & (near_now >= near_now.max()))
+            lead = cand[np.argsort(follows[cand], kind="stable")][: cfg.hint_lead]
+            keep = np.concatenate([keep[lead], np.delete(keep, lead)])
     keep = keep[: cfg.samples]
     return [(float(xs[i]), float(ys[i]), z, 0.0, 0.0, float(yaws[ks[i]])) for i in keep]
+
+
+def _hint_draws(hints: Sequence[Polygon], n_yaws: int, cfg: PlaceConfig,
+                xs: np.ndarray, ys: np.ndarray, ks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The candidate arrays with, in front, each hint's centre at every yaw and
+    ``cfg.hint_draws`` jittered points around it (random yaws). The jitter comes from a
+    generator seeded by the hints themselves, not the world's: with hints or without, the
+    rest of the run draws the same numbers (the same seed, the same faults and samples)."""
+    cx = np.array([h.centroid.x for h in hints])                     # [H]
+    cy = np.array([h.centroid.y for h in hints])
+    rng = np.random.default_rng(np.round(np.abs(np.concatenate([cx, cy])) * 1e5).astype(np.int64))
+    j = rng.uniform(-cfg.hint_jitter, cfg.hint_jitter, size=(len(hints), cfg.hint_draws, 2))
+    hx = np.concatenate([np.repeat(cx, n_yaws), (cx[:, None] + j[..., 0]).ravel()])
+    hy = np.concatenate([np.repeat(cy, n_yaws), (cy[:, None] + j[..., 1]).ravel()])
+    hk = np.concatenate([np.tile(np.arange(n_yaws), len(hints)), rng.integers(n_yaws, size=j.shape[0] * j.shape[1])])
+    return np.concatenate([hx, xs]), np.concatenate([hy, ys]), np.concatenate([hk, ks])
+
+
+def hint_rank(fps: np.ndarray, hints: Sequence[Polygon], min_iou: float, max_shift: float) -> np.ndarray:
+    """For each footprint of ``fps`` [N] (polygons of equal vertex count), the index of the
+    first hint it follows -- its centre within ``max_shift`` of the hint's, and turned like
+    it: moved onto the hint's centre, an intersection over union of at least ``min_iou``
+    (a thin knife a centimetre aside still follows) -- and ``len(hints)`` where it follows
+    none: an int array [N]."""
+    rank = np.full(len(fps), len(hints), dtype=int)
+    if not len(fps) or not hints:
+        return rank
+    ring = shapely.get_coordinates(shapely.get_exterior_ring(fps)).reshape(len(fps), -1, 2)   # [N, V, 2]
+    c = shapely.get_coordinates(shapely.centroid(fps))                                        # [N, 2]
+    for i in range(len(hints) - 1, -1, -1):
+        hc = np.array([hints[i].centroid.x, hints[i].centroid.y])
+        aligned = shapely.polygons(ring - c[:, None, :] + hc)
+        inter = shapely.area(shapely.intersection(aligned, hints[i]))
+        union = shapely.area(aligned) + hints[i].area - inter
+        follows = (inter >= min_iou * np.maximum(union, 1e-12)) & (np.hypot(*(c - hc).T) <= max_shift)
+        rank[follows] = i
+    return rank
 
 
 def circle_outline(radius: float, n: int = 16) -> np.ndarray:

@@ -16,11 +16,11 @@ graphs of each step both go into the KB, the perceived one with its likelihood.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from srp_kb.errors import InputError, PlanningError
 from srp_kb.kb import KnowledgeBase, ObjectRecord, RelationObservation, TaskRecord
@@ -35,6 +35,7 @@ from srp_kb.sim.arm import ik_of
 from srp_kb.sim.faults import FaultInjection
 from srp_kb.sim.world import World
 from srp_kb.tasks.clearing import NO_ROOM, clear_after
+from srp_kb.tasks.layout import layout_hints
 from srp_kb.tasks.perception import Perception, digest_available, perceive
 from srp_kb.tasks.replan import (
     Failures,
@@ -44,8 +45,12 @@ from srp_kb.tasks.replan import (
     kinds_of,
     still_works,
     surprises,
+    too_wide,
 )
 from srp_kb.tasks.tracking import BeliefTracker
+
+if TYPE_CHECKING:
+    from shapely.geometry import Polygon
 
 #: one progress line per event (the CLI prints them)
 Log = Callable[[str], None]
@@ -217,10 +222,24 @@ def _comparison_json(c: dict[str, Any]) -> dict[str, Any]:
 def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
           prefer: list[tuple[str, str, str]] = (), failed: Failures | None = None,
           ) -> tuple[PlanningProblem, PlanResult]:
+    """Plan from what is seen; objects seen wider than the gripper opens are planned as
+    immovable first, and movable again where that leaves no plan (a tray tipped onto the
+    plate: only moving it helps, and a tilted tray may be taken by its edge)."""
+    failed = failed or Failures()
+    wide = too_wide(obs.perception.objects) - failed.fixed
+    for extra in ([wide, set()] if wide else [set()]):
+        problem, result = _plan_fixed(obs, record, held, cfg, prefer, failed, failed.fixed | extra)
+        if result.status == "solved":
+            break
+    return problem, result
+
+
+def _plan_fixed(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
+                prefer: list[tuple[str, str, str]], failed: Failures, immovable: set[str],
+                ) -> tuple[PlanningProblem, PlanResult]:
     goal_classes = {o.id: o.cls for o in record.objects}
     classes = dict(obs.classes)
-    failed = failed or Failures()
-    fixed = {o: (kind_of(classes[o])[0], False) for o in failed.fixed if o in classes}
+    fixed = {o: (kind_of(classes[o])[0], False) for o in immovable if o in classes}
     problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer,
                             avoid_near=failed.near, avoid_place=failed.places, kinds=fixed)
     movable = sum(1 for _, mov in problem.kinds.values() if mov)
@@ -242,10 +261,12 @@ def _perceived_id(p: Perception, world_id: str | None) -> str | None:
 
 
 def _execute(world: World, step: Action, to_world: Callable[[str], str],
-             goal: list[tuple[str, str, str]] = (), later: list[Action] = ()) -> tuple[bool, str]:
+             goal: list[tuple[str, str, str]] = (), later: list[Action] = (),
+             hints: Sequence[Polygon] = ()) -> tuple[bool, str]:
     """Run one plan step; a place prefers spots that also make the object's other near
-    goals hold (a cycle of near goals is planned edge by edge, seed 3.5.3) and that leave
-    room beside the objects the rest of the plan (``later``) still picks."""
+    goals hold (a cycle of near goals is planned edge by edge, seed 3.5.3), then where the
+    demonstration had it (``hints``, :mod:`srp_kb.tasks.layout`), and that leave room beside
+    the objects the rest of the plan (``later``) still picks."""
     obj = to_world(step.args[0])
     if step.name == "pick":
         res = manipulation.pick(world, obj)
@@ -253,7 +274,8 @@ def _execute(world: World, step: Action, to_world: Callable[[str], str],
         partners = [to_world(b if a == step.args[0] else a) for r, a, b in goal
                     if r == "near" and step.args[0] in (a, b)]
         res = manipulation.place(world, obj, PLACE_RELATION[step.name], to_world(step.args[1]),
-                                 prefer_near=partners, spare=[to_world(a.args[0]) for a in later if a.name == "pick"])
+                                 prefer_near=partners, spare=[to_world(a.args[0]) for a in later if a.name == "pick"],
+                                 hints=hints)
     return res.ok, res.reason
 
 
@@ -306,7 +328,9 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 ok, reason = True, f"goal not yet reached: {_fmt(truth_unmet)}"
             else:
                 step = queue.pop(0)
-                ok, reason = _execute(world, step, obs.perception.world_id, full_goal, queue)
+                ok, reason = _execute(world, step, obs.perception.world_id, full_goal, queue,
+                                      layout_hints(record, problem.matching, obs.perception.objects,
+                                                   obs.graph.supporter, world.catalog, step, seed + executed))
                 executed += 1
                 if ok:
                     with contextlib.suppress(PlanningError):
