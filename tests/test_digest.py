@@ -127,10 +127,14 @@ def test_perceive_digest_names_estimates_after_scene_objects():
     seen = [o for o in p.objects if o.cls != "Table"]
     assert len(seen) + len(p.missed) == len(movable)
     assert len(seen) >= len(movable) / 2
+    # the robot's ids are the manifest's, same-class objects named by its own convention:
+    # scored up to that permutation (the comparison's identity)
+    ident = p.comparison["identity"]
     for o in seen:
-        assert o.cls == truth[o.id].cls
-        assert np.linalg.norm(np.subtract(o.pose[:3], truth[o.id].pose[:3])) < 0.1
-    assert set(p.comparison) >= {"matched", "extra", "missing", "equal", "missed"}
+        t = truth[ident[o.id]]
+        assert o.cls == t.cls
+        assert np.linalg.norm(np.subtract(o.pose[:3], t.pose[:3])) < 0.15   # a 48-particle budget
+    assert set(p.comparison) >= {"matched", "extra", "missing", "equal", "missed", "identity"}
 
 
 def test_the_base_drives_to_a_further_stand_along_the_table_and_back():

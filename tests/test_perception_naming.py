@@ -1,7 +1,8 @@
-"""Naming merged DIGEST estimates after the scene's objects (srp_kb.tasks.perception_naming):
-the class belief of all merged views, not one view's or the majority's label, names an
-object, so a cup most views call a mug (the kinect detector's persistent confusion) is the
-cup, and a loofah never labelled a loofah is still found."""
+"""Naming merged DIGEST estimates after the manifest (srp_kb.tasks.perception_naming), no true
+pose read: the class belief of all merged views, not one view's or the majority's label,
+names an object, so a cup most views call a mug (the kinect detector's persistent confusion)
+is the cup, and a loofah never labelled a loofah is still found; false positives go to
+"none"; same-class ids follow memory, then a fixed geometric order."""
 
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ def _name(estimates, objects):
     from srp_kb.tasks.perception_naming import as_class, name_estimates
 
     merged, groups = merge_groups(estimates, 0.06)
-    names = name_estimates(groups, merged, objects, 0.2)
+    names = name_estimates(groups, merged, [(o.id, o.cls) for o in objects])
     return {sid: as_class(merged[i], groups[i], next(o.cls for o in objects if o.id == sid), _model_size)
             for i, sid in names.items()}
 
@@ -47,9 +48,10 @@ def _name(estimates, objects):
 def test_a_look_alike_majority_label_does_not_lose_the_object(pair, x, y, yaw, confused, good_score, decoy_d,
                                                               decoy_dir):
     """One to five views label the object its look-alike (giving its class 5-30%), one view
-    labels it rightly; a bad fit of the right class lies 10-19 cm away (a cup fitted on the
-    box beside it). The scene has no object of the look-alike class: the object is named,
-    with its class, its model's size and the right view's pose; the decoy is not."""
+    labels it rightly; a bad fit of the right class, seen in one view, lies 10-19 cm away (a
+    cup fitted on the box beside it). The manifest has no object of the look-alike class:
+    the object seen in every view is named, with its class, its model's size and the right
+    view's pose; the one-view decoy is a false positive."""
     true, alike = pair
     views = [_est(alike, (x + dx, y + dy), yaw, {alike: s, true: b}, lik) for dx, dy, b, s, lik in confused]
     right = _est(true, (x, y), yaw, {true: good_score, alike: 0.1}, -3.0)
@@ -104,5 +106,98 @@ def test_depth_evidence_of_a_look_alike_model_outweighs_a_weak_label():
     ev = class_evidence(views)
     assert ev["Cup"] == 0.0 and math.isclose(ev["Mug"], -2.4)
     belief = {"Mug": 0.6, "Cup": 0.3}
-    assert name_cost(belief, ev, "Cup", "Mug", 0.0, 0.05, 0.2) < name_cost(belief, ev, "Mug", "Mug", 0.0, 0.05, 0.2)
-    assert name_cost(belief, {}, "Cup", "Mug", 0.0, 0.05, 0.2) > name_cost(belief, {}, "Mug", "Mug", 0.0, 0.05, 0.2)
+    assert name_cost(belief, ev, "Cup", "Mug") < name_cost(belief, ev, "Mug", "Mug")
+    assert name_cost(belief, {}, "Cup", "Mug") > name_cost(belief, {}, "Mug", "Mug")
+
+
+CLASSES = ("Cup", "Mug", "Bowl", "Fork", "Coke")
+
+
+@st.composite
+def _scene(draw):
+    """A manifest of 1-7 objects over a few classes, each seen in 1-4 views with a noisy
+    class belief (the right class most likely, a look-alike some mass), and 0-3 false
+    positives seen in one view each with a weaker score (30-50%)."""
+    counts = draw(st.lists(st.integers(0, 3), min_size=len(CLASSES), max_size=len(CLASSES)).filter(lambda c: sum(c)))
+    manifest = [(f"{c.lower()}_{k + 1}", c) for c, n in zip(CLASSES, counts, strict=True) for k in range(n)]
+    cells = draw(st.lists(st.tuples(st.integers(-4, 4), st.integers(-3, 3)), min_size=len(manifest) + 3,
+                          max_size=len(manifest) + 3, unique=True))
+    spots = [(0.15 * i + draw(st.floats(-0.02, 0.02)), 0.15 * j) for i, j in cells]   # >= 11 cm apart
+    views, truth = [], []
+    for (_oid, cls), xy in zip(manifest, spots, strict=False):
+        other = draw(st.sampled_from([c for c in CLASSES if c != cls]))
+        for _ in range(draw(st.integers(1, 4))):
+            b = draw(st.floats(0.55, 0.95))
+            views.append(_est(cls, xy, 0.0, {cls: b, other: (1 - b) * 0.8}, -1.0))
+        truth.append((cls, xy))
+    fps = draw(st.integers(0, 3))
+    for xy in spots[len(manifest):len(manifest) + fps]:
+        cls = draw(st.sampled_from(CLASSES))
+        views.append(_est(cls, xy, 0.0, {cls: draw(st.floats(0.3, 0.5))}, -3.0))
+    order = draw(st.permutations(range(len(views))))
+    return manifest, [views[i] for i in order], truth
+
+
+def _named(views, manifest, memory=None):
+    from srp_kb.tasks.perception_digest import merge_groups
+    from srp_kb.tasks.perception_naming import name_estimates
+
+    merged, groups = merge_groups(views, 0.06)
+    names = name_estimates(groups, merged, manifest, memory)
+    return {sid: (round(merged[i].pose[0], 6), round(merged[i].pose[1], 6)) for i, sid in names.items()}
+
+
+def _cls(oid):
+    return oid.split("_")[0].capitalize()
+
+
+@given(_scene())
+@settings(max_examples=30, deadline=None)
+def test_every_manifest_slot_is_filled_by_an_object_of_its_class_and_no_false_positive(scene):
+    """Each object of the manifest is named after an id of its class (one each), false
+    positives (one weak view) are left out: the manifest is all naming knows of the scene."""
+    manifest, views, truth = scene
+    named = _named(views, manifest)
+    assert set(named) == {k for k, _ in manifest}
+    got = sorted((_cls(k), xy) for k, xy in named.items())
+    want = sorted((c, (round(x, 6), round(y, 6))) for c, (x, y) in truth)
+    assert got == want
+
+
+@given(_scene(), st.randoms(use_true_random=False))
+@settings(max_examples=20, deadline=None)
+def test_names_do_not_depend_on_the_order_views_come_in(scene, rnd):
+    """The same views in another order give the same names (the fixed geometric order of
+    same-class objects), so the same --seed names alike."""
+    manifest, views, _ = scene
+    again = list(views)
+    rnd.shuffle(again)
+    assert _named(views, manifest) == _named(again, manifest)
+
+
+@given(_scene(), st.randoms(use_true_random=False))
+@settings(max_examples=20, deadline=None)
+def test_same_class_ids_follow_the_runs_memory(scene, rnd):
+    """Where this run's earlier perception called an object cup_2, the estimate near there is
+    cup_2 again, whatever the geometric order would say."""
+    manifest, views, truth = scene
+    first = _named(views, manifest)
+    # the memory: the same places under same-class ids shuffled
+    memory = {}
+    for cls in {c for _, c in manifest}:
+        ids = [k for k, c in manifest if c == cls]
+        where = [first[k] for k in ids]
+        rnd.shuffle(where)
+        for k, (x, y) in zip(ids, where, strict=True):
+            memory[k] = ObjectState(k, cls, (x + 0.01, y - 0.01, 0.74, 0.0, 0.0, 0.0), _size(cls))
+    again = _named(views, manifest, memory)
+    for k, o in memory.items():
+        assert again[k] == (round(o.pose[0] - 0.01, 6), round(o.pose[1] + 0.01, 6))
+
+
+def test_a_missing_object_leaves_its_slot_unfilled():
+    """Two cups in the manifest, one seen: one cup id is named, the other left for ``missed``;
+    a bowl seen but not in the manifest as a bowl and with no belief for cup names nothing."""
+    views = [_est("Cup", (0.1, 0.0), 0.0, {"Cup": 0.9}, -1.0), _est("Bowl", (0.4, 0.0), 0.0, {"Bowl": 0.9}, -1.0)]
+    named = _named(views, [("cup_1", "Cup"), ("cup_2", "Cup")])
+    assert named == {"cup_1": (0.1, 0.0)}

@@ -26,6 +26,7 @@ from srp_kb.kb import KnowledgeBase
 from srp_kb.scene.generate import write_task
 from srp_kb.scene.graph import scene_graph
 from srp_kb.scene.loader import load_scene
+from srp_kb.tasks.identity import relabel
 
 #: relations a taught goal holds (srp_kb.tasks.srp.GOP_PAIRS)
 GOAL_RELATIONS = ("on", "in", "near")
@@ -63,10 +64,12 @@ def teach_row(goal: Path, seed: int) -> dict[str, Any]:
 
 def compare_taught(taught: dict[str, Any], file_goal: set[tuple[str, str, str]]) -> dict[str, Any]:
     """The comparison columns of a row from teach's JSON: the taught goal against the settled
-    world's relations (teach's ``comparison``: matched + missing) and the goal file's."""
+    world's relations (teach's ``comparison``: matched + missing, in the world's ids) and the
+    goal file's, up to a same-class permutation of ids (the comparison's ``identity``: the
+    robot's id -> the world's; same-class objects are interchangeable to the robot)."""
     comparison = taught.get("comparison") or {}
     truth = {tuple(r) for k in ("matched", "missing") for r in comparison.get(k, []) if r[0] in GOAL_RELATIONS}
-    got = {tuple(r) for r in taught["goal"]}
+    got = relabel(taught["goal"], comparison.get("identity") or {})
     return {"exact": got == truth, "file_exact": got == file_goal, "settled_ok": truth == file_goal,
             "taught_relations": len(got), "extra": _short(sorted(got - truth)),
             "missing": _short(sorted(truth - got)), "missed_objects": ", ".join(comparison.get("missed", []))}

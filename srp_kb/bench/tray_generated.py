@@ -23,6 +23,7 @@ from srp_kb.kb import KnowledgeBase
 from srp_kb.scene.generate import write_task
 from srp_kb.scene.graph import scene_graph
 from srp_kb.scene.loader import load_scene
+from srp_kb.tasks.identity import relabel
 from srp_kb.tasks.srp import DoConfig, do, teach
 
 
@@ -48,7 +49,9 @@ def _one(goal: Path, start: Path, perception: str, seed: int, cfg: GeneratedTray
             return {**row, "settled_ok": False, "taught_exact": False, "success": False, "executed": 0,
                     "replans": 0, "first_failure": f"teach: {exc.lines[0]}"}
         row["settled_ok"] = not any(w.startswith("after settling") for w in taught["warnings"])
-        row["taught_exact"] = taught["goal"] == file_goal
+        # up to a same-class permutation of ids (srp_kb.tasks.identity; identity for the oracle)
+        ident = (taught.get("comparison") or {}).get("identity") or {}
+        row["taught_exact"] = relabel(taught["goal"], ident) == {tuple(r) for r in file_goal}
         row["taught_relations"] = len(taught["goal"])
         row["teach_cpu_s"] = round(time.process_time() - c0, 1)
         c1 = time.process_time()

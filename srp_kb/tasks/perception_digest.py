@@ -5,31 +5,33 @@ along its long side, so that the whole top is seen), captures RGB-D, runs the si
 detector and DIGEST on each view, merges the views' estimates (one object seen twice: the
 same class within ``merge_distance``, or look-alike classes whose volumes overlap; the more
 likely estimate is kept, the class beliefs averaged and the label the class of most
-averaged belief).  While fewer than N_c objects are named (N_c, the number of objects, is
-known, seed 3.4.1) the base drives along the table to further stands (``ViewPlan.stands``)
-and looks again from there: another viewpoint sees what occluders hid from the first and
-gets another label where a look-alike label persists for one viewpoint (the ``kinect``
-detector's confusions do); the robot drives back to where it stood at the end.
-Each named object's pose is then the one of its views' estimates that explains every
-frame best, and a thin, long object's is refined over every frame
+averaged belief).  While some slot of the manifest is unfilled (the manifest: the ids and
+classes of the scene's objects, :func:`manifest_of`; N_c, the number of objects of each
+class, is known, seed 3.4.1, their poses are not) the base drives along the table to further
+stands (``ViewPlan.stands``) and looks again from there: another viewpoint sees what
+occluders hid from the first and gets another label where a look-alike label persists for
+one viewpoint (the ``kinect`` detector's confusions do); the robot drives back to where it
+stood at the end.  Each named object's pose is then the one of its views' estimates that
+explains every frame best, and a thin, long object's is refined over every frame
 (:mod:`srp_kb.tasks.perception_views`): one view's likelihood or yaw is weak evidence.
-relabels them by the most joint class belief when the expected classes are given
-(``class_counts``: a task's objects), and names each estimate after a scene object, as the
-plan and the KB need scene ids: a one-to-one assignment weighing the merged views' class
-belief, the look-alike models' depth evidence and the distance
-(:mod:`srp_kb.tasks.perception_naming`), so that a cup most views call a mug is still the
-cup.  Furniture (landmark classes: the table) is known to the
-robot and taken from the world; the floor is known too.  Estimates that match no scene
-object are dropped (false positives); scene objects no estimate matches are listed in
-``missed`` and are absent from ``objects`` -- perception is not ground truth -- unless an
-earlier perception of the same world saw them: then they keep that pose (``remembered``;
-the robot does not forget an object it cannot see now).  The object in the gripper
-(``world.held``) is known to the robot, like the furniture.
+
+Naming (:mod:`srp_kb.tasks.perception_naming`) reads no true pose: the merged estimates are
+assigned to the manifest's class slots by class belief and the look-alike models' depth
+evidence (a "none" slot per estimate takes false positives), so that a cup most views call
+a mug is still a cup; same-class objects are interchangeable to the robot and take their
+class's ids by this run's earlier perceptions (memory), then in a fixed geometric order.
+Furniture (landmark classes: the table) is mapped and the floor known; the object in the
+gripper is known to the robot (``held``: its id for it).  Manifest ids no estimate fills are
+listed in ``missed`` and are absent from ``objects`` -- perception is not ground truth --
+unless an earlier perception of the same world saw them: then they keep that pose
+(``remembered``; the robot does not forget an object it cannot see now).  Which simulator
+body the gripper acts on is the world's business (:mod:`srp_kb.sim.binding`).
 
 The result is a ``srp_kb.tasks.perception.Perception`` (``source == "digest"``, the
 likelihood being the mean of the views' best-hypothesis log-likelihoods) with the
-ground-truth states, the perceived class beliefs and a comparison of the perceived scene
-graph with the ground-truth one attached.
+perceived class beliefs and, for evaluation only (computed after the estimate, never read by
+it), the ground-truth states and a comparison of the perceived scene graph with the true one
+up to a same-class permutation of ids (:func:`srp_kb.tasks.identity.compare_graphs`).
 """
 
 from __future__ import annotations
@@ -46,8 +48,9 @@ from models.digest import DigestConfig, EstimatedObject, estimate_scene, floor_o
 from models.digest_views import ViewRefineConfig
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
+from srp_kb.tasks.identity import compare_graphs
 from srp_kb.tasks.perception import Perception
-from srp_kb.tasks.perception_naming import as_class, class_evidence, name_estimates
+from srp_kb.tasks.perception_naming import as_class, assign_classes, class_evidence, name_estimates
 from srp_kb.tasks.perception_views import choose_views, refine_elongated
 
 #: what each world's earlier perceptions saw: world -> {id: ObjectState}
@@ -73,7 +76,6 @@ class ViewPlan:
     #: then further rounds over the view points at the first stand while objects are missing
     extra_rounds: int = 1
     merge_distance: float = 0.06
-    match_distance: float = 0.2
     width: int = 640
     height: int = 480
     #: raise the torso to its top to look down into containers (restored afterwards)
@@ -225,30 +227,50 @@ def _drive(world: Any, goal: tuple[float, float, float]) -> bool:
     return bool(navigate_to(world, goal, grid).ok)
 
 
-def compare_graphs(perceived: Any, truth: Any) -> dict[str, Any]:
-    """Relations in both graphs, only in the perceived one, only in the true one."""
-    p, t = set(map(tuple, perceived.relations)), set(map(tuple, truth.relations))
-    return {"matched": sorted(p & t), "extra": sorted(p - t), "missing": sorted(t - p),
-            "equal": p == t}
+def manifest_of(world: Any, held: str | None = None) -> list[tuple[str, str]]:
+    """The task's manifest: (id, class) of every movable object of the scene (its object
+    list, not its poses; seed 3.4.1's N_c), the one in the gripper (``held``) left out."""
+    cat = world.catalog
+    return [(o.id, o.cls) for o in world.scene.objects if not cat.get(o.cls).is_landmark and o.id != held]
+
+
+def mapped_objects(world: Any, held: str | None = None) -> list[ObjectState]:
+    """What the robot knows without looking: the furniture (mapped, landmark classes) and
+    the object in its gripper, under the robot's id ``held`` (the hand holds ``world.held``)."""
+    cat = world.catalog
+    out = [s for s in world.object_states() if cat.get(s.cls).is_landmark]
+    if held is not None and world.held is not None:
+        s = next(s for s in world.object_states() if s.id == world.held)
+        out.append(ObjectState(held, s.cls, s.pose, s.size))
+    return out
+
+
+def remember(world: Any, objects: list[ObjectState]) -> None:
+    """Add ``objects`` (robot ids) to what this world's perceptions remember."""
+    memory = _MEMORY.setdefault(world, {})
+    memory.update({o.id: o for o in objects})
 
 
 def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = None,
-                    plan: ViewPlan = ViewPlan(), class_counts: dict[str, int] | None = None) -> DigestPerception:
+                    plan: ViewPlan = ViewPlan(), class_counts: dict[str, int] | None = None,
+                    held: str | None = None) -> DigestPerception:
     """Look at the table, detect, estimate with DIGEST; see the module docstring.
 
-    :param class_counts: how many objects of each class the robot expects (a task's objects):
-        the estimates' labels are then those of most joint class belief (``relabel``)."""
+    :param class_counts: kept for callers; the manifest (:func:`manifest_of`, the scene's
+        object list) gives how many objects of each class the robot expects.
+    :param held: the robot's id of the object in its gripper (``world.held``'s body)."""
     from srp_kb.sim.camera import Camera
     from srp_kb.sim.detector import Detector, DetectorConfig
     from srp_kb.sim.navigation import look_at
 
+    del class_counts
     cfg = config or PERCEPTION_CONFIG
     cat = world.catalog
-    states = world.object_states()
-    held = getattr(world, "held", None)
-    # furniture is mapped, and the robot knows what is in its own gripper
-    known = [s for s in states if cat.get(s.cls).is_landmark or s.id == held]
-    movable = [s for s in states if not (cat.get(s.cls).is_landmark or s.id == held)]
+    # furniture is mapped, and the robot knows what is in its own gripper; of the rest it
+    # knows the manifest (ids and classes), not where they are
+    known = mapped_objects(world, held)
+    manifest = manifest_of(world, held)
+    memory = _MEMORY.setdefault(world, {})
     tables = [s for s in known if cat.is_surface(s.cls)]
     fixed = [*known, floor_object()]
     camera = Camera(world, plan.width, plan.height)
@@ -270,9 +292,8 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     moved = False
     for rnd, offset in enumerate((0.0, *plan.stands, *([0.0] * plan.extra_rounds))):
         if rnd > 0:
-            # N_c is known: stop once every object is named
-            named = name_estimates(groups, relabel(merged, class_counts or {}), movable, plan.match_distance)
-            if len(named) >= len(movable):
+            # N_c is known: stop once every manifest slot is filled
+            if len(assign_classes(groups, merged, manifest)) >= len(manifest):
                 break
             goal = (start[0] - math.sin(start[2]) * offset, start[1] + math.cos(start[2]) * offset, start[2])
             if not _drive(world, goal):
@@ -299,11 +320,10 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         top = float(robot.joint_positions(["torso_lift_joint"])[0])
         robot.reset_joints({"torso_lift_joint": torso0})
         world.clock.advance(abs(top - torso0) / plan.torso_speed, "torso")
-    merged = relabel(merged, class_counts or {})
-    names = name_estimates(groups, merged, movable, plan.match_distance)
+    names = name_estimates(groups, merged, manifest, memory)
+    cls_of = dict(manifest)
     perceived = list(known)
     beliefs: dict[str, dict[str, float]] = {s.id: {s.cls: 1.0} for s in known}
-    cls_of = {s.id: s.cls for s in movable}
     for i, sid in sorted(names.items(), key=lambda kv: kv[1]):
         est = as_class(merged[i], groups[i], cls_of[sid], _model_size)
         perceived.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
@@ -311,17 +331,17 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     views_of = {sid: groups[i] for i, sid in names.items()}
     perceived = choose_views(perceived, views_of, frames, [*known, floor_object()], cfg, plan.views_refine)
     perceived = refine_elongated(perceived, frames, [*known, floor_object()], cfg, plan.views_refine)
-    memory = _MEMORY.setdefault(world, {})
     seen_ids = {o.id for o in perceived}
-    remembered = [memory[s.id] for s in movable if s.id not in seen_ids and s.id in memory]
+    remembered = [memory[k] for k, _ in manifest if k not in seen_ids and k in memory]
     perceived.extend(remembered)
-    for o in perceived:
-        if o.id in {m.id for m in movable}:
-            memory[o.id] = o
-    order = {s.id: j for j, s in enumerate(states)}
-    perceived.sort(key=lambda s: order.get(s.id, len(order)))
-    missed = sorted(set(s.id for s in movable) - set(names.values()))
+    remember(world, [o for o in perceived if o.id in cls_of])
+    order = {k: j for j, k in enumerate([*(s.id for s in known), *(k for k, _ in manifest)])}
+    perceived.sort(key=lambda s: (order.get(s.id, len(order)), s.id))
+    missed = sorted(set(cls_of) - set(names.values()))
     beliefs.update({o.id: {o.cls: 1.0} for o in remembered if o.id not in beliefs})
+    # evaluation only: the ground truth and the perceived graph compared with it (up to a
+    # same-class permutation of ids); nothing above reads it
+    states = world.object_states()
     kind, rooms = world.scene.kind, list(world.scene.rooms or [])
     comparison = compare_graphs(compute_scene_graph(perceived, kind, rooms), compute_scene_graph(states, kind, rooms))
     comparison["missed"] = missed

@@ -1,29 +1,39 @@
-"""Naming merged DIGEST estimates after the scene's objects by class belief, fit and distance.
+"""Naming merged DIGEST estimates after the task's manifest, without the objects' poses.
 
-The plan and the KB need scene ids, so each merged estimate (one object seen from several
-views, :func:`srp_kb.tasks.perception_digest._merge`) is named after one scene object -- a
-one-to-one assignment.  The label of one view, or the majority of views, is not the
-evidence: the ``kinect`` detector's look-alike confusions persist per viewpoint, so most
-views of a cup may call it a mug (seed 3.4.1: the class belief is the detector's score
-vector, eq. 3.1).  The cost of naming estimate i after object j of class c_j is
+The plan and the KB need ids, so each merged estimate (one object seen from several views,
+:func:`srp_kb.tasks.perception_digest.merge_groups`) is named after one object of the
+manifest: the ids and classes of the scene's objects (seed 3.4.1: N_c, the number of objects
+of each class, is known), never their poses.  The label of one view, or the majority of
+views, is not the evidence: the ``kinect`` detector's look-alike confusions persist per
+viewpoint, so most views of a cup may call it a mug (the class belief is the detector's
+score vector, eq. 3.1).  First each estimate gets a class slot -- a one-to-one assignment of
+estimates to the manifest's slots (one per object) or to a "none" slot of its own (a false
+positive) of least total cost, the cost of putting estimate i in a slot of class c being
 
-    -log max(b_i(c_j), floor) - e_i(c_j) + 0.5 (d_ij / sigma)^2,
+    -log max(b_i(c), 1e-3) - e_i(c)      (forbidden when c is not i's label and b_i(c) < 0.02),
 
-with b_i the merged views' averaged class belief, e_i the accumulated depth evidence of
-class c_j's model (``EstimatedObject.class_loglik``: per view the log-likelihood of eq. 3.5
-of each look-alike model fitted at the estimate, relative to the view's best class; the
-sizes and shapes of a mug and a cup differ, so the depth tells them apart where the
-labels do not) and d_ij the distance of the estimate's centre from the object's
-(gated at ``gate``).  A named estimate of another class than its label is relabelled: the
-most likely view estimated with the object's class model, else the estimate's pose with
-that model's size.
+with b_i the merged views' averaged class belief and e_i the accumulated depth evidence of
+class c's model (``EstimatedObject.class_loglik``: per view the log-likelihood of eq. 3.5 of
+each look-alike model fitted at the estimate, relative to the view's best class; a mug's and
+a cup's sizes and shapes differ, so the depth tells them apart where the labels do not); the
+"none" slot costs ``-log p_false`` per view the estimate was seen in (the detector's false
+positives are independent per frame, a real object is seen from most views).
+
+Then the estimates of class c take the manifest's ids of class c: same-class objects are
+interchangeable to the robot, so the names are a convention, kept deterministic and stable
+over a run -- an estimate within ``memory_gate`` of what this run's earlier perception
+called ``cup_2`` is ``cup_2`` again (the assignment of least summed distance), the others
+take the remaining ids in a fixed geometric order (by x, then y), ids the robot has never
+seen first (a remembered object not seen now is more likely hidden than moved).  A named
+estimate of another class than its label is relabelled (:func:`as_class`).
 """
 
 from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Sequence
+import re
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -31,7 +41,7 @@ from scipy.optimize import linear_sum_assignment
 
 from models.digest import EstimatedObject
 
-#: belief below this gives a class no name (as relabel's floor); cost of a forbidden pair
+#: belief below this gives a class no slot (as relabel's floor); cost of a forbidden pair
 MIN_BELIEF = 0.02
 _FORBIDDEN = 1e6
 
@@ -52,31 +62,64 @@ def class_evidence(views: Sequence[EstimatedObject], cap: float = 3.0) -> dict[s
     return out
 
 
-def name_cost(belief: dict[str, float], evidence: dict[str, float], cls: str, label: str, distance: float,
-              sigma: float, gate: float) -> float:
-    """The cost of the module docstring for one (estimate, object) pair."""
-    if distance > gate:
-        return _FORBIDDEN
+def name_cost(belief: dict[str, float], evidence: dict[str, float], cls: str, label: str) -> float:
+    """The slot cost of the module docstring for one (estimate, class) pair."""
     b = belief.get(cls, 0.0)
     if cls != label and b < MIN_BELIEF:
         return _FORBIDDEN
-    return -math.log(max(b, 1e-3)) - evidence.get(cls, 0.0) + 0.5 * (distance / sigma) ** 2
+    return -math.log(max(b, 1e-3)) - evidence.get(cls, 0.0)
+
+
+def _natural(obj_id: str) -> tuple[Any, ...]:
+    """Sort key of ids with numbers in numeric order (cup_2 before cup_10)."""
+    return tuple(int(t) if t.isdigit() else t for t in re.split(r"(\d+)", obj_id))
+
+
+def assign_classes(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[EstimatedObject],
+                   manifest: Sequence[tuple[str, str]], p_false: float = 0.015) -> dict[int, str]:
+    """Merged estimate index -> manifest class (estimates in "none" left out): the slot
+    assignment of the module docstring; ``manifest`` = (id, class) of each object."""
+    if not merged or not manifest:
+        return {}
+    classes = sorted({c for _, c in manifest})
+    slots = [c for _, c in sorted(manifest, key=lambda m: (m[1], _natural(m[0])))]
+    col = np.array([classes.index(c) for c in slots])
+    per_class = np.array([[name_cost(e.class_belief, class_evidence(groups[i]), c, e.cls) for c in classes]
+                          for i, e in enumerate(merged)])
+    n = len(merged)
+    none = np.full((n, n), _FORBIDDEN)
+    np.fill_diagonal(none, [max(len(groups[i]), 1) * -math.log(p_false) for i in range(n)])
+    cost = np.concatenate([per_class[:, col], none], axis=1)
+    rows, cols = linear_sum_assignment(cost)
+    return {int(r): slots[c] for r, c in zip(rows, cols, strict=True) if c < len(slots) and cost[r, c] < _FORBIDDEN}
 
 
 def name_estimates(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[EstimatedObject],
-                   objects: Sequence[Any], gate: float, sigma: float = 0.05) -> dict[int, str]:
-    """Merged estimate index -> scene object id (``objects``: id, cls, pose), the assignment
-    of least total cost (module docstring); ``groups[i]`` are merged estimate i's views."""
-    if not merged or not objects:
-        return {}
-    evidence = [class_evidence(g) for g in groups]
-    centres = np.array([e.pose[:3] for e in merged], dtype=float)
-    targets = np.array([o.pose[:3] for o in objects], dtype=float)
-    dist = np.linalg.norm(centres[:, None, :] - targets[None, :, :], axis=-1)
-    cost = np.array([[name_cost(e.class_belief, evidence[i], o.cls, e.cls, float(dist[i, j]), sigma, gate)
-                      for j, o in enumerate(objects)] for i, e in enumerate(merged)])
-    rows, cols = linear_sum_assignment(cost)
-    return {int(r): objects[c].id for r, c in zip(rows, cols, strict=True) if cost[r, c] < _FORBIDDEN}
+                   manifest: Sequence[tuple[str, str]], memory: Mapping[str, Any] | None = None,
+                   memory_gate: float = 0.25, p_false: float = 0.015) -> dict[int, str]:
+    """Merged estimate index -> manifest id (module docstring): class slots by
+    :func:`assign_classes`, then same-class ids by ``memory`` (id -> an earlier perceived
+    ObjectState of this run) and a fixed geometric order; nothing here knows a true pose."""
+    classes = assign_classes(groups, merged, manifest, p_false)
+    memory = memory or {}
+    out: dict[int, str] = {}
+    for cls in sorted(set(classes.values())):
+        mine = sorted((i for i, c in classes.items() if c == cls),
+                      key=lambda i: (round(float(merged[i].pose[0]), 3), round(float(merged[i].pose[1]), 3), i))
+        ids = sorted((k for k, c in manifest if c == cls), key=_natural)
+        known = [k for k in ids if k in memory and memory[k].cls == cls]
+        if mine and known:
+            centres = np.array([merged[i].pose[:3] for i in mine], dtype=float)
+            were = np.array([memory[k].pose[:3] for k in known], dtype=float)
+            dist = np.linalg.norm(centres[:, None] - were[None], axis=-1)
+            rows, cols = linear_sum_assignment(np.where(dist <= memory_gate, dist, 1e6))
+            for r, c in zip(rows, cols, strict=True):
+                if dist[r, c] <= memory_gate:
+                    out[mine[r]] = known[c]
+        free = sorted((k for k in ids if k not in out.values()), key=lambda k: (k in memory, _natural(k)))
+        rest = [i for i in mine if i not in out]
+        out.update(dict(zip(rest, free, strict=False)))
+    return out
 
 
 def as_class(est: EstimatedObject, views: Sequence[EstimatedObject], cls: str,

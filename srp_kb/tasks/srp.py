@@ -32,9 +32,11 @@ from srp_kb.scene import load_scene
 from srp_kb.scene.graph import ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.sim import manipulation
 from srp_kb.sim.arm import ik_of
+from srp_kb.sim.binding import bind, is_unbound
 from srp_kb.sim.faults import FaultInjection
 from srp_kb.sim.world import World
 from srp_kb.tasks.clearing import NO_ROOM, clear_after
+from srp_kb.tasks.identity import goal_check
 from srp_kb.tasks.perception import Perception, digest_available, perceive
 from srp_kb.tasks.replan import (
     Failures,
@@ -135,6 +137,8 @@ def observe(kb: KnowledgeBase | None, world: World, oracle: bool, seed: int, vis
     if tracker is not None:
         p: Perception = tracker.full() if step is None else tracker.update(*step)
         graph = tracker.graph(p)
+        # the world's side of the seam: the bodies the gripper acts on (srp_kb.sim.binding)
+        p.to_world = bind(world, p.objects, held=tracker.held)
     else:
         p = perceive(world, oracle, seed)
         graph = compute_scene_graph(p.objects, world.scene.kind, world.scene.rooms)
@@ -247,6 +251,9 @@ def _execute(world: World, step: Action, to_world: Callable[[str], str],
     goals hold (a cycle of near goals is planned edge by edge, seed 3.5.3) and that leave
     room beside the objects the rest of the plan (``later``) still picks."""
     obj = to_world(step.args[0])
+    for arg in step.args[:2]:
+        if is_unbound(to_world(arg)):   # the gripper closes on nothing there (a failed action)
+            return False, f"nothing at the perceived pose of '{arg}'"
     if step.name == "pick":
         res = manipulation.pick(world, obj)
     else:
@@ -364,9 +371,9 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), held)
             log(f"replan {replans}" + (f" ({reason})" if reason else "") + ": " +
                 (f"{len(queue)} actions" if solved else result.reason))
-        truth = world.scene_graph()
-        satisfied = [list(g) for g in full_goal if truth.holds(*g)]
-        violated = [list(g) for g in full_goal if not truth.holds(*g)]
+        # verified on ground truth up to a same-class permutation of ids (srp_kb.tasks.identity)
+        sat, vio, _ = goal_check(full_goal, {o.id: o.cls for o in scene.objects}, world.scene_graph())
+        satisfied, violated = [list(g) for g in sat], [list(g) for g in vio]
         sim_time = world.clock.t
         hand_empty = world.held is None
     # a success without an action only where the robot saw the goal already holding at the start

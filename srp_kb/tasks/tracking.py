@@ -52,12 +52,14 @@ from srp_kb.tasks.belief_graph import (
     hysteresis_graph,
     settle,
 )
+from srp_kb.tasks.identity import compare_graphs
 from srp_kb.tasks.perception_digest import (
     DigestPerception,
     ViewPlan,
     _view_points,
-    compare_graphs,
+    mapped_objects,
     perceive_digest,
+    remember,
 )
 
 _TRACK_DIGEST = dict(roi_grid=(12, 12), ray_spacing=8.0, max_roi_grid=(28, 28), max_hypotheses=1,
@@ -124,6 +126,8 @@ class BeliefTracker:
         self.relations: list[Relation] | None = None
         #: what the gripper took: id -> its belief when it was picked
         self.carried: dict[str, ObjectState] = {}
+        #: the robot's id of the object in its gripper (the one it picked last, while it holds one)
+        self.held: str | None = None
         self.likelihood: float | None = None
         self.updates = 0
         self.full_perceptions = 0
@@ -131,12 +135,13 @@ class BeliefTracker:
 
     # -- what the robot knows without looking -------------------------------------------
     def _known(self) -> list[ObjectState]:
-        held = self.world.held
-        return [s for s in self.world.object_states() if self.cat.get(s.cls).is_landmark or s.id == held]
+        """The furniture (mapped) and the object in the gripper under the robot's id."""
+        if self.world.held is None:
+            self.held = None
+        return mapped_objects(self.world, self.held)
 
     def _scene(self, without: str | None = None) -> list[Any]:
-        held = self.world.held
-        fixed = [s for s in self._known() if s.id != held]
+        fixed = [s for s in self._known() if s.id != self.held]
         return [*fixed, *(o for k, o in self.belief.items() if k != without), floor_object()]
 
     # -- looking -------------------------------------------------------------------------
@@ -289,9 +294,12 @@ class BeliefTracker:
 
     # -- the loop's entry points -----------------------------------------------------------
     def full(self) -> TrackedPerception:
-        """Perceive the whole table with DIGEST and start the belief from it."""
+        """Perceive the whole table with DIGEST and start the belief from it (names kept
+        where the belief had the objects: the belief is what perception remembers)."""
+        self._known()
+        remember(self.world, [o for k, o in self.belief.items() if k != self.held])
         p = perceive_digest(self.world, self.seed + 1000 * self.full_perceptions, plan=self.plan,
-                            class_counts=self.class_counts)
+                            class_counts=self.class_counts, held=self.held)
         self.full_perceptions += 1
         for _ in range(self.cfg.full_retries):
             if not p.missed:
@@ -299,7 +307,7 @@ class BeliefTracker:
             # fewer objects than the task has (a miss, or look-alikes labelled alike): look
             # again with fresh detections; what was seen before is remembered
             p = perceive_digest(self.world, self.seed + 1000 * self.full_perceptions, plan=self.plan,
-                                class_counts=self.class_counts)
+                                class_counts=self.class_counts, held=self.held)
             self.full_perceptions += 1
         known = {s.id for s in self._known()}
         self.belief = {o.id: o for o in p.objects if o.id not in known}
@@ -320,9 +328,13 @@ class BeliefTracker:
 
     def update(self, name: str, args: tuple[str, ...] | list[str], ok: bool) -> TrackedPerception:
         """The belief after the robot's action ``name(args)`` that succeeded or not."""
+        obj = args[0]
+        if name == "pick":    # the hand feels whether it holds something, and it took obj
+            self.held = obj if self.world.held is not None else None
+        elif self.world.held is None:
+            self.held = None
         if not ok:
             return self.full()
-        obj = args[0]
         prior = apply_action(self.relations or [], name, args)
         moved: list[str] = []
         if name == "pick" and obj in self.belief:
@@ -388,11 +400,11 @@ class BeliefTracker:
         return g
 
     def _perception(self, event: str, reestimated: list[str], missed: list[str]) -> TrackedPerception:
-        states = self.world.object_states()
         known = self._known()
         objs = [*known, *self.belief.values()]
-        order = {s.id: j for j, s in enumerate(states)}
-        objs.sort(key=lambda s: order.get(s.id, len(order)))
+        order = {o.id: j for j, o in enumerate(self.world.scene.objects)}   # the manifest's order
+        objs.sort(key=lambda s: (order.get(s.id, len(order)), s.id))
+        states = self.world.object_states()     # evaluation only (the comparison), never read above
         beliefs = {s.id: {s.cls: 1.0} for s in known}
         beliefs.update({k: self.class_belief.get(k, {o.cls: 1.0}) for k, o in self.belief.items()})
         return TrackedPerception(objs, "digest", self.likelihood, {}, ground_truth=states, class_belief=beliefs,
