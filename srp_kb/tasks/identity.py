@@ -37,8 +37,13 @@ def _norm(rel: Sequence[str]) -> Relation:
 
 
 def relabel(rels: Iterable[Sequence[str]], mapping: Mapping[str, str]) -> set[Relation]:
-    """Relations with their ids mapped (ids outside ``mapping`` kept), near pairs re-sorted."""
-    return {_norm((r, mapping.get(a, a), mapping.get(b, b))) for r, a, b in rels}
+    """Relations with their ids mapped (ids outside ``mapping`` kept), a near pair whose ids
+    changed re-sorted (listed once, smaller id first, as in a scene graph)."""
+    out = set()
+    for r, a, b in rels:
+        ma, mb = mapping.get(a, a), mapping.get(b, b)
+        out.add(_norm((r, ma, mb)) if (ma, mb) != (a, b) else (str(r), str(a), str(b)))
+    return out
 
 
 def _groups(a_cls: Mapping[str, str], b_cls: Mapping[str, str]) -> list[tuple[list[str], list[str]]]:
