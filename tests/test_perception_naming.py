@@ -201,3 +201,14 @@ def test_a_missing_object_leaves_its_slot_unfilled():
     views = [_est("Cup", (0.1, 0.0), 0.0, {"Cup": 0.9}, -1.0), _est("Bowl", (0.4, 0.0), 0.0, {"Bowl": 0.9}, -1.0)]
     named = _named(views, [("cup_1", "Cup"), ("cup_2", "Cup")])
     assert named == {"cup_1": (0.1, 0.0)}
+
+
+@given(st.sampled_from(CLASSES), st.floats(-0.5, 0.5), st.floats(0.07, 0.2), st.floats(0.6, 0.8),
+       st.floats(0.0, 0.1), st.floats(-1.5, -0.2), st.floats(0.6, 3.0))
+@settings(max_examples=30, deadline=None)
+def test_of_two_estimates_for_one_slot_the_one_the_depth_explains_better_is_named(cls, x, gap, b, db, lik, worse):
+    """One object of the class, two one-view estimates a few cm apart (a duplicate the merge
+    kept apart): the better fit is named even when the worse fit's label score is a bit higher."""
+    good = _est(cls, (x, 0.0), 0.0, {cls: b}, lik)
+    bad = _est(cls, (x + gap, 0.0), 0.0, {cls: min(b + db, 0.95)}, lik - worse)
+    assert _named([bad, good], [("it", cls)]) == {"it": (round(x, 6), 0.0)}

@@ -10,9 +10,13 @@ score vector, eq. 3.1).  First each estimate gets a class slot -- a one-to-one a
 estimates to the manifest's slots (one per object) or to a "none" slot of its own (a false
 positive) of least total cost, the cost of putting estimate i in a slot of class c being
 
-    -log max(b_i(c), 1e-3) - e_i(c)      (forbidden when c is not i's label and b_i(c) < 0.02),
+    -log max(b_i(c), 1e-3) - e_i(c) - clip(l_i - l_0, -3, 3)
+                                         (forbidden when c is not i's label and b_i(c) < 0.02),
 
-with b_i the merged views' averaged class belief and e_i the accumulated depth evidence of
+with b_i the merged views' averaged class belief, l_i the estimate's own fit (eq. 3.5's log
+weight of its most likely view, relative to a typical ``l_0`` = -2: of two estimates competing
+for one slot, the one the depth explains better is the object, the other a duplicate or a
+false positive) and e_i the accumulated depth evidence of
 class c's model (``EstimatedObject.class_loglik``: per view the log-likelihood of eq. 3.5 of
 each look-alike model fitted at the estimate, relative to the view's best class; a mug's and
 a cup's sizes and shapes differ, so the depth tells them apart where the labels do not); the
@@ -44,6 +48,8 @@ from models.digest import EstimatedObject
 #: belief below this gives a class no slot (as relabel's floor); cost of a forbidden pair
 MIN_BELIEF = 0.02
 _FORBIDDEN = 1e6
+#: the estimate's fit (eq. 3.5 log weight) counts relative to this, clipped at +-FIT_CAP
+FIT_REF, FIT_CAP = -2.0, 3.0
 
 
 def class_evidence(views: Sequence[EstimatedObject], cap: float = 3.0) -> dict[str, float]:
@@ -86,6 +92,9 @@ def assign_classes(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence
     col = np.array([classes.index(c) for c in slots])
     per_class = np.array([[name_cost(e.class_belief, class_evidence(groups[i]), c, e.cls) for c in classes]
                           for i, e in enumerate(merged)])
+    lik = np.array([float(e.likelihood) for e in merged])
+    fit = -np.clip(np.where(np.isfinite(lik), lik - FIT_REF, 0.0), -FIT_CAP, FIT_CAP)
+    per_class = np.where(per_class < _FORBIDDEN, per_class + fit[:, None], per_class)
     n = len(merged)
     none = np.full((n, n), _FORBIDDEN)
     np.fill_diagonal(none, [max(len(groups[i]), 1) * -math.log(p_false) for i in range(n)])
