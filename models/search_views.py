@@ -54,6 +54,9 @@ class SearchConfig:
     utility: str = "rate"
     view_s: float = 4.0
     speed: float = 1.0
+    #: after each belief update, redraw the target's particles from its exact negative-evidence
+    #: posterior on the map grid while no detection anchors it (``SlimFilter.refresh``)
+    refresh: bool = True
 
 
 @dataclass(frozen=True)

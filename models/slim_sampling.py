@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
+from models.slim_potentials import context_edges
 from models.slim_types import SeenDetection, SlimObservation
 from models.slim_views import ViewBank
 
@@ -53,9 +54,14 @@ class SlimSampling:
         self._boxes_on = bool(self._hides.any()) and bool(self._containers)
         depth = torch.tensor([self.config.container_depth], dtype=self.range.dtype)
         ranges = torch.cat([self.range, depth]) if self._boxes_on else self.range
-        uniq, rows = torch.unique(ranges, return_inverse=True)  # [U], [N (+1)]
+        # the graded miss band (``SlimObject.far_m``): one more raster row per far range in use
+        far = torch.tensor([max(o.far_m, 0.0) for o in self.objects], dtype=self.range.dtype)
+        has_far = far > self.range
+        uniq, rows = torch.unique(torch.cat([ranges, far[has_far]]), return_inverse=True)  # [U], [N (+1) + F]
         self._range_row = rows[:n]
         self._box_row = int(rows[n]) if self._boxes_on else 0
+        self._far_row = torch.full((n,), -1, dtype=torch.long)
+        self._far_row[has_far] = rows[ranges.shape[0]:]
         self._views = ViewBank(self.map, self.config.profile_bins, uniq)  # the view memory raster
         self._hides_m = self._hides.repeat_interleave(m)  # [N M]
         h, w = self.map.shape
@@ -131,6 +137,66 @@ class SlimSampling:
         self.particles[index] = torch.where(keep.unsqueeze(1), self.particles[index], related)
         self.weights[index] = 1.0 / m
         self._drawn[index] = True
+        return True
+
+    def memory_log_posterior(self, index: int) -> torch.Tensor:
+        """log of object ``index``'s posterior over the map cells ``[H W]`` (-inf off the rooms) when
+        no detection was ever associated with it, up to a constant: the room / surface prior of its
+        reinvigoration (5.4.1), plus log P_FN / P_TN of eq. 5.2 once for every past view whose E held
+        the cell (the view memory raster), plus log phi_c of eq. 5.3 against the neighbours that lent
+        context at the last step (``_ctx_reps``, ``_ctx_on``). For a static object this is the exact
+        negative-evidence posterior of SLiM's measurement model, which a particle set of ``M`` with
+        5% reinvigoration only approximates (impoverishment: a room whose particles all died stays
+        empty, however often its rivals were refuted)."""
+        cfg = self.config
+        h, w = self.map.shape
+        if getattr(self, "_cells_xy", None) is None:
+            rows, cols = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+            self._cells_xy = self.map.cell_centres(rows, cols).reshape(-1, 2)  # [H W, 2]
+            prior = torch.diff(self._cell_cdf, dim=1, prepend=torch.zeros(self._cell_cdf.shape[0], 1))
+            self._cell_logp = prior.clamp_min(0.0).log()  # [N, H W]
+        logp = self._cell_logp[index].clone()
+        if cfg.view_memory and self._views.count:
+            raster = self._views.raster[:, 1:-1, 1:-1].reshape(self._views.raster.shape[0], -1)  # [U, H W]
+            count = raster[int(self._range_row[index])]
+            if self._boxes_on and bool(self._hides[index]):  # a located box: the views that saw into it
+                inside = torch.from_numpy(self._inbox.reshape(h + 2, w + 2)[1:-1, 1:-1].reshape(-1).astype(bool))
+                count = torch.where(inside, raster[self._box_row], count)
+            logp += count * math.log(cfg.p_fn / cfg.p_tn)
+            far = int(self._far_row[index])
+            if far >= 0:  # the views whose E missed the cell but whose detector range held it
+                logp += (raster[far] - count).clamp_min(0.0) * math.log(cfg.p_fn_far / cfg.p_tn)
+        on = self._ctx_on
+        edges = torch.nonzero((self._edge_i == index) & on[self._edge_j]).squeeze(1)
+        ok = torch.nonzero(torch.isfinite(logp)).squeeze(1)
+        if edges.numel() and ok.numel():
+            reps, rep_w = self._ctx_reps
+            n = self.weights.shape[0]
+            pts = self._cells_xy.index_select(0, ok).unsqueeze(0).expand(n, ok.shape[0], 2)
+            ctx = context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges], torch.ones(edges.shape[0]))
+            logp[ok] += ctx[index]
+        return logp
+
+    def refresh(self, index: int) -> bool:
+        """Redraw object ``index``'s particles from :meth:`memory_log_posterior` (systematic, one
+        uniform, jittered within each cell), equally weighted, while no detection anchors it and it
+        is not pinned: the prior mass of every place the robot looked at and did not see it drains
+        by P_FN / P_TN per view (eq. 5.2), wherever the particles happened to be. False (nothing
+        changed) for an anchored or pinned object."""
+        if bool(self.anchored[index]) or bool(self.pinned[index]):
+            return False
+        with torch.inference_mode():
+            logp = self.memory_log_posterior(index)
+            g = (logp - logp.max()).exp()
+            cdf = torch.cumsum(g, 0)
+            m = self.weights.shape[1]
+            u = torch.rand(1 + 2 * m, generator=self.gen)
+            idx = torch.searchsorted(cdf, (torch.arange(m) + u[0]) / m * cdf[-1]).clamp_max_(g.shape[0] - 1)
+            jitter = (u[1:].reshape(m, 2) - 0.5) * self.map.resolution
+            parts, weights = self.particles.clone(), self.weights.clone()
+            parts[index] = self._cells_xy.index_select(0, idx) + jitter
+            weights[index] = 1.0 / m
+            self.particles, self.weights = parts, weights
         return True
 
     def _cell_at(self, xy: torch.Tensor) -> torch.Tensor:

@@ -55,12 +55,17 @@ class SlimConfig:
     #: visible fraction falls from 0.6-1.0 at 0.7 m to 0.4-0.5 at 1.1 m and 0.3-0.4 at 1.5 m,
     #: the detector's P_TP from ~0.8 to ~0.55 and ~0.3; 1.15 m keeps P_TP >= ~0.55
     container_depth: float = 1.15
+    #: P_FN of eq. 5.2 between E's depth and ``SlimObject.far_m`` (the detector's full range):
+    #: a graded miss, used by ``SlimFilter.memory_log_posterior``. The detector's P_TP there falls
+    #: from ~0.7 to ~0.5 of tp_max 0.95 before occlusion (srp_kb.sim.detector); 0.5 is on the safe side
+    p_fn_far: float = 0.5
 
 
 @dataclass(frozen=True)
 class SlimObject:
     """A tracked object: id, class, size (x, y, z), detection range (m), whether it is pinned;
-    ``hides``: small enough to lie inside an open container; ``container``: an open container."""
+    ``hides``: small enough to lie inside an open container; ``container``: an open container;
+    ``far_m``: the detector's full range (the graded miss band beyond E)."""
 
     id: str
     cls: str
@@ -69,6 +74,9 @@ class SlimObject:
     pinned: bool = False
     hides: bool = False
     container: bool = False
+    #: m, the detector's full range beyond E (``range_m``): misses there count with
+    #: ``SlimConfig.p_fn_far`` in the negative-evidence posterior; 0: none
+    far_m: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -247,6 +247,8 @@ def find_in(
     blind = SlimObservation((0.0, 0.0), 0.0, 0.0, ())
     for _ in range(3):  # let the context potentials shape the prior before the first view
         filt.step(blind)
+    if cfg.refresh:
+        filt.refresh(0)
     start = env.robot_pose()
     t0 = env.t
     found, object_id = False, None
@@ -321,6 +323,8 @@ def find_in(
             object_id = name_found(setup, (confirmed.x, confirmed.y))
             break
         filt.step(lookalikes.filter(report.observation))
+        if cfg.refresh:  # the unanchored target: the prior mass drains wherever the robot looked
+            filt.refresh(0)
     elapsed = min(env.t - t0, budget_s)
     belief = (filt.particles[0].detach().cpu().numpy().copy(), filt.weights[0].detach().cpu().numpy().copy())
     room = None

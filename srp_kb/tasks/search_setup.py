@@ -48,6 +48,9 @@ CONTAINER_E = SlimConfig.container_depth
 #: pybullet Fetch it cost the lounge find seeds 1 and 10 (9/11 against main's 19/20) and gave the
 #: familiar building no gain (docs/benchmarks.md, "Round 5"); ``prepare(..., container_e=True)``.
 CONTAINER_VIEWS = False
+#: the target's misses beyond E out to the detector's range count as graded negative evidence
+#: (``SlimObject.far_m``, ``SlimConfig.p_fn_far``; the search's refreshed posterior)
+FAR_MISSES = True
 
 
 #: the share of a room's prior mass of a small object that lies on the room's mapped
@@ -230,7 +233,8 @@ def prepare(
         # the target may lie in an open container: seen there only by views into it (eq. 5.2's E)
         objects.append(SlimObject(oid, cls, tuple(float(s) for s in size), rng,
                                   hides=container_e and small_boxed and k == 0,
-                                  container=k > 0 and info.shape == "open_box"))
+                                  container=k > 0 and info.shape == "open_box",
+                                  far_m=float(info.detection_range) if k == 0 and FAR_MISSES else 0.0))
     beliefs = None
     if strategy != "uds" and len(objects) > 1:
         memory = memory_of(kb, ids)
