@@ -169,12 +169,12 @@ def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.
     mix = fit_gmms(filt.particles[:1], filt.weights[:1], cfg.k_max, cfg.em_iterations, cfg.max_std)
     views = _usable(view_candidates(setup.map, mix, 0, rng_t, dist_field, cfg), failed)
     depth = filt.particle_ranges(0)  # [M]: a particle in a located box is seen only by a view into it
-    mass = view_mass(setup.map, views, filt.particles[0], filt.weights[0], depth, cfg.hfov)
+    mass = _seen_mass(setup, filt, views, depth, cfg, p_det)
     good = mass * p_det > eps
     if not bool(good.any()):
         views = _usable(particle_views(setup.map, filt.particles[0], filt.weights[0], rng_t, dist_field, cfg,
                                        eps / p_det), failed)
-        mass = view_mass(setup.map, views, filt.particles[0], filt.weights[0], depth, cfg.hfov)
+        mass = _seen_mass(setup, filt, views, depth, cfg, p_det)
         good = mass * p_det > eps
         if not bool(good.any()):
             return None
@@ -207,6 +207,20 @@ def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.
         u = utilities(views, cfg)
     k = int(u.argmax())
     return ViewChoice(views.xy[k], float(views.yaw[k]), views.target[k], float(mass[k] * p_det))
+
+
+def _seen_mass(setup: SearchSetup, filt: Any, views: Any, depth: torch.Tensor, cfg: SearchConfig,
+               p_det: float) -> torch.Tensor:
+    """The target's belief mass each view sees ``[C]``, in units of E's P_TP: the mass in E, plus
+    the mass beyond E within the detector's range (``SlimObject.far_m``) at its lower P_TP
+    (1 - ``SlimConfig.p_fn_far``), the graded miss model the refreshed posterior uses."""
+    mass = view_mass(setup.map, views, filt.particles[0], filt.weights[0], depth, cfg.hfov)
+    far = float(filt.objects[0].far_m)
+    if not cfg.refresh or far <= float(filt.range[0]) or mass.numel() == 0:
+        return mass
+    deep = torch.where(depth < filt.range[0], depth, torch.full_like(depth, far))  # a located box: no far band
+    outer = view_mass(setup.map, views, filt.particles[0], filt.weights[0], deep, cfg.hfov) - mass
+    return mass + outer.clamp_min(0.0) * ((1.0 - filt.config.p_fn_far) / p_det)
 
 
 def _usable(views: Any, failed: FailedGoals | None) -> Any:
