@@ -131,3 +131,31 @@ def test_context_of_a_located_table_raises_its_footprint() -> None:
     on = ((cells - torch.tensor([2.0, 2.0])).abs() < torch.tensor([0.5, 0.3])).all(1)
     off = ((cells - torch.tensor([4.0, 4.0])).abs() < torch.tensor([0.5, 0.3])).all(1)
     assert float(g[on].mean() - g[off].mean()) > math.log(10.0)
+
+
+@settings(max_examples=10, deadline=None)
+@given(x=st.floats(0.5, 9.5), y=st.floats(0.5, 4.5), yaw=st.floats(-math.pi, math.pi), seed=st.integers(0, 50))
+def test_a_view_counts_the_far_band_at_its_lower_detection_rate(x: float, y: float, yaw: float, seed: int) -> None:
+    """View selection's seen mass: E's mass, plus the band out to far_m weighted by
+    (1 - p_fn_far) / (1 - p_fn); without a band, E's mass alone."""
+    from types import SimpleNamespace
+
+    from models.search_views import SearchConfig, Views, view_mass
+    from srp_kb.tasks.search import _seen_mass
+
+    one = lambda v: torch.tensor([v], dtype=torch.float32)  # noqa: E731
+    views = Views(torch.tensor([[x, y]]), one(yaw), torch.tensor([[x, y]]), torch.zeros(1, dtype=torch.long),
+                  one(0.0), one(0.0))
+    setup = SimpleNamespace(map=SMAP)
+    cfg, p_det = SearchConfig(), 0.7
+    for far in (0.0, 3.0):
+        f = _filter(seed=seed, far=far)
+        depth = f.particle_ranges(0)
+        got = float(_seen_mass(setup, f, views, depth, cfg, p_det)[0])
+        near = float(view_mass(SMAP, views, f.particles[0], f.weights[0], depth, cfg.hfov)[0])
+        if far == 0.0:
+            assert got == near
+        else:
+            whole = float(view_mass(SMAP, views, f.particles[0], f.weights[0], 3.0, cfg.hfov)[0])
+            want = near + (whole - near) * (1 - f.config.p_fn_far) / p_det
+            assert math.isclose(got, want, rel_tol=1e-5, abs_tol=1e-6) and near <= got + 1e-6
