@@ -18,8 +18,9 @@ of trust in each source: ``phi(R_ij = r) = eps + w_CS F_CS(r) + w_LT F_LT(r) + w
 
 The joint distribution is one Pyro program, :func:`models.gop_model.gop_model` (a
 ``pyro.sample`` per pair relation, ``pyro.factor`` for CS, LT, ST and each LC triplet).
-Marginals ``B(R_ij)`` come from vectorised loopy belief propagation over the factors traced
-from it (:mod:`models.gop_bp`; fractional BP with ``GopConfig.rho < 1``, conditioned on
+Marginals ``B(R_ij)`` come from blocked Gibbs sampling over the factors traced from it for graphs
+of up to ``GopConfig.gibbs_objects`` objects (:mod:`models.gop_gibbs`), else from vectorised loopy
+belief propagation over the same factors (:mod:`models.gop_bp`; fractional BP with ``GopConfig.rho < 1``, conditioned on
 ``GopConfig.clamp`` pair variables by :mod:`models.gop_clamp`); :func:`exact_marginals` computes them exactly by Pyro's parallel
 enumeration of the same model, for small graphs and for the tests.
 """
@@ -36,6 +37,7 @@ import torch
 
 from models.gop_bp import BpRun, run_bp
 from models.gop_bp import exact_marginals as enum_marginals
+from models.gop_gibbs import GibbsConfig, gibbs_marginals
 from models.gop_model import GopData, trace_factors
 
 RELATIONS: tuple[str, ...] = ("In", "On", "Contain", "Support", "Proximity", "Disjoint")
@@ -71,6 +73,13 @@ class GopConfig:
     # whose 6^k conditioned copies keep 6^k * (factors of the graph) <= clamp_budget (small graphs get the
     # conditioning, large ones plain BP at the same cost as before; models.gop_clamp.budget_clamp)
     clamp_budget: int = 10_000
+    # graphs of at most ``gibbs_objects`` objects (the search graphs: the lounge's has 9) are solved by blocked
+    # Gibbs sampling over the same traced factors (models.gop_gibbs), larger ones by the BP above: BP is off by
+    # up to 0.11 on the lounge's graph (In(coke, box) 0.17 against 0.28) and by 0.27 on small uniform-random
+    # graphs; the sampler costs ~4 CPU-s at 10 objects, ~23 at 20 (BP: 0.07 / 0.16), hence the bound;
+    # 0 turns the sampler off (BP everywhere)
+    gibbs_objects: int = 12
+    gibbs: GibbsConfig = GibbsConfig()
 
 
 @dataclass(frozen=True)
@@ -259,6 +268,15 @@ def bp_run(graph: GopGraph, config: GopConfig | None = None) -> BpRun:
     return run_bp(traced, config.iterations, config.damping, config.tol, rho=config.rho)
 
 
+def production_marginals(graph: GopGraph, config: GopConfig | None = None) -> torch.Tensor:
+    """``B(R_ij)`` ``[V, 6]`` as ``srp where`` / ``srp find`` compute them: blocked Gibbs sampling over
+    the traced factors for graphs of at most ``config.gibbs_objects`` objects, :func:`loopy_bp` beyond."""
+    config = config or GopConfig()
+    if graph.data.num_pairs and len(graph.objects) <= config.gibbs_objects:
+        return gibbs_marginals(trace_factors(graph.data), config.gibbs)
+    return loopy_bp(graph, config)
+
+
 def exact_marginals(graph: GopGraph) -> torch.Tensor:
     """Exact ``B(R_ij)`` ``[V, 6]`` from Pyro's parallel enumeration of the model (small graphs)."""
     return enum_marginals(graph.data)
@@ -301,8 +319,8 @@ def gop_marginals(
     config: GopConfig | None = None,
     exact: bool = False,
 ) -> GopBeliefs:
-    """Marginal beliefs B(R_ij) of all object pairs (seed 5.4.2) by loopy BP (or exactly)."""
+    """Marginal beliefs B(R_ij) of all object pairs (seed 5.4.2): :func:`production_marginals` (or exact)."""
     config = config or GopConfig()
     graph = build_graph(objects, commonsense, memory, now, config)
-    beliefs = exact_marginals(graph) if exact else loopy_bp(graph, config)
+    beliefs = exact_marginals(graph) if exact else production_marginals(graph, config)
     return GopBeliefs(tuple(o.id for o in objects), tuple(graph.pairs), beliefs.to(torch.float32))
