@@ -174,8 +174,7 @@ def measurement(cfg: Any, ct: Any, view: CameraView, pose: Tensor, cls: Tensor, 
     floor = floor_at(roi, view, cfg.ray_grid)
     log_f = depth_log_similarity(rendered, observed, hit, cfg.depth_lambda, cfg.depth_sigma, occ_score, floor).reshape(N, M)
     if det_boxes.shape[0]:
-        ratio = box_area(boxes)[:, None] / box_area(det_boxes)[None, :].clamp(min=1e-6)
-        agree = torch.minimum(ratio, 1 / ratio.clamp(min=1e-6)) ** cfg.box_agree_power
+        agree = box_agreement(boxes, det_boxes, cfg.box_agree_sides) ** cfg.box_agree_power
         l_ = (io_min(boxes, det_boxes) * agree).reshape(N, M, -1)
         h = det_scores.T[cls]  # [N, M, D]
         hl = (h * l_ * assigned[:, None, :]).sum(-1)
@@ -195,6 +194,20 @@ def measurement(cfg: Any, ct: Any, view: CameraView, pose: Tensor, cls: Tensor, 
         return torch.where(in_view.reshape(N, M), log_g, out_view)
     log_g = torch.where(detected[:, None], log_f + torch.log(hl + cfg.hl_floor), log_f)
     return torch.where(in_view.reshape(N, M), log_g, torch.full_like(log_g, cfg.log_delta))
+
+
+def box_agreement(boxes: Tensor, det_boxes: Tensor, sides: bool = False) -> Tensor:
+    """How well each projected box ``[P, 4]`` matches each detection's ``[D, 4]`` in size: the
+    ratio of the smaller area to the larger, or with ``sides`` the product of the same ratio of
+    the widths and of the heights (<= the areas' ratio; 1 only for the same width and height). [P, D]"""
+    if not sides:
+        ratio = box_area(boxes)[:, None] / box_area(det_boxes)[None, :].clamp(min=1e-6)
+        return torch.minimum(ratio, 1 / ratio.clamp(min=1e-6))
+    w_p, h_p = (boxes[:, 2] - boxes[:, 0]).clamp(min=1e-6), (boxes[:, 3] - boxes[:, 1]).clamp(min=1e-6)
+    w_d, h_d = (det_boxes[:, 2] - det_boxes[:, 0]).clamp(min=1e-6), (det_boxes[:, 3] - det_boxes[:, 1]).clamp(min=1e-6)
+    rw = torch.minimum(w_p[:, None], w_d[None]) / torch.maximum(w_p[:, None], w_d[None])
+    rh = torch.minimum(h_p[:, None], h_d[None]) / torch.maximum(h_p[:, None], h_d[None])
+    return rw * rh
 
 
 def neighbours(cfg: Any, ct: Any, best_pose: Tensor, best_cls: Tensor, hits: Tensor) -> Tensor:

@@ -52,6 +52,11 @@ class CTMapConfig:
     miss_p_detect: float = 0.6
     hl_floor: float = 1e-3            # keeps g > 0 for a particle off every detection
     box_agree_power: float = 1.0      # l = IoMin * (min area / max area)^power
+    #: True: the box agreement of l is per side, (min w / max w) (min h / max h), instead of the areas'
+    #: ratio: a thin object's particle whose yaw is wrong projects a box of the right area but the wrong
+    #: aspect (a fork along the view ray is narrow and tall, across it wide and flat); the mAP's IoU
+    #: >= 0.5 judges exactly that shape. False: the area ratio (round 5)
+    box_agree_sides: bool = False
     ray_grid: int = 6                 # rays per particle: ray_grid^2
     max_range: float = 6.0
     track_min_frames: int = 2          # "several frames" (4.4): two, consistent in 3-D
