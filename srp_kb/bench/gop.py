@@ -9,9 +9,12 @@
    uniform-random F_CS tables (every relation plausible for every pair, which the ontology
    never gives). Target: max marginal error <= 0.05.
    Each graph is solved by each of ``methods``: loopy BP, fractional BP (``rho``), and BP
-   conditioned on ``clamp`` pair variables (:mod:`models.gop_clamp`).
+   conditioned on ``clamp`` pair variables (:mod:`models.gop_clamp`), and by the production
+   inference (:func:`models.gop.production_marginals`: blocked Gibbs over the same traced
+   factors up to ``GopConfig.gibbs_objects`` objects, :mod:`models.gop_gibbs`).
 2. GOP time (the path ``srp where`` / ``srp find`` run, :func:`models.gop.gop_marginals` with the
-   production :class:`models.gop.GopConfig`) for 20, 50 and 100 objects: tables, trace, BP;
+   production :class:`models.gop.GopConfig`) for 10, 20, 50 and 100 objects: tables, trace, BP
+   (the production call samples at 10 objects, column ``inference``);
    iterations to the production tolerance; wall and CPU seconds, and the growth exponent.
 """
 
@@ -113,7 +116,7 @@ def _uniform_cs(rng: random.Random):
 
 
 def _accuracy(cfg: GopBenchConfig, seed: int, progress: Progress, total: int) -> list[dict[str, object]]:
-    from models.gop import GopConfig, build_graph, loopy_bp
+    from models.gop import GopConfig, build_graph, loopy_bp, production_marginals
     from models.gop_bp import contract_marginals
     from models.gop_model import trace_factors
     from srp_kb.scene.catalog import get_catalog
@@ -126,9 +129,10 @@ def _accuracy(cfg: GopBenchConfig, seed: int, progress: Progress, total: int) ->
     for family in FAMILIES:
         for n, graphs in cfg.small:
             rng = random.Random(seed * 1000 + n)
-            errors: dict[tuple[float, int], list[float]] = {m: [] for m in cfg.methods}
-            agree = dict.fromkeys(cfg.methods, 0)
-            bp_s = dict.fromkeys(cfg.methods, 0.0)
+            every = (*cfg.methods, PRODUCTION)
+            errors: dict[object, list[float]] = {m: [] for m in every}
+            agree = dict.fromkeys(every, 0)
+            bp_s = dict.fromkeys(every, 0.0)
             for _ in range(graphs):
                 objs = _objects(rng, n, classes)
                 memory = {}
@@ -139,22 +143,37 @@ def _accuracy(cfg: GopBenchConfig, seed: int, progress: Progress, total: int) ->
                 cs = _uniform_cs(rng) if family == FAMILIES[3] else catalog.commonsense
                 g = build_graph(objs, cs, memory, now)
                 ex = contract_marginals(trace_factors(g.data))["R"]
-                for m in cfg.methods:
+                for m in every:
                     t0 = time.process_time()
-                    bp = loopy_bp(g, GopConfig(rho=m[0], clamp=m[1])).double()
+                    if m == PRODUCTION:  # what srp where / srp find run (Gibbs up to gibbs_objects objects)
+                        bp = production_marginals(g, GopConfig()).double()
+                    else:
+                        bp = loopy_bp(g, GopConfig(rho=m[0], clamp=m[1], gibbs_objects=0)).double()
                     bp_s[m] += time.process_time() - t0
                     errors[m].append(float((bp - ex).abs().max()))
                     agree[m] += int(bool((bp.argmax(-1) == ex.argmax(-1)).all()))
             done += 1
             progress(f"BP vs exact: {family}, {n} objects", done, total)
-            for m in cfg.methods:
+            for m in every:
                 e = errors[m]
+                rho, clamp = (None, None) if m == PRODUCTION else m
                 rows.append({"graphs": family, "objects": n, "pair_variables": n * (n - 1) // 2,
-                             "triplets": math.comb(n, 3), "samples": graphs, "rho": m[0], "clamp": m[1],
+                             "triplets": math.comb(n, 3), "samples": graphs, "method": _method_name(m),
+                             "rho": rho, "clamp": clamp,
                              "max_error": round(max(e), 4), "mean_max_error": round(sum(e) / len(e), 4),
                              "same_argmax": f"{agree[m]}/{graphs}", "bp_cpu_ms": round(1000 * bp_s[m] / graphs, 1),
                              "target_met": max(e) <= cfg.target_error})
     return rows
+
+
+PRODUCTION = "production"
+
+
+def _method_name(m: object) -> str:
+    if m == PRODUCTION:
+        return "production (Gibbs)"
+    rho, clamp = m  # type: ignore[misc]
+    return ("loopy BP" if rho == 1.0 else f"fractional BP rho={rho}") + (f", clamped on {clamp} pairs" if clamp else "")
 
 
 def _timing(cfg: GopBenchConfig, seed: int, progress: Progress, done: int, total: int) -> list[dict[str, object]]:
@@ -185,17 +204,19 @@ def _timing(cfg: GopBenchConfig, seed: int, progress: Progress, done: int, total
 
         used = budget_clamp(traced, production.clamp, production.clamp_budget) if production.clamp_budget else production.clamp
         rows.append({"objects": n, "pair_variables": g.data.num_pairs, "triplets": int(traced.factors[-1].count),
-                     "clamped": used, "tol": production.tol, "iterations": run.iterations, "converged": run.converged,
+                     "clamped": used, "inference": "Gibbs" if n <= production.gibbs_objects else "BP",
+                     "tol": production.tol, "iterations": run.iterations, "converged": run.converged,
                      "tables_cpu_s": round(c1 - c0, 3), "trace_cpu_s": round(c2 - c1, 3),
                      "trace_and_bp_cpu_s": round(c3 - c2, 3), "gop_marginals_s": round(w5 - w4, 3),
                      "gop_marginals_cpu_s": round(c5 - c4, 3), "variant": "production"})
         # the production variant against loopy BP (timed_clamps) at every size
         for rho, clamp in cfg.timed_clamps:
             w6, c6 = time.perf_counter(), time.process_time()
-            run = bp_run(g, GopConfig(rho=rho, clamp=clamp))
+            run = bp_run(g, GopConfig(rho=rho, clamp=clamp, gibbs_objects=0))
             w7, c7 = time.perf_counter(), time.process_time()
             rows.append({"objects": n, "pair_variables": g.data.num_pairs,
-                         "triplets": int(traced.factors[-1].count), "clamped": clamp, "tol": production.tol,
+                         "triplets": int(traced.factors[-1].count), "clamped": clamp, "inference": "BP",
+                         "tol": production.tol,
                          "iterations": run.iterations, "converged": run.converged,
                          "tables_cpu_s": None, "trace_cpu_s": None,
                          "trace_and_bp_cpu_s": round(c7 - c6, 3), "gop_marginals_s": round(w7 - w6, 3),
@@ -217,12 +238,13 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
     progress("done", total, total)
     notes = []
     production = GopConfig()
-    for rho, clamp in cfg.methods:
-        per = {fam: max(float(r["max_error"]) for r in acc
-                        if r["graphs"] == fam and (r["rho"], r["clamp"]) == (rho, clamp)) for fam in FAMILIES}
+    for m in (*cfg.methods, PRODUCTION):
+        name = _method_name(m)
+        per = {fam: max(float(r["max_error"]) for r in acc if r["graphs"] == fam and r["method"] == name)
+               for fam in FAMILIES}
         worst = max(per.values())
-        name = ("loopy BP" if rho == 1.0 else f"fractional BP rho={rho}") + (f", clamped on {clamp} pairs" if clamp else "")
-        tag = " (production GopConfig)" if (rho, clamp) == (production.rho, production.clamp) else ""
+        tag = (f" (production GopConfig: blocked Gibbs, {production.gibbs.chains} chains x {production.gibbs.sweeps} "
+               f"sweeps, up to {production.gibbs_objects} objects)") if m == PRODUCTION else ""
         notes.append(f"{name}{tag}: worst max marginal error against exact "
                      + ", ".join(f"{fam} {w:.4f}" for fam, w in per.items())
                      + f"; target <= {cfg.target_error} {'met' if worst <= cfg.target_error else 'NOT met'} "
@@ -232,9 +254,11 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
                  "the Bethe approximation here (two triplets share at most one pair variable); the smallest clusters "
                  "that cover GOP's short loops are object quadruples (6 pair variables, 6^6 joint states, C(n, 4) of "
                  "them: 3.9e6 at 100 objects)")
-    t = {int(r["objects"]): float(r["gop_marginals_cpu_s"]) for r in timing if r["variant"] == "production"}
-    lo, hi = min(t), max(t)
-    if t[lo] > 0:
+    # the growth of BP's cost: the sizes above the sampler's bound (it solves the smaller graphs)
+    t = {int(r["objects"]): float(r["gop_marginals_cpu_s"]) for r in timing
+         if r["variant"] == "production" and int(r["objects"]) > production.gibbs_objects}
+    lo, hi = (min(t), max(t)) if t else (0, 0)
+    if len(t) > 1 and t[lo] > 0:
         growth = math.log(t[hi] / t[lo]) / math.log(hi / lo)
         notes.append(f"GOP CPU time (production GopConfig: rho={production.rho}, clamp={production.clamp} within "
                      f"clamp_budget={production.clamp_budget} factor copies (column clamped), "
