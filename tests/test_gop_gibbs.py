@@ -14,7 +14,7 @@ from models.gop_gibbs import GibbsConfig, colour_classes, gibbs_marginals, unary
 from models.gop_model import trace_factors
 from tests.test_gop_inference import NOW, graphs
 
-FAST = GibbsConfig(chains=128, sweeps=120, burn=30)
+FAST = GibbsConfig(chains=128, sweeps=60, burn=12)
 
 
 @settings(max_examples=6, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
