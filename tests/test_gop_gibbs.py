@@ -71,14 +71,14 @@ def test_production_path_samples_small_graphs_and_runs_bp_on_large_ones() -> Non
     objs = [GopObject(f"o{i}", c) for i, c in enumerate(classes)]
     cs = lambda a, r, b: 0.3 if r == "On" else 0.1  # noqa: E731
     g = build_graph(objs, cs, {}, NOW)
-    cfg = GopConfig()
-    assert len(objs) <= cfg.gibbs_objects
+    cfg = GopConfig(gibbs=FAST)
+    assert len(objs) <= GopConfig().gibbs_objects == cfg.gibbs_objects
     traced = trace_factors(g.data)
-    assert torch.equal(production_marginals(g, cfg), gibbs_marginals(traced, cfg.gibbs))
-    beliefs = gop_marginals(objs, cs, {}, NOW, cfg)
-    assert torch.allclose(beliefs.beliefs, gibbs_marginals(traced, cfg.gibbs).float())
+    sampled = gibbs_marginals(traced, FAST)
+    assert torch.equal(production_marginals(g, cfg), sampled)
+    assert torch.allclose(gop_marginals(objs, cs, {}, NOW, cfg).beliefs, sampled.float())
     # above the threshold (or with the sampler off): loopy BP, as before
     off = GopConfig(gibbs_objects=0)
     assert torch.equal(production_marginals(g, off), loopy_bp(g, off))
     ex = contract_marginals(traced)["R"]
-    assert float((production_marginals(g, cfg) - ex).abs().max()) <= 0.05
+    assert float((sampled - ex).abs().max()) <= 0.05
