@@ -19,7 +19,7 @@ of trust in each source: ``phi(R_ij = r) = eps + w_CS F_CS(r) + w_LT F_LT(r) + w
 The joint distribution is one Pyro program, :func:`models.gop_model.gop_model` (a
 ``pyro.sample`` per pair relation, ``pyro.factor`` for CS, LT, ST and each LC triplet).
 Marginals ``B(R_ij)`` come from blocked Gibbs sampling over the factors traced from it for graphs
-of up to ``GopConfig.gibbs_objects`` objects (:mod:`models.gop_gibbs`), else from vectorised loopy
+of up to ``GopConfig.gibbs_objects`` objects (:mod:`models.gop_gibbs`; 0 by default, see there), else from vectorised loopy
 belief propagation over the same factors (:mod:`models.gop_bp`; fractional BP with ``GopConfig.rho < 1``, conditioned on
 ``GopConfig.clamp`` pair variables by :mod:`models.gop_clamp`); :func:`exact_marginals` computes them exactly by Pyro's parallel
 enumeration of the same model, for small graphs and for the tests.
@@ -77,8 +77,10 @@ class GopConfig:
     # Gibbs sampling over the same traced factors (models.gop_gibbs), larger ones by the BP above: BP is off by
     # up to 0.11 on the lounge's graph (In(coke, box) 0.17 against 0.28) and by 0.27 on small uniform-random
     # graphs; the sampler costs ~4 CPU-s at 10 objects, ~23 at 20 (BP: 0.07 / 0.16), hence the bound;
-    # 0 turns the sampler off (BP everywhere)
-    gibbs_objects: int = 12
+    # 0 turns the sampler off (BP everywhere): the default, because the search was tuned on BP's prior and
+    # loses the lounge with the sampler's (merged main 2026-12-17: coke found 17/20 with gibbs_objects=12,
+    # 19/20 with 0, docs/benchmarks.md "Round 6, integration"); GopConfig(gibbs_objects=12) is the accurate one
+    gibbs_objects: int = 0
     gibbs: GibbsConfig = GibbsConfig()
 
 

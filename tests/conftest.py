@@ -3,13 +3,22 @@
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from cli.app import run
+
+# CI (``.ci/run``) draws the same generated inputs on every run (``derandomize``), so a commit
+# that passed there passes again; a developer's ``make test`` explores new ones each run and
+# prints the failing case to pin with ``@example``.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("SRP_HYPOTHESIS_PROFILE"):
+    settings.load_profile(os.environ["SRP_HYPOTHESIS_PROFILE"])
 
 # fixtures owned by one part live in their own modules (tests/fixtures_*.py)
 pytest_plugins = [

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
@@ -143,6 +143,10 @@ def test_a_spoon_estimated_centimetres_off_in_a_bowl_is_still_in_it(case, x: flo
        st.floats(-0.035, 0.035), st.floats(-0.035, 0.035), st.floats(-1, 1), st.floats(-1, 1), st.booleans(),
        st.floats(-0.008, 0.004))
 @settings(max_examples=80, deadline=None)
+# found in CI-like runs when the generator took the plate's half length as 0.09 m (its true
+# plate then poked 1 cm into the rim): the smallest tray, the plate turned against its wall
+@example(0.36, 0.28, 0.03125, 2.043605964111385, 0.0037172855640200397, 0.0, 0.00390625, 0.9893636471379055,
+         True, 0.0)
 def test_a_tray_estimated_off_under_its_plate_and_cup_still_holds_them(sx: float, sy: float, rim: float, yaw: float,
                                                                         tu: float, tv: float, fu: float, fv: float,
                                                                         turned: bool, dz: float) -> None:
@@ -153,7 +157,7 @@ def test_a_tray_estimated_off_under_its_plate_and_cup_still_holds_them(sx: float
     tray_true = (0.0, 0.0)
     plate_size, cup_size = (0.2, 0.09, 0.015), (0.08, 0.08, 0.1)
     pyaw = yaw + (math.pi / 2 if turned else 0.0)
-    pu, pv = (0.09, 0.045) if not turned else (0.045, 0.09)
+    pu, pv = (0.1, 0.045) if not turned else (0.045, 0.1)   # the plate's half extents in the tray's frame
     hu, hv = sx / 2 - 0.012 - pu, sy / 2 - 0.012 - pv      # the true plate within the walls
     u, v = fu * max(hu, 0.0), fv * max(hv, 0.0)
     c, s = math.cos(yaw), math.sin(yaw)

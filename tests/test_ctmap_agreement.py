@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from models.ctmap_filter import box_agreement
 from models.ctmap_potentials import CameraView, project_boxes
-from tests.test_ctmap import H, W, _K, _look_at
+from tests.test_ctmap import _K, H, W, _look_at
 
 side = st.floats(1.0, 200.0)
 corner = st.floats(0.0, 300.0)

@@ -71,7 +71,13 @@ def _half_turn_error(a, b):
 @example("Knife", 0.05, 0.1, 2.51, math.radians(55), -1, 0.0, 0.0, 2, 0.0)   # gen_1's knife, 55 deg off
 def test_a_one_view_yaw_error_is_undone_over_the_views(cls, x, y, yaw, err, sign, dx, dy, n_views, spread):
     from models.digest import DigestConfig
-    from models.digest_views import refine_over_views, views_log_weight, _grid, _view_consts, ViewRefineConfig
+    from models.digest_views import (
+        ViewRefineConfig,
+        _grid,
+        _view_consts,
+        refine_over_views,
+        views_log_weight,
+    )
     from models.pose_metrics import object_model
 
     size = tuple(float(v) for v in object_model(cls).size)

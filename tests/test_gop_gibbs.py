@@ -8,7 +8,14 @@ import torch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from models.gop import GopConfig, GopObject, build_graph, gop_marginals, loopy_bp, production_marginals
+from models.gop import (
+    GopConfig,
+    GopObject,
+    build_graph,
+    gop_marginals,
+    loopy_bp,
+    production_marginals,
+)
 from models.gop_bp import contract_marginals
 from models.gop_gibbs import GibbsConfig, colour_classes, gibbs_marginals, unary_log
 from models.gop_model import trace_factors
@@ -71,14 +78,14 @@ def test_production_path_samples_small_graphs_and_runs_bp_on_large_ones() -> Non
     objs = [GopObject(f"o{i}", c) for i, c in enumerate(classes)]
     cs = lambda a, r, b: 0.3 if r == "On" else 0.1  # noqa: E731
     g = build_graph(objs, cs, {}, NOW)
-    cfg = GopConfig(gibbs=FAST)
-    assert len(objs) <= GopConfig().gibbs_objects == cfg.gibbs_objects
+    cfg = GopConfig(gibbs=FAST, gibbs_objects=12)        # the sampler's setting (off by default: see GopConfig)
+    assert len(objs) <= cfg.gibbs_objects
     traced = trace_factors(g.data)
     sampled = gibbs_marginals(traced, FAST)
     assert torch.equal(production_marginals(g, cfg), sampled)
     assert torch.allclose(gop_marginals(objs, cs, {}, NOW, cfg).beliefs, sampled.float())
-    # above the threshold (or with the sampler off): loopy BP, as before
-    off = GopConfig(gibbs_objects=0)
+    # above the threshold (or with the sampler off, the default): loopy BP, as before
+    off = GopConfig()
     assert torch.equal(production_marginals(g, off), loopy_bp(g, off))
     ex = contract_marginals(traced)["R"]
     assert float((sampled - ex).abs().max()) <= 0.05

@@ -156,7 +156,7 @@ def test_stands_face_the_point_on_free_ground_closest_first(table: tuple, sx: fl
         assert RADII[0] - 1e-6 <= d <= RADII[-1] + 1e-6
         assert abs(math.remainder(math.atan2(py - y, px - x) - a, 2 * math.pi)) < 1e-6   # faces the point
         # the closest free spot on its ray: every shorter radius is blocked
-        for r in RADII[RADII < d - 1e-6]:
+        for r in RADII[d - 1e-6 > RADII]:
             x2, y2 = px - r * math.cos(a), py - r * math.sin(a)
             assert not grid.free(x2, y2) or math.hypot(x2 - sx, y2 - sy) > MAX_TRAVEL - 1e-6
     assert len({round(q[2], 6) for q in poses}) == len(poses)       # one per approach direction

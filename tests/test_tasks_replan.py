@@ -64,11 +64,11 @@ def test_an_object_wider_than_the_gripper_is_planned_immovable() -> None:
 def test_objects_seen_wider_than_the_gripper_are_planned_immovable_from_the_start(sx, sy, yaw, cls) -> None:
     """Any box turned any way: immovable exactly when its narrow side exceeds the opening
     (furniture is immovable anyway and not listed)."""
+    from hypothesis import assume
+
     from srp_kb.scene.graph import ObjectState
     from srp_kb.sim.fetch import MAX_OPENING
     from srp_kb.tasks.replan import too_wide
-
-    from hypothesis import assume
 
     assume(abs(min(sx, sy) - (MAX_OPENING - 0.002)) > 1e-6)
     wide = too_wide([ObjectState("x", cls, (0.3, -0.2, 0.74, 0.0, 0.0, yaw), (sx, sy, 0.03))])

@@ -37,7 +37,9 @@ def rotation(pose: Sequence[float]) -> np.ndarray:
 
 def rotation_scipy(pose: Sequence[float]) -> np.ndarray:
     """The same rotation through scipy (a reference for tests)."""
-    from scipy.spatial.transform import Rotation    # not at the top: scipy.spatial costs ~1 s to import
+    from scipy.spatial.transform import (
+        Rotation,  # not at the top: scipy.spatial costs ~1 s to import
+    )
 
     return Rotation.from_euler("xyz", [pose[3], pose[4], pose[5]]).as_matrix()
 
