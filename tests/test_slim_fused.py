@@ -157,6 +157,25 @@ def test_detection_proposals_lie_in_the_detection(lo: float, width: float, rng: 
     assert bool(f._match(obs, pts.reshape(-1, 2)).all())
 
 
+def steps_agree(ref: SlimFilter, fused: SlimFilter, steps: list) -> None:
+    """Step the torch reference and the compiled filter from the same state through ``steps``
+    ((x, y, yaw), detections, blind) and assert they agree after each."""
+    for (x, y, yaw), dets, blind in steps:
+        obs = SlimObservation((x, y), yaw, 0.0 if blind else math.radians(60),
+                              tuple(SeenDetection(c, lo, lo + wd, r) for c, lo, wd, r in dets))
+        _copy_state(ref, fused)
+        ref.step(obs)
+        fused.step(obs)
+        same = (ref.particles - fused.particles).abs().amax(-1) <= 1e-4
+        assert float(same.float().mean()) >= 0.97
+        assert torch.equal(ref.anchored, fused.anchored) and torch.equal(ref._ctx_on, fused._ctx_on)
+        assert torch.allclose(ref.evidence, fused.evidence, atol=1e-5)
+        if bool(same.all()):
+            assert torch.allclose(ref.weights, fused.weights, atol=2e-4, rtol=1e-3)
+        assert float((ref._views.raster - fused._views.raster).abs().sum()) <= 2  # a cell centre on E's edge
+        assert fused._views.count == ref._views.count
+
+
 def _copy_state(src: SlimFilter, dst: SlimFilter) -> None:
     """Put ``dst`` in ``src``'s state: belief, anchors, context memory, view memory, generator."""
     dst.particles, dst.weights = src.particles.clone(), src.weights.clone()
@@ -188,20 +207,7 @@ def test_the_compiled_step_equals_the_torch_reference(steps: list, seed: int, pr
                      SlimConfig(fused=False, association_gate=gate), seed=seed)
     if prior:
         ref.set_prior(2, (8.0, 2.5), 0.4)
-    for (x, y, yaw), dets, blind in steps:
-        obs = SlimObservation((x, y), yaw, 0.0 if blind else math.radians(60),
-                              tuple(SeenDetection(c, lo, lo + wd, r) for c, lo, wd, r in dets))
-        _copy_state(ref, fused)
-        ref.step(obs)
-        fused.step(obs)
-        same = (ref.particles - fused.particles).abs().amax(-1) <= 1e-4
-        assert float(same.float().mean()) >= 0.97
-        assert torch.equal(ref.anchored, fused.anchored) and torch.equal(ref._ctx_on, fused._ctx_on)
-        assert torch.allclose(ref.evidence, fused.evidence, atol=1e-5)
-        if bool(same.all()):
-            assert torch.allclose(ref.weights, fused.weights, atol=2e-4, rtol=1e-3)
-        assert float((ref._views.raster - fused._views.raster).abs().sum()) <= 2  # a cell centre on E's edge
-        assert fused._views.count == ref._views.count
+    steps_agree(ref, fused, steps)
 
 
 def test_a_seed_gives_the_same_compiled_belief() -> None:

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from models import slim_fused
-from models.slim import SeenDetection, SlimConfig, SlimFilter, SlimObservation
+from models.slim import SlimConfig, SlimFilter
 from models.slim_fused_math import (
     _cos_turn,
     _exp32,
@@ -24,7 +24,7 @@ from models.slim_fused_math import (
     _phi_sum,
     normals,
 )
-from tests.test_slim_fused import SMAP, _copy_state, _filter
+from tests.test_slim_fused import SMAP, _filter, steps_agree
 
 _F = dict(allow_nan=False, allow_infinity=False)
 
@@ -153,16 +153,4 @@ def test_the_compiled_step_equals_the_reference_from_generated_beliefs(clusters:
     fused = SlimFilter(ref.objects, SMAP, ref.relations, torch.ones(3, 2), SlimConfig(fused=True), seed=seed)
     ref = SlimFilter(ref.objects, SMAP, ref.relations, torch.ones(3, 2), SlimConfig(fused=False), seed=seed)
     _belief(ref, clusters, anchored, evidence, seed)
-    for (x, y, yaw), dets, blind in steps:
-        obs = SlimObservation((x, y), yaw, 0.0 if blind else math.radians(60),
-                              tuple(SeenDetection(c, lo, lo + wd, r) for c, lo, wd, r in dets))
-        _copy_state(ref, fused)
-        ref.step(obs)
-        fused.step(obs)
-        same = (ref.particles - fused.particles).abs().amax(-1) <= 1e-4
-        assert float(same.float().mean()) >= 0.97
-        assert torch.equal(ref.anchored, fused.anchored) and torch.equal(ref._ctx_on, fused._ctx_on)
-        assert torch.allclose(ref.evidence, fused.evidence, atol=1e-5)
-        if bool(same.all()):
-            assert torch.allclose(ref.weights, fused.weights, atol=2e-4, rtol=1e-3)
-        assert float((ref._views.raster - fused._views.raster).abs().sum()) <= 2
+    steps_agree(ref, fused, steps)
