@@ -141,3 +141,20 @@ def test_a_placement_that_found_no_room_is_not_planned_again(tmp_path) -> None:
     dom, prob = write_pddl(build_problem(start, goal, classes, classes, avoid_place=[("spoon", "plate")]), tmp_path)
     assert "(allowed ?" in dom.read_text() and "(allowed spoon plate)" not in prob.read_text()
     assert "(allowed spoon tray)" in prob.read_text()
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(fallen=st.sets(st.sampled_from(["cup", "spoon", "bowl"]), min_size=1),
+       goal=st.sampled_from([[("on", "cup", "tray")], [("in", "spoon", "bowl"), ("on", "bowl", "tray")],
+                             [("near", "cup", "bowl")], [("on", "cup", "table"), ("in", "spoon", "bowl")],
+                             [("on", "cup", "tray"), ("on", "bowl", "tray"), ("near", "bowl", "cup")]]))
+def test_nothing_is_placed_on_the_ground(fallen: set[str], goal: list[tuple[str, str, str]]) -> None:
+    """An object perceived with no supporter rests on the pseudo-surface ``ground``: it can be
+    picked from there, but no plan puts anything onto it (it is no body the robot can place on;
+    DIGEST's snack_a once planned place_on(plate, ground))."""
+    start = [("on", "tray", "table"), *[("on", o, "table") for o in ("cup", "spoon", "bowl") if o not in fallen]]
+    classes = {"table": "Table", "tray": "Tray", "cup": "Cup", "spoon": "Spoon", "bowl": "Bowl"}
+    problem = build_problem(start, goal, classes, classes)
+    result = solve(problem, "fast-downward", timeout=20)
+    assert result.status == "solved"
+    assert all(a.args[1] != "ground" for a in result.plan if a.name.startswith("place")), result.plan

@@ -201,11 +201,13 @@ def build_problem(
     for n in names:
         role, mov = kinds_all[n]
         o = objs[n]
-        if role == "surface":
+        if n == GROUND:
+            pass          # what fell off the table can be picked from it, nothing is placed on it
+        elif role == "surface":
             set_init(f["surface"](o), True)
         if role == "container":
             set_init(f["container"](o), True)
-        else:
+        elif n != GROUND:
             set_init(f["stackable"](o), True)
             set_init(f["gate"](o, objs[UNBOUNDED] if role == "surface" else o), True)
         if mov:
