@@ -115,8 +115,8 @@ def _est(cls, xy, belief, lik=0.0):
                            belief, lik, 0, (0, 0, 1, 1))
 
 
-def test_look_alikes_merge_across_views_and_take_the_labels_of_most_joint_belief():
-    from srp_kb.tasks.perception_digest import _merge, relabel
+def test_look_alikes_merge_across_views_and_average_their_class_belief():
+    from srp_kb.tasks.perception_digest import _merge
 
     views = [_est("Sprite", (0.5, 0.3), {"Sprite": 0.7, "Coke": 0.2}, -0.1),
              _est("Coke", (0.51, 0.3), {"Coke": 0.6, "Sprite": 0.3}, -0.2),
@@ -125,8 +125,5 @@ def test_look_alikes_merge_across_views_and_take_the_labels_of_most_joint_belief
     assert len(merged) == 2
     first = next(m for m in merged if m.pose[1] > 0)
     assert first.class_belief["Coke"] == pytest.approx(0.4) and first.class_belief["Sprite"] == pytest.approx(0.5)
-    labels = {m.pose[1] > 0: m.cls for m in relabel(merged, {"Coke": 1, "Sprite": 1})}
-    assert labels == {True: "Coke", False: "Sprite"}
-    assert [m.cls for m in relabel(merged, {})] == [m.cls for m in merged]
     assert views[0].class_belief == {"Sprite": 0.7, "Coke": 0.2}        # inputs are not changed
 

@@ -42,7 +42,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from models.digest import DigestConfig, EstimatedObject, estimate_scene, floor_object
 from models.digest_views import ViewRefineConfig
@@ -191,28 +190,6 @@ def _model_size(cls: str, default: tuple[float, ...]) -> tuple[float, float, flo
         return tuple(default)
 
 
-def relabel(estimates: list[EstimatedObject], counts: dict[str, int]) -> list[EstimatedObject]:
-    """Labels of most joint class belief given how many objects of each class the scene holds
-    (the task's objects, as N_c is known): an assignment of estimates to class slots with cost
-    -log p(class), one slot per object plus a "none" slot per estimate (a false positive, cost
-    -log 0.05); estimates of a class absent from ``counts`` keep their label when not assigned."""
-    if not counts or not estimates:
-        return estimates
-    slots = [c for c, n in sorted(counts.items()) for _ in range(n)]
-    cost = np.full((len(estimates), len(slots) + len(estimates)), -math.log(0.05))
-    for i, e in enumerate(estimates):
-        for j, c in enumerate(slots):
-            cost[i, j] = -math.log(max(e.class_belief.get(c, 0.0), 1e-3)) - e.class_loglik.get(c, 0.0)
-    rows, cols = linear_sum_assignment(cost)
-    out = list(estimates)
-    for i, j in zip(rows, cols, strict=True):
-        if j < len(slots) and slots[j] != estimates[i].cls and estimates[i].class_belief.get(slots[j], 0.0) >= 0.02:
-            e = estimates[i]
-            out[i] = EstimatedObject(e.id, slots[j], e.pose, e.size, e.class_belief, e.likelihood, e.candidate, e.box,
-                                     e.detection, e.source, e.class_loglik)
-    return out
-
-
 def _drive(world: Any, goal: tuple[float, float, float]) -> bool:
     """Drive the base to ``goal`` (the navigation primitive on the grid the base drives on at
     a table); False when there is no free path (the robot stays where it is)."""
@@ -252,18 +229,17 @@ def remember(world: Any, objects: list[ObjectState]) -> None:
 
 
 def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = None,
-                    plan: ViewPlan = ViewPlan(), class_counts: dict[str, int] | None = None,
-                    held: str | None = None) -> DigestPerception:
+                    plan: ViewPlan = ViewPlan(), held: str | None = None) -> DigestPerception:
     """Look at the table, detect, estimate with DIGEST; see the module docstring.
 
-    :param class_counts: kept for callers; the manifest (:func:`manifest_of`, the scene's
-        object list) gives how many objects of each class the robot expects.
+    The manifest (:func:`manifest_of`, the scene's object list) gives how many objects of
+    each class the robot expects.
+
     :param held: the robot's id of the object in its gripper (``world.held``'s body)."""
     from srp_kb.sim.camera import Camera
     from srp_kb.sim.detector import Detector, DetectorConfig
     from srp_kb.sim.navigation import look_at
 
-    del class_counts
     cfg = config or PERCEPTION_CONFIG
     cat = world.catalog
     # furniture is mapped, and the robot knows what is in its own gripper; of the rest it

@@ -159,16 +159,12 @@ def observe(kb: KnowledgeBase | None, world: World, oracle: bool, seed: int, vis
     return Observation(p, graph, {o.id: o.cls for o in p.objects})
 
 
-def _tracker(world: World, oracle: bool, seed: int, record: TaskRecord | None = None) -> BeliefTracker | None:
-    """DIGEST belief tracking unless oracle (or when DIGEST is not installed); with a task,
-    the robot expects its objects' classes (labels of most joint class belief)."""
+def _tracker(world: World, oracle: bool, seed: int) -> BeliefTracker | None:
+    """DIGEST belief tracking unless oracle (or when DIGEST is not installed); the objects the
+    robot expects are the scene's manifest (``perception_digest.manifest_of``)."""
     if oracle or not digest_available():
         return None
-    counts: dict[str, int] = {}
-    for o in record.objects if record is not None else []:
-        if not world.catalog.get(o.cls).is_landmark:
-            counts[o.cls] = counts.get(o.cls, 0) + 1
-    return BeliefTracker(world, seed, class_counts=counts)
+    return BeliefTracker(world, seed)
 
 
 def _visit(kind: str, task: str) -> str:
@@ -303,7 +299,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
         warnings = list(world.settle_warnings)
         for w in warnings:
             log(f"warning: {w}")
-        tracker = _tracker(world, oracle, seed, record)
+        tracker = _tracker(world, oracle, seed)
         obs = observe(kb, world, oracle, seed, _visit("do", task), tracker)
         start_comparison = getattr(obs.perception, "comparison", None)
         try:

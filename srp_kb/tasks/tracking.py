@@ -109,13 +109,11 @@ class BeliefTracker:
     """The belief of one ``do`` run (see the module docstring)."""
 
     def __init__(self, world: Any, seed: int = 0, config: TrackConfig = TrackConfig(),
-                 plan: ViewPlan = ViewPlan(), class_counts: dict[str, int] | None = None) -> None:
+                 plan: ViewPlan = ViewPlan()) -> None:
         from srp_kb.sim.camera import Camera
         from srp_kb.sim.detector import Detector, DetectorConfig
 
         self.world, self.seed, self.cfg, self.plan = world, seed, config, plan
-        #: how many objects of each class the task has (labels of most joint class belief)
-        self.class_counts = dict(class_counts or {})
         self.cat = world.catalog
         self.camera = Camera(world, plan.width, plan.height)
         self.detector = Detector(DetectorConfig(), self.cat, seed=seed * 7919 + 17)
@@ -299,7 +297,7 @@ class BeliefTracker:
         self._known()
         remember(self.world, [o for k, o in self.belief.items() if k != self.held])
         p = perceive_digest(self.world, self.seed + 1000 * self.full_perceptions, plan=self.plan,
-                            class_counts=self.class_counts, held=self.held)
+                            held=self.held)
         self.full_perceptions += 1
         for _ in range(self.cfg.full_retries):
             if not p.missed:
@@ -307,7 +305,7 @@ class BeliefTracker:
             # fewer objects than the task has (a miss, or look-alikes labelled alike): look
             # again with fresh detections; what was seen before is remembered
             p = perceive_digest(self.world, self.seed + 1000 * self.full_perceptions, plan=self.plan,
-                                class_counts=self.class_counts, held=self.held)
+                                held=self.held)
             self.full_perceptions += 1
         known = {s.id for s in self._known()}
         self.belief = {o.id: o for o in p.objects if o.id not in known}
