@@ -72,3 +72,27 @@ def test_unrelated_or_contradicting_steps_are_not_merged(text: str) -> None:
     except (NotSure, SrpError):
         return
     assert "two clauses" not in r.doubt, (text, r)
+
+
+@pytest.mark.parametrize(("text", "intent", "args"), [
+    ("go to the kitchen, get the milk and bring it over here", "bring", {"object": "Milk", "room": "Kitchen"}),
+    ("the plate, where is it?", "where", {"object": "Plate"}),
+    ("open the fridge and put the milk in it", "put", {"object": "Milk", "relation": "in", "target": "Fridge"}),
+    ("turn around and make your way to the bathroom", "explore", {"room": "Bathroom"}),
+    ("would you mind putting the spoon in the bowl", "put", {"object": "Spoon", "relation": "in", "target": "Bowl"}),
+    ("go to the kitchen and get lunch ready like I showed you", "do", {"task": "lunch"}),
+    ("can you get the snack ready the way I taught you", "do", {"task": "snack"}),
+    ("I'm going to teach you how to lay the table for dinner", "teach", {"task": "dinner"}),
+    ("um, what can you actually do?", "help", {}),
+])
+def test_steps_commas_pronouns_and_inflections(text: str, intent: str, args: dict) -> None:
+    assert act(text) == (intent, args)
+
+
+@_SETTINGS
+@given(obj=st.sampled_from(_SMALL), surf=st.sampled_from(_SURF), data=st.data(),
+       verb=st.sampled_from(["putting", "placing", "setting", "moving", "leaving"]),
+       lead=st.sampled_from(["would you mind ", "do you mind ", "would you mind just "]))
+def test_ing_forms_after_would_you_mind(obj, surf, data, verb, lead) -> None:
+    got = act(f"{lead}{verb} the {_label(obj, data)} on the {_label(surf, data)}")
+    assert got == ("put", {"object": obj, "relation": "on", "target": surf})

@@ -1,48 +1,61 @@
-"""Two actions in one request, the second the one to carry out: "go to the kitchen and find the
-coke", "find the coke and bring it to me", "grab the cup, then put it on the tray".
+"""Several steps in one request, the last the one to carry out: "go to the kitchen and find the
+coke", "find the coke and bring it to me", "open the fridge and put the milk in it", "go to the
+kitchen, get the milk and bring it over here", "the plate, where is it?".
 
-The text is cut at a connector ("and", "then", "and then", "after that") that a verb of
-``lex:Intents`` follows; both clauses are read by the lexicon's pass (:mod:`cli.nl.lexical`),
-and the first gives the second what it leaves open:
+The text is cut at a connector ("and", "then", "and then", "after that", a comma) that a verb of
+``lex:Intents`` follows; the clauses are read by the lexicon's pass (:mod:`cli.nl.lexical`; the
+last part may itself be several steps), and the earlier clause gives the later what it leaves
+open:
 
-- a room: explore / go to ROOM, then find / where / bring -> the second within that room;
-- an object, for a pronoun ("it", "them", "that one"): find / bring X, then bring / put it -> the
-  second with X (bring and put find the object themselves, so the first step is part of them).
+- a room: explore / go to ROOM, then find / where / bring -> the later step within that room;
+  then teach / do -> the task as said (a task is done where its table is);
+- an object, for a pronoun ("it", "them", "that"): find / grab / open X, then bring / put / what
+  ... it -> the later step with X in the pronoun's place;
+- a clause with no verb the lexicon knows and no object ("turn around and ..."): the later step
+  alone, a little less sure.
 
-Anything else (two unrelated requests, "find the coke and explore the kitchen") gives no
-compound reading: the decision then offers the clauses back rather than guessing.
+Anything else (two unrelated requests: "find the coke and explore the kitchen") gives no
+reading here: the decision then offers the clauses back rather than guessing.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-from cli.nl.ground import ground_span
+from cli.nl.ground import STOP, ground_span
 from cli.nl.lexical import LEAD, lexical_readings
 from cli.nl.lexicon import Lexicon
+from cli.nl.parse import normalize
 from cli.nl.readings import ACT_THRESHOLD, Reading
 
-SEPARATORS: tuple[tuple[str, ...], ...] = (("and", "after", "that"), ("and", "then"), ("after", "that"), ("and",),
-                                           ("then",))
-PRONOUNS = frozenset({"it", "them", "that", "this", "those", "these", "one"})
+COMMA = "<,>"
+SEPARATORS: tuple[tuple[str, ...], ...] = (
+    (COMMA, "and", "then"), (COMMA, "then"), (COMMA, "and"), ("and", "after", "that"), ("and", "then"),
+    ("after", "that"), (COMMA,), ("and",), ("then",))
+PRONOUNS = frozenset({"it", "them", "that", "this", "those", "these"})
 #: a reading made of two clauses is a little less sure than one of a single clause
 COMPOUND_FACTOR = 0.95
+#: the later step alone, after a clause that names nothing ("turn around and ...")
+ALONE_FACTOR = 0.85
 #: how far into the first clause its object may start ("pick up the cup": after a verb the lexicon lacks)
 OBJECT_START = 3
+MAX_DEPTH = 3
 
 
-def compound_readings(words: list[str], lex: Lexicon, tasks: Sequence[str] | None = None) -> list[Reading]:
-    """Readings of ``words`` as "FIRST <connector> SECOND" (may be empty), best first."""
+def compound_readings(words: list[str], lex: Lexicon, tasks: Sequence[str] | None = None,
+                      depth: int = 0) -> list[Reading]:
+    """Readings of ``words`` (``COMMA`` tokens where the text had a comma) as "FIRST <connector>
+    SECOND" (may be empty), best first."""
     out: list[Reading] = []
-    for i in range(1, len(words) - 1):
-        for sep in SEPARATORS:
-            if tuple(words[i : i + len(sep)]) != sep:
-                continue
-            first, second = words[:i], words[i + len(sep):]
-            if not first or not second or not _starts_with_verb(second, lex):
-                continue
-            out += _merged(first, second, lex, tasks)
-            break
+    if depth < MAX_DEPTH:
+        for i in range(1, len(words) - 1):
+            for sep in SEPARATORS:
+                if tuple(words[i : i + len(sep)]) != sep:
+                    continue
+                first, second = _plain(words[:i]), words[i + len(sep):]
+                if first and second and _starts_with_verb(_clause(second), lex):
+                    out += _merged(first, second, lex, tasks, depth)
+                break
     best: dict[tuple, Reading] = {}
     for r in out:
         if r.key() not in best or r.confidence > best[r.key()].confidence:
@@ -50,39 +63,83 @@ def compound_readings(words: list[str], lex: Lexicon, tasks: Sequence[str] | Non
     return sorted(best.values(), key=lambda r: -r.confidence)
 
 
+def _plain(words: list[str]) -> list[str]:
+    return [w for w in words if w != COMMA]
+
+
+def _clause(words: list[str]) -> list[str]:
+    """A clause as a request of its own: commas out, politeness and paraphrases as for a whole text."""
+    text = " ".join(_plain(words))
+    return (normalize(text) or text).split()
+
+
+def marked_words(text: str) -> list[str]:
+    """The normalised words of ``text`` with a ``COMMA`` token where it had a comma."""
+    out: list[str] = []
+    for part in (normalize(p) for p in text.split(",")):
+        if part:
+            out += ([COMMA] if out else []) + part.split()
+    return out
+
+
 def _starts_with_verb(words: list[str], lex: Lexicon) -> bool:
+    words = ["is" if w == "'s" else w for w in words]
     at = 0
     while at < len(words) - 1 and words[at] in LEAD and lex.match(lex.intents, words, at) is None:
         at += 1
     return lex.match(lex.intents, words, at) is not None
 
 
-def _merged(first: list[str], second: list[str], lex: Lexicon, tasks: Sequence[str] | None) -> list[Reading]:
+def _first_object(first: list[str]) -> tuple[str | None, float]:
+    """The object a clause names, after a verb the lexicon may lack ("open the fridge")."""
+    best: tuple[str | None, float] = (None, 0.0)
+    for k in range(min(OBJECT_START, len(first) - 1) + 1):
+        g = ground_span(first[k:], ("object",))
+        if g is not None and g.kind == "object" and g.score * (1.0 - 0.05 * k) > best[1]:
+            best = (g.cls, g.score * (1.0 - 0.05 * k))
+    return best
+
+
+def _merged(first: list[str], second: list[str], lex: Lexicon, tasks: Sequence[str] | None,
+            depth: int) -> list[Reading]:
+    first = _clause(first)
     firsts = lexical_readings(first, lex, tasks)
-    r1 = firsts[0] if firsts else None
+    r1 = firsts[0] if firsts and firsts[0].confidence >= ACT_THRESHOLD else None
     obj = r1.args.get("object") if r1 is not None else None
     score1 = r1.confidence if r1 is not None else 0.0
-    if obj is None or score1 < ACT_THRESHOLD:  # "pick up the cup and ...": a verb the lexicon lacks
-        for k in range(min(OBJECT_START, len(first) - 1) + 1):
-            g = ground_span(first[k:], ("object",))
-            if g is not None and g.kind == "object":
-                if g.score * (1.0 - 0.05 * k) > score1:
-                    obj, score1, r1 = g.cls, g.score * (1.0 - 0.05 * k), None
-                break
-    if obj is not None:
+    if obj is None and (r1 is None or r1.intent != "explore"):
+        obj, score1 = _first_object(first)
+        if obj is not None:
+            r1 = None
+    plain = _clause(second)
+    said_pronoun = obj is not None and any(w in PRONOUNS for w in plain)
+    if said_pronoun:
         second = [obj.lower() if w in PRONOUNS else w for w in second]
+        plain = _clause(second)
+    seconds = lexical_readings(plain, lex, tasks) + compound_readings(second, lex, tasks, depth + 1)
+    seconds.sort(key=lambda r: -r.confidence)
     out: list[Reading] = []
-    for r2 in lexical_readings(second, lex, tasks)[:3]:
+    for r2 in seconds[:4]:
         args = dict(r2.args)
-        if r1 is not None and r1.intent == "explore" and r2.intent in ("find", "where", "bring"):
-            if args.get("room") not in (None, r1.args["room"]):
-                continue  # "go to the kitchen and find the coke in the bedroom"
-            args["room"] = r1.args["room"]
-        elif obj is not None and r2.intent in ("bring", "put") and args.get("object") == obj:
+        factor = COMPOUND_FACTOR
+        if r1 is not None and r1.intent == "explore":
+            if r2.intent in ("find", "where", "bring"):
+                if args.get("room") not in (None, r1.args["room"]):
+                    continue  # "go to the kitchen and find the coke in the bedroom"
+                args["room"] = r1.args["room"]
+            elif r2.intent not in ("teach", "do"):
+                continue
+        elif said_pronoun:
+            if obj not in args.values() or r2.intent in ("explore", "teach", "do", "help"):
+                continue
             if r1 is not None and r1.intent not in ("find", "bring", "where"):
                 continue
+        elif r1 is None and obj is None and not [w for w in first if w not in STOP and w not in LEAD]:
+            continue
+        elif r1 is None and obj is None:
+            factor = ALONE_FACTOR
         else:
             continue
-        conf = round(min(score1, r2.confidence) * COMPOUND_FACTOR, 4)
+        conf = round((min(score1, r2.confidence) if factor == COMPOUND_FACTOR else r2.confidence) * factor, 4)
         out.append(Reading(r2.intent, args, conf, "lexicon", r2.doubt + ("two clauses",)))
     return out

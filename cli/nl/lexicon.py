@@ -44,6 +44,21 @@ class Lexicon:
         return None
 
 
+#: intents said with a verb, whose -ing form means the same ("putting the spoon in the bowl")
+_VERB_INTENTS = frozenset({"find", "put", "bring", "teach", "do", "explore"})
+_DOUBLING = frozenset({"put", "get", "set", "grab", "drop", "pop", "stop", "run", "map", "spot", "chop"})
+_NOT_VERBS = frozenset({"can", "could", "let", "see", "what", "where", "any", "have", "the", "this", "time"})
+
+
+def _ing(verb: str) -> str:
+    """The -ing form of a verb: put -> putting, place -> placing, fetch -> fetching."""
+    if verb in _DOUBLING:
+        return verb + verb[-1] + "ing"
+    if verb.endswith("e") and not verb.endswith(("ee", "ye", "oe")) and len(verb) > 2:
+        return verb[:-1] + "ing"
+    return verb + "ing"
+
+
 @cache
 def get_lexicon() -> Lexicon:
     """The lexicon of the installed ontology, read once."""
@@ -68,6 +83,9 @@ def get_lexicon() -> Lexicon:
                     approx[words] = meaning
                 else:
                     tables[name][words] = meaning
+    for phrase, meaning in list(tables["Intents"].items()):   # "would you mind putting ..."
+        if meaning in _VERB_INTENTS and phrase[0].isalpha() and len(phrase[0]) > 2 and phrase[0] not in _NOT_VERBS:
+            tables["Intents"].setdefault((_ing(phrase[0]), *phrase[1:]), meaning)
     catalog = get_catalog()
     objects: dict[str, str] = {}
     rooms: dict[str, str] = {}

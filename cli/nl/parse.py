@@ -25,7 +25,8 @@ MAX_REQUEST_CHARS = 300
 _POLITE_PREFIX = re.compile(
     r"^(?:(?:hey|hi|hello|ok|okay|so|now|and|then|robot|srp|fetch robot)\b[\s,]*)*"
     r"(?:(?:please|kindly|pls|plz)\s+)?"
-    r"(?:(?:could|can|would|will|won't|wouldn't)\s+(?:you|u)\s+(?:please\s+|kindly\s+)?)?"
+    r"(?:(?:could|can|would|will|won't|wouldn't|do)\s+(?:you|u)\s+(?:please\s+|kindly\s+|mind\s+)?)?"
+    r"(?:(?:tell|show)\s+me\s+(?=what|where|which|if|whether))?"
     r"(?:(?:i\s+(?:want|need|would\s+like)|i'd\s+like|id\s+like)\s+(?:you\s+)?to\s+)?"
     r"(?:(?:please|kindly|pls|plz)\s+)?"
     r"(?:go\s+and\s+|go\s+ahead\s+and\s+|try\s+and\s+)?"
@@ -43,7 +44,13 @@ _REWRITES = (
     (re.compile(r"^(?:is there|are there) (?:a |an |any )?(.+?) (?:around|here|somewhere)$"), r"find \1"),
     (re.compile(r"^(?:show me|list) (?:what|everything|all) (?:is |that is |that's )?(on|in|inside) (.+)$"), r"what is \1 \2"),
     (re.compile(r"^(?:i (?:want|need|would like|'d like)) (?:a |an |the |some )?(.+)$"), r"bring me \1"),
+    # a verb around its task name: "get the snack ready", "set it all up"
+    (re.compile(r"^(get|make) (.+?) ready\b(?!.*\b(?:on|onto|in|into|inside|next|near|beside|by)\b)(.*)$"),
+     r"get ready \2\3"),
+    (re.compile(r"^set (.+?) up\b(?!.*\b(?:on|onto|in|into|inside|next|near|beside|by)\b)(.*)$"), r"set up \1\2"),
 )
+#: words that colour a request without changing it ("what can you actually do")
+_ADVERBS = re.compile(r"\b(?:actually|really|basically|exactly|even|um+|uh+|erm|er)\b\s*")
 
 RELATION_WORDS = {
     "on": "on", "onto": "on", "on top of": "on",
@@ -90,6 +97,7 @@ def normalize(text: str) -> str:
         out = _POLITE_PREFIX.sub("", out, count=1).strip()
         out = _POLITE_SUFFIX.sub("", out).strip()
     out = out.replace(" 's", " is") if out.startswith(("where 's", "what 's")) else out
+    out = _ADVERBS.sub("", out).strip()
     for pattern, repl in _REWRITES:
         out = pattern.sub(repl, out)
     return out

@@ -13,7 +13,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from cli.nl.compound import compound_readings
+from cli.nl.compound import compound_readings, marked_words
 from cli.nl.ground import content_words, ground_span, suggestions
 from cli.nl.lexical import lexical_readings, task_readings
 from cli.nl.lexicon import get_lexicon
@@ -63,7 +63,7 @@ def understand(text: str, tasks: Sequence[str] | None = None) -> Understanding:
     if not readings or readings[0].confidence < 1.0:  # the second pass may read more (a room, ...)
         readings += lexical_readings(norm.split(), get_lexicon(), tasks)
     # "go to the kitchen and find the coke": two steps, the second the one to carry out
-    readings += compound_readings(norm.split(), get_lexicon(), tasks)
+    readings += compound_readings(marked_words(text) if "," in text else norm.split(), get_lexicon(), tasks)
     clauses = [c for c in (normalize(part) for part in _CLAUSE.split(text)) if c]
     if len(clauses) > 1 and (not readings or max(r.confidence for r in readings) < ACT_THRESHOLD):
         # "i'm thirsty, bring me a coke": the request may be one clause of several
