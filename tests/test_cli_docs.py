@@ -40,6 +40,19 @@ def test_the_generated_block_quotes_every_section_and_table() -> None:
             assert "\n".join(table) in block
 
 
+def test_the_index_shows_a_sections_status_line_else_its_first_verdicts() -> None:
+    rt = _script()
+    text = ("## A\n\n> **Status (round 7):** target met: 9/10\n\n- the target was met\n\n"
+            "## B\n\n" + "".join(f"- target {k} met\n" for k in range(7)))
+    a, b = rt.parse(text)
+    assert a.status.startswith("**Status (round 7):**") and not b.status
+    block = rt.render(text)
+    row_a = next(line for line in block.splitlines() if line.startswith("| [A]"))
+    row_b = next(line for line in block.splitlines() if line.startswith("| [B]"))
+    assert "target met: 9/10" in row_a and "the target was met" not in row_a
+    assert "target 3 met" in row_b and "target 4 met" not in row_b and "more in the section" in row_b
+
+
 def test_readme_links_stay_inside_the_repository() -> None:
     readme = (ROOT / "README.md").read_text()
     for target in re.findall(r"\]\(([^)]+)\)", readme):
