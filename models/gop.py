@@ -77,11 +77,15 @@ class GopConfig:
     # Gibbs sampling over the same traced factors (models.gop_gibbs), larger ones by the BP above: BP is off by
     # up to 0.11 on the lounge's graph (In(coke, box) 0.17 against 0.28) and by 0.27 on small uniform-random
     # graphs; the sampler costs ~4 CPU-s at 10 objects, ~23 at 20 (BP: 0.07 / 0.16), hence the bound;
-    # 0 turns the sampler off (BP everywhere): the default, because the search was tuned on BP's prior and
-    # loses the lounge with the sampler's (merged main 2026-12-17: coke found 17/20 with gibbs_objects=12,
-    # 19/20 with 0, docs/benchmarks.md "Round 6, integration"); GopConfig(gibbs_objects=12) is the accurate one
-    gibbs_objects: int = 0
+    # 0 turns the sampler off (BP everywhere). The sampler is the production inference (round 7): the
+    # search's refreshed posterior now mixes the neighbours' context (models.slim_sampling._mixture_log)
+    # instead of multiplying it, which is what had made the sampler's larger In(coke, box) cost the lounge
+    # (round 6: 17/20 with the sampler, 19/20 with BP; docs/benchmarks.md "Round 7 (14)")
+    gibbs_objects: int = 12
     gibbs: GibbsConfig = GibbsConfig()
+    #: F_LT counts the Disjoint observations the memory implies (:func:`implied_disjoint`); False: only the
+    #: relations the KB recorded (every remembered supporter then has F_LT(On) = 1, however rarely seen)
+    implied_disjoint: bool = True
 
 
 @dataclass(frozen=True)
@@ -214,6 +218,8 @@ def source_tables(
             r = inverse[r] if flip else r
             dt_min = max((now - when).total_seconds(), 0.0) / 60.0
             recent[var, r] = max(float(recent[var, r]), math.exp(-dt_min / config.mu))  # eq. 5.4
+    if config.implied_disjoint and v:
+        counts[:, R_DISJOINT] += implied_disjoint(pairs, counts, n)
     weights = torch.stack([torch.full((v,), 6.0 * config.eps, dtype=f64),
                            config.w_cs * (cs.sum(-1) > 0).to(f64),
                            config.w_lt * (counts.sum(-1) > 0).to(f64),
@@ -221,6 +227,23 @@ def source_tables(
     tiny = 1e-300
     dists = torch.stack([src / src.sum(-1, keepdim=True).clamp_min(tiny) for src in (cs, counts, recent)], dim=1)
     return weights.clamp_min(tiny).log(), (6.0 * dists).clamp_min(tiny).log()
+
+
+def implied_disjoint(pairs: torch.Tensor, counts: torch.Tensor, n: int) -> torch.Tensor:
+    """The Disjoint observations ``[V]`` the memory implies but a map does not write (F_LT's frequency
+    among all past observations of the pair, seed 5.4.2): S_a, the times object a was seen lying in or
+    on a graph object (its In / On counts, read through each pair's orientation), less the pair's own
+    recorded relations; the larger of the two objects' remainders, for pairs of objects the memory holds
+    both of (a never-seen object implies nothing). A target seen on the table 5 of its
+    10 sightings then has F_LT(On(target, table)) = 0.5, not 1, and one seen once on a far counter 0.1.
+    ``pairs`` ``[V, 2]`` (i < j), ``counts`` ``[V, 6]`` oriented "o_i r o_j"."""
+    down_i = counts[:, R_IN] + counts[:, R_ON]  # o_i lies in / on o_j
+    down_j = counts[:, R_CONTAIN] + counts[:, R_SUPPORT]  # o_j lies in / on o_i
+    seen = torch.zeros(n, dtype=counts.dtype).index_add_(0, pairs[:, 0], down_i).index_add_(0, pairs[:, 1], down_j)
+    total = counts.sum(-1)
+    known = torch.zeros(n, dtype=counts.dtype).index_add_(0, pairs[:, 0], total).index_add_(0, pairs[:, 1], total) > 0
+    both = known[pairs[:, 0]] & known[pairs[:, 1]]  # a pair is observed only when both objects were ever seen
+    return torch.where(both, (torch.maximum(seen[pairs[:, 0]], seen[pairs[:, 1]]) - total).clamp_min(0.0), 0.0)
 
 
 def build_graph(

@@ -89,6 +89,17 @@ def context_edges(
     if edges.numel() == 0:
         return out
     ei = consts.ei.index_select(0, edges)
+    phi = edge_phi(particles, consts, reps, rep_w, edges, nbr)  # [M, E]
+    return out.index_add_(0, ei, phi.clamp_min_(1e-9).log_().mul_(sign).T)
+
+
+def edge_phi(
+    particles: torch.Tensor, consts: EdgeConstants, reps: torch.Tensor, rep_w: torch.Tensor, edges: torch.Tensor,
+    nbr: torch.Tensor,
+) -> torch.Tensor:
+    """phi_c(o_i | o_j) of eq. 5.3 per selected edge ``[M, E]`` (a density over o_i's position, 1/m^2),
+    o_i's particles ``particles[i]`` against o_j's representatives (arguments as :func:`context_edges`)."""
+    ei = consts.ei.index_select(0, edges)
     hjx, hjy, hix, hiy, c_in, c_con, c_prox, g, c_dis = consts.table.index_select(0, edges).unbind(1)  # [E] each
     xi = particles.index_select(0, ei).permute(2, 1, 0).unsqueeze(2)  # [2, M, 1, E]
     yj = reps.index_select(0, nbr).permute(2, 1, 0).unsqueeze(1)  # [2, 1, C, E]
@@ -98,5 +109,4 @@ def context_edges(
     kernel = torch.exp_((dx * dx).add_(dy * dy).mul_(g).clamp_min_(-80.0)).mul_(c_prox)
     kernel += torch.where((dx <= hjx) & (dy <= hjy), c_in, 0.0)  # o_i on / in o_j
     kernel += torch.where((dx <= hix) & (dy <= hiy), c_con, 0.0)  # o_j on / in o_i
-    phi = (kernel * rep_w.index_select(0, nbr).T).sum(1).add_(c_dis)  # [M, E]
-    return out.index_add_(0, ei, phi.clamp_min_(1e-9).log_().mul_(sign).T)
+    return (kernel * rep_w.index_select(0, nbr).T).sum(1).add_(c_dis)  # [M, E]

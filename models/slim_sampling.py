@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from models.slim_potentials import context_edges
+from models.slim_potentials import context_edges, edge_phi
 from models.slim_types import SeenDetection, SlimObservation
 from models.slim_views import ViewBank
 
@@ -156,16 +156,17 @@ class SlimSampling:
             prior = torch.diff(self._cell_cdf, dim=1, prepend=torch.zeros(self._cell_cdf.shape[0], 1))
             self._cell_logp = prior.clamp_min(0.0).log()  # [N, H W]
         logp = self._cell_logp[index].clone()
+        miss = torch.zeros_like(logp)
         if cfg.view_memory and self._views.count:
             raster = self._views.raster[:, 1:-1, 1:-1].reshape(self._views.raster.shape[0], -1)  # [U, H W]
             count = raster[int(self._range_row[index])]
             if self._boxes_on and bool(self._hides[index]):  # a located box: the views that saw into it
                 inside = torch.from_numpy(self._inbox.reshape(h + 2, w + 2)[1:-1, 1:-1].reshape(-1).astype(bool))
                 count = torch.where(inside, raster[self._box_row], count)
-            logp += count * math.log(cfg.p_fn / cfg.p_tn)
+            miss += count * math.log(cfg.p_fn / cfg.p_tn)
             far = int(self._far_row[index])
             if far >= 0:  # the views whose E missed the cell but whose detector range held it
-                logp += (raster[far] - count).clamp_min(0.0) * math.log(cfg.p_fn_far / cfg.p_tn)
+                miss += (raster[far] - count).clamp_min(0.0) * math.log(cfg.p_fn_far / cfg.p_tn)
         on = self._ctx_on
         edges = torch.nonzero((self._edge_i == index) & on[self._edge_j]).squeeze(1)
         ok = torch.nonzero(torch.isfinite(logp)).squeeze(1)
@@ -173,9 +174,27 @@ class SlimSampling:
             reps, rep_w = self._ctx_reps
             n = self.weights.shape[0]
             pts = self._cells_xy.index_select(0, ok).unsqueeze(0).expand(n, ok.shape[0], 2)
-            ctx = context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges], torch.ones(edges.shape[0]))
-            logp[ok] += ctx[index]
-        return logp
+            if cfg.context_mix:
+                logp[ok] = self._mixture_log(index, logp[ok], edge_phi(pts, self._consts, reps, rep_w, edges,
+                                                                      self._edge_j[edges]), edges)
+            else:
+                ctx = context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges], torch.ones(edges.shape[0]))
+                logp[ok] += ctx[index]
+        return logp + miss
+
+    def _mixture_log(self, index: int, log_prior: torch.Tensor, phi: torch.Tensor, edges: torch.Tensor) -> torch.Tensor:
+        """log of 5.4.1's prior over relations on cells ``[K]`` (``log_prior`` the room / surface prior
+        per cell, ``phi`` ``[K, E]`` eq. 5.3's phi_c against each located neighbour j): the density
+        :meth:`draw_prior` samples, prod_j B(Disjoint) x the room prior + sum_j,r B(R_ij = r) x
+        phi_r(. | o_j) rescaled to the related share 1 - prod_j B(Disjoint). A mixture, not eq. 5.3's
+        product: a place several located neighbours share (a box on a counter: In(box), On(counter))
+        holds the mass GOP gives it, not the product of one density ratio per neighbour."""
+        co = self.cooccur[index].index_select(0, self._edge_j[edges])  # [E]: 1 - B(Disjoint)
+        c_dis = self._consts.table.index_select(0, edges)[:, 8]  # B(Disjoint) / area
+        p_room = torch.prod(1.0 - co)
+        cell = self.map.resolution ** 2
+        related = (phi - c_dis).clamp_min(0.0).sum(1) * (cell * (1.0 - p_room) / co.sum().clamp_min(1e-9))
+        return (p_room * log_prior.exp() + related).clamp_min(1e-30).log()
 
     def refresh(self, index: int) -> bool:
         """Redraw object ``index``'s particles from :meth:`memory_log_posterior` (systematic, one

@@ -159,3 +159,49 @@ def test_a_view_counts_the_far_band_at_its_lower_detection_rate(x: float, y: flo
             whole = float(view_mass(SMAP, views, f.particles[0], f.weights[0], 3.0, cfg.hfov)[0])
             want = near + (whole - near) * (1 - f.config.p_fn_far) / p_det
             assert math.isclose(got, want, rel_tol=1e-5, abs_tol=1e-6) and near <= got + 1e-6
+
+
+def _context_filter(b_on: float, mix: bool, box: bool) -> SlimFilter:
+    """The cup with a pinned table at (2.02, 2.03) (B(On(cup, table)) = b_on > the edge threshold, the rest Disjoint) and,
+    with ``box``, a pinned box on the same spot that the cup is In with the same belief."""
+    objs = [SlimObject("cup", "Cup", (0.08, 0.08, 0.1), 1.5), SlimObject("table", "Table", (1.2, 0.8, 0.75), 4.0, pinned=True)]
+    if box:
+        objs.append(SlimObject("box", "Box", (0.3, 0.2, 0.15), 2.5, pinned=True))
+    n = len(objs)
+    rel = torch.zeros(n, n, 6)
+    rel[..., R_DISJOINT] = 1.0
+    rel[0, 1] = torch.tensor([0.0, b_on, 0.0, 0.0, 0.0, 1.0 - b_on])
+    rel[1, 0] = torch.tensor([0.0, 0.0, 0.0, b_on, 0.0, 1.0 - b_on])
+    if box:
+        rel[0, 2] = torch.tensor([b_on, 0.0, 0.0, 0.0, 0.0, 1.0 - b_on])
+        rel[2, 0] = torch.tensor([0.0, 0.0, b_on, 0.0, 0.0, 1.0 - b_on])
+    f = SlimFilter(objs, SMAP, rel, torch.ones(n, 2), SlimConfig(context_mix=mix), seed=0)
+    for k in range(1, n):
+        f.set_prior(k, (2.02, 2.03), 0.0)
+    f.step(SlimObservation((0.0, 0.0), 0.0, 0.0, ()))  # no view: the context only
+    return f
+
+
+@settings(max_examples=10, deadline=None)
+@given(b_on=st.floats(0.25, 0.9))
+def test_the_refreshed_context_puts_gop_s_share_on_a_located_supporter(b_on: float) -> None:
+    """The mixture of 5.4.1 (``SlimConfig.context_mix``): with one located table, the cup's posterior
+    mass on the table's footprint is B(On) + B(Disjoint) x the room prior's share there; a box on the
+    same spot that the cup is In with the same belief adds no more than its own share (eq. 5.3's
+    product instead multiplies the two density ratios)."""
+    cells = _cells()
+    foot = ((cells - torch.tensor([2.02, 2.03])).abs() <= torch.tensor([0.65, 0.45])).all(1)
+    f = _context_filter(b_on, True, False)
+    g = f.memory_log_posterior(0).exp()
+    g = g / g.sum()
+    prior = f._cell_logp[0].exp()
+    share = float(prior[foot].sum())
+    area = 4 * 0.65 * 0.45
+    want = b_on * float(foot.sum()) * SMAP.resolution**2 / area + (1 - b_on) * share
+    assert abs(float(g[foot].sum()) - want) < 0.03
+    two = _context_filter(b_on, True, True).memory_log_posterior(0).exp()
+    two_mass = float((two / two.sum())[foot].sum())
+    p_room = (1 - b_on) ** 2
+    assert two_mass <= (1 - p_room) + p_room * share + 0.03
+    prod = _context_filter(b_on, False, True).memory_log_posterior(0).exp()
+    assert float((prod / prod.sum())[foot].sum()) >= two_mass - 1e-6
