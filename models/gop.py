@@ -77,11 +77,11 @@ class GopConfig:
     # Gibbs sampling over the same traced factors (models.gop_gibbs), larger ones by the BP above: BP is off by
     # up to 0.11 on the lounge's graph (In(coke, box) 0.17 against 0.28) and by 0.27 on small uniform-random
     # graphs; the sampler costs ~4 CPU-s at 10 objects, ~23 at 20 (BP: 0.07 / 0.16), hence the bound;
-    # 0 turns the sampler off (BP everywhere). The sampler is the production inference (round 7): the
-    # search's refreshed posterior now mixes the neighbours' context (models.slim_sampling._mixture_log)
-    # instead of multiplying it, which is what had made the sampler's larger In(coke, box) cost the lounge
-    # (round 6: 17/20 with the sampler, 19/20 with BP; docs/benchmarks.md "Round 7 (14)")
-    gibbs_objects: int = 12
+    # 0 turns the sampler off (BP everywhere): the default, because the search loses the lounge with the
+    # sampler's prior (merged main 2026-12-17: coke found 17/20 with gibbs_objects=12, 19/20 with 0; round 7
+    # with the refreshed posterior's context as a mixture, SlimConfig(context_mix=True): 17/20 again, other
+    # seeds; docs/benchmarks.md "Round 7 (14)"); GopConfig(gibbs_objects=12) is the accurate one
+    gibbs_objects: int = 0
     gibbs: GibbsConfig = GibbsConfig()
     #: F_LT counts the Disjoint observations the memory implies (:func:`implied_disjoint`); False: only the
     #: relations the KB recorded (every remembered supporter then has F_LT(On) = 1, however rarely seen)

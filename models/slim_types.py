@@ -59,10 +59,12 @@ class SlimConfig:
     #: a graded miss, used by ``SlimFilter.memory_log_posterior``. The detector's P_TP there falls
     #: from ~0.7 to ~0.5 of tp_max 0.95 before occlusion (srp_kb.sim.detector); 0.5 is on the safe side
     p_fn_far: float = 0.5
-    #: the target's refreshed posterior (:meth:`SlimSampling.memory_log_posterior`) takes its context as
-    #: 5.4.1's mixture over (neighbour, relation) (the density ``draw_prior`` samples) instead of eq. 5.3's
-    #: product over neighbours, which counts a place several neighbours share once per neighbour
-    context_mix: bool = True
+    #: True: the target's refreshed posterior (:meth:`SlimSampling.memory_log_posterior`) takes its context
+    #: as 5.4.1's mixture over (neighbour, relation) (the density ``draw_prior`` samples) instead of eq.
+    #: 5.3's product over neighbours, which counts a place several neighbours share once per neighbour (the
+    #: lounge's box on the counter held 12-26 views). Off by default: with GOP's sampler it fixed the lounge
+    #: seed it was found on and lost two others (17/20 either way, docs/benchmarks.md "Round 7 (14)")
+    context_mix: bool = False
 
 
 @dataclass(frozen=True)
