@@ -45,6 +45,8 @@ def test_a_mover_seen_on_several_supporters_has_their_frequencies(counts: list[i
             continue
         assert abs(float(lt[var, R_ON]) - c / total) < 1e-6
         assert abs(float(lt[var, R_DISJOINT]) - (total - c) / total) < 1e-6
+    # two supporters, neither ever seen lying in / on anything: their pair has no sightings to imply from
+    assert float(lt[len(counts):].sum()) < 1e-6
     # without the implied observations every remembered supporter had F_LT(On) = 1
     old = _lt(objs, memory, GopConfig(implied_disjoint=False))
     for k, c in enumerate(counts):
