@@ -9,7 +9,16 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from models.gop import R_DISJOINT, R_ON, RELATIONS, GopConfig, GopObject, PairMemory, build_graph, source_tables
+from models.gop import (
+    R_DISJOINT,
+    R_ON,
+    RELATIONS,
+    GopConfig,
+    GopObject,
+    PairMemory,
+    build_graph,
+    source_tables,
+)
 
 NOW = datetime(2026, 11, 1, 12, 0)
 
@@ -65,3 +74,22 @@ def test_one_remembered_pair_alone_keeps_its_frequencies(rel: str, c: int) -> No
     g_old = build_graph(objs, _cs, memory, NOW, GopConfig(implied_disjoint=False))
     assert torch.equal(g_new.data.source_logits, g_old.data.source_logits)
     assert torch.equal(g_new.data.source_log, g_old.data.source_log)
+
+
+@settings(max_examples=15, deadline=None)
+@given(on_table=st.integers(1, 12), in_box=st.integers(0, 5))
+def test_nothing_is_implied_for_an_open_container(on_table: int, in_box: int) -> None:
+    """What lies in a box a map may not see: a target seen on the table and maybe in the box keeps F_LT of
+    its pair with the box as recorded (empty when never recorded), while the table's pair gets the box's
+    sightings as Disjoint."""
+    objs = [GopObject("coke", "Coke"), GopObject("table", "Table"), GopObject("box", "Box", container=True)]
+    memory = {("coke", "table"): PairMemory({"On": on_table}, {})}
+    if in_box:
+        memory[("coke", "box")] = PairMemory({"In": in_box}, {})
+    lt = _lt(objs, memory)  # pairs: (coke, table), (coke, box), (table, box)
+    total = on_table + in_box
+    assert abs(float(lt[0, R_ON]) - on_table / total) < 1e-6
+    if in_box:
+        assert abs(float(lt[1, RELATIONS.index("In")]) - 1.0) < 1e-6
+    else:
+        assert float(lt[1].sum()) < 1e-6

@@ -238,7 +238,7 @@ def prepare(
     beliefs = None
     if strategy != "uds" and len(objects) > 1:
         memory = memory_of(kb, ids)
-        beliefs = gop_marginals([GopObject(i, c) for i, c in zip(ids, classes, strict=True)],
+        beliefs = gop_marginals([GopObject(i, c, catalog.get(c).shape == "open_box") for i, c in zip(ids, classes, strict=True)],
                                 catalog.commonsense, memory, now or datetime.now().astimezone(), gop or GopConfig())
     informed = strategy != "uds"
     weights = torch.stack([room_prior(catalog, c, smap, informed) for c in classes])
