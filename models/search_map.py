@@ -315,6 +315,16 @@ class SearchMap:
         rr, cc = np.nonzero((self.nav.labels == label) & self._nav_room_ok.numpy() & (label > 0))
         return self.nav.centres(rr, cc)
 
+    def lattice_cells(self, spacing_m: float) -> np.ndarray:
+        """Centres ``[K, 2]`` of the navigator's free cells inside rooms on a lattice of ``spacing_m``."""
+        assert self.nav is not None, "attach the navigator's free space first"
+        step = max(1, int(round(spacing_m / self.nav.resolution)))
+        ok = (self.nav.labels > 0) & self._nav_room_ok.numpy()
+        ok[np.arange(ok.shape[0]) % step != 0, :] = False
+        ok[:, np.arange(ok.shape[1]) % step != 0] = False
+        rr, cc = np.nonzero(ok)
+        return self.nav.centres(rr, cc)
+
     def sample_in_rooms(self, n: int, room_weights: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
         """``n`` points ``[n, 2]`` uniform within rooms, room k chosen with weight ``room_weights[k]``.
 

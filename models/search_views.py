@@ -227,6 +227,23 @@ def particle_views(
     return view_candidates(smap, mix, 0, range_m, dist_field, config)
 
 
+def lattice_views(smap: SearchMap, range_m: float, dist_field: torch.Tensor, spacing_m: float = 0.2,
+                  n_yaw: int = 16) -> Views:
+    """Every reachable pose of the navigator's free space on a ``spacing_m`` lattice, ``n_yaw``
+    headings each: the last resort before a search stops for "no view" (no reachable pose
+    sees enough of the belief), so that stop is decided over all of the free space, not only
+    over the 5.5.1 circles around the belief's components and heavy particles."""
+    cells = torch.from_numpy(smap.lattice_cells(spacing_m)).float()
+    if cells.shape[0]:
+        cells = cells[torch.isfinite(smap.lookup(dist_field, cells))]
+    yaws = torch.arange(n_yaw) * (2 * math.pi / n_yaw)
+    xy = cells.repeat_interleave(n_yaw, 0)
+    yaw = yaws.repeat(cells.shape[0])
+    tgt = xy + 0.5 * range_m * torch.stack([torch.cos(yaw), torch.sin(yaw)], dim=-1)
+    n = xy.shape[0]
+    return Views(xy, yaw, tgt, torch.zeros(n, dtype=torch.long), torch.ones(n), smap.lookup(dist_field, xy))
+
+
 def visible_pairs(
     smap: SearchMap,
     cams: torch.Tensor,

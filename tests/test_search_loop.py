@@ -6,7 +6,7 @@ import math
 
 import pytest
 import torch
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import example, HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from models.search_goals import FailedGoals, reachable_now, snap_goal
@@ -128,6 +128,7 @@ def _best_detection_probability(setup, belief, start, p_det: float) -> float:
 @settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow],
           phases=(Phase.explicit, Phase.generate))
 @given(seed=st.integers(0, 30), budget=st.floats(20.0, 60.0), closed=st.booleans())
+@example(seed=26, budget=59.81, closed=True)  # stopped "no-view" at 39 s: a lattice pose saw 0.021 of the belief
 def test_a_search_never_stops_early_while_a_reachable_view_could_see_the_target(seed: int, budget: float,
                                                                                  closed: bool) -> None:
     from srp_kb.tasks.search import EPSILON, find_in

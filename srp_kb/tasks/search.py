@@ -34,6 +34,7 @@ from models.search_goals import FailedGoals, LookAlikes, check_pose, fresh_view_
 from models.search_views import (
     SearchConfig,
     fit_gmms,
+    lattice_views,
     particle_views,
     subset,
     utilities,
@@ -176,6 +177,10 @@ def select_view(setup: SearchSetup, filt: Any, strategy: str, dist_field: torch.
                                        eps / p_det), failed)
         mass = _seen_mass(setup, filt, views, depth, cfg, p_det)
         good = mass * p_det > eps
+        if not bool(good.any()):  # before "no view": every reachable pose on a 0.2 m lattice
+            views = _usable(lattice_views(setup.map, rng_t, dist_field), failed)
+            mass = _seen_mass(setup, filt, views, depth, cfg, p_det)
+            good = mass * p_det > eps
         if not bool(good.any()):
             return None
     keep = torch.nonzero(good).squeeze(1)
