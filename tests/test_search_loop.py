@@ -6,7 +6,7 @@ import math
 
 import pytest
 import torch
-from hypothesis import example, HealthCheck, Phase, given, settings
+from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
 
 from models.search_goals import FailedGoals, reachable_now, snap_goal
