@@ -205,3 +205,19 @@ def test_a_second_look_comes_from_another_viewpoint() -> None:
     assert checked >= 2
     assert LookAlikes("Coke", ()).next_check() is None
     del SlimObservation
+
+
+def test_a_named_room_takes_the_targets_room_prior_and_an_absent_one_is_refused() -> None:
+    from srp_kb.errors import UnknownNameError
+    from srp_kb.tasks.search_setup import ROOM_HINT_ELSEWHERE, hint_room
+
+    _, _, setup = _setup(_world((2.0, 2.0), 2.0))
+    before = setup.room_weights[0].clone()
+    room = setup.map.rooms[0].cls
+    hint_room(setup, room)
+    for k, r in enumerate(setup.map.rooms):
+        want = before[k] * (1.0 if r.cls == room else ROOM_HINT_ELSEWHERE)
+        assert abs(float(setup.room_weights[0, k]) - float(want)) < 1e-6
+    with pytest.raises(UnknownNameError) as err:
+        hint_room(setup, "Garage")
+    assert err.value.exit_code == 2

@@ -31,8 +31,6 @@ if TYPE_CHECKING:
     from srp_kb.kb import KnowledgeBase
 
 DEFAULT_WORLD = "building/lounge.yaml"
-#: share of the target's room prior kept outside the room a request names ("in the kitchen")
-ROOM_HINT_ELSEWHERE = 0.05
 
 
 @dataclass
@@ -180,7 +178,7 @@ class Session:
         from srp_kb.scene.catalog import get_catalog
         from srp_kb.scene.loader import resolve_placements
         from srp_kb.tasks.search import find, find_in
-        from srp_kb.tasks.search_setup import prepare
+        from srp_kb.tasks.search_setup import hint_room, prepare
 
         env = self._open_env()
         seed = self.state.seed
@@ -197,10 +195,9 @@ class Session:
         try:
             setup = prepare(env.world.scene, get_catalog(), cls, "ihs", self.kb)
             if room is not None:
-                mask = torch.tensor([1.0 if r.cls == room else ROOM_HINT_ELSEWHERE for r in setup.map.rooms])
                 if not any(r.cls == room for r in setup.map.rooms):
                     raise UnknownNameError("room", label_of(room), [label_of(r.cls) for r in setup.map.rooms])
-                setup.room_weights[0] = setup.room_weights[0] * mask
+                hint_room(setup, room)
             env.path_m = 0.0
             torch.manual_seed(seed)
             return find_in(setup, env, "ihs", "unknown", seed)
@@ -248,7 +245,7 @@ class Session:
 
         a = req.args
         res = bring(self.kb, self._world_scene(), a["object"], a.get("target"), seed=self.state.seed,
-                    env=self._open_env())
+                    env=self._open_env(), room=a.get("room"))
         ok = bool(res.get("success"))
         to = f"the {label_of(a['target'])}" if a.get("target") else "you"
         if ok:

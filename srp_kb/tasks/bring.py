@@ -72,15 +72,17 @@ def open_world(scene: Scene, seed: int, catalog: Catalog | None = None) -> Any:
 def bring(
     kb: Any, scene: Scene, target: str, to: str | None = None, seed: int = 0,
     *, catalog: Catalog | None = None, strategy: str = "ihs", prior: str = "unknown", env: Any = None,
+    room: str | None = None,
 ) -> dict[str, Any]:
     """Find ``target`` (a class), pick it and deliver it ``on`` landmark class ``to`` (or back
     to the start pose when ``to`` is None). Returns :meth:`BringResult.to_json`.
 
     ``env`` is an open world from :func:`open_world` (the shell keeps one); without it a new
-    world is made for this request and closed afterwards."""
+    world is made for this request and closed afterwards. ``room`` (a room class: "from the kitchen")
+    weights the search's room prior towards that room (:func:`srp_kb.tasks.search_setup.hint_room`)."""
     from srp_kb.sim.manipulation import pick, place
     from srp_kb.tasks.search import find_in, ground_target
-    from srp_kb.tasks.search_setup import prepare
+    from srp_kb.tasks.search_setup import hint_room, prepare
 
     catalog = catalog or get_catalog()
     target_cls = ground_target(catalog, target)
@@ -98,6 +100,13 @@ def bring(
             raise UnknownNameError("place", to, sorted({o.cls for o in world_scene.objects}))
         dest_id = dests[0]
     setup = prepare(world_scene, catalog, target_cls, strategy, kb, None, None)
+    if room is not None:
+        try:
+            hint_room(setup, room)
+        except Exception:
+            if own:
+                env.close()
+            raise
     torch.manual_seed(seed)
     world = env.world
     env.path_m = 0.0

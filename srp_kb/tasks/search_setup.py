@@ -247,6 +247,23 @@ def prepare(
     return SearchSetup(scene, smap, objects, target_cls, targets, beliefs, weights, truth, small_boxed, cell_prior)
 
 
+#: a room named in a request ("find the coke in the kitchen") keeps this share of the target's
+#: room prior in every other room: a hint, not a certainty
+ROOM_HINT_ELSEWHERE = 0.05
+
+
+def hint_room(setup: SearchSetup, room_cls: str, elsewhere: float = ROOM_HINT_ELSEWHERE) -> None:
+    """Weight the target's room prior (``room_weights[0]``) towards the rooms of class ``room_cls``;
+    :class:`UnknownNameError` (exit 2) when the world has no such room."""
+    from srp_kb.errors import UnknownNameError
+
+    rooms = setup.map.rooms
+    if not any(r.cls == room_cls for r in rooms):
+        raise UnknownNameError("room", room_cls, sorted({r.cls for r in rooms}))
+    mask = torch.tensor([1.0 if r.cls == room_cls else elsewhere for r in rooms])
+    setup.room_weights[0] = setup.room_weights[0] * mask
+
+
 def make_filter(
     setup: SearchSetup,
     strategy: str,
