@@ -212,3 +212,41 @@ def test_of_two_estimates_for_one_slot_the_one_the_depth_explains_better_is_name
     good = _est(cls, (x, 0.0), 0.0, {cls: b}, lik)
     bad = _est(cls, (x + gap, 0.0), 0.0, {cls: min(b + db, 0.95)}, lik - worse)
     assert _named([bad, good], [("it", cls)]) == {"it": (round(x, 6), 0.0)}
+
+
+def _unconfirmed(views, manifest):
+    from srp_kb.tasks.perception_digest import merge_groups
+    from srp_kb.tasks.perception_naming import unconfirmed
+
+    merged, groups = merge_groups(views, 0.06)
+    return unconfirmed(groups, merged, manifest)
+
+
+@given(st.sampled_from(PAIRS), st.floats(-0.5, 0.5), st.floats(0.12, 0.5), st.floats(-math.pi, math.pi),
+       st.lists(st.tuples(st.floats(0.6, 0.95), st.floats(0.02, 0.3)), min_size=2, max_size=6),
+       st.integers(0, 5), st.floats(0.6, 0.95))
+@settings(max_examples=60, deadline=None)
+def test_look_alikes_every_view_labels_alike_are_a_guess_until_a_view_labels_one_rightly(
+        pair, x, gap, direction, views, right_at, score):
+    """A coke and a sprite (a cup and a mug, ...) in the scene, every view labels both the
+    look-alike (snack_a's coke and sprite, both "Sprite" from the first stand): naming fills
+    both slots, but the true one's slot is a guess (``unconfirmed`` names it, so perception
+    looks from another stand); once one view labels the object its own class it is not."""
+    true, alike = pair
+    pa = (x, 0.0)
+    pb = (x + gap * math.cos(direction), gap * math.sin(direction))
+    ests = [_est(alike, p, 0.0, {alike: s, true: b}, -1.0) for p in (pa, pb) for s, b in views]
+    manifest = [("a", true), ("b", alike)]
+    assert _unconfirmed(ests, manifest) == [true]
+    k = right_at % len(views)
+    fixed = [*ests[:k], _est(true, pa, 0.0, {true: score, alike: 0.05}, -1.0), *ests[k + 1:]]
+    assert _unconfirmed(fixed, manifest) == []
+
+
+@given(_scene())
+@settings(max_examples=30, deadline=None)
+def test_rightly_labelled_views_leave_no_guess(scene):
+    """Every object seen with its own label (the generator's scenes): nothing is unconfirmed,
+    so the look stops at the first stand as before."""
+    manifest, views, _ = scene
+    assert _unconfirmed(views, manifest) == []

@@ -7,8 +7,10 @@ same class within ``merge_distance``, or look-alike classes whose volumes overla
 likely estimate is kept, the class beliefs averaged and the label the class of most
 averaged belief).  While some slot of the manifest is unfilled (the manifest: the ids and
 classes of the scene's objects, :func:`manifest_of`; N_c, the number of objects of each
-class, is known, seed 3.4.1, their poses are not) the base drives along the table to further
-stands (``ViewPlan.stands``) and looks again from there: another viewpoint sees what
+class, is known, seed 3.4.1, their poses are not), or some slot is filled by a guess between
+look-alikes (a coke and a sprite that every view so far labelled sprite,
+:func:`srp_kb.tasks.perception_naming.unconfirmed`), the base drives along the table to
+further stands (``ViewPlan.stands``) and looks again from there: another viewpoint sees what
 occluders hid from the first and gets another label where a look-alike label persists for
 one viewpoint (the ``kinect`` detector's confusions do); the robot drives back to where it
 stood at the end.  Each named object's pose is then the one of its views' estimates that
@@ -49,7 +51,7 @@ from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.identity import compare_graphs
 from srp_kb.tasks.perception import Perception
-from srp_kb.tasks.perception_naming import as_class, assign_classes, class_evidence, name_estimates
+from srp_kb.tasks.perception_naming import as_class, assign_classes, class_evidence, name_estimates, unconfirmed
 from srp_kb.tasks.perception_views import choose_views, refine_elongated
 
 #: what each world's earlier perceptions saw: world -> {id: ObjectState}
@@ -268,8 +270,10 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     moved = False
     for rnd, offset in enumerate((0.0, *plan.stands, *([0.0] * plan.extra_rounds))):
         if rnd > 0:
-            # N_c is known: stop once every manifest slot is filled
-            if len(assign_classes(groups, merged, manifest)) >= len(manifest):
+            # N_c is known: stop once every manifest slot is filled, none of them by a guess
+            # between look-alikes that every view so far labelled alike
+            if (len(assign_classes(groups, merged, manifest)) >= len(manifest)
+                    and not unconfirmed(groups, merged, manifest)):
                 break
             goal = (start[0] - math.sin(start[2]) * offset, start[1] + math.cos(start[2]) * offset, start[2])
             if not _drive(world, goal):

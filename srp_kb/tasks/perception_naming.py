@@ -103,6 +103,24 @@ def assign_classes(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence
     return {int(r): slots[c] for r, c in zip(rows, cols, strict=True) if c < len(slots) and cost[r, c] < _FORBIDDEN}
 
 
+def unconfirmed(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[EstimatedObject],
+                manifest: Sequence[tuple[str, str]], p_false: float = 0.015) -> list[str]:
+    """Manifest classes whose slot :func:`assign_classes` gave to an estimate that no view
+    labelled with that class while some view labelled it with another class of the manifest:
+    look-alikes (a coke and a sprite every view calls sprites) that the labels of these
+    viewpoints cannot tell apart and the naming then guesses by the look-alike mass of the
+    score vectors.  The ``kinect`` detector's confusions persist per viewpoint, not across
+    viewpoints, so another stand's views decide (``perceive_digest`` looks on while this is
+    not empty)."""
+    manifest_classes = {c for _, c in manifest}
+    out = set()
+    for i, cls in assign_classes(groups, merged, manifest, p_false).items():
+        labels = {v.cls for v in groups[i]} or {merged[i].cls}
+        if cls not in labels and labels & (manifest_classes - {cls}):
+            out.add(cls)
+    return sorted(out)
+
+
 def name_estimates(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[EstimatedObject],
                    manifest: Sequence[tuple[str, str]], memory: Mapping[str, Any] | None = None,
                    memory_gate: float = 0.25, p_false: float = 0.015) -> dict[int, str]:
