@@ -56,3 +56,26 @@ def test_two_objects_side_by_side_or_stacked_are_never_merged(x, yaw, gap, fork_
     cup = replace(_lying("Cup", (0.08, 0.08, 0.1), (x, -0.2), 0.0, {"Cup": 0.8, "Plate": 0.05}, -1.1),
                   pose=(x, -0.2, 0.755, 0.0, 0.0, 0.0))
     assert sorted(m.cls for m in _merge([plate, cup], 0.06)) == ["Cup", "Plate"]
+
+
+@given(st.floats(-0.6, 0.6), st.floats(-0.3, 0.3), st.floats(-math.pi, math.pi), st.floats(-0.15, 0.15),
+       st.floats(-0.1, 0.1), st.floats(-math.pi, math.pi), st.lists(st.floats(0.02, 0.06), min_size=2, max_size=5),
+       st.sampled_from([("Fork", (0.18, 0.025, 0.015)), ("Knife", (0.2, 0.02, 0.012)), ("Spoon", (0.075, 0.02, 0.012))]))
+@settings(max_examples=40, deadline=None)
+def test_what_lies_on_a_tray_is_not_merged_with_the_tray(x, y, yaw, fx, fy, fyaw, masses, small):
+    """gen_12: tray views whose score vectors give the fork lying on the tray 2-6% (the
+    detector's background mass) overlap the fork's volume entirely; the fork stays one object
+    and the tray's views all stay the tray's, not the fork's (the tray then was named from the
+    one view left over, 39 cm off)."""
+    from srp_kb.tasks.perception_digest import merge_groups
+
+    cls, size = small
+    tray = (0.5, 0.35, 0.023)
+    c, s = math.cos(yaw), math.sin(yaw)
+    at = (x + c * fx - s * fy, y + s * fx + c * fy)
+    views = [_lying(cls, size, at, fyaw, {cls: 0.8}, -0.7), _lying(cls, size, at, fyaw, {cls: 0.7}, -2.4)]
+    views += [replace(_lying("Tray", tray, (x + 0.01 * k, y - 0.01 * k), yaw, {"Tray": 0.7, cls: m}, -1.8 - 0.1 * k),
+                      pose=(x + 0.01 * k, y - 0.01 * k, 0.738, 0.0, 0.0, yaw)) for k, m in enumerate(masses)]
+    merged, groups = merge_groups(views, 0.06)
+    assert sorted(m.cls for m in merged) == sorted([cls, "Tray"])
+    assert sorted(sorted(v.cls for v in g) for g in groups) == sorted([[cls, cls], ["Tray"] * len(masses)])

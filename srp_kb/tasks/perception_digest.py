@@ -126,13 +126,26 @@ def _overlap3d(a: EstimatedObject, b: EstimatedObject) -> float:
     return float(inter / smaller) if smaller > 0 else 0.0
 
 
+#: look-alike models of one object have volumes within this ratio of each other (a fork's and
+#: a spoon's 0.27, a cup's and a mug's 0.66); a fork lying on a tray (0.02) is another object
+MIN_VOLUME_RATIO = 0.2
+
+
+def _volume_ratio(a: EstimatedObject, b: EstimatedObject) -> float:
+    va, vb = float(np.prod(a.size)), float(np.prod(b.size))
+    return min(va, vb) / max(va, vb) if max(va, vb) > 0 else 1.0
+
+
 def _same_object(a: EstimatedObject, b: EstimatedObject, distance: float, min_overlap: float) -> bool:
     """Whether two views' estimates show one object: of one class with centres within
     ``distance`` or volumes overlapping by ``min_overlap`` (:func:`_overlap3d`), or of
-    look-alike classes (one's belief gives the other's class some mass) overlapping so."""
+    look-alike classes (one's belief gives the other's class some mass, and their model
+    volumes are within ``MIN_VOLUME_RATIO``: a score vector's background mass gives any
+    class a few per cent, and what lies on a tray lies within its volume) overlapping so."""
     if a.cls == b.cls and np.linalg.norm(np.asarray(a.pose[:3]) - np.asarray(b.pose[:3])) < distance:
         return True
-    lookalike = a.cls == b.cls or a.class_belief.get(b.cls, 0.0) >= 0.02 or b.class_belief.get(a.cls, 0.0) >= 0.02
+    lookalike = a.cls == b.cls or ((a.class_belief.get(b.cls, 0.0) >= 0.02 or b.class_belief.get(a.cls, 0.0) >= 0.02)
+                                   and _volume_ratio(a, b) >= MIN_VOLUME_RATIO)
     return lookalike and _overlap3d(a, b) >= min_overlap
 
 
