@@ -51,7 +51,13 @@ from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.identity import compare_graphs
 from srp_kb.tasks.perception import Perception
-from srp_kb.tasks.perception_naming import as_class, assign_classes, class_evidence, name_estimates, unconfirmed
+from srp_kb.tasks.perception_naming import (
+    as_class,
+    assign_classes,
+    class_evidence,
+    name_estimates,
+    unconfirmed,
+)
 from srp_kb.tasks.perception_views import choose_views, refine_elongated
 
 #: what each world's earlier perceptions saw: world -> {id: ObjectState}

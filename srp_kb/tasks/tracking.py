@@ -8,7 +8,8 @@ the observation disagrees with it:
 - start (and after any failed action): full perception with DIGEST (``perceive_digest``:
   every view, every object), the resting-pose projection (``belief_graph.settle``), then
   each object refined by DIGEST seeded at its estimate (``models.digest_refine``) with the
-  others fixed in the rendered scene;
+  others fixed in the rendered scene (surfaces by a planar search, the largest first: a
+  supporter before what may rest on it);
 - after a successful pick: the object is in the gripper (the robot knows it); the rest is
   unchanged;
 - after a successful place: the robot knows what it put where.  It looks (the same views),
@@ -43,6 +44,7 @@ from models.digest import DigestConfig, estimate_scene, floor_object
 from models.digest_refine import box_of_pose, refine_object
 from models.pose_metrics import object_model
 from models.render import DepthRenderer
+from srp_kb.scene.geometry import footprint
 from srp_kb.scene.graph import ObjectState, SceneGraph, compute_scene_graph
 from srp_kb.sim.detector import box_iou
 from srp_kb.tasks.belief_graph import (
@@ -314,7 +316,10 @@ class BeliefTracker:
         looks = self._look()
         # surfaces (a tray, a plate) are flat and mostly hidden under what they hold: the
         # planar search over every view, then what rests on them settles again
-        surfaces = sorted(k for k, o in self.belief.items() if self.cat.is_surface(o.cls))
+        # largest first: a supporter (a tray) is searched before what may rest on it (a plate),
+        # so that the smaller one's search is not pulled to explain a supporter drawn elsewhere
+        surfaces = sorted((k for k, o in self.belief.items() if self.cat.is_surface(o.cls)),
+                          key=lambda k: (-footprint(self.belief[k].pose, self.belief[k].size).area, k))
         self._refine(looks, surfaces, planar=True)
         self._settle(set(self.belief))
         if self.cfg.refine_after_full:
