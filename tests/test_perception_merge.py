@@ -79,3 +79,34 @@ def test_what_lies_on_a_tray_is_not_merged_with_the_tray(x, y, yaw, fx, fy, fyaw
     merged, groups = merge_groups(views, 0.06)
     assert sorted(m.cls for m in merged) == sorted([cls, "Tray"])
     assert sorted(sorted(v.cls for v in g) for g in groups) == sorted([[cls, cls], ["Tray"] * len(masses)])
+
+
+
+@given(st.floats(-0.6, 0.6), st.floats(-0.3, 0.3), st.floats(-math.pi, math.pi), st.floats(0.0, 0.07),
+       st.floats(-0.15, 0.15), st.floats(-0.004, 0.004), st.booleans())
+@settings(max_examples=40, deadline=None)
+def test_one_fork_seen_as_a_knife_offset_along_its_length_is_one_object(x, y, axis, along, dyaw, side, first):
+    """One view labels the fork a knife (look-alikes) and puts it up to 7 cm further along its
+    length, turned up to 0.15 rad (one view's depth of a thin object says little about where
+    along it the object lies): one object, not a fork and a knife."""
+    from srp_kb.tasks.perception_digest import merge_groups
+
+    c, s = math.cos(axis), math.sin(axis)
+    fork = _lying("Fork", (0.18, 0.025, 0.015), (x, y), axis, {"Fork": 0.73, "Knife": 0.07}, -2.0)
+    knife = _lying("Knife", (0.2, 0.02, 0.012), (x + c * along - s * side, y + s * along + c * side), axis + dyaw,
+                   {"Knife": 0.66, "Fork": 0.29}, -1.3 if first else -2.5)
+    merged, _ = merge_groups([fork, knife], 0.06)
+    assert len(merged) == 1, merged
+
+
+def test_gen_20s_fork_seen_as_a_knife_is_one_object():
+    """gen_20's estimates: the fork from one view, the same fork labelled a knife from another
+    11 cm along it (the knife slot then went to it and the real knife, on the tray, was lost)."""
+    from srp_kb.tasks.perception_digest import merge_groups
+
+    fork = replace(_lying("Fork", (0.18, 0.025, 0.015), (0.051, -0.189), -0.964, {"Fork": 0.73, "Knife": 0.07}, -2.06),
+                   pose=(0.051, -0.189, 0.738, 0.001, 0.001, -0.964))
+    knife = replace(_lying("Knife", (0.2, 0.02, 0.012), (0.128, -0.27), 2.494, {"Fork": 0.29, "Knife": 0.66}, -1.26),
+                    pose=(0.128, -0.27, 0.741, 0.0, 0.0, 2.494))
+    merged, _ = merge_groups([fork, knife], 0.06)
+    assert [m.cls for m in merged] == ["Fork"]

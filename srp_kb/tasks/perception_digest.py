@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from models.digest import DigestConfig, EstimatedObject, estimate_scene, floor_object
-from models.digest_views import ViewRefineConfig
+from models.digest_views import ViewRefineConfig, elongated
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.identity import compare_graphs
@@ -137,6 +137,13 @@ def _overlap3d(a: EstimatedObject, b: EstimatedObject) -> float:
 MIN_VOLUME_RATIO = 0.2
 
 
+#: two views' estimates of one thin, long object (a fork) may lie apart along its length (one
+#: view's depth differs from the table's by the object's height only, ``models.digest_views``):
+#: they are one object where their volumes overlap this much; two such objects side by side
+#: or end to end do not overlap at all (they cannot share a volume)
+ELONGATED_OVERLAP = 0.3
+
+
 def _volume_ratio(a: EstimatedObject, b: EstimatedObject) -> float:
     va, vb = float(np.prod(a.size)), float(np.prod(b.size))
     return min(va, vb) / max(va, vb) if max(va, vb) > 0 else 1.0
@@ -147,11 +154,14 @@ def _same_object(a: EstimatedObject, b: EstimatedObject, distance: float, min_ov
     ``distance`` or volumes overlapping by ``min_overlap`` (:func:`_overlap3d`), or of
     look-alike classes (one's belief gives the other's class some mass, and their model
     volumes are within ``MIN_VOLUME_RATIO``: a score vector's background mass gives any
-    class a few per cent, and what lies on a tray lies within its volume) overlapping so."""
+    class a few per cent, and what lies on a tray lies within its volume) overlapping so;
+    thin, long ones by ``ELONGATED_OVERLAP``."""
     if a.cls == b.cls and np.linalg.norm(np.asarray(a.pose[:3]) - np.asarray(b.pose[:3])) < distance:
         return True
     lookalike = a.cls == b.cls or ((a.class_belief.get(b.cls, 0.0) >= 0.02 or b.class_belief.get(a.cls, 0.0) >= 0.02)
                                    and _volume_ratio(a, b) >= MIN_VOLUME_RATIO)
+    if lookalike and elongated(a.pose, a.size) and elongated(b.pose, b.size):
+        min_overlap = min(min_overlap, ELONGATED_OVERLAP)
     return lookalike and _overlap3d(a, b) >= min_overlap
 
 
