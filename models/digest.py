@@ -134,6 +134,9 @@ class EstimatedObject:
     #: eq. 3.5's log-likelihood of each look-alike class's model fitted at this estimate
     #: (``models.digest_classes``; empty when not scored)
     class_loglik: dict[str, float] = field(default_factory=dict)
+    #: where the robot stood when it saw this (its own index of the stand; views from one
+    #: stand share a viewpoint, and a detector's confusions persist per viewpoint)
+    stand: int = 0
 
 
 @dataclass

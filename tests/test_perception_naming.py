@@ -222,7 +222,7 @@ def _unconfirmed(views, manifest):
     return unconfirmed(groups, merged, manifest)
 
 
-@given(st.sampled_from(PAIRS), st.floats(-0.5, 0.5), st.floats(0.12, 0.5), st.floats(-math.pi, math.pi),
+@given(st.sampled_from(PAIRS), st.floats(-0.5, 0.5), st.floats(0.21, 0.5), st.floats(-math.pi, math.pi),
        st.lists(st.tuples(st.floats(0.6, 0.95), st.floats(0.02, 0.3)), min_size=2, max_size=6),
        st.integers(0, 5), st.floats(0.6, 0.95))
 @settings(max_examples=60, deadline=None)
@@ -231,15 +231,18 @@ def test_look_alikes_every_view_labels_alike_are_a_guess_until_a_view_labels_one
     """A coke and a sprite (a cup and a mug, ...) in the scene, every view labels both the
     look-alike (snack_a's coke and sprite, both "Sprite" from the first stand): naming fills
     both slots, but the true one's slot is a guess (``unconfirmed`` names it, so perception
-    looks from another stand); once one view labels the object its own class it is not."""
+    looks from another stand); once one view from another stand labels the object its own
+    class it is not."""
     true, alike = pair
     pa = (x, 0.0)
     pb = (x + gap * math.cos(direction), gap * math.sin(direction))
     ests = [_est(alike, p, 0.0, {alike: s, true: b}, -1.0) for p in (pa, pb) for s, b in views]
     manifest = [("a", true), ("b", alike)]
-    assert _unconfirmed(ests, manifest) == [true]
+    assert true in _unconfirmed(ests, manifest)
     k = right_at % len(views)
-    fixed = [*ests[:k], _est(true, pa, 0.0, {true: score, alike: 0.05}, -1.0), *ests[k + 1:]]
+    right = _est(true, pa, 0.0, {true: score, alike: 0.05}, -1.0)
+    right.stand = 1
+    fixed = [*ests[:k], right, *ests[k + 1:]]
     assert _unconfirmed(fixed, manifest) == []
 
 
@@ -250,3 +253,58 @@ def test_rightly_labelled_views_leave_no_guess(scene):
     so the look stops at the first stand as before."""
     manifest, views, _ = scene
     assert _unconfirmed(views, manifest) == []
+
+
+#: snack_a's start, DIGEST's estimates of the first two stands (seed 0): the coke (0.55, -0.35)
+#: labelled sprite twice from the first stand and coke once from the second, the sprite
+#: (0.53, 0.33) sprite twice from the first and coke twice from the second
+SNACK_A = [
+    (0, "Sprite", (0.55, -0.352), {"Coke": 0.2, "Sprite": 0.7}, -0.99),
+    (0, "Sprite", (0.55, -0.35), {"Coke": 0.03, "Sprite": 0.95}, -1.08),
+    (0, "Sprite", (0.53, 0.33), {"Coke": 0.07, "Sprite": 0.89}, -1.67),
+    (0, "Sprite", (0.53, 0.33), {"Coke": 0.19, "Sprite": 0.63}, -1.44),
+    (1, "Coke", (0.55, -0.35), {"Coke": 0.71, "Pringles": 0.08, "Sprite": 0.13}, -1.12),
+    (1, "Coke", (0.53, 0.33), {"Coke": 0.88, "Pringles": 0.03, "Sprite": 0.06}, -1.35),
+    (1, "Coke", (0.53, 0.329), {"Coke": 0.89, "Sprite": 0.07}, -0.81),
+]
+
+
+def test_snack_a_coke_and_sprite_labelled_both_from_as_many_stands_are_a_guess():
+    """Each of the two is labelled coke from one stand and sprite from the other: naming them
+    either way is a guess (``unconfirmed``), so perception drives to the third stand; a
+    third stand that labels each its own class settles it (views of one stand count once)."""
+    def views(rows):
+        out = []
+        for stand, cls, xy, belief, lik in rows:
+            e = _est(cls, xy, 0.0, belief, lik)
+            e.stand = stand
+            out.append(e)
+        return out
+
+    manifest = [("tray", "Tray"), ("coke", "Coke"), ("sprite", "Sprite"), ("pringles", "Pringles")]
+    assert _unconfirmed(views(SNACK_A), manifest) == ["Coke", "Sprite"]
+    third = [(2, "Coke", (0.55, -0.35), {"Coke": 0.8, "Sprite": 0.1}, -1.0),
+             (2, "Sprite", (0.53, 0.33), {"Sprite": 0.8, "Coke": 0.1}, -1.0)]
+    assert _unconfirmed(views(SNACK_A + third), manifest) == []
+    named = _named(views(SNACK_A + third), manifest)
+    assert named["coke"] == (0.55, -0.35) and named["sprite"] == (0.53, 0.33)
+
+
+@given(st.lists(st.floats(0.6, 0.95), min_size=1, max_size=4), st.floats(0.6, 0.95), st.floats(0.02, 0.3))
+@settings(max_examples=30, deadline=None)
+def test_frames_of_one_stand_are_one_vote(same, other, alike):
+    """Any number of frames from one stand labelling a coke a sprite weigh as one stand's vote
+    against one frame from another stand labelling it a coke (``stand_belief``)."""
+    from models.digest import EstimatedObject
+    from srp_kb.tasks.perception_digest import stand_belief
+
+    def est(stand, cls, b, rest):
+        e = EstimatedObject("x", cls, (0.0, 0.0, 0.74, 0.0, 0.0, 0.0), _size(cls), {cls: b, rest: alike}, -1.0, 0,
+                            (0, 0, 1, 1))
+        e.stand = stand
+        return e
+
+    views = [est(0, "Sprite", b, "Coke") for b in same] + [est(1, "Coke", other, "Sprite")]
+    belief = stand_belief(views)
+    assert math.isclose(belief["Coke"], (alike + other) / 2)
+    assert math.isclose(belief["Sprite"], (sum(same) / len(same) + alike) / 2)

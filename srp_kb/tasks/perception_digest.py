@@ -4,8 +4,8 @@
 along its long side, so that the whole top is seen), captures RGB-D, runs the simulated
 detector and DIGEST on each view, merges the views' estimates (one object seen twice: the
 same class within ``merge_distance``, or look-alike classes whose volumes overlap; the more
-likely estimate is kept, the class beliefs averaged and the label the class of most
-averaged belief).  While some slot of the manifest is unfilled (the manifest: the ids and
+likely estimate is kept, the class beliefs averaged -- per stand, then over the stands
+(:func:`stand_belief`) -- and the label the class of most averaged belief).  While some slot of the manifest is unfilled (the manifest: the ids and
 classes of the scene's objects, :func:`manifest_of`; N_c, the number of objects of each
 class, is known, seed 3.4.1, their poses are not), or some slot is filled by a guess between
 look-alikes (a coke and a sprite that every view so far labelled sprite,
@@ -175,8 +175,8 @@ def merge_groups(estimates: list[EstimatedObject], distance: float, min_overlap:
     """One estimate per object seen in several views (:func:`_same_object`, most likely
     first: a view joins the group whose first view it matches, or else one holding a view of its
     own class that it matches, so that a look-alike first view offset from the rest does not split
-    the object) and each one's views; the class beliefs of the merged views are averaged, their
-    look-alike evidence summed (:func:`class_evidence`) and the label is the class of most
+    the object) and each one's views; the class beliefs of the merged views are averaged
+    (:func:`stand_belief`), their look-alike evidence summed (:func:`class_evidence`) and the label is the class of most
     averaged belief (a persistent look-alike label of one viewpoint is outvoted by the
     others' views)."""
     kept: list[EstimatedObject] = []
@@ -193,8 +193,8 @@ def merge_groups(estimates: list[EstimatedObject], distance: float, min_overlap:
             seen[j].append(est)
     out = []
     for views in seen:
-        classes = sorted({c for e in views for c in e.class_belief})
-        belief = {c: sum(e.class_belief.get(c, 0.0) for e in views) / len(views) for c in classes}
+        belief = stand_belief(views)
+        classes = sorted(belief)
         label = max(classes, key=lambda c: belief[c], default=views[0].cls)
         if label not in _model_classes():
             label = views[0].cls
@@ -203,6 +203,17 @@ def merge_groups(estimates: list[EstimatedObject], distance: float, min_overlap:
         merged.class_loglik = class_evidence(views)
         out.append(merged)
     return out, seen
+
+
+def stand_belief(views: list[EstimatedObject]) -> dict[str, float]:
+    """The class belief of one object's views: the mean over the stands it was seen from of
+    the mean over that stand's views (``EstimatedObject.stand``).  Views from one stand share
+    a viewpoint, and the detector's look-alike confusions persist per viewpoint (``kinect``),
+    so three frames from one stand are one vote, not three."""
+    stands = sorted({e.stand for e in views})
+    classes = sorted({c for e in views for c in e.class_belief})
+    per = [[e for e in views if e.stand == k] for k in stands]
+    return {c: sum(sum(e.class_belief.get(c, 0.0) for e in vs) / len(vs) for vs in per) / len(per) for c in classes}
 
 
 def _model_classes() -> set[str]:
@@ -297,6 +308,7 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     frames: list[Any] = []
     start = tuple(float(v) for v in robot.base_pose())
     moved = False
+    stand_index: dict[float, int] = {}
     for rnd, offset in enumerate((0.0, *plan.stands, *([0.0] * plan.extra_rounds))):
         if rnd > 0:
             # N_c is known: stop once every manifest slot is filled, none of them by a guess
@@ -319,6 +331,8 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
                 continue
             res = estimate_scene(frame, dets, n, cfg, seed=seed * 101 + looks, classes=cat.object_classes,
                                  fixed=fixed)
+            for est in res.objects:
+                est.stand = stand_index.setdefault(offset, len(stand_index))
             estimates.extend(res.objects)
             if math.isfinite(res.likelihood):
                 log_liks.append(res.likelihood)

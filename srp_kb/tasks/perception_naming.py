@@ -48,6 +48,9 @@ from models.digest import EstimatedObject
 #: belief below this gives a class no slot (as relabel's floor); cost of a forbidden pair
 MIN_BELIEF = 0.02
 _FORBIDDEN = 1e6
+#: two estimates of look-alike classes whose swapped naming costs less than this more (a
+#: factor 2 in the product of their beliefs) are a guess: perception looks from another stand
+SWAP_MARGIN = math.log(2.0)
 #: the estimate's fit (eq. 3.5 log weight) counts relative to this, clipped at +-FIT_CAP
 FIT_REF, FIT_CAP = -2.0, 3.0
 
@@ -106,18 +109,31 @@ def assign_classes(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence
 def unconfirmed(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[EstimatedObject],
                 manifest: Sequence[tuple[str, str]], p_false: float = 0.015) -> list[str]:
     """Manifest classes whose slot :func:`assign_classes` gave to an estimate that no view
-    labelled with that class while some view labelled it with another class of the manifest:
-    look-alikes (a coke and a sprite every view calls sprites) that the labels of these
-    viewpoints cannot tell apart and the naming then guesses by the look-alike mass of the
-    score vectors.  The ``kinect`` detector's confusions persist per viewpoint, not across
-    viewpoints, so another stand's views decide (``perceive_digest`` looks on while this is
-    not empty)."""
+    labelled with that class while some view labelled it with another class of the manifest
+    (a coke and a sprite every view calls sprites), and the classes of two estimates whose
+    swapped naming would cost less than ``SWAP_MARGIN`` more (a coke and a sprite each
+    labelled both from as many stands): look-alikes that the labels of these viewpoints
+    cannot tell apart, so that the naming guesses.  The ``kinect`` detector's confusions
+    persist per viewpoint, not across viewpoints, so another stand's views decide
+    (``perceive_digest`` looks on while this is not empty)."""
     manifest_classes = {c for _, c in manifest}
     out = set()
-    for i, cls in assign_classes(groups, merged, manifest, p_false).items():
+    assigned = assign_classes(groups, merged, manifest, p_false)
+    for i, cls in assigned.items():
         labels = {v.cls for v in groups[i]} or {merged[i].cls}
         if cls not in labels and labels & (manifest_classes - {cls}):
             out.add(cls)
+    # two look-alikes whose swapped classes cost hardly more than the assignment's: a guess too
+    evidence = {i: class_evidence(groups[i]) for i in assigned}
+
+    def cost(i: int, cls: str) -> float:
+        return name_cost(merged[i].class_belief, evidence[i], cls, merged[i].cls)
+
+    for i, j in ((i, j) for i in assigned for j in assigned if i < j and assigned[i] != assigned[j]):
+        ci, cj = assigned[i], assigned[j]
+        swapped = cost(i, cj) + cost(j, ci)
+        if swapped < _FORBIDDEN and swapped - (cost(i, ci) + cost(j, cj)) < SWAP_MARGIN:
+            out.update((ci, cj))
     return sorted(out)
 
 
