@@ -5,9 +5,10 @@ along its long side, so that the whole top is seen), captures RGB-D, runs the si
 detector and DIGEST on each view, merges the views' estimates (one object seen twice: the
 same class within ``merge_distance``, or look-alike classes whose volumes overlap; the more
 likely estimate is kept, the class beliefs averaged -- per stand, then over the stands
-(:func:`stand_belief`) -- and the label the class of most averaged belief).  While some slot of the manifest is unfilled (the manifest: the ids and
-classes of the scene's objects, :func:`manifest_of`; N_c, the number of objects of each
-class, is known, seed 3.4.1, their poses are not), or some slot is filled by a guess between
+(:func:`stand_belief`) -- and the label the class of most averaged belief).  While some slot
+of the manifest is unfilled (the manifest: the ids and classes of the scene's objects,
+:func:`manifest_of`; N_c, the number of objects of each class, is known, seed 3.4.1, their
+poses are not), or some slot is filled by a guess between
 look-alikes (a coke and a sprite that every view so far labelled sprite,
 :func:`srp_kb.tasks.perception_naming.unconfirmed`), the base drives along the table to
 further stands (``ViewPlan.stands``) and looks again from there: another viewpoint sees what
@@ -176,8 +177,8 @@ def merge_groups(estimates: list[EstimatedObject], distance: float, min_overlap:
     first: a view joins the group whose first view it matches, or else one holding a view of its
     own class that it matches, so that a look-alike first view offset from the rest does not split
     the object) and each one's views; the class beliefs of the merged views are averaged
-    (:func:`stand_belief`), their look-alike evidence summed (:func:`class_evidence`) and the label is the class of most
-    averaged belief (a persistent look-alike label of one viewpoint is outvoted by the
+    (:func:`stand_belief`), their look-alike evidence summed (:func:`class_evidence`) and the
+    label is the class of most averaged belief (a persistent look-alike label of one viewpoint is outvoted by the
     others' views)."""
     kept: list[EstimatedObject] = []
     seen: list[list[EstimatedObject]] = []
