@@ -4,11 +4,14 @@
 along its long side, so that the whole top is seen), captures RGB-D, runs the simulated
 detector and DIGEST on each view, merges the views' estimates (one object seen twice: the
 same class within ``merge_distance``, or look-alike classes whose volumes overlap; the more
-likely estimate is kept, the class beliefs averaged and the label the class of most
-averaged belief).  While some slot of the manifest is unfilled (the manifest: the ids and
-classes of the scene's objects, :func:`manifest_of`; N_c, the number of objects of each
-class, is known, seed 3.4.1, their poses are not) the base drives along the table to further
-stands (``ViewPlan.stands``) and looks again from there: another viewpoint sees what
+likely estimate is kept, the class beliefs averaged -- per stand, then over the stands
+(:func:`stand_belief`) -- and the label the class of most averaged belief).  While some slot
+of the manifest is unfilled (the manifest: the ids and classes of the scene's objects,
+:func:`manifest_of`; N_c, the number of objects of each class, is known, seed 3.4.1, their
+poses are not), or some slot is filled by a guess between
+look-alikes (a coke and a sprite that every view so far labelled sprite,
+:func:`srp_kb.tasks.perception_naming.unconfirmed`), the base drives along the table to
+further stands (``ViewPlan.stands``) and looks again from there: another viewpoint sees what
 occluders hid from the first and gets another label where a look-alike label persists for
 one viewpoint (the ``kinect`` detector's confusions do); the robot drives back to where it
 stood at the end.  Each named object's pose is then the one of its views' estimates that
@@ -44,12 +47,18 @@ from typing import Any
 import numpy as np
 
 from models.digest import DigestConfig, EstimatedObject, estimate_scene, floor_object
-from models.digest_views import ViewRefineConfig
+from models.digest_views import ViewRefineConfig, elongated
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.identity import compare_graphs
 from srp_kb.tasks.perception import Perception
-from srp_kb.tasks.perception_naming import as_class, assign_classes, class_evidence, name_estimates
+from srp_kb.tasks.perception_naming import (
+    as_class,
+    assign_classes,
+    class_evidence,
+    name_estimates,
+    unconfirmed,
+)
 from srp_kb.tasks.perception_views import choose_views, refine_elongated
 
 #: what each world's earlier perceptions saw: world -> {id: ObjectState}
@@ -124,13 +133,36 @@ def _overlap3d(a: EstimatedObject, b: EstimatedObject) -> float:
     return float(inter / smaller) if smaller > 0 else 0.0
 
 
+#: look-alike models of one object have volumes within this ratio of each other (a fork's and
+#: a spoon's 0.27, a cup's and a mug's 0.66); a fork lying on a tray (0.02) is another object
+MIN_VOLUME_RATIO = 0.2
+
+
+#: two views' estimates of one thin, long object (a fork) may lie apart along its length (one
+#: view's depth differs from the table's by the object's height only, ``models.digest_views``):
+#: they are one object where their volumes overlap this much; two such objects side by side
+#: or end to end do not overlap at all (they cannot share a volume)
+ELONGATED_OVERLAP = 0.3
+
+
+def _volume_ratio(a: EstimatedObject, b: EstimatedObject) -> float:
+    va, vb = float(np.prod(a.size)), float(np.prod(b.size))
+    return min(va, vb) / max(va, vb) if max(va, vb) > 0 else 1.0
+
+
 def _same_object(a: EstimatedObject, b: EstimatedObject, distance: float, min_overlap: float) -> bool:
     """Whether two views' estimates show one object: of one class with centres within
     ``distance`` or volumes overlapping by ``min_overlap`` (:func:`_overlap3d`), or of
-    look-alike classes (one's belief gives the other's class some mass) overlapping so."""
+    look-alike classes (one's belief gives the other's class some mass, and their model
+    volumes are within ``MIN_VOLUME_RATIO``: a score vector's background mass gives any
+    class a few per cent, and what lies on a tray lies within its volume) overlapping so;
+    thin, long ones by ``ELONGATED_OVERLAP``."""
     if a.cls == b.cls and np.linalg.norm(np.asarray(a.pose[:3]) - np.asarray(b.pose[:3])) < distance:
         return True
-    lookalike = a.cls == b.cls or a.class_belief.get(b.cls, 0.0) >= 0.02 or b.class_belief.get(a.cls, 0.0) >= 0.02
+    lookalike = a.cls == b.cls or ((a.class_belief.get(b.cls, 0.0) >= 0.02 or b.class_belief.get(a.cls, 0.0) >= 0.02)
+                                   and _volume_ratio(a, b) >= MIN_VOLUME_RATIO)
+    if lookalike and elongated(a.pose, a.size) and elongated(b.pose, b.size):
+        min_overlap = min(min_overlap, ELONGATED_OVERLAP)
     return lookalike and _overlap3d(a, b) >= min_overlap
 
 
@@ -144,9 +176,9 @@ def merge_groups(estimates: list[EstimatedObject], distance: float, min_overlap:
     """One estimate per object seen in several views (:func:`_same_object`, most likely
     first: a view joins the group whose first view it matches, or else one holding a view of its
     own class that it matches, so that a look-alike first view offset from the rest does not split
-    the object) and each one's views; the class beliefs of the merged views are averaged, their
-    look-alike evidence summed (:func:`class_evidence`) and the label is the class of most
-    averaged belief (a persistent look-alike label of one viewpoint is outvoted by the
+    the object) and each one's views; the class beliefs of the merged views are averaged
+    (:func:`stand_belief`), their look-alike evidence summed (:func:`class_evidence`) and the
+    label is the class of most averaged belief (a persistent look-alike label of one viewpoint is outvoted by the
     others' views)."""
     kept: list[EstimatedObject] = []
     seen: list[list[EstimatedObject]] = []
@@ -162,8 +194,8 @@ def merge_groups(estimates: list[EstimatedObject], distance: float, min_overlap:
             seen[j].append(est)
     out = []
     for views in seen:
-        classes = sorted({c for e in views for c in e.class_belief})
-        belief = {c: sum(e.class_belief.get(c, 0.0) for e in views) / len(views) for c in classes}
+        belief = stand_belief(views)
+        classes = sorted(belief)
         label = max(classes, key=lambda c: belief[c], default=views[0].cls)
         if label not in _model_classes():
             label = views[0].cls
@@ -172,6 +204,17 @@ def merge_groups(estimates: list[EstimatedObject], distance: float, min_overlap:
         merged.class_loglik = class_evidence(views)
         out.append(merged)
     return out, seen
+
+
+def stand_belief(views: list[EstimatedObject]) -> dict[str, float]:
+    """The class belief of one object's views: the mean over the stands it was seen from of
+    the mean over that stand's views (``EstimatedObject.stand``).  Views from one stand share
+    a viewpoint, and the detector's look-alike confusions persist per viewpoint (``kinect``),
+    so three frames from one stand are one vote, not three."""
+    stands = sorted({e.stand for e in views})
+    classes = sorted({c for e in views for c in e.class_belief})
+    per = [[e for e in views if e.stand == k] for k in stands]
+    return {c: sum(sum(e.class_belief.get(c, 0.0) for e in vs) / len(vs) for vs in per) / len(per) for c in classes}
 
 
 def _model_classes() -> set[str]:
@@ -266,10 +309,13 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     frames: list[Any] = []
     start = tuple(float(v) for v in robot.base_pose())
     moved = False
+    stand_index: dict[float, int] = {}
     for rnd, offset in enumerate((0.0, *plan.stands, *([0.0] * plan.extra_rounds))):
         if rnd > 0:
-            # N_c is known: stop once every manifest slot is filled
-            if len(assign_classes(groups, merged, manifest)) >= len(manifest):
+            # N_c is known: stop once every manifest slot is filled, none of them by a guess
+            # between look-alikes that every view so far labelled alike
+            if (len(assign_classes(groups, merged, manifest)) >= len(manifest)
+                    and not unconfirmed(groups, merged, manifest)):
                 break
             goal = (start[0] - math.sin(start[2]) * offset, start[1] + math.cos(start[2]) * offset, start[2])
             if not _drive(world, goal):
@@ -286,6 +332,8 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
                 continue
             res = estimate_scene(frame, dets, n, cfg, seed=seed * 101 + looks, classes=cat.object_classes,
                                  fixed=fixed)
+            for est in res.objects:
+                est.stand = stand_index.setdefault(offset, len(stand_index))
             estimates.extend(res.objects)
             if math.isfinite(res.likelihood):
                 log_liks.append(res.likelihood)
