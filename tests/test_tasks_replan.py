@@ -87,3 +87,37 @@ def test_a_failed_near_direction_stays_offered_when_the_other_object_cannot_move
     result = solve(problem, "bfs")
     assert result.status == "solved"
     assert any(a.name == "place_near" and a.args[:2] == ("plate", "tray") for a in result.plan)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 4), st.integers(0, 3), st.booleans(), st.randoms(use_true_random=False))
+def test_objects_leave_a_surface_before_others_are_put_near_what_rests_there(
+        n: int, leaving: int, near_anchor: bool, rnd) -> None:
+    """Any order of a plan that puts n objects near an anchor on the tray (place_near fills
+    the anchor's surface) and takes ``leaving`` objects off the tray to the table: after
+    ``clear_before_fill`` every pick from the tray comes before the first object is put
+    there, the steps are the same and the goal still follows."""
+    from srp_kb.tasks.replan import clear_before_fill
+
+    cups = [f"cup_{i}" for i in range(n)]
+    off = [f"box_{i}" for i in range(leaving)]
+    start = [("on", "tray", "table"), ("on", "plate", "tray"), *[("on", c, "table") for c in cups],
+             *[("on", b, "tray") for b in off]]
+    goal = ([("near", c, "plate") if near_anchor else ("on", c, "tray") for c in cups]
+            + [("on", b, "table") for b in off])
+    classes = {"table": "Table", "tray": "Tray", "plate": "Plate", **{c: "Cup" for c in cups},
+               **{b: "Cereal" for b in off}}
+    problem = build_problem(start, goal, classes, classes)
+    obs = Observation(SimpleNamespace(), SimpleNamespace(relations=start), classes)
+    segs = [[Action("pick", (c, "table")), Action("place_near", (c, "plate")) if near_anchor
+             else Action("place_on", (c, "tray"))] for c in cups]
+    segs += [[Action("pick", (b, "tray")), Action("place_on", (b, "table"))] for b in off]
+    rnd.shuffle(segs)
+    queue = [a for s in segs for a in s]
+    assert still_works(obs, problem, None, queue, problem.goal)
+    out = clear_before_fill(queue, obs, problem, None)
+    assert sorted(out, key=repr) == sorted(queue, key=repr)
+    assert still_works(obs, problem, None, out, problem.goal)
+    fills = [k for k, a in enumerate(out) if a.name in ("place_near", "place_on") and a.args[1] in ("plate", "tray")]
+    leaves = [k for k, a in enumerate(out) if a.name == "pick" and a.args[1] == "tray"]
+    assert not fills or not leaves or max(leaves) < min(fills)

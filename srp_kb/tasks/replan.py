@@ -71,23 +71,48 @@ def _segments(queue: list[Action]) -> list[list[Action]]:
     return segments
 
 
+def _filled(segments: list[list[Action]], i: int, state: SymbolicState) -> str | None:
+    """The surface segment ``i``'s place puts something on: the target of a place_on /
+    place_in, the supporter of a place_near's anchor (where the anchor rests after the
+    segments before it, applied to ``state``, a copy of what is seen now)."""
+    put = next((a for a in segments[i] if a.name in ("place_on", "place_in", "place_near")), None)
+    if put is None:
+        return None
+    if put.name != "place_near":
+        return put.args[1]
+    try:
+        for seg in segments[:i]:
+            for step in seg:
+                state.apply(step.name, step.args)
+    except PlanningError:
+        return None
+    return state.support.get(put.args[1], (None, None))[1]
+
+
 def clear_before_fill(queue: list[Action], obs: Observation, problem: PlanningProblem,
                        held: str | None) -> list[Action]:
-    """Reorder the plan so that objects leave a surface before others are put on it
-    (a plate with a spoon on it has less free room), where the goal still follows."""
+    """Reorder the plan so that objects leave a surface before others are put on it (a plate
+    with a spoon on it, a tray with a knife that goes to the table, has less free room; an
+    object that is rearranged on a surface is taken before others are put around it), where
+    the goal still follows. A place_near fills the surface its anchor rests on; furniture (the
+table) is not waited for."""
     segments = _segments(queue)
+    kinds = kinds_of(obs, problem)
+    swapped: set[tuple[int, int]] = set()    # (earlier, later) segment ids once reordered: never back
     for _ in range(len(segments) ** 2):
         moved = False
-        for i, seg in enumerate(segments):
-            put = next((a for a in seg if a.name in ("place_on", "place_in")), None)
-            if put is None:
-                continue
+        for i in range(len(segments)):
+            surface = _filled(segments, i, SymbolicState.from_relations(obs.graph.relations, kinds, held))
+            if surface is None or surface not in obs.classes or not catalog_kind(obs.classes[surface])[1]:
+                continue      # (furniture, the table, has room enough: filling it waits for nothing)
             j = next((k for k in range(i + 1, len(segments))
-                      if segments[k][0].name == "pick" and segments[k][0].args[1] == put.args[1]), None)
+                      if segments[k][0].name == "pick" and segments[k][0].args[1] == surface
+                      and (id(segments[i]), id(segments[k])) not in swapped), None)
             if j is None:
                 continue
             trial = segments[:i] + [segments[j]] + segments[i:j] + segments[j + 1:]
             if still_works(obs, problem, held, [a for part in trial for a in part], problem.goal):
+                swapped.add((id(segments[j]), id(segments[i])))
                 segments, moved = trial, True
                 break
         if not moved:
