@@ -175,3 +175,27 @@ def test_a_lone_object_on_an_empty_tray_gets_a_slot() -> None:
     slots = plan_layout(record, {s.id: s.id for s in seen}, seen, supporter, catalog, "box", "tray",
                         np.random.default_rng(0))
     assert slots is not None and set(slots) == {"box"}
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.floats(-0.1, 0.1), st.floats(-0.06, 0.06), st.integers(0, 2**31 - 1))
+def test_an_object_the_plan_moves_is_laid_out_not_kept(bx: float, by: float, seed: int) -> None:
+    """A box resting on the tray that the rest of the plan picks (``moving``) gets a slot of
+    its own in the layout; not moving, it is an obstacle the others keep clear of."""
+    from srp_kb.tasks.layout import LayoutConfig, plan_layout
+
+    doc = {**TRAY_SCENE, "objects": [*TRAY_SCENE["objects"][:2],
+                                     {"id": "box", "class": "Cereal", "on": "tray", "at": [bx, by]},
+                                     {"id": "cup", "class": "Cup", "on": "table", "at": [0.3, 0.4]}]}
+    seen, supporter, catalog = _states(doc)
+    record = TaskRecord("t", [("on", "box", "tray"), ("on", "cup", "tray"), ("near", "box", "cup"),
+                              ("on", "tray", "table")],
+                        [ObjectRecord(s.id, s.cls, tuple(s.pose), tuple(s.size)) for s in seen])
+    ident = {s.id: s.id for s in seen}
+    box_now = footprint(next(s for s in seen if s.id == "box").pose, next(s for s in seen if s.id == "box").size)
+    kept = plan_layout(record, ident, seen, supporter, catalog, "cup", "tray", np.random.default_rng(seed))
+    assert kept is None or (set(kept) == {"cup"} and kept["cup"].distance(box_now) >= LayoutConfig().clearance - 1e-6)
+    moved = plan_layout(record, ident, seen, supporter, catalog, "cup", "tray", np.random.default_rng(seed),
+                        moving=["box"])
+    assert moved is not None and set(moved) == {"cup", "box"}
+    assert LayoutConfig().near_gap[0] - 1e-6 <= moved["cup"].distance(moved["box"]) <= LayoutConfig().near_gap[1] + 1e-6

@@ -143,13 +143,15 @@ def _candidates(shape: np.ndarray, lo: np.ndarray, hi: np.ndarray, demo: np.ndar
 
 def plan_layout(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[ObjectState],
                 supporter: Mapping[str, str | None], catalog: Catalog, held: str, surface: str,
-                rng: np.random.Generator, cfg: LayoutConfig | None = None) -> dict[str, Polygon] | None:
+                rng: np.random.Generator, cfg: LayoutConfig | None = None,
+                moving: Sequence[str] = ()) -> dict[str, Polygon] | None:
     """Footprints (world) for ``held`` and every other object whose goal puts it on/in
     ``surface`` and that does not rest there now (start ids), each with its present
     footprint turned by a quarter turn or none, inside the surface, ``cfg.clearance`` from
     each other and from what rests there, and with each goal near pair among them (or with
     what rests there) at a gap in ``cfg.near_gap``; None when ``held`` is not one of them or
-    no full layout was found. Restart 0 takes each object's candidate closest to its
+    no full layout was found. Objects of ``moving`` (the rest of the plan picks them) that
+    rest there are laid out too, not kept where they are. Restart 0 takes each object's candidate closest to its
     demonstrated spot (largest objects first), later restarts random ones in random orders."""
     cfg = cfg or LayoutConfig()
     now = {o.id: o for o in seen}
@@ -161,7 +163,8 @@ def plan_layout(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[
                 goal_support[matching[a]] = matching[b]
             elif r == "near":
                 nears.append((matching[a], matching[b]))
-    coming = [o for o, s in goal_support.items() if s == surface and o in now and (o == held or supporter.get(o) != surface)]
+    coming = [o for o, s in goal_support.items() if s == surface and o in now
+              and (o == held or supporter.get(o) != surface or o in moving)]
     if held not in coming or surface not in now:
         return None
     ref = now[surface]
@@ -229,13 +232,14 @@ def _demo_footprints(record: TaskRecord, matching: Mapping[str, str], now: Mappi
 
 def layout_hints(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[ObjectState],
                  supporter: Mapping[str, str | None], catalog: Catalog, step: Action, seed: int,
-                 ) -> list[Polygon]:
+                 moving: Sequence[str] = ()) -> list[Polygon]:
     """The hints of a place ``step``: the held object's slot in a full layout of the surface
-    it goes on (:func:`plan_layout`, seeded by ``seed``), then :func:`place_hints`."""
+    it goes on (:func:`plan_layout`, seeded by ``seed``; ``moving``: what the rest of the
+    plan picks), then :func:`place_hints`."""
     hints = place_hints(record, matching, seen, step)
     surface = supporter.get(step.args[1]) if step.name == "place_near" else step.args[1]
     if surface is None:
         return hints
     slots = plan_layout(record, matching, seen, supporter, catalog, step.args[0], surface,
-                        np.random.default_rng(seed))
+                        np.random.default_rng(seed), moving=moving)
     return ([slots[step.args[0]]] if slots else []) + hints

@@ -274,11 +274,13 @@ def _execute(world: World, step: Action, to_world: Callable[[str], str],
     if step.name == "pick":
         res = manipulation.pick(world, obj)
     else:
+        # (a near partner the rest of the plan picks will move: a spot beside where it is now
+        # helps no goal and hems in its pick; it is spared room instead)
+        moving = list(dict.fromkeys(a.args[0] for a in later if a.name == "pick"))
         partners = [to_world(b if a == step.args[0] else a) for r, a, b in goal
-                    if r == "near" and step.args[0] in (a, b)]
+                    if r == "near" and step.args[0] in (a, b) and (b if a == step.args[0] else a) not in moving]
         res = manipulation.place(world, obj, PLACE_RELATION[step.name], to_world(step.args[1]),
-                                 prefer_near=partners, spare=[to_world(a.args[0]) for a in later if a.name == "pick"],
-                                 hints=hints)
+                                 prefer_near=partners, spare=[to_world(o) for o in moving], hints=hints)
     return res.ok, res.reason
 
 
@@ -333,7 +335,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 step = queue.pop(0)
                 ok, reason = _execute(world, step, obs.perception.world_id, full_goal, queue,
                                       layout_hints(record, problem.matching, obs.perception.objects,
-                                                   obs.graph.supporter, world.catalog, step, seed + executed))
+                                                   obs.graph.supporter, world.catalog, step, seed + executed,
+                                                   moving=[a.args[0] for a in queue if a.name == "pick"]))
                 executed += 1
                 if ok:
                     with contextlib.suppress(PlanningError):
