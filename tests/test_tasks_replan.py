@@ -121,3 +121,26 @@ def test_objects_leave_a_surface_before_others_are_put_near_what_rests_there(
     fills = [k for k, a in enumerate(out) if a.name in ("place_near", "place_on") and a.args[1] in ("plate", "tray")]
     leaves = [k for k, a in enumerate(out) if a.name == "pick" and a.args[1] == "tray"]
     assert not fills or not leaves or max(leaves) < min(fills)
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.sampled_from(["plate", "fork"]), st.booleans())
+def test_after_a_failed_pick_the_other_object_is_brought_near_it(failed_obj: str, fork_fixed: bool) -> None:
+    """near(fork, plate) unmet: once the pick of one of them failed, the plan moves the other
+    to it (while the other can move: an immovable one leaves the failed direction offered)."""
+    from srp_kb.planning import solve
+
+    classes = {"table": "Table", "tray": "Tray", "plate": "Plate", "fork": "Fork"}
+    start = [("on", "tray", "table"), ("on", "plate", "tray"), ("on", "fork", "tray")]
+    goal = [("near", "fork", "plate"), ("on", "fork", "tray"), ("on", "plate", "tray")]
+    failed = Failures()
+    failed.add(Action("pick", (failed_obj, "tray")), f"'{failed_obj}' is out of reach")
+    other = "fork" if failed_obj == "plate" else "plate"
+    from srp_kb.planning.problem import catalog_kind
+
+    kinds = {other: (catalog_kind(classes[other])[0], False)} if fork_fixed else None
+    problem = build_problem(start, goal, classes, classes, avoid_near=failed.near_avoided(classes), kinds=kinds)
+    result = solve(problem, "bfs")
+    assert result.status == "solved"
+    moved = {a.args[0] for a in result.plan if a.name == "pick"}
+    assert moved == ({failed_obj} if fork_fixed else {other})

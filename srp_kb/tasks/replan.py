@@ -43,6 +43,13 @@ class Failures:
         else:
             self.places.add((step.args[0], step.args[1]))
 
+    def near_avoided(self, objects: Iterable[str]) -> set[tuple[str, str]]:
+        """The place_near directions not to plan while the other way round can be: those that
+        failed, and every one that moves an object whose pick failed (a plate hemmed in on
+        the tray: the fork is brought to it rather than it to the fork)."""
+        objects = list(objects)
+        return self.near | {(x, y) for x in self.picks for y in objects if y != x}
+
 
 def too_wide(objects: Iterable[ObjectState]) -> set[str]:
     """Movable objects whose perceived footprint is wider, across its narrow side, than the

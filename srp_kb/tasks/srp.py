@@ -241,7 +241,7 @@ def _plan_fixed(obs: Observation, record: TaskRecord, held: str | None, cfg: DoC
     classes = dict(obs.classes)
     fixed = {o: (kind_of(classes[o])[0], False) for o in immovable if o in classes}
     problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer,
-                            avoid_near=failed.near, avoid_place=failed.places, kinds=fixed)
+                            avoid_near=failed.near_avoided(classes), avoid_place=failed.places, kinds=fixed)
     movable = sum(1 for _, mov in problem.kinds.values() if mov)
     if cfg.planner == DEFAULT_PLANNER and movable <= cfg.optimal_up_to:
         # few objects: Fast Downward's optimal search gives the fewest pick-and-places
