@@ -144,3 +144,34 @@ def test_after_a_failed_pick_the_other_object_is_brought_near_it(failed_obj: str
     assert result.status == "solved"
     moved = {a.args[0] for a in result.plan if a.name == "pick"}
     assert moved == ({failed_obj} if fork_fixed else {other})
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["bowl", "plate", "fork"]), st.booleans(), st.booleans()),
+                min_size=1, max_size=3, unique_by=lambda t: t[0]), st.booleans())
+def test_a_place_that_leaves_a_near_goal_unmet_beside_a_partner_marks_it_apart(partners, in_hand_later) -> None:
+    """The shampoo is put on the tray; each partner rests on the tray or the table (first
+    flag) and is near it or not (second flag). It is apart exactly when a partner on the
+    tray that nothing picks later is not near it; then its near goals are planned with the
+    partners brought to it."""
+    from srp_kb.scene.graph import SceneGraph
+    from srp_kb.tasks.replan import left_apart
+
+    rel = [("on", "tray", "table"), ("on", "shampoo", "tray")]
+    goal = []
+    for z, on_tray, near in partners:
+        rel.append(("on", z, "tray" if on_tray else "table"))
+        goal.append(("near", *sorted(("shampoo", z))))
+        if near:
+            rel.append(("near", *sorted(("shampoo", z))))
+    import networkx as nx
+
+    graph = SceneGraph(nx.DiGraph(), sorted(rel), [], {}, {a: b for r, a, b in rel if r == "on"})
+    obs = Observation(SimpleNamespace(), graph, {})
+    later = [Action("pick", (partners[0][0], "tray"))] if in_hand_later else []
+    out = left_apart(obs, Action("place_near", ("shampoo", "bowl")), goal, later)
+    expect = any(on_tray and not near and not (in_hand_later and z == partners[0][0]) for z, on_tray, near in partners)
+    assert out == ({"shampoo"} if expect else set())
+    assert left_apart(obs, Action("pick", ("shampoo", "tray")), goal, later) == set()
+    failed = Failures(apart=out)
+    assert (("shampoo", "bowl") in failed.near_avoided(["shampoo", "bowl"])) == expect

@@ -61,7 +61,7 @@ class LayoutConfig:
     draws: int = 400
     demo_draws: int = 80
     jitter: float = 0.05
-    restarts: int = 24
+    restarts: int = 48
     clearance: float = 0.025
     margin: float = 0.012
     near_gap: tuple[float, float] = (0.02, 0.075)
@@ -125,10 +125,20 @@ def _outline(fp: Polygon) -> np.ndarray:
 
 
 def _candidates(shape: np.ndarray, lo: np.ndarray, hi: np.ndarray, demo: np.ndarray | None,
-                cfg: LayoutConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+                cfg: LayoutConfig, rng: np.random.Generator,
+                around: tuple[float, float, float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Candidate footprints [N] of the outline ``shape`` [K, 2] (quarter turns of it) with
-    centres uniform in the box [lo, hi] and, first, around ``demo``; and the centres [N, 2]."""
+    centres uniform in the box [lo, hi] and, first, around ``demo``; with ``around`` (the
+    bounds (minx, miny, maxx, maxy) of where a near partner lies, grown by the near gap and
+    the outline's radius) half of them drawn there, clipped to the box: a place near an
+    object already laid is a small part of the surface; and the centres [N, 2]."""
     centres = lo + rng.uniform(size=(cfg.draws, 2)) * (hi - lo)
+    if around is not None:
+        a_lo = np.maximum(lo, np.array(around[:2]))
+        a_hi = np.minimum(hi, np.array(around[2:]))
+        if np.all(a_hi > a_lo):
+            half = cfg.draws // 2
+            centres[:half] = a_lo + rng.uniform(size=(half, 2)) * (a_hi - a_lo)
     turns = rng.integers(4, size=len(centres)) * (np.pi / 2)
     if demo is not None:   # the demonstrated spot itself at each quarter turn first, then around it
         near = demo + rng.uniform(-cfg.jitter, cfg.jitter, size=(cfg.demo_draws, 2))
@@ -182,6 +192,7 @@ def plan_layout(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[
     demo = {o: np.array([fp.centroid.x, fp.centroid.y]) for o, fp in shown.items()}
     partners = {o: [b if a == o else a for a, b in nears if o in (a, b)] for o in coming}
     minx, miny, maxx, maxy = inner.bounds
+    boundary = inner.exterior
     order = sorted(coming, key=lambda o: -float(np.ptp(shapes[o][:, 0]) * np.ptp(shapes[o][:, 1])))
     for attempt in range(cfg.restarts):
         if attempt:
@@ -192,7 +203,13 @@ def plan_layout(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[
             lo, hi = np.array([minx + r, miny + r]), np.array([maxx - r, maxy - r])
             if np.any(hi <= lo):
                 return None
-            polys, centres = _candidates(shapes[o], lo, hi, demo.get(o) if attempt == 0 else None, cfg, rng)
+            placed = [q for q in (laid.get(p, resting.get(p)) for p in partners[o]) if q is not None]
+            grow = cfg.near_gap[1] + r
+            around = None
+            if placed:   # where it can be near all of them: the grown bounds' intersection
+                b = np.array([q.bounds for q in placed]) + np.array([-grow, -grow, grow, grow])   # [P, 4]
+                around = (*b[:, :2].max(axis=0), *b[:, 2:].min(axis=0))
+            polys, centres = _candidates(shapes[o], lo, hi, demo.get(o) if attempt == 0 else None, cfg, rng, around)
             ok = shapely.within(polys, inner)
             for q in [*resting.values(), *laid.values()]:
                 ok &= shapely.distance(polys, q) >= cfg.clearance
@@ -207,6 +224,11 @@ def plan_layout(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[
             if attempt == 0 and o in demo:   # closest to the demonstrated spot, then turned like it
                 overlap = shapely.area(shapely.intersection(polys[idx], shown[o])) / max(shown[o].area, 1e-12)
                 pick = idx[np.argmin(np.hypot(*(centres[idx] - demo[o]).T) - 0.01 * overlap)]
+            elif attempt % 2:   # packed against the surface's edge and what is there: the most room left
+                packed = shapely.distance(polys[idx], boundary)
+                for q in [*resting.values(), *laid.values()]:
+                    packed = packed + shapely.distance(polys[idx], q)
+                pick = idx[np.argmin(packed + rng.uniform(0.0, cfg.clearance, len(idx)))]
             else:
                 pick = idx[rng.integers(len(idx))]
             laid[o] = polys[pick]

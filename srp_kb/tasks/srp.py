@@ -45,6 +45,7 @@ from srp_kb.tasks.replan import (
     defer,
     hasten,
     kinds_of,
+    left_apart,
     still_works,
     surprises,
     too_wide,
@@ -366,6 +367,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                           None if queue is None or moves else (step.name, tuple(step.args), ok))
             if tracker is not None:
                 log(f"     perception: {obs.perception.event}")
+            if queue is not None and ok and not moves:
+                failed.apart |= left_apart(obs, step, full_goal, queue)
             held = _perceived_id(obs.perception, world.held)
             if queue is not None and moves:    # the moves aside: expected is what is seen now
                 expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), held)
