@@ -147,31 +147,37 @@ def test_after_a_failed_pick_the_other_object_is_brought_near_it(failed_obj: str
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.tuples(st.sampled_from(["bowl", "plate", "fork"]), st.booleans(), st.booleans()),
+@given(st.lists(st.tuples(st.sampled_from(["bowl", "plate", "fork"]), st.booleans(), st.booleans(), st.booleans()),
                 min_size=1, max_size=3, unique_by=lambda t: t[0]), st.booleans())
 def test_a_place_that_leaves_a_near_goal_unmet_beside_a_partner_marks_it_apart(partners, in_hand_later) -> None:
     """The shampoo is put on the tray; each partner rests on the tray or the table (first
-    flag) and is near it or not (second flag). It is apart exactly when a partner on the
-    tray that nothing picks later is not near it; then its near goals are planned with the
-    partners brought to it."""
+    flag), is near it or not (second), carries a cup or not (third). A pair is apart exactly
+    when the partner is on the tray, clear, not near it and not picked later; the planner
+    then brings that partner to it (the direction shampoo -> partner is avoided)."""
     from srp_kb.scene.graph import SceneGraph
     from srp_kb.tasks.replan import left_apart
 
     rel = [("on", "tray", "table"), ("on", "shampoo", "tray")]
     goal = []
-    for z, on_tray, near in partners:
+    loaded = []
+    for z, on_tray, near, cup in partners:
         rel.append(("on", z, "tray" if on_tray else "table"))
+        if cup:
+            rel.append(("on", f"cup_{z}", z))
+            loaded.append(z)
         goal.append(("near", *sorted(("shampoo", z))))
         if near:
             rel.append(("near", *sorted(("shampoo", z))))
     import networkx as nx
 
-    graph = SceneGraph(nx.DiGraph(), sorted(rel), [], {}, {a: b for r, a, b in rel if r == "on"})
+    clear = [z for z, *_ in partners if z not in loaded] + ["shampoo"]
+    graph = SceneGraph(nx.DiGraph(), sorted(rel), clear, {}, {a: b for r, a, b in rel if r == "on"})
     obs = Observation(SimpleNamespace(), graph, {})
     later = [Action("pick", (partners[0][0], "tray"))] if in_hand_later else []
     out = left_apart(obs, Action("place_near", ("shampoo", "bowl")), goal, later)
-    expect = any(on_tray and not near and not (in_hand_later and z == partners[0][0]) for z, on_tray, near in partners)
-    assert out == ({"shampoo"} if expect else set())
+    expect = {("shampoo", z) for z, on_tray, near, cup in partners
+              if on_tray and not near and not cup and not (in_hand_later and z == partners[0][0])}
+    assert out == expect
     assert left_apart(obs, Action("pick", ("shampoo", "tray")), goal, later) == set()
-    failed = Failures(apart=out)
-    assert (("shampoo", "bowl") in failed.near_avoided(["shampoo", "bowl"])) == expect
+    avoided = Failures(apart=out).near_avoided(["shampoo", "bowl", "plate", "fork"])
+    assert {(x, z) for x, z in avoided if x == "shampoo"} == expect

@@ -32,9 +32,9 @@ class Failures:
     places: set[tuple[str, str]] = field(default_factory=set)
     #: objects the gripper cannot take at all (wider than it opens): planned as immovable
     fixed: set[str] = field(default_factory=set)
-    #: objects put down with a near goal unmet beside a partner already in place
-    #: (:func:`left_apart`): the partner is brought to them next, not they moved again
-    apart: set[str] = field(default_factory=set)
+    #: (object, partner): put down with their near goal unmet, the partner already in place
+    #: (:func:`left_apart`): the partner is brought to it next, not it moved again
+    apart: set[tuple[str, str]] = field(default_factory=set)
 
     def add(self, step: Action, reason: str = "") -> None:
         if step.name == "pick":
@@ -51,27 +51,30 @@ class Failures:
         failed, and every one that moves an object whose pick failed (a plate hemmed in on
         the tray: the fork is brought to it rather than it to the fork)."""
         objects = list(objects)
-        return self.near | {(x, y) for x in self.picks | self.apart for y in objects if y != x}
+        return self.near | self.apart | {(x, y) for x in self.picks for y in objects if y != x}
 
 
 def left_apart(obs: Observation, step: Action, goal: Iterable[tuple[str, str, str]],
-               later: Iterable[Action]) -> set[str]:
-    """{the placed object} when, after the place ``step`` (seen in ``obs``), one of its near
-    goals is unmet with a partner that rests on the same supporter and that the rest of the
-    plan (``later``) does not pick: no spot beside all its partners was found, and placing
-    it again would only trade one near goal for another (gen_12: a shampoo between a bowl
-    and a plate, near each in turn); else the empty set."""
+               later: Iterable[Action]) -> set[tuple[str, str]]:
+    """The pairs (placed object, partner) of its near goals that are unmet after the place
+    ``step`` (seen in ``obs``) where the partner rests on the same supporter, is clear
+    (nothing to unstack to move it) and the rest of the plan (``later``) does not pick it: no
+    spot beside all its partners was found, and placing the object again would only trade
+    one near goal for another (gen_12: a shampoo between a bowl and a plate, near each in
+    turn); the partner is brought to it instead."""
     if step.name not in ("place_on", "place_in", "place_near"):
         return set()
     x = step.args[0]
     sup = obs.graph.supporter
     moving = {a.args[0] for a in later if a.name == "pick"}
+    out = set()
     for r, a, b in goal:
         if r == "near" and x in (a, b):
             z = b if a == x else a
-            if z not in moving and sup.get(z) is not None and sup.get(z) == sup.get(x) and not obs.graph.holds(r, a, b):
-                return {x}
-    return set()
+            if (z not in moving and sup.get(z) is not None and sup.get(z) == sup.get(x)
+                    and obs.graph.holds("clear", z) and not obs.graph.holds(r, a, b)):
+                out.add((x, z))
+    return out
 
 
 def too_wide(objects: Iterable[ObjectState]) -> set[str]:
