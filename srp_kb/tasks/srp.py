@@ -228,21 +228,25 @@ def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
     plate: only moving it helps, and a tilted tray may be taken by its edge)."""
     failed = failed or Failures()
     wide = too_wide(obs.perception.objects) - failed.fixed
-    for extra in ([wide, set()] if wide else [set()]):
-        problem, result = _plan_fixed(obs, record, held, cfg, prefer, failed, failed.fixed | extra)
-        if result.status == "solved":
-            break
+    # the near directions avoided after failed picks and places left apart are a preference:
+    # where they leave no plan, only the failed place_near directions are avoided
+    avoids = [failed.near_avoided(obs.classes), failed.near]
+    for avoid in (avoids if avoids[0] != avoids[1] else avoids[:1]):
+        for extra in ([wide, set()] if wide else [set()]):
+            problem, result = _plan_fixed(obs, record, held, cfg, prefer, failed, failed.fixed | extra, avoid)
+            if result.status == "solved":
+                return problem, result
     return problem, result
 
 
 def _plan_fixed(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
                 prefer: list[tuple[str, str, str]], failed: Failures, immovable: set[str],
-                ) -> tuple[PlanningProblem, PlanResult]:
+                avoid: set[tuple[str, str]] = frozenset()) -> tuple[PlanningProblem, PlanResult]:
     goal_classes = {o.id: o.cls for o in record.objects}
     classes = dict(obs.classes)
     fixed = {o: (kind_of(classes[o])[0], False) for o in immovable if o in classes}
     problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer,
-                            avoid_near=failed.near_avoided(classes), avoid_place=failed.places, kinds=fixed)
+                            avoid_near=avoid, avoid_place=failed.places, kinds=fixed)
     movable = sum(1 for _, mov in problem.kinds.values() if mov)
     if cfg.planner == DEFAULT_PLANNER and movable <= cfg.optimal_up_to:
         # few objects: Fast Downward's optimal search gives the fewest pick-and-places
