@@ -204,7 +204,7 @@ def plan_layout(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[
             if np.any(hi <= lo):
                 return None
             placed = [q for q in (laid.get(p, resting.get(p)) for p in partners[o]) if q is not None]
-            grow = cfg.near_gap[1] + r
+            grow = cfg.near_gap[1] + float(np.abs(shapes[o]).max())
             around = None
             if placed:   # where it can be near all of them: the grown bounds' intersection
                 b = np.array([q.bounds for q in placed]) + np.array([-grow, -grow, grow, grow])   # [P, 4]
@@ -225,9 +225,9 @@ def plan_layout(record: TaskRecord, matching: Mapping[str, str], seen: Sequence[
                 overlap = shapely.area(shapely.intersection(polys[idx], shown[o])) / max(shown[o].area, 1e-12)
                 pick = idx[np.argmin(np.hypot(*(centres[idx] - demo[o]).T) - 0.01 * overlap)]
             elif attempt % 2:   # packed against the surface's edge and what is there: the most room left
-                packed = shapely.distance(polys[idx], boundary)
+                packed = np.asarray(shapely.distance(polys[idx], boundary), dtype=float)
                 for q in [*resting.values(), *laid.values()]:
-                    packed = packed + shapely.distance(polys[idx], q)
+                    packed += np.asarray(shapely.distance(polys[idx], q), dtype=float)
                 pick = idx[np.argmin(packed + rng.uniform(0.0, cfg.clearance, len(idx)))]
             else:
                 pick = idx[rng.integers(len(idx))]

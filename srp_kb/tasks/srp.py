@@ -16,7 +16,7 @@ graphs of each step both go into the KB, the perceived one with its likelihood.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -241,7 +241,7 @@ def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
 
 def _plan_fixed(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
                 prefer: list[tuple[str, str, str]], failed: Failures, immovable: set[str],
-                avoid: set[tuple[str, str]] = frozenset()) -> tuple[PlanningProblem, PlanResult]:
+                avoid: Collection[tuple[str, str]] = ()) -> tuple[PlanningProblem, PlanResult]:
     goal_classes = {o.id: o.cls for o in record.objects}
     classes = dict(obs.classes)
     fixed = {o: (kind_of(classes[o])[0], False) for o in immovable if o in classes}
