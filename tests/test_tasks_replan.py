@@ -87,3 +87,97 @@ def test_a_failed_near_direction_stays_offered_when_the_other_object_cannot_move
     result = solve(problem, "bfs")
     assert result.status == "solved"
     assert any(a.name == "place_near" and a.args[:2] == ("plate", "tray") for a in result.plan)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 4), st.integers(0, 3), st.booleans(), st.randoms(use_true_random=False))
+def test_objects_leave_a_surface_before_others_are_put_near_what_rests_there(
+        n: int, leaving: int, near_anchor: bool, rnd) -> None:
+    """Any order of a plan that puts n objects near an anchor on the tray (place_near fills
+    the anchor's surface) and takes ``leaving`` objects off the tray to the table: after
+    ``clear_before_fill`` every pick from the tray comes before the first object is put
+    there, the steps are the same and the goal still follows."""
+    from srp_kb.tasks.replan import clear_before_fill
+
+    cups = [f"cup_{i}" for i in range(n)]
+    off = [f"box_{i}" for i in range(leaving)]
+    start = [("on", "tray", "table"), ("on", "plate", "tray"), *[("on", c, "table") for c in cups],
+             *[("on", b, "tray") for b in off]]
+    goal = ([("near", c, "plate") if near_anchor else ("on", c, "tray") for c in cups]
+            + [("on", b, "table") for b in off])
+    classes = {"table": "Table", "tray": "Tray", "plate": "Plate", **{c: "Cup" for c in cups},
+               **{b: "Cereal" for b in off}}
+    problem = build_problem(start, goal, classes, classes)
+    obs = Observation(SimpleNamespace(), SimpleNamespace(relations=start), classes)
+    segs = [[Action("pick", (c, "table")), Action("place_near", (c, "plate")) if near_anchor
+             else Action("place_on", (c, "tray"))] for c in cups]
+    segs += [[Action("pick", (b, "tray")), Action("place_on", (b, "table"))] for b in off]
+    rnd.shuffle(segs)
+    queue = [a for s in segs for a in s]
+    assert still_works(obs, problem, None, queue, problem.goal)
+    out = clear_before_fill(queue, obs, problem, None)
+    assert sorted(out, key=repr) == sorted(queue, key=repr)
+    assert still_works(obs, problem, None, out, problem.goal)
+    fills = [k for k, a in enumerate(out) if a.name in ("place_near", "place_on") and a.args[1] in ("plate", "tray")]
+    leaves = [k for k, a in enumerate(out) if a.name == "pick" and a.args[1] == "tray"]
+    assert not fills or not leaves or max(leaves) < min(fills)
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.sampled_from(["plate", "fork"]), st.booleans())
+def test_after_a_failed_pick_the_other_object_is_brought_near_it(failed_obj: str, fork_fixed: bool) -> None:
+    """near(fork, plate) unmet: once the pick of one of them failed, the plan moves the other
+    to it (while the other can move: an immovable one leaves the failed direction offered)."""
+    from srp_kb.planning import solve
+
+    classes = {"table": "Table", "tray": "Tray", "plate": "Plate", "fork": "Fork"}
+    start = [("on", "tray", "table"), ("on", "plate", "tray"), ("on", "fork", "tray")]
+    goal = [("near", "fork", "plate"), ("on", "fork", "tray"), ("on", "plate", "tray")]
+    failed = Failures()
+    failed.add(Action("pick", (failed_obj, "tray")), f"'{failed_obj}' is out of reach")
+    other = "fork" if failed_obj == "plate" else "plate"
+    from srp_kb.planning.problem import catalog_kind
+
+    kinds = {other: (catalog_kind(classes[other])[0], False)} if fork_fixed else None
+    problem = build_problem(start, goal, classes, classes, avoid_near=failed.near_avoided(classes), kinds=kinds)
+    result = solve(problem, "bfs")
+    assert result.status == "solved"
+    moved = {a.args[0] for a in result.plan if a.name == "pick"}
+    assert moved == ({failed_obj} if fork_fixed else {other})
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["bowl", "plate", "fork"]), st.booleans(), st.booleans(), st.booleans()),
+                min_size=1, max_size=3, unique_by=lambda t: t[0]), st.booleans())
+def test_a_place_that_leaves_a_near_goal_unmet_beside_a_partner_marks_it_apart(partners, in_hand_later) -> None:
+    """The shampoo is put on the tray; each partner rests on the tray or the table (first
+    flag), is near it or not (second), carries a cup or not (third). A pair is apart exactly
+    when the partner is on the tray, clear, not near it and not picked later; the planner
+    then brings that partner to it (the direction shampoo -> partner is avoided)."""
+    from srp_kb.scene.graph import SceneGraph
+    from srp_kb.tasks.replan import left_apart
+
+    rel = [("on", "tray", "table"), ("on", "shampoo", "tray")]
+    goal = []
+    loaded = []
+    for z, on_tray, near, cup in partners:
+        rel.append(("on", z, "tray" if on_tray else "table"))
+        if cup:
+            rel.append(("on", f"cup_{z}", z))
+            loaded.append(z)
+        goal.append(("near", *sorted(("shampoo", z))))
+        if near:
+            rel.append(("near", *sorted(("shampoo", z))))
+    import networkx as nx
+
+    clear = [z for z, *_ in partners if z not in loaded] + ["shampoo"]
+    graph = SceneGraph(nx.DiGraph(), sorted(rel), clear, {}, {a: b for r, a, b in rel if r == "on"})
+    obs = Observation(SimpleNamespace(), graph, {})
+    later = [Action("pick", (partners[0][0], "tray"))] if in_hand_later else []
+    out = left_apart(obs, Action("place_near", ("shampoo", "bowl")), goal, later)
+    expect = {("shampoo", z) for z, on_tray, near, cup in partners
+              if on_tray and not near and not cup and not (in_hand_later and z == partners[0][0])}
+    assert out == expect
+    assert left_apart(obs, Action("pick", ("shampoo", "tray")), goal, later) == set()
+    avoided = Failures(apart=out).near_avoided(["shampoo", "bowl", "plate", "fork"])
+    assert {(x, z) for x, z in avoided if x == "shampoo"} == expect

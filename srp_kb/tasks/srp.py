@@ -16,7 +16,7 @@ graphs of each step both go into the KB, the perceived one with its likelihood.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -45,6 +45,7 @@ from srp_kb.tasks.replan import (
     defer,
     hasten,
     kinds_of,
+    left_apart,
     still_works,
     surprises,
     too_wide,
@@ -227,21 +228,25 @@ def _plan(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
     plate: only moving it helps, and a tilted tray may be taken by its edge)."""
     failed = failed or Failures()
     wide = too_wide(obs.perception.objects) - failed.fixed
-    for extra in ([wide, set()] if wide else [set()]):
-        problem, result = _plan_fixed(obs, record, held, cfg, prefer, failed, failed.fixed | extra)
-        if result.status == "solved":
-            break
+    # the near directions avoided after failed picks and places left apart are a preference:
+    # where they leave no plan, only the failed place_near directions are avoided
+    avoids = [failed.near_avoided(obs.classes), failed.near]
+    for avoid in (avoids if avoids[0] != avoids[1] else avoids[:1]):
+        for extra in ([wide, set()] if wide else [set()]):
+            problem, result = _plan_fixed(obs, record, held, cfg, prefer, failed, failed.fixed | extra, avoid)
+            if result.status == "solved":
+                return problem, result
     return problem, result
 
 
 def _plan_fixed(obs: Observation, record: TaskRecord, held: str | None, cfg: DoConfig,
                 prefer: list[tuple[str, str, str]], failed: Failures, immovable: set[str],
-                ) -> tuple[PlanningProblem, PlanResult]:
+                avoid: Collection[tuple[str, str]] = ()) -> tuple[PlanningProblem, PlanResult]:
     goal_classes = {o.id: o.cls for o in record.objects}
     classes = dict(obs.classes)
     fixed = {o: (kind_of(classes[o])[0], False) for o in immovable if o in classes}
     problem = build_problem(obs.graph, record.goal, classes, goal_classes, held=held, prefer_near=prefer,
-                            avoid_near=failed.near, avoid_place=failed.places, kinds=fixed)
+                            avoid_near=avoid, avoid_place=failed.places, kinds=fixed)
     movable = sum(1 for _, mov in problem.kinds.values() if mov)
     if cfg.planner == DEFAULT_PLANNER and movable <= cfg.optimal_up_to:
         # few objects: Fast Downward's optimal search gives the fewest pick-and-places
@@ -274,11 +279,13 @@ def _execute(world: World, step: Action, to_world: Callable[[str], str],
     if step.name == "pick":
         res = manipulation.pick(world, obj)
     else:
+        # (a near partner the rest of the plan picks will move: a spot beside where it is now
+        # helps no goal and hems in its pick; it is spared room instead)
+        moving = list(dict.fromkeys(a.args[0] for a in later if a.name == "pick"))
         partners = [to_world(b if a == step.args[0] else a) for r, a, b in goal
-                    if r == "near" and step.args[0] in (a, b)]
+                    if r == "near" and step.args[0] in (a, b) and (b if a == step.args[0] else a) not in moving]
         res = manipulation.place(world, obj, PLACE_RELATION[step.name], to_world(step.args[1]),
-                                 prefer_near=partners, spare=[to_world(a.args[0]) for a in later if a.name == "pick"],
-                                 hints=hints)
+                                 prefer_near=partners, spare=[to_world(o) for o in moving], hints=hints)
     return res.ok, res.reason
 
 
@@ -333,7 +340,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                 step = queue.pop(0)
                 ok, reason = _execute(world, step, obs.perception.world_id, full_goal, queue,
                                       layout_hints(record, problem.matching, obs.perception.objects,
-                                                   obs.graph.supporter, world.catalog, step, seed + executed))
+                                                   obs.graph.supporter, world.catalog, step, seed + executed,
+                                                   moving=[a.args[0] for a in queue if a.name == "pick"]))
                 executed += 1
                 if ok:
                     with contextlib.suppress(PlanningError):
@@ -363,6 +371,8 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
                           None if queue is None or moves else (step.name, tuple(step.args), ok))
             if tracker is not None:
                 log(f"     perception: {obs.perception.event}")
+            if queue is not None and ok and not moves:
+                failed.apart |= left_apart(obs, step, full_goal, queue)
             held = _perceived_id(obs.perception, world.held)
             if queue is not None and moves:    # the moves aside: expected is what is seen now
                 expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), held)
