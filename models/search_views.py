@@ -234,14 +234,15 @@ def lattice_views(smap: SearchMap, range_m: float, dist_field: torch.Tensor, spa
     sees enough of the belief), so that stop is decided over all of the free space, not only
     over the 5.5.1 circles around the belief's components and heavy particles."""
     cells = torch.from_numpy(smap.lattice_cells(spacing_m)).float()
-    if cells.shape[0]:
-        cells = cells[torch.isfinite(smap.lookup(dist_field, cells))]
+    d_cell = smap.lookup(dist_field, cells) if cells.shape[0] else torch.zeros(0)
+    keep = torch.isfinite(d_cell)
+    cells, d_cell = cells[keep], d_cell[keep]
     yaws = torch.arange(n_yaw) * (2 * math.pi / n_yaw)
     xy = cells.repeat_interleave(n_yaw, 0)
     yaw = yaws.repeat(cells.shape[0])
     tgt = xy + 0.5 * range_m * torch.stack([torch.cos(yaw), torch.sin(yaw)], dim=-1)
     n = xy.shape[0]
-    return Views(xy, yaw, tgt, torch.zeros(n, dtype=torch.long), torch.ones(n), smap.lookup(dist_field, xy))
+    return Views(xy, yaw, tgt, torch.zeros(n, dtype=torch.long), torch.ones(n), d_cell.repeat_interleave(n_yaw))
 
 
 def visible_pairs(

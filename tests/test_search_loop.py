@@ -221,3 +221,13 @@ def test_a_named_room_takes_the_targets_room_prior_and_an_absent_one_is_refused(
     with pytest.raises(UnknownNameError) as err:
         hint_room(setup, "Garage")
     assert err.value.exit_code == 2
+
+
+def test_bring_refuses_a_room_the_world_lacks_before_anything_moves() -> None:
+    from srp_kb.errors import UnknownNameError
+    from srp_kb.tasks.bring import bring
+
+    scene = scene_from_dict(_world((2.0, 2.0), 2.0))
+    with pytest.raises(UnknownNameError) as err:
+        bring(None, scene, "Cup", room="Garage", seed=0)
+    assert err.value.exit_code == 2 and "Garage" in " ".join(err.value.lines)

@@ -121,7 +121,7 @@ def _merged(first: list[str], second: list[str], lex: Lexicon, tasks: Sequence[s
     out: list[Reading] = []
     for r2 in seconds[:4]:
         args = dict(r2.args)
-        factor = COMPOUND_FACTOR
+        alone = False
         if r1 is not None and r1.intent == "explore":
             if r2.intent in ("find", "where", "bring"):
                 if args.get("room") not in (None, r1.args["room"]):
@@ -137,9 +137,9 @@ def _merged(first: list[str], second: list[str], lex: Lexicon, tasks: Sequence[s
         elif r1 is None and obj is None and not [w for w in first if w not in STOP and w not in LEAD]:
             continue
         elif r1 is None and obj is None:
-            factor = ALONE_FACTOR
+            alone = True
         else:
             continue
-        conf = round((min(score1, r2.confidence) if factor == COMPOUND_FACTOR else r2.confidence) * factor, 4)
+        conf = round(r2.confidence * ALONE_FACTOR if alone else min(score1, r2.confidence) * COMPOUND_FACTOR, 4)
         out.append(Reading(r2.intent, args, conf, "lexicon", r2.doubt + ("two clauses",)))
     return out

@@ -46,8 +46,8 @@ class Lexicon:
 
 #: intents said with a verb, whose -ing form means the same ("putting the spoon in the bowl")
 _VERB_INTENTS = frozenset({"find", "put", "bring", "teach", "do", "explore"})
-_DOUBLING = frozenset({"put", "get", "set", "grab", "drop", "pop", "stop", "run", "map", "spot", "chop"})
-_NOT_VERBS = frozenset({"can", "could", "let", "see", "what", "where", "any", "have", "the", "this", "time"})
+_DOUBLING = frozenset({"put", "get", "set", "grab", "drop", "pop", "stop", "run", "map", "spot", "chop", "scan", "patrol"})
+_NOT_VERBS = frozenset({"can", "could", "let", "see", "what", "where", "any", "have", "the", "this", "time", "setup"})
 
 
 def _ing(verb: str) -> str:

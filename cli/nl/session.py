@@ -171,7 +171,8 @@ class Session:
 
     def _search(self, cls: str, room: str | None) -> Any:
         """SLiM search (srp_kb.tasks.search); a room named in the request weights the target's
-        room prior towards that room (a hint: the rest keeps ``ROOM_HINT_ELSEWHERE`` of its mass)."""
+        room prior towards that room (:func:`srp_kb.tasks.search_setup.hint_room`: a hint, the rest keeps
+        ``ROOM_HINT_ELSEWHERE`` of its mass)."""
         import numpy as np
         import torch
 

@@ -80,6 +80,7 @@ def bring(
     ``env`` is an open world from :func:`open_world` (the shell keeps one); without it a new
     world is made for this request and closed afterwards. ``room`` (a room class: "from the kitchen")
     weights the search's room prior towards that room (:func:`srp_kb.tasks.search_setup.hint_room`)."""
+    from srp_kb.errors import UnknownNameError
     from srp_kb.sim.manipulation import pick, place
     from srp_kb.tasks.search import find_in, ground_target
     from srp_kb.tasks.search_setup import hint_room, prepare
@@ -93,8 +94,6 @@ def bring(
     if to is not None:
         dests = [o.id for o in world_scene.objects if o.cls == to]
         if not dests:
-            from srp_kb.errors import UnknownNameError
-
             if own:
                 env.close()
             raise UnknownNameError("place", to, sorted({o.cls for o in world_scene.objects}))
@@ -103,7 +102,7 @@ def bring(
     if room is not None:
         try:
             hint_room(setup, room)
-        except Exception:
+        except UnknownNameError:
             if own:
                 env.close()
             raise
