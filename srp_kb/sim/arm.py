@@ -28,6 +28,10 @@ SIDE: tuple[float, ...] = (0.386, 1.32, -0.4, 0.0, 1.9, 0.0, 1.2, 0.0)
 #: the arm can swing between the front and the side above everything on a table
 HIGH: tuple[float, ...] = (0.386, 0.0, -1.2, 0.0, 2.2, 0.0, -1.0, 0.0)
 HIGH_SIDE: tuple[float, ...] = (0.386, 1.32, -1.2, 0.0, 2.2, 0.0, -1.0, 0.0)
+#: the same two poses beside the robot's right (the shoulder pan mirrored): the stow used
+#: when lowering the arm on the left would sweep through an object just put down there
+SIDE_RIGHT: tuple[float, ...] = (0.386, -1.32, -0.4, 0.0, 1.9, 0.0, 1.2, 0.0)
+HIGH_SIDE_RIGHT: tuple[float, ...] = (0.386, -1.32, -1.2, 0.0, 2.2, 0.0, -1.0, 0.0)
 #: torso up, gripper pointing down 0.55 m ahead at z 1.0
 CARRY: tuple[float, ...] = (0.386, 0.0, -1.15, 0.0, 1.8, 0.0, 0.93, 0.0)
 
@@ -328,11 +332,16 @@ HAND_LINKS = ("gripper_link", "r_gripper_finger_link", "l_gripper_finger_link", 
               "wrist_flex_link", "forearm_roll_link")
 
 
+#: every arm link below the shoulder: a stow lowers the elbow and upper arm beside the robot
+ARM_LINKS = (*HAND_LINKS, "elbow_flex_link", "upperarm_roll_link", "shoulder_lift_link")
+
+
 def collides(world: World, q: np.ndarray, ignore: set[int], opening: float | None = None,
-             margin: float = 0.003) -> bool:
-    """Whether the hand and forearm at chain values ``q`` [8] (fingers at ``opening``) would
-    touch any object or wall other than the bodies in ``ignore``. The joints are set for the
-    query only and restored at once (no physics step happens in between)."""
+             margin: float = 0.003, links: tuple[str, ...] = HAND_LINKS) -> bool:
+    """Whether the ``links`` (default the hand and forearm) at chain values ``q`` [8] (fingers
+    at ``opening``) would touch any object or wall other than the bodies in ``ignore``. The
+    joints are set for the query only and restored at once (no physics step happens in
+    between)."""
     robot, cid = world.robot, world.client.id
     names = list(CHAIN) + (list(FINGER_JOINTS) if opening is not None else [])
     idx = [robot.joints[n].index for n in names]
@@ -340,26 +349,32 @@ def collides(world: World, q: np.ndarray, ignore: set[int], opening: float | Non
     values = list(q) + ([opening / 2, opening / 2] if opening is not None else [])
     for i, v in zip(idx, values, strict=True):
         p.resetJointState(robot.body, i, float(v), physicsClientId=cid)
-    links = [robot.link_index(n) for n in HAND_LINKS]
+    link_ids = [robot.link_index(n) for n in links]
     others = [uid for uid in world.bodies.values() if uid not in ignore] + list(world.walls)
     hit = any(p.getClosestPoints(robot.body, uid, margin, linkIndexA=link, physicsClientId=cid)
-              for uid in others for link in links)
+              for uid in others for link in link_ids)
     for i, st in zip(idx, saved, strict=True):
         p.resetJointState(robot.body, i, st[0], st[1], physicsClientId=cid)
     return hit
 
 
 def unstow(world: World) -> bool:
-    """From the tuck or side pose, raise the arm and bring it to :data:`HIGH` in front."""
+    """From the tuck or a side pose, raise the arm and bring it to :data:`HIGH` in front."""
     q = world.robot.joint_positions(CHAIN)
     if q[1] > 1.0:  # tucked or beside the robot
         return move_path(world, [np.array(HIGH_SIDE), np.array(HIGH)])[0]
+    if q[1] < -1.0:  # stowed on the right
+        return move_path(world, [np.array(HIGH_SIDE_RIGHT), np.array(HIGH)])[0]
     return True
 
 
 def stow(world: World) -> bool:
-    """Clear the camera's view: up to :data:`HIGH`, swing to the side, down to :data:`SIDE`."""
-    return move_path(world, [np.array(HIGH), np.array(HIGH_SIDE), np.array(SIDE)])[0]
+    """Clear the camera's view: up to :data:`HIGH`, swing to the side, down to :data:`SIDE`,
+    on the first route of :data:`srp_kb.sim.carry.STOW_ROUTES` that touches nothing
+    (:func:`srp_kb.sim.carry.clear_stow`)."""
+    from srp_kb.sim.carry import clear_stow
+
+    return move_path(world, clear_stow(world))[0]
 
 
 def to_carry(world: World) -> bool:

@@ -135,11 +135,13 @@ def held_rel_at(pose: tuple[float, ...], size: tuple[float, float, float], grip_
 # -- joint-space moves of the empty hand ---------------------------------------------------------
 
 def joint_path_clear(world: World, waypoints: list[np.ndarray], ignore: set[int] | None = None,
-                     opening: float | None = None, cfg: CarryConfig | None = None) -> bool:
-    """Whether the hand and forearm stay clear of every body (but ``ignore``) along the
-    joint-space path from the current configuration through ``waypoints`` (as
-    :func:`srp_kb.sim.arm.move_path` runs it), checked every ``cfg.joint_step`` rad."""
-    from srp_kb.sim.arm import CHAIN, _unwrap, collides
+                     opening: float | None = None, cfg: CarryConfig | None = None,
+                     links: tuple[str, ...] | None = None) -> bool:
+    """Whether the hand and forearm (or the named ``links``) stay clear of every body (but
+    ``ignore``) along the joint-space path from the current configuration through
+    ``waypoints`` (as :func:`srp_kb.sim.arm.move_path` runs it), checked every
+    ``cfg.joint_step`` rad."""
+    from srp_kb.sim.arm import CHAIN, HAND_LINKS, _unwrap, collides
 
     cfg = cfg or CarryConfig()
     q = world.robot.joint_positions(CHAIN)
@@ -147,7 +149,7 @@ def joint_path_clear(world: World, waypoints: list[np.ndarray], ignore: set[int]
         w = _unwrap(np.asarray(w, dtype=float), q, world.robot)
         n = max(1, math.ceil(float(np.abs(w - q).max()) / cfg.joint_step))
         for k in range(1, n + 1):
-            if collides(world, q + (w - q) * k / n, ignore or set(), opening):
+            if collides(world, q + (w - q) * k / n, ignore or set(), opening, links=links or HAND_LINKS):
                 return False
         q = w
     return True
@@ -238,3 +240,24 @@ def _clear_from(world: World, up: list[np.ndarray], rest: list[np.ndarray], igno
     finally:
         for i, st in zip(idx, saved, strict=True):
             p.resetJointState(robot.body, i, st[0], st[1], physicsClientId=cid)
+
+
+#: stow routes (:mod:`srp_kb.sim.arm` poses), preferred first: down beside the left, beside
+#: the right, raised at either side
+STOW_ROUTES: tuple[tuple[str, ...], ...] = (
+    ("HIGH", "HIGH_SIDE", "SIDE"), ("HIGH", "HIGH_SIDE_RIGHT", "SIDE_RIGHT"), ("HIGH", "HIGH_SIDE"),
+    ("HIGH", "HIGH_SIDE_RIGHT"))
+
+
+def clear_stow(world: World, cfg: CarryConfig | None = None) -> list[np.ndarray]:
+    """The joint waypoints of the first route of :data:`STOW_ROUTES` along which no arm link
+    touches a body (:func:`joint_path_clear` with :data:`srp_kb.sim.arm.ARM_LINKS`): an
+    object just put down beside the base, where the lowered elbow passes, is swept off the
+    table otherwise (gen_14); ``[HIGH]`` alone where every route touches something."""
+    from srp_kb.sim import arm
+
+    for route in STOW_ROUTES:
+        path = [np.array(getattr(arm, name)) for name in route]
+        if joint_path_clear(world, path, cfg=cfg, links=arm.ARM_LINKS):
+            return path
+    return [np.array(arm.HIGH)]
