@@ -35,6 +35,8 @@ class Failures:
     #: (object, partner): put down with their near goal unmet, the partner already in place
     #: (:func:`left_apart`): the partner is brought to it next, not it moved again
     apart: set[tuple[str, str]] = field(default_factory=set)
+    #: objects picked and put back on their surface to make room (srp_kb.tasks.relayout): once
+    relaid: set[str] = field(default_factory=set)
 
     def add(self, step: Action, reason: str = "") -> None:
         if step.name == "pick":

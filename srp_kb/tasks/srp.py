@@ -39,6 +39,7 @@ from srp_kb.tasks.clearing import NO_ROOM, clear_after
 from srp_kb.tasks.identity import goal_check
 from srp_kb.tasks.layout import layout_hints
 from srp_kb.tasks.perception import Perception, digest_available, perceive
+from srp_kb.tasks.relayout import make_room, slot_hint
 from srp_kb.tasks.replan import (
     Failures,
     clear_before_fill,
@@ -323,6 +324,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
         log(f"plan ({result.planner}, {result.time_s:.2f} s): {len(result.plan)} actions" if result.status == "solved"
             else f"no plan: {result.reason}")
         queue = clear_before_fill(list(result.plan), obs, problem, None) if result.status == "solved" else []
+        queue, relaid = make_room(queue, obs, problem, None, record, world.catalog, seed, failed, log)
         first_plan = list(queue)
         solved = result.status == "solved"
         expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), None)
@@ -339,9 +341,10 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             else:
                 step = queue.pop(0)
                 ok, reason = _execute(world, step, obs.perception.world_id, full_goal, queue,
-                                      layout_hints(record, problem.matching, obs.perception.objects,
-                                                   obs.graph.supporter, world.catalog, step, seed + executed,
-                                                   moving=[a.args[0] for a in queue if a.name == "pick"]))
+                                      slot_hint(relaid, step, obs.graph.supporter)
+                                      + layout_hints(record, problem.matching, obs.perception.objects,
+                                                     obs.graph.supporter, world.catalog, step, seed + executed,
+                                                     moving=[a.args[0] for a in queue if a.name == "pick"]))
                 executed += 1
                 if ok:
                     with contextlib.suppress(PlanningError):
@@ -398,6 +401,7 @@ def do(kb: KnowledgeBase, task: str, scene_path: str | Path, oracle: bool = True
             queue = defer(clear_before_fill(list(result.plan), obs, problem, held), failed.picks, obs,
                            problem, held) if solved else []
             queue, first = hasten(queue, first, obs, problem, held), None
+            queue, relaid = make_room(queue, obs, problem, held, record, world.catalog, seed + executed, failed, log)
             expected = SymbolicState.from_relations(obs.graph.relations, kinds_of(obs, problem), held)
             log(f"replan {replans}" + (f" ({reason})" if reason else "") + ": " +
                 (f"{len(queue)} actions" if solved else result.reason))
