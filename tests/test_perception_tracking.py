@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.belief_graph import apply_action, hysteresis_graph, settle
@@ -127,3 +129,36 @@ def test_look_alikes_merge_across_views_and_average_their_class_belief():
     assert first.class_belief["Coke"] == pytest.approx(0.4) and first.class_belief["Sprite"] == pytest.approx(0.5)
     assert views[0].class_belief == {"Sprite": 0.7, "Coke": 0.2}        # inputs are not changed
 
+
+
+@settings(max_examples=60, deadline=None)
+@given(rim=st.floats(0.015, 0.06), side=st.sampled_from(["x-", "x+", "y-"]), cls=st.sampled_from(
+    ["Coke", "Sprite", "Cup", "Mug", "Milk", "Bowl"]), out=st.floats(0.002, 0.034), along=st.floats(-0.6, 0.6),
+    lift=st.floats(0.0, 0.012))
+def test_hysteresis_lets_go_of_a_tray_when_the_object_stands_on_the_table_beside_it(rim, side, cls, out, along, lift):
+    """An object knocked off a tray stands on the table beside it (its centre a few cm off the
+    tray, its bottom within the tolerance of the rim tops, whatever their height): the robot's
+    own place_on(obj, tray) is not kept against what it sees (the snack_a knock-off)."""
+    from srp_kb.scene.catalog import get_catalog
+
+    tray = ObjectState("tray", "Tray", TRAY.pose, (0.45, 0.35, rim))
+    size = tuple(float(v) for v in get_catalog().get(cls).size)
+    # the tray's frame: yaw pi/2, so its local x (0.45) runs along world y; its local +y side
+    # faces the robot at the table's edge (no table beyond it), the other three have table
+    hx, hy = 0.45 / 2, 0.35 / 2
+    axis, sign = side[0], 1.0 if side[1] == "+" else -1.0
+    if axis == "x":
+        local = (sign * (hx + out), along * hy)
+    else:
+        local = (along * hx, sign * (hy + out))
+    x, y = TRAY.pose[0] - local[1], TRAY.pose[1] + local[0]
+    obj = ObjectState("obj", cls, (x, y, 0.74 + lift, 0.0, 0.0, 0.3), size)
+    objs = [TABLE, tray, obj]
+    strict = compute_scene_graph(objs, "tabletop")
+    graph = hysteresis_graph(objs, "tabletop", prior=[("on", "obj", "tray"), ("on", "tray", "table")])
+    if strict.supporter["obj"] == "table":
+        assert graph.holds("on", "obj", "table") and not graph.holds("on", "obj", "tray")
+    # and where it does stand in the tray, the robot's belief is kept
+    inside = ObjectState("obj", cls, (TRAY.pose[0], TRAY.pose[1] + along * 0.05, 0.74 + 0.008 + 0.025, 0, 0, 0), size)
+    kept = hysteresis_graph([TABLE, tray, inside], "tabletop", prior=[("on", "obj", "tray")])
+    assert kept.supporter["obj"] == "tray"

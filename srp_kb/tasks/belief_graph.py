@@ -36,6 +36,10 @@ derives from its belief stable:
   the gap between the bottom and its surface is within ``support_tol`` and the footprints
   overlap, a near relation while the footprint gap is below ``NEAR_GAP + near_tol``.  A
   relation is entered at the rule's threshold and left only beyond it plus the tolerance.
+  A believed supporter is let go where the strict graph gives another supporter whose
+  surface under the object's centre lies closer to its bottom (``_rests_lower``: a coke
+  knocked off a tray onto the table beside it is on the table, even though its bottom is
+  within the tolerance of the tray's rim tops).
 """
 
 from __future__ import annotations
@@ -308,6 +312,31 @@ def _supports(a: ObjectState, b: ObjectState, rel: str, tol: float) -> bool:
     return any(abs(a_bottom - z) <= tol for z in _surfaces_under(b, fa, tol))
 
 
+def _gap(a: ObjectState, b: ObjectState) -> float | None:
+    """The least |a's bottom - z| over b's support surfaces under a's footprint centre
+    (:func:`_surfaces_under`, no tolerance); None when b has none there."""
+    fa = footprint(a.pose, a.size)
+    heights = _surfaces_under(b, fa, 0.0)
+    bottom = z_range(a.pose, a.size)[0]
+    return min((abs(bottom - z) for z in heights), default=None)
+
+
+def _rests_lower(a: ObjectState, strict: ObjectState | None, prior: ObjectState) -> bool:
+    """Whether the belief's geometry explains ``a`` resting on its strict supporter (another
+    object than the one believed before) better than on ``prior``: a surface of the strict
+    supporter lies under a's footprint centre closer to a's bottom than any of prior's.  A coke
+    knocked off a tray stands on the table beside it, its centre a few cm off the tray and its
+    bottom within the hysteresis tolerance of the tray's rim tops: the table explains it, the
+    robot's own place does not (the action's effect is not confirmed by what it sees)."""
+    if strict is None or strict.id == prior.id:
+        return False
+    mine = _gap(a, strict)
+    if mine is None:
+        return False
+    before = _gap(a, prior)
+    return before is None or mine < before
+
+
 def hysteresis_graph(objects: Sequence[ObjectState], kind: str, rooms: Sequence[Room] = (),
                      prior: Sequence[Relation] | None = None,
                      config: BeliefGraphConfig = BeliefGraphConfig()) -> SceneGraph:
@@ -326,7 +355,8 @@ def hysteresis_graph(objects: Sequence[ObjectState], kind: str, rooms: Sequence[
             cur = supporter.get(cur)
         if a in chain:
             continue
-        if _supports(by_id[a], by_id[b], rel, config.support_tol):
+        if _supports(by_id[a], by_id[b], rel, config.support_tol) and not _rests_lower(
+                by_id[a], by_id.get(strict.supporter.get(a) or ""), by_id[b]):
             supporter[a] = b
     prior_near = {frozenset((a, b)) for rel, a, b in prior if rel == "near"}
     ids = sorted(by_id)
