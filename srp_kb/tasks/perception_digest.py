@@ -11,7 +11,9 @@ of the manifest is unfilled (the manifest: the ids and classes of the scene's ob
 poses are not), or some slot is filled by a guess between
 look-alikes (a coke and a sprite that every view so far labelled sprite,
 :func:`srp_kb.tasks.perception_naming.unconfirmed`), the base drives along the table to
-further stands (``ViewPlan.stands``) and looks again from there: another viewpoint sees what
+further stands (``ViewPlan.stands``) and looks again from there -- so too, for one stand
+(``ViewPlan.boundary_stands``), where a thin object's relation lies within its estimate's
+error of a rule's threshold (:mod:`srp_kb.tasks.perception_boundary`) --: another viewpoint sees what
 occluders hid from the first and gets another label where a look-alike label persists for
 one viewpoint (the ``kinect`` detector's confusions do); the robot drives back to where it
 stood at the end.  Each named object's pose is then the one of its views' estimates that
@@ -52,6 +54,7 @@ from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.identity import compare_graphs
 from srp_kb.tasks.perception import Perception
+from srp_kb.tasks.perception_boundary import borderline
 from srp_kb.tasks.perception_naming import (
     as_class,
     assign_classes,
@@ -89,6 +92,9 @@ class ViewPlan:
     #: raise the torso to its top to look down into containers (restored afterwards)
     raise_torso: bool = True
     torso_speed: float = 0.1
+    #: further stands while a thin object's relation lies within its error of a rule's
+    #: threshold (:mod:`srp_kb.tasks.perception_boundary`), every slot filled
+    boundary_stands: int = 1
     #: a thin, long object's pose is refined over every view (one view's yaw is weak evidence)
     views_refine: ViewRefineConfig | None = ViewRefineConfig()
 
@@ -271,6 +277,20 @@ def remember(world: Any, objects: list[ObjectState]) -> None:
     memory.update({o.id: o for o in objects})
 
 
+def _borderline(groups: list[list[EstimatedObject]], merged: list[EstimatedObject],
+                manifest: list[tuple[str, str]], memory: dict[str, ObjectState],
+                known: list[ObjectState]) -> list[str]:
+    """The provisional naming's thin objects whose relations are guesses
+    (:func:`srp_kb.tasks.perception_boundary.borderline`)."""
+    cls_of = dict(manifest)
+    names = name_estimates(groups, merged, manifest, memory)
+    objs = []
+    for i, sid in names.items():
+        est = as_class(merged[i], groups[i], cls_of[sid], _model_size)
+        objs.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
+    return borderline(objs, [k for k in known if k.id not in cls_of])
+
+
 def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = None,
                     plan: ViewPlan = ViewPlan(), held: str | None = None) -> DigestPerception:
     """Look at the table, detect, estimate with DIGEST; see the module docstring.
@@ -310,13 +330,18 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     start = tuple(float(v) for v in robot.base_pose())
     moved = False
     stand_index: dict[float, int] = {}
+    boundary_stands = 0
     for rnd, offset in enumerate((0.0, *plan.stands, *([0.0] * plan.extra_rounds))):
         if rnd > 0:
             # N_c is known: stop once every manifest slot is filled, none of them by a guess
-            # between look-alikes that every view so far labelled alike
+            # between look-alikes that every view so far labelled alike, and no thin object's
+            # relation decided by less than its estimate's error (one more stand for that)
             if (len(assign_classes(groups, merged, manifest)) >= len(manifest)
                     and not unconfirmed(groups, merged, manifest)):
-                break
+                if (offset == 0.0 or boundary_stands >= plan.boundary_stands
+                        or not _borderline(groups, merged, manifest, memory, known)):
+                    break
+                boundary_stands += 1
             goal = (start[0] - math.sin(start[2]) * offset, start[1] + math.cos(start[2]) * offset, start[2])
             if not _drive(world, goal):
                 continue                              # no free stand there: the next one
