@@ -147,10 +147,7 @@ def test_hysteresis_lets_go_of_a_tray_when_the_object_stands_on_the_table_beside
     # faces the robot at the table's edge (no table beyond it), the other three have table
     hx, hy = 0.45 / 2, 0.35 / 2
     axis, sign = side[0], 1.0 if side[1] == "+" else -1.0
-    if axis == "x":
-        local = (sign * (hx + out), along * hy)
-    else:
-        local = (along * hx, sign * (hy + out))
+    local = (sign * (hx + out), along * hy) if axis == "x" else (along * hx, sign * (hy + out))
     x, y = TRAY.pose[0] - local[1], TRAY.pose[1] + local[0]
     obj = ObjectState("obj", cls, (x, y, 0.74 + lift, 0.0, 0.0, 0.3), size)
     objs = [TABLE, tray, obj]

@@ -64,22 +64,18 @@ def borderline(objects: Sequence[ObjectState], known: Sequence[ObjectState],
     prints = {k: footprint(o.pose, o.size) for k, o in by_id.items()}
     out = []
     for t in thin:
-        ft = prints[t]
-        sup = graph.supporter.get(t)
-        close = False
+        ft, sup = prints[t], graph.supporter.get(t)
         for k, o in by_id.items():
             if k == t:
                 continue
             fo = prints[k]
-            if k in movable and sup is not None and graph.supporter.get(k) == sup:
-                if abs(ft.distance(fo) - NEAR_GAP) < margin:
-                    close = True
-                    break
-            if cat.is_surface(o.cls) and not cat.get(o.cls).is_landmark and k != t \
-                    and fo.intersects(ft.buffer(margin)) and graph.supporter.get(k) != t:
-                if fo.exterior.distance(ft.centroid) < margin:
-                    close = True
-                    break
-        if close:
-            out.append(t)
+            same = k in movable and sup is not None and graph.supporter.get(k) == sup
+            if same and abs(ft.distance(fo) - NEAR_GAP) < margin:
+                out.append(t)       # near or not by less than the margin
+                break
+            edge = (cat.is_surface(o.cls) and not cat.get(o.cls).is_landmark and graph.supporter.get(k) != t
+                    and fo.intersects(ft.buffer(margin)))
+            if edge and fo.exterior.distance(ft.centroid) < margin:
+                out.append(t)       # on it or beside it by less than the margin
+                break
     return sorted(out)
