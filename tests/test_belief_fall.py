@@ -135,3 +135,47 @@ def test_a_plate_estimated_on_its_edge_under_a_cup_is_laid_flat_under_it(tilt, x
     g = compute_scene_graph(settled, "tabletop")
     assert ("on", "cup", "plate") in g.relations and ("on", "plate", under) in g.relations, (
         g.relations, [o.pose for o in settled])
+
+
+@settings(max_examples=40, deadline=None)
+@given(thin=st.sampled_from(["Knife", "Fork", "Spoon", "TVRemote"]),
+       upright=st.sampled_from(["Sprite", "Coke", "Mug", "Cup", "Milk", "Shampoo"]),
+       dx=st.floats(-0.05, 0.05), dy=st.floats(-0.05, 0.05), yaw=st.floats(-math.pi, math.pi),
+       on_top=st.booleans())
+def test_a_thin_object_under_a_standing_estimate_is_moved_out_from_under_it(thin, upright, dx, dy, yaw, on_top):
+    """A can standing on (or through) a fork's estimate: the fork, the less certain estimate,
+    is moved out by the least shift along its own axes (within thin_push), so that no
+    standing object rests on a fork in the belief; a fork beside a can is left alone."""
+    from srp_kb.scene.catalog import get_catalog
+    from srp_kb.scene.geometry import footprint
+    from srp_kb.tasks.belief_graph import BeliefGraphConfig
+
+    cat = get_catalog()
+    tsize = tuple(float(v) for v in cat.get(thin).size)
+    usize = tuple(float(v) for v in cat.get(upright).size)
+    fork = ObjectState("t", thin, (0.3, 0.0, 0.74, 0.0, 0.0, yaw), tsize)
+    stand = ObjectState("u", upright, (0.3 + dx, dy, 0.74 + (tsize[2] if on_top else 0.0), 0.0, 0.0, 0.0), usize)
+    out = {o.id: o for o in settle([TABLE, fork, stand], {"t", "u"})}
+    ft, fu = footprint(out["t"].pose, tsize), footprint(out["u"].pose, usize)
+    overlapped = footprint(fork.pose, tsize).intersection(footprint(stand.pose, usize)).area > 1e-6
+    moved = math.dist(out["t"].pose[:2], fork.pose[:2])
+    assert out["u"].pose[:2] == stand.pose[:2]                  # the standing one is not moved
+    if not overlapped:
+        assert moved == 0.0
+    elif moved > 0.0:
+        assert moved <= BeliefGraphConfig().thin_push + 0.003
+        assert ft.intersection(fu).area < 1e-6
+    graph = compute_scene_graph(list(out.values()), "tabletop")
+    if moved > 0.0:
+        assert graph.supporter["u"] == "table"
+    # across the fork's width the least shift is at most half its width and the other's diagonal:
+    # where that is within thin_push, a standing estimate never ends on the fork
+    if overlapped and math.hypot(*usize[:2]) + min(tsize[:2]) <= 2 * BeliefGraphConfig().thin_push:
+        assert moved > 0.0 and graph.supporter["u"] != "t"
+
+
+def test_a_spoon_in_a_bowl_stays_in_it():
+    bowl = ObjectState("bowl", "Bowl", (0.3, 0.0, 0.74, 0.0, 0.0, 0.0), (0.095, 0.095, 0.055))
+    spoon = ObjectState("spoon", "Spoon", (0.3, 0.0, 0.75, 0.0, 0.0, 0.4), (0.075, 0.02, 0.012))
+    out = {o.id: o for o in settle([TABLE, bowl, spoon], {"bowl", "spoon"})}
+    assert out["spoon"].pose[:2] == spoon.pose[:2]

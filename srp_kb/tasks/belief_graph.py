@@ -59,10 +59,12 @@ from srp_kb.scene.graph import NEAR_GAP, ObjectState, SceneGraph, compute_scene_
 from srp_kb.scene.model import Room
 from srp_kb.scene.support import WALL_MARGIN, is_upright, world_surfaces
 from srp_kb.tasks.belief_support import (
+    clear_of_standing,
     fit_under,
     fit_walls,
     flat,
     laid_flat,
+    thin_object,
     under_standing,
     walled,
 )
@@ -106,6 +108,9 @@ class BeliefGraphConfig:
     #: a plate whose estimate runs into an upright object overlapping this share of that
     #: object's footprint is put under it (``belief_support.under_standing``)
     stand_overlap: float = 0.3
+    #: a thin object (a fork) whose estimate lies under an upright object standing at its
+    #: height is moved out from under it by up to this much (``belief_support.clear_of_standing``)
+    thin_push: float = 0.06
 
 
 def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:
@@ -245,6 +250,8 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
         elif flat(out[tid]):
             out[tid] = under_standing(out, tid, config)
             out[tid] = fit_under(out, tid, config)
+        elif thin_object(out[tid]):
+            out[tid] = clear_of_standing(out, tid, config)
     # two passes: what stands in a container but was estimated below the container's bottom
     # comes first bottom-up, and is raised to the floor the container settled to on the second
     for oid in order + order:

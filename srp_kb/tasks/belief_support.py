@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from srp_kb.scene.catalog import get_catalog
+from srp_kb.scene.catalog import CONTAINER_CLASSES, get_catalog
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState
 from srp_kb.scene.support import is_upright
@@ -176,4 +176,73 @@ def shifted(t: ObjectState, rot: np.ndarray, s_min: np.ndarray, s_max: np.ndarra
     if not np.any(np.abs(shift) > 1e-9):
         return t
     dx, dy = rot @ shift
+    return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
+
+
+#: a thin, long object stands at most this high (m) with a footprint this many times as long
+#: as wide (a knife, a fork, a remote; not a cereal box)
+THIN_HEIGHT, THIN_ASPECT = 0.03, 2.5
+
+
+def thin_object(b: ObjectState) -> bool:
+    """Whether b is a thin, long object lying flat (``THIN_HEIGHT``, ``THIN_ASPECT``), not a
+    supporter class: its depth differs from the surface's by a centimetre or two, so its
+    estimate is the least certain of what lies around it."""
+    if not is_upright(b.pose) or b.size[2] > THIN_HEIGHT:
+        return False
+    lo, hi = sorted(float(v) for v in b.size[:2])
+    try:
+        return hi >= THIN_ASPECT * max(lo, 1e-6) and not get_catalog().is_surface(b.cls)
+    except (KeyError, ValueError, LookupError):
+        return False
+
+
+def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraphConfig) -> ObjectState:
+    """Thin object ``tid`` (a fork) moved out from under an upright object whose estimate
+    stands on it or through it (its bottom from the fork's bottom to ``drop`` above the fork's
+    top, their footprints overlapping; a container only where the fork cannot lie in it): a can
+    does not stand on a fork, two bodies cannot
+    share a volume, and the fork is the less certain estimate.  The shift is the least, along
+    either of the fork's own axes, that clears every such footprint, at most ``thin_push``;
+    none when no such shift exists (the fork is left where it is)."""
+    t = out[tid]
+    if not thin_object(t):
+        return t
+    t_bottom, t_top = z_range(t.pose, t.size)
+    ft = footprint(t.pose, t.size)
+    blockers = []
+    for o in out.values():
+        if o.id == tid or not is_upright(o.pose) or thin_object(o) or flat(o) or walled(o):
+            continue
+        try:
+            if get_catalog().get(o.cls).is_landmark:
+                continue
+        except (KeyError, ValueError, LookupError):
+            continue
+        o_bottom = z_range(o.pose, o.size)[0]
+        if not (t_bottom - 0.003 <= o_bottom <= t_top + config.drop):
+            continue                                 # not at the fork's height
+        fo = footprint(o.pose, o.size)
+        if o.cls in CONTAINER_CLASSES and t_bottom >= o_bottom - 0.003 and fo.buffer(0.01).contains(ft):
+            continue                                 # the fork may lie in it (a spoon in a bowl)
+        if ft.intersects(fo) and ft.intersection(fo).area > 1e-6:
+            blockers.append(np.asarray(fo.exterior.coords)[:-1])
+    if not blockers:
+        return t
+    c, s = math.cos(t.pose[5]), math.sin(t.pose[5])
+    axes = np.array([[c, s], [-s, c]])                       # the fork's own x, y in the world
+    corners = np.asarray(ft.exterior.coords)[:-1]
+    best = None
+    for axis in axes:
+        mine = corners @ axis
+        for sign in (1.0, -1.0):
+            # the least shift along sign*axis that puts the fork beyond every blocker (convex)
+            need = max(float((b @ axis).max() - mine.min()) if sign > 0 else float(mine.max() - (b @ axis).min())
+                       for b in blockers)
+            if best is None or need < best[0]:
+                best = (need, sign * axis)
+    need, direction = best
+    if need > config.thin_push:
+        return t
+    dx, dy = direction * (need + 0.002)
     return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
