@@ -141,8 +141,9 @@ def test_a_plate_estimated_on_its_edge_under_a_cup_is_laid_flat_under_it(tilt, x
 @given(thin=st.sampled_from(["Knife", "Fork", "Spoon", "TVRemote"]),
        upright=st.sampled_from(["Sprite", "Coke", "Mug", "Cup", "Milk", "Shampoo"]),
        dx=st.floats(-0.05, 0.05), dy=st.floats(-0.05, 0.05), yaw=st.floats(-math.pi, math.pi),
-       on_top=st.booleans())
-def test_a_thin_object_under_a_standing_estimate_is_moved_out_from_under_it(thin, upright, dx, dy, yaw, on_top):
+       on_top=st.booleans(), lift=st.floats(0.0, 0.1), tilt=st.floats(-0.1, 0.1))
+def test_a_thin_object_under_a_standing_estimate_is_moved_out_from_under_it(thin, upright, dx, dy, yaw, on_top,
+                                                                             lift, tilt):
     """A can standing on (or through) a fork's estimate: the fork, the less certain estimate,
     is moved out by the least shift along its own axes (within thin_push), so that no
     standing object rests on a fork in the belief; a fork beside a can is left alone."""
@@ -153,11 +154,13 @@ def test_a_thin_object_under_a_standing_estimate_is_moved_out_from_under_it(thin
     cat = get_catalog()
     tsize = tuple(float(v) for v in cat.get(thin).size)
     usize = tuple(float(v) for v in cat.get(upright).size)
-    fork = ObjectState("t", thin, (0.3, 0.0, 0.74, 0.0, 0.0, yaw), tsize)
-    stand = ObjectState("u", upright, (0.3 + dx, dy, 0.74 + (tsize[2] if on_top else 0.0), 0.0, 0.0, 0.0), usize)
+    # estimates: the fork a little tilted, the can standing on it or floating over it
+    fork = ObjectState("t", thin, (0.3, 0.0, 0.74, tilt, 0.0, yaw), tsize)
+    stand = ObjectState("u", upright, (0.3 + dx, dy, 0.74 + (tsize[2] if on_top else 0.0) + lift, 0.0, tilt, 0.0), usize)
     out = {o.id: o for o in settle([TABLE, fork, stand], {"t", "u"})}
     ft, fu = footprint(out["t"].pose, tsize), footprint(out["u"].pose, usize)
-    overlapped = footprint(fork.pose, tsize).intersection(footprint(stand.pose, usize)).area > 1e-6
+    flat_fork = ObjectState("t", thin, (0.3, 0.0, 0.74, 0.0, 0.0, yaw), tsize)
+    overlapped = footprint(flat_fork.pose, tsize).intersection(footprint(stand.pose, usize)).area > 1e-6
     moved = math.dist(out["t"].pose[:2], fork.pose[:2])
     assert out["u"].pose[:2] == stand.pose[:2]                  # the standing one is not moved
     if not overlapped:

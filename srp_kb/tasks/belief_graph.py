@@ -64,7 +64,6 @@ from srp_kb.tasks.belief_support import (
     fit_walls,
     flat,
     laid_flat,
-    thin_object,
     under_standing,
     walled,
 )
@@ -250,7 +249,7 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
         elif flat(out[tid]):
             out[tid] = under_standing(out, tid, config)
             out[tid] = fit_under(out, tid, config)
-        elif thin_object(out[tid]):
+        else:                                       # a fork under a can's estimate (levelled first)
             out[tid] = clear_of_standing(out, tid, config)
     # two passes: what stands in a container but was estimated below the container's bottom
     # comes first bottom-up, and is raised to the floor the container settled to on the second

@@ -197,21 +197,32 @@ def thin_object(b: ObjectState) -> bool:
         return False
 
 
+def level(b: ObjectState, tol: float) -> ObjectState:
+    """``b`` with roll and pitch within ``tol`` of a quarter turn snapped to it (as settle does)."""
+    def snap(a: float) -> float:
+        k = round(a / (math.pi / 2))
+        return k * math.pi / 2 if abs(a - k * math.pi / 2) <= tol else a
+
+    return replace(b, pose=(*b.pose[:3], snap(b.pose[3]), snap(b.pose[4]), b.pose[5]))
+
+
 def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraphConfig) -> ObjectState:
     """Thin object ``tid`` (a fork) moved out from under an upright object whose estimate
-    stands on it or through it (its bottom from the fork's bottom to ``drop`` above the fork's
-    top, their footprints overlapping; a container only where the fork cannot lie in it): a can
+    stands on it or through it, or floats over it (its bottom from the fork's bottom to
+    ``max_fall`` above the fork's top: it would fall onto it; their footprints overlapping;
+    roll and pitch levelled as settle does; a container only where the fork cannot lie in it): a can
     does not stand on a fork, two bodies cannot
     share a volume, and the fork is the less certain estimate.  The shift is the least, along
     either of the fork's own axes, that clears every such footprint, at most ``thin_push``;
     none when no such shift exists (the fork is left where it is)."""
     t = out[tid]
-    if not thin_object(t):
+    lt = level(t, config.snap_angle)
+    if not thin_object(lt):
         return t
-    t_bottom, t_top = z_range(t.pose, t.size)
-    ft = footprint(t.pose, t.size)
+    t_bottom, t_top = z_range(lt.pose, lt.size)
+    ft = footprint(lt.pose, lt.size)
     blockers = []
-    for o in out.values():
+    for o in (level(v, config.snap_angle) for v in out.values()):
         if o.id == tid or not is_upright(o.pose) or thin_object(o) or flat(o) or walled(o):
             continue
         try:
@@ -220,8 +231,8 @@ def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraph
         except (KeyError, ValueError, LookupError):
             continue
         o_bottom = z_range(o.pose, o.size)[0]
-        if not (t_bottom - 0.003 <= o_bottom <= t_top + config.drop):
-            continue                                 # not at the fork's height
+        if not (t_bottom - 0.003 <= o_bottom <= t_top + config.max_fall):
+            continue                                 # not at the fork's height, nor over it
         fo = footprint(o.pose, o.size)
         if o.cls in CONTAINER_CLASSES and t_bottom >= o_bottom - 0.003 and fo.buffer(0.01).contains(ft):
             continue                                 # the fork may lie in it (a spoon in a bowl)
