@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -165,16 +166,16 @@ def test_a_thin_object_under_a_standing_estimate_is_moved_out_from_under_it(thin
     assert out["u"].pose[:2] == stand.pose[:2]                  # the standing one is not moved
     if not overlapped:
         assert moved == 0.0
-    elif moved > 0.0:
-        assert moved <= BeliefGraphConfig().thin_push + 0.003
+    elif moved > 0.005:                                          # pushed out (settle's own
+        assert moved <= BeliefGraphConfig().thin_push + 0.003    # container fits move < 1 mm)
         assert ft.intersection(fu).area < 1e-6
     graph = compute_scene_graph(list(out.values()), "tabletop")
-    if moved > 0.0:
+    if moved > 0.005:
         assert graph.supporter["u"] == "table"
     # across the fork's width the least shift is at most half its width and the other's diagonal:
     # where that is within thin_push, a standing estimate never ends on the fork
     if overlapped and math.hypot(*usize[:2]) + min(tsize[:2]) <= 2 * BeliefGraphConfig().thin_push:
-        assert moved > 0.0 and graph.supporter["u"] != "t"
+        assert moved > 0.005 and graph.supporter["u"] != "t"
 
 
 def test_a_spoon_in_a_bowl_stays_in_it():
@@ -182,3 +183,19 @@ def test_a_spoon_in_a_bowl_stays_in_it():
     spoon = ObjectState("spoon", "Spoon", (0.3, 0.0, 0.75, 0.0, 0.0, 0.4), (0.075, 0.02, 0.012))
     out = {o.id: o for o in settle([TABLE, bowl, spoon], {"bowl", "spoon"})}
     assert out["spoon"].pose[:2] == spoon.pose[:2]
+
+
+@settings(max_examples=30, deadline=None)
+@given(thin=st.sampled_from(["Knife", "Fork", "Spoon", "TVRemote"]), roll=st.floats(0.9, 2.2),
+       sign=st.sampled_from([1.0, -1.0]), yaw=st.floats(-math.pi, math.pi), z=st.floats(0.74, 0.78))
+def test_a_thin_object_estimated_on_its_edge_is_laid_flat_keeping_its_heading(thin, roll, sign, yaw, z):
+    from srp_kb.scene.catalog import get_catalog
+    from srp_kb.scene.support import is_upright
+
+    size = tuple(float(v) for v in get_catalog().get(thin).size)
+    est = ObjectState("t", thin, (0.3, 0.1, z, sign * roll, 0.0, yaw), size)
+    out = {o.id: o for o in settle([TABLE, est], {"t"})}["t"]
+    assert is_upright(out.pose)
+    assert abs(math.remainder(out.pose[5] - yaw, math.pi)) < 1e-6
+    assert out.pose[2] == pytest.approx(0.74, abs=1e-6)
+    assert math.dist(out.pose[:2], est.pose[:2]) < 0.02

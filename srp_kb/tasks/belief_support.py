@@ -44,10 +44,12 @@ def thin_surface(b: ObjectState) -> bool:
 
 
 def laid_flat(b: ObjectState) -> ObjectState:
-    """A thin supporter (a plate, a tray) estimated on its edge laid on its face about the
-    same bounding-box centre: seen only at its ends beside what it holds, DIGEST may fit a
-    plate standing up, which a plate at a table does not (its long axis keeps its heading)."""
-    if is_upright(b.pose) or not thin_surface(b):
+    """A thin supporter (a plate, a tray) or a thin, long object (a fork, :func:`thin_long`)
+    estimated on its edge laid on its face about the same bounding-box centre: seen only at
+    its ends beside what it holds, DIGEST may fit a plate standing up, and a fork's depth
+    differs from the table's by little more than its width on edge; neither rests so at a
+    table (its long axis keeps its heading)."""
+    if is_upright(b.pose) or not (thin_surface(b) or thin_long(b)):
         return b
     from scipy.spatial.transform import Rotation
 
@@ -184,17 +186,22 @@ def shifted(t: ObjectState, rot: np.ndarray, s_min: np.ndarray, s_max: np.ndarra
 THIN_HEIGHT, THIN_ASPECT = 0.03, 2.5
 
 
-def thin_object(b: ObjectState) -> bool:
-    """Whether b is a thin, long object lying flat (``THIN_HEIGHT``, ``THIN_ASPECT``), not a
-    supporter class: its depth differs from the surface's by a centimetre or two, so its
-    estimate is the least certain of what lies around it."""
-    if not is_upright(b.pose) or b.size[2] > THIN_HEIGHT:
+def thin_long(b: ObjectState) -> bool:
+    """Whether b's size is a thin, long object's (``THIN_HEIGHT``, ``THIN_ASPECT``: a knife,
+    a fork, a remote), not a supporter class: its depth differs from the surface's by a
+    centimetre or two, so its estimate is the least certain of what lies around it."""
+    if b.size[2] > THIN_HEIGHT:
         return False
     lo, hi = sorted(float(v) for v in b.size[:2])
     try:
         return hi >= THIN_ASPECT * max(lo, 1e-6) and not get_catalog().is_surface(b.cls)
     except (KeyError, ValueError, LookupError):
         return False
+
+
+def thin_object(b: ObjectState) -> bool:
+    """Whether b is a thin, long object (:func:`thin_long`) lying flat."""
+    return is_upright(b.pose) and thin_long(b)
 
 
 def level(b: ObjectState, tol: float) -> ObjectState:
@@ -234,7 +241,7 @@ def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraph
         if not (t_bottom - 0.003 <= o_bottom <= t_top + config.max_fall):
             continue                                 # not at the fork's height, nor over it
         fo = footprint(o.pose, o.size)
-        if o.cls in CONTAINER_CLASSES and t_bottom >= o_bottom - 0.003 and fo.buffer(0.01).contains(ft):
+        if o.cls in CONTAINER_CLASSES and fo.buffer(0.01).contains(ft):
             continue                                 # the fork may lie in it (a spoon in a bowl)
         if ft.intersects(fo) and ft.intersection(fo).area > 1e-6:
             blockers.append(np.asarray(fo.exterior.coords)[:-1])
