@@ -140,7 +140,7 @@ def test_a_plate_estimated_on_its_edge_under_a_cup_is_laid_flat_under_it(tilt, x
 
 @settings(max_examples=40, deadline=None)
 @given(thin=st.sampled_from(["Knife", "Fork", "Spoon", "TVRemote"]),
-       upright=st.sampled_from(["Sprite", "Coke", "Mug", "Cup", "Milk", "Shampoo"]),
+       upright=st.sampled_from(["Sprite", "Coke", "Milk", "Shampoo", "Pringles"]),
        dx=st.floats(-0.05, 0.05), dy=st.floats(-0.05, 0.05), yaw=st.floats(-math.pi, math.pi),
        on_top=st.booleans(), lift=st.floats(0.0, 0.1), tilt=st.floats(-0.1, 0.1))
 def test_a_thin_object_under_a_standing_estimate_is_moved_out_from_under_it(thin, upright, dx, dy, yaw, on_top,
@@ -166,16 +166,16 @@ def test_a_thin_object_under_a_standing_estimate_is_moved_out_from_under_it(thin
     assert out["u"].pose[:2] == stand.pose[:2]                  # the standing one is not moved
     if not overlapped:
         assert moved == 0.0
-    elif moved > 0.005:                                          # pushed out (settle's own
+    elif moved > 0.0015:                                         # pushed out (+2 mm; settle's
         assert moved <= BeliefGraphConfig().thin_push + 0.003    # container fits move < 1 mm)
         assert ft.intersection(fu).area < 1e-6
     graph = compute_scene_graph(list(out.values()), "tabletop")
-    if moved > 0.005:
+    if moved > 0.0015:
         assert graph.supporter["u"] == "table"
     # across the fork's width the least shift is at most half its width and the other's diagonal:
     # where that is within thin_push, a standing estimate never ends on the fork
     if overlapped and math.hypot(*usize[:2]) + min(tsize[:2]) <= 2 * BeliefGraphConfig().thin_push:
-        assert moved > 0.005 and graph.supporter["u"] != "t"
+        assert ft.intersection(fu).area < 1e-6 and graph.supporter["u"] != "t"
 
 
 def test_a_spoon_in_a_bowl_stays_in_it():
@@ -199,3 +199,10 @@ def test_a_thin_object_estimated_on_its_edge_is_laid_flat_keeping_its_heading(th
     assert abs(math.remainder(out.pose[5] - yaw, math.pi)) < 1e-6
     assert out.pose[2] == pytest.approx(0.74, abs=1e-6)
     assert math.dist(out.pose[:2], est.pose[:2]) < 0.02
+
+
+def test_a_spoon_leaning_in_a_bowl_is_not_laid_flat_out_of_it():
+    bowl = ObjectState("bowl", "Bowl", (0.3, 0.0, 0.74, 0.0, 0.0, 0.0), (0.095, 0.095, 0.055))
+    spoon = ObjectState("spoon", "Spoon", (0.3, 0.0, 0.75, 0.0, 0.9, 0.4), (0.075, 0.02, 0.012))
+    out = {o.id: o for o in settle([TABLE, bowl, spoon], {"bowl", "spoon"})}
+    assert compute_scene_graph(list(out.values()), "tabletop").holds("in", "spoon", "bowl")

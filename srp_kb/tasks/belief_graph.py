@@ -237,13 +237,21 @@ def _snap(angle: float, tol: float) -> float:
     return k * math.pi / 2 if abs(angle - k * math.pi / 2) <= tol else angle
 
 
+def _over_container(out: dict[str, ObjectState], oid: str) -> bool:
+    """Whether ``oid``'s footprint centre lies over a container's footprint (it may lean in it)."""
+    centre = footprint(out[oid].pose, out[oid].size).centroid
+    return any(b.id != oid and b.cls in CONTAINER_CLASSES and footprint(b.pose, b.size).contains(centre)
+               for b in out.values())
+
+
 def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGraphConfig = BeliefGraphConfig(),
            ) -> list[ObjectState]:
     """The resting-pose projection of the module docstring, for the ids in ``movable``."""
     out = {o.id: o for o in objects}
     order = sorted(movable & set(out), key=lambda i: z_range(out[i].pose, out[i].size)[0])
     for tid in order:                               # trays and plates first: where what they hold says
-        out[tid] = laid_flat(out[tid])
+        if not _over_container(out, tid):           # a spoon leans in a bowl
+            out[tid] = laid_flat(out[tid])
         if walled(out[tid]):
             out[tid] = fit_walls(out, tid, config)
         elif flat(out[tid]):

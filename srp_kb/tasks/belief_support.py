@@ -217,7 +217,7 @@ def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraph
     """Thin object ``tid`` (a fork) moved out from under an upright object whose estimate
     stands on it or through it, or floats over it (its bottom from the fork's bottom to
     ``max_fall`` above the fork's top: it would fall onto it; their footprints overlapping;
-    roll and pitch levelled as settle does; a container only where the fork cannot lie in it): a can
+    roll and pitch levelled as settle does; not a container: the fork may lie in it): a can
     does not stand on a fork, two bodies cannot
     share a volume, and the fork is the less certain estimate.  The shift is the least, along
     either of the fork's own axes, that clears every such footprint, at most ``thin_push``;
@@ -241,8 +241,8 @@ def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraph
         if not (t_bottom - 0.003 <= o_bottom <= t_top + config.max_fall):
             continue                                 # not at the fork's height, nor over it
         fo = footprint(o.pose, o.size)
-        if o.cls in CONTAINER_CLASSES and fo.buffer(0.01).contains(ft):
-            continue                                 # the fork may lie in it (a spoon in a bowl)
+        if o.cls in CONTAINER_CLASSES:
+            continue                                 # the fork may lie in it (settle's container fit)
         if ft.intersects(fo) and ft.intersection(fo).area > 1e-6:
             blockers.append(np.asarray(fo.exterior.coords)[:-1])
     if not blockers:
