@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from srp_kb.scene.catalog import get_catalog
+from srp_kb.scene.catalog import CONTAINER_CLASSES, get_catalog
 from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState
 from srp_kb.scene.support import is_upright
@@ -44,10 +44,12 @@ def thin_surface(b: ObjectState) -> bool:
 
 
 def laid_flat(b: ObjectState) -> ObjectState:
-    """A thin supporter (a plate, a tray) estimated on its edge laid on its face about the
-    same bounding-box centre: seen only at its ends beside what it holds, DIGEST may fit a
-    plate standing up, which a plate at a table does not (its long axis keeps its heading)."""
-    if is_upright(b.pose) or not thin_surface(b):
+    """A thin supporter (a plate, a tray) or a thin, long object (a fork, :func:`thin_long`)
+    estimated on its edge laid on its face about the same bounding-box centre: seen only at
+    its ends beside what it holds, DIGEST may fit a plate standing up, and a fork's depth
+    differs from the table's by little more than its width on edge; neither rests so at a
+    table (its long axis keeps its heading)."""
+    if is_upright(b.pose) or not (thin_surface(b) or thin_long(b)):
         return b
     from scipy.spatial.transform import Rotation
 
@@ -176,4 +178,89 @@ def shifted(t: ObjectState, rot: np.ndarray, s_min: np.ndarray, s_max: np.ndarra
     if not np.any(np.abs(shift) > 1e-9):
         return t
     dx, dy = rot @ shift
+    return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
+
+
+#: a thin, long object stands at most this high (m) with a footprint this many times as long
+#: as wide (a knife, a fork, a remote; not a cereal box)
+THIN_HEIGHT, THIN_ASPECT = 0.03, 2.5
+
+
+def thin_long(b: ObjectState) -> bool:
+    """Whether b's size is a thin, long object's (``THIN_HEIGHT``, ``THIN_ASPECT``: a knife,
+    a fork, a remote), not a supporter class: its depth differs from the surface's by a
+    centimetre or two, so its estimate is the least certain of what lies around it."""
+    if b.size[2] > THIN_HEIGHT:
+        return False
+    lo, hi = sorted(float(v) for v in b.size[:2])
+    try:
+        return hi >= THIN_ASPECT * max(lo, 1e-6) and not get_catalog().is_surface(b.cls)
+    except (KeyError, ValueError, LookupError):
+        return False
+
+
+def thin_object(b: ObjectState) -> bool:
+    """Whether b is a thin, long object (:func:`thin_long`) lying flat."""
+    return is_upright(b.pose) and thin_long(b)
+
+
+def level(b: ObjectState, tol: float) -> ObjectState:
+    """``b`` with roll and pitch within ``tol`` of a quarter turn snapped to it (as settle does)."""
+    def snap(a: float) -> float:
+        k = round(a / (math.pi / 2))
+        return k * math.pi / 2 if abs(a - k * math.pi / 2) <= tol else a
+
+    return replace(b, pose=(*b.pose[:3], snap(b.pose[3]), snap(b.pose[4]), b.pose[5]))
+
+
+def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraphConfig) -> ObjectState:
+    """Thin object ``tid`` (a fork) moved out from under an upright object whose estimate
+    stands on it or through it, or floats over it (its bottom from the fork's bottom to
+    ``max_fall`` above the fork's top: it would fall onto it; their footprints overlapping;
+    roll and pitch levelled as settle does; not a container: the fork may lie in it): a can
+    does not stand on a fork, two bodies cannot
+    share a volume, and the fork is the less certain estimate.  The shift is the least, along
+    either of the fork's own axes, that clears every such footprint, at most ``thin_push``;
+    none when no such shift exists (the fork is left where it is)."""
+    t = out[tid]
+    lt = level(t, config.snap_angle)
+    if not thin_object(lt):
+        return t
+    t_bottom, t_top = z_range(lt.pose, lt.size)
+    ft = footprint(lt.pose, lt.size)
+    blockers = []
+    for o in (level(v, config.snap_angle) for v in out.values()):
+        if o.id == tid or not is_upright(o.pose) or thin_object(o) or flat(o) or walled(o):
+            continue
+        try:
+            if get_catalog().get(o.cls).is_landmark:
+                continue
+        except (KeyError, ValueError, LookupError):
+            continue
+        o_bottom = z_range(o.pose, o.size)[0]
+        if not (t_bottom - 0.003 <= o_bottom <= t_top + config.max_fall):
+            continue                                 # not at the fork's height, nor over it
+        fo = footprint(o.pose, o.size)
+        if o.cls in CONTAINER_CLASSES:
+            continue                                 # the fork may lie in it (settle's container fit)
+        if ft.intersects(fo) and ft.intersection(fo).area > 1e-6:
+            blockers.append(np.asarray(fo.exterior.coords)[:-1])
+    if not blockers:
+        return t
+    c, s = math.cos(t.pose[5]), math.sin(t.pose[5])
+    axes = np.array([[c, s], [-s, c]])                       # the fork's own x, y in the world
+    corners = np.asarray(ft.exterior.coords)[:-1]
+    best = None
+    for axis in axes:
+        mine = corners @ axis
+        for sign in (1.0, -1.0):
+            # the least shift along sign*axis that puts the fork beyond every blocker (convex)
+            need = max(float((b @ axis).max() - mine.min()) if sign > 0 else float(mine.max() - (b @ axis).min())
+                       for b in blockers)
+            if best is None or need < best[0]:
+                best = (need, sign * axis)
+    need, direction = best
+    if need > config.thin_push:
+        return t
+    dx, dy = direction * (need + 0.002)
     return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
