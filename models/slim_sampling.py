@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
+from models.slim_floor import build_floor, mix_log
 from models.slim_potentials import context_edges, edge_phi
 from models.slim_types import SeenDetection, SlimObservation
 from models.slim_views import ViewBank
@@ -147,7 +148,8 @@ class SlimSampling:
         context at the last step (``_ctx_reps``, ``_ctx_on``). For a static object this is the exact
         negative-evidence posterior of SLiM's measurement model, which a particle set of ``M`` with
         5% reinvigoration only approximates (impoverishment: a room whose particles all died stays
-        empty, however often its rivals were refuted)."""
+        empty, however often its rivals were refuted). With a floor (:meth:`set_floor`) the prior part is
+        the mixture of :mod:`models.slim_floor` (GOP's context and the ontology's, each normalised)."""
         cfg = self.config
         h, w = self.map.shape
         if getattr(self, "_cells_xy", None) is None:
@@ -170,17 +172,42 @@ class SlimSampling:
         on = self._ctx_on
         edges = torch.nonzero((self._edge_i == index) & on[self._edge_j]).squeeze(1)
         ok = torch.nonzero(torch.isfinite(logp)).squeeze(1)
+        floor = getattr(self, "_floor", None)
+        base = logp[ok].clone() if floor is not None else None
         if edges.numel() and ok.numel():
+            pts = self._cell_points(ok)
             reps, rep_w = self._ctx_reps
-            n = self.weights.shape[0]
-            pts = self._cells_xy.index_select(0, ok).unsqueeze(0).expand(n, ok.shape[0], 2)
             if cfg.context_mix:
                 logp[ok] = self._mixture_log(index, logp[ok], edge_phi(pts, self._consts, reps, rep_w, edges,
                                                                       self._edge_j[edges]), edges)
             else:
                 ctx = context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges], torch.ones(edges.shape[0]))
                 logp[ok] += ctx[index]
+        if floor is not None and ok.numel():  # the ontology's floor under the remembered prior (models.slim_floor)
+            f_edges = torch.nonzero((floor.edge_i == index) & on[floor.edge_j]).squeeze(1)
+            if f_edges.numel():
+                reps, rep_w = self._ctx_reps
+                ctx = context_edges(self._cell_points(ok), floor.consts, reps, rep_w, f_edges, floor.edge_j[f_edges],
+                                    torch.ones(f_edges.shape[0]))
+                base += ctx[index]
+            logp[ok] = mix_log(logp[ok], base, floor.share)
         return logp + miss
+
+    def _cell_points(self, ok: torch.Tensor) -> torch.Tensor:
+        """The centres of the map cells ``ok`` ``[K]`` as points of every object ``[N, K, 2]`` (a view)."""
+        n = self.weights.shape[0]
+        return self._cells_xy.index_select(0, ok).unsqueeze(0).expand(n, ok.shape[0], 2)
+
+    def set_floor(self, relations: torch.Tensor, share: float) -> None:
+        """Keep the ontology's prior under the remembered one (:mod:`models.slim_floor`): ``relations``
+        ``[N, N, 6]`` GOP's B(R_ij) with no memories, ``share`` its weight lambda in the target's
+        refreshed prior (:meth:`memory_log_posterior`)."""
+        cfg = self.config
+        if not cfg.context:  # no context potentials (UDS): nothing to floor
+            self._floor = None
+            return
+        self._floor = build_floor(relations, self.half, self._area, share, cfg.edge_threshold, cfg.footprint_margin,
+                                  cfg.proximity_sigma)
 
     def _mixture_log(self, index: int, log_prior: torch.Tensor, phi: torch.Tensor, edges: torch.Tensor) -> torch.Tensor:
         """log of 5.4.1's prior over relations on cells ``[K]`` (``log_prior`` the room / surface prior

@@ -65,6 +65,10 @@ class SlimConfig:
     #: lounge's box on the counter held 12-26 views). Off by default: with GOP's sampler it fixed the lounge
     #: seed it was found on and lost two others (17/20 either way, docs/benchmarks.md "Round 7 (14)")
     context_mix: bool = False
+    #: lambda of :mod:`models.slim_floor`: the share of the target's refreshed prior kept from the ontology's
+    #: B(R_ij) (GOP with no memories) when memories informed GOP, the prior probability that the memory does not
+    #: say where the object is now; used only when a floor is set (``SlimFilter.set_floor``)
+    memory_floor: float = 0.25
 
 
 @dataclass(frozen=True)

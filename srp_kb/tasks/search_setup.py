@@ -161,6 +161,9 @@ class SearchSetup:
     boxed: bool = False
     #: ``[N, H, W]`` factor on each map cell's prior mass (:func:`surface_prior`), or None
     cell_prior: torch.Tensor | None = None
+    #: GOP's B(R_ij) with no memories (the ontology's), when memories informed ``beliefs``: the floor
+    #: under the target's remembered prior (:mod:`models.slim_floor`); None without memories
+    floor_beliefs: GopBeliefs | None = None
 
 
 def tracked_ids(scene: Scene, catalog: Catalog, target_cls: str) -> tuple[list[str], list[str]]:
@@ -235,16 +238,20 @@ def prepare(
                                   hides=container_e and small_boxed and k == 0,
                                   container=k > 0 and info.shape == "open_box",
                                   far_m=float(info.detection_range) if k == 0 and FAR_MISSES else 0.0))
-    beliefs = None
+    beliefs = floor = None
     if strategy != "uds" and len(objects) > 1:
         memory = memory_of(kb, ids)
-        beliefs = gop_marginals([GopObject(i, c, catalog.get(c).shape == "open_box") for i, c in zip(ids, classes, strict=True)],
-                                catalog.commonsense, memory, now or datetime.now().astimezone(), gop or GopConfig())
+        gop = gop or GopConfig()
+        nodes = [GopObject(i, c, catalog.get(c).shape == "open_box") for i, c in zip(ids, classes, strict=True)]
+        when = now or datetime.now().astimezone()
+        beliefs = gop_marginals(nodes, catalog.commonsense, memory, when, gop)
+        if memory and (gop.w_lt > 0 or gop.w_st > 0):  # the memories moved B(R): the ontology's B under it
+            floor = gop_marginals(nodes, catalog.commonsense, {}, when, gop)
     informed = strategy != "uds"
     weights = torch.stack([room_prior(catalog, c, smap, informed) for c in classes])
     truth = {o.id: (float(o.pose[0]), float(o.pose[1])) for o in scene.objects}
     cell_prior = surface_prior(scene, catalog, smap, classes) if informed else None
-    return SearchSetup(scene, smap, objects, target_cls, targets, beliefs, weights, truth, small_boxed, cell_prior)
+    return SearchSetup(scene, smap, objects, target_cls, targets, beliefs, weights, truth, small_boxed, cell_prior, floor)
 
 
 #: a room named in a request ("find the coke in the kitchen") keeps this share of the target's
@@ -282,6 +289,8 @@ def make_filter(
         cfg = SlimConfig(**{**cfg.__dict__, "context": False})
     relations = setup.beliefs.matrix() if setup.beliefs is not None else None
     filt = SlimFilter(objs, setup.map, relations, setup.room_weights, cfg, seed, setup.cell_prior)
+    if setup.floor_beliefs is not None and cfg.memory_floor > 0:
+        filt.set_floor(setup.floor_beliefs.matrix(), cfg.memory_floor)  # models.slim_floor
     if prior in ("known-static", "known-dynamic") or strategy == "direct":
         for k, o in enumerate(objs[1:], start=1):
             xy = kb_poses[o.id] if kb_poses and o.id in kb_poses else _noisy_prior(setup, o.id, rng)
