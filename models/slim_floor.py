@@ -20,8 +20,9 @@ eq. 5.2 multiplies both parts alike, so the posterior is that of the mixture pri
 weight of each part is updated by how much of its mass the robot's views refuted (Bayes on the
 mixture): once the remembered places are searched and empty, the ontology's places hold the
 belief. ``lambda`` (``SlimConfig.memory_floor``) is the prior probability that the memory does
-not describe where the object is now. With no memories B_GOP = B_CS and no floor is set, so the
-unfamiliar-building search is unchanged.
+not describe where the object is now; it is 0 (off) by default: measured on the familiar lounge it
+made the coke faster and lost the pringles and the DVD (docs/benchmarks.md, "Round 8 (14)"). With no
+memories B_GOP = B_CS and no floor is set, so the unfamiliar-building search is unchanged.
 """
 
 from __future__ import annotations

@@ -67,8 +67,10 @@ class SlimConfig:
     context_mix: bool = False
     #: lambda of :mod:`models.slim_floor`: the share of the target's refreshed prior kept from the ontology's
     #: B(R_ij) (GOP with no memories) when memories informed GOP, the prior probability that the memory does not
-    #: say where the object is now; used only when a floor is set (``SlimFilter.set_floor``)
-    memory_floor: float = 0.25
+    #: say where the object is now (``SlimFilter.set_floor``). Off (0) by default: on the familiar lounge (10-visit
+    #: srp map KB, seeds 0-4) 0.25 made the coke faster (14.6 s time_all against 122.9 without, 23.5 uninformed)
+    #: and lost the pringles (3 budget fails) and the DVD (1); 0.1 lost both too (docs/benchmarks.md "Round 8 (14)")
+    memory_floor: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -193,5 +193,7 @@ def test_prepare_sets_a_floor_only_when_memories_moved_the_beliefs(n: int, w_lt:
     bare = prepare(world, cat, "Coke", "ids", None, now, gop)
     assert torch.allclose(setup.floor_beliefs.beliefs, bare.beliefs.beliefs)
     assert not torch.allclose(setup.beliefs.beliefs, bare.beliefs.beliefs)
-    assert make_filter(setup, "ids", "known-dynamic", 0)._floor is not None
-    assert getattr(make_filter(bare, "ids", "known-dynamic", 0), "_floor", None) is None
+    on, off = SlimConfig(memory_floor=0.25), SlimConfig(memory_floor=0.0)
+    assert make_filter(setup, "ids", "known-dynamic", 0, config=on)._floor is not None
+    assert getattr(make_filter(setup, "ids", "known-dynamic", 0, config=off), "_floor", None) is None
+    assert getattr(make_filter(bare, "ids", "known-dynamic", 0, config=on), "_floor", None) is None
