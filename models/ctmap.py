@@ -72,6 +72,7 @@ from models.ctmap_filter import (
 from models.ctmap_furniture import update_furniture
 from models.ctmap_io import camera_view, detections_tensors
 from models.ctmap_potentials import CameraView, project_boxes
+from models.ctmap_rooms import room_edges
 from models.ctmap_tracks import Tentative, associate, initial_particles, update_tentative
 from models.ctmap_types import ClassTable, CTMapConfig, MapObject
 
@@ -85,7 +86,14 @@ class CTMap:
         self.classes = classes
         self.config = config or CTMapConfig()
         self.seed = seed
+        #: [R, E, 4] edges of the known room outlines (models.ctmap_rooms); None: unknown
+        self.rooms: Tensor | None = None
         self.init()
+
+    def set_rooms(self, polygons: list[list[tuple[float, float]]]) -> None:
+        """The building's room outlines (the robot's metric map): predictions stay inside
+        them and particles outside every room weigh ``exp(-outside_penalty)``."""
+        self.rooms = room_edges(polygons)
 
     def init(self) -> None:
         """Empty map: no objects, no tentative tracks; seeds Pyro's generator (eq. none)."""
@@ -199,7 +207,7 @@ class CTMap:
         scale[..., :2] *= grow[..., None]
         assigned, _, _ = associate(prev_pose, prev_cls, self.logw, ct, view, det_boxes, det_scores, cfg)
         return Proposal(p_move, support_probs, class_probs, scale, cfg.class_jitter, was_in_view, assigned.any(-1),
-                        assigned, best_pose, best_cls, extent)
+                        assigned, best_pose, best_cls, extent, self.rooms)
 
     def _best(self) -> tuple[Tensor, Tensor]:
         """Each object's most likely particle: pose [N, 6], class [N]."""
@@ -354,6 +362,7 @@ class CTMap:
                     size=tuple(float(v) for v in self.classes.size[c]),  # type: ignore[arg-type]
                     existence=float(ex[i]),
                     last_seen=float(self.last_seen[i]),
+                    seen_at=tuple(float(v) for v in self.anchor[i]) if bool(torch.isfinite(self.anchor[i]).all()) else None,
                 )
             )
         return out

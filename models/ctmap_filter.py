@@ -50,6 +50,7 @@ from models.ctmap_potentials import (
     project_boxes,
 )
 from models.ctmap_render import floor_at, render_box_depth, render_parts_depth
+from models.ctmap_rooms import inside_rooms
 from models.ctmap_tracks import detection_roi
 
 __all__ = ["CTMapModel", "FrameInputs", "ObjectsSMC", "PredictionGuide", "Proposal", "context", "measurement",
@@ -71,6 +72,8 @@ class Proposal:
     best_pose: Tensor       # [N, 6] each object's most likely particle (the neighbours)
     best_cls: Tensor        # [N]
     extent: Tensor          # [N, C] log e(s | c), best class 0
+    #: [R, E, 4] the room outlines' edges (:mod:`models.ctmap_rooms`); None: no building known
+    rooms: Tensor | None = None
     #: the prediction's distributions, built once and shared by guide and model
     dists: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
@@ -132,7 +135,8 @@ def predict(prev_pose: Tensor, prev_cls: Tensor, d: dict[str, Tensor], prop: Pro
         [
             t_pose[..., 0] + cy * ox - sy * oy,
             t_pose[..., 1] + sy * ox + cy * oy,
-            torch.where(ct.container[t_cls], t_pose[..., 2] + 0.01, t_pose[..., 2] + t_size[..., 2]),
+            # a container's inside is its inner floor (a sink's basin over its base block)
+            torch.where(ct.container[t_cls], t_pose[..., 2] + ct.floor_of(t_cls), t_pose[..., 2] + t_size[..., 2]),
             torch.zeros_like(ox),
             torch.zeros_like(ox),
             prev_pose[..., 5] + noise[..., 5] * 50,
@@ -140,6 +144,8 @@ def predict(prev_pose: Tensor, prev_cls: Tensor, d: dict[str, Tensor], prop: Pro
         -1,
     )
     pose = torch.where(d["move"][..., None], moved, pose)
+    if prop.rooms is not None:  # nothing leaves the building's rooms (models.ctmap_rooms)
+        pose = torch.where(inside_rooms(pose[..., :2], prop.rooms)[..., None], pose, prev_pose)
     # nothing sinks through the floor (z = 0); angles wrapped to [-pi, pi)
     pose = torch.cat([pose[..., :2], pose[..., 2:3].clamp(min=0.0),
                       torch.remainder(pose[..., 3:] + math.pi, 2 * math.pi) - math.pi], -1)
@@ -232,7 +238,10 @@ def context(cfg: Any, ct: Any, pose: Tensor, cls: Tensor, prop: Proposal, hits: 
     log_phys = physical_log_potential(
         pose, ct.size[cls], best_pose, ct.size[best_cls], mask, ct.container[best_cls],
         cfg.sigma_float, cfg.cap_float, cfg.kappa_penetration, own_container=ct.container[cls],
+        nb_floor=ct.floor_of(best_cls),
     )
+    if prop.rooms is not None:
+        log_phys = log_phys - cfg.outside_penalty * (~inside_rooms(pose[..., :2], prop.rooms)).float()
     if not cfg.use_cooccurrence:
         return log_phys
     ins_known = ins_prec > 0

@@ -198,6 +198,7 @@ def physical_log_potential(
     pose: Tensor, size: Tensor, nb_pose: Tensor, nb_size: Tensor, nb_mask: Tensor,
     nb_container: Tensor, sigma_float: float, cap_float: float, kappa: float, tolerance: float = 0.02,
     own_container: Tensor | None = None,
+    nb_floor: Tensor | None = None,
 ) -> Tensor:
     """The physical part of ``phi_cat`` (seed 4.3.3): no interpenetration, no floating.
 
@@ -214,6 +215,8 @@ def physical_log_potential(
     :param Tensor nb_container: shape [N] bool, neighbour j is a container
     :param Tensor own_container: shape [N, M] bool, the particle's class is a container (a
         box may hold its neighbour as much as a neighbour box may hold the object)
+    :param Tensor nb_floor: shape [N], a container neighbour's inner floor above its bottom
+        (None: 0.01, a box's base)
     :returns: log potential shape [N, M]
     """
     N, M, _ = pose.shape
@@ -229,7 +232,8 @@ def physical_log_potential(
     # floating: supports whose footprint overlaps the particle's
     under = (ov[..., 0] > 0) & (ov[..., 1] > 0) & nb_mask[:, None, :]
     top = nb_pose[:, 2] + nb_size[:, 2]
-    support_z = torch.where(nb_container, nb_pose[:, 2] + 0.01, top)[None, None, :].expand(N, M, N)
+    inner = nb_pose[:, 2] + (nb_floor if nb_floor is not None else 0.01)
+    support_z = torch.where(nb_container, inner, top)[None, None, :].expand(N, M, N)
     gaps = torch.where(under, (pose[..., 2:3] - support_z).abs(), torch.full_like(support_z, 1e3))
     gap = torch.minimum(gaps.amin(-1), pose[..., 2].abs()).clamp(max=cap_float)
     return -0.5 * (gap / sigma_float) ** 2 - kappa * penetration**2

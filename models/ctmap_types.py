@@ -81,6 +81,8 @@ class CTMapConfig:
     furniture_points: int = 4000      # points kept per object (a random subset beyond)
     furniture_share: float = 0.8      # share of its particles re-drawn at the fitted pose
     furniture_min_score: float = 0.5  # share of the points the fitted footprint must hold
+    #: log-weight cost of a particle outside every known room outline (models.ctmap_rooms)
+    outside_penalty: float = 30.0
 
 
 @dataclass(frozen=True)
@@ -105,6 +107,15 @@ class ClassTable:
     #: [C] bool, a half turn about z maps the class's shape onto itself (boxes; bodies of
     #: revolution); None: no class does
     half_turn: Tensor | None = None
+    #: [C] height of a container's inner floor above its bottom (the catalog's ``in`` support
+    #: area: 0.01 in a box, 0.7 in a sink over its base block); None: 0.01 for every container
+    inner_floor: Tensor | None = None
+
+    def floor_of(self, cls: Tensor) -> Tensor:
+        """Per entry of ``cls`` (any shape) the inner floor's height above the bottom (m)."""
+        if self.inner_floor is None:
+            return torch.full(cls.shape, 0.01)
+        return self.inner_floor[cls]
 
     def view_range(self, cls: Tensor, max_range: float) -> Tensor | float:
         """Per particle the range within which it counts as in view (``cls`` any shape)."""
@@ -126,6 +137,8 @@ class ClassTable:
             range=torch.tensor([float(i.detection_range) for i in infos], dtype=torch.float32),
             half_turn=torch.tensor([i.shape in ("box", "open_box") or i.symmetry == "z" for i in infos]),
             parts=ClassParts.from_primitives([primitives_from_parts(catalog.shape_parts(n)) for n in names]),  # type: ignore[attr-defined]
+            inner_floor=torch.tensor([float(catalog.support_area(n, None, "in").height) if i.role == "container" else 0.01  # type: ignore[attr-defined]
+                                      for n, i in zip(names, infos, strict=True)], dtype=torch.float32),
         )
 
     def index(self, name: str) -> int:
@@ -143,3 +156,5 @@ class MapObject:
     size: tuple[float, float, float]
     existence: float                 # detected frames over in-view frames (smoothed)
     last_seen: float
+    #: (x, y, z) of the object's best particle when it was last detected; None: never
+    seen_at: tuple[float, float, float] | None = None

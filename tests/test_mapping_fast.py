@@ -106,7 +106,7 @@ def test_publish_and_names() -> None:
     from models.ctmap_types import MapObject
 
     def est(track, cls, x, existence=0.8):
-        return MapObject(track, cls, {cls: 1.0}, (x, 0.0, 0.0, 0.0, 0.0, 0.0), (0.1, 0.1, 0.1), existence, 0.0)
+        return MapObject(track, cls, {cls: 1.0}, (x, 0.0, 0.0, 0.0, 0.0, 0.0), (0.1, 0.1, 0.1), existence, 0.0, (x, 0.0, 0.0))
 
     ests = [est("t0", "Cup", 0.0), est("t1", "Cup", 0.02), est("t2", "Cup", 1.0), est("t3", "Fork", 2.0, 0.1),
             est("t4", "Milk", 3.0)]
@@ -122,7 +122,7 @@ def test_an_object_inside_a_published_container_needs_fewer_detections() -> None
     from models.ctmap_types import MapObject
 
     def est(track, cls, x, size, z=0.9):
-        return MapObject(track, cls, {cls: 1.0}, (x, 0.0, z, 0.0, 0.0, 0.0), size, 0.6, 0.0)
+        return MapObject(track, cls, {cls: 1.0}, (x, 0.0, z, 0.0, 0.0, 0.0), size, 0.6, 0.0, (x, 0.0, z))
 
     box, can = (0.3, 0.2, 0.12), (0.066, 0.066, 0.122)
     ests = [est("b", "Box", 0.0, box), est("in", "Coke", 0.05, can, 0.91), est("out", "Coke", 0.6, can)]

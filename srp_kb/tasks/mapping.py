@@ -82,6 +82,8 @@ class MappingConfig:
     min_hits: int = 3                  # detections before a track is published
     min_existence: float = 0.3         # detected / in-view frames (smoothed) of a published track
     min_hits_inside: int = 2           # ... of a track inside a published container (seen over its walls)
+    rim_tol: float = 0.03              # ... whose top reaches within this of the container's rim (m)
+    seen_tol: float = 0.1              # an estimate is published within this (+ a quarter of its size) of where it was seen
     on_tol: float = 0.06               # |bottom - top| of On, metres (the estimates' noise)
     in_margin: float = 0.03            # footprint margin of In, metres
     near_gap: float = 0.25             # footprint gap of Proximity, metres
@@ -194,30 +196,61 @@ def _observe(world: World, grid: OccupancyGrid, camera: Camera, detector: Detect
     return frames, spent
 
 
-def _inside(e: MapObject, c: MapObject, margin: float) -> bool:
-    """``e``'s position lies within container ``c``'s footprint and height."""
-    dx, dy = e.pose[0] - c.pose[0], e.pose[1] - c.pose[1]
+def inner_floors(containers: set[str] | frozenset[str]) -> dict[str, float]:
+    """Per container class the height of its inner floor above its bottom (the catalog's
+    ``in`` support area: a box's base, a sink's basin over its base block)."""
+    catalog = get_catalog()
+    return {c: float(catalog.support_area(c, None, "in").height) for c in containers}
+
+
+def _over_footprint(x: float, y: float, c: MapObject | ObjectRecord, margin: float) -> bool:
+    dx, dy = x - c.pose[0], y - c.pose[1]
     cy, sy = math.cos(c.pose[5]), math.sin(c.pose[5])
     a, b = cy * dx + sy * dy, -sy * dx + cy * dy
-    return (abs(a) <= 0.5 * c.size[0] + margin and abs(b) <= 0.5 * c.size[1] + margin
-            and c.pose[2] - margin <= e.pose[2] <= c.pose[2] + c.size[2])
+    return abs(a) <= 0.5 * c.size[0] + margin and abs(b) <= 0.5 * c.size[1] + margin
+
+
+def rests_in(e: MapObject | ObjectRecord, c: MapObject | ObjectRecord, floor: float, cfg: MappingConfig) -> bool:
+    """``e`` could rest on container ``c``'s inner floor: over its footprint, its bottom
+    within ``on_tol`` of the floor (``floor`` above ``c``'s bottom)."""
+    return (_over_footprint(e.pose[0], e.pose[1], c, cfg.in_margin)
+            and abs(e.pose[2] - (c.pose[2] + floor)) <= cfg.on_tol)
+
+
+def seen_there(e: MapObject, cfg: MappingConfig) -> bool:
+    """The estimate lies where the track was last detected (``seen_at``): not where particles
+    that "moved" out of view (eq. 4.3) ended up unrefuted (inside a solid base, behind a wall)."""
+    if e.seen_at is None:
+        return False
+    return math.dist(e.pose[:3], e.seen_at) <= cfg.seen_tol + 0.25 * max(e.size[0], e.size[1])
 
 
 def publish(estimates: list[MapObject], hits: list[float], cfg: MappingConfig,
-            containers: frozenset[str] = frozenset()) -> list[int]:
-    """Indices of the tracks the map publishes: detected ``min_hits`` times with an existence
-    of ``min_existence``; of two same-class tracks whose footprints overlap by more than half
-    the smaller one, the one with more detections. An object inside a container (a class of
-    ``containers``, itself published) shows only its top over the walls and is rarely
-    detected: ``min_hits_inside`` detections publish it."""
+            containers: frozenset[str] = frozenset(), floors: dict[str, float] | None = None) -> list[int]:
+    """Indices of the tracks the map publishes: seen where they are estimated
+    (:func:`seen_there`), detected ``min_hits`` times with an existence of ``min_existence``;
+    of two same-class tracks whose footprints overlap by more than half the smaller one, the
+    one with more detections. An object resting on the inner floor of a container (a class of
+    ``containers``, itself published; ``floors`` its inner floor, default
+    :func:`inner_floors`) whose top reaches the rim (within ``rim_tol``) shows only its top
+    over the walls and is rarely detected: ``min_hits_inside`` detections publish it. Deeper
+    inside, what the camera sees over the rim is the container's own walls and floor: the
+    full ``min_hits``."""
+    floors = inner_floors(containers) if floors is None else floors
+    here = [seen_there(e, cfg) for e in estimates]
+
     def enough(i: int) -> bool:
         e = estimates[i]
-        return e.existence >= cfg.min_existence and hits[i] >= cfg.min_hits
+        return here[i] and e.existence >= cfg.min_existence and hits[i] >= cfg.min_hits
+
+    def shows_over_rim(e: MapObject, c: MapObject) -> bool:
+        return (rests_in(e, c, floors.get(c.cls, 0.01), cfg)
+                and e.pose[2] + e.size[2] >= c.pose[2] + c.size[2] - cfg.rim_tol)
     ok = [i for i in range(len(estimates)) if enough(i)]
     held = [estimates[j] for j in ok if estimates[j].cls in containers]
-    ok += [i for i, e in enumerate(estimates) if i not in ok and e.cls not in containers
+    ok += [i for i, e in enumerate(estimates) if i not in ok and here[i] and e.cls not in containers
            and e.existence >= cfg.min_existence and hits[i] >= cfg.min_hits_inside
-           and any(_inside(e, c, cfg.in_margin) for c in held)]
+           and any(shows_over_rim(e, c) for c in held)]
     ok.sort(key=lambda i: -hits[i])
     kept: list[int] = []
     for i in ok:
@@ -255,15 +288,26 @@ def _footprint(r: ObjectRecord, margin: float = 0.0) -> Polygon:
 
 
 def map_relations(records: list[ObjectRecord], containers: set[str], cfg: MappingConfig, when: datetime,
-                  visit: str) -> list[RelationObservation]:
-    """GOP relation observations of the estimated map (module docstring), both orientations."""
+                  visit: str, floors: dict[str, float] | None = None) -> list[RelationObservation]:
+    """GOP relation observations of the estimated map (module docstring), both orientations.
+    In(a, c) holds where ``a`` could rest inside ``c``: on its inner floor (``floors``, default
+    :func:`inner_floors`) or on another object resting there, below the rim."""
+    floors = inner_floors(containers) if floors is None else floors
     prints = {r.id: _footprint(r) for r in records}
     support: dict[str, tuple[str, str] | None] = {}
+
+    def rests_inside(a: ObjectRecord, c: ObjectRecord) -> bool:
+        if a.pose[2] > c.pose[2] + c.size[2] - 0.5 * a.size[2]:
+            return False
+        if rests_in(a, c, floors.get(c.cls, 0.01), cfg):
+            return True
+        return any(b.id not in (a.id, c.id) and rests_in(b, c, floors.get(c.cls, 0.01), cfg)
+                   and abs(b.pose[2] + b.size[2] - a.pose[2]) <= cfg.on_tol
+                   and _over_footprint(a.pose[0], a.pose[1], b, cfg.in_margin) for b in records)
     for a in records:
         centre = Point(a.pose[0], a.pose[1])
         inside = [c for c in records if c.id != a.id and c.cls in containers
-                  and _footprint(c, cfg.in_margin).contains(centre)
-                  and c.pose[2] - cfg.in_margin <= a.pose[2] <= c.pose[2] + c.size[2] - 0.5 * a.size[2]]
+                  and _footprint(c, cfg.in_margin).contains(centre) and rests_inside(a, c)]
         if inside:
             c = min(inside, key=lambda c: prints[c.id].area)
             support[a.id] = ("In", c.id)
@@ -331,6 +375,8 @@ def map_world(kb: object, scene: Scene | str | Path, visits: int = 1, seed: int 
     # phi_cat from the co-occurrences of the KB's past visits, the ontology's as the prior
     classes = dataclasses.replace(classes, affinity=learnt_affinity(classes.names, classes.affinity, kb_co_occurrences(kb)))
     ctmap = CTMap(classes, cfg.ctmap, seed=seed)
+    if scene.rooms:
+        ctmap.set_rooms([list(map(tuple, r.polygon)) for r in scene.rooms])
     rng = np.random.default_rng(seed)
     now = datetime.now(UTC).replace(microsecond=0)
     if rooms is not None:
@@ -341,6 +387,7 @@ def map_world(kb: object, scene: Scene | str | Path, visits: int = 1, seed: int 
     names = Names()
     _prior_tracks(kb, ctmap, classes, outlines, names)
     containers = {c for c in classes.names if catalog.get(c).role == "container"}
+    floors = inner_floors(containers)
     total_frames, total_spent, recorded = 0, 0.0, 0
     records: list[ObjectRecord] = []
     for v in range(visits):
@@ -370,12 +417,14 @@ def map_world(kb: object, scene: Scene | str | Path, visits: int = 1, seed: int 
         hits = [float(h) for h in ctmap.hits]
         when = now - timedelta(seconds=(visits - 1 - v) * cfg.visit_interval_s)
         records = []
-        for i in publish(estimates, hits, cfg, frozenset(containers)):
+        for i in publish(estimates, hits, cfg, frozenset(containers), floors):
             e = estimates[i]
-            oid = names.name(e.track, e.cls)
             room = next((r for r, poly in outlines.items() if poly.contains(Point(e.pose[0], e.pose[1]))), None) if scene.rooms else None
+            if scene.rooms and room is None:
+                continue  # outside every room: the KB keeps the track's last in-building pose
+            oid = names.name(e.track, e.cls)
             records.append(ObjectRecord(oid, e.cls, e.pose, e.size, dict(e.class_belief), room, "ctmap", e.existence))
-        obs = map_relations(records, containers, cfg, when, f"{scene.name}_{now:%Y%m%dT%H%M%S}_v{v}")
+        obs = map_relations(records, containers, cfg, when, f"{scene.name}_{now:%Y%m%dT%H%M%S}_v{v}", floors)
         with kb.transaction() as txn:  # type: ignore[attr-defined]
             kb.put_objects(records, txn=txn)  # type: ignore[attr-defined]
             recorded += kb.add_observations(obs, txn=txn)  # type: ignore[attr-defined]
