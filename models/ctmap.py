@@ -72,7 +72,7 @@ from models.ctmap_filter import (
 from models.ctmap_furniture import update_furniture
 from models.ctmap_io import camera_view, detections_tensors
 from models.ctmap_potentials import CameraView, project_boxes
-from models.ctmap_rooms import room_edges
+from models.ctmap_rooms import inside_rooms, room_edges
 from models.ctmap_tracks import Tentative, associate, initial_particles, update_tentative
 from models.ctmap_types import ClassTable, CTMapConfig, MapObject
 
@@ -258,8 +258,14 @@ class CTMap:
     def _start_track(self, view: CameraView, tent: Tentative) -> None:
         """A confirmed tentative track becomes a mapped object (initial particles of 4.4)."""
         init = initial_particles(view, tent, self.classes, self.config.num_particles)
-        if init is not None:
-            self._append(init[0], init[1], tent.scores, view.time, float(tent.frames))
+        if init is None:
+            return
+        cls, pose = init
+        if self.rooms is not None:  # behind the seen surface but not through the room's wall
+            out = ~inside_rooms(pose[:, :2], self.rooms)
+            centre = [p for p in tent.points if torch.isfinite(p).all()][-1]
+            pose[out, 0], pose[out, 1] = centre[0], centre[1]
+        self._append(cls, pose, tent.scores, view.time, float(tent.frames))
 
     def add_object(self, cls: int, pose: Tensor, time: float, spread: float = 0.01) -> str:
         """Start a track at a known pose and class (a prior map entry): every particle at
@@ -345,14 +351,16 @@ class CTMap:
             ang[2] = self._yaw(i, c, wk, float(ang[2]))
             pose = tuple(float(v) for v in torch.cat([pos, ang]))
             fit = self.fitted[i]
+            seen_at = tuple(float(v) for v in self.anchor[i]) if bool(torch.isfinite(self.anchor[i]).all()) else None
             if fit is not None and fit[0] == c:  # large furniture: the pose its points give
                 pose = (fit[1], fit[2], 0.0, 0.0, 0.0, fit[3])
-            rows.append((c, belief, pose))
+                seen_at = pose[:3]              # ... fitted to what the camera saw of it
+            rows.append((c, belief, pose, seen_at))
         if not rows:
             return []
         ex = self._existence(torch.tensor([r[2] for r in rows]), torch.tensor([r[0] for r in rows]))
         out: list[MapObject] = []
-        for i, (c, belief, pose) in enumerate(rows):
+        for i, (c, belief, pose, seen_at) in enumerate(rows):
             top = torch.nonzero(belief > 0.01).flatten().tolist()
             out.append(
                 MapObject(
@@ -362,7 +370,7 @@ class CTMap:
                     size=tuple(float(v) for v in self.classes.size[c]),  # type: ignore[arg-type]
                     existence=float(ex[i]),
                     last_seen=float(self.last_seen[i]),
-                    seen_at=tuple(float(v) for v in self.anchor[i]) if bool(torch.isfinite(self.anchor[i]).all()) else None,
+                    seen_at=seen_at,
                 )
             )
         return out

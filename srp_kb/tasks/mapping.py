@@ -83,7 +83,7 @@ class MappingConfig:
     min_existence: float = 0.3         # detected / in-view frames (smoothed) of a published track
     min_hits_inside: int = 2           # ... of a track inside a published container (seen over its walls)
     rim_tol: float = 0.03              # ... whose top reaches within this of the container's rim (m)
-    seen_tol: float = 0.1              # an estimate is published within this (+ a quarter of its size) of where it was seen
+    seen_tol: float = 0.15             # an estimate is published within this (+ a quarter of its size) of where it was seen
     on_tol: float = 0.06               # |bottom - top| of On, metres (the estimates' noise)
     in_margin: float = 0.03            # footprint margin of In, metres
     near_gap: float = 0.25             # footprint gap of Proximity, metres
