@@ -9,7 +9,7 @@ assumes localisation) and the room outlines, and nothing else.
 Route. In each room the robot visits every obstacle outline of the metric map (unlabelled
 footprints: it does not know what they are), from ``view_sides`` viewpoints in front of it
 (``navigate_to``), sweeps the head along it at ``look_height`` (``look_at``) and streams
-frames (320 x 240) from the camera (``sensor``: ``kinect`` by default, ``ideal``) and the
+frames (320 x 240) (the torso per viewpoint: ``view_torso``) from the camera (``sensor``: ``kinect`` by default, ``ideal``) and the
 detector into one CT-Map filter that lives across all visits (its time runs on, so
 ``p_stay`` of eq. 4.3 decays between visits; ``end_visit`` updates phi_ins).
 
@@ -76,6 +76,12 @@ class MappingConfig:
     view_sides: tuple[float, ...] = (-0.5, 0.5)   # viewpoints per obstacle, radians off the room side
     standoff: float = 0.75             # metres in front of an obstacle's footprint
     look_height: float = 0.75          # the head sweeps at this height (furniture tops)
+    #: torso lift per viewpoint of ``view_sides`` (m; empty: as the robot stands, 0.0 here). Raised (0.386, the
+    #: search's posture, head camera at 1.43 m instead of 1.10) it looks into an open box on a 0.9 m counter (a coke in
+    #: it: 14-21 % visible, P_TP <= 0.11 at 1.10 m; 35-56 %, P_TP 0.3-0.7 at 1.43 m) but sees less of a cabinet's
+    #: inside under its top slab (docs/benchmarks.md, Round 9 (14m)); off by default
+    view_torso: tuple[float, ...] = ()
+    torso_speed: float = 0.1           # m/s (reference/fetch_kinematics.md)
     visit_interval_s: float = 3600.0
     max_frames_per_visit: int = 120
     sensor: str = "kinect"             # "kinect" or "ideal" (camera and detector)
@@ -171,11 +177,13 @@ def _observe(world: World, grid: OccupancyGrid, camera: Camera, detector: Detect
     cx, cy = outline.x, outline.y
     base = math.atan2(room_centre[1] - cy, room_centre[0] - cx)
     frames, spent = 0, 0.0
-    for side in cfg.view_sides:
+    for k_side, side in enumerate(cfg.view_sides):
         toward = (cx + math.cos(base + side), cy + math.sin(base + side))
         vp = _viewpoint(grid, (cx, cy), outline.half + cfg.standoff, toward)
         if vp is None or not navigate_to(world, vp, grid).ok:
             continue
+        if cfg.view_torso:
+            _set_lift(world, cfg.view_torso[k_side % len(cfg.view_torso)], cfg.torso_speed)
         n = min(cfg.frames_per_look, budget - frames)
         for k in range(n):
             s = (k / max(n - 1, 1) - 0.5) * 0.6 * outline.length
@@ -194,6 +202,13 @@ def _observe(world: World, grid: OccupancyGrid, camera: Camera, detector: Detect
             spent += time.perf_counter() - t0
             frames += 1
     return frames, spent
+
+
+def _set_lift(world: World, lift: float, speed: float) -> None:
+    """Raise or lower the torso to ``lift`` (m), advancing the clock by the motion."""
+    now = float(world.robot.joint_positions(["torso_lift_joint"])[0])
+    world.robot.reset_joints({"torso_lift_joint": lift})
+    world.clock.advance(abs(lift - now) / speed, "torso")
 
 
 def inner_floors(containers: set[str] | frozenset[str]) -> dict[str, float]:
