@@ -51,7 +51,7 @@ from shapely.geometry import Point, Polygon
 from models.ctmap import ClassTable, CTMap, CTMapConfig, MapObject, camera_view, detections_tensors
 from models.ctmap_context import kb_co_occurrences, learnt_affinity
 from srp_kb.errors import InputError
-from srp_kb.kb.records import ObjectRecord, RelationObservation
+from srp_kb.kb.records import ObjectRecord
 from srp_kb.scene.catalog import get_catalog
 from srp_kb.scene.loader import load_scene, resolve_placements
 from srp_kb.scene.model import Scene
@@ -60,6 +60,10 @@ from srp_kb.sim.detector import Detector, DetectorConfig
 from srp_kb.sim.navigation import look_at, navigate_to
 from srp_kb.sim.occupancy import OccupancyGrid
 from srp_kb.sim.world import World
+from srp_kb.tasks.map_publish import inner_floors, map_relations, publish, rests_in, seen_there
+
+__all__ = ["MapResult", "MappingConfig", "Names", "inner_floors", "map_relations", "map_world", "publish", "rests_in",
+           "route", "seen_there"]
 
 Progress = Callable[[str, int, int], None]
 #: called with (frame, world) for every captured frame: for scoring (benchmarks, tests) only
@@ -211,72 +215,6 @@ def _set_lift(world: World, lift: float, speed: float) -> None:
     world.clock.advance(abs(lift - now) / speed, "torso")
 
 
-def inner_floors(containers: set[str] | frozenset[str]) -> dict[str, float]:
-    """Per container class the height of its inner floor above its bottom (the catalog's
-    ``in`` support area: a box's base, a sink's basin over its base block)."""
-    catalog = get_catalog()
-    return {c: float(catalog.support_area(c, None, "in").height) for c in containers}
-
-
-def _over_footprint(x: float, y: float, c: MapObject | ObjectRecord, margin: float) -> bool:
-    dx, dy = x - c.pose[0], y - c.pose[1]
-    cy, sy = math.cos(c.pose[5]), math.sin(c.pose[5])
-    a, b = cy * dx + sy * dy, -sy * dx + cy * dy
-    return abs(a) <= 0.5 * c.size[0] + margin and abs(b) <= 0.5 * c.size[1] + margin
-
-
-def rests_in(e: MapObject | ObjectRecord, c: MapObject | ObjectRecord, floor: float, cfg: MappingConfig) -> bool:
-    """``e`` could rest on container ``c``'s inner floor: over its footprint, its bottom
-    within ``on_tol`` of the floor (``floor`` above ``c``'s bottom)."""
-    return (_over_footprint(e.pose[0], e.pose[1], c, cfg.in_margin)
-            and abs(e.pose[2] - (c.pose[2] + floor)) <= cfg.on_tol)
-
-
-def seen_there(e: MapObject, cfg: MappingConfig) -> bool:
-    """The estimate lies where the track was last detected (``seen_at``): not where particles
-    that "moved" out of view (eq. 4.3) ended up unrefuted (inside a solid base, behind a wall)."""
-    if e.seen_at is None:
-        return False
-    return math.dist(e.pose[:3], e.seen_at) <= cfg.seen_tol + 0.25 * max(e.size[0], e.size[1])
-
-
-def publish(estimates: list[MapObject], hits: list[float], cfg: MappingConfig,
-            containers: frozenset[str] = frozenset(), floors: dict[str, float] | None = None) -> list[int]:
-    """Indices of the tracks the map publishes: seen where they are estimated
-    (:func:`seen_there`), detected ``min_hits`` times with an existence of ``min_existence``;
-    of two same-class tracks whose footprints overlap by more than half the smaller one, the
-    one with more detections. An object resting on the inner floor of a container (a class of
-    ``containers``, itself published; ``floors`` its inner floor, default
-    :func:`inner_floors`) whose top reaches the rim (within ``rim_tol``) shows only its top
-    over the walls and is rarely detected: ``min_hits_inside`` detections publish it. Deeper
-    inside, what the camera sees over the rim is the container's own walls and floor: the
-    full ``min_hits``."""
-    floors = inner_floors(containers) if floors is None else floors
-    here = [seen_there(e, cfg) for e in estimates]
-
-    def enough(i: int) -> bool:
-        e = estimates[i]
-        return here[i] and e.existence >= cfg.min_existence and hits[i] >= cfg.min_hits
-
-    def shows_over_rim(e: MapObject, c: MapObject) -> bool:
-        return (rests_in(e, c, floors.get(c.cls, 0.01), cfg)
-                and e.pose[2] + e.size[2] >= c.pose[2] + c.size[2] - cfg.rim_tol)
-    ok = [i for i in range(len(estimates)) if enough(i)]
-    held = [estimates[j] for j in ok if estimates[j].cls in containers]
-    ok += [i for i, e in enumerate(estimates) if i not in ok and here[i] and e.cls not in containers
-           and e.existence >= cfg.min_existence and hits[i] >= cfg.min_hits_inside
-           and any(shows_over_rim(e, c) for c in held)]
-    ok.sort(key=lambda i: -hits[i])
-    kept: list[int] = []
-    for i in ok:
-        e = estimates[i]
-        r = 0.5 * min(e.size[0], e.size[1])
-        if any(estimates[j].cls == e.cls and math.dist(estimates[j].pose[:3], e.pose[:3]) < max(r, 0.05) for j in kept):
-            continue
-        kept.append(i)
-    return sorted(kept)
-
-
 class Names:
     """Ids of tracks: the class in lower case, then ``_2``, ``_3``, ...; kept for a track's life."""
 
@@ -293,66 +231,6 @@ class Names:
                 cand = f"{base}_{k}"
             self.of_track[track] = cand
         return self.of_track[track]
-
-
-def _footprint(r: ObjectRecord, margin: float = 0.0) -> Polygon:
-    x, y, yaw = r.pose[0], r.pose[1], r.pose[5]
-    hx, hy = 0.5 * r.size[0] + margin, 0.5 * r.size[1] + margin
-    c, s = math.cos(yaw), math.sin(yaw)
-    return Polygon([(x + c * a - s * b, y + s * a + c * b) for a, b in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))])
-
-
-def map_relations(records: list[ObjectRecord], containers: set[str], cfg: MappingConfig, when: datetime,
-                  visit: str, floors: dict[str, float] | None = None) -> list[RelationObservation]:
-    """GOP relation observations of the estimated map (module docstring), both orientations.
-    In(a, c) holds where ``a`` could rest inside ``c``: on its inner floor (``floors``, default
-    :func:`inner_floors`) or on another object resting there, below the rim."""
-    floors = inner_floors(containers) if floors is None else floors
-    prints = {r.id: _footprint(r) for r in records}
-    support: dict[str, tuple[str, str] | None] = {}
-
-    def rests_inside(a: ObjectRecord, c: ObjectRecord) -> bool:
-        if a.pose[2] > c.pose[2] + c.size[2] - 0.5 * a.size[2]:
-            return False
-        if rests_in(a, c, floors.get(c.cls, 0.01), cfg):
-            return True
-        return any(b.id not in (a.id, c.id) and rests_in(b, c, floors.get(c.cls, 0.01), cfg)
-                   and abs(b.pose[2] + b.size[2] - a.pose[2]) <= cfg.on_tol
-                   and _over_footprint(a.pose[0], a.pose[1], b, cfg.in_margin) for b in records)
-    for a in records:
-        centre = Point(a.pose[0], a.pose[1])
-        inside = [c for c in records if c.id != a.id and c.cls in containers
-                  and _footprint(c, cfg.in_margin).contains(centre) and rests_inside(a, c)]
-        if inside:
-            c = min(inside, key=lambda c: prints[c.id].area)
-            support[a.id] = ("In", c.id)
-            continue
-        below = [b for b in records if b.id != a.id and abs(b.pose[2] + b.size[2] - a.pose[2]) <= cfg.on_tol
-                 and _footprint(b, cfg.in_margin).contains(centre)]
-        support[a.id] = ("On", max(below, key=lambda b: b.pose[2] + b.size[2]).id) if below else None
-    out: list[RelationObservation] = []
-    inverse = {"In": "Contain", "On": "Support", "Proximity": "Proximity"}
-
-    def add(a: str, rel: str, b: str) -> None:
-        out.append(RelationObservation(a, b, rel, when, visit, "ctmap"))
-        out.append(RelationObservation(b, a, inverse[rel], when, visit, "ctmap"))
-
-    for a, sup in support.items():
-        if sup is None:
-            continue
-        add(a, sup[0], sup[1])
-        above = support.get(sup[1])
-        if sup[0] == "In" and above is not None and above[0] == "On":
-            add(a, "On", above[1])  # a coke in a box on the table is on the table (5.6.3.3)
-    ids = sorted(support)
-    for i, a in enumerate(ids):
-        for b in ids[i + 1:]:
-            sa, sb = support[a], support[b]
-            if (sa[1] if sa else None) != (sb[1] if sb else None):
-                continue
-            if prints[a].distance(prints[b]) <= cfg.near_gap:
-                add(a, "Proximity", b)
-    return out
 
 
 def _prior_tracks(kb: object, ctmap: CTMap, classes: ClassTable, rooms: dict[str, Polygon], names: Names) -> None:
