@@ -72,7 +72,7 @@ from models.ctmap_filter import (
 from models.ctmap_furniture import update_furniture
 from models.ctmap_io import camera_view, detections_tensors
 from models.ctmap_potentials import CameraView, project_boxes
-from models.ctmap_rooms import inside_rooms, room_edges
+from models.ctmap_rooms import room_edges
 from models.ctmap_tracks import Tentative, associate, initial_particles, update_tentative
 from models.ctmap_types import ClassTable, CTMapConfig, MapObject
 
@@ -258,14 +258,10 @@ class CTMap:
     def _start_track(self, view: CameraView, tent: Tentative) -> None:
         """A confirmed tentative track becomes a mapped object (initial particles of 4.4)."""
         init = initial_particles(view, tent, self.classes, self.config.num_particles)
-        if init is None:
-            return
-        cls, pose = init
-        if self.rooms is not None:  # behind the seen surface but not through the room's wall
-            out = ~inside_rooms(pose[:, :2], self.rooms)
-            centre = [p for p in tent.points if torch.isfinite(p).all()][-1]
-            pose[out, 0], pose[out, 1] = centre[0], centre[1]
-        self._append(cls, pose, tent.scores, view.time, float(tent.frames))
+        # (round 9 tried pulling the particles that start outside every room to the seen point: it moved a
+        # generated building's sofa 0.39 m along its wall; predictions and weights keep to the rooms instead)
+        if init is not None:
+            self._append(init[0], init[1], tent.scores, view.time, float(tent.frames))
 
     def add_object(self, cls: int, pose: Tensor, time: float, spread: float = 0.01) -> str:
         """Start a track at a known pose and class (a prior map entry): every particle at
