@@ -38,12 +38,14 @@ from models.slim_potentials import EdgeConstants
 
 @dataclass(frozen=True)
 class PriorFloor:
-    """The floor's share ``lambda`` and the context edges (i, j) ``[E]`` of eq. 5.3 under B_CS."""
+    """The floor's share ``lambda`` and the context edges (i, j) ``[E]`` of eq. 5.3 under B_CS (and B_CS itself)."""
 
     share: float
     consts: EdgeConstants
     edge_i: torch.Tensor
     edge_j: torch.Tensor
+    #: ``[N, N, 6]`` B_CS (the mixture form of the refreshed prior, ``SlimConfig.context_mix``, reads it)
+    relations: torch.Tensor | None = None
 
 
 def build_floor(relations: torch.Tensor, half: torch.Tensor, area: float, share: float, edge_threshold: float,
@@ -58,7 +60,7 @@ def build_floor(relations: torch.Tensor, half: torch.Tensor, area: float, share:
     co.fill_diagonal_(0.0)
     ei, ej = torch.nonzero(co > edge_threshold, as_tuple=True)
     consts = EdgeConstants.build(ei, ej, half, rel, area, footprint_margin, proximity_sigma)
-    return PriorFloor(share, consts, ei, ej)
+    return PriorFloor(share, consts, ei, ej, rel)
 
 
 def mix_log(log_main: torch.Tensor, log_floor: torch.Tensor, share: float) -> torch.Tensor:

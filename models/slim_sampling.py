@@ -13,8 +13,10 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
+from models.gop import R_DISJOINT
 from models.slim_floor import build_floor, mix_log
-from models.slim_potentials import context_edges, edge_phi
+from models.slim_potentials import context_edges
+from models.slim_prior import proximity_sigma, relation_mixture
 from models.slim_types import SeenDetection, SlimObservation
 from models.slim_views import ViewBank
 
@@ -170,19 +172,21 @@ class SlimSampling:
             if far >= 0:  # the views whose E missed the cell but whose detector range held it
                 miss += (raster[far] - count).clamp_min(0.0) * math.log(cfg.p_fn_far / cfg.p_tn)
         on = self._ctx_on
-        edges = torch.nonzero((self._edge_i == index) & on[self._edge_j]).squeeze(1)
         ok = torch.nonzero(torch.isfinite(logp)).squeeze(1)
         floor = getattr(self, "_floor", None)
+        if cfg.context_mix and cfg.context and ok.numel():  # 5.4.1's prior over relations (models.slim_prior)
+            base = logp[ok].clone()
+            logp[ok] = self._mixture_log(index, base, self.relations, ok)
+            if floor is not None:
+                logp[ok] = mix_log(logp[ok], self._mixture_log(index, base, floor.relations, ok), floor.share)
+            return logp + miss
+        edges = torch.nonzero((self._edge_i == index) & on[self._edge_j]).squeeze(1)
         base = logp[ok].clone() if floor is not None else None
         if edges.numel() and ok.numel():
             pts = self._cell_points(ok)
             reps, rep_w = self._ctx_reps
-            if cfg.context_mix:
-                logp[ok] = self._mixture_log(index, logp[ok], edge_phi(pts, self._consts, reps, rep_w, edges,
-                                                                      self._edge_j[edges]), edges)
-            else:
-                ctx = context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges], torch.ones(edges.shape[0]))
-                logp[ok] += ctx[index]
+            ctx = context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges], torch.ones(edges.shape[0]))
+            logp[ok] += ctx[index]
         if floor is not None and ok.numel():  # the ontology's floor under the remembered prior (models.slim_floor)
             f_edges = torch.nonzero((floor.edge_i == index) & on[floor.edge_j]).squeeze(1)
             if f_edges.numel():
@@ -209,19 +213,26 @@ class SlimSampling:
         self._floor = build_floor(relations, self.half, self._area, share, cfg.edge_threshold, cfg.footprint_margin,
                                   cfg.proximity_sigma)
 
-    def _mixture_log(self, index: int, log_prior: torch.Tensor, phi: torch.Tensor, edges: torch.Tensor) -> torch.Tensor:
-        """log of 5.4.1's prior over relations on cells ``[K]`` (``log_prior`` the room / surface prior
-        per cell, ``phi`` ``[K, E]`` eq. 5.3's phi_c against each located neighbour j): the density
-        :meth:`draw_prior` samples, prod_j B(Disjoint) x the room prior + sum_j,r B(R_ij = r) x
-        phi_r(. | o_j) rescaled to the related share 1 - prod_j B(Disjoint). A mixture, not eq. 5.3's
-        product: a place several located neighbours share (a box on a counter: In(box), On(counter))
-        holds the mass GOP gives it, not the product of one density ratio per neighbour."""
-        co = self.cooccur[index].index_select(0, self._edge_j[edges])  # [E]: 1 - B(Disjoint)
-        c_dis = self._consts.table.index_select(0, edges)[:, 8]  # B(Disjoint) / area
-        p_room = torch.prod(1.0 - co)
-        cell = self.map.resolution ** 2
-        related = (phi - c_dis).clamp_min(0.0).sum(1) * (cell * (1.0 - p_room) / co.sum().clamp_min(1e-9))
-        return (p_room * log_prior.exp() + related).clamp_min(1e-30).log()
+    def _mixture_log(self, index: int, log_prior: torch.Tensor, relations: torch.Tensor, ok: torch.Tensor) -> torch.Tensor:
+        """log of 5.4.1's prior over relations on the cells ``ok`` ``[K]`` (``log_prior`` the room / surface
+        prior there, ``relations`` ``[N, N, 6]`` the B(R_ij) it carries): :func:`models.slim_prior.relation_mixture`
+        over every neighbour that lent context at the last step (``_ctx_on``, ``_ctx_reps``) with any relation
+        mass, no edge threshold. A mixture, not eq. 5.3's product: a place several located neighbours share
+        (a box on a counter: In(box), On(counter)) holds the mass GOP gives it, not one density ratio per
+        neighbour, and a neighbour whose belief is mostly Disjoint keeps its small share."""
+        co = 1.0 - relations[index, :, R_DISJOINT]
+        co[index] = 0.0
+        nbrs = torch.nonzero(self._ctx_on & (co > 0)).squeeze(1)
+        base = (log_prior - log_prior.max()).exp()
+        if nbrs.numel() == 0:
+            return log_prior
+        reps, rep_w = self._ctx_reps
+        half_j = self.half.index_select(0, nbrs)
+        sig = proximity_sigma(self.half[index], half_j, self.config.proximity_sigma)
+        p = relation_mixture(self._cells_xy.index_select(0, ok), base, self.half[index], reps.index_select(0, nbrs),
+                             rep_w.index_select(0, nbrs), half_j, sig, relations[index].index_select(0, nbrs),
+                             self.config.footprint_margin)
+        return p.clamp_min(1e-30).log()
 
     def refresh(self, index: int) -> bool:
         """Redraw object ``index``'s particles from :meth:`memory_log_posterior` (systematic, one

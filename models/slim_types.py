@@ -64,7 +64,7 @@ class SlimConfig:
     #: 5.3's product over neighbours, which counts a place several neighbours share once per neighbour (the
     #: lounge's box on the counter held 12-26 views). Off by default: with GOP's sampler it fixed the lounge
     #: seed it was found on and lost two others (17/20 either way, docs/benchmarks.md "Round 7 (14)")
-    context_mix: bool = False
+    context_mix: bool = True
     #: lambda of :mod:`models.slim_floor`: the share of the target's refreshed prior kept from the ontology's
     #: B(R_ij) (GOP with no memories) when memories informed GOP, the prior probability that the memory does not
     #: say where the object is now (``SlimFilter.set_floor``). Off (0) by default: on the familiar lounge (10-visit
