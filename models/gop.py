@@ -99,11 +99,15 @@ class PairMemory:
 @dataclass(frozen=True)
 class GopObject:
     """A node of the GOP graph: an object id and its ontology class; ``container``: an open container (a box),
-    whose contents a map may not see (no Disjoint is implied for its pairs, :func:`implied_disjoint`)."""
+    whose contents a map may not see (no Disjoint is implied for its pairs, :func:`implied_disjoint`);
+    ``mapped``: an object the KB's map holds."""
 
     id: str
     cls: str
     container: bool = False
+    #: the map that wrote the memory saw this object (the KB holds it): its pairs the memory lacks are
+    #: implied Disjoint like those of an object with records (:func:`implied_disjoint`)
+    mapped: bool = False
 
 
 def _compose(a: int, b: int) -> set[int]:
@@ -222,7 +226,8 @@ def source_tables(
             recent[var, r] = max(float(recent[var, r]), math.exp(-dt_min / config.mu))  # eq. 5.4
     if config.implied_disjoint and v:
         hidden = torch.tensor([o.container for o in objects], dtype=torch.bool)
-        counts[:, R_DISJOINT] += implied_disjoint(pairs, counts, n, hidden)
+        mapped = torch.tensor([o.mapped for o in objects], dtype=torch.bool)
+        counts[:, R_DISJOINT] += implied_disjoint(pairs, counts, n, hidden, mapped)
     weights = torch.stack([torch.full((v,), 6.0 * config.eps, dtype=f64),
                            config.w_cs * (cs.sum(-1) > 0).to(f64),
                            config.w_lt * (counts.sum(-1) > 0).to(f64),
@@ -232,12 +237,14 @@ def source_tables(
     return weights.clamp_min(tiny).log(), (6.0 * dists).clamp_min(tiny).log()
 
 
-def implied_disjoint(pairs: torch.Tensor, counts: torch.Tensor, n: int, hidden: torch.Tensor | None = None) -> torch.Tensor:
+def implied_disjoint(pairs: torch.Tensor, counts: torch.Tensor, n: int, hidden: torch.Tensor | None = None,
+                     mapped: torch.Tensor | None = None) -> torch.Tensor:
     """The Disjoint observations ``[V]`` the memory implies but a map does not write (F_LT's frequency
     among all past observations of the pair, seed 5.4.2): S_a, the times object a was seen lying in or
     on a graph object (its In / On counts, read through each pair's orientation), less the pair's own
     recorded relations; the larger of the two objects' remainders, for pairs of objects the memory holds
-    both of (a never-seen object implies nothing) and neither ``hidden`` ``[n]`` (an open container: a coke in
+    both of (a never-seen object implies nothing; ``mapped`` ``[n]``: objects the map saw though no pair of this
+    graph recorded them, a conference room's counter the coke was never on) and neither ``hidden`` ``[n]`` (an open container: a coke in
     the box on the lounge's counter, there 3 visits in 10, was never mapped there). A target seen on the table 5 of its
     10 sightings then has F_LT(On(target, table)) = 0.5, not 1, and one seen once on a far counter 0.1.
     ``pairs`` ``[V, 2]`` (i < j), ``counts`` ``[V, 6]`` oriented "o_i r o_j"."""
@@ -246,6 +253,8 @@ def implied_disjoint(pairs: torch.Tensor, counts: torch.Tensor, n: int, hidden: 
     seen = torch.zeros(n, dtype=counts.dtype).index_add_(0, pairs[:, 0], down_i).index_add_(0, pairs[:, 1], down_j)
     total = counts.sum(-1)
     known = torch.zeros(n, dtype=counts.dtype).index_add_(0, pairs[:, 0], total).index_add_(0, pairs[:, 1], total) > 0
+    if mapped is not None:
+        known |= mapped
     both = known[pairs[:, 0]] & known[pairs[:, 1]]  # a pair is observed only when both objects were ever seen
     if hidden is not None:  # what lies in an open container a map may not have seen: nothing implied
         both &= ~(hidden[pairs[:, 0]] | hidden[pairs[:, 1]])

@@ -185,10 +185,11 @@ def _context_filter(b_on: float, mix: bool, box: bool) -> SlimFilter:
 @settings(max_examples=10, deadline=None)
 @given(b_on=st.floats(0.25, 0.9))
 def test_the_refreshed_context_puts_gop_s_share_on_a_located_supporter(b_on: float) -> None:
-    """The mixture of 5.4.1 (``SlimConfig.context_mix``): with one located table, the cup's posterior
-    mass on the table's footprint is B(On) + B(Disjoint) x the room prior's share there; a box on the
-    same spot that the cup is In with the same belief adds no more than its own share (eq. 5.3's
-    product instead multiplies the two density ratios)."""
+    """The mixture of 5.4.1 (``SlimConfig.context_mix``, models.slim_prior): with one located table, the
+    cup's posterior mass on the table's footprint is B(On) + B(Disjoint) x the room prior's share there
+    (each relation's place normalised on the map); a box on the same spot that the cup is In with the
+    same belief adds no more than its own share (eq. 5.3's product instead multiplies the two density
+    ratios)."""
     cells = _cells()
     foot = ((cells - torch.tensor([2.02, 2.03])).abs() <= torch.tensor([0.65, 0.45])).all(1)
     f = _context_filter(b_on, True, False)
@@ -196,9 +197,8 @@ def test_the_refreshed_context_puts_gop_s_share_on_a_located_supporter(b_on: flo
     g = g / g.sum()
     prior = f._cell_logp[0].exp()
     share = float(prior[foot].sum())
-    area = 4 * 0.65 * 0.45
-    want = b_on * float(foot.sum()) * SMAP.resolution**2 / area + (1 - b_on) * share
-    assert abs(float(g[foot].sum()) - want) < 0.03
+    want = b_on + (1 - b_on) * share
+    assert abs(float(g[foot].sum()) - want) < 0.01
     two = _context_filter(b_on, True, True).memory_log_posterior(0).exp()
     two_mass = float((two / two.sum())[foot].sum())
     p_room = (1 - b_on) ** 2

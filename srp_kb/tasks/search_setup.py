@@ -189,6 +189,17 @@ def memory_of(kb: object | None, ids: list[str]) -> Mapping[tuple[str, str], Pai
     return {k: PairMemory(dict(v.counts), dict(v.last_seen)) for k, v in raw.items() if v.counts or v.last_seen}
 
 
+def mapped_ids(kb: object | None, ids: list[str]) -> set[str]:
+    """Which of ``ids`` the KB holds an object record of (what its map saw); none for an unreadable KB."""
+    if kb is None:
+        return set()
+    want = set(ids)
+    try:
+        return {r.id for r in kb.objects() if r.id in want}  # type: ignore[attr-defined]
+    except Exception:  # noqa: BLE001 - an unreadable KB only loses the implied Disjoint
+        return set()
+
+
 def room_prior(catalog: Catalog, cls: str, smap: SearchMap, informed: bool) -> torch.Tensor:
     """Per-room mass for reinvigoration ``[R]``: area-proportional; if informed, each room
     class gets (F_CS(In(cls, class)) / max)^2 of the mass and its rooms share it by area (the
@@ -242,7 +253,8 @@ def prepare(
     if strategy != "uds" and len(objects) > 1:
         memory = memory_of(kb, ids)
         gop = gop or GopConfig()
-        nodes = [GopObject(i, c, catalog.get(c).shape == "open_box") for i, c in zip(ids, classes, strict=True)]
+        held = mapped_ids(kb, ids) if memory else set()  # the map's objects: their unrecorded pairs imply Disjoint
+        nodes = [GopObject(i, c, catalog.get(c).shape == "open_box", i in held) for i, c in zip(ids, classes, strict=True)]
         when = now or datetime.now().astimezone()
         beliefs = gop_marginals(nodes, catalog.commonsense, memory, when, gop)
         if memory and (gop.w_lt > 0 or gop.w_st > 0):  # the memories moved B(R): the ontology's B under it
