@@ -24,6 +24,10 @@ kept neighbours' places kept factors >> 1. Here every located neighbour with any
 counts with exactly that mass (no threshold: a soft weight), and a neighbour that is missing (not
 located, or absent) is neutral: the other places' shares keep their ratios (their weights are
 renormalised over the located neighbours, property-tested in tests/test_slim_prior.py).
+
+:func:`relation_mixture` also has the first-order form of eq. 5.3's product (``form="odds"``): each place
+its odds B(R_ij = r) / B(R_ij = Disjoint) against the room's 1, overlapping places adding. The filter uses
+this module with ``SlimConfig(context_mix=True)`` (``context_form``); off by default, see there.
 """
 
 from __future__ import annotations
@@ -73,18 +77,39 @@ def relation_places(
     return torch.where(mass > 0, g / mass.clamp_min(1e-30), torch.zeros_like(g))
 
 
+def odds_weights(beliefs: torch.Tensor, floor: float = 1e-3) -> torch.Tensor:
+    """The first-order form's weights ``[E, 3]``: each place's odds B(R_ij = r) / B(R_ij = Disjoint)
+    (``floor`` keeps a certain relation finite), against the room part's 1."""
+    b = beliefs.to(torch.float32)
+    w = torch.stack([b[:, R_IN] + b[:, R_ON], b[:, R_CONTAIN] + b[:, R_SUPPORT], b[:, R_PROX]], dim=1).clamp_min(0.0)
+    return w / b[:, R_DISJOINT].clamp_min(floor).unsqueeze(1)
+
+
 def relation_mixture(
     pts: torch.Tensor, base: torch.Tensor, half_i: torch.Tensor, reps: torch.Tensor, rep_w: torch.Tensor,
-    half_j: torch.Tensor, sigma: torch.Tensor, beliefs: torch.Tensor, margin: float,
+    half_j: torch.Tensor, sigma: torch.Tensor, beliefs: torch.Tensor, margin: float, form: str = "share",
 ) -> torch.Tensor:
     """p(x) of the module docstring on the cells ``pts`` ``[K, 2]`` -> ``[K]`` (sums to 1).
 
     ``base`` ``[K]`` the room / surface prior (any scale, >= 0), ``beliefs`` ``[E, 6]`` B(R_ij) of the
     E located neighbours (arguments of :func:`relation_places`). A place with no prior mass on the
-    map (a neighbour's footprint outside every room) gives its weight to the room part."""
+    map (a neighbour's footprint outside every room) gives its weight to the room part.
+
+    ``form="odds"``: eq. 5.3's product to first order, p(x) ~ b(x) (1 + sum_j sum_r odds_jr K h_jr(x) /
+    sum_x' h_jr(x')) with odds_jr = B(R_ij = r) / B(R_ij = Disjoint) (:func:`odds_weights`, h_jr phi_r's
+    place normalised on the map's K cells): where one neighbour's place covers x this is the product's
+    phi_c / phi_c(Disjoint) exactly; where several overlap their terms add instead of multiplying; a
+    neighbour adds mass only at its places and leaves every other ratio as it was."""
     b = base / base.sum().clamp_min(1e-30)
     if beliefs.shape[0] == 0:
         return b
+    if form == "odds":
+        psi = relation_places(pts, torch.ones_like(b), half_i, reps, rep_w, half_j, sigma, margin)  # [K, E, 3]
+        a = (psi * odds_weights(beliefs).unsqueeze(0)).sum((1, 2)) * b.shape[0]
+        p = b * (1.0 + a)
+        return p / p.sum().clamp_min(1e-30)
+    if form != "share":
+        raise ValueError(f"unknown relation prior form {form!r}")
     w, p_room = relation_weights(beliefs)
     psi = relation_places(pts, b, half_i, reps, rep_w, half_j, sigma, margin)  # [K, E, 3]
     held = (psi.sum(0) > 0).to(w.dtype)  # [E, 3]
@@ -98,4 +123,4 @@ def proximity_sigma(half_i: torch.Tensor, half_j: torch.Tensor, sigma0: float) -
     return sigma0 + 0.5 * (half_i.mean() + half_j.mean(1))
 
 
-__all__ = ["proximity_sigma", "relation_mixture", "relation_places", "relation_weights"]
+__all__ = ["odds_weights", "proximity_sigma", "relation_mixture", "relation_places", "relation_weights"]

@@ -231,7 +231,7 @@ class SlimSampling:
         sig = proximity_sigma(self.half[index], half_j, self.config.proximity_sigma)
         p = relation_mixture(self._cells_xy.index_select(0, ok), base, self.half[index], reps.index_select(0, nbrs),
                              rep_w.index_select(0, nbrs), half_j, sig, relations[index].index_select(0, nbrs),
-                             self.config.footprint_margin)
+                             self.config.footprint_margin, self.config.context_form)
         return p.clamp_min(1e-30).log()
 
     def refresh(self, index: int) -> bool:

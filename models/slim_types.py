@@ -60,11 +60,18 @@ class SlimConfig:
     #: from ~0.7 to ~0.5 of tp_max 0.95 before occlusion (srp_kb.sim.detector); 0.5 is on the safe side
     p_fn_far: float = 0.5
     #: True: the target's refreshed posterior (:meth:`SlimSampling.memory_log_posterior`) takes its context
-    #: as 5.4.1's mixture over (neighbour, relation) (the density ``draw_prior`` samples) instead of eq.
-    #: 5.3's product over neighbours, which counts a place several neighbours share once per neighbour (the
-    #: lounge's box on the counter held 12-26 views). Off by default: with GOP's sampler it fixed the lounge
-    #: seed it was found on and lost two others (17/20 either way, docs/benchmarks.md "Round 7 (14)")
-    context_mix: bool = True
+    #: as 5.4.1's prior over (neighbour, relation) (:mod:`models.slim_prior`: each relation's place normalised
+    #: on the map and weighted by B(R_ij = r), every located neighbour with any relation mass, no edge
+    #: threshold) instead of eq. 5.3's product over neighbours, which counts a place once per neighbour that
+    #: relates to it and loses a neighbour's place at the threshold. Off by default: measured on the pybullet
+    #: Fetch (docs/benchmarks.md "Round 9 (14s)") the odds form kept the coke's counter box on the familiar
+    #: lounge (seed 3: 6 views, the product 42 and a fail) but lost the empty-KB lounge find (3 fails in 14 seeds
+    #: against the product's 19/20) and the familiar pringles (a found-check at the cabinet, not the prior)
+    context_mix: bool = False
+    #: the form of that context (:func:`models.slim_prior.relation_mixture`): "share" (5.4.1's mixture, each
+    #: place B(R_ij = r) of the related share) or "odds" (eq. 5.3's product to first order: each place its odds
+    #: B(R_ij = r) / B(Disjoint) against the room's 1, overlapping places adding instead of multiplying)
+    context_form: str = "odds"
     #: lambda of :mod:`models.slim_floor`: the share of the target's refreshed prior kept from the ontology's
     #: B(R_ij) (GOP with no memories) when memories informed GOP, the prior probability that the memory does not
     #: say where the object is now (``SlimFilter.set_floor``). Off (0) by default: on the familiar lounge (10-visit

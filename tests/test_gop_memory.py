@@ -93,3 +93,27 @@ def test_nothing_is_implied_for_an_open_container(on_table: int, in_box: int) ->
         assert abs(float(lt[1, RELATIONS.index("In")]) - 1.0) < 1e-6
     else:
         assert float(lt[1].sum()) < 1e-6
+
+
+@settings(max_examples=20, deadline=None)
+@given(counts=st.lists(st.integers(1, 12), min_size=1, max_size=4), extra=st.integers(1, 3))
+def test_a_mapped_supporter_with_no_record_is_implied_disjoint(counts: list[int], extra: int) -> None:
+    """A landmark the map holds (``GopObject.mapped``) but that no pair of the graph recorded (a
+    conference room's counter the target was never seen on): F_LT(Disjoint) = 1 for the target's pair
+    with it; unmapped, nothing is implied (F_LT empty); the remembered supporters keep k_s / sum k."""
+    base = [GopObject("t", "TVRemote")] + [GopObject(f"s{k}", "Counter") for k in range(len(counts))]
+    memory = {("t", f"s{k}"): PairMemory({"On": c}, {"On": NOW - timedelta(days=1)}) for k, c in enumerate(counts)}
+    total = sum(counts)
+    for mapped in (True, False):
+        objs = base + [GopObject(f"far{k}", "Counter", mapped=mapped) for k in range(extra)]
+        lt = _lt(objs, memory)
+        n = len(objs)
+        for k, c in enumerate(counts):  # pairs (t, s_k) first
+            assert abs(float(lt[k, R_ON]) - c / total) < 1e-6
+        for k in range(extra):
+            var = len(counts) + k  # the pair (t, far_k)
+            assert n - 1 == len(counts) + extra
+            if mapped:
+                assert abs(float(lt[var, R_DISJOINT]) - 1.0) < 1e-6
+            else:
+                assert float(lt[var].sum()) < 1e-6

@@ -139,7 +139,7 @@ def test_a_place_outside_the_prior_gives_its_weight_to_the_room(b_on: float, sca
 
 
 def test_the_filter_s_refreshed_prior_is_the_mixture() -> None:
-    """``SlimFilter.memory_log_posterior`` with no view (``SlimConfig.context_mix``, the default): the
+    """``SlimFilter.memory_log_posterior`` with no view (``SlimConfig(context_mix=True)``, the share form): the
     room prior times nothing, mixed by :func:`relation_mixture` over the located neighbours."""
     objs = [SlimObject("cup", "Cup", (0.06, 0.06, 0.1), 1.5),
             SlimObject("t1", "Table", (0.6, 0.4, 0.75), 4.0, pinned=True),
@@ -148,7 +148,7 @@ def test_the_filter_s_refreshed_prior_is_the_mixture() -> None:
     rel = torch.zeros(4, 4, 6)
     rel[..., R_DISJOINT] = 1.0
     rel[0, 1], rel[0, 2], rel[0, 3] = _belief(0.5, 0.1), _belief(0.15, 0.02), _belief(0.0)
-    f = SlimFilter(objs, SMAP, rel, torch.ones(4, 1), SlimConfig(), seed=0)
+    f = SlimFilter(objs, SMAP, rel, torch.ones(4, 1), SlimConfig(context_mix=True, context_form="share"), seed=0)
     for k, s in zip((1, 2, 3), (0, 1, 2), strict=True):
         f.set_prior(k, SPOTS[s], 0.0)
     f.step(SlimObservation((0.0, 0.0), 0.0, 0.0, ()))
@@ -167,3 +167,80 @@ def test_the_filter_s_refreshed_prior_is_the_mixture() -> None:
     assert torch.allclose(p, want, atol=1e-6)
     # the 0.15 neighbour (under 5.4.1's edge threshold 0.2) keeps its place
     assert float(p[_foot(1)].sum()) > 0.1
+
+
+def _odds(spots: list[int], beliefs: list[torch.Tensor]) -> torch.Tensor:
+    pts, flat = _cells()
+    e = len(spots)
+    reps = torch.tensor([SPOTS[s] for s in spots], dtype=torch.float32).reshape(e, 1, 2)
+    half_i = torch.tensor([0.03, 0.03])
+    half_j = torch.tensor([HALF] * e, dtype=torch.float32).reshape(e, 2)
+    sig = proximity_sigma(half_i, half_j, 0.3)
+    bel = torch.stack(beliefs) if beliefs else torch.zeros(0, 6)
+    return relation_mixture(pts, flat, half_i, reps, torch.ones(e, 1), half_j, sig, bel, MARGIN, form="odds")
+
+
+@settings(max_examples=10, deadline=None)
+@given(b_on=st.lists(st.floats(0.02, 0.95), min_size=1, max_size=5))
+def test_the_odds_form_gives_each_place_its_odds(b_on: list) -> None:
+    """``form="odds"`` (eq. 5.3's product to first order): on separate footprints each place holds
+    odds_j = B(On_j) / B(Disjoint_j) against the room part's 1 (plus the room's own share there)."""
+    p = _odds(list(range(len(b_on))), [_belief(b) for b in b_on])
+    odds = [b / (1 - b) for b in b_on]
+    norm = 1 + sum(odds)
+    for j, o in enumerate(odds):
+        foot = _foot(j)
+        want = (o + float(foot.sum()) / p.shape[0]) / norm
+        assert math.isclose(float(p[foot].sum()), want, rel_tol=1e-3, abs_tol=1e-6)
+
+
+@settings(max_examples=10, deadline=None)
+@given(b_on=st.lists(st.floats(0.02, 0.95), min_size=1, max_size=4), extra=st.floats(0.0, 0.9),
+       prox=st.floats(0.0, 0.09))
+def test_in_the_odds_form_a_neighbour_changes_nothing_away_from_its_places(b_on: list, extra: float, prox: float) -> None:
+    """Adding a neighbour (its own spot) leaves the ratio of the prior of any two cells away from its
+    places exactly as it was: it only adds mass at its own places (no cliff, no reweighting)."""
+    e = len(b_on)
+    bel = [_belief(b) for b in b_on]
+    a = _odds(list(range(e)), bel)
+    b = _odds(list(range(e)) + [5], bel + [_belief(extra, prox)])
+    pts, _ = _cells()
+    away = (pts - torch.tensor(SPOTS[5])).norm(dim=1) > 3.0
+    ratio = b[away] / a[away]
+    assert torch.allclose(ratio, ratio.mean().expand_as(ratio), rtol=1e-4)
+
+
+@settings(max_examples=8, deadline=None)
+@given(b_on=st.floats(0.25, 0.9))
+def test_with_one_neighbour_the_odds_form_is_eq_5_3_s_product(b_on: float) -> None:
+    """One located table: the filter's product path (``context_mix=False``) and the odds form put the
+    same mass on the table's footprint, up to the grid's rounding of the footprint's area."""
+    objs = [SlimObject("cup", "Cup", (0.06, 0.06, 0.1), 1.5), SlimObject("t", "Table", (0.6, 0.4, 0.75), 4.0, pinned=True)]
+    rel = torch.zeros(2, 2, 6)
+    rel[..., R_DISJOINT] = 1.0
+    rel[0, 1], rel[1, 0] = _belief(b_on, 0.05), _belief(0.0)
+    out = []
+    for cfg in (SlimConfig(context_mix=False), SlimConfig(context_mix=True, context_form="odds")):
+        f = SlimFilter(objs, SMAP, rel, torch.ones(2, 1), cfg, seed=0)
+        f.set_prior(1, SPOTS[0], 0.0)
+        f.step(SlimObservation((0.0, 0.0), 0.0, 0.0, ()))
+        g = f.memory_log_posterior(0)
+        ok = torch.isfinite(g)
+        p = (g[ok] - g[ok].max()).exp()
+        out.append(float((p / p.sum())[_foot(0)].sum()))
+    # the product's In / On density is B / (4 hx hy) on the analytic footprint, the odds form's place is the
+    # footprint's grid cells: their areas differ by the cells the footprint's edges cut (here up to ~10%)
+    foot_area = float(_foot(0).sum()) * SMAP.resolution**2
+    cut = abs(foot_area / (4 * (HALF[0] + MARGIN) * (HALF[1] + MARGIN)) - 1.0)
+    assert math.isclose(out[0], out[1], rel_tol=cut + 0.02)
+
+
+@settings(max_examples=8, deadline=None)
+@given(b_in=st.floats(0.25, 0.9), b_on=st.floats(0.25, 0.9))
+def test_in_the_odds_form_overlapping_places_add(b_in: float, b_on: float) -> None:
+    """A box on a table (one footprint): the place holds odds_box + odds_table, not their product."""
+    p = _odds([0, 0], [_belief(b_in), _belief(b_on)])
+    o = b_in / (1 - b_in) + b_on / (1 - b_on)
+    foot = _foot(0)
+    want = (o + float(foot.sum()) / p.shape[0]) / (1 + o)
+    assert math.isclose(float(p[foot].sum()), want, rel_tol=1e-3)
