@@ -181,3 +181,43 @@ def test_a_place_that_leaves_a_near_goal_unmet_beside_a_partner_marks_it_apart(p
     assert left_apart(obs, Action("pick", ("shampoo", "tray")), goal, later) == set()
     avoided = Failures(apart=out).near_avoided(["shampoo", "bowl", "plate", "fork"])
     assert {(x, z) for x, z in avoided if x == "shampoo"} == expect
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 4), st.integers(0, 3), st.booleans(), st.randoms(use_true_random=False))
+def test_an_object_re_placed_on_its_surface_is_taken_before_others_are_put_round_it(
+        n: int, anchor: int, cup: bool, rnd) -> None:
+    """gen_0's shape: a knife and a plate on the tray, n milks brought to the knife, the plate
+    re-placed near one of them (it must wait for that one), a cup put on the plate after. In
+    any order the plan allows, after ``clear_before_fill`` the plate is picked with at most
+    one object put on the tray before it (its anchor), the steps are the same and the goal
+    still follows."""
+    from srp_kb.tasks.replan import clear_before_fill
+
+    milks = [f"milk_{i}" for i in range(n)]
+    mate = milks[anchor % n]
+    start = [("on", "tray", "table"), ("on", "knife", "tray"), ("on", "plate", "tray"),
+             *[("on", m, "table") for m in milks]] + ([("on", "cup", "table")] if cup else [])
+    goal = ([("near", *sorted((m, "knife"))) for m in milks] + [("near", *sorted(("plate", mate)))]
+            + [("on", m, "tray") for m in milks] + [("on", "plate", "tray"), ("on", "knife", "tray")]
+            + ([("on", "cup", "plate")] if cup else []))
+    classes = {"table": "Table", "tray": "Tray", "plate": "Plate", "knife": "Knife", "cup": "Cup",
+               **{m: "Milk" for m in milks}}
+    problem = build_problem(start, goal, classes, classes)
+    obs = Observation(SimpleNamespace(), SimpleNamespace(relations=start), classes)
+    segs = [[Action("pick", (m, "table")), Action("place_near", (m, "knife"))] for m in milks]
+    rnd.shuffle(segs)
+    after = next(k for k, s in enumerate(segs) if s[0].args[0] == mate)
+    plate = [Action("pick", ("plate", "tray")), Action("place_near", ("plate", mate))]
+    segs.insert(rnd.randint(after + 1, len(segs)), plate)
+    if cup:
+        segs.insert(rnd.randint(segs.index(plate) + 1, len(segs)),
+                    [Action("pick", ("cup", "table")), Action("place_on", ("cup", "plate"))])
+    queue = [a for s in segs for a in s]
+    assert still_works(obs, problem, None, queue, problem.goal)
+    out = clear_before_fill(queue, obs, problem, None)
+    assert sorted(out, key=repr) == sorted(queue, key=repr)
+    assert still_works(obs, problem, None, out, problem.goal)
+    taken = out.index(plate[0])
+    put_before = [a.args[0] for a in out[:taken] if a.name.startswith("place_")]
+    assert put_before in ([], [mate])

@@ -40,6 +40,7 @@ from srp_kb.sim.place_motion import plan_place as _plan_place
 from srp_kb.sim.place_poses import PlaceConfig, sample_place_poses, tight, yaw_options
 from srp_kb.sim.primitive import PrimitiveResult
 from srp_kb.sim.reach import reposition_base
+from srp_kb.sim.release import free_hand
 from srp_kb.sim.world import World
 
 RELATIONS = ("on", "in", "near")
@@ -302,6 +303,8 @@ def _place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspC
             continue
         move_gripper(world, min(MAX_OPENING, _held_width(world) + cfg.clearance), max_time=0.6)
         _detach(world)
+        # a finger still on the object would carry it up: off it sideways first (srp_kb.sim.release)
+        free_hand(world, world.bodies[obj_id], quat, world.robot.gripper_opening())
         _retreat(world, quat, transit_z(world, FINGER_HANG, set()))
         _stow(world)
         _settle(world, cfg.settle_time)

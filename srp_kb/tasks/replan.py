@@ -145,14 +145,37 @@ table) is not waited for."""
                       and (id(segments[i]), id(segments[k])) not in swapped), None)
             if j is None:
                 continue
-            trial = segments[:i] + [segments[j]] + segments[i:j] + segments[j + 1:]
-            if still_works(obs, problem, held, [a for part in trial for a in part], problem.goal):
-                swapped.add((id(segments[j]), id(segments[i])))
-                segments, moved = trial, True
+            for trial, ahead, passed in _earlier(segments, i, j):
+                if still_works(obs, problem, held, [a for part in trial for a in part], problem.goal):
+                    swapped.update((id(m), id(q)) for m in ahead for q in passed)
+                    segments, moved = trial, True
+                    break
+            if moved:
                 break
         if not moved:
             break
     return [a for part in segments for a in part]
+
+
+def _earlier(segments: list[list[Action]], i: int, j: int,
+             ) -> list[tuple[list[list[Action]], list[list[Action]], list[list[Action]]]]:
+    """The reorderings that take segment ``j`` (a pick from the surface segment ``i`` fills)
+    earlier, most first, each as (segments, those moved ahead, those they pass): ``j`` before
+    ``i``; the segment that brings its place_near's anchor and ``j`` both before ``i`` (a
+    plate re-placed near a loofah the plan brings to the tray: the loofah, then the plate,
+    taken while nothing is put round it yet); ``j`` just after the earliest segment after
+    ``i`` that lets the goal follow (its anchor must be placed first)."""
+    seg = segments[j]
+    out = [(segments[:i] + [seg] + segments[i:j] + segments[j + 1:], [seg], segments[i:j])]
+    near = next((a for a in seg if a.name == "place_near"), None)
+    if near is not None:
+        a = next((k for k in range(i, j) if segments[k][0].name == "pick"
+                  and segments[k][0].args[0] == near.args[1]), None)
+        if a is not None and a > i:
+            rest = segments[i:a] + segments[a + 1:j]
+            out.append((segments[:i] + [segments[a], seg] + rest + segments[j + 1:], [segments[a], seg], rest))
+    out += [(segments[:k] + [seg] + segments[k:j] + segments[j + 1:], [seg], segments[k:j]) for k in range(i + 1, j)]
+    return out
 
 
 def kinds_of(obs: Observation, problem: PlanningProblem) -> dict[str, Kind]:
