@@ -40,7 +40,7 @@ from srp_kb.sim.place_motion import plan_place as _plan_place
 from srp_kb.sim.place_poses import PlaceConfig, sample_place_poses, tight, yaw_options
 from srp_kb.sim.primitive import PrimitiveResult
 from srp_kb.sim.reach import reposition_base
-from srp_kb.sim.release import free_hand
+from srp_kb.sim.release import let_go, rejoin
 from srp_kb.sim.world import World
 
 RELATIONS = ("on", "in", "near")
@@ -161,6 +161,7 @@ def _pick(world: World, obj_id: str, cfg: GraspConfig) -> PrimitiveResult:
     bottom, top = z_range(world.pose_of(obj_id), world.sizes[obj_id])
     z = max(top - cfg.below_top, bottom + cfg.above_bottom)
     unstow(world)
+    rejoin(world, force=True)          # the hand is away from what it let go of
     support = world.scene_graph().supporter.get(obj_id)
     inside = support is not None and support in world.classes and world.catalog.is_container(world.classes[support])
     clearance = cfg.inner_clearance if inside else cfg.clearance
@@ -303,10 +304,11 @@ def _place(world: World, obj_id: str, relation: str, target_id: str, cfg: GraspC
             continue
         move_gripper(world, min(MAX_OPENING, _held_width(world) + cfg.clearance), max_time=0.6)
         _detach(world)
-        # a finger still on the object would carry it up: off it sideways first (srp_kb.sim.release)
-        free_hand(world, world.bodies[obj_id], quat, world.robot.gripper_opening())
+        # a pad stuck on the object would carry it up (srp_kb.sim.release)
+        let_go(world, world.bodies[obj_id])
         _retreat(world, quat, transit_z(world, FINGER_HANG, set()))
         _stow(world)
+        rejoin(world)
         _settle(world, cfg.settle_time)
         if world.scene_graph().holds(relation, obj_id, target_id):
             after_primitive(world)

@@ -85,6 +85,8 @@ class World:
         self.walls: list[int] = []
         self.held: str | None = None
         self.grasp_constraint: int | None = None
+        #: bodies whose collisions with the finger pads are off since a release (srp_kb.sim.release)
+        self.released_apart: set[int] = set()
         self.primitives_done = 0
         self.grasps = 0
         #: what the settling of :meth:`from_scene` changed (empty: the world is the file)
