@@ -61,3 +61,50 @@ def test_a_centre_by_a_trays_edge_is_a_guess(off, cls, rim, along):
         assert got == ["t"]
     elif abs(off) > BOUNDARY_MARGIN + 0.005 and (inside or abs(off - size[1] / 2 - NEAR_GAP) > BOUNDARY_MARGIN + 0.005):
         assert got == []    # (outside, it is also near the tray, or not, at its footprint gap)
+
+
+@settings(max_examples=25, deadline=None)
+@given(gap=st.floats(0.0, 0.25), yaw=st.floats(-math.pi, math.pi), far=st.floats(0.2, 0.4))
+def test_the_boundary_check_reads_the_refined_pose_not_the_merged_one(gap, yaw, far):
+    """Round 8's gen_7 / gen_25: the merged views put a knife ``far`` from a milk, the pose
+    chosen and refined over every frame ``gap`` from it; the extra stand follows the refined
+    pose (the one the graph is decided by)."""
+    import pytest
+
+    import srp_kb.tasks.perception_views as pv
+    from models.digest import EstimatedObject
+    from srp_kb.scene.catalog import get_catalog
+
+    cat = get_catalog()
+    ksize, msize = (tuple(float(v) for v in cat.get(c).size) for c in ("Knife", "Milk"))
+
+    def est(cls, pose, size):
+        return EstimatedObject(cls.lower(), cls, pose, size, {cls: 0.9}, -2.0, 0, (0, 0, 1, 1))
+
+    def at_gap(g):
+        knife = ObjectState("knife", "Knife", (0.8, 0.0, 0.74, 0.0, 0.0, yaw), ksize)
+        half = footprint(knife.pose, ksize).bounds[3]
+        return (0.8, half + g + msize[1] / 2, 0.74, 0.0, 0.0, 0.0)
+
+    milk_pose = at_gap(far)
+    merged = [est("Knife", (0.8, 0.0, 0.74, 0.0, 0.0, yaw), ksize), est("Milk", milk_pose, msize)]
+    groups = [[m] for m in merged]
+    manifest = [("knife", "Knife"), ("milk", "Milk")]
+    refined = at_gap(gap)
+
+    def refine(perceived, frames, known, config, refine_cfg):   # the milk stays, the knife "moves" closer
+        shift = refined[1] - milk_pose[1]
+        return [o if o.cls != "Knife" else ObjectState(o.id, o.cls, (o.pose[0], o.pose[1] - shift, *o.pose[2:]), o.size)
+                for o in perceived]
+
+    with pytest.MonkeyPatch.context() as mp:
+        assert pv.boundary_guesses(groups, merged, manifest, {}, [TABLE], [], None, None)[0] == []
+        mp.setattr(pv, "refine_elongated", refine)
+        guesses, (objs, _) = pv.boundary_guesses(groups, merged, manifest, {}, [TABLE], [], None, None)
+    by_id = {o.id: o for o in objs}
+    true_gap = footprint(by_id["knife"].pose, ksize).distance(footprint(by_id["milk"].pose, msize))
+    assert abs(by_id["knife"].pose[1] - (far - gap)) < 1e-9     # the naming returned is the refined one
+    if abs(true_gap - NEAR_GAP) < BOUNDARY_MARGIN - 1e-3:
+        assert guesses == ["knife"]
+    elif abs(true_gap - NEAR_GAP) > BOUNDARY_MARGIN + 1e-3:
+        assert guesses == []

@@ -54,15 +54,13 @@ from srp_kb.scene.geometry import footprint, z_range
 from srp_kb.scene.graph import ObjectState, compute_scene_graph
 from srp_kb.tasks.identity import compare_graphs
 from srp_kb.tasks.perception import Perception
-from srp_kb.tasks.perception_boundary import borderline
 from srp_kb.tasks.perception_naming import (
     as_class,
     assign_classes,
     class_evidence,
-    name_estimates,
     unconfirmed,
 )
-from srp_kb.tasks.perception_views import choose_views, refine_elongated
+from srp_kb.tasks.perception_views import _model_size, boundary_guesses, named_poses
 
 #: what each world's earlier perceptions saw: world -> {id: ObjectState}
 _MEMORY: weakref.WeakKeyDictionary[Any, dict[str, ObjectState]] = weakref.WeakKeyDictionary()
@@ -229,16 +227,6 @@ def _model_classes() -> set[str]:
     return set(get_catalog().object_classes)
 
 
-def _model_size(cls: str, default: tuple[float, ...]) -> tuple[float, float, float]:
-    """The size of class ``cls``'s model (what DIGEST would have estimated with that label)."""
-    from models.pose_metrics import object_model
-
-    try:
-        return tuple(float(v) for v in object_model(cls).size)
-    except (KeyError, LookupError, ValueError):
-        return tuple(default)
-
-
 def _drive(world: Any, goal: tuple[float, float, float]) -> bool:
     """Drive the base to ``goal`` (the navigation primitive on the grid the base drives on at
     a table); False when there is no free path (the robot stays where it is)."""
@@ -275,20 +263,6 @@ def remember(world: Any, objects: list[ObjectState]) -> None:
     """Add ``objects`` (robot ids) to what this world's perceptions remember."""
     memory = _MEMORY.setdefault(world, {})
     memory.update({o.id: o for o in objects})
-
-
-def _borderline(groups: list[list[EstimatedObject]], merged: list[EstimatedObject],
-                manifest: list[tuple[str, str]], memory: dict[str, ObjectState],
-                known: list[ObjectState]) -> list[str]:
-    """The provisional naming's thin objects whose relations are guesses
-    (:func:`srp_kb.tasks.perception_boundary.borderline`)."""
-    cls_of = dict(manifest)
-    names = name_estimates(groups, merged, manifest, memory)
-    objs = []
-    for i, sid in names.items():
-        est = as_class(merged[i], groups[i], cls_of[sid], _model_size)
-        objs.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
-    return borderline(objs, [k for k in known if k.id not in cls_of])
 
 
 def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = None,
@@ -331,6 +305,7 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
     moved = False
     stand_index: dict[float, int] = {}
     boundary_stands = 0
+    final: tuple[int, tuple[list[ObjectState], dict[str, dict[str, float]]]] | None = None
     for rnd, offset in enumerate((0.0, *plan.stands, *([0.0] * plan.extra_rounds))):
         if rnd > 0:
             # N_c is known: stop once every manifest slot is filled, none of them by a guess
@@ -338,8 +313,13 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
             # relation decided by less than its estimate's error (one more stand for that)
             if (len(assign_classes(groups, merged, manifest)) >= len(manifest)
                     and not unconfirmed(groups, merged, manifest)):
-                if (offset == 0.0 or boundary_stands >= plan.boundary_stands
-                        or not _borderline(groups, merged, manifest, memory, known)):
+                if offset == 0.0 or boundary_stands >= plan.boundary_stands:
+                    break
+                # the poses that decide the relations: chosen and refined over every frame so far
+                guesses, named = boundary_guesses(groups, merged, manifest, memory, known, frames, cfg,
+                                                  plan.views_refine)
+                final = (len(frames), named)
+                if not guesses:
                     break
                 boundary_stands += 1
             goal = (start[0] - math.sin(start[2]) * offset, start[1] + math.cos(start[2]) * offset, start[2])
@@ -369,24 +349,17 @@ def perceive_digest(world: Any, seed: int = 0, config: DigestConfig | None = Non
         top = float(robot.joint_positions(["torso_lift_joint"])[0])
         robot.reset_joints({"torso_lift_joint": torso0})
         world.clock.advance(abs(top - torso0) / plan.torso_speed, "torso")
-    names = name_estimates(groups, merged, manifest, memory)
+    if final is None or final[0] != len(frames):     # else: no frame since the boundary check
+        final = (len(frames), named_poses(groups, merged, manifest, memory, known, frames, cfg, plan.views_refine))
+    perceived, beliefs = list(final[1][0]), dict(final[1][1])
     cls_of = dict(manifest)
-    perceived = list(known)
-    beliefs: dict[str, dict[str, float]] = {s.id: {s.cls: 1.0} for s in known}
-    for i, sid in sorted(names.items(), key=lambda kv: kv[1]):
-        est = as_class(merged[i], groups[i], cls_of[sid], _model_size)
-        perceived.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
-        beliefs[sid] = dict(est.class_belief)
-    views_of = {sid: groups[i] for i, sid in names.items()}
-    perceived = choose_views(perceived, views_of, frames, [*known, floor_object()], cfg, plan.views_refine)
-    perceived = refine_elongated(perceived, frames, [*known, floor_object()], cfg, plan.views_refine)
     seen_ids = {o.id for o in perceived}
     remembered = [memory[k] for k, _ in manifest if k not in seen_ids and k in memory]
     perceived.extend(remembered)
     remember(world, [o for o in perceived if o.id in cls_of])
     order = {k: j for j, k in enumerate([*(s.id for s in known), *(k for k, _ in manifest)])}
     perceived.sort(key=lambda s: (order.get(s.id, len(order)), s.id))
-    missed = sorted(set(cls_of) - set(names.values()))
+    missed = sorted(set(cls_of) - seen_ids)
     beliefs.update({o.id: {o.cls: 1.0} for o in remembered if o.id not in beliefs})
     # evaluation only: the ground truth and the perceived graph compared with it (up to a
     # same-class permutation of ids); nothing above reads it

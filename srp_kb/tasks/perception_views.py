@@ -10,6 +10,12 @@ every candidate, :func:`models.digest_views.choose_over_views`); ``refine_elonga
 then refines each thin, long object's pose over all frames
 (:func:`models.digest_views.refine_over_views`).  Both render the other perceived objects
 and the furniture behind the object; the furniture itself is known and stays.
+
+``named_poses`` names the merged estimates and gives them these final poses: the ones the
+relations are decided by, so ``boundary_guesses`` (one more stand for a thin object's
+relation within its error of a threshold, :mod:`srp_kb.tasks.perception_boundary`) reads
+them, not the merged views' (round 8's gen_7 and gen_25: the merged remote and knife were
+clear of the near threshold, their chosen and refined poses within 1.2 cm of it).
 """
 
 from __future__ import annotations
@@ -18,8 +24,11 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+from models.digest import EstimatedObject, floor_object
 from models.digest_views import ViewRefineConfig, choose_over_views, elongated, refine_over_views
 from srp_kb.scene.graph import ObjectState
+from srp_kb.tasks.perception_boundary import borderline
+from srp_kb.tasks.perception_naming import as_class, name_estimates
 
 
 def _distinct(poses: list[tuple[float, ...]], tol: float = 0.01, yaw_tol: float = math.radians(5.0)) -> list:
@@ -73,3 +82,47 @@ def refine_elongated(perceived: list[ObjectState], frames: Sequence[Any], known:
         if gain > 0.0:
             out[k] = ObjectState(id=o.id, cls=o.cls, pose=tuple(pose), size=tuple(o.size))
     return out
+
+
+def _model_size(cls: str, default: tuple[float, ...]) -> tuple[float, float, float]:
+    """The size of class ``cls``'s model (what DIGEST would have estimated with that label)."""
+    from models.pose_metrics import object_model
+
+    try:
+        return tuple(float(v) for v in object_model(cls).size)
+    except (KeyError, LookupError, ValueError):
+        return tuple(default)
+
+
+Named = tuple[list[ObjectState], dict[str, dict[str, float]]]
+
+
+def named_poses(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[EstimatedObject],
+                manifest: Sequence[tuple[str, str]], memory: dict[str, ObjectState], known: Sequence[ObjectState],
+                frames: Sequence[Any], config: Any, refine: ViewRefineConfig | None) -> Named:
+    """The furniture ``known`` and the named estimates (the manifest's ids,
+    :func:`srp_kb.tasks.perception_naming.name_estimates`) at their final poses
+    (:func:`choose_views`, then :func:`refine_elongated` over ``frames``), and the class beliefs."""
+    names = name_estimates(groups, merged, manifest, memory)
+    cls_of = dict(manifest)
+    perceived = list(known)
+    beliefs: dict[str, dict[str, float]] = {s.id: {s.cls: 1.0} for s in known}
+    for i, sid in sorted(names.items(), key=lambda kv: kv[1]):
+        est = as_class(merged[i], groups[i], cls_of[sid], _model_size)
+        perceived.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
+        beliefs[sid] = dict(est.class_belief)
+    views_of = {sid: groups[i] for i, sid in names.items()}
+    fixed = [*known, floor_object()]
+    perceived = choose_views(perceived, views_of, frames, fixed, config, refine)
+    return refine_elongated(perceived, frames, fixed, config, refine), beliefs
+
+
+def boundary_guesses(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[EstimatedObject],
+                     manifest: Sequence[tuple[str, str]], memory: dict[str, ObjectState],
+                     known: Sequence[ObjectState], frames: Sequence[Any], config: Any,
+                     refine: ViewRefineConfig | None) -> tuple[list[str], Named]:
+    """The thin objects whose relations at their final poses (:func:`named_poses`) are guesses
+    (:func:`srp_kb.tasks.perception_boundary.borderline`), and that naming."""
+    named = named_poses(groups, merged, manifest, memory, known, frames, config, refine)
+    ids = dict(manifest)
+    return borderline([o for o in named[0] if o.id in ids], [o for o in named[0] if o.id not in ids]), named
