@@ -5,6 +5,8 @@ is not."""
 from __future__ import annotations
 
 import math
+
+import numpy as np
 from dataclasses import replace
 
 from hypothesis import example, given, settings
@@ -217,3 +219,54 @@ def test_a_tray_fitted_to_rims_higher_than_its_model_still_stands_on_the_table(r
     cup = ObjectState("cup", "Cup", (c * u - s * v, s * u + c * v, 0.748, 0.0, 0.0, 0.0), (0.08, 0.08, 0.1))
     g = compute_scene_graph(settle([TABLE, tray, cup], {"tray", "cup"}), "tabletop")
     assert ("on", "tray", "table") in g.relations and ("on", "cup", "tray") in g.relations, g.relations
+
+
+@given(st.sampled_from([("Bowl", "Coke"), ("Bowl", "Cup"), ("Bowl", "Spoon"), ("Mug", "Coke"), ("Mug", "Spoon")]),
+       st.booleans(), st.floats(-math.pi, math.pi), st.sampled_from([-1.0, 1.0]), st.floats(-0.3, 0.3),
+       st.floats(-math.pi, math.pi), st.floats(0.0, 2 * math.pi), st.floats(0.0, 0.02), st.floats(-0.004, 0.006))
+@settings(max_examples=80, deadline=None)
+def test_a_container_estimated_on_its_side_around_what_it_holds_stands_under_it(case, on_tray, yaw, side, tilt,
+                                                                               oyaw, direction, off, odz):
+    """Round 8's gen_45: a bowl holding a coke, seen only at its rim around the coke, was fitted
+    on its side beside it (roll 1.86) and the coke came out on the tray next to it. Here a
+    bowl or mug holds a coke, cup or spoon (on the table or a tray); the container's estimate
+    lies on its side (roll a quarter turn +- 0.3 rad) over the object, its box centre up to
+    2 cm off the object's: the container stands upright, the object is in it, and the
+    container on its supporter."""
+    from srp_kb.scene.catalog import get_catalog
+
+    cat = get_catalog()
+    ccls, ocls = case
+    csize, osize = (tuple(float(v) for v in cat.get(c).size) for c in (ccls, ocls))
+    tray = ObjectState("tray", "Tray", (0.0, 0.0, 0.74, 0.0, 0.0, 0.3), (0.45, 0.35, 0.03))
+    floor = 0.748 if on_tray else 0.74
+    x, y = (0.02, -0.01) if on_tray else (0.5, 0.2)
+    # the container on its side: its box centre `off` from the object's axis, its bottom on the floor
+    roll = side * math.pi / 2 + tilt
+    from scipy.spatial.transform import Rotation
+
+    rot = Rotation.from_euler("xyz", (roll, 0.0, yaw)).as_matrix()
+    centre = np.array([x + off * math.cos(direction), y + off * math.sin(direction),
+                       floor + abs(rot[2] @ (np.array(csize) / 2))])
+    bottom_centre = centre - rot[:, 2] * csize[2] / 2
+    cont = ObjectState("c", ccls, (*map(float, bottom_centre), roll, 0.0, yaw), csize)
+    obj = ObjectState("o", ocls, (x, y, floor + 0.004 + odz, 0.0, 0.0, oyaw), osize)
+    snapped = {o.id: o for o in settle([TABLE, tray, cont, obj], {"c", "o"})}
+    g = compute_scene_graph(list(snapped.values()), "tabletop")
+    assert abs(snapped["c"].pose[3]) < 1e-9 and abs(snapped["c"].pose[4]) < 1e-9, snapped["c"]
+    assert ("in", "o", "c") in g.relations, (g.relations, snapped)
+    assert ("on", "c", "tray" if on_tray else "table") in g.relations, (g.relations, snapped)
+
+
+@given(st.floats(-math.pi, math.pi), st.floats(0.12, 0.3), st.floats(0.0, 2 * math.pi))
+@settings(max_examples=30, deadline=None)
+def test_a_container_on_its_side_beside_an_object_stays_on_its_side(yaw, dist, direction):
+    """A bowl lying on its side with a coke standing clear of it (no shared volume) is not stood
+    up under the coke: nothing says it holds it."""
+    bowl = ObjectState("bowl", "Bowl", (0.5, 0.2, 0.74 + 0.0475, math.pi / 2, 0.0, yaw), (0.095, 0.095, 0.055))
+    coke = ObjectState("coke", "Coke", (0.5 + dist * math.cos(direction), 0.2 + dist * math.sin(direction), 0.74,
+                                        0.0, 0.0, 0.0), (0.066, 0.066, 0.122))
+    snapped = {o.id: o for o in settle([TABLE, bowl, coke], {"bowl", "coke"})}
+    assert abs(abs(snapped["bowl"].pose[3]) - math.pi / 2) < 1e-9
+    g = compute_scene_graph(list(snapped.values()), "tabletop")
+    assert ("on", "coke", "table") in g.relations

@@ -164,8 +164,8 @@ def test_a_thin_object_under_a_standing_estimate_is_moved_out_from_under_it(thin
     overlapped = footprint(flat_fork.pose, tsize).intersection(footprint(stand.pose, usize)).area > 1e-6
     moved = math.dist(out["t"].pose[:2], fork.pose[:2])
     assert out["u"].pose[:2] == stand.pose[:2]                  # the standing one is not moved
-    if not overlapped:
-        assert moved == 0.0
+    if not overlapped:       # (laid flat about its box's centre, a fork tilted > 0.05 rad moves < 1 mm)
+        assert moved < 1e-3
     elif moved > 0.0015:                                         # pushed out (+2 mm; settle's
         assert moved <= BeliefGraphConfig().thin_push + 0.003    # container fits move < 1 mm)
         assert ft.intersection(fu).area < 1e-6

@@ -29,7 +29,9 @@ derives from its belief stable:
   (fitted at the object's height) is put under it, and a plate under an object standing at
   the plate's top height is moved (at most ``plate_push``) so that the object's centre is
   over it.  Objects
-  are settled bottom-up; a plate or tray estimated on its edge is first laid on its face.
+  are settled bottom-up; a plate or tray estimated on its edge is first laid on its face, and
+  a container (a bowl) estimated on its side where an upright object stands in its volume is
+  stood upright under it (``belief_support.upright_under``).
 - ``hysteresis_graph``: the strict graph of the belief, except that a relation the robot
   believed before (``prior``: the last graph with the effect of its own action) is kept
   while the geometry stays within a tolerance of the rule's threshold -- a supporter while
@@ -65,6 +67,7 @@ from srp_kb.tasks.belief_support import (
     flat,
     laid_flat,
     under_standing,
+    upright_under,
     walled,
 )
 
@@ -252,6 +255,8 @@ def settle(objects: Sequence[ObjectState], movable: set[str], config: BeliefGrap
     for tid in order:                               # trays and plates first: where what they hold says
         if not _over_container(out, tid):           # a spoon leans in a bowl
             out[tid] = laid_flat(out[tid])
+        if out[tid].cls in CONTAINER_CLASSES:       # a bowl on its side beside the coke it holds
+            out[tid] = upright_under(out, tid, config)
         if walled(out[tid]):
             out[tid] = fit_walls(out, tid, config)
         elif flat(out[tid]):

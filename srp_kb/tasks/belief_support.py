@@ -264,3 +264,50 @@ def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraph
         return t
     dx, dy = direction * (need + 0.002)
     return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
+
+
+def upright_under(out: dict[str, ObjectState], cid: str, config: BeliefGraphConfig) -> ObjectState:
+    """Container ``cid`` (a bowl, a mug) estimated on its side stood upright under an
+    upright object standing in its estimate's volume (footprints overlapping by
+    ``stand_overlap`` of the object's, the object's bottom within the container's height
+    range, less ``sink``) whose two smaller sides fit its inner floor (a spoon leans in a mug): a bowl holding a coke is seen only at
+    its rim around the coke, and DIGEST may fit it on its side beside it (round 8's gen_45);
+    two bodies cannot share a volume, and the container, mostly hidden, is the less certain
+    estimate -- the object stands in it (the support model).  The inner floor's centre goes
+    under the object's footprint centre, the floor (``support_area(..., "in")``) at the
+    object's bottom; what then rests where follows from ``settle``."""
+    c = out[cid]
+    if c.cls not in CONTAINER_CLASSES or is_upright(level(c, config.snap_angle).pose):
+        return c
+    try:
+        area = get_catalog().support_area(c.cls, tuple(c.size), "in")
+    except (KeyError, ValueError, LookupError):
+        return c
+    inner = 2.0 * (area.radius if area.radius is not None else min(area.half))
+    fc = footprint(c.pose, c.size)
+    c_bottom, c_top = z_range(c.pose, c.size)
+    best = None
+    for o in (level(v, config.snap_angle) for v in out.values()):
+        if o.id == cid or not is_upright(o.pose) or o.cls in CONTAINER_CLASSES or flat(o) or walled(o):
+            continue
+        try:
+            if get_catalog().get(o.cls).is_landmark:
+                continue
+        except (KeyError, ValueError, LookupError):
+            continue
+        fo = footprint(o.pose, o.size)
+        o_bottom = z_range(o.pose, o.size)[0]
+        if not (c_bottom - config.sink <= o_bottom <= c_top) or sorted(o.size)[1] > inner + 1e-9:
+            continue
+        if fo.area <= 0 or fc.intersection(fo).area < config.stand_overlap * fo.area:
+            continue
+        if best is None or o_bottom < best[0]:
+            best = (o_bottom, fo.centroid.x, fo.centroid.y)
+    if best is None:
+        return c
+    o_bottom, ox, oy = best
+    yaw = float(c.pose[5])
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    x = ox - (cy * area.centre[0] - sy * area.centre[1])
+    y = oy - (sy * area.centre[0] + cy * area.centre[1])
+    return replace(c, pose=(float(x), float(y), float(o_bottom - area.height), 0.0, 0.0, yaw))
