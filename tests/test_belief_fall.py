@@ -206,3 +206,39 @@ def test_a_spoon_leaning_in_a_bowl_is_not_laid_flat_out_of_it():
     spoon = ObjectState("spoon", "Spoon", (0.3, 0.0, 0.75, 0.0, 0.9, 0.4), (0.075, 0.02, 0.012))
     out = {o.id: o for o in settle([TABLE, bowl, spoon], {"bowl", "spoon"})}
     assert compute_scene_graph(list(out.values()), "tabletop").holds("in", "spoon", "bowl")
+
+
+@settings(max_examples=40, deadline=None)
+@given(thin=st.sampled_from(["Knife", "Fork", "Spoon", "TVRemote"]), yaw=st.floats(-math.pi, math.pi),
+       roll=st.floats(-math.pi / 2, math.pi / 2), lift=st.floats(0.0, 0.1), in_bowl=st.booleans())
+def test_a_thin_object_seen_off_its_rest_is_searched_again(thin, yaw, roll, lift, in_bowl):
+    """belief_support.off_rest: a knife, fork, spoon or remote whose DIGEST estimate was tilted
+    more than rest_tilt from flat, or whose box's lowest point was more than rest_lift above
+    where it settled, is searched again on its surface (round 8's gen_28, gen_35, gen_47: on
+    its edge 7-8 cm up, leaning on a rim); one seen flat at its rest, or one over a
+    container (it may lean in it), is not."""
+    from scipy.spatial.transform import Rotation
+
+    from srp_kb.scene.catalog import get_catalog
+    from srp_kb.scene.geometry import z_range
+    from srp_kb.tasks.belief_graph import BeliefGraphConfig
+    from srp_kb.tasks.belief_support import off_rest
+
+    cfg = BeliefGraphConfig()
+    size = tuple(float(v) for v in get_catalog().get(thin).size)
+    seen = ObjectState("t", thin, (0.3, 0.0, 0.74 + lift, roll, 0.0, yaw), size)
+    objs = [TABLE, seen]
+    if in_bowl:
+        objs.append(ObjectState("bowl", "Bowl", (0.3, 0.0, 0.74, 0.0, 0.0, 0.0), (0.095, 0.095, 0.055)))
+    out = {o.id: o for o in settle(objs, {"t"})}
+    got = off_rest(seen, out, "t", cfg.rest_lift, cfg.rest_tilt)
+    tilt = math.acos(min(abs(Rotation.from_euler("xyz", (roll, 0.0, yaw)).as_matrix()[2, 2]), 1.0))
+    raised = z_range(seen.pose, size)[0] - z_range(out["t"].pose, size)[0]
+    if in_bowl:
+        assert not got
+    elif tilt > cfg.rest_tilt + 1e-6 or raised > cfg.rest_lift + 1e-6:
+        assert got
+    elif tilt < cfg.rest_tilt - 1e-6 and raised < cfg.rest_lift - 1e-6:
+        assert not got
+    if abs(roll) < 0.05 and lift < 0.003:                 # flat at its rest
+        assert not got

@@ -113,6 +113,10 @@ class BeliefGraphConfig:
     #: a thin object (a fork) whose estimate lies under an upright object standing at its
     #: height is moved out from under it by up to this much (``belief_support.clear_of_standing``)
     thin_push: float = 0.06
+    #: a thin object DIGEST saw this far above its rest (m) or tilted this far (rad) is searched
+    #: again on its surface after a full perception (``belief_support.off_rest``)
+    rest_lift: float = 0.012
+    rest_tilt: float = 0.35
 
 
 def _surfaces_under(b: ObjectState, fa: Polygon, tol: float) -> list[float]:

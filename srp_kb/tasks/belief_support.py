@@ -311,3 +311,24 @@ def upright_under(out: dict[str, ObjectState], cid: str, config: BeliefGraphConf
     x = ox - (cy * area.centre[0] - sy * area.centre[1])
     y = oy - (sy * area.centre[0] + cy * area.centre[1])
     return replace(c, pose=(float(x), float(y), float(o_bottom - area.height), 0.0, 0.0, yaw))
+
+
+def off_rest(seen: ObjectState, out: dict[str, ObjectState], tid: str, lift: float, tilt: float) -> bool:
+    """Whether DIGEST saw thin, long object ``tid`` (:func:`thin_long`; ``out``: the settled
+    belief) off its rest: its estimate ``seen`` tilted more than ``tilt`` from flat, or its
+    box's lowest point more than ``lift`` above its settled bottom.  Its depth is the
+    surface's within 1-2 cm, so a fit that explains something else -- a tall tray rim the class
+    model lacks, a can's side -- may win (round 8's gen_28, gen_35, gen_47: a knife or fork
+    fitted on its edge 7-8 cm up, or leaning on a 5.5 cm rim, 6-12 cm from where it lies);
+    laid flat there, its pose is still that fit's.  Not over a container (a spoon leans in a mug)."""
+    t = out[tid]
+    if not thin_long(t):
+        return False
+    centre = footprint(t.pose, t.size).centroid
+    if any(b.id != tid and b.cls in CONTAINER_CLASSES and footprint(b.pose, b.size).contains(centre)
+           for b in out.values()):
+        return False
+    from scipy.spatial.transform import Rotation
+
+    up = abs(float(Rotation.from_euler("xyz", seen.pose[3:6]).as_matrix()[2, 2]))
+    return math.acos(min(up, 1.0)) > tilt or z_range(seen.pose, seen.size)[0] - z_range(t.pose, t.size)[0] > lift

@@ -9,7 +9,8 @@ the observation disagrees with it:
   every view, every object), the resting-pose projection (``belief_graph.settle``), then
   each object refined by DIGEST seeded at its estimate (``models.digest_refine``) with the
   others fixed in the rendered scene (surfaces by a planar search, the largest first: a
-  supporter before what may rest on it);
+  supporter before what may rest on it), and so a thin, long object DIGEST fitted off its rest
+  (``belief_support.off_rest``: on its edge, leaning on a rim);
 - after a successful pick: the object is in the gripper (the robot knows it); the rest is
   unchanged;
 - after a successful place: the robot knows what it put where.  It looks (the same views),
@@ -54,6 +55,7 @@ from srp_kb.tasks.belief_graph import (
     hysteresis_graph,
     settle,
 )
+from srp_kb.tasks.belief_support import off_rest
 from srp_kb.tasks.identity import compare_graphs
 from srp_kb.tasks.perception_digest import (
     DigestPerception,
@@ -322,6 +324,10 @@ class BeliefTracker:
                           key=lambda k: (-footprint(self.belief[k].pose, self.belief[k].size).area, k))
         self._refine(looks, surfaces, planar=True)
         self._settle(set(self.belief))
+        # a thin, long object DIGEST fitted off its rest (on its edge, on a rim): the planar search too
+        seen = {o.id: o for o in p.objects}
+        self._refine(looks, [k for k in sorted(self.belief) if k in seen and off_rest(
+            seen[k], self.belief, k, self.cfg.graph.rest_lift, self.cfg.graph.rest_tilt)], planar=True)
         if self.cfg.refine_after_full:
             self._refine(looks, sorted(set(self.belief) - set(surfaces)))
         self.base = {k: v[0] for k, v in self._disagreement(looks).items()}
