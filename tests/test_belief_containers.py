@@ -5,10 +5,9 @@ is not."""
 from __future__ import annotations
 
 import math
-
-import numpy as np
 from dataclasses import replace
 
+import numpy as np
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
