@@ -257,13 +257,13 @@ def test_a_container_estimated_on_its_side_around_what_it_holds_stands_under_it(
     assert ("on", "c", "tray" if on_tray else "table") in g.relations, (g.relations, snapped)
 
 
-@given(st.floats(-math.pi, math.pi), st.floats(0.12, 0.3), st.floats(0.0, 2 * math.pi))
+@given(st.floats(-math.pi, math.pi), st.floats(0.12, 0.3), st.floats(0.0, 2 * math.pi))   # on the table
 @settings(max_examples=30, deadline=None)
 def test_a_container_on_its_side_beside_an_object_stays_on_its_side(yaw, dist, direction):
     """A bowl lying on its side with a coke standing clear of it (no shared volume) is not stood
     up under the coke: nothing says it holds it."""
-    bowl = ObjectState("bowl", "Bowl", (0.5, 0.2, 0.74 + 0.0475, math.pi / 2, 0.0, yaw), (0.095, 0.095, 0.055))
-    coke = ObjectState("coke", "Coke", (0.5 + dist * math.cos(direction), 0.2 + dist * math.sin(direction), 0.74,
+    bowl = ObjectState("bowl", "Bowl", (0.3, 0.0, 0.74 + 0.0475, math.pi / 2, 0.0, yaw), (0.095, 0.095, 0.055))
+    coke = ObjectState("coke", "Coke", (0.3 + dist * math.cos(direction), dist * math.sin(direction), 0.74,
                                         0.0, 0.0, 0.0), (0.066, 0.066, 0.122))
     snapped = {o.id: o for o in settle([TABLE, bowl, coke], {"bowl", "coke"})}
     assert abs(abs(snapped["bowl"].pose[3]) - math.pi / 2) < 1e-9
