@@ -222,7 +222,7 @@ def test_a_tray_fitted_to_rims_higher_than_its_model_still_stands_on_the_table(r
 
 @given(st.sampled_from([("Bowl", "Coke"), ("Bowl", "Cup"), ("Bowl", "Spoon"), ("Mug", "Coke"), ("Mug", "Spoon")]),
        st.booleans(), st.floats(-math.pi, math.pi), st.sampled_from([-1.0, 1.0]), st.floats(-0.3, 0.3),
-       st.floats(-math.pi, math.pi), st.floats(0.0, 2 * math.pi), st.floats(0.0, 0.02), st.floats(-0.004, 0.006))
+       st.floats(-math.pi, math.pi), st.floats(0.0, 2 * math.pi), st.floats(0.0, 1.0), st.floats(-0.004, 0.006))
 @settings(max_examples=80, deadline=None)
 def test_a_container_estimated_on_its_side_around_what_it_holds_stands_under_it(case, on_tray, yaw, side, tilt,
                                                                                oyaw, direction, off, odz):
@@ -237,6 +237,8 @@ def test_a_container_estimated_on_its_side_around_what_it_holds_stands_under_it(
     cat = get_catalog()
     ccls, ocls = case
     csize, osize = (tuple(float(v) for v in cat.get(c).size) for c in (ccls, ocls))
+    area = cat.support_area(ccls, csize, "in")
+    off *= area.radius - min(osize[:2]) / 2 - 1e-4     # as far off as an upright container holding it could be
     tray = ObjectState("tray", "Tray", (0.0, 0.0, 0.74, 0.0, 0.0, 0.3), (0.45, 0.35, 0.03))
     floor = 0.748 if on_tray else 0.74
     x, y = (0.02, -0.01) if on_tray else (0.5, 0.2)
@@ -257,11 +259,11 @@ def test_a_container_estimated_on_its_side_around_what_it_holds_stands_under_it(
     assert ("on", "c", "tray" if on_tray else "table") in g.relations, (g.relations, snapped)
 
 
-@given(st.floats(-math.pi, math.pi), st.floats(0.12, 0.3), st.floats(0.0, 2 * math.pi))   # on the table
+@given(st.floats(-math.pi, math.pi), st.floats(0.012, 0.3), st.floats(0.0, 2 * math.pi))   # on the table
 @settings(max_examples=30, deadline=None)
 def test_a_container_on_its_side_beside_an_object_stays_on_its_side(yaw, dist, direction):
-    """A bowl lying on its side with a coke standing clear of it (no shared volume) is not stood
-    up under the coke: nothing says it holds it."""
+    """A bowl lying on its side with a coke standing clear of it, or overlapping it off the axis an
+    upright bowl holding it would have (round 9's gen_10: a mug), is not stood up under it."""
     bowl = ObjectState("bowl", "Bowl", (0.3, 0.0, 0.74 + 0.0475, math.pi / 2, 0.0, yaw), (0.095, 0.095, 0.055))
     coke = ObjectState("coke", "Coke", (0.3 + dist * math.cos(direction), dist * math.sin(direction), 0.74,
                                         0.0, 0.0, 0.0), (0.066, 0.066, 0.122))

@@ -269,7 +269,11 @@ def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraph
 def upright_under(out: dict[str, ObjectState], cid: str, config: BeliefGraphConfig) -> ObjectState:
     """Container ``cid`` (a bowl, a mug) estimated on its side stood upright under an
     upright object standing in its estimate's volume (footprints overlapping by
-    ``stand_overlap`` of the object's, the object's bottom within the container's height
+    ``stand_overlap`` of the object's; the container's footprint centre no farther from the
+    object's than an upright container holding it could stand -- its inner radius less the
+    object's half width -- for the rim DIGEST saw is the ring about the container's axis (round 9's
+    gen_10: a mug fitted on its side 2.9 cm off a sprite's axis, 10 cm from where it stands, is
+    not taken to hold it); the object's bottom within the container's height
     range, less ``sink``) whose two smaller sides fit its inner floor (a spoon leans in a mug): a bowl holding a coke is seen only at
     its rim around the coke, and DIGEST may fit it on its side beside it (round 8's gen_45);
     two bodies cannot share a volume, and the container, mostly hidden, is the less certain
@@ -301,6 +305,8 @@ def upright_under(out: dict[str, ObjectState], cid: str, config: BeliefGraphConf
             continue
         if fo.area <= 0 or fc.intersection(fo).area < config.stand_overlap * fo.area:
             continue
+        if fo.centroid.distance(fc.centroid) > inner / 2 - min(o.size[:2]) / 2:
+            continue                                 # the rim seen around it is centred where it could hold it
         if best is None or o_bottom < best[0]:
             best = (o_bottom, fo.centroid.x, fo.centroid.y)
     if best is None:
