@@ -108,3 +108,31 @@ def test_the_boundary_check_reads_the_refined_pose_not_the_merged_one(gap, yaw, 
         assert guesses == ["knife"]
     elif abs(true_gap - NEAR_GAP) > BOUNDARY_MARGIN + 1e-3:
         assert guesses == []
+
+
+def test_a_guess_at_the_merged_pose_is_still_a_guess_when_refined_clear():
+    """Round 9's gen_20: borderline as merged, clear when refined (the two poses disagree by more
+    than the margin): either may be right, so perception looks once more."""
+    import pytest
+
+    import srp_kb.tasks.perception_views as pv
+    from models.digest import EstimatedObject
+    from srp_kb.scene.catalog import get_catalog
+
+    cat = get_catalog()
+    ksize, msize = (tuple(float(v) for v in cat.get(c).size) for c in ("Knife", "Milk"))
+    knife = (0.8, 0.0, 0.74, 0.0, 0.0, 0.0)
+    milk = (0.8, ksize[1] / 2 + NEAR_GAP + msize[1] / 2, 0.74, 0.0, 0.0, 0.0)      # at the near threshold
+    merged = [EstimatedObject("k", "Knife", knife, ksize, {"Knife": 0.9}, -2.0, 0, (0, 0, 1, 1)),
+              EstimatedObject("m", "Milk", milk, msize, {"Milk": 0.9}, -2.0, 0, (0, 0, 1, 1))]
+    manifest = [("knife", "Knife"), ("milk", "Milk")]
+
+    def refine(perceived, frames, known, config, refine_cfg):   # the knife refined 25 cm away
+        return [o if o.cls != "Knife" else ObjectState(o.id, o.cls, (0.8, -0.25, *o.pose[2:]), o.size)
+                for o in perceived]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(pv, "refine_elongated", refine)
+        guesses, (objs, _) = pv.boundary_guesses([[m] for m in merged], merged, manifest, {}, [TABLE], [], None, None)
+    assert guesses == ["knife"]
+    assert next(o for o in objs if o.id == "knife").pose[1] == -0.25      # the result is the refined naming

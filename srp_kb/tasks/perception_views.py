@@ -97,12 +97,11 @@ def _model_size(cls: str, default: tuple[float, ...]) -> tuple[float, float, flo
 Named = tuple[list[ObjectState], dict[str, dict[str, float]]]
 
 
-def named_poses(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[EstimatedObject],
-                manifest: Sequence[tuple[str, str]], memory: dict[str, ObjectState], known: Sequence[ObjectState],
-                frames: Sequence[Any], config: Any, refine: ViewRefineConfig | None) -> Named:
-    """The furniture ``known`` and the named estimates (the manifest's ids,
-    :func:`srp_kb.tasks.perception_naming.name_estimates`) at their final poses
-    (:func:`choose_views`, then :func:`refine_elongated` over ``frames``), and the class beliefs."""
+def _as_named(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[EstimatedObject],
+              manifest: Sequence[tuple[str, str]], memory: dict[str, ObjectState], known: Sequence[ObjectState],
+              ) -> tuple[Named, dict[str, Sequence[EstimatedObject]]]:
+    """``known`` and the named merged estimates at the merged views' poses, the class beliefs,
+    and each id's views."""
     names = name_estimates(groups, merged, manifest, memory)
     cls_of = dict(manifest)
     perceived = list(known)
@@ -111,18 +110,40 @@ def named_poses(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[Es
         est = as_class(merged[i], groups[i], cls_of[sid], _model_size)
         perceived.append(ObjectState(id=sid, cls=est.cls, pose=tuple(est.pose), size=tuple(est.size)))
         beliefs[sid] = dict(est.class_belief)
-    views_of = {sid: groups[i] for i, sid in names.items()}
+    return (perceived, beliefs), {sid: groups[i] for i, sid in names.items()}
+
+
+def _final(first: Named, views_of: dict[str, Sequence[EstimatedObject]], known: Sequence[ObjectState],
+           frames: Sequence[Any], config: Any, refine: ViewRefineConfig | None) -> Named:
     fixed = [*known, floor_object()]
-    perceived = choose_views(perceived, views_of, frames, fixed, config, refine)
-    return refine_elongated(perceived, frames, fixed, config, refine), beliefs
+    perceived = choose_views(list(first[0]), views_of, frames, fixed, config, refine)
+    return refine_elongated(perceived, frames, fixed, config, refine), first[1]
+
+
+def named_poses(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[EstimatedObject],
+                manifest: Sequence[tuple[str, str]], memory: dict[str, ObjectState], known: Sequence[ObjectState],
+                frames: Sequence[Any], config: Any, refine: ViewRefineConfig | None) -> Named:
+    """The furniture ``known`` and the named estimates (the manifest's ids,
+    :func:`srp_kb.tasks.perception_naming.name_estimates`) at their final poses
+    (:func:`choose_views`, then :func:`refine_elongated` over ``frames``), and the class beliefs."""
+    first, views_of = _as_named(groups, merged, manifest, memory, known)
+    return _final(first, views_of, known, frames, config, refine)
 
 
 def boundary_guesses(groups: Sequence[Sequence[EstimatedObject]], merged: Sequence[EstimatedObject],
                      manifest: Sequence[tuple[str, str]], memory: dict[str, ObjectState],
                      known: Sequence[ObjectState], frames: Sequence[Any], config: Any,
                      refine: ViewRefineConfig | None) -> tuple[list[str], Named]:
-    """The thin objects whose relations at their final poses (:func:`named_poses`) are guesses
-    (:func:`srp_kb.tasks.perception_boundary.borderline`), and that naming."""
-    named = named_poses(groups, merged, manifest, memory, known, frames, config, refine)
+    """The thin objects whose relations are guesses
+    (:func:`srp_kb.tasks.perception_boundary.borderline`) at their final poses
+    (:func:`named_poses`) or at the merged views' (where the two disagree by more than the
+    margin, either may be the right one: round 9's gen_20, a knife (a fork's look-alike fitted
+    57 cm from it) borderline by the fork as merged, clear of it when refined; round 8 looked
+    once more and found it), and the final naming."""
+    first, views_of = _as_named(groups, merged, manifest, memory, known)
+    named = _final(first, views_of, known, frames, config, refine)
     ids = dict(manifest)
-    return borderline([o for o in named[0] if o.id in ids], [o for o in named[0] if o.id not in ids]), named
+    out: set[str] = set()
+    for objs in (first[0], named[0]):
+        out.update(borderline([o for o in objs if o.id in ids], [o for o in objs if o.id not in ids]))
+    return sorted(out), named
