@@ -264,3 +264,77 @@ def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraph
         return t
     dx, dy = direction * (need + 0.002)
     return replace(t, pose=(t.pose[0] + dx, t.pose[1] + dy, *t.pose[2:]))
+
+
+def upright_under(out: dict[str, ObjectState], cid: str, config: BeliefGraphConfig) -> ObjectState:
+    """Container ``cid`` (a bowl, a mug) estimated on its side stood upright under an
+    upright object standing in its estimate's volume (footprints overlapping by
+    ``stand_overlap`` of the object's; the container's footprint centre no farther from the
+    object's than an upright container holding it could stand -- its inner radius less the
+    object's half width -- for the rim DIGEST saw is the ring about the container's axis (round 9's
+    gen_10: a mug fitted on its side 2.9 cm off a sprite's axis, 10 cm from where it stands, is
+    not taken to hold it); the object's bottom within the container's height
+    range, less ``sink``) whose two smaller sides fit its inner floor (a spoon leans in a mug): a bowl holding a coke is seen only at
+    its rim around the coke, and DIGEST may fit it on its side beside it (round 8's gen_45);
+    two bodies cannot share a volume, and the container, mostly hidden, is the less certain
+    estimate -- the object stands in it (the support model).  The inner floor's centre goes
+    under the object's footprint centre, the floor (``support_area(..., "in")``) at the
+    object's bottom; what then rests where follows from ``settle``."""
+    c = out[cid]
+    if c.cls not in CONTAINER_CLASSES or is_upright(level(c, config.snap_angle).pose):
+        return c
+    try:
+        area = get_catalog().support_area(c.cls, tuple(c.size), "in")
+    except (KeyError, ValueError, LookupError):
+        return c
+    inner = 2.0 * (area.radius if area.radius is not None else min(area.half))
+    fc = footprint(c.pose, c.size)
+    c_bottom, c_top = z_range(c.pose, c.size)
+    best = None
+    for o in (level(v, config.snap_angle) for v in out.values()):
+        if o.id == cid or not is_upright(o.pose) or o.cls in CONTAINER_CLASSES or flat(o) or walled(o):
+            continue
+        try:
+            if get_catalog().get(o.cls).is_landmark:
+                continue
+        except (KeyError, ValueError, LookupError):
+            continue
+        fo = footprint(o.pose, o.size)
+        o_bottom = z_range(o.pose, o.size)[0]
+        if not (c_bottom - config.sink <= o_bottom <= c_top) or sorted(o.size)[1] > inner + 1e-9:
+            continue
+        if fo.area <= 0 or fc.intersection(fo).area < config.stand_overlap * fo.area:
+            continue
+        if fo.centroid.distance(fc.centroid) > inner / 2 - min(o.size[:2]) / 2:
+            continue                                 # the rim seen around it is centred where it could hold it
+        if best is None or o_bottom < best[0]:
+            best = (o_bottom, fo.centroid.x, fo.centroid.y)
+    if best is None:
+        return c
+    o_bottom, ox, oy = best
+    yaw = float(c.pose[5])
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    x = ox - (cy * area.centre[0] - sy * area.centre[1])
+    y = oy - (sy * area.centre[0] + cy * area.centre[1])
+    return replace(c, pose=(float(x), float(y), float(o_bottom - area.height), 0.0, 0.0, yaw))
+
+
+def off_rest(seen: ObjectState, out: dict[str, ObjectState], tid: str, lift: float, tilt: float) -> bool:
+    """Whether DIGEST saw thin, long object ``tid`` (:func:`thin_long`; ``out``: the settled
+    belief) off its rest: its estimate ``seen`` tilted more than ``tilt`` from flat, or its
+    box's lowest point more than ``lift`` above its settled bottom.  Its depth is the
+    surface's within 1-2 cm, so a fit that explains something else -- a tall tray rim the class
+    model lacks, a can's side -- may win (round 8's gen_28, gen_35, gen_47: a knife or fork
+    fitted on its edge 7-8 cm up, or leaning on a 5.5 cm rim, 6-12 cm from where it lies);
+    laid flat there, its pose is still that fit's.  Not over a container (a spoon leans in a mug)."""
+    t = out[tid]
+    if not thin_long(t):
+        return False
+    centre = footprint(t.pose, t.size).centroid
+    if any(b.id != tid and b.cls in CONTAINER_CLASSES and footprint(b.pose, b.size).contains(centre)
+           for b in out.values()):
+        return False
+    from scipy.spatial.transform import Rotation
+
+    up = abs(float(Rotation.from_euler("xyz", seen.pose[3:6]).as_matrix()[2, 2]))
+    return math.acos(min(up, 1.0)) > tilt or z_range(seen.pose, seen.size)[0] - z_range(t.pose, t.size)[0] > lift
