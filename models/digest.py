@@ -40,6 +40,7 @@ import numpy as np
 import pyro
 import torch
 from pyro.infer import SMCFilter
+from pyro.infer.smcfilter import SMCFailed
 from scipy.spatial.transform import Rotation
 
 from models.digest_filter import (
@@ -252,9 +253,16 @@ def _estimate_hypothesis(view: _View, candidates: Sequence[Candidate], chosen: t
                 pyro.validation_enabled(False):
             smc = SMCFilter(fmodel, PoseFilterGuide(fmodel), num_particles=config.num_particles,
                             max_plate_nesting=0, ess_threshold=config.ess_threshold)
-            smc.init()
-            for k in range(per_object - 1):
-                smc.step(k)
+            try:
+                smc.init()
+                for k in range(per_object - 1):
+                    smc.step(k)
+            except SMCFailed:
+                # every particle's weight is -inf / NaN: eq. 3.5 has nothing in this box the
+                # object can explain; keep the best particle weighed so far (eq. 3.6), if any
+                pass
+        if best.pose is None or not bool(torch.isfinite(best.pose).all()):
+            continue    # no feasible pose at all: the hypothesis goes without this object
         pose = centre_to_scene_pose(best.pose.cpu().numpy().astype(float), model.size)
         objects.append(EstimatedObject(
             id=f"{cand.label.lower()}_{len(objects) + 1}", cls=cand.label, pose=pose, size=model.size,
@@ -322,7 +330,8 @@ def estimate_scene(frame: Any, detections: Sequence[Any], n_objects: int, config
         _estimate_hypothesis(view, cands, h, config, seed * 1009 + k)
         for k, h in enumerate(hypotheses(cands, n_objects, config.max_hypotheses))
     ]
-    results.sort(key=lambda h: -h.log_likelihood)
+    # a hypothesis that lost an object (no feasible pose) ranks after every complete one
+    results.sort(key=lambda h: (len(h.objects) < len(h.candidates), -h.log_likelihood))
     if not results:
         return DigestResult([], -math.inf, [], cands)
     if config.score_lookalikes:

@@ -7,6 +7,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import torch
 
 from models.digest import DigestConfig, candidates_from, estimate_scene, floor_object, hypotheses
 from models.pose_metrics import object_model, pose_errors, rotation_error_deg
@@ -158,3 +159,18 @@ def test_the_base_drives_to_a_further_stand_along_the_table_and_back():
         table = next(s for s in world.object_states() if s.cls == "Table")
         assert not _drive(world, (table.pose[0], table.pose[1], yaw))
         assert np.allclose(world.robot.base_pose()[:2], (x, y), atol=0.02)
+
+
+@pytest.mark.parametrize("bad", [math.nan, -math.inf])
+def test_a_box_no_pose_can_explain_is_dropped_not_raised(monkeypatch, bad):
+    """SMCFilter raises SMCFailed when every particle's weight is -inf / NaN (a detection box
+    whose depth no pose of the class explains; gen_35's do, round 9): DIGEST leaves that
+    object out of the hypothesis instead of failing the whole perception."""
+    import models.digest as digest
+
+    frame, det, states = _single_object_frame("Coke", (0.72, 0.05, 0.74, 0.0, 0.0, 0.0))
+    monkeypatch.setattr(digest, "log_weight", lambda pose, const, compiled: torch.full(
+        (pose.shape[0],), bad, dtype=pose.dtype))
+    cfg = DigestConfig(num_particles=16, iterations=4, roi_grid=(6, 6), lying_fraction=0.3)
+    res = estimate_scene(frame, [det], 1, cfg, seed=3, fixed=[states["table"], floor_object()])
+    assert res.objects == [] and len(res.hypotheses) == 1
