@@ -39,7 +39,8 @@ def _belief(b_on: float, b_prox: float = 0.0) -> torch.Tensor:
     return b
 
 
-def _mixture(spots: list[int], beliefs: list[torch.Tensor], base: torch.Tensor | None = None) -> torch.Tensor:
+def _mixture(spots: list[int], beliefs: list[torch.Tensor], base: torch.Tensor | None = None,
+             form: str = "share") -> torch.Tensor:
     pts, flat = _cells()
     e = len(spots)
     reps = torch.tensor([SPOTS[s] for s in spots], dtype=torch.float32).reshape(e, 1, 2)
@@ -47,7 +48,8 @@ def _mixture(spots: list[int], beliefs: list[torch.Tensor], base: torch.Tensor |
     half_j = torch.tensor([HALF] * e, dtype=torch.float32).reshape(e, 2)
     sig = proximity_sigma(half_i, half_j, 0.3)
     bel = torch.stack(beliefs) if beliefs else torch.zeros(0, 6)
-    return relation_mixture(pts, flat if base is None else base, half_i, reps, torch.ones(e, 1), half_j, sig, bel, MARGIN)
+    return relation_mixture(pts, flat if base is None else base, half_i, reps, torch.ones(e, 1), half_j, sig, bel, MARGIN,
+                            form=form)
 
 
 def _foot(spot: int) -> torch.Tensor:
@@ -170,14 +172,7 @@ def test_the_filter_s_refreshed_prior_is_the_mixture() -> None:
 
 
 def _odds(spots: list[int], beliefs: list[torch.Tensor]) -> torch.Tensor:
-    pts, flat = _cells()
-    e = len(spots)
-    reps = torch.tensor([SPOTS[s] for s in spots], dtype=torch.float32).reshape(e, 1, 2)
-    half_i = torch.tensor([0.03, 0.03])
-    half_j = torch.tensor([HALF] * e, dtype=torch.float32).reshape(e, 2)
-    sig = proximity_sigma(half_i, half_j, 0.3)
-    bel = torch.stack(beliefs) if beliefs else torch.zeros(0, 6)
-    return relation_mixture(pts, flat, half_i, reps, torch.ones(e, 1), half_j, sig, bel, MARGIN, form="odds")
+    return _mixture(spots, beliefs, form="odds")
 
 
 @settings(max_examples=10, deadline=None)

@@ -11,6 +11,7 @@ what it holds, within a bound of the ``BeliefGraphConfig``.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -213,6 +214,20 @@ def level(b: ObjectState, tol: float) -> ObjectState:
     return replace(b, pose=(*b.pose[:3], snap(b.pose[3]), snap(b.pose[4]), b.pose[5]))
 
 
+def _standing(out: dict[str, ObjectState], config: BeliefGraphConfig, skip: str) -> Iterator[ObjectState]:
+    """The leveled objects of ``out`` other than ``skip`` that stand upright, are neither flat
+    nor walled, and are known movable classes (no landmarks): what can stand on or in another."""
+    for o in (level(v, config.snap_angle) for v in out.values()):
+        if o.id == skip or not is_upright(o.pose) or flat(o) or walled(o):
+            continue
+        try:
+            if get_catalog().get(o.cls).is_landmark:
+                continue
+        except (KeyError, ValueError, LookupError):
+            continue
+        yield o
+
+
 def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraphConfig) -> ObjectState:
     """Thin object ``tid`` (a fork) moved out from under an upright object whose estimate
     stands on it or through it, or floats over it (its bottom from the fork's bottom to
@@ -229,13 +244,8 @@ def clear_of_standing(out: dict[str, ObjectState], tid: str, config: BeliefGraph
     t_bottom, t_top = z_range(lt.pose, lt.size)
     ft = footprint(lt.pose, lt.size)
     blockers = []
-    for o in (level(v, config.snap_angle) for v in out.values()):
-        if o.id == tid or not is_upright(o.pose) or thin_object(o) or flat(o) or walled(o):
-            continue
-        try:
-            if get_catalog().get(o.cls).is_landmark:
-                continue
-        except (KeyError, ValueError, LookupError):
+    for o in _standing(out, config, tid):
+        if thin_object(o):
             continue
         o_bottom = z_range(o.pose, o.size)[0]
         if not (t_bottom - 0.003 <= o_bottom <= t_top + config.max_fall):
@@ -291,13 +301,8 @@ def upright_under(out: dict[str, ObjectState], cid: str, config: BeliefGraphConf
     fc = footprint(c.pose, c.size)
     c_bottom, c_top = z_range(c.pose, c.size)
     best = None
-    for o in (level(v, config.snap_angle) for v in out.values()):
-        if o.id == cid or not is_upright(o.pose) or o.cls in CONTAINER_CLASSES or flat(o) or walled(o):
-            continue
-        try:
-            if get_catalog().get(o.cls).is_landmark:
-                continue
-        except (KeyError, ValueError, LookupError):
+    for o in _standing(out, config, cid):
+        if o.cls in CONTAINER_CLASSES:
             continue
         fo = footprint(o.pose, o.size)
         o_bottom = z_range(o.pose, o.size)[0]
