@@ -39,13 +39,13 @@ from typing import Any
 import numpy as np
 import pyro
 import torch
-from pyro.infer import SMCFilter
 from pyro.infer.smcfilter import SMCFailed
 from scipy.spatial.transform import Rotation
 
 from models.digest_filter import (
     PoseFilterGuide,
     PoseFilterModel,
+    PoseSMC,
     _Best,
     _centred,
     _schedule,
@@ -251,7 +251,7 @@ def _estimate_hypothesis(view: _View, candidates: Sequence[Candidate], chosen: t
         # scans of every log-prob, every step) is off in the filter's loop
         with torch.device(config.device) if config.device != "cpu" else contextlib.nullcontext(), \
                 pyro.validation_enabled(False):
-            smc = SMCFilter(fmodel, PoseFilterGuide(fmodel), num_particles=config.num_particles,
+            smc = PoseSMC(fmodel, PoseFilterGuide(fmodel), num_particles=config.num_particles,
                             max_plate_nesting=0, ess_threshold=config.ess_threshold)
             try:
                 smc.init()

@@ -18,6 +18,7 @@ import numpy as np
 import pyro
 import pyro.distributions as dist
 import torch
+from pyro.infer import SMCFilter
 from scipy.spatial.transform import Rotation
 
 from models.pose_metrics import ObjectModel
@@ -143,6 +144,29 @@ class Diffusion(dist.TorchDistribution):
 
     def log_prob(self, value: torch.Tensor) -> torch.Tensor:
         return value.new_zeros(value.shape[: value.dim() - 1])
+
+
+def systematic_resample(probs: torch.Tensor, u: torch.Tensor | float) -> torch.Tensor:
+    """Systematic resampling: index j of particle k is the first with C_j > (k + u) / P, where
+    C is the normalised cumulative weight, ``probs`` [P], ``u`` in [0, 1).
+
+    Pyro's ``_systematic_sample`` counts ``floor(P C_j + u)`` instead; in float32 the last C_j
+    can fall a few ulp below 1, and with a small ``u`` every count then lands below P, so the
+    returned index reaches P (an ``IndexError`` in the state's resample; gen_45's DIGEST teach).
+    Normalising by the last cumulative weight and clamping to P - 1 keeps every index valid.
+    """
+    size = probs.shape[-1]
+    cdf = probs.cumsum(-1)
+    cdf = cdf / cdf[..., -1:].clamp(min=torch.finfo(cdf.dtype).tiny)
+    positions = (torch.arange(size, dtype=cdf.dtype, device=cdf.device) + u) / size
+    return torch.searchsorted(cdf, positions, right=True).clamp_(max=size - 1)
+
+
+class PoseSMC(SMCFilter):
+    """Pyro's :class:`SMCFilter` with :func:`systematic_resample` (always a valid index)."""
+
+    def _importance_resample(self, probs: torch.Tensor) -> None:
+        self.state._resample(systematic_resample(probs, torch.rand(())))
 
 
 class PoseFilterModel:

@@ -20,13 +20,14 @@ from typing import Any
 import numpy as np
 import pyro
 import torch
-from pyro.infer import SMCFilter
+from pyro.infer.smcfilter import SMCFailed
 from scipy.spatial.transform import Rotation
 
 from models.digest import DigestConfig, EstimatedObject, _grid, _top
 from models.digest_filter import (
     PoseFilterGuide,
     PoseFilterModel,
+    PoseSMC,
     _Best,
     _centred,
     _schedule,
@@ -142,11 +143,17 @@ def refine_object(frames: Any, cls: str, size: Sequence[float] | None, pose: Seq
     best = _Best()
     fmodel = PoseFilterModel(log_lik, init.to(r.device), _schedule(config.iterations, config).to(init), best)
     with pyro.validation_enabled(False):           # as in models.digest: no per-step NaN scans
-        smc = SMCFilter(fmodel, PoseFilterGuide(fmodel), num_particles=n, max_plate_nesting=0,
+        smc = PoseSMC(fmodel, PoseFilterGuide(fmodel), num_particles=n, max_plate_nesting=0,
                         ess_threshold=config.ess_threshold)
-        smc.init()
-        for k in range(config.iterations - 1):
-            smc.step(k)
+        try:
+            smc.init()
+            for k in range(config.iterations - 1):
+                smc.step(k)
+        except SMCFailed:
+            pass    # every weight -inf / NaN (as in models.digest): keep the best weighed so far
+    if best.pose is None or not bool(torch.isfinite(best.pose).all()):
+        best.pose = torch.tensor(centre_pose(pose, model.size), dtype=r.dtype)   # nothing better: the believed pose
+        best.log_w = -math.inf
     found = best.pose.cpu().numpy().astype(float)
     if window is not None:
         found[2:5] = c0[2:5].cpu().numpy()

@@ -1,0 +1,59 @@
+"""DIGEST's resampling always returns valid particle indices (models.digest_filter.systematic_resample).
+
+gen_45's DIGEST teach raised ``IndexError: index 200 is out of bounds`` out of Pyro's SMCFilter: in
+float32 the cumulative weight ended a few ulp below 1, and with a small uniform draw pyro's count
+``floor(P C_j + u)`` never reached P, so the last index was P.
+"""
+
+from __future__ import annotations
+
+import torch
+from hypothesis import given
+from hypothesis import strategies as st
+
+from models.digest_filter import PoseSMC, systematic_resample
+
+
+def _probs(logits: list[float]) -> torch.Tensor:
+    logp = torch.tensor(logits, dtype=torch.float32)
+    return (logp - logp.logsumexp(-1)).exp()
+
+
+@given(st.lists(st.floats(-60.0, 0.0), min_size=1, max_size=300), st.floats(0.0, 0.999999))
+def test_indices_are_valid_sorted_and_proportional(logits: list[float], u: float) -> None:
+    probs = _probs(logits)
+    index = systematic_resample(probs, u)
+    size = probs.numel()
+    assert index.shape == (size,)
+    assert int(index.min()) >= 0 and int(index.max()) <= size - 1
+    assert bool((index[1:] >= index[:-1]).all())
+    # systematic resampling: each particle is copied floor or ceil of P w_k times (up to float slack)
+    counts = torch.bincount(index, minlength=size).double()
+    expected = probs.double() / probs.double().sum() * size
+    assert bool(((counts - expected).abs() <= 1.0 + 1e-3).all())
+
+
+def test_a_float32_sum_below_one_with_a_small_draw_stays_in_range() -> None:
+    # find weights whose float32 cumulative sum ends below 1: pyro's counting form overflows there
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(200):
+        probs = _probs(torch.randn(200, generator=gen).mul(3.0).tolist())
+        if float(probs.cumsum(-1)[-1]) < 1.0:
+            break
+    else:
+        raise AssertionError("no float32 weight vector summing below 1 was drawn")
+    pyro_counts = (probs.cumsum(-1) * 200 + 1e-7).floor()
+    assert float(pyro_counts.max()) < 200           # the case pyro's sampler mishandles
+    index = systematic_resample(probs, 1e-7)
+    assert int(index.max()) <= 199
+
+
+def test_the_filter_uses_the_safe_resampler() -> None:
+    class _State(dict):
+        def _resample(self, index: torch.Tensor) -> None:
+            self["index"] = index
+
+    smc = PoseSMC.__new__(PoseSMC)
+    smc.state = _State()
+    smc._importance_resample(_probs([0.0] * 199 + [-1e-3]))
+    assert int(smc.state["index"].max()) <= 199
