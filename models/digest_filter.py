@@ -19,6 +19,7 @@ import pyro
 import pyro.distributions as dist
 import torch
 from pyro.infer import SMCFilter
+from pyro.infer.smcfilter import _systematic_sample
 from scipy.spatial.transform import Rotation
 
 from models.pose_metrics import ObjectModel
@@ -146,27 +147,24 @@ class Diffusion(dist.TorchDistribution):
         return value.new_zeros(value.shape[: value.dim() - 1])
 
 
-def systematic_resample(probs: torch.Tensor, u: torch.Tensor | float) -> torch.Tensor:
-    """Systematic resampling: index j of particle k is the first with C_j > (k + u) / P, where
-    C is the normalised cumulative weight, ``probs`` [P], ``u`` in [0, 1).
+def systematic_resample(probs: torch.Tensor) -> torch.Tensor:
+    """Pyro's systematic resampling (``_systematic_sample``: particle ``j`` is copied
+    ``floor(P C_j + u) - floor(P C_(j-1) + u)`` times, ``C`` the cumulative weight, ``probs`` [P])
+    with every index clamped to ``P - 1``.
 
-    Pyro's ``_systematic_sample`` counts ``floor(P C_j + u)`` instead; in float32 the last C_j
-    can fall a few ulp below 1, and with a small ``u`` every count then lands below P, so the
-    returned index reaches P (an ``IndexError`` in the state's resample; gen_45's DIGEST teach).
-    Normalising by the last cumulative weight and clamping to P - 1 keeps every index valid.
+    In float32 the last ``C_j`` can fall a few ulp below 1; with a small ``u`` every count then
+    lands below P and pyro's last index is P (an ``IndexError`` in the state's resample: gen_45's
+    DIGEST teach). The clamp gives those slots the last particle; every other draw, and so every
+    seeded run, is exactly pyro's (CT-Map's filter clamps the same way, ``models.ctmap_filter``).
     """
-    size = probs.shape[-1]
-    cdf = probs.cumsum(-1)
-    cdf = cdf / cdf[..., -1:].clamp(min=torch.finfo(cdf.dtype).tiny)
-    positions = (torch.arange(size, dtype=cdf.dtype, device=cdf.device) + u) / size
-    return torch.searchsorted(cdf, positions, right=True).clamp_(max=size - 1)
+    return _systematic_sample(probs).clamp_(max=probs.shape[-1] - 1)
 
 
 class PoseSMC(SMCFilter):
     """Pyro's :class:`SMCFilter` with :func:`systematic_resample` (always a valid index)."""
 
     def _importance_resample(self, probs: torch.Tensor) -> None:
-        self.state._resample(systematic_resample(probs, torch.rand(())))
+        self.state._resample(systematic_resample(probs))
 
 
 class PoseFilterModel:

@@ -7,6 +7,7 @@ float32 the cumulative weight ended a few ulp below 1, and with a small uniform 
 
 from __future__ import annotations
 
+import pytest
 import torch
 from hypothesis import given
 from hypothesis import strategies as st
@@ -19,10 +20,11 @@ def _probs(logits: list[float]) -> torch.Tensor:
     return (logp - logp.logsumexp(-1)).exp()
 
 
-@given(st.lists(st.floats(-60.0, 0.0), min_size=1, max_size=300), st.floats(0.0, 0.999999))
-def test_indices_are_valid_sorted_and_proportional(logits: list[float], u: float) -> None:
+@given(st.lists(st.floats(-60.0, 0.0), min_size=1, max_size=300), st.integers(0, 2**31 - 1))
+def test_indices_are_valid_sorted_and_proportional(logits: list[float], seed: int) -> None:
     probs = _probs(logits)
-    index = systematic_resample(probs, u)
+    torch.manual_seed(seed)
+    index = systematic_resample(probs)
     size = probs.numel()
     assert index.shape == (size,)
     assert int(index.min()) >= 0 and int(index.max()) <= size - 1
@@ -33,7 +35,7 @@ def test_indices_are_valid_sorted_and_proportional(logits: list[float], u: float
     assert bool(((counts - expected).abs() <= 1.0 + 1e-3).all())
 
 
-def test_a_float32_sum_below_one_with_a_small_draw_stays_in_range() -> None:
+def test_a_float32_sum_below_one_with_a_small_draw_stays_in_range(monkeypatch: pytest.MonkeyPatch) -> None:
     # find weights whose float32 cumulative sum ends below 1: pyro's counting form overflows there
     gen = torch.Generator().manual_seed(0)
     for _ in range(200):
@@ -44,8 +46,19 @@ def test_a_float32_sum_below_one_with_a_small_draw_stays_in_range() -> None:
         raise AssertionError("no float32 weight vector summing below 1 was drawn")
     pyro_counts = (probs.cumsum(-1) * 200 + 1e-7).floor()
     assert float(pyro_counts.max()) < 200           # the case pyro's sampler mishandles
-    index = systematic_resample(probs, 1e-7)
+    monkeypatch.setattr(torch, "rand", lambda shape: torch.full(shape, 1e-7))   # pyro's u, drawn small
+    index = systematic_resample(probs)
     assert int(index.max()) <= 199
+
+
+def test_every_valid_draw_is_pyros() -> None:
+    from pyro.infer.smcfilter import _systematic_sample
+
+    probs = _probs(torch.randn(200, generator=torch.Generator().manual_seed(1)).tolist())
+    torch.manual_seed(3)
+    theirs = _systematic_sample(probs)
+    torch.manual_seed(3)
+    assert torch.equal(systematic_resample(probs), theirs)
 
 
 def test_the_filter_uses_the_safe_resampler() -> None:
