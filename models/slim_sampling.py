@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from models.gop import R_DISJOINT
+from models.slim_alias import alias_weights
 from models.slim_floor import build_floor, mix_log
 from models.slim_potentials import context_edges
 from models.slim_prior import proximity_sigma, relation_mixture
@@ -185,7 +186,8 @@ class SlimSampling:
         if edges.numel() and ok.numel():
             pts = self._cell_points(ok)
             reps, rep_w = self._ctx_reps
-            ctx = context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges], torch.ones(edges.shape[0]))
+            ctx = context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges],
+                                self._alias_exponents(on).index_select(0, self._edge_j[edges]))
             logp[ok] += ctx[index]
         if floor is not None and ok.numel():  # the ontology's floor under the remembered prior (models.slim_floor)
             f_edges = torch.nonzero((floor.edge_i == index) & on[floor.edge_j]).squeeze(1)
@@ -196,6 +198,15 @@ class SlimSampling:
                 base += ctx[index]
             logp[ok] = mix_log(logp[ok], base, floor.share)
         return logp + miss
+
+    def _alias_exponents(self, on: torch.Tensor) -> torch.Tensor:
+        """Each neighbour's exponent in eq. 5.3's product ``[N]`` at the last step's context (``on``, ``_ctx_reps``):
+        1 / k for the k located landmarks of one class localised onto one physical object
+        (:func:`models.slim_alias.alias_weights`), 1 for the rest; all 1 with ``SlimConfig.merge_aliases`` off."""
+        if not self.config.merge_aliases:
+            return torch.ones(on.shape[0])
+        reps, rep_w = self._ctx_reps
+        return alias_weights(reps, rep_w, on, self.cls_index, self.half)
 
     def _cell_points(self, ok: torch.Tensor) -> torch.Tensor:
         """The centres of the map cells ``ok`` ``[K]`` as points of every object ``[N, K, 2]`` (a view)."""

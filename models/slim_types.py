@@ -78,6 +78,10 @@ class SlimConfig:
     #: srp map KB, seeds 0-4) 0.25 made the coke faster (14.6 s time_all against 122.9 without, 23.5 uninformed)
     #: and lost the pringles (3 budget fails) and the DVD (1); 0.1 lost both too (docs/benchmarks.md "Round 8 (14)")
     memory_floor: float = 0.0
+    #: landmarks of one class localised onto one physical object (overlapping footprints) lend the target's
+    #: refreshed prior one potential between them, each with exponent 1 / k in eq. 5.3's product
+    #: (:mod:`models.slim_alias`): the two lounge boxes' tracks on one box are one piece of evidence, not two
+    merge_aliases: bool = True
 
 
 @dataclass(frozen=True)
