@@ -148,7 +148,8 @@ class SlimSampling:
         no detection was ever associated with it, up to a constant: the room / surface prior of its
         reinvigoration (5.4.1), plus log P_FN / P_TN of eq. 5.2 once for every past view whose E held
         the cell (the view memory raster), plus log phi_c of eq. 5.3 against the neighbours that lent
-        context at the last step (``_ctx_reps``, ``_ctx_on``). For a static object this is the exact
+        context at the last step (``_ctx_reps``, ``_ctx_on``), landmarks of one class localised onto one
+        physical object lending one potential between them (:mod:`models.slim_alias`). For a static object this is the exact
         negative-evidence posterior of SLiM's measurement model, which a particle set of ``M`` with
         5% reinvigoration only approximates (impoverishment: a room whose particles all died stays
         empty, however often its rivals were refuted). With a floor (:meth:`set_floor`) the prior part is
