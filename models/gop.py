@@ -80,7 +80,8 @@ class GopConfig:
     # 0 turns the sampler off (BP everywhere): the default, because the search loses the lounge with the
     # sampler's prior (merged main 2026-12-17: coke found 17/20 with gibbs_objects=12, 19/20 with 0; round 7
     # with the refreshed posterior's context as a mixture, SlimConfig(context_mix=True): 17/20 again, other
-    # seeds; docs/benchmarks.md "Round 7 (14)"); GopConfig(gibbs_objects=12) is the accurate one
+    # seeds; docs/benchmarks.md "Round 7 (14)"; round 10, with aliased box tracks lending one potential,
+    # models.slim_alias: 18/20 with the sampler, 20/20 with BP); GopConfig(gibbs_objects=12) is the accurate one
     gibbs_objects: int = 0
     gibbs: GibbsConfig = GibbsConfig()
     #: F_LT counts the Disjoint observations the memory implies (:func:`implied_disjoint`); False: only the
