@@ -145,7 +145,7 @@ def _accuracy(cfg: GopBenchConfig, seed: int, progress: Progress, total: int) ->
                 ex = contract_marginals(trace_factors(g.data))["R"]
                 for m in every:
                     t0 = time.process_time()
-                    if m == PRODUCTION:  # what srp where / srp find run (Gibbs up to gibbs_objects objects)
+                    if m == PRODUCTION:  # what srp where / srp find run (Gibbs up to gibbs_objects objects, else BP)
                         bp = production_marginals(g, GopConfig()).double()
                     else:
                         bp = loopy_bp(g, GopConfig(rho=m[0], clamp=m[1], gibbs_objects=0)).double()
@@ -169,9 +169,14 @@ def _accuracy(cfg: GopBenchConfig, seed: int, progress: Progress, total: int) ->
 PRODUCTION = "production"
 
 
-def _method_name(m: object) -> str:
+def _method_name(m: object, production: object | None = None) -> str:
+    """A method's row name; the production inference is named by what ``production`` (default: the
+    production :class:`models.gop.GopConfig`) runs on the bench's small graphs: loopy BP with the sampler off."""
     if m == PRODUCTION:
-        return "production (Gibbs)"
+        from models.gop import GopConfig
+
+        k = (production or GopConfig()).gibbs_objects  # type: ignore[attr-defined]
+        return f"production (Gibbs up to {k} objects)" if k > 0 else "production (loopy BP)"
     rho, clamp = m  # type: ignore[misc]
     return ("loopy BP" if rho == 1.0 else f"fractional BP rho={rho}") + (f", clamped on {clamp} pairs" if clamp else "")
 
@@ -244,7 +249,7 @@ def run(options: BenchOptions, progress: Progress) -> BenchResult:
                for fam in FAMILIES}
         worst = max(per.values())
         tag = (f" (production GopConfig: blocked Gibbs, {production.gibbs.chains} chains x {production.gibbs.sweeps} "
-               f"sweeps, up to {production.gibbs_objects} objects)") if m == PRODUCTION else ""
+               f"sweeps, up to {production.gibbs_objects} objects)") if m == PRODUCTION and production.gibbs_objects else ""
         notes.append(f"{name}{tag}: worst max marginal error against exact "
                      + ", ".join(f"{fam} {w:.4f}" for fam, w in per.items())
                      + f"; target <= {cfg.target_error} {'met' if worst <= cfg.target_error else 'NOT met'} "
