@@ -44,7 +44,7 @@ and SMCFilter in ``models.ctmap_filter``, the data association and the track man
 map: tracks, bookkeeping, visits and estimates.
 
 The existence of each mapped object (:func:`models.ctmap_existence.existence`) is its detection
-rate, under CT-Map with eq. 4.5's context as well.
+rate over the frames it was visible in, under CT-Map with eq. 4.5's context as well.
 
 Beyond the seed: a small share of particles redraws its class from the object's accumulated
 score vector at each step (``class_jitter``), so that a class the first frames underrated can
@@ -59,7 +59,7 @@ import pyro
 import torch
 from torch import Tensor
 
-from models.ctmap_existence import existence
+from models.ctmap_existence import existence, in_view_weight
 from models.ctmap_extent import ExtentConfig, apparent_extent, extent_log_likelihood
 from models.ctmap_filter import (
     CTMapModel,
@@ -231,7 +231,7 @@ class CTMap:
                 self.score_sum.index_add_(0, owner[take], det_scores[take])
                 ll = extent_log_likelihood(apparent_extent(view, det_boxes[take]), self.classes.size, ExtentConfig())
                 self.extent_ll.index_add_(0, owner[take], ll)
-            self.in_view_frames += in_view.float()
+            self.in_view_frames += self._in_view_weight(view, in_view, detected)
             self.hits += (detected & in_view).float()
             self.visit_hits += (detected & in_view).float()
             seen = detected & in_view
@@ -250,6 +250,13 @@ class CTMap:
                 self._start_track(view, tent)
             else:
                 self._tentative.append(tent)
+
+    def _in_view_weight(self, view: CameraView, in_view: Tensor, detected: Tensor) -> Tensor:
+        """This frame's part of each object's in-view count (models.ctmap_existence.in_view_weight). [N]"""
+        c = self.config
+        if not c.occlusion_aware_existence:
+            return in_view.float()
+        return in_view_weight(*self._best(), in_view, detected, view, self.classes, c.ray_grid, c.visible_min, c.visible_full)
 
     def _furniture(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor, assigned: Tensor) -> None:
         """Large furniture's pose from its own points (:func:`models.ctmap_furniture.update_furniture`)."""

@@ -8,7 +8,12 @@ part of the map is a binary question with log-odds
     L_i = logit(r_i) + sum_{j stronger} e_j log phi_pen(i, j) + w1 B_cat(i) + w2 B_ins(i),
 
 - ``r_i = (hits + 1) / (in-view frames + 2)``: the smoothed detection rate (the measurement's
-  part; all T-Map has, ``CTMapConfig(use_context=False)``);
+  part; all T-Map has, ``CTMapConfig(use_context=False)``). A frame is evidence against an
+  object only where the object would have been visible (4.3.2): :func:`in_view_weight` counts
+  a frame in which the object was not detected by how much of its estimate's shape the frame's
+  observed depth leaves unhidden (:func:`models.ctmap_render.visible_share`, the miss term's
+  notion), from nothing below ``visible_min`` to a whole frame at ``visible_full`` (a pringles
+  can under a cabinet's top, a coke below a box's rim: not a miss); a detected frame counts 1;
 - ``phi_pen = exp(-kappa share_ij)``: the physical part of ``phi_cat`` ("no object intersection
   is allowed", 4.3.3) between the object and every *stronger* object (higher ``r``, then more
   hits) that it interpenetrates, ``share_ij`` the share of the smaller one's volume inside the
@@ -36,7 +41,10 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-__all__ = ["ExistenceConfig", "existence"]
+from models.ctmap_potentials import CameraView, project_boxes
+from models.ctmap_render import render_shape, visible_share
+
+__all__ = ["ExistenceConfig", "existence", "in_view_weight"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +57,27 @@ class ExistenceConfig:
     radius: float = 1.0           # R of B_ins (m)
     clip: float = 3.0
     grid: int = 4                 # sample points per box axis for the interpenetrated share
+
+
+def in_view_weight(pose: Tensor, cls: Tensor, in_view: Tensor, detected: Tensor, view: CameraView, classes: object,
+                   grid: int, visible_min: float, visible_full: float) -> Tensor:
+    """How much this frame counts among each object's in-view frames (the ``in view`` of ``r_i``).
+
+    1 for a detected object; for one in the frustum (``in_view``) but not detected, the ramp
+    ``clip((v - visible_min) / (visible_full - visible_min), 0, 1)`` of ``v``, the share of its
+    estimate's shape (``pose`` [N, 6], ``cls`` [N]) rendered on its projected box that the
+    observed depth does not hide (:func:`models.ctmap_render.visible_share`); 0 out of view.
+    Batched over the objects. [N]
+    """
+    N = pose.shape[0]
+    if N == 0:
+        return torch.zeros(0)
+    ct = classes
+    boxes, _ = project_boxes(pose, ct.size[cls], view)  # type: ignore[attr-defined]
+    rendered, observed, hit = render_shape(pose, cls, boxes, view, grid, ct)
+    v = visible_share(rendered, observed, hit)
+    ramp = ((v - visible_min) / max(visible_full - visible_min, 1e-6)).clamp(0.0, 1.0)
+    return torch.where(detected, torch.ones_like(ramp), ramp) * in_view.float()
 
 
 def _share_inside(pose: Tensor, size: Tensor, grid: int, tolerance: float) -> Tensor:

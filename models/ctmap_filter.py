@@ -49,7 +49,7 @@ from models.ctmap_potentials import (
     physical_log_potential,
     project_boxes,
 )
-from models.ctmap_render import floor_at, render_box_depth, render_parts_depth
+from models.ctmap_render import floor_at, render_shape, visible_share
 from models.ctmap_rooms import inside_rooms
 from models.ctmap_tracks import detection_roi
 
@@ -167,15 +167,8 @@ def measurement(cfg: Any, ct: Any, view: CameraView, pose: Tensor, cls: Tensor, 
     detected = assigned.any(-1)  # [N]
     roi = detection_roi(det_boxes, assigned)  # [N, 4]
     roi = torch.where(detected[:, None, None], roi[:, None, :], boxes.reshape(N, M, 4)).reshape(N * M, 4)
-    rendered, observed, hit = render_box_depth(flat_pose, flat_size, roi, view, cfg.ray_grid)
-    if ct.parts is not None:
-        # classes whose shape is more than its bounding box (tables, bowls, ...): their parts
-        flat_cls = cls.reshape(-1)
-        sub = torch.nonzero(ct.parts.complex[flat_cls]).flatten()
-        if sub.numel():
-            r_sub, _, h_sub = render_parts_depth(flat_pose[sub], flat_cls[sub], roi[sub], view, cfg.ray_grid, ct.parts)
-            rendered, hit = rendered.clone(), hit.clone()
-            rendered[sub], hit[sub] = r_sub, h_sub
+    # classes whose shape is more than its bounding box (tables, bowls, ...): their parts
+    rendered, observed, hit = render_shape(flat_pose, cls.reshape(-1), roi, view, cfg.ray_grid, ct)
     occ_score = torch.where(detected, -3.0, 0.0)[:, None].expand(N, M).reshape(-1)
     floor = floor_at(roi, view, cfg.ray_grid)
     log_f = depth_log_similarity(rendered, observed, hit, cfg.depth_lambda, cfg.depth_sigma, occ_score, floor).reshape(N, M)
@@ -193,7 +186,7 @@ def measurement(cfg: Any, ct: Any, view: CameraView, pose: Tensor, cls: Tensor, 
         # (the ratio to an object elsewhere is 1). Without this term a particle that "moved"
         # (eq. 4.3) onto a support in view, where nothing is detected, outweighs the ones that
         # stayed out of view, and the track leaves its object.
-        unoccluded = (hit & (observed > rendered - 0.05)).float().sum(-1) / hit.float().sum(-1).clamp(min=1)
+        unoccluded = visible_share(rendered, observed, hit)
         log_miss = torch.log1p(-cfg.miss_p_detect * unoccluded).reshape(N, M)
         log_g = torch.where(detected[:, None], log_f + torch.log(hl + cfg.hl_floor), log_f + log_miss)
         out_view = torch.where(detected[:, None], torch.full_like(log_g, cfg.log_delta), torch.zeros_like(log_g))

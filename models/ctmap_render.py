@@ -3,7 +3,10 @@
 Two renderers on a ``grid x grid`` ray lattice over each particle's own image box: a slab
 test against the class's bounding box (:func:`render_box_depth`), and the catalog's
 primitive parts (boxes turned about z, z-axis cylinders; the kernels of ``models.render``)
-padded to a common part count per class (:func:`render_parts_depth`).
+padded to a common part count per class (:func:`render_parts_depth`); :func:`render_shape`
+picks per particle (the parts where a class has more than one), and :func:`visible_share` is
+the one notion of "visible" that CT-Map's miss term (4.3.2) and its existence's in-view count
+share: the share of a hypothesis's rays that no nearer observed depth hides.
 """
 
 from __future__ import annotations
@@ -14,6 +17,9 @@ import torch
 from torch import Tensor
 
 from models.ctmap_potentials import CameraView, rotation_matrices
+
+#: a ray of a hypothesis is hidden where the observed depth is this much (m) nearer than its rendered depth
+OCCLUSION_MARGIN = 0.05
 
 
 def render_box_depth(pose: Tensor, size: Tensor, boxes: Tensor, view: CameraView, grid: int) -> tuple[Tensor, Tensor, Tensor]:
@@ -193,3 +199,35 @@ def render_parts_depth(pose: Tensor, cls: Tensor, boxes: Tensor, view: CameraVie
     best = torch.where(parts.cyl_ok[cls][..., None], best, inf)
     depth = torch.minimum(depth, best.amin(1))
     return depth, observed, torch.isfinite(depth)
+
+
+def render_shape(pose: Tensor, cls: Tensor, boxes: Tensor, view: CameraView, grid: int, classes: object) -> tuple[Tensor, Tensor, Tensor]:
+    """Ray-cast each particle's class shape on a ``grid x grid`` lattice over ``boxes``: its
+    bounding box (:func:`render_box_depth`), or its primitive parts where the class has more
+    than one (:func:`render_parts_depth`; ``classes.parts`` None: boxes only).
+
+    :param Tensor pose: shape [P, 6]; ``cls`` [P] long; ``boxes`` [P, 4] where the rays go
+    :returns: rendered [P, R] (inf = miss), observed [P, R], hit [P, R]
+    """
+    ct = classes
+    rendered, observed, hit = render_box_depth(pose, ct.size[cls], boxes, view, grid)  # type: ignore[attr-defined]
+    parts = ct.parts  # type: ignore[attr-defined]
+    if parts is not None:
+        sub = torch.nonzero(parts.complex[cls]).flatten()
+        if sub.numel():
+            r_sub, _, h_sub = render_parts_depth(pose[sub], cls[sub], boxes[sub], view, grid, parts)
+            rendered, hit = rendered.clone(), hit.clone()
+            rendered[sub], hit[sub] = r_sub, h_sub
+    return rendered, observed, hit
+
+
+def visible_share(rendered: Tensor, observed: Tensor, hit: Tensor, margin: float = OCCLUSION_MARGIN) -> Tensor:
+    """The share of a hypothesis's rays that hit its shape and that no observed depth more
+    than ``margin`` nearer hides (4.3.2's "unoccluded": a frame says nothing against an object
+    where something nearer covers it). 0 where no ray hits the shape.
+
+    :param Tensor rendered: shape [P, R]; ``observed`` [P, R]; ``hit`` [P, R] bool
+    :returns: shape [P]
+    """
+    seen = hit & (observed > rendered - margin)
+    return seen.float().sum(-1) / hit.float().sum(-1).clamp(min=1)

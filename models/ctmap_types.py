@@ -50,6 +50,12 @@ class CTMapConfig:
     log_delta: float = -3.0           # log delta, out of view
     #: p_d of the miss term for an object in view but not detected (models.ctmap_filter.measurement); 0: seed 4.3.2 as written
     miss_p_detect: float = 0.6
+    #: the existence's in-view count (models.ctmap_existence.in_view_weight): an undetected frame counts nothing where
+    #: at most this share of the estimate's shape is unhidden by the observed depth, a whole frame from ``visible_full``
+    #: (the simulated detector's occlusion ramp, 0.15 to 0.6 visible); ``occlusion_aware_existence`` False: the frustum alone
+    visible_min: float = 0.15
+    visible_full: float = 0.6
+    occlusion_aware_existence: bool = True
     hl_floor: float = 1e-3            # keeps g > 0 for a particle off every detection
     box_agree_power: float = 1.0      # l = IoMin * (min area / max area)^power
     #: True: the box agreement of l is per side, (min w / max w) (min h / max h), instead of the areas'
