@@ -9,7 +9,7 @@ assumes localisation) and the room outlines, and nothing else.
 Route. In each room the robot visits every obstacle outline of the metric map (unlabelled
 footprints: it does not know what they are), from ``view_sides`` viewpoints in front of it
 (``navigate_to``), sweeps the head along it at ``look_height`` (``look_at``) and streams
-frames (320 x 240) (the torso per viewpoint: ``view_torso``) from the camera (``sensor``: ``kinect`` by default, ``ideal``) and the
+frames (320 x 240) (the torso per viewpoint: ``view_torso``, raised by default) from the camera (``sensor``: ``kinect`` by default, ``ideal``) and the
 detector into one CT-Map filter that lives across all visits (its time runs on, so
 ``p_stay`` of eq. 4.3 decays between visits; ``end_visit`` updates phi_ins).
 
@@ -61,6 +61,7 @@ from srp_kb.sim.navigation import look_at, navigate_to
 from srp_kb.sim.occupancy import OccupancyGrid
 from srp_kb.sim.world import World
 from srp_kb.tasks.map_publish import inner_floors, map_relations, publish, rests_in, seen_there
+from srp_kb.tasks.search_env import SEARCH_TORSO
 
 __all__ = ["MapResult", "MappingConfig", "Names", "inner_floors", "map_relations", "map_world", "publish", "rests_in",
            "route", "seen_there"]
@@ -80,11 +81,12 @@ class MappingConfig:
     view_sides: tuple[float, ...] = (-0.5, 0.5)   # viewpoints per obstacle, radians off the room side
     standoff: float = 0.75             # metres in front of an obstacle's footprint
     look_height: float = 0.75          # the head sweeps at this height (furniture tops)
-    #: torso lift per viewpoint of ``view_sides`` (m; empty: as the robot stands, 0.0 here). Raised (0.386, the
-    #: search's posture, head camera at 1.43 m instead of 1.10) it looks into an open box on a 0.9 m counter (a coke in
-    #: it: 14-21 % visible, P_TP <= 0.11 at 1.10 m; 35-56 %, P_TP 0.3-0.7 at 1.43 m) but sees less of a cabinet's
-    #: inside under its top slab (docs/benchmarks.md, Round 9 (14m)); off by default
-    view_torso: tuple[float, ...] = ()
+    #: torso lift per viewpoint of ``view_sides`` (m; cycled; empty: as the robot stands, 0.0). Default: raised to the
+    #: search's posture (``SEARCH_TORSO``, head camera at 1.43 m instead of 1.10) at every viewpoint: it looks into an
+    #: open box on a 0.9 m counter (a coke in it: 14-21 % visible, P_TP <= 0.11 at 1.10 m; 35-56 %, P_TP 0.3-0.7 at
+    #: 1.43 m) and sees less of a cabinet's inside under its top slab, which the existence's occlusion-aware in-view
+    #: count (models.ctmap_existence.in_view_weight) does not count as misses (docs/benchmarks.md, Round 10 (14))
+    view_torso: tuple[float, ...] = (SEARCH_TORSO,)
     torso_speed: float = 0.1           # m/s (reference/fetch_kinematics.md)
     visit_interval_s: float = 3600.0
     max_frames_per_visit: int = 120
