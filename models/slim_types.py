@@ -80,8 +80,11 @@ class SlimConfig:
     memory_floor: float = 0.0
     #: landmarks of one class localised onto one physical object (overlapping footprints) lend the target's
     #: refreshed prior one potential between them, each with exponent 1 / k in eq. 5.3's product
-    #: (:mod:`models.slim_alias`): the two lounge boxes' tracks on one box are one piece of evidence, not two
-    merge_aliases: bool = True
+    #: (:mod:`models.slim_alias`): the two lounge boxes' tracks on one box are one piece of evidence, not two.
+    #: Off by default: on, the empty-KB lounge find was 20/20 (off: 19/20, seeds 0-19), but the familiar lounge's
+    #: informed coke lost seed 9 (budget, 60 views; off: 12 views), so informed was slower than uninformed
+    #: (45.9 against 21.9 s over seeds 0-9); docs/benchmarks.md "Round 10, integration" (search chapter)
+    merge_aliases: bool = False
 
 
 @dataclass(frozen=True)
