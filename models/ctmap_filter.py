@@ -36,7 +36,7 @@ import pyro
 import pyro.distributions as dist
 import torch
 from pyro.infer import SMCFilter
-from pyro.infer.smcfilter import SMCFailed, _systematic_sample
+from pyro.infer.smcfilter import SMCFailed
 from pyro.poutine.util import prune_subsample_sites
 from torch import Tensor
 
@@ -52,6 +52,7 @@ from models.ctmap_potentials import (
 from models.ctmap_render import floor_at, render_shape, visible_share
 from models.ctmap_rooms import inside_rooms
 from models.ctmap_tracks import detection_roi
+from models.resample import systematic_resample
 
 __all__ = ["CTMapModel", "FrameInputs", "ObjectsSMC", "PredictionGuide", "Proposal", "context", "measurement",
            "predict", "sample_prediction"]
@@ -322,7 +323,7 @@ class ObjectsSMC(SMCFilter):
         self.state._log_weights = logw - logw.amax(0, keepdim=True) if logw.numel() else logw
 
     def _maybe_importance_resample(self) -> None:
-        """Systematic resampling (pyro's sampler, batched) of the objects whose ESS is low."""
+        """Systematic resampling (:func:`models.resample.systematic_resample`, batched) of the objects whose ESS is low."""
         logw = self.state._log_weights
         if not self.state or logw.numel() == 0:
             return
@@ -333,7 +334,7 @@ class ObjectsSMC(SMCFilter):
         if not bool(rows.any()):
             self.fitness = logw.clone()
             return
-        index = _systematic_sample(probs).clamp(max=M - 1)
+        index = systematic_resample(probs)
         index = torch.where(rows[:, None], index, torch.arange(M)).T  # [M, N]
         for key, value in list(self.state.items()):
             idx = index.reshape(M, N, *([1] * (value.dim() - 2))).expand_as(value)

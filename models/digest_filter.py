@@ -19,11 +19,11 @@ import pyro
 import pyro.distributions as dist
 import torch
 from pyro.infer import SMCFilter
-from pyro.infer.smcfilter import _systematic_sample
 from scipy.spatial.transform import Rotation
 
 from models.pose_metrics import ObjectModel
 from models.render import Primitives, RaySet, _render_core, euler_to_matrix, primitives_from_parts
+from models.resample import systematic_resample
 
 if TYPE_CHECKING:
     from models.digest import DigestConfig
@@ -145,19 +145,6 @@ class Diffusion(dist.TorchDistribution):
 
     def log_prob(self, value: torch.Tensor) -> torch.Tensor:
         return value.new_zeros(value.shape[: value.dim() - 1])
-
-
-def systematic_resample(probs: torch.Tensor) -> torch.Tensor:
-    """Pyro's systematic resampling (``_systematic_sample``: particle ``j`` is copied
-    ``floor(P C_j + u) - floor(P C_(j-1) + u)`` times, ``C`` the cumulative weight, ``probs`` [P])
-    with every index clamped to ``P - 1``.
-
-    In float32 the last ``C_j`` can fall a few ulp below 1; with a small ``u`` every count then
-    lands below P and pyro's last index is P (an ``IndexError`` in the state's resample: gen_45's
-    DIGEST teach). The clamp gives those slots the last particle; every other draw, and so every
-    seeded run, is exactly pyro's (CT-Map's filter clamps the same way, ``models.ctmap_filter``).
-    """
-    return _systematic_sample(probs).clamp_(max=probs.shape[-1] - 1)
 
 
 class PoseSMC(SMCFilter):

@@ -12,7 +12,8 @@ import torch
 from hypothesis import given
 from hypothesis import strategies as st
 
-from models.digest_filter import PoseSMC, systematic_resample
+from models.digest_filter import PoseSMC
+from models.resample import systematic_resample
 
 
 def _probs(logits: list[float]) -> torch.Tensor:
@@ -35,20 +36,23 @@ def test_indices_are_valid_sorted_and_proportional(logits: list[float], seed: in
     assert bool(((counts - expected).abs() <= 1.0 + 1e-3).all())
 
 
-def test_a_float32_sum_below_one_with_a_small_draw_stays_in_range(monkeypatch: pytest.MonkeyPatch) -> None:
-    # find weights whose float32 cumulative sum ends below 1: pyro's counting form overflows there
+def _overflowing_probs() -> torch.Tensor:
+    """Weights whose float32 cumulative sum ends below 1: pyro's counting form overflows there."""
     gen = torch.Generator().manual_seed(0)
     for _ in range(200):
         probs = _probs(torch.randn(200, generator=gen).mul(3.0).tolist())
         if float(probs.cumsum(-1)[-1]) < 1.0:
-            break
-    else:
-        raise AssertionError("no float32 weight vector summing below 1 was drawn")
-    pyro_counts = (probs.cumsum(-1) * 200 + 1e-7).floor()
-    assert float(pyro_counts.max()) < 200           # the case pyro's sampler mishandles
+            return probs
+    raise AssertionError("no float32 weight vector summing below 1 was drawn")
+
+
+def test_a_float32_sum_below_one_with_a_small_draw_stays_in_range(monkeypatch: pytest.MonkeyPatch) -> None:
+    from pyro.infer.smcfilter import _systematic_sample
+
+    probs = _overflowing_probs()
     monkeypatch.setattr(torch, "rand", lambda shape: torch.full(shape, 1e-7))   # pyro's u, drawn small
-    index = systematic_resample(probs)
-    assert int(index.max()) <= 199
+    assert int(_systematic_sample(probs).max()) == 200   # the case pyro's own sampler mishandles
+    assert int(systematic_resample(probs).max()) <= 199
 
 
 def test_every_valid_draw_is_pyros() -> None:
@@ -61,12 +65,13 @@ def test_every_valid_draw_is_pyros() -> None:
     assert torch.equal(systematic_resample(probs), theirs)
 
 
-def test_the_filter_uses_the_safe_resampler() -> None:
+def test_the_filter_uses_the_safe_resampler(monkeypatch: pytest.MonkeyPatch) -> None:
     class _State(dict):
         def _resample(self, index: torch.Tensor) -> None:
             self["index"] = index
 
     smc = PoseSMC.__new__(PoseSMC)
     smc.state = _State()
-    smc._importance_resample(_probs([0.0] * 199 + [-1e-3]))
+    monkeypatch.setattr(torch, "rand", lambda shape: torch.full(shape, 1e-7))
+    smc._importance_resample(_overflowing_probs())
     assert int(smc.state["index"].max()) <= 199
