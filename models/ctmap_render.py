@@ -231,3 +231,27 @@ def visible_share(rendered: Tensor, observed: Tensor, hit: Tensor, margin: float
     """
     seen = hit & (observed > rendered - margin)
     return seen.float().sum(-1) / hit.float().sum(-1).clamp(min=1)
+
+
+def visible_boxes(pose: Tensor, cls: Tensor, boxes: Tensor, view: CameraView, grid: int, classes: object,
+                  margin: float = OCCLUSION_MARGIN) -> Tensor:
+    """The image box of the part of each hypothesis the observed depth leaves visible: the hull
+    of its :func:`visible_share` rays (each a ``1/grid`` cell of its projected box), what a
+    detector that boxes the pixels it sees (seed 5.6.1) would report of it. Zeros where no ray
+    is visible.
+
+    :param Tensor pose: shape [P, 6]; ``cls`` [P]; ``boxes`` [P, 4] the projected boxes
+    :returns: shape [P, 4]
+    """
+    rendered, observed, hit = render_shape(pose, cls, boxes, view, grid, classes)
+    seen = (hit & (observed > rendered - margin)).reshape(-1, grid, grid)  # [P, v, u]
+    idx = torch.arange(grid, dtype=boxes.dtype)
+    cols, rows = seen.any(1), seen.any(2)  # [P, u], [P, v]
+    big = torch.tensor(float(grid))
+    u0 = torch.where(cols, idx, big).amin(-1)
+    u1 = torch.where(cols, idx + 1, -big).amax(-1)
+    v0 = torch.where(rows, idx, big).amin(-1)
+    v1 = torch.where(rows, idx + 1, -big).amax(-1)
+    w, h = (boxes[:, 2] - boxes[:, 0]) / grid, (boxes[:, 3] - boxes[:, 1]) / grid
+    out = torch.stack([boxes[:, 0] + u0 * w, boxes[:, 1] + v0 * h, boxes[:, 0] + u1 * w, boxes[:, 1] + v1 * h], -1)
+    return torch.where(seen.flatten(1).any(-1)[:, None], out, torch.zeros_like(out))

@@ -21,6 +21,7 @@ from torch import Tensor
 
 from models.ctmap_io import centre_point
 from models.ctmap_potentials import CameraView, box_area, io_min, iou, project_boxes
+from models.ctmap_render import visible_boxes
 from models.ctmap_types import ClassTable, CTMapConfig
 
 __all__ = ["Tentative", "associate", "detection_roi", "initial_particles", "update_tentative"]
@@ -41,7 +42,11 @@ def associate(pose: Tensor, cls: Tensor, logw: Tensor, classes: ClassTable, view
               det_scores: Tensor, cfg: CTMapConfig) -> tuple[Tensor, Tensor, Tensor]:
     """Detections to objects, each detection to at most one object: by the IoU of the boxes
     (of the weighted mean particle box, or the weighted mean over the particles' boxes),
-    among the objects whose class belief is compatible with the detection's scores.
+    among the objects whose class belief is compatible with the detection's scores. With
+    ``assoc_visible_grid`` the box of each object's most likely particle is also compared by
+    the part of it the observed depth leaves visible (:func:`models.ctmap_render.visible_boxes`):
+    a detector boxes what it sees, so a can standing in a box is reported by its top above the
+    rim, a box its full projection would overlap by far less than ``assoc_iou``.
 
     :param Tensor pose: shape [N, M, 6]; ``cls`` [N, M] long; ``logw`` [N, M]
     :param Tensor det_boxes: shape [D, 4]; ``det_scores`` [D, C]
@@ -61,6 +66,10 @@ def associate(pose: Tensor, cls: Tensor, logw: Tensor, classes: ClassTable, view
         return torch.zeros(N, D, dtype=torch.bool), torch.zeros(D, dtype=torch.bool), in_view
     part_iou = iou(boxes.reshape(N * M, 4), det_boxes).reshape(N, M, D)
     geo = torch.maximum(iou(mean_box, det_boxes), (w[..., None] * part_iou).sum(1) / w.sum(-1)[:, None].clamp(min=1e-9))
+    if cfg.assoc_visible_grid > 0:
+        k, ar = logw.argmax(-1), torch.arange(N)
+        seen = visible_boxes(pose[ar, k], cls[ar, k], boxes[ar, k], view, cfg.assoc_visible_grid, ct)
+        geo = torch.maximum(geo, iou(seen, det_boxes) * vis[ar, k, None])
     belief = torch.zeros(N, len(ct.names)).scatter_add_(1, cls, torch.softmax(logw, -1))
     compat = belief @ (det_scores / det_scores.sum(-1, keepdim=True).clamp(min=1e-9)).T  # [N, D]
     ov = geo * (compat > cfg.assoc_compat) * in_view[:, None]

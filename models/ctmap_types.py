@@ -68,6 +68,9 @@ class CTMapConfig:
     track_min_frames: int = 2          # "several frames" (4.4): two, consistent in 3-D
     track_max_gap: int = 6            # frames a tentative track may go undetected
     assoc_iou: float = 0.3            # association of boxes across frames
+    #: rays per side of the visible-part box the association also compares (models.ctmap_tracks.associate); 0: the
+    #: projected boxes only (round 10, s10-14)
+    assoc_visible_grid: int = 12
     assoc_dist: float = 0.15          # association of tentative tracks by their 3-D centres (m)
     assoc_compat: float = 0.1         # min belief . scores for a detection to feed an object
     explained_iou: float = 0.4        # a detection already explained by a mapped object
