@@ -205,7 +205,7 @@ class CTMap:
         grow = (ct.size[prev_cls][..., :2].amax(-1) / cfg.sigma_ref_size).clamp(1.0, cfg.sigma_max_growth)
         scale = sigma.expand(N, M, 6).clone()
         scale[..., :2] *= grow[..., None]
-        assigned, _, _ = associate(prev_pose, prev_cls, self.logw, ct, view, det_boxes, det_scores, cfg)
+        assigned, _, _ = associate(prev_pose, prev_cls, self.logw, ct, view, det_boxes, det_scores, cfg, (best_pose, best_cls))
         return Proposal(p_move, support_probs, class_probs, scale, cfg.class_jitter, was_in_view, assigned.any(-1),
                         assigned, best_pose, best_cls, extent, self.rooms)
 
@@ -223,7 +223,8 @@ class CTMap:
         D = det_boxes.shape[0]
         explained = torch.zeros(D, dtype=torch.bool)
         if N:
-            assigned, explained, in_view = associate(self.pose, self.cls, self.logw, self.classes, view, det_boxes, det_scores, self.config)
+            assigned, explained, in_view = associate(self.pose, self.cls, self.logw, self.classes, view, det_boxes,
+                                                     det_scores, self.config, self._best())
             detected = assigned.any(-1)
             if D:
                 owner = assigned.float().argmax(0)

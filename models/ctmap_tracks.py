@@ -39,7 +39,7 @@ class Tentative:
 
 
 def associate(pose: Tensor, cls: Tensor, logw: Tensor, classes: ClassTable, view: CameraView, det_boxes: Tensor,
-              det_scores: Tensor, cfg: CTMapConfig) -> tuple[Tensor, Tensor, Tensor]:
+              det_scores: Tensor, cfg: CTMapConfig, best: tuple[Tensor, Tensor] | None = None) -> tuple[Tensor, Tensor, Tensor]:
     """Detections to objects, each detection to at most one object: by the IoU of the boxes
     (of the weighted mean particle box, or the weighted mean over the particles' boxes),
     among the objects whose class belief is compatible with the detection's scores. With
@@ -50,6 +50,8 @@ def associate(pose: Tensor, cls: Tensor, logw: Tensor, classes: ClassTable, view
 
     :param Tensor pose: shape [N, M, 6]; ``cls`` [N, M] long; ``logw`` [N, M]
     :param Tensor det_boxes: shape [D, 4]; ``det_scores`` [D, C]
+    :param best: each object's most likely particle (pose [N, 6], class [N]; the filter's
+        fitness, which survives a resampling); None: the highest ``logw``
     :returns: assigned [N, D] bool, explained [D] bool (a detection some object accounts
         for, so that it starts no track), in_view [N] bool
     """
@@ -67,9 +69,12 @@ def associate(pose: Tensor, cls: Tensor, logw: Tensor, classes: ClassTable, view
     part_iou = iou(boxes.reshape(N * M, 4), det_boxes).reshape(N, M, D)
     geo = torch.maximum(iou(mean_box, det_boxes), (w[..., None] * part_iou).sum(1) / w.sum(-1)[:, None].clamp(min=1e-9))
     if cfg.assoc_visible_grid > 0:
-        k, ar = logw.argmax(-1), torch.arange(N)
-        seen = visible_boxes(pose[ar, k], cls[ar, k], boxes[ar, k], view, cfg.assoc_visible_grid, ct)
-        geo = torch.maximum(geo, iou(seen, det_boxes) * vis[ar, k, None])
+        if best is None:
+            k, ar = logw.argmax(-1), torch.arange(N)
+            best = (pose[ar, k], cls[ar, k])
+        b_box, b_vis = project_boxes(best[0], ct.size[best[1]], view, ct.view_range(best[1], cfg.max_range))
+        seen = visible_boxes(best[0], best[1], b_box, view, cfg.assoc_visible_grid, ct)
+        geo = torch.maximum(geo, iou(seen, det_boxes) * b_vis[:, None])
     belief = torch.zeros(N, len(ct.names)).scatter_add_(1, cls, torch.softmax(logw, -1))
     compat = belief @ (det_scores / det_scores.sum(-1, keepdim=True).clamp(min=1e-9)).T  # [N, D]
     ov = geo * (compat > cfg.assoc_compat) * in_view[:, None]
