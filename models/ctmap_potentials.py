@@ -199,13 +199,18 @@ def physical_log_potential(
     nb_container: Tensor, sigma_float: float, cap_float: float, kappa: float, tolerance: float = 0.02,
     own_container: Tensor | None = None,
     nb_floor: Tensor | None = None,
+    own_support: Tensor | None = None,
 ) -> Tensor:
     """The physical part of ``phi_cat`` (seed 4.3.3): no interpenetration, no floating.
 
     Floating: the gap between a particle's bottom and the nearest support under it (the floor
     z = 0, a neighbour's top, or a container's inside bottom) is scored by a Gaussian,
     truncated at ``cap_float`` so that an object whose supporter is not mapped yet is not
-    pulled down. Interpenetration: the overlap volume over the smaller volume, squared.
+    pulled down. Interpenetration: the overlap volume over the smaller volume, squared. A
+    particle of an object that holds nothing itself (``own_support`` [N, M] False: a can, not a
+    table or a box) whose bottom lies below a support's surface under it while its top stands
+    above that surface has sunk into the support (a can through a counter's top or a box's
+    floor): that gap is not capped, the supporter is mapped. None: every gap capped.
 
     :param Tensor pose: shape [N, M, 6] particles
     :param Tensor size: shape [N, M, 3]
@@ -236,6 +241,10 @@ def physical_log_potential(
     support_z = torch.where(nb_container, inner, top)[None, None, :].expand(N, M, N)
     gaps = torch.where(under, (pose[..., 2:3] - support_z).abs(), torch.full_like(support_z, 1e3))
     gap = torch.minimum(gaps.amin(-1), pose[..., 2].abs()).clamp(max=cap_float)
+    if own_support is not None:
+        below = support_z - pose[..., 2:3]
+        sunk = under & (below > 0) & (pose[..., 2:3] + size[..., 2:3] > support_z) & ~own_support[..., None]
+        gap = torch.maximum(gap, torch.where(sunk, below, torch.zeros_like(below)).amax(-1))
     return -0.5 * (gap / sigma_float) ** 2 - kappa * penetration**2
 
 

@@ -81,6 +81,9 @@ class CTMapConfig:
     floor_cat: float = 0.05
     sigma_float: float = 0.02
     cap_float: float = 0.035
+    #: a small object's particle straddling a mapped support's surface (sunk into it) pays the floating Gaussian
+    #: uncapped (models.ctmap_potentials.physical_log_potential); False: capped at ``cap_float`` (round 10, s10-14)
+    sunk_uncapped: bool = True
     kappa_penetration: float = 4.0
     mature_hits: int = 6              # detections before an object serves as context
     ins_obs_sigma: float = 0.10       # observation noise of the instance offsets (metres)
