@@ -60,6 +60,7 @@ import torch
 from torch import Tensor
 
 from models.ctmap_existence import existence, in_view_weight
+from models.ctmap_explain import holders
 from models.ctmap_extent import ExtentConfig, apparent_extent, extent_log_likelihood
 from models.ctmap_filter import (
     CTMapModel,
@@ -206,8 +207,9 @@ class CTMap:
         scale = sigma.expand(N, M, 6).clone()
         scale[..., :2] *= grow[..., None]
         assigned, _, _ = associate(prev_pose, prev_cls, self.logw, ct, view, det_boxes, det_scores, cfg, (best_pose, best_cls))
+        holder = holders(best_pose, best_cls, self.hits, ct, cfg.explain_hits) if cfg.explain_hits > 0 else None
         return Proposal(p_move, support_probs, class_probs, scale, cfg.class_jitter, was_in_view, assigned.any(-1),
-                        assigned, best_pose, best_cls, extent, self.rooms)
+                        assigned, best_pose, best_cls, extent, self.rooms, holder)
 
     def _best(self) -> tuple[Tensor, Tensor]:
         """Each object's most likely particle: pose [N, 6], class [N]."""

@@ -40,6 +40,7 @@ from pyro.infer.smcfilter import SMCFailed
 from pyro.poutine.util import prune_subsample_sites
 from torch import Tensor
 
+from models.ctmap_explain import explained_rays
 from models.ctmap_potentials import (
     CameraView,
     box_area,
@@ -75,6 +76,8 @@ class Proposal:
     extent: Tensor          # [N, C] log e(s | c), best class 0
     #: [R, E, 4] the room outlines' edges (:mod:`models.ctmap_rooms`); None: no building known
     rooms: Tensor | None = None
+    #: [N] long, each object's holding container (:func:`models.ctmap_explain.holders`), -1 none; None: no explained rays
+    holder: Tensor | None = None
     #: the prediction's distributions, built once and shared by guide and model
     dists: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
@@ -154,14 +157,17 @@ def predict(prev_pose: Tensor, prev_cls: Tensor, d: dict[str, Tensor], prop: Pro
 
 
 def measurement(cfg: Any, ct: Any, view: CameraView, pose: Tensor, cls: Tensor, det_boxes: Tensor, det_scores: Tensor,
-                assigned: Tensor) -> Tensor:
+                assigned: Tensor, holder: tuple[Tensor, Tensor, Tensor] | None = None) -> Tensor:
     """``log phi_m`` (4.3.2): ``log delta`` out of view, ``log(f * sum_k h l)`` over the
     detections associated with the object, ``log f`` when none is (occluded or missed). [N, M].
 
     The rays: over the associated detection's box for a detected object, the same rays for
     all its particles (a hypothesis is judged by how much of the detected region it explains,
     so a smaller class nested in the object gains nothing); over the particle's own box
-    otherwise."""
+    otherwise. ``holder`` (each object's holding container, :func:`models.ctmap_explain.holders`:
+    has [N] bool, its most likely pose [N, 6] and class [N]): rays the container's shape
+    explains give a hypothesis of the contained object no gain (eq. 4.6 against the known
+    background, :func:`models.ctmap_explain.explained_rays`)."""
     N, M = cls.shape
     flat_pose, flat_size = pose.reshape(N * M, 6), ct.size[cls].reshape(N * M, 3)
     boxes, in_view = project_boxes(flat_pose, flat_size, view, ct.view_range(cls.reshape(-1), cfg.max_range))
@@ -172,7 +178,13 @@ def measurement(cfg: Any, ct: Any, view: CameraView, pose: Tensor, cls: Tensor, 
     rendered, observed, hit = render_shape(flat_pose, cls.reshape(-1), roi, view, cfg.ray_grid, ct)
     occ_score = torch.where(detected, -3.0, 0.0)[:, None].expand(N, M).reshape(-1)
     floor = floor_at(roi, view, cfg.ray_grid)
-    log_f = depth_log_similarity(rendered, observed, hit, cfg.depth_lambda, cfg.depth_sigma, occ_score, floor).reshape(N, M)
+    explained = None
+    if holder is not None and bool(holder[0].any()):
+        has, h_pose, h_cls = holder
+        explained = explained_rays(has[:, None].expand(N, M).reshape(-1), roi, h_pose[:, None].expand(N, M, 6).reshape(-1, 6),
+                                   h_cls[:, None].expand(N, M).reshape(-1), view, cfg.ray_grid, ct, cfg.depth_sigma)
+    log_f = depth_log_similarity(rendered, observed, hit, cfg.depth_lambda, cfg.depth_sigma, occ_score, floor,
+                                 explained).reshape(N, M)
     if det_boxes.shape[0]:
         agree = box_agreement(boxes, det_boxes, cfg.box_agree_sides) ** cfg.box_agree_power
         l_ = (io_min(boxes, det_boxes) * agree).reshape(N, M, -1)
@@ -276,7 +288,11 @@ class CTMapModel:
             pose, cls = predict(prev_pose, prev_cls, sample_prediction(prop), prop, ct)
             state["pose"] = pose.transpose(0, 1).contiguous()
             state["cls"] = cls.T.contiguous()
-            log_m = measurement(cfg, ct, inputs.view, pose, cls, inputs.det_boxes, inputs.det_scores, prop.assigned)
+            held = None
+            if prop.holder is not None:
+                h = prop.holder.clamp(min=0)
+                held = (prop.holder >= 0, prop.best_pose[h], prop.best_cls[h])
+            log_m = measurement(cfg, ct, inputs.view, pose, cls, inputs.det_boxes, inputs.det_scores, prop.assigned, held)
             pyro.factor("measurement", log_m.T)
             pyro.factor("extent", torch.gather(prop.extent, 1, cls).T)
             if cfg.use_context and N > 1:

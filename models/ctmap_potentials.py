@@ -142,7 +142,8 @@ def iou(a: Tensor, b: Tensor) -> Tensor:
 
 
 def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: float, sigma: float,
-                         occluded_score: Tensor | float = 0.0, floor: Tensor | None = None) -> Tensor:
+                         occluded_score: Tensor | float = 0.0, floor: Tensor | None = None,
+                         explained: Tensor | None = None) -> Tensor:
     """``log f = -lambda d`` (eq. 4.6), ``d`` a sum of squared depth differences over the rays
     that hit the hypothesised object, per ray ``(diff / sigma)^2 / 2 - 2`` clipped to [-2, 3]
     and divided by the ray count. The offset makes each ray a likelihood ratio against a
@@ -151,7 +152,9 @@ def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: f
     themselves. A surface in front of the hypothesis (an occluder) scores ``occluded_score``
     per ray ([P] or one number: 0 for an object believed occluded, -3 for one the detector
     sees); pixels of the floor (``floor`` [P, R]) earn nothing, so that flat hypotheses do not
-    feed on the floor. Rays without a reading (non-finite ``observed``) cost nothing.
+    feed on the floor. Rays without a reading (non-finite ``observed``) cost nothing. Rays
+    another mapped object already explains (``explained`` [P, R], :mod:`models.ctmap_explain`)
+    earn nothing either: the background of their ratio is that object, not nothing.
 
     :param Tensor rendered: shape [P, R]
     :param Tensor observed: shape [P, R]
@@ -165,6 +168,8 @@ def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: f
     cost = torch.where(diff < -4.0 * sigma, occ.expand_as(cost), cost)
     if floor is not None:
         cost = torch.where(floor, cost.clamp(min=0.0), cost)
+    if explained is not None:
+        cost = torch.where(explained, cost.clamp(min=0.0), cost)
     # no reading (the kinect's missing pixels at edges and out of range) says nothing: were it
     # scored as "far", a hypothesis would gain by claiming fewer of the frayed edge pixels
     cost = torch.where(torch.isfinite(observed), cost, torch.zeros_like(cost))

@@ -85,6 +85,10 @@ class CTMapConfig:
     #: uncapped (models.ctmap_potentials.physical_log_potential); False: capped at ``cap_float`` (round 10, s10-14)
     sunk_uncapped: bool = True
     kappa_penetration: float = 4.0
+    #: rays of a contained object's hypothesis that its confirmed container's shape explains earn no gain in eq. 4.6
+    #: (models.ctmap_explain); a container counts from this many detections (the map's publication count); 0: off
+    #: (round 10: a can in a box gained most by coinciding with the box's front wall in frames it was not detected)
+    explain_hits: int = 3
     mature_hits: int = 6              # detections before an object serves as context
     ins_obs_sigma: float = 0.10       # observation noise of the instance offsets (metres)
     #: large furniture (footprint side >= this, metres) takes its pose from its own points
