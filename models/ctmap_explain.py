@@ -6,9 +6,13 @@ For an object standing in a mapped container, part of that background is known: 
 container's own walls. A ray whose observed surface the container's most likely shape meets
 (within ``2 sigma``, where the container itself gains from it) is explained by the map already,
 so a hypothesis of the contained object that coincides with the wall explains nothing new: the
-ratio of the ray is 1, not a gain. Costs stay (a hypothesis the depth sees through still pays),
-and rays the wall hides stay as they are (a hidden ray is never made cheaper than before), so
-no place behind a wall becomes a refuge.
+ratio of the ray is 1, not a gain; costs stay (a hypothesis the depth sees through still pays).
+A ray on which the hypothesis lies behind the explained wall is hidden by it and scores as any
+occluded ray of the frame (``occluded_score``: nothing in a frame without a detection), also
+where the wall stands within ``4 sigma`` in front, which the plain ray cost counts as a wrong
+depth (a can 4-6 cm behind its box's near wall paid the full cost on every hidden ray). Hidden
+rays are never cheaper than an occlusion the depth shows, so no place behind a wall becomes a
+refuge.
 
 Without this, a can in a box seen over the rim from a second viewpoint and not detected there
 gains most by sitting in the box's front wall: fully "visible" (the miss term's
@@ -60,7 +64,7 @@ def holders(best_pose: Tensor, best_cls: Tensor, hits: Tensor, classes: Any, min
 
 
 def explained_rays(rows: Tensor, boxes: Tensor, holder_pose: Tensor, holder_cls: Tensor, view: CameraView,
-                   grid: int, classes: Any, sigma: float) -> Tensor:
+                   grid: int, classes: Any, sigma: float, rendered: Tensor) -> tuple[Tensor, Tensor]:
     """Which rays of each hypothesis a mapped holder explains: the holder's most likely shape
     (parts for complex classes, :func:`models.ctmap_render.render_shape`) cast on the same
     ``grid x grid`` lattice over ``boxes`` meets the observed surface within ``2 sigma`` (its own
@@ -70,13 +74,18 @@ def explained_rays(rows: Tensor, boxes: Tensor, holder_pose: Tensor, holder_cls:
     :param Tensor boxes: shape [P, 4] the hypotheses' ray boxes
     :param Tensor holder_pose: shape [P, 6] each hypothesis's holder (any value where ``rows`` is False);
         ``holder_cls`` [P] long
-    :returns: shape [P, grid * grid] bool
+    :param Tensor rendered: shape [P, grid * grid] the hypotheses' own rendered depth on those rays
+    :returns: explained [P, grid * grid] bool, and hidden (explained, the hypothesis more than
+        ``2 sigma`` behind the holder's surface) [P, grid * grid] bool
     """
     P, R = boxes.shape[0], grid * grid
     out = torch.zeros(P, R, dtype=torch.bool)
+    hidden = torch.zeros(P, R, dtype=torch.bool)
     sel = torch.nonzero(rows).flatten()
     if sel.numel() == 0:
-        return out
-    rendered, observed, hit = render_shape(holder_pose[sel], holder_cls[sel], boxes[sel], view, grid, classes)
-    out[sel] = hit & torch.isfinite(observed) & ((observed - rendered).abs() < 2.0 * sigma)
-    return out
+        return out, hidden
+    known, observed, hit = render_shape(holder_pose[sel], holder_cls[sel], boxes[sel], view, grid, classes)
+    ex = hit & torch.isfinite(observed) & ((observed - known).abs() < 2.0 * sigma)
+    out[sel] = ex
+    hidden[sel] = ex & (rendered[sel] > known + 2.0 * sigma)
+    return out, hidden

@@ -178,13 +178,15 @@ def measurement(cfg: Any, ct: Any, view: CameraView, pose: Tensor, cls: Tensor, 
     rendered, observed, hit = render_shape(flat_pose, cls.reshape(-1), roi, view, cfg.ray_grid, ct)
     occ_score = torch.where(detected, -3.0, 0.0)[:, None].expand(N, M).reshape(-1)
     floor = floor_at(roi, view, cfg.ray_grid)
-    explained = None
+    explained = hidden = None
     if holder is not None and bool(holder[0].any()):
         has, h_pose, h_cls = holder
-        explained = explained_rays(has[:, None].expand(N, M).reshape(-1), roi, h_pose[:, None].expand(N, M, 6).reshape(-1, 6),
-                                   h_cls[:, None].expand(N, M).reshape(-1), view, cfg.ray_grid, ct, cfg.depth_sigma)
+        explained, hidden = explained_rays(has[:, None].expand(N, M).reshape(-1), roi,
+                                           h_pose[:, None].expand(N, M, 6).reshape(-1, 6),
+                                           h_cls[:, None].expand(N, M).reshape(-1), view, cfg.ray_grid, ct,
+                                           cfg.depth_sigma, rendered)
     log_f = depth_log_similarity(rendered, observed, hit, cfg.depth_lambda, cfg.depth_sigma, occ_score, floor,
-                                 explained).reshape(N, M)
+                                 explained, hidden).reshape(N, M)
     if det_boxes.shape[0]:
         agree = box_agreement(boxes, det_boxes, cfg.box_agree_sides) ** cfg.box_agree_power
         l_ = (io_min(boxes, det_boxes) * agree).reshape(N, M, -1)

@@ -143,7 +143,7 @@ def iou(a: Tensor, b: Tensor) -> Tensor:
 
 def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: float, sigma: float,
                          occluded_score: Tensor | float = 0.0, floor: Tensor | None = None,
-                         explained: Tensor | None = None) -> Tensor:
+                         explained: Tensor | None = None, hidden: Tensor | None = None) -> Tensor:
     """``log f = -lambda d`` (eq. 4.6), ``d`` a sum of squared depth differences over the rays
     that hit the hypothesised object, per ray ``(diff / sigma)^2 / 2 - 2`` clipped to [-2, 3]
     and divided by the ray count. The offset makes each ray a likelihood ratio against a
@@ -154,7 +154,9 @@ def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: f
     sees); pixels of the floor (``floor`` [P, R]) earn nothing, so that flat hypotheses do not
     feed on the floor. Rays without a reading (non-finite ``observed``) cost nothing. Rays
     another mapped object already explains (``explained`` [P, R], :mod:`models.ctmap_explain`)
-    earn nothing either: the background of their ratio is that object, not nothing.
+    earn nothing either: the background of their ratio is that object, not nothing; those of
+    them on which the hypothesis lies behind that object's surface (``hidden`` [P, R]) score as
+    occluded.
 
     :param Tensor rendered: shape [P, R]
     :param Tensor observed: shape [P, R]
@@ -170,6 +172,8 @@ def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: f
         cost = torch.where(floor, cost.clamp(min=0.0), cost)
     if explained is not None:
         cost = torch.where(explained, cost.clamp(min=0.0), cost)
+    if hidden is not None:
+        cost = torch.where(hidden, occ.expand_as(cost), cost)
     # no reading (the kinect's missing pixels at edges and out of range) says nothing: were it
     # scored as "far", a hypothesis would gain by claiming fewer of the frayed edge pixels
     cost = torch.where(torch.isfinite(observed), cost, torch.zeros_like(cost))
