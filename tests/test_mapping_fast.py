@@ -131,6 +131,29 @@ def test_an_object_inside_a_published_container_needs_fewer_detections() -> None
     assert publish(ests, [8, 2, 2], MappingConfig()) == [0]
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-3.0, 3.0), st.floats(-3.1, 3.1), st.floats(0.0, 1.2), st.floats(-3.1, 3.1), st.floats(0.0, 1.0))
+def test_nothing_on_the_floor_is_published_where_the_robot_stood(x, yaw, dist, bearing, z) -> None:
+    """A coffee table's track (1.0 x 0.6 m) whose footprint reaches within ``stand_radius`` of a
+    place the robot's base stood is not published when it stands on the floor, and is when it
+    is clear of every stand; a track higher up (``stand_height`` or more: on a table beside the
+    robot) is published either way, and so is every track without stands."""
+    from shapely.geometry import Point
+
+    from models.ctmap_types import MapObject
+    from srp_kb.tasks.map_publish import _footprint_of
+
+    cfg = MappingConfig()
+    e = MapObject("t", "CoffeeTable", {"CoffeeTable": 1.0}, (x, 1.0, z, 0.0, 0.0, yaw), (1.0, 0.6, 0.45), 0.8, 0.0,
+                  (x, 1.0, z))
+    stand = (x + dist * math.cos(bearing), 1.0 + dist * math.sin(bearing))
+    gap = _footprint_of(e).distance(Point(*stand))
+    want = [0] if (z >= cfg.stand_height or gap >= cfg.stand_radius) else []
+    assert publish([e], [10], cfg, stands=[stand]) == want
+    assert publish([e], [10], cfg) == [0]
+    assert publish([e], [10], MappingConfig(stand_radius=0.0), stands=[stand]) == [0]
+
+
 def test_learnt_affinity_follows_co_occurrence() -> None:
     """Classes seen together in past visits gain affinity over the prior, others keep it;
     no row is all zero (the DVD alone in its category)."""

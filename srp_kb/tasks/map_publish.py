@@ -13,6 +13,7 @@ through a container, 5.6.3.3), Proximity both ways for neighbours on the same su
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from datetime import datetime
 from typing import TYPE_CHECKING
 
@@ -25,7 +26,7 @@ from srp_kb.scene.catalog import get_catalog
 if TYPE_CHECKING:
     from srp_kb.tasks.mapping import MappingConfig
 
-__all__ = ["inner_floors", "map_relations", "publish", "rests_in", "seen_there"]
+__all__ = ["clear_of_stands", "inner_floors", "map_relations", "publish", "rests_in", "seen_there"]
 
 
 def inner_floors(containers: set[str] | frozenset[str]) -> dict[str, float]:
@@ -57,8 +58,20 @@ def seen_there(e: MapObject, cfg: MappingConfig) -> bool:
     return math.dist(e.pose[:3], e.seen_at) <= cfg.seen_tol + 0.25 * max(e.size[0], e.size[1])
 
 
+def clear_of_stands(e: MapObject, stands: Sequence[tuple[float, float]], cfg: MappingConfig) -> bool:
+    """``e`` does not stand where the robot stood: a track on the floor (its bottom below
+    ``stand_height``) whose footprint reaches within ``stand_radius`` of a place the robot's base
+    occupied (free space by the robot's own motion) is not there. Objects higher up (on a table
+    the robot stood beside, a shelf over it) are not judged."""
+    if cfg.stand_radius <= 0 or e.pose[2] >= cfg.stand_height or not stands:
+        return True
+    foot = _footprint_of(e)
+    return all(foot.distance(Point(x, y)) >= cfg.stand_radius for x, y in stands)
+
+
 def publish(estimates: list[MapObject], hits: list[float], cfg: MappingConfig,
-            containers: frozenset[str] = frozenset(), floors: dict[str, float] | None = None) -> list[int]:
+            containers: frozenset[str] = frozenset(), floors: dict[str, float] | None = None,
+            stands: Sequence[tuple[float, float]] = ()) -> list[int]:
     """Indices of the tracks the map publishes: seen where they are estimated
     (:func:`seen_there`), detected ``min_hits`` times with an existence of ``min_existence``;
     of two same-class tracks whose footprints overlap by more than half the smaller one, the
@@ -67,9 +80,10 @@ def publish(estimates: list[MapObject], hits: list[float], cfg: MappingConfig,
     :func:`inner_floors`) whose top reaches the rim (within ``rim_tol``) shows only its top
     over the walls and is rarely detected: ``min_hits_inside`` detections publish it. Deeper
     inside, what the camera sees over the rim is the container's own walls and floor: the
-    full ``min_hits``."""
+    full ``min_hits``. Nothing is published where the robot's base stood (``stands``,
+    :func:`clear_of_stands`)."""
     floors = inner_floors(containers) if floors is None else floors
-    here = [seen_there(e, cfg) for e in estimates]
+    here = [seen_there(e, cfg) and clear_of_stands(e, stands, cfg) for e in estimates]
 
     def enough(i: int) -> bool:
         e = estimates[i]
@@ -94,7 +108,7 @@ def publish(estimates: list[MapObject], hits: list[float], cfg: MappingConfig,
     return sorted(kept)
 
 
-def _footprint(r: ObjectRecord, margin: float = 0.0) -> Polygon:
+def _footprint_of(r: MapObject | ObjectRecord, margin: float = 0.0) -> Polygon:
     x, y, yaw = r.pose[0], r.pose[1], r.pose[5]
     hx, hy = 0.5 * r.size[0] + margin, 0.5 * r.size[1] + margin
     c, s = math.cos(yaw), math.sin(yaw)
@@ -107,7 +121,7 @@ def map_relations(records: list[ObjectRecord], containers: set[str], cfg: Mappin
     In(a, c) holds where ``a`` could rest inside ``c``: on its inner floor (``floors``, default
     :func:`inner_floors`) or on another object resting there, below the rim."""
     floors = inner_floors(containers) if floors is None else floors
-    prints = {r.id: _footprint(r) for r in records}
+    prints = {r.id: _footprint_of(r) for r in records}
     support: dict[str, tuple[str, str] | None] = {}
 
     def rests_inside(a: ObjectRecord, c: ObjectRecord) -> bool:
@@ -121,13 +135,13 @@ def map_relations(records: list[ObjectRecord], containers: set[str], cfg: Mappin
     for a in records:
         centre = Point(a.pose[0], a.pose[1])
         inside = [c for c in records if c.id != a.id and c.cls in containers
-                  and _footprint(c, cfg.in_margin).contains(centre) and rests_inside(a, c)]
+                  and _footprint_of(c, cfg.in_margin).contains(centre) and rests_inside(a, c)]
         if inside:
             c = min(inside, key=lambda c: prints[c.id].area)
             support[a.id] = ("In", c.id)
             continue
         below = [b for b in records if b.id != a.id and abs(b.pose[2] + b.size[2] - a.pose[2]) <= cfg.on_tol
-                 and _footprint(b, cfg.in_margin).contains(centre)]
+                 and _footprint_of(b, cfg.in_margin).contains(centre)]
         support[a.id] = ("On", max(below, key=lambda b: b.pose[2] + b.size[2]).id) if below else None
     out: list[RelationObservation] = []
     inverse = {"In": "Contain", "On": "Support", "Proximity": "Proximity"}

@@ -99,6 +99,11 @@ class MappingConfig:
     on_tol: float = 0.06               # |bottom - top| of On, metres (the estimates' noise)
     in_margin: float = 0.03            # footprint margin of In, metres
     near_gap: float = 0.25             # footprint gap of Proximity, metres
+    #: the free disc about each place the robot's base stood this visit (m; the Fetch base's radius, 0.28, less a
+    #: margin): no track standing on the floor (bottom below ``stand_height``) whose footprint reaches into it is
+    #: published (map_publish.publish); 0: off
+    stand_radius: float = 0.2
+    stand_height: float = 0.3
     ctmap: CTMapConfig = field(default_factory=CTMapConfig)
 
 
@@ -178,8 +183,10 @@ def _viewpoint(grid: OccupancyGrid, centre: tuple[float, float], reach: float, t
 
 def _observe(world: World, grid: OccupancyGrid, camera: Camera, detector: Detector, ctmap: CTMap,
              classes: ClassTable, outline: Outline, room_centre: tuple[float, float], cfg: MappingConfig,
-             t_offset: float, budget: int, on_frame: FrameHook | None = None) -> tuple[int, float]:
-    """Drive to an obstacle, sweep the head along it, feed frames to CT-Map. (frames, seconds in filter)."""
+             t_offset: float, budget: int, on_frame: FrameHook | None = None,
+             stands: list[tuple[float, float]] | None = None) -> tuple[int, float]:
+    """Drive to an obstacle, sweep the head along it, feed frames to CT-Map. (frames, seconds in
+    filter). ``stands`` collects where the base stood (its own odometry, as the camera's pose)."""
     cx, cy = outline.x, outline.y
     base = math.atan2(room_centre[1] - cy, room_centre[0] - cx)
     frames, spent = 0, 0.0
@@ -188,6 +195,8 @@ def _observe(world: World, grid: OccupancyGrid, camera: Camera, detector: Detect
         vp = _viewpoint(grid, (cx, cy), outline.half + cfg.standoff, toward)
         if vp is None or not navigate_to(world, vp, grid).ok:
             continue
+        if stands is not None:
+            stands.append(world.robot.base_pose()[:2])
         if cfg.view_torso:
             _set_lift(world, cfg.view_torso[k_side % len(cfg.view_torso)], cfg.torso_speed)
         n = min(cfg.frames_per_look, budget - frames)
@@ -289,6 +298,7 @@ def map_world(kb: object, scene: Scene | str | Path, visits: int = 1, seed: int 
         scene_v = scene if v == 0 else resolve_placements(scene, rng)
         offset = v * cfg.visit_interval_s
         frames_v = 0
+        stands: list[tuple[float, float]] = []
         with World.from_scene(scene_v, seed=seed + v) as world:
             grid = OccupancyGrid.from_world(world)
             plan = [(rid, o) for rid, o in route(scene_v, grid) if rooms is None or rid in rooms]
@@ -303,7 +313,7 @@ def map_world(kb: object, scene: Scene | str | Path, visits: int = 1, seed: int 
                     break
                 c = outlines[rid].centroid
                 n, spent = _observe(world, grid, camera, detector, ctmap, classes, outline, (c.x, c.y), cfg, offset, budget,
-                                    on_frame)
+                                    on_frame, stands)
                 frames_v += n
                 total_spent += spent
         total_frames += frames_v
@@ -312,7 +322,7 @@ def map_world(kb: object, scene: Scene | str | Path, visits: int = 1, seed: int 
         hits = [float(h) for h in ctmap.hits]
         when = now - timedelta(seconds=(visits - 1 - v) * cfg.visit_interval_s)
         records = []
-        for i in publish(estimates, hits, cfg, frozenset(containers), floors):
+        for i in publish(estimates, hits, cfg, frozenset(containers), floors, stands):
             e = estimates[i]
             room = next((r for r, poly in outlines.items() if poly.contains(Point(e.pose[0], e.pose[1]))), None) if scene.rooms else None
             if scene.rooms and room is None:
