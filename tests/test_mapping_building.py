@@ -38,11 +38,8 @@ objects:
 """
 
 
-def random_house(seed: int) -> str:
-    """A two-room building this project does not ship, its layout drawn from ``seed``: a
-    counter against the kitchen wall with a box (a coke inside) and a cup on it, a table at a
-    random place and yaw in the living room with a small object on it, a sofa by the wall."""
-    rng = np.random.default_rng(seed)
+def _layout(rng: np.random.Generator) -> str:
+    """One draw of :func:`random_house`'s layout from ``rng``."""
     cx, cy = rng.uniform(1.2, 3.8), rng.uniform(0.4, 0.5)
     tx, ty, tyaw = rng.uniform(6.3, 8.7), rng.uniform(1.5, 2.0), rng.uniform(-0.6, 0.6)
     sx = rng.uniform(6.2, 8.8)
@@ -59,6 +56,49 @@ def random_house(seed: int) -> str:
   - {{id: small, class: {small}, on: table, at: [{ox:.3f}, {oy:.3f}]}}
   - {{id: sofa, class: Sofa, pose: [{sx:.3f}, 3.5, 0.0, 0.0, 0.0, 0.0]}}
 """
+
+
+def reachable_share(text: str) -> dict[str, float]:
+    """Per room, the share of its free cells (the navigator's grid: walls and floor-standing
+    objects, 0.30 m robot radius) that lie in the robot start's connected free region."""
+    from shapely import contains_xy
+    from shapely.geometry import Polygon
+
+    from srp_kb.scene.catalog import get_catalog
+    from srp_kb.scene.loader import load_scene
+    from srp_kb.sim.occupancy import GridConfig, OccupancyGrid
+    from srp_kb.tasks.search_setup import mapped_obstacles
+
+    with tempfile.TemporaryDirectory(prefix="srp-house-") as tmp:
+        path = Path(tmp) / "house.yaml"
+        path.write_text(text)
+        scene = load_scene(path)
+    start = (float(scene.robot[0]), float(scene.robot[1]))
+    grid = OccupancyGrid.from_boxes(scene, [(o.pose, o.size) for o in mapped_obstacles(scene, get_catalog())],
+                                    GridConfig(), [start])
+    H, W = grid.shape
+    gx, gy = np.meshgrid(grid.origin[0] + (np.arange(W) + 0.5) * grid.resolution,
+                         grid.origin[1] + (np.arange(H) + 0.5) * grid.resolution)
+    region = grid.labels[grid.cell(*start)]
+    out = {}
+    for room in scene.rooms:
+        free = contains_xy(Polygon(room.polygon), gx, gy) & grid.free_mask
+        out[room.id] = float((free & (grid.labels == region)).sum() / max(int(free.sum()), 1))
+    return out
+
+
+def random_house(seed: int) -> str:
+    """A two-room building this project does not ship, its layout drawn from ``seed``: a
+    counter against the kitchen wall with a box (a coke inside) and a cup on it, a table at a
+    random place and yaw in the living room with a small object on it, a sofa by the wall.
+    A layout whose table and sofa wall off the living room (less than ``0.9`` of either room's
+    free space reachable from the robot's start) is drawn again from the same generator."""
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        text = _layout(rng)
+        if min(reachable_share(text).values()) >= 0.9:
+            return text
+    raise RuntimeError(f"no connected layout in 50 draws from seed {seed}")
 
 
 def _map_and_score(text: str, tmp: Path, required: set[str]) -> None:
@@ -102,6 +142,49 @@ def _map_and_score(text: str, tmp: Path, required: set[str]) -> None:
         assert kb.relation_counts(box, counter).get("On", 0) >= 1
     finally:
         kb.close()
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_generated_houses_are_connected(seed: int) -> None:
+    """Every generated house lets the robot reach both rooms from its start, and every obstacle
+    of the mapping route (the counter, the table, the sofa) from at least one of its viewpoints."""
+    from shapely.geometry import Polygon
+
+    from srp_kb.scene.catalog import get_catalog
+    from srp_kb.scene.loader import load_scene
+    from srp_kb.sim.occupancy import GridConfig, OccupancyGrid
+    from srp_kb.tasks.mapping import MappingConfig, _viewpoint, route
+    from srp_kb.tasks.search_setup import mapped_obstacles
+
+    text = random_house(seed)
+    assert min(reachable_share(text).values()) >= 0.9
+    with tempfile.TemporaryDirectory(prefix="srp-house-") as tmp:
+        path = Path(tmp) / "house.yaml"
+        path.write_text(text)
+        scene = load_scene(path)
+    start = (float(scene.robot[0]), float(scene.robot[1]))
+    grid = OccupancyGrid.from_boxes(scene, [(o.pose, o.size) for o in mapped_obstacles(scene, get_catalog())],
+                                    GridConfig(), [start])
+    cfg = MappingConfig()
+    centres = {r.id: Polygon(r.polygon).centroid for r in scene.rooms}
+    plan = route(scene, grid)
+    assert {rid for rid, _ in plan} == set(centres)
+    for rid, o in plan:
+        base = math.atan2(centres[rid].y - o.y, centres[rid].x - o.x)
+        vps = [_viewpoint(grid, (o.x, o.y), o.half + cfg.standoff, (o.x + math.cos(base + s), o.y + math.sin(base + s)))
+               for s in cfg.view_sides]
+        assert any(vp is not None and grid.reachable(start, vp[:2]) for vp in vps), (rid, o)
+
+
+def test_the_blocked_layouts_are_redrawn() -> None:
+    """The first draws of seeds 259822243 and 129911121 (round 10's "no path" houses) wall off
+    the living room; the generator draws those seeds' houses again."""
+    for seed in (259822243, 129911121):
+        first = _layout(np.random.default_rng(seed))
+        assert reachable_share(first)["living"] < 0.5
+        assert random_house(seed) != first
+        assert min(reachable_share(random_house(seed)).values()) >= 0.9
 
 
 @pytest.mark.slow
