@@ -27,6 +27,7 @@ from tests.test_ctmap import _K, _look_at, _render
 
 _CLASSES: list[ClassTable] = []
 COUNTER_TOP = 0.9
+VIS_GRID = 12  # the visible-part association's grid where it is on (off by default since round 11)
 
 
 def _table() -> ClassTable:
@@ -176,10 +177,10 @@ def test_association_compares_the_visible_part(sc) -> None:
     c_coke = ct.index("Coke")
     cfg = CTMapConfig()
     full, _ = project_boxes(coke[None], ct.size[c_coke][None], view)
-    seen = visible_boxes(coke[None], torch.tensor([c_coke]), full, view, cfg.assoc_visible_grid, ct)
+    seen = visible_boxes(coke[None], torch.tensor([c_coke]), full, view, VIS_GRID, ct)
     i_seen, i_full = float(iou(seen, det)[0, 0]), float(iou(full, det)[0, 0])
     assert i_seen >= i_full - 1e-6
-    assert _associated(coke, view, det, cfg.assoc_visible_grid) == (max(i_seen, i_full) > cfg.assoc_iou)
+    assert _associated(coke, view, det, VIS_GRID) == (max(i_seen, i_full) > cfg.assoc_iou)
     assert _associated(coke, view, det, 0) == (i_full > cfg.assoc_iou)
 
 
@@ -190,7 +191,7 @@ def test_a_can_estimated_low_in_its_box_still_takes_its_detection() -> None:
     assert det is not None
     low = coke.clone()
     low[2] -= 0.03
-    assert _associated(low, view, det, CTMapConfig().assoc_visible_grid)
+    assert _associated(low, view, det, VIS_GRID)
     assert not _associated(low, view, det, 0)
 
 
