@@ -69,9 +69,8 @@ class CTMapConfig:
     track_max_gap: int = 6            # frames a tentative track may go undetected
     assoc_iou: float = 0.3            # association of boxes across frames
     #: rays per side of the visible-part box the association also compares (models.ctmap_tracks.associate); 0: the
-    #: projected boxes only, the default: on (12, s10-14b), the 10-visit lounge map invented In(coke, cabinet) 4 times
-    #: (round 11, docs/benchmarks.md "Round 11 (15h)")
-    assoc_visible_grid: int = 0
+    #: projected boxes only (round 10, s10-14)
+    assoc_visible_grid: int = 12
     assoc_dist: float = 0.15          # association of tentative tracks by their 3-D centres (m)
     assoc_compat: float = 0.1         # min belief . scores for a detection to feed an object
     explained_iou: float = 0.4        # a detection already explained by a mapped object
@@ -84,7 +83,8 @@ class CTMapConfig:
     cap_float: float = 0.035
     #: a small object's particle straddling a mapped support's surface (sunk into it) pays the floating Gaussian
     #: uncapped (models.ctmap_potentials.physical_log_potential); False, the default: capped at ``cap_float`` (on
-    #: together with ``assoc_visible_grid``, the 10-visit lounge map invented In(coke, cabinet); round 11)
+    #: together with ``assoc_visible_grid``, the 10-visit lounge map invented In(coke, cabinet) 4 times, either alone
+    #: did not; round 11, docs/benchmarks.md "Round 11 (15h)")
     sunk_uncapped: bool = False
     kappa_penetration: float = 4.0
     #: rays of a contained object's hypothesis that its confirmed container's shape explains earn no gain in eq. 4.6
