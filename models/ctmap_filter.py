@@ -229,8 +229,14 @@ def context(cfg: Any, ct: Any, pose: Tensor, cls: Tensor, prop: Proposal, hits: 
     compound, iteration after iteration, into a verdict of its own."""
     best_pose, best_cls = prop.best_pose, prop.best_cls
     mask = neighbours(cfg, ct, best_pose, best_cls, hits)
+    phys_mask = mask
+    if cfg.physical_all:
+        # "no object intersection is allowed", no object floats (4.3.3): a property of every pair, not only of
+        # the neighbours of i's best particle; a support holds what rests on it before it is a reliable context
+        N = best_cls.shape[0]
+        phys_mask = ((hits >= cfg.mature_hits) | ct.support[best_cls])[None, :] & ~torch.eye(N, dtype=torch.bool)
     log_phys = physical_log_potential(
-        pose, ct.size[cls], best_pose, ct.size[best_cls], mask, ct.container[best_cls],
+        pose, ct.size[cls], best_pose, ct.size[best_cls], phys_mask, ct.container[best_cls],
         cfg.sigma_float, cfg.cap_float, cfg.kappa_penetration, own_container=ct.container[cls],
         nb_floor=ct.floor_of(best_cls),
     )

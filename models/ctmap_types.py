@@ -79,6 +79,12 @@ class CTMapConfig:
     sigma_float: float = 0.02
     cap_float: float = 0.035
     kappa_penetration: float = 4.0
+    #: the physical part of phi_c (no interpenetration, no floating) against every mapped object a particle
+    #: touches: the mature ones and every mapped support, wherever the object's best particle is
+    #: (models.ctmap_filter.context); False: only against Gamma(i), the mature neighbours of the best particle
+    #: (round 10: a particle that moved (eq. 4.3) onto another table was checked against the old table's
+    #: neighbours, and one resting on a support mapped fewer than ``mature_hits`` times counted as floating)
+    physical_all: bool = True
     mature_hits: int = 6              # detections before an object serves as context
     ins_obs_sigma: float = 0.10       # observation noise of the instance offsets (metres)
     #: large furniture (footprint side >= this, metres) takes its pose from its own points
