@@ -238,7 +238,7 @@ def context(cfg: Any, ct: Any, pose: Tensor, cls: Tensor, prop: Proposal, hits: 
     log_phys = physical_log_potential(
         pose, ct.size[cls], best_pose, ct.size[best_cls], phys_mask, ct.container[best_cls],
         cfg.sigma_float, cfg.cap_float, cfg.kappa_penetration, own_container=ct.container[cls],
-        nb_floor=ct.floor_of(best_cls),
+        nb_floor=ct.floor_of(best_cls), thin_share=cfg.penetration_thin_share,
     )
     if prop.rooms is not None:
         log_phys = log_phys - cfg.outside_penalty * (~inside_rooms(pose[..., :2], prop.rooms)).float()

@@ -194,11 +194,18 @@ def footprint_overlap(pose_a: Tensor, size_a: Tensor, pose_b: Tensor, size_b: Te
     return (torch.minimum(hi_a[:, None], hi_b[None]) - torch.maximum(lo_a[:, None], lo_b[None])).clamp(min=0)
 
 
+def _hull_extent(pose: Tensor, size: Tensor) -> Tensor:
+    """The world-axis-aligned hull's side lengths (x, y, z) of oriented boxes (rotation about z). [P, 3]"""
+    c, s = pose[:, 5].cos().abs(), pose[:, 5].sin().abs()
+    return torch.stack([c * size[:, 0] + s * size[:, 1], s * size[:, 0] + c * size[:, 1], size[:, 2]], -1)
+
+
 def physical_log_potential(
     pose: Tensor, size: Tensor, nb_pose: Tensor, nb_size: Tensor, nb_mask: Tensor,
     nb_container: Tensor, sigma_float: float, cap_float: float, kappa: float, tolerance: float = 0.02,
     own_container: Tensor | None = None,
     nb_floor: Tensor | None = None,
+    thin_share: float | None = None,
 ) -> Tensor:
     """The physical part of ``phi_cat`` (seed 4.3.3): no interpenetration, no floating.
 
@@ -217,12 +224,19 @@ def physical_log_potential(
         box may hold its neighbour as much as a neighbour box may hold the object)
     :param Tensor nb_floor: shape [N], a container neighbour's inner floor above its bottom
         (None: 0.01, a box's base)
+    :param thin_share: the touching tolerance per axis is at most this share of the thinner of
+        the two boxes along it (world-axis hulls): a 1.5 cm DVD lying where a laptop lies overlaps
+        it by its whole height, which a flat 2 cm tolerance reads as touching. None: ``tolerance``
     :returns: log potential shape [N, M]
     """
     N, M, _ = pose.shape
     flat_p, flat_s = pose.reshape(N * M, 6), size.reshape(N * M, 3)
     ov = footprint_overlap(flat_p, flat_s, nb_pose, nb_size).reshape(N, M, N, 3)
-    vol = (ov - tolerance).clamp(min=0).prod(-1)  # touching (within ``tolerance``) is not penetrating
+    tol: Tensor | float = tolerance
+    if thin_share is not None:
+        ext = torch.minimum(_hull_extent(flat_p, flat_s)[:, None], _hull_extent(nb_pose, nb_size)[None]).reshape(N, M, N, 3)
+        tol = (thin_share * ext).clamp(max=tolerance)
+    vol = (ov - tol).clamp(min=0).prod(-1)  # touching (within ``tolerance``) is not penetrating
     vmin = torch.minimum(flat_s.prod(-1).reshape(N, M, 1), nb_size.prod(-1)[None, None, :]).clamp(min=1e-6)
     container = nb_container[None, None, :]
     if own_container is not None:

@@ -85,6 +85,11 @@ class CTMapConfig:
     #: (round 10: a particle that moved (eq. 4.3) onto another table was checked against the old table's
     #: neighbours, and one resting on a support mapped fewer than ``mature_hits`` times counted as floating)
     physical_all: bool = True
+    #: the interpenetration's touching tolerance (2 cm) is at most this share of the thinner box along each axis
+    #: (models.ctmap_potentials.physical_log_potential; the existence's ``_share_inside`` keeps a quarter too):
+    #: with the flat 2 cm a plate, a DVD, a fork or a remote could lie inside any object (or its twin track) for
+    #: free. None: the flat tolerance
+    penetration_thin_share: float | None = 0.25
     mature_hits: int = 6              # detections before an object serves as context
     ins_obs_sigma: float = 0.10       # observation noise of the instance offsets (metres)
     #: large furniture (footprint side >= this, metres) takes its pose from its own points
