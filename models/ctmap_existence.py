@@ -15,8 +15,9 @@ part of the map is a binary question with log-odds
   notion), from nothing below ``visible_min`` to a whole frame at ``visible_full`` (a pringles
   can under a cabinet's top, a coke below a box's rim: not a miss); a detected frame counts 1;
 - ``phi_pen = exp(-kappa share_ij)``: the physical part of ``phi_cat`` ("no object intersection
-  is allowed", 4.3.3) between the object and every *stronger* object (higher ``r``, then more
-  hits) that it interpenetrates, ``share_ij`` the share of the smaller one's volume inside the
+  is allowed", 4.3.3) between the object and every *stronger* object (more detections: it
+  explains more of what was seen there; then the higher ``r``; ``ExistenceConfig.strength_by_hits``)
+  that it interpenetrates, ``share_ij`` the share of the smaller one's volume inside the
   other (oriented boxes, sampled; nothing counts inside a container); ``e_j`` the stronger
   one's own existence from its rate. Two tracks of one physical object cannot both exist:
   the weaker one (a duplicate, a confused view's track) loses, whatever its class;
@@ -57,6 +58,9 @@ class ExistenceConfig:
     radius: float = 1.0           # R of B_ins (m)
     clip: float = 3.0
     grid: int = 4                 # sample points per box axis for the interpenetrated share
+    #: the stronger of two interpenetrating tracks has more detections (then the higher rate); False: the
+    #: higher rate first (round 10), which let a two-frame track of a confused view outrank its object's
+    strength_by_hits: bool = True
 
 
 def in_view_weight(pose: Tensor, cls: Tensor, in_view: Tensor, detected: Tensor, view: CameraView, classes: object,
@@ -127,7 +131,10 @@ def existence(pose: Tensor, cls: Tensor, hits: Tensor, in_view: Tensor, classes:
     smaller_i = vol[:, None] <= vol[None, :]
     pen = torch.where(smaller_i, share, share.T)
     pen = torch.where(container[None, :] | container[:, None], torch.zeros_like(pen), pen)
-    strength = rate + 1e-3 * hits / (1 + hits.max())
+    # which of two tracks in one volume is the object: the one that explains more of the detections there (a
+    # confused view's track of 2 detections in 2 frames has the higher rate, 0.75, than the object's own track
+    # of 17 in 24, 0.69, but explains 2 detections, not 17); the rate breaks ties
+    strength = hits + rate if cfg.strength_by_hits else rate + 1e-3 * hits / (1 + hits.max())
     stronger = strength[None, :] > strength[:, None]  # [i, j]: j stronger than i
     e0 = torch.sigmoid(base)
     log_pen = (-cfg.kappa * pen * stronger * e0[None, :]).sum(-1).clamp(min=-cfg.clip)

@@ -79,6 +79,27 @@ def test_a_weaker_track_inside_a_stronger_one_loses_existence(a, b, dx, dy, yaw,
     assert float(same[1]) < 0.5 * float(plain[1])
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.sampled_from(SMALL), st.sampled_from(SMALL), st.floats(-0.01, 0.01), st.floats(-0.01, 0.01),
+       st.floats(-3.1, 3.1), st.integers(1, 4), st.integers(8, 20), st.floats(0.5, 0.8))
+def test_a_short_track_of_a_confused_view_loses_to_its_objects_track(a, b, dx, dy, yaw, short, strong_hits, rate) -> None:
+    """A track seen in all of its few frames (a confused view: ``short`` of ``short``) inside
+    the object's own track, detected ``strong_hits`` times at a lower rate: the short one loses
+    (it explains fewer of the detections there), the object's keeps its detection rate."""
+    ct = _table()
+    if a == b or bool(ct.container[torch.tensor([ct.index(a), ct.index(b)])].any()):
+        return
+    cls = torch.tensor([ct.index(a), ct.index(b)])
+    pose = torch.tensor([[0.3, 0.2, 0.74, 0.0, 0.0, yaw], [0.3 + dx, 0.2 + dy, 0.74, 0.0, 0.0, yaw]])
+    hits = torch.tensor([float(strong_hits), float(short)])
+    view = torch.tensor([(strong_hits + 1) / rate - 2, float(short)])
+    plain = existence(pose, cls, hits, view, ct, use_context=False)
+    assert float(plain[1]) > float(plain[0])  # the short track has the higher rate
+    ctx = existence(pose, cls, hits, view, ct, use_context=True)
+    assert float(ctx[0]) == pytest.approx(float(plain[0]), abs=1e-6)
+    assert float(ctx[1]) < float(plain[1])
+
+
 @settings(max_examples=30, deadline=None)
 @given(st.floats(0.05, 0.5), st.floats(0.0, 0.2), st.floats(0.6, 2.0), st.floats(-3.1, 3.1))
 def test_share_inside_is_one_within_and_zero_apart(s, off, apart, yaw) -> None:
