@@ -18,7 +18,7 @@ part of the map is a binary question with log-odds
   is allowed", 4.3.3) between the object and every *stronger* object (more detections: it
   explains more of what was seen there; then the higher ``r``; ``ExistenceConfig.strength_by_hits``)
   that it interpenetrates, ``share_ij`` the share of the smaller one's volume inside the
-  other (oriented boxes, sampled; nothing counts inside a container); ``e_j`` the stronger
+  other (oriented boxes, sampled; nothing counts inside a container it fits in); ``e_j`` the stronger
   one's own existence from its rate. Two tracks of one physical object cannot both exist:
   the weaker one (a duplicate, a confused view's track) loses, whatever its class;
 - ``B_cat(i) = mean_j log((A[c_i, c_j] + f) / (mean_c A[c, c_j] + f))`` over the neighbours
@@ -61,6 +61,10 @@ class ExistenceConfig:
     #: the stronger of two interpenetrating tracks has more detections (then the higher rate); False: the
     #: higher rate first (round 10), which let a two-frame track of a confused view outrank its object's
     strength_by_hits: bool = True
+    #: an object may be inside a container (no interpenetration) only if its footprint's sides are at most this
+    #: share of the container's (a loofah's 9 cm in a 9.5 cm bowl, a cup in a mug: a confused view's track, not
+    #: an object held); None: anything inside a container (round 10)
+    fit_share: float | None = 0.8
 
 
 def in_view_weight(pose: Tensor, cls: Tensor, in_view: Tensor, detected: Tensor, view: CameraView, classes: object,
@@ -130,7 +134,13 @@ def existence(pose: Tensor, cls: Tensor, hits: Tensor, in_view: Tensor, classes:
     # the smaller one's share inside the larger one, in both orders; nothing inside a container
     smaller_i = vol[:, None] <= vol[None, :]
     pen = torch.where(smaller_i, share, share.T)
-    pen = torch.where(container[None, :] | container[:, None], torch.zeros_like(pen), pen)
+    if cfg.fit_share is None:
+        held = container[None, :] | container[:, None]
+    else:  # only what fits in the container's footprint may be inside it (a cup does not fit in a mug)
+        foot = size[:, :2].sort(-1, descending=True).values  # [N, 2] long side, short side
+        fits = (foot[:, None] <= cfg.fit_share * foot[None, :]).all(-1)  # [i, j]: i fits inside j
+        held = (container[None, :] & fits) | (container[:, None] & fits.T)
+    pen = torch.where(held, torch.zeros_like(pen), pen)
     # which of two tracks in one volume is the object: the one that explains more of the detections there (a
     # confused view's track of 2 detections in 2 frames has the higher rate, 0.75, than the object's own track
     # of 17 in 24, 0.69, but explains 2 detections, not 17); the rate breaks ties

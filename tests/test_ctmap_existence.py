@@ -178,3 +178,26 @@ def test_an_object_in_view_but_never_detected_stays_where_it_was(classes: ClassT
         dvd = m.estimates()[2]
         place[p_d] = dvd.pose[1]
     assert place[0.6] > 7.0, place
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.sampled_from([("Cup", "Mug"), ("Loofah", "Bowl"), ("Coke", "Bowl"), ("Spoon", "Mug"), ("Coke", "Box"),
+                        ("Shampoo", "Basket")]), st.floats(-0.005, 0.005), st.integers(8, 20), st.integers(1, 6))
+def test_only_what_fits_in_a_container_may_be_inside_it(pair, dx, strong_hits, weak_hits) -> None:
+    """A weaker track inside a container's track keeps its rate only if it fits in the
+    container's footprint (a spoon in a mug, a coke in a bowl or a box); one that does not (a cup in a
+    mug, a loofah in a bowl: a confused view's track on the object) loses, as outside containers."""
+    ct = _table()
+    inner, outer = pair
+    cls = torch.tensor([ct.index(outer), ct.index(inner)])
+    pose = torch.tensor([[0.3, 0.2, 0.74, 0.0, 0.0, 0.0], [0.3 + dx, 0.2, 0.745, 0.0, 0.0, 0.0]])
+    hits = torch.tensor([float(strong_hits), float(weak_hits)])
+    view = torch.tensor([20.0, 20.0])
+    plain = existence(pose, cls, hits, view, ct, use_context=False)
+    ctx = existence(pose, cls, hits, view, ct, use_context=True)
+    fits = bool((ct.size[cls[1], :2].sort(descending=True).values <= 0.8 * ct.size[cls[0], :2].sort(descending=True).values).all())
+    assert fits == (pair in {("Spoon", "Mug"), ("Coke", "Bowl"), ("Coke", "Box"), ("Shampoo", "Basket")})
+    if fits:
+        assert float(ctx[1]) == pytest.approx(float(plain[1]), abs=1e-6)
+    else:
+        assert float(ctx[1]) < float(plain[1])
