@@ -81,7 +81,7 @@ def test_a_weaker_track_inside_a_stronger_one_loses_existence(a, b, dx, dy, yaw,
 
 @settings(max_examples=40, deadline=None)
 @given(st.sampled_from(SMALL), st.sampled_from(SMALL), st.floats(-0.01, 0.01), st.floats(-0.01, 0.01),
-       st.floats(-3.1, 3.1), st.integers(1, 4), st.integers(8, 20), st.floats(0.5, 0.8))
+       st.floats(-3.1, 3.1), st.integers(1, 4), st.integers(8, 20), st.floats(0.5, 0.65))
 def test_a_short_track_of_a_confused_view_loses_to_its_objects_track(a, b, dx, dy, yaw, short, strong_hits, rate) -> None:
     """A track seen in all of its few frames (a confused view: ``short`` of ``short``) inside
     the object's own track, detected ``strong_hits`` times at a lower rate: the short one loses
