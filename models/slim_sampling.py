@@ -19,6 +19,7 @@ from models.slim_floor import build_floor, mix_log
 from models.slim_potentials import context_edges
 from models.slim_prior import proximity_sigma, relation_mixture
 from models.slim_types import SeenDetection, SlimObservation
+from models.slim_unlocated import refreshed_log
 from models.slim_views import ViewBank
 
 
@@ -56,14 +57,18 @@ class SlimSampling:
         self._hides = torch.tensor([o.hides for o in self.objects], dtype=torch.bool)  # [N]
         self._containers = [j for j, o in enumerate(self.objects) if o.container]
         self._boxes_on = bool(self._hides.any()) and bool(self._containers)
+        self._may_box = torch.tensor([o.may_box for o in self.objects], dtype=torch.bool)  # [N] models.slim_unlocated
+        self._unloc_on = self.config.unlocated_boxes and bool(self._may_box.any()) and bool(self._containers)
+        self._boxed_parts = torch.zeros(n, m, dtype=torch.bool)  # [N, M] a refreshed particle inside an unlocated box
+        depth_on = self._boxes_on or self._unloc_on  # the raster row of views within the container depth
         depth = torch.tensor([self.config.container_depth], dtype=self.range.dtype)
-        ranges = torch.cat([self.range, depth]) if self._boxes_on else self.range
+        ranges = torch.cat([self.range, depth]) if depth_on else self.range
         # the graded miss band (``SlimObject.far_m``): one more raster row per far range in use
         far = torch.tensor([max(o.far_m, 0.0) for o in self.objects], dtype=self.range.dtype)
         has_far = far > self.range
         uniq, rows = torch.unique(torch.cat([ranges, far[has_far]]), return_inverse=True)  # [U], [N (+1) + F]
         self._range_row = rows[:n]
-        self._box_row = int(rows[n]) if self._boxes_on else 0
+        self._box_row = int(rows[n]) if depth_on else 0
         self._far_row = torch.full((n,), -1, dtype=torch.long)
         self._far_row[has_far] = rows[ranges.shape[0]:]
         self._views = ViewBank(self.map, self.config.profile_bins, uniq)  # the view memory raster
@@ -116,10 +121,12 @@ class SlimSampling:
         particle in a located container only from within the container depth)."""
         m = self.weights.shape[1]
         rng = torch.full((m,), float(self.range[i]))
-        if not self._boxes_on or not bool(self._hides[i]):
-            return rng
-        inbox = self.container_cells(self.particles, self.weights)
-        inside = torch.from_numpy(inbox[self._cell_at(self.particles[i]).numpy()].astype(bool))
+        inside = torch.zeros(m, dtype=torch.bool)
+        if self._unloc_on and bool(self._may_box[i]) and not bool(self.anchored[i]):  # models.slim_unlocated
+            inside = self._boxed_parts[i].clone()
+        if self._boxes_on and bool(self._hides[i]):
+            inbox = self.container_cells(self.particles, self.weights)
+            inside |= torch.from_numpy(inbox[self._cell_at(self.particles[i]).numpy()].astype(bool))
         return torch.where(inside, torch.minimum(rng, torch.tensor(self.config.container_depth)), rng)
 
     def draw_prior(self, index: int) -> bool:
@@ -181,7 +188,7 @@ class SlimSampling:
             logp[ok] = self._mixture_log(index, base, self.relations, ok)
             if floor is not None:
                 logp[ok] = mix_log(logp[ok], self._mixture_log(index, base, floor.relations, ok), floor.share)
-            return logp + miss
+            return refreshed_log(self, index, logp, miss)
         edges = torch.nonzero((self._edge_i == index) & on[self._edge_j]).squeeze(1)
         base = logp[ok].clone() if floor is not None else None
         if edges.numel() and ok.numel():
@@ -198,7 +205,7 @@ class SlimSampling:
                                     torch.ones(f_edges.shape[0]))
                 base += ctx[index]
             logp[ok] = mix_log(logp[ok], base, floor.share)
-        return logp + miss
+        return refreshed_log(self, index, logp, miss)
 
     def _alias_exponents(self, on: torch.Tensor) -> torch.Tensor:
         """Each neighbour's exponent in eq. 5.3's product ``[N]`` at the last step's context (``on``, ``_ctx_reps``):
@@ -265,6 +272,9 @@ class SlimSampling:
             parts, weights = self.particles.clone(), self.weights.clone()
             parts[index] = self._cells_xy.index_select(0, idx) + jitter
             weights[index] = 1.0 / m
+            share = getattr(self, "_box_share", None)  # each particle's hypothesis (models.slim_unlocated)
+            self._boxed_parts[index] = False if share is None else (
+                torch.rand(m, generator=self.gen) < share.index_select(0, idx).exp())
             self.particles, self.weights = parts, weights
         return True
 

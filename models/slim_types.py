@@ -85,6 +85,11 @@ class SlimConfig:
     #: informed coke lost seed 9 (budget, 60 views; off: 12 views), so informed was slower than uninformed
     #: (45.9 against 21.9 s over seeds 0-9); docs/benchmarks.md "Round 10, integration" (search chapter)
     merge_aliases: bool = False
+    #: a target that may lie in an open container (``SlimObject.may_box``) is, at each map cell, inside one of the
+    #: containers no track has located yet with the probability q(x) of :mod:`models.slim_unlocated` (eq. 5.2's miss
+    #: marginalised over that hypothesis: inside a box only views within ``container_depth`` see it); False: every
+    #: view whose E holds the cell counts a full miss there (rounds 5-10)
+    unlocated_boxes: bool = True
 
 
 @dataclass(frozen=True)
@@ -103,6 +108,9 @@ class SlimObject:
     #: m, the detector's full range beyond E (``range_m``): misses there count with
     #: ``SlimConfig.p_fn_far`` in the negative-evidence posterior; 0: none
     far_m: float = 0.0
+    #: small enough to lie inside an open container among the tracked objects (the refreshed posterior's
+    #: hypothesis "inside a container not yet located", ``SlimConfig.unlocated_boxes``)
+    may_box: bool = False
 
 
 @dataclass(frozen=True)

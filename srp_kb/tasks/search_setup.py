@@ -248,7 +248,8 @@ def prepare(
         objects.append(SlimObject(oid, cls, tuple(float(s) for s in size), rng,
                                   hides=container_e and small_boxed and k == 0,
                                   container=k > 0 and info.shape == "open_box",
-                                  far_m=float(info.detection_range) if k == 0 and FAR_MISSES else 0.0))
+                                  far_m=float(info.detection_range) if k == 0 and FAR_MISSES else 0.0,
+                                  may_box=small_boxed and k == 0))
     beliefs = floor = None
     if strategy != "uds" and len(objects) > 1:
         memory = memory_of(kb, ids)
