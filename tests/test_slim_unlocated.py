@@ -94,7 +94,10 @@ def test_a_far_view_does_not_refute_a_box_no_track_located(seed: int, dist: floa
     off, the posterior is the plain one (prior + misses)."""
     on, off = _filter(True, seed), _filter(False, seed)
     xy = (2.0 + dist, 2.0)
+    gen = torch.Generator().manual_seed(seed)
+    box = torch.tensor([2.0, 2.0]) + torch.randn(100, 2, generator=gen) * 0.4  # the box may be there: not located
     for f in (on, off):
+        f.particles[1] = box
         f.step(SlimObservation(xy, math.pi, HFOV, ()))
     g_on, g_off = on.memory_log_posterior(0), off.memory_log_posterior(0)
     cells = on._cells_xy
