@@ -32,6 +32,8 @@ this module with ``SlimConfig(context_mix=True)`` (``context_form``); off by def
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 
 from models.gop import R_CONTAIN, R_DISJOINT, R_IN, R_ON, R_PROX, R_SUPPORT
@@ -124,3 +126,25 @@ def proximity_sigma(half_i: torch.Tensor, half_j: torch.Tensor, sigma0: float) -
 
 
 __all__ = ["odds_weights", "proximity_sigma", "relation_mixture", "relation_places", "relation_weights"]
+
+
+def filter_mixture_log(f: Any, index: int, log_prior: torch.Tensor, relations: torch.Tensor, ok: torch.Tensor) -> torch.Tensor:
+    """log of 5.4.1's prior over relations on the cells ``ok`` ``[K]`` (``log_prior`` the room / surface
+    prior there, ``relations`` ``[N, N, 6]`` the B(R_ij) it carries): :func:`models.slim_prior.relation_mixture`
+    over every neighbour that lent context at the last step (``_ctx_on``, ``_ctx_reps``) with any relation
+    mass, no edge threshold. A mixture, not eq. 5.3's product: a place several located neighbours share
+    (a box on a counter: In(box), On(counter)) holds the mass GOP gives it, not one density ratio per
+    neighbour, and a neighbour whose belief is mostly Disjoint keeps its small share."""
+    co = 1.0 - relations[index, :, R_DISJOINT]
+    co[index] = 0.0
+    nbrs = torch.nonzero(f._ctx_on & (co > 0)).squeeze(1)
+    base = (log_prior - log_prior.max()).exp()
+    if nbrs.numel() == 0:
+        return log_prior
+    reps, rep_w = f._ctx_reps
+    half_j = f.half.index_select(0, nbrs)
+    sig = proximity_sigma(f.half[index], half_j, f.config.proximity_sigma)
+    p = relation_mixture(f._cells_xy.index_select(0, ok), base, f.half[index], reps.index_select(0, nbrs),
+                         rep_w.index_select(0, nbrs), half_j, sig, relations[index].index_select(0, nbrs),
+                         f.config.footprint_margin, f.config.context_form)
+    return p.clamp_min(1e-30).log()

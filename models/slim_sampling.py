@@ -13,11 +13,10 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from models.gop import R_DISJOINT
 from models.slim_alias import alias_weights
 from models.slim_floor import build_floor, mix_log
 from models.slim_potentials import context_edges
-from models.slim_prior import proximity_sigma, relation_mixture
+from models.slim_prior import filter_mixture_log
 from models.slim_types import SeenDetection, SlimObservation
 from models.slim_unlocated import refreshed_log
 from models.slim_views import ViewBank
@@ -233,25 +232,8 @@ class SlimSampling:
                                   cfg.proximity_sigma)
 
     def _mixture_log(self, index: int, log_prior: torch.Tensor, relations: torch.Tensor, ok: torch.Tensor) -> torch.Tensor:
-        """log of 5.4.1's prior over relations on the cells ``ok`` ``[K]`` (``log_prior`` the room / surface
-        prior there, ``relations`` ``[N, N, 6]`` the B(R_ij) it carries): :func:`models.slim_prior.relation_mixture`
-        over every neighbour that lent context at the last step (``_ctx_on``, ``_ctx_reps``) with any relation
-        mass, no edge threshold. A mixture, not eq. 5.3's product: a place several located neighbours share
-        (a box on a counter: In(box), On(counter)) holds the mass GOP gives it, not one density ratio per
-        neighbour, and a neighbour whose belief is mostly Disjoint keeps its small share."""
-        co = 1.0 - relations[index, :, R_DISJOINT]
-        co[index] = 0.0
-        nbrs = torch.nonzero(self._ctx_on & (co > 0)).squeeze(1)
-        base = (log_prior - log_prior.max()).exp()
-        if nbrs.numel() == 0:
-            return log_prior
-        reps, rep_w = self._ctx_reps
-        half_j = self.half.index_select(0, nbrs)
-        sig = proximity_sigma(self.half[index], half_j, self.config.proximity_sigma)
-        p = relation_mixture(self._cells_xy.index_select(0, ok), base, self.half[index], reps.index_select(0, nbrs),
-                             rep_w.index_select(0, nbrs), half_j, sig, relations[index].index_select(0, nbrs),
-                             self.config.footprint_margin, self.config.context_form)
-        return p.clamp_min(1e-30).log()
+        """log of 5.4.1's prior over relations on the cells ``ok`` (:func:`models.slim_prior.filter_mixture_log`)."""
+        return filter_mixture_log(self, index, log_prior, relations, ok)
 
     def refresh(self, index: int) -> bool:
         """Redraw object ``index``'s particles from :meth:`memory_log_posterior` (systematic, one
