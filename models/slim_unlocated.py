@@ -16,9 +16,13 @@ negative evidence of the views that did not see the container itself):
     q(x) = a(x) / (a(x) + (1 - B) P0(x)),  a(x) = sum_j B(In(target, j)) P_j(x),  B = sum_j B(In(target, j)),
 
 P_j(x) the probability that a point uniform in container j's footprint lies in cell x (j's particle
-weights summed over the footprint around x), P0 the target's refreshed prior (room, surface and
-eq. 5.3's context, normalised). A container nowhere near x (its mass was refuted there) gives q = 0:
-the plain miss.
+weights summed over the footprint around x), where j stands: on the map's furniture (the given map's
+footprints, 5.6.1) with s_j = min(1, sum_k B(On(j, k)) + B(In(j, k))) over the tracked objects k that are
+neither the target nor containers, else on the floor (each part of j's belief normalised on its cells).
+A box is not located by its own particles alone: spread over the rooms, they would make every floor
+cell of a rarely visited room a likely box (measured: the lounge find lost seeds so, round 11). P0 is
+the target's refreshed prior (room, surface and eq. 5.3's context, normalised). A container nowhere
+near x (its mass was refuted there) gives q = 0: the plain miss.
 """
 
 from __future__ import annotations
@@ -26,6 +30,17 @@ from __future__ import annotations
 import math
 
 import torch
+
+
+def on_support(mass: torch.Tensor, support: torch.Tensor, share: torch.Tensor) -> torch.Tensor:
+    """``[J, H W]``: each container's cell mass ``mass`` split by where it stands: ``share`` ``[J]`` of it on the
+    furniture cells ``support`` ``[H W]`` (bool), the rest on the other cells, each part normalised there (a part
+    with no mass of j on its cells puts none)."""
+    sup = support.to(mass.dtype).unsqueeze(0)
+    on, off = mass * sup, mass * (1 - sup)
+    on = on / on.sum(1, keepdim=True).clamp_min(1e-30)
+    off = off / off.sum(1, keepdim=True).clamp_min(1e-30)
+    return share.unsqueeze(1) * on + (1 - share).unsqueeze(1) * off
 
 
 def container_cell_mass(parts: torch.Tensor, weights: torch.Tensor, reach: torch.Tensor,
@@ -81,7 +96,7 @@ def refreshed_log(f: object, index: int, logp: torch.Tensor, miss: torch.Tensor)
     ``SlimConfig.unlocated_boxes``) while some container is not located (it lent no context at the last step),
     the mixture above. Leaves the cells' log share of the in-a-container hypothesis in ``f._box_share``
     (None: no such hypothesis), which :meth:`refresh` draws each particle's hypothesis from."""
-    from models.gop import R_IN
+    from models.gop import R_IN, R_ON
 
     f._box_share = None  # type: ignore[attr-defined]
     if not (f._unloc_on and bool(f._may_box[index])):  # type: ignore[attr-defined]
@@ -95,7 +110,14 @@ def refreshed_log(f: object, index: int, logp: torch.Tensor, miss: torch.Tensor)
     cfg, smap = f.config, f.map  # type: ignore[attr-defined]
     reach = f.half[cont] + cfg.footprint_margin  # type: ignore[attr-defined]
     p_j = container_cell_mass(f.particles[cont], f.weights[cont], reach, smap.origin, smap.resolution,  # type: ignore[attr-defined]
-                              smap.shape).index_select(1, ok)
+                              smap.shape)
+    furniture = [k for k, o in enumerate(f.objects) if k != index and not o.container]  # type: ignore[attr-defined]
+    rel = f.relations[cont][:, furniture]  # type: ignore[attr-defined]  # [J, K, 6]
+    share = (rel[..., R_ON] + rel[..., R_IN]).sum(1).clamp(0.0, 1.0)
+    support = getattr(f, "support", None)  # the mapped furniture's cells (srp_kb.tasks.search_setup.furniture_cells)
+    if support is not None:
+        p_j = on_support(p_j, support.reshape(-1), share)
+    p_j = p_j.index_select(1, ok)
     miss_box = torch.zeros(ok.shape[0])
     views = f._views  # type: ignore[attr-defined]
     if cfg.view_memory and views.count:

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from models.gop import R_DISJOINT, R_IN, R_ON
 from models.search_map import MapObstacle, MapRoom, SearchMap
 from models.slim import SlimConfig, SlimFilter, SlimObject, SlimObservation
-from models.slim_unlocated import container_cell_mass, unlocated_box_log
+from models.slim_unlocated import container_cell_mass, on_support, unlocated_box_log
 
 ROOMS = [MapRoom("a", "Kitchen", ((0, 0), (5, 0), (5, 5), (0, 5))),
          MapRoom("b", "LivingRoom", ((5, 0), (10, 0), (10, 5), (5, 5)))]
@@ -43,6 +43,25 @@ def test_container_cell_mass_is_the_footprint_share_of_each_particle(cells: list
         want[max(r - ry, 0):r + ry + 1, max(c - rx, 0):c + rx + 1] += wl / ((2 * rx + 1) * (2 * ry + 1))
     assert torch.allclose(got, want.reshape(-1), atol=1e-5)
     assert abs(float(got.sum()) - 1.0) < 1e-4
+
+
+@settings(max_examples=40, deadline=None)
+@given(k=st.integers(2, 10), j=st.integers(1, 3), data=st.data())
+def test_a_container_stands_on_the_furniture_by_its_support_share(k: int, j: int, data: st.DataObject) -> None:
+    """on_support: share s_j of container j's mass on the furniture cells, 1 - s_j on the rest, each part
+    normalised there (plain loops), so a container spread over the rooms stands on the furniture."""
+    mass = torch.tensor(data.draw(st.lists(st.lists(st.floats(0.01, 1.0), min_size=k, max_size=k), min_size=j, max_size=j)))
+    sup = torch.tensor(data.draw(st.lists(st.booleans(), min_size=k, max_size=k)))
+    share = torch.tensor(data.draw(st.lists(st.floats(0.0, 1.0), min_size=j, max_size=j)))
+    got = on_support(mass, sup, share)
+    for i in range(j):
+        z_on = sum(float(mass[i, x]) for x in range(k) if bool(sup[x]))
+        z_off = sum(float(mass[i, x]) for x in range(k) if not bool(sup[x]))
+        for x in range(k):
+            want = float(share[i]) * float(mass[i, x]) / z_on if bool(sup[x]) else (1 - float(share[i])) * float(mass[i, x]) / z_off
+            assert abs(float(got[i, x]) - want) < 1e-5
+        if 0 < int(sup.sum()) < k:
+            assert abs(float(got[i].sum()) - 1.0) < 1e-4
 
 
 @settings(max_examples=40, deadline=None)
@@ -81,6 +100,8 @@ def _filter(unlocated: bool, seed: int = 0) -> SlimFilter:
     rel[0, 1, R_IN], rel[0, 1, R_DISJOINT] = 0.5, 0.5
     rel[0, 2] = 0.0
     rel[0, 2, R_ON], rel[0, 2, R_DISJOINT] = 0.3, 0.7
+    rel[1, 2] = 0.0
+    rel[1, 2, R_ON], rel[1, 2, R_DISJOINT] = 0.6, 0.4
     cfg = SlimConfig(num_particles=100, unlocated_boxes=unlocated)
     return SlimFilter(objs, SMAP, rel, torch.ones(3, 2), cfg, seed=seed)
 
@@ -96,7 +117,12 @@ def test_a_far_view_does_not_refute_a_box_no_track_located(seed: int, dist: floa
     xy = (2.0 + dist, 2.0)
     gen = torch.Generator().manual_seed(seed)
     box = torch.tensor([2.0, 2.0]) + torch.randn(100, 2, generator=gen) * 0.4  # the box may be there: not located
+    h, w = SMAP.shape
+    rows, cols = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+    xy_c = SMAP.cell_centres(rows, cols)
+    table = ((xy_c[..., 0] - 2.0).abs() <= 0.7) & ((xy_c[..., 1] - 2.0).abs() <= 0.5)  # the mapped table's cells
     for f in (on, off):
+        f.support = table
         f.particles[1] = box
         f.step(SlimObservation(xy, math.pi, HFOV, ()))
     g_on, g_off = on.memory_log_posterior(0), off.memory_log_posterior(0)

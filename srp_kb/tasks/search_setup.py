@@ -70,14 +70,7 @@ def surface_prior(scene: Scene, catalog: Catalog, smap: SearchMap, classes: list
     if not any(small):
         return None
     h, w = smap.shape
-    rows, cols = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
-    xy = smap.cell_centres(rows, cols)  # [H, W, 2]
-    on = torch.zeros(h, w, dtype=torch.bool)
-    for o in mapped_obstacles(scene, catalog):
-        c, s_ = math.cos(o.pose[5]), math.sin(o.pose[5])
-        dx, dy = xy[..., 0] - o.pose[0], xy[..., 1] - o.pose[1]
-        u, v = c * dx + s_ * dy, -s_ * dx + c * dy
-        on |= (u.abs() <= o.size[0] / 2 + SURFACE_MARGIN) & (v.abs() <= o.size[1] / 2 + SURFACE_MARGIN)
+    on = furniture_cells(scene, catalog, smap)
     room = smap.room
     ok = (room >= 0) & ~smap.walls
     factor = torch.ones(h, w)
@@ -92,6 +85,20 @@ def surface_prior(scene: Scene, catalog: Catalog, smap: SearchMap, classes: list
     out = torch.ones(len(classes), h, w)
     out[torch.tensor(small)] = factor
     return out
+
+
+def furniture_cells(scene: Scene, catalog: Catalog, smap: SearchMap) -> torch.Tensor:
+    """bool ``[H, W]``: the map cells within SURFACE_MARGIN of a mapped furniture footprint (the given map, 5.6.1)."""
+    h, w = smap.shape
+    rows, cols = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+    xy = smap.cell_centres(rows, cols)  # [H, W, 2]
+    on = torch.zeros(h, w, dtype=torch.bool)
+    for o in mapped_obstacles(scene, catalog):
+        c, s_ = math.cos(o.pose[5]), math.sin(o.pose[5])
+        dx, dy = xy[..., 0] - o.pose[0], xy[..., 1] - o.pose[1]
+        u, v = c * dx + s_ * dy, -s_ * dx + c * dy
+        on |= (u.abs() <= o.size[0] / 2 + SURFACE_MARGIN) & (v.abs() <= o.size[1] / 2 + SURFACE_MARGIN)
+    return on
 
 
 def check_choice(kind: str, value: str, choices: tuple[str, ...]) -> str:
@@ -164,6 +171,9 @@ class SearchSetup:
     #: GOP's B(R_ij) with no memories (the ontology's), when memories informed ``beliefs``: the floor
     #: under the target's remembered prior (:mod:`models.slim_floor`); None without memories
     floor_beliefs: GopBeliefs | None = None
+    #: bool ``[H, W]`` the mapped furniture's cells (:func:`furniture_cells`): where an unlocated open container
+    #: stands (:mod:`models.slim_unlocated`); None: anywhere
+    support: torch.Tensor | None = None
 
 
 def tracked_ids(scene: Scene, catalog: Catalog, target_cls: str) -> tuple[list[str], list[str]]:
@@ -264,7 +274,9 @@ def prepare(
     weights = torch.stack([room_prior(catalog, c, smap, informed) for c in classes])
     truth = {o.id: (float(o.pose[0]), float(o.pose[1])) for o in scene.objects}
     cell_prior = surface_prior(scene, catalog, smap, classes) if informed else None
-    return SearchSetup(scene, smap, objects, target_cls, targets, beliefs, weights, truth, small_boxed, cell_prior, floor)
+    support = furniture_cells(scene, catalog, smap) if small_boxed else None
+    return SearchSetup(scene, smap, objects, target_cls, targets, beliefs, weights, truth, small_boxed, cell_prior, floor,
+                       support)
 
 
 #: a room named in a request ("find the coke in the kitchen") keeps this share of the target's
@@ -302,6 +314,7 @@ def make_filter(
         cfg = SlimConfig(**{**cfg.__dict__, "context": False})
     relations = setup.beliefs.matrix() if setup.beliefs is not None else None
     filt = SlimFilter(objs, setup.map, relations, setup.room_weights, cfg, seed, setup.cell_prior)
+    filt.support = setup.support  # where an unlocated container stands (models.slim_unlocated)
     if setup.floor_beliefs is not None and cfg.memory_floor > 0:
         filt.set_floor(setup.floor_beliefs.matrix(), cfg.memory_floor)  # models.slim_floor
     if prior in ("known-static", "known-dynamic") or strategy == "direct":
