@@ -88,8 +88,10 @@ class SlimConfig:
     #: a target that may lie in an open container (``SlimObject.may_box``) is, at each map cell, inside one of the
     #: containers no track has located yet with the probability q(x) of :mod:`models.slim_unlocated` (eq. 5.2's miss
     #: marginalised over that hypothesis: inside a box only views within ``container_depth`` see it); False: every
-    #: view whose E holds the cell counts a full miss there (rounds 5-10)
-    unlocated_boxes: bool = True
+    #: view whose E holds the cell counts a full miss there. Off by default: with loopy BP (the production GOP
+    #: inference) the empty-KB lounge find was 37/40 with it against 39/40 without (seeds 0-39); with the sampler
+    #: (GopConfig(gibbs_objects=12)) 19/20 on seeds 0-19 against 18/20 (docs/benchmarks.md, GOP chapter, round 11)
+    unlocated_boxes: bool = False
 
 
 @dataclass(frozen=True)
