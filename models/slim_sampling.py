@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from models.slim_alias import alias_weights
+from models.slim_chain import chain_log_context
 from models.slim_floor import build_floor, mix_log
 from models.slim_potentials import context_edges
 from models.slim_prior import filter_mixture_log
@@ -155,7 +156,9 @@ class SlimSampling:
         reinvigoration (5.4.1), plus log P_FN / P_TN of eq. 5.2 once for every past view whose E held
         the cell (the view memory raster), plus log phi_c of eq. 5.3 against the neighbours that lent
         context at the last step (``_ctx_reps``, ``_ctx_on``), landmarks of one class localised onto one
-        physical object lending one potential between them (:mod:`models.slim_alias`). For a static object this is the exact
+        physical object lending one potential between them (:mod:`models.slim_alias`), and with
+        ``SlimConfig.chain_supports`` a supporter's In / On potential not multiplied again inside a located container
+        standing on it (:mod:`models.slim_chain`). For a static object this is the exact
         negative-evidence posterior of SLiM's measurement model, which a particle set of ``M`` with
         5% reinvigoration only approximates (impoverishment: a room whose particles all died stays
         empty, however often its rivals were refuted). With a floor (:meth:`set_floor`) the prior part is
@@ -193,16 +196,24 @@ class SlimSampling:
         if edges.numel() and ok.numel():
             pts = self._cell_points(ok)
             reps, rep_w = self._ctx_reps
-            ctx = context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges],
-                                self._alias_exponents(on).index_select(0, self._edge_j[edges]))
-            logp[ok] += ctx[index]
+            exps = self._alias_exponents(on).index_select(0, self._edge_j[edges])
+            if cfg.chain_supports:  # a container and its supporter as one chain (models.slim_chain)
+                logp[ok] += chain_log_context(pts[index], self._consts, reps, rep_w, edges, self._edge_j[edges], exps,
+                                              self.half, self._container_mask(), cfg.footprint_margin)
+            else:
+                logp[ok] += context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges], exps)[index]
         if floor is not None and ok.numel():  # the ontology's floor under the remembered prior (models.slim_floor)
             f_edges = torch.nonzero((floor.edge_i == index) & on[floor.edge_j]).squeeze(1)
             if f_edges.numel():
                 reps, rep_w = self._ctx_reps
-                ctx = context_edges(self._cell_points(ok), floor.consts, reps, rep_w, f_edges, floor.edge_j[f_edges],
-                                    torch.ones(f_edges.shape[0]))
-                base += ctx[index]
+                ones = torch.ones(f_edges.shape[0])
+                if cfg.chain_supports:
+                    base += chain_log_context(self._cell_points(ok)[index], floor.consts, reps, rep_w, f_edges,
+                                              floor.edge_j[f_edges], ones, self.half, self._container_mask(),
+                                              cfg.footprint_margin)
+                else:
+                    base += context_edges(self._cell_points(ok), floor.consts, reps, rep_w, f_edges,
+                                          floor.edge_j[f_edges], ones)[index]
             logp[ok] = mix_log(logp[ok], base, floor.share)
         return refreshed_log(self, index, logp, miss)
 
@@ -214,6 +225,12 @@ class SlimSampling:
             return torch.ones(on.shape[0])
         reps, rep_w = self._ctx_reps
         return alias_weights(reps, rep_w, on, self.cls_index, self.half)
+
+    def _container_mask(self) -> torch.Tensor:
+        """Which objects are open containers ``[N]`` bool (``SlimObject.container``; :mod:`models.slim_chain`)."""
+        mask = torch.zeros(self.weights.shape[0], dtype=torch.bool)
+        mask[self._containers] = True
+        return mask
 
     def _cell_points(self, ok: torch.Tensor) -> torch.Tensor:
         """The centres of the map cells ``ok`` ``[K]`` as points of every object ``[N, K, 2]`` (a view)."""

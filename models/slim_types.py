@@ -92,6 +92,11 @@ class SlimConfig:
     #: inference) the empty-KB lounge find was 37/40 with it against 39/40 without (seeds 0-39); with the sampler
     #: (GopConfig(gibbs_objects=12)) 19/20 on seeds 0-19 against 18/20 (docs/benchmarks.md, GOP chapter, round 11)
     unlocated_boxes: bool = False
+    #: eq. 5.3's product in the target's refreshed prior takes a located open container and the neighbour it stands
+    #: on as one chain (:mod:`models.slim_chain`): inside the container only In(o_i, container) weighs a place, the
+    #: supporter's On potential only the rest of its footprint, so "in the box" is not counted a second time as
+    #: "on the table" (5.4.1's relation hypotheses are mutually exclusive)
+    chain_supports: bool = False
 
 
 @dataclass(frozen=True)
