@@ -19,7 +19,7 @@ of trust in each source: ``phi(R_ij = r) = eps + w_CS F_CS(r) + w_LT F_LT(r) + w
 The joint distribution is one Pyro program, :func:`models.gop_model.gop_model` (a
 ``pyro.sample`` per pair relation, ``pyro.factor`` for CS, LT, ST and each LC triplet).
 Marginals ``B(R_ij)`` come from blocked Gibbs sampling over the factors traced from it for graphs
-of up to ``GopConfig.gibbs_objects`` objects (:mod:`models.gop_gibbs`; 0 by default, see there), else from vectorised loopy
+of up to ``GopConfig.gibbs_objects`` objects (:mod:`models.gop_gibbs`; 12 by default, see there), else from vectorised loopy
 belief propagation over the same factors (:mod:`models.gop_bp`; fractional BP with ``GopConfig.rho < 1``, conditioned on
 ``GopConfig.clamp`` pair variables by :mod:`models.gop_clamp`); :func:`exact_marginals` computes them exactly by Pyro's parallel
 enumeration of the same model, for small graphs and for the tests.
@@ -77,12 +77,12 @@ class GopConfig:
     # Gibbs sampling over the same traced factors (models.gop_gibbs), larger ones by the BP above: BP is off by
     # up to 0.11 on the lounge's graph (In(coke, box) 0.17 against 0.28) and by 0.27 on small uniform-random
     # graphs; the sampler costs ~4 CPU-s at 10 objects, ~23 at 20 (BP: 0.07 / 0.16), hence the bound;
-    # 0 turns the sampler off (BP everywhere): the default, because the search loses the lounge with the
-    # sampler's prior (merged main 2026-12-17: coke found 17/20 with gibbs_objects=12, 19/20 with 0; round 7
-    # with the refreshed posterior's context as a mixture, SlimConfig(context_mix=True): 17/20 again, other
-    # seeds; docs/benchmarks.md "Round 7 (14)"; round 10, with aliased box tracks lending one potential,
-    # models.slim_alias: 18/20 with the sampler, 20/20 with BP); GopConfig(gibbs_objects=12) is the accurate one
-    gibbs_objects: int = 0
+    # 0 turns the sampler off (BP everywhere). 12 is the default since round 11 (15g2): with SlimConfig's
+    # unlocated_boxes and chain_supports (a box and its supporter one chain in eq. 5.3's product) the empty-KB
+    # lounge find is 19/20 on seeds 0-19 and the familiar lounge is faster informed for all five targets
+    # (docs/benchmarks.md, GOP chapter, "Round 11 (15g2)"); before, the search lost with the sampler's prior
+    # (round 10: 18/20 with the sampler, 20/20 with BP; round 11 (15g): the familiar coke lost seed 3)
+    gibbs_objects: int = 12
     gibbs: GibbsConfig = GibbsConfig()
     #: F_LT counts the Disjoint observations the memory implies (:func:`implied_disjoint`); False: only the
     #: relations the KB recorded (every remembered supporter then has F_LT(On) = 1, however rarely seen)

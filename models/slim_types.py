@@ -88,15 +88,16 @@ class SlimConfig:
     #: a target that may lie in an open container (``SlimObject.may_box``) is, at each map cell, inside one of the
     #: containers no track has located yet with the probability q(x) of :mod:`models.slim_unlocated` (eq. 5.2's miss
     #: marginalised over that hypothesis: inside a box only views within ``container_depth`` see it); False: every
-    #: view whose E holds the cell counts a full miss there. Off by default: with loopy BP (the production GOP
-    #: inference) the empty-KB lounge find was 37/40 with it against 39/40 without (seeds 0-39); with the sampler
-    #: (GopConfig(gibbs_objects=12)) 19/20 on seeds 0-19 against 18/20 (docs/benchmarks.md, GOP chapter, round 11)
-    unlocated_boxes: bool = False
+    #: view whose E holds the cell counts a full miss there. On by default since round 11 (15g2), with the sampler
+    #: as GOP's production inference (GopConfig(gibbs_objects=12)): 19/20 on seeds 0-19 against 18/20 without; with
+    #: loopy BP it cost two seeds of 40 (37/40 against 39/40; docs/benchmarks.md, GOP chapter, round 11)
+    unlocated_boxes: bool = True
     #: eq. 5.3's product in the target's refreshed prior takes a located open container and the neighbour it stands
     #: on as one chain (:mod:`models.slim_chain`): inside the container only In(o_i, container) weighs a place, the
     #: supporter's On potential only the rest of its footprint, so "in the box" is not counted a second time as
-    #: "on the table" (5.4.1's relation hypotheses are mutually exclusive)
-    chain_supports: bool = False
+    #: "on the table" (5.4.1's relation hypotheses are mutually exclusive). On by default since round 11 (15g2):
+    #: with the sampler the familiar lounge's informed coke lost seed 3 without it (61 views, budget; with it 8)
+    chain_supports: bool = True
 
 
 @dataclass(frozen=True)

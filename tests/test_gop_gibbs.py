@@ -93,10 +93,11 @@ def test_production_path_samples_small_graphs_and_runs_bp_on_large_ones() -> Non
 
 def test_the_bench_names_the_production_row_by_what_production_runs() -> None:
     """``srp bench gop``'s production row says which inference the production config runs on its graphs:
-    loopy BP with the sampler off (the default), Gibbs with ``gibbs_objects`` > 0."""
+    loopy BP with the sampler off, Gibbs with ``gibbs_objects`` > 0 (the default, 12)."""
     from srp_kb.bench.gop import PRODUCTION, _method_name
 
     assert _method_name(PRODUCTION, GopConfig(gibbs_objects=0)) == "production (loopy BP)"
     assert _method_name(PRODUCTION, GopConfig(gibbs_objects=12)) == "production (Gibbs up to 12 objects)"
     assert _method_name(PRODUCTION) == _method_name(PRODUCTION, GopConfig())
+    assert GopConfig().gibbs_objects == 12
     assert _method_name((1.0, 0)) == "loopy BP"
