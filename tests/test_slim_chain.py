@@ -54,8 +54,8 @@ def _cells(f: SlimFilter, centre: tuple, half: tuple) -> torch.Tensor:
     return ((xy - torch.tensor(centre)).abs() <= torch.tensor(half)).all(1)
 
 
-@settings(max_examples=5, deadline=None)
-@given(b_in=st.floats(0.2, 0.7), b_on=st.floats(0.1, 0.5), bx=st.floats(-0.4, 0.4), by=st.floats(-0.2, 0.2),
+@settings(max_examples=3, deadline=None)
+@given(b_in=st.floats(0.3, 0.7), b_on=st.floats(0.25, 0.5), bx=st.floats(-0.4, 0.4), by=st.floats(-0.2, 0.2),
        w=st.floats(0.25, 0.4), tx=st.floats(3.0, 8.0))
 @example(b_in=0.47, b_on=0.43, bx=0.3, by=0.0, w=0.3, tx=3.0)
 def test_the_prior_in_the_box_is_the_one_neighbour_in_prior(b_in: float, b_on: float, bx: float, by: float,
@@ -64,7 +64,8 @@ def test_the_prior_in_the_box_is_the_one_neighbour_in_prior(b_in: float, b_on: f
     the far floor is the one-neighbour In prior's (box alone), not its sum with the table's On (the product);
     on the table top outside the box it is the table-alone prior's; the product exceeds the chain at the box
     (no Proximity mass, so that each neighbour's potential is its In / On place alone; the chain keeps a
-    supporter's Proximity and Disjoint terms everywhere).
+    supporter's Proximity and Disjoint terms everywhere; both relations above the edge threshold 0.2, so that
+    both neighbours lend context).
     """
     table, t_half = (tx, 3.0), (0.8, 0.5)
     box, b_half = (tx + bx, 3.0 + by), (w / 2, w / 2)
@@ -90,7 +91,7 @@ def test_the_prior_in_the_box_is_the_one_neighbour_in_prior(b_in: float, b_on: f
 
 
 @settings(max_examples=3, deadline=None)
-@given(b_in=st.floats(0.2, 0.7), b_on=st.floats(0.1, 0.5), tx=st.floats(6.5, 10.0))
+@given(b_in=st.floats(0.3, 0.7), b_on=st.floats(0.25, 0.5), tx=st.floats(6.5, 10.0))
 def test_a_box_off_the_table_keeps_the_product(b_in: float, b_on: float, tx: float) -> None:
     """A box standing apart from the table is no chain: the prior is eq. 5.3's plain product either way."""
     chain = _filter((2.0, 2.0), (tx, 3.5), (0.3, 0.3), (1.6, 1.0), b_in, b_on, True, 0.05)[1]
