@@ -78,14 +78,15 @@ def test_production_path_samples_small_graphs_and_runs_bp_on_large_ones() -> Non
     objs = [GopObject(f"o{i}", c) for i, c in enumerate(classes)]
     cs = lambda a, r, b: 0.3 if r == "On" else 0.1  # noqa: E731
     g = build_graph(objs, cs, {}, NOW)
-    cfg = GopConfig(gibbs=FAST, gibbs_objects=12)        # the sampler's setting (off by default: see GopConfig)
+    cfg = GopConfig(gibbs=FAST, gibbs_objects=12)        # the sampler's setting (the default since round 11)
     assert len(objs) <= cfg.gibbs_objects
     traced = trace_factors(g.data)
     sampled = gibbs_marginals(traced, FAST)
     assert torch.equal(production_marginals(g, cfg), sampled)
     assert torch.allclose(gop_marginals(objs, cs, {}, NOW, cfg).beliefs, sampled.float())
-    # above the threshold (or with the sampler off, the default): loopy BP, as before
-    off = GopConfig()
+    # above the threshold (or with the sampler off): loopy BP, as before
+    off = GopConfig(gibbs_objects=0)
+    assert torch.equal(production_marginals(g, GopConfig(gibbs_objects=4)), loopy_bp(g, off))
     assert torch.equal(production_marginals(g, off), loopy_bp(g, off))
     ex = contract_marginals(traced)["R"]
     assert float((sampled - ex).abs().max()) <= 0.05
