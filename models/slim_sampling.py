@@ -13,12 +13,13 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from models.gop import R_DISJOINT
 from models.slim_alias import alias_weights
+from models.slim_chain import chain_log_context
 from models.slim_floor import build_floor, mix_log
 from models.slim_potentials import context_edges
-from models.slim_prior import proximity_sigma, relation_mixture
+from models.slim_prior import filter_mixture_log
 from models.slim_types import SeenDetection, SlimObservation
+from models.slim_unlocated import refreshed_log
 from models.slim_views import ViewBank
 
 
@@ -56,14 +57,18 @@ class SlimSampling:
         self._hides = torch.tensor([o.hides for o in self.objects], dtype=torch.bool)  # [N]
         self._containers = [j for j, o in enumerate(self.objects) if o.container]
         self._boxes_on = bool(self._hides.any()) and bool(self._containers)
+        self._may_box = torch.tensor([o.may_box for o in self.objects], dtype=torch.bool)  # [N] models.slim_unlocated
+        self._unloc_on = self.config.unlocated_boxes and bool(self._may_box.any()) and bool(self._containers)
+        self._boxed_parts = torch.zeros(n, m, dtype=torch.bool)  # [N, M] a refreshed particle inside an unlocated box
+        depth_on = self._boxes_on or self._unloc_on  # the raster row of views within the container depth
         depth = torch.tensor([self.config.container_depth], dtype=self.range.dtype)
-        ranges = torch.cat([self.range, depth]) if self._boxes_on else self.range
+        ranges = torch.cat([self.range, depth]) if depth_on else self.range
         # the graded miss band (``SlimObject.far_m``): one more raster row per far range in use
         far = torch.tensor([max(o.far_m, 0.0) for o in self.objects], dtype=self.range.dtype)
         has_far = far > self.range
         uniq, rows = torch.unique(torch.cat([ranges, far[has_far]]), return_inverse=True)  # [U], [N (+1) + F]
         self._range_row = rows[:n]
-        self._box_row = int(rows[n]) if self._boxes_on else 0
+        self._box_row = int(rows[n]) if depth_on else 0
         self._far_row = torch.full((n,), -1, dtype=torch.long)
         self._far_row[has_far] = rows[ranges.shape[0]:]
         self._views = ViewBank(self.map, self.config.profile_bins, uniq)  # the view memory raster
@@ -116,10 +121,12 @@ class SlimSampling:
         particle in a located container only from within the container depth)."""
         m = self.weights.shape[1]
         rng = torch.full((m,), float(self.range[i]))
-        if not self._boxes_on or not bool(self._hides[i]):
-            return rng
-        inbox = self.container_cells(self.particles, self.weights)
-        inside = torch.from_numpy(inbox[self._cell_at(self.particles[i]).numpy()].astype(bool))
+        inside = torch.zeros(m, dtype=torch.bool)
+        if self._unloc_on and bool(self._may_box[i]) and not bool(self.anchored[i]):  # models.slim_unlocated
+            inside = self._boxed_parts[i].clone()
+        if self._boxes_on and bool(self._hides[i]):
+            inbox = self.container_cells(self.particles, self.weights)
+            inside |= torch.from_numpy(inbox[self._cell_at(self.particles[i]).numpy()].astype(bool))
         return torch.where(inside, torch.minimum(rng, torch.tensor(self.config.container_depth)), rng)
 
     def draw_prior(self, index: int) -> bool:
@@ -149,7 +156,9 @@ class SlimSampling:
         reinvigoration (5.4.1), plus log P_FN / P_TN of eq. 5.2 once for every past view whose E held
         the cell (the view memory raster), plus log phi_c of eq. 5.3 against the neighbours that lent
         context at the last step (``_ctx_reps``, ``_ctx_on``), landmarks of one class localised onto one
-        physical object lending one potential between them (:mod:`models.slim_alias`). For a static object this is the exact
+        physical object lending one potential between them (:mod:`models.slim_alias`), and with
+        ``SlimConfig.chain_supports`` a supporter's In / On potential not multiplied again inside a located container
+        standing on it (:mod:`models.slim_chain`). For a static object this is the exact
         negative-evidence posterior of SLiM's measurement model, which a particle set of ``M`` with
         5% reinvigoration only approximates (impoverishment: a room whose particles all died stays
         empty, however often its rivals were refuted). With a floor (:meth:`set_floor`) the prior part is
@@ -181,24 +190,32 @@ class SlimSampling:
             logp[ok] = self._mixture_log(index, base, self.relations, ok)
             if floor is not None:
                 logp[ok] = mix_log(logp[ok], self._mixture_log(index, base, floor.relations, ok), floor.share)
-            return logp + miss
+            return refreshed_log(self, index, logp, miss)
         edges = torch.nonzero((self._edge_i == index) & on[self._edge_j]).squeeze(1)
         base = logp[ok].clone() if floor is not None else None
         if edges.numel() and ok.numel():
             pts = self._cell_points(ok)
             reps, rep_w = self._ctx_reps
-            ctx = context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges],
-                                self._alias_exponents(on).index_select(0, self._edge_j[edges]))
-            logp[ok] += ctx[index]
+            exps = self._alias_exponents(on).index_select(0, self._edge_j[edges])
+            if cfg.chain_supports:  # a container and its supporter as one chain (models.slim_chain)
+                logp[ok] += chain_log_context(pts[index], self._consts, reps, rep_w, edges, self._edge_j[edges], exps,
+                                              self.half, self._container_mask(), cfg.footprint_margin)
+            else:
+                logp[ok] += context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges], exps)[index]
         if floor is not None and ok.numel():  # the ontology's floor under the remembered prior (models.slim_floor)
             f_edges = torch.nonzero((floor.edge_i == index) & on[floor.edge_j]).squeeze(1)
             if f_edges.numel():
                 reps, rep_w = self._ctx_reps
-                ctx = context_edges(self._cell_points(ok), floor.consts, reps, rep_w, f_edges, floor.edge_j[f_edges],
-                                    torch.ones(f_edges.shape[0]))
-                base += ctx[index]
+                ones = torch.ones(f_edges.shape[0])
+                if cfg.chain_supports:
+                    base += chain_log_context(self._cell_points(ok)[index], floor.consts, reps, rep_w, f_edges,
+                                              floor.edge_j[f_edges], ones, self.half, self._container_mask(),
+                                              cfg.footprint_margin)
+                else:
+                    base += context_edges(self._cell_points(ok), floor.consts, reps, rep_w, f_edges,
+                                          floor.edge_j[f_edges], ones)[index]
             logp[ok] = mix_log(logp[ok], base, floor.share)
-        return logp + miss
+        return refreshed_log(self, index, logp, miss)
 
     def _alias_exponents(self, on: torch.Tensor) -> torch.Tensor:
         """Each neighbour's exponent in eq. 5.3's product ``[N]`` at the last step's context (``on``, ``_ctx_reps``):
@@ -208,6 +225,12 @@ class SlimSampling:
             return torch.ones(on.shape[0])
         reps, rep_w = self._ctx_reps
         return alias_weights(reps, rep_w, on, self.cls_index, self.half)
+
+    def _container_mask(self) -> torch.Tensor:
+        """Which objects are open containers ``[N]`` bool (``SlimObject.container``; :mod:`models.slim_chain`)."""
+        mask = torch.zeros(self.weights.shape[0], dtype=torch.bool)
+        mask[self._containers] = True
+        return mask
 
     def _cell_points(self, ok: torch.Tensor) -> torch.Tensor:
         """The centres of the map cells ``ok`` ``[K]`` as points of every object ``[N, K, 2]`` (a view)."""
@@ -226,25 +249,8 @@ class SlimSampling:
                                   cfg.proximity_sigma)
 
     def _mixture_log(self, index: int, log_prior: torch.Tensor, relations: torch.Tensor, ok: torch.Tensor) -> torch.Tensor:
-        """log of 5.4.1's prior over relations on the cells ``ok`` ``[K]`` (``log_prior`` the room / surface
-        prior there, ``relations`` ``[N, N, 6]`` the B(R_ij) it carries): :func:`models.slim_prior.relation_mixture`
-        over every neighbour that lent context at the last step (``_ctx_on``, ``_ctx_reps``) with any relation
-        mass, no edge threshold. A mixture, not eq. 5.3's product: a place several located neighbours share
-        (a box on a counter: In(box), On(counter)) holds the mass GOP gives it, not one density ratio per
-        neighbour, and a neighbour whose belief is mostly Disjoint keeps its small share."""
-        co = 1.0 - relations[index, :, R_DISJOINT]
-        co[index] = 0.0
-        nbrs = torch.nonzero(self._ctx_on & (co > 0)).squeeze(1)
-        base = (log_prior - log_prior.max()).exp()
-        if nbrs.numel() == 0:
-            return log_prior
-        reps, rep_w = self._ctx_reps
-        half_j = self.half.index_select(0, nbrs)
-        sig = proximity_sigma(self.half[index], half_j, self.config.proximity_sigma)
-        p = relation_mixture(self._cells_xy.index_select(0, ok), base, self.half[index], reps.index_select(0, nbrs),
-                             rep_w.index_select(0, nbrs), half_j, sig, relations[index].index_select(0, nbrs),
-                             self.config.footprint_margin, self.config.context_form)
-        return p.clamp_min(1e-30).log()
+        """log of 5.4.1's prior over relations on the cells ``ok`` (:func:`models.slim_prior.filter_mixture_log`)."""
+        return filter_mixture_log(self, index, log_prior, relations, ok)
 
     def refresh(self, index: int) -> bool:
         """Redraw object ``index``'s particles from :meth:`memory_log_posterior` (systematic, one
@@ -265,6 +271,9 @@ class SlimSampling:
             parts, weights = self.particles.clone(), self.weights.clone()
             parts[index] = self._cells_xy.index_select(0, idx) + jitter
             weights[index] = 1.0 / m
+            share = getattr(self, "_box_share", None)  # each particle's hypothesis (models.slim_unlocated)
+            self._boxed_parts[index] = False if share is None else (
+                torch.rand(m, generator=self.gen) < share.index_select(0, idx).exp())
             self.particles, self.weights = parts, weights
         return True
 
