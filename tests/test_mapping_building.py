@@ -58,12 +58,8 @@ def _layout(rng: np.random.Generator) -> str:
 """
 
 
-def reachable_share(text: str) -> dict[str, float]:
-    """Per room, the share of its free cells (the navigator's grid: walls and floor-standing
-    objects, 0.30 m robot radius) that lie in the robot start's connected free region."""
-    from shapely import contains_xy
-    from shapely.geometry import Polygon
-
+def house_grid(text: str):
+    """The generated house ``text`` loaded, and the navigator's occupancy grid of it from the robot's start."""
     from srp_kb.scene.catalog import get_catalog
     from srp_kb.scene.loader import load_scene
     from srp_kb.sim.occupancy import GridConfig, OccupancyGrid
@@ -76,6 +72,16 @@ def reachable_share(text: str) -> dict[str, float]:
     start = (float(scene.robot[0]), float(scene.robot[1]))
     grid = OccupancyGrid.from_boxes(scene, [(o.pose, o.size) for o in mapped_obstacles(scene, get_catalog())],
                                     GridConfig(), [start])
+    return scene, grid, start
+
+
+def reachable_share(text: str) -> dict[str, float]:
+    """Per room, the share of its free cells (the navigator's grid: walls and floor-standing
+    objects, 0.30 m robot radius) that lie in the robot start's connected free region."""
+    from shapely import contains_xy
+    from shapely.geometry import Polygon
+
+    scene, grid, start = house_grid(text)
     H, W = grid.shape
     gx, gy = np.meshgrid(grid.origin[0] + (np.arange(W) + 0.5) * grid.resolution,
                          grid.origin[1] + (np.arange(H) + 0.5) * grid.resolution)
@@ -151,21 +157,11 @@ def test_generated_houses_are_connected(seed: int) -> None:
     of the mapping route (the counter, the table, the sofa) from at least one of its viewpoints."""
     from shapely.geometry import Polygon
 
-    from srp_kb.scene.catalog import get_catalog
-    from srp_kb.scene.loader import load_scene
-    from srp_kb.sim.occupancy import GridConfig, OccupancyGrid
     from srp_kb.tasks.mapping import MappingConfig, _viewpoint, route
-    from srp_kb.tasks.search_setup import mapped_obstacles
 
     text = random_house(seed)
     assert min(reachable_share(text).values()) >= 0.9
-    with tempfile.TemporaryDirectory(prefix="srp-house-") as tmp:
-        path = Path(tmp) / "house.yaml"
-        path.write_text(text)
-        scene = load_scene(path)
-    start = (float(scene.robot[0]), float(scene.robot[1]))
-    grid = OccupancyGrid.from_boxes(scene, [(o.pose, o.size) for o in mapped_obstacles(scene, get_catalog())],
-                                    GridConfig(), [start])
+    scene, grid, start = house_grid(text)
     cfg = MappingConfig()
     centres = {r.id: Polygon(r.polygon).centroid for r in scene.rooms}
     plan = route(scene, grid)
