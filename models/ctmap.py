@@ -225,8 +225,9 @@ class CTMap:
         D = det_boxes.shape[0]
         explained = torch.zeros(D, dtype=torch.bool)
         if N:
+            best = self._best()
             assigned, explained, in_view = associate(self.pose, self.cls, self.logw, self.classes, view, det_boxes,
-                                                     det_scores, self.config, self._best())
+                                                     det_scores, self.config, best)
             detected = assigned.any(-1)
             if D:
                 owner = assigned.float().argmax(0)
@@ -234,13 +235,12 @@ class CTMap:
                 self.score_sum.index_add_(0, owner[take], det_scores[take])
                 ll = extent_log_likelihood(apparent_extent(view, det_boxes[take]), self.classes.size, ExtentConfig())
                 self.extent_ll.index_add_(0, owner[take], ll)
-            self.in_view_frames += self._in_view_weight(view, in_view, detected)
+            self.in_view_frames += self._in_view_weight(view, best, in_view, detected)
             self.hits += (detected & in_view).float()
             self.visit_hits += (detected & in_view).float()
             seen = detected & in_view
             if bool(seen.any()):
-                best_pose, _ = self._best()
-                self.anchor[seen] = best_pose[seen, :3]
+                self.anchor[seen] = best[0][seen, :3]
             self.last_seen = torch.where(in_view, torch.as_tensor(view.time), self.last_seen)
             if cfg.furniture_extent > 0 and D:
                 self._furniture(view, det_boxes, det_scores, assigned)
@@ -254,12 +254,13 @@ class CTMap:
             else:
                 self._tentative.append(tent)
 
-    def _in_view_weight(self, view: CameraView, in_view: Tensor, detected: Tensor) -> Tensor:
-        """This frame's part of each object's in-view count (models.ctmap_existence.in_view_weight). [N]"""
+    def _in_view_weight(self, view: CameraView, best: tuple[Tensor, Tensor], in_view: Tensor, detected: Tensor) -> Tensor:
+        """This frame's part of each object's in-view count (models.ctmap_existence.in_view_weight) at each
+        object's most likely particle ``best``. [N]"""
         c = self.config
         if not c.occlusion_aware_existence:
             return in_view.float()
-        return in_view_weight(*self._best(), in_view, detected, view, self.classes, c.ray_grid, c.visible_min, c.visible_full)
+        return in_view_weight(*best, in_view, detected, view, self.classes, c.ray_grid, c.visible_min, c.visible_full)
 
     def _furniture(self, view: CameraView, det_boxes: Tensor, det_scores: Tensor, assigned: Tensor) -> None:
         """Large furniture's pose from its own points (:func:`models.ctmap_furniture.update_furniture`)."""

@@ -181,6 +181,12 @@ def depth_log_similarity(rendered: Tensor, observed: Tensor, hit: Tensor, lam: f
     return -lam * d
 
 
+def _hull_extent(pose: Tensor, size: Tensor) -> Tensor:
+    """The world-axis-aligned hull's side lengths (x, y, z) of oriented boxes (rotation about z). [P, 3]"""
+    c, s = pose[:, 5].cos().abs(), pose[:, 5].sin().abs()
+    return torch.stack([c * size[:, 0] + s * size[:, 1], s * size[:, 0] + c * size[:, 1], size[:, 2]], -1)
+
+
 def footprint_overlap(pose_a: Tensor, size_a: Tensor, pose_b: Tensor, size_b: Tensor) -> Tensor:
     """Axis-aligned overlap (x, y, z extents) of the world boxes of a against b.
 
@@ -191,9 +197,8 @@ def footprint_overlap(pose_a: Tensor, size_a: Tensor, pose_b: Tensor, size_b: Te
     :returns: overlap lengths shape [A, B, 3]
     """
     def extents(pose: Tensor, size: Tensor) -> tuple[Tensor, Tensor]:
-        c, s = pose[:, 5].cos().abs(), pose[:, 5].sin().abs()
-        hx = 0.5 * (c * size[:, 0] + s * size[:, 1])
-        hy = 0.5 * (s * size[:, 0] + c * size[:, 1])
+        ext = _hull_extent(pose, size)
+        hx, hy = 0.5 * ext[:, 0], 0.5 * ext[:, 1]
         lo = torch.stack([pose[:, 0] - hx, pose[:, 1] - hy, pose[:, 2]], -1)
         hi = torch.stack([pose[:, 0] + hx, pose[:, 1] + hy, pose[:, 2] + size[:, 2]], -1)
         return lo, hi
@@ -201,12 +206,6 @@ def footprint_overlap(pose_a: Tensor, size_a: Tensor, pose_b: Tensor, size_b: Te
     lo_a, hi_a = extents(pose_a, size_a)
     lo_b, hi_b = extents(pose_b, size_b)
     return (torch.minimum(hi_a[:, None], hi_b[None]) - torch.maximum(lo_a[:, None], lo_b[None])).clamp(min=0)
-
-
-def _hull_extent(pose: Tensor, size: Tensor) -> Tensor:
-    """The world-axis-aligned hull's side lengths (x, y, z) of oriented boxes (rotation about z). [P, 3]"""
-    c, s = pose[:, 5].cos().abs(), pose[:, 5].sin().abs()
-    return torch.stack([c * size[:, 0] + s * size[:, 1], s * size[:, 0] + c * size[:, 1], size[:, 2]], -1)
 
 
 def physical_log_potential(

@@ -221,6 +221,12 @@ def render_shape(pose: Tensor, cls: Tensor, boxes: Tensor, view: CameraView, gri
     return rendered, observed, hit
 
 
+def visible_rays(rendered: Tensor, observed: Tensor, hit: Tensor, margin: float = OCCLUSION_MARGIN) -> Tensor:
+    """The rays of a hypothesis that hit its shape and that no observed depth more than ``margin``
+    nearer hides. [P, R] bool"""
+    return hit & (observed > rendered - margin)
+
+
 def visible_share(rendered: Tensor, observed: Tensor, hit: Tensor, margin: float = OCCLUSION_MARGIN) -> Tensor:
     """The share of a hypothesis's rays that hit its shape and that no observed depth more
     than ``margin`` nearer hides (4.3.2's "unoccluded": a frame says nothing against an object
@@ -229,8 +235,7 @@ def visible_share(rendered: Tensor, observed: Tensor, hit: Tensor, margin: float
     :param Tensor rendered: shape [P, R]; ``observed`` [P, R]; ``hit`` [P, R] bool
     :returns: shape [P]
     """
-    seen = hit & (observed > rendered - margin)
-    return seen.float().sum(-1) / hit.float().sum(-1).clamp(min=1)
+    return visible_rays(rendered, observed, hit, margin).float().sum(-1) / hit.float().sum(-1).clamp(min=1)
 
 
 def visible_boxes(pose: Tensor, cls: Tensor, boxes: Tensor, view: CameraView, grid: int, classes: object,
@@ -244,7 +249,7 @@ def visible_boxes(pose: Tensor, cls: Tensor, boxes: Tensor, view: CameraView, gr
     :returns: shape [P, 4]
     """
     rendered, observed, hit = render_shape(pose, cls, boxes, view, grid, classes)
-    seen = (hit & (observed > rendered - margin)).reshape(-1, grid, grid)  # [P, v, u]
+    seen = visible_rays(rendered, observed, hit, margin).reshape(-1, grid, grid)  # [P, v, u]
     idx = torch.arange(grid, dtype=boxes.dtype)
     cols, rows = seen.any(1), seen.any(2)  # [P, u], [P, v]
     big = torch.tensor(float(grid))

@@ -17,6 +17,11 @@ from __future__ import annotations
 import torch
 
 
+def weighted_means(reps: torch.Tensor, rep_w: torch.Tensor) -> torch.Tensor:
+    """Each object's weighted mean ``[N, 2]`` of its representatives ``reps`` ``[N, C, 2]`` (``rep_w`` ``[N, C]``)."""
+    return (reps * rep_w.unsqueeze(-1)).sum(1) / rep_w.sum(1, keepdim=True).clamp_min(1e-12)
+
+
 def alias_weights(reps: torch.Tensor, rep_w: torch.Tensor, on: torch.Tensor, cls_index: torch.Tensor,
                   half: torch.Tensor) -> torch.Tensor:
     """The exponent of each neighbour's context potential in eq. 5.3's product ``[N]``: 1 / k for a
@@ -26,7 +31,7 @@ def alias_weights(reps: torch.Tensor, rep_w: torch.Tensor, on: torch.Tensor, cls
     within a group), 1 for every other object. All pairs at once: ``[N, N]`` tensors, the groups by
     the transitive closure of the overlap relation (log2 N boolean products)."""
     n = on.shape[0]
-    mean = (reps * rep_w.unsqueeze(-1)).sum(1) / rep_w.sum(1, keepdim=True).clamp_min(1e-12)  # [N, 2]
+    mean = weighted_means(reps, rep_w)  # [N, 2]
     gap = (mean.unsqueeze(1) - mean.unsqueeze(0)).abs()  # [N, N, 2]
     reach = half.unsqueeze(1) + half.unsqueeze(0)
     link = (gap < reach).all(-1) & (cls_index.unsqueeze(1) == cls_index.unsqueeze(0))

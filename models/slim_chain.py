@@ -28,12 +28,8 @@ from __future__ import annotations
 
 import torch
 
+from models.slim_alias import weighted_means
 from models.slim_potentials import EdgeConstants, edge_phi
-
-
-def weighted_means(reps: torch.Tensor, rep_w: torch.Tensor) -> torch.Tensor:
-    """Each object's weighted mean ``[N, 2]`` of its representatives ``reps`` ``[N, C, 2]`` (``rep_w`` ``[N, C]``)."""
-    return (reps * rep_w.unsqueeze(-1)).sum(1) / rep_w.sum(1, keepdim=True).clamp_min(1e-12)
 
 
 def supported_containers(mean: torch.Tensor, half: torch.Tensor, container: torch.Tensor, nbr: torch.Tensor,
@@ -81,4 +77,4 @@ def chain_log_context(pts: torch.Tensor, consts: EdgeConstants, reps: torch.Tens
     return (phi.clamp_min(1e-9).log() * exps.unsqueeze(0)).sum(1)
 
 
-__all__ = ["chain_log_context", "supported_containers", "weighted_means"]
+__all__ = ["chain_log_context", "supported_containers"]

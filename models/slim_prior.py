@@ -125,8 +125,6 @@ def proximity_sigma(half_i: torch.Tensor, half_j: torch.Tensor, sigma0: float) -
     return sigma0 + 0.5 * (half_i.mean() + half_j.mean(1))
 
 
-__all__ = ["odds_weights", "proximity_sigma", "relation_mixture", "relation_places", "relation_weights"]
-
 
 def filter_mixture_log(f: Any, index: int, log_prior: torch.Tensor, relations: torch.Tensor, ok: torch.Tensor) -> torch.Tensor:
     """log of 5.4.1's prior over relations on the cells ``ok`` ``[K]`` (``log_prior`` the room / surface
@@ -148,3 +146,7 @@ def filter_mixture_log(f: Any, index: int, log_prior: torch.Tensor, relations: t
                          rep_w.index_select(0, nbrs), half_j, sig, relations[index].index_select(0, nbrs),
                          f.config.footprint_margin, f.config.context_form)
     return p.clamp_min(1e-30).log()
+
+
+__all__ = ["filter_mixture_log", "odds_weights", "proximity_sigma", "relation_mixture", "relation_places",
+           "relation_weights"]

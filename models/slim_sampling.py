@@ -16,7 +16,7 @@ import torch
 from models.slim_alias import alias_weights
 from models.slim_chain import chain_log_context
 from models.slim_floor import build_floor, mix_log
-from models.slim_potentials import context_edges
+from models.slim_potentials import EdgeConstants, context_edges
 from models.slim_prior import filter_mixture_log
 from models.slim_types import SeenDetection, SlimObservation
 from models.slim_unlocated import refreshed_log
@@ -60,6 +60,12 @@ class SlimSampling:
         self._may_box = torch.tensor([o.may_box for o in self.objects], dtype=torch.bool)  # [N] models.slim_unlocated
         self._unloc_on = self.config.unlocated_boxes and bool(self._may_box.any()) and bool(self._containers)
         self._boxed_parts = torch.zeros(n, m, dtype=torch.bool)  # [N, M] a refreshed particle inside an unlocated box
+        self._box_share: torch.Tensor | None = None  # [H W] log share of that hypothesis at the last refresh
+        #: bool [H W] the mapped furniture's cells, where an unlocated container stands
+        #: (srp_kb.tasks.search_setup.furniture_cells); None: anywhere
+        self.support: torch.Tensor | None = None
+        self._is_container = torch.zeros(n, dtype=torch.bool)  # [N] open containers (models.slim_chain)
+        self._is_container[self._containers] = True
         depth_on = self._boxes_on or self._unloc_on  # the raster row of views within the container depth
         depth = torch.tensor([self.config.container_depth], dtype=self.range.dtype)
         ranges = torch.cat([self.range, depth]) if depth_on else self.range
@@ -194,26 +200,13 @@ class SlimSampling:
         edges = torch.nonzero((self._edge_i == index) & on[self._edge_j]).squeeze(1)
         base = logp[ok].clone() if floor is not None else None
         if edges.numel() and ok.numel():
-            pts = self._cell_points(ok)
-            reps, rep_w = self._ctx_reps
             exps = self._alias_exponents(on).index_select(0, self._edge_j[edges])
-            if cfg.chain_supports:  # a container and its supporter as one chain (models.slim_chain)
-                logp[ok] += chain_log_context(pts[index], self._consts, reps, rep_w, edges, self._edge_j[edges], exps,
-                                              self.half, self._container_mask(), cfg.footprint_margin)
-            else:
-                logp[ok] += context_edges(pts, self._consts, reps, rep_w, edges, self._edge_j[edges], exps)[index]
+            logp[ok] += self._context_log(index, self._cell_points(ok), self._consts, edges, self._edge_j[edges], exps)
         if floor is not None and ok.numel():  # the ontology's floor under the remembered prior (models.slim_floor)
             f_edges = torch.nonzero((floor.edge_i == index) & on[floor.edge_j]).squeeze(1)
             if f_edges.numel():
-                reps, rep_w = self._ctx_reps
-                ones = torch.ones(f_edges.shape[0])
-                if cfg.chain_supports:
-                    base += chain_log_context(self._cell_points(ok)[index], floor.consts, reps, rep_w, f_edges,
-                                              floor.edge_j[f_edges], ones, self.half, self._container_mask(),
-                                              cfg.footprint_margin)
-                else:
-                    base += context_edges(self._cell_points(ok), floor.consts, reps, rep_w, f_edges,
-                                          floor.edge_j[f_edges], ones)[index]
+                base += self._context_log(index, self._cell_points(ok), floor.consts, f_edges, floor.edge_j[f_edges],
+                                          torch.ones(f_edges.shape[0]))
             logp[ok] = mix_log(logp[ok], base, floor.share)
         return refreshed_log(self, index, logp, miss)
 
@@ -226,11 +219,16 @@ class SlimSampling:
         reps, rep_w = self._ctx_reps
         return alias_weights(reps, rep_w, on, self.cls_index, self.half)
 
-    def _container_mask(self) -> torch.Tensor:
-        """Which objects are open containers ``[N]`` bool (``SlimObject.container``; :mod:`models.slim_chain`)."""
-        mask = torch.zeros(self.weights.shape[0], dtype=torch.bool)
-        mask[self._containers] = True
-        return mask
+    def _context_log(self, index: int, pts: torch.Tensor, consts: EdgeConstants, edges: torch.Tensor,
+                     nbr: torch.Tensor, exps: torch.Tensor) -> torch.Tensor:
+        """sum over ``edges`` of ``exps`` x log phi_c of eq. 5.3 on the cells ``pts[index]`` ``[K]`` against the last
+        step's context (``_ctx_reps``): with ``SlimConfig.chain_supports`` a located container and its supporter as
+        one chain (:func:`models.slim_chain.chain_log_context`), else the plain product (``context_edges``)."""
+        reps, rep_w = self._ctx_reps
+        if self.config.chain_supports:
+            return chain_log_context(pts[index], consts, reps, rep_w, edges, nbr, exps, self.half, self._is_container,
+                                     self.config.footprint_margin)
+        return context_edges(pts, consts, reps, rep_w, edges, nbr, exps)[index]
 
     def _cell_points(self, ok: torch.Tensor) -> torch.Tensor:
         """The centres of the map cells ``ok`` ``[K]`` as points of every object ``[N, K, 2]`` (a view)."""
@@ -271,7 +269,7 @@ class SlimSampling:
             parts, weights = self.particles.clone(), self.weights.clone()
             parts[index] = self._cells_xy.index_select(0, idx) + jitter
             weights[index] = 1.0 / m
-            share = getattr(self, "_box_share", None)  # each particle's hypothesis (models.slim_unlocated)
+            share = self._box_share  # each particle's hypothesis (models.slim_unlocated)
             self._boxed_parts[index] = False if share is None else (
                 torch.rand(m, generator=self.gen) < share.index_select(0, idx).exp())
             self.particles, self.weights = parts, weights

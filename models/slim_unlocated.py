@@ -28,6 +28,7 @@ near x (its mass was refuted there) gives q = 0: the plain miss.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import torch
 
@@ -90,7 +91,7 @@ def unlocated_box_log(logp: torch.Tensor, b_in: torch.Tensor, p_j: torch.Tensor,
     return logp + both, share
 
 
-def refreshed_log(f: object, index: int, logp: torch.Tensor, miss: torch.Tensor) -> torch.Tensor:
+def refreshed_log(f: Any, index: int, logp: torch.Tensor, miss: torch.Tensor) -> torch.Tensor:
     """The target's refreshed log posterior ``[H W]`` of :meth:`models.slim.SlimFilter.memory_log_posterior`:
     ``logp + miss``, or, for an object that may lie in a container (``SlimObject.may_box``, with
     ``SlimConfig.unlocated_boxes``) while some container is not located (it lent no context at the last step),
@@ -98,34 +99,34 @@ def refreshed_log(f: object, index: int, logp: torch.Tensor, miss: torch.Tensor)
     (None: no such hypothesis), which :meth:`refresh` draws each particle's hypothesis from."""
     from models.gop import R_IN, R_ON
 
-    f._box_share = None  # type: ignore[attr-defined]
-    if not (f._unloc_on and bool(f._may_box[index])):  # type: ignore[attr-defined]
+    f._box_share = None
+    if not (f._unloc_on and bool(f._may_box[index])):
         return logp + miss
-    on = f._ctx_on  # type: ignore[attr-defined]
-    cont = [j for j in f._containers if not bool(on[j])]  # type: ignore[attr-defined]
-    b_in = f.relations[index, cont, R_IN] if cont else torch.zeros(0)  # type: ignore[attr-defined]
+    on = f._ctx_on
+    cont = [j for j in f._containers if not bool(on[j])]
+    b_in = f.relations[index, cont, R_IN] if cont else torch.zeros(0)
     ok = torch.nonzero(torch.isfinite(logp)).squeeze(1)
     if not cont or float(b_in.sum()) <= 0 or ok.numel() == 0:
         return logp + miss
-    cfg, smap = f.config, f.map  # type: ignore[attr-defined]
-    reach = f.half[cont] + cfg.footprint_margin  # type: ignore[attr-defined]
-    p_j = container_cell_mass(f.particles[cont], f.weights[cont], reach, smap.origin, smap.resolution,  # type: ignore[attr-defined]
+    cfg, smap = f.config, f.map
+    reach = f.half[cont] + cfg.footprint_margin
+    p_j = container_cell_mass(f.particles[cont], f.weights[cont], reach, smap.origin, smap.resolution,
                               smap.shape)
-    furniture = [k for k, o in enumerate(f.objects) if k != index and not o.container]  # type: ignore[attr-defined]
-    rel = f.relations[cont][:, furniture]  # type: ignore[attr-defined]  # [J, K, 6]
+    furniture = [k for k, o in enumerate(f.objects) if k != index and not o.container]
+    rel = f.relations[cont][:, furniture]  # [J, K, 6]
     share = (rel[..., R_ON] + rel[..., R_IN]).sum(1).clamp(0.0, 1.0)
-    support = getattr(f, "support", None)  # the mapped furniture's cells (srp_kb.tasks.search_setup.furniture_cells)
+    support = f.support  # the mapped furniture's cells (srp_kb.tasks.search_setup.furniture_cells)
     if support is not None:
         p_j = on_support(p_j, support.reshape(-1), share)
     p_j = p_j.index_select(1, ok)
     miss_box = torch.zeros(ok.shape[0])
-    views = f._views  # type: ignore[attr-defined]
+    views = f._views
     if cfg.view_memory and views.count:
-        count = views.raster[f._box_row, 1:-1, 1:-1].reshape(-1).index_select(0, ok)  # type: ignore[attr-defined]
+        count = views.raster[f._box_row, 1:-1, 1:-1].reshape(-1).index_select(0, ok)
         miss_box = count * math.log(cfg.p_fn / cfg.p_tn)
     post, share = unlocated_box_log(logp.index_select(0, ok), b_in, p_j, miss.index_select(0, ok), miss_box)
     out = torch.full_like(logp, -math.inf)
     out[ok] = post
-    f._box_share = torch.full_like(logp, -math.inf)  # type: ignore[attr-defined]
-    f._box_share[ok] = share  # type: ignore[attr-defined]
+    f._box_share = torch.full_like(logp, -math.inf)
+    f._box_share[ok] = share
     return out

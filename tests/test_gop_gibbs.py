@@ -31,7 +31,7 @@ def test_gibbs_matches_exact_on_generated_graphs(g) -> None:
     is off by up to 0.27; the sampler stays within 0.05 of the exact marginals (the target)."""
     traced = trace_factors(g.data)
     ex = contract_marginals(traced)["R"]
-    gb = gibbs_marginals(traced, FAST)
+    gb = gibbs_marginals(traced, GibbsConfig())  # the production setting: what srp where / find run
     assert gb.shape == ex.shape
     assert torch.allclose(gb.sum(-1), torch.ones(gb.shape[0], dtype=gb.dtype), atol=1e-6)
     assert float((gb - ex).abs().max()) <= 0.05
